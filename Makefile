@@ -1,0 +1,95 @@
+# One non-recursive Makefile. Each area lists its own sources in a module.mk that this file
+# includes; every object lands under build/<variant>/. Quiet unless V=1.
+#
+#   make            host tools under build/host/
+#   make run        the main job (see README)
+#   make test       every test, plain and under ASan/UBSan
+#   make bench      replay throughput, fixed-point vs double reference
+#   make BOARD=b    firmware for board/b (see board/*/board.mk)
+
+.DEFAULT_GOAL := all
+BUILD  ?= build
+SHARED ?= ../shared
+V      ?= 0
+ifeq ($(V),1)
+Q :=
+else
+Q := @
+endif
+
+# Warnings are errors on host and target alike (README, "Engineering standards").
+WARN := -Wall -Wextra -Werror -Wconversion -Wsign-conversion -Wshadow -Wundef -Wdouble-promotion \
+        -Wstrict-prototypes -Wmissing-prototypes -Wvla
+STD  := -std=c99
+INC  := -Ifirmware -Ihal -Ihost_sim
+
+HOST_CC     ?= gcc
+HOST_CFLAGS := $(STD) -O2 -g $(WARN) $(INC) -MMD -MP -D_POSIX_C_SOURCE=200809L
+# The observer core may not use floating point: on x86 gcc rejects any FP in these objects.
+FW_HOST_FLAGS := -mgeneral-regs-only
+SAN_FLAGS   := -O1 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+HOST_LDLIBS := -lm
+
+# --- sources, filled in by the module.mk files ------------------------------------------------
+FW_SRCS      :=   # firmware/: the portable observer core
+HOSTLIB_SRCS :=   # host-only library code (hal host stub, host_sim library)
+TOOLS        :=   # host tools: build/host/$(tool) from host_sim/tool_$(tool).c
+TEST_SRCS    :=   # tests/*.c, linked into one runner
+include $(sort $(wildcard firmware/module.mk hal/module.mk host_sim/module.mk tests/module.mk))
+
+# --- host variants: "host" (plain, -O2) and "san" (ASan + UBSan) --------------------------------
+HOST_OBJ = $(patsubst %.c,$(BUILD)/$(1)/obj/%.o,$(FW_SRCS) $(HOSTLIB_SRCS))
+
+$(BUILD)/host/obj/firmware/%.o: firmware/%.c
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC      $<")
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(FW_HOST_FLAGS) -c $< -o $@
+$(BUILD)/host/obj/%.o: %.c
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC      $<")
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) -c $< -o $@
+$(BUILD)/san/obj/firmware/%.o: firmware/%.c
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC san  $<")
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(FW_HOST_FLAGS) $(SAN_FLAGS) -c $< -o $@
+$(BUILD)/san/obj/%.o: %.c
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC san  $<")
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(SAN_FLAGS) -c $< -o $@
+
+$(BUILD)/host/libev.a: $(call HOST_OBJ,host)
+	$(Q)rm -f $@ && ar rcs $@ $^
+$(BUILD)/san/libev.a: $(call HOST_OBJ,san)
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+$(BUILD)/host/%: $(BUILD)/host/obj/host_sim/tool_%.o $(BUILD)/host/libev.a
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(HOST_CC) $^ -o $@ $(HOST_LDLIBS)
+
+# The test runner: every TEST(name) in tests/*.c is found by grep, so adding a test is adding it.
+$(BUILD)/gen/test_list.h: $(TEST_SRCS)
+	@mkdir -p $(@D)
+	$(Q)grep -h '^TEST(' $(TEST_SRCS) | sed 's/^TEST(\([A-Za-z0-9_]*\)).*/T(\1)/' > $@.tmp && mv $@.tmp $@
+TEST_OBJ = $(patsubst %.c,$(BUILD)/$(1)/obj/%.o,$(TEST_SRCS))
+$(BUILD)/host/obj/tests/main.o $(BUILD)/san/obj/tests/main.o: $(BUILD)/gen/test_list.h
+$(BUILD)/host/obj/tests/%.o: HOST_CFLAGS += -I$(BUILD)/gen -Itests
+$(BUILD)/san/obj/tests/%.o: HOST_CFLAGS += -I$(BUILD)/gen -Itests
+$(BUILD)/host/unit_tests: $(call TEST_OBJ,host) $(BUILD)/host/libev.a
+	$(Q)$(HOST_CC) $^ -o $@ $(HOST_LDLIBS)
+$(BUILD)/san/unit_tests: $(call TEST_OBJ,san) $(BUILD)/san/libev.a
+	$(Q)$(HOST_CC) $(SAN_FLAGS) $^ -o $@ $(HOST_LDLIBS)
+
+HOST_TOOLS := $(addprefix $(BUILD)/host/,$(TOOLS))
+all: $(HOST_TOOLS)
+
+# --- boards and other targets, each in its own fragment ---------------------------------------
+include $(sort $(wildcard board/*/board.mk mk/*.mk))
+
+.PHONY: all test clean
+test: $(HOST_TOOLS) $(BUILD)/host/unit_tests $(BUILD)/san/unit_tests
+	$(Q)BUILD=$(BUILD) SHARED=$(SHARED) sh tests/run.sh
+
+clean:
+	rm -rf $(BUILD)
+
+-include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

@@ -1,0 +1,1 @@
+FW_SRCS += $(wildcard firmware/*.c)

@@ -1,0 +1,55 @@
+/* The powertrain observer: phase currents and rotor angle in, every estimate of EQUATIONS.md
+ * out, once per PWM period. See docs/observer.md for the algorithm and README.md for the
+ * table of every signal's format and full scale.
+ *
+ * Usage: observer_init() once with a calibration (checks version and CRC), observer_step()
+ * in the PWM interrupt, observer_reset() to restart the estimates (e.g. after a fault). The
+ * caller owns the state; the calibration is const (flash on the target). step calls no HAL
+ * and never allocates. */
+#ifndef OBSERVER_H
+#define OBSERVER_H
+
+#include <stdint.h>
+#include "fixed.h"
+#include "calib.h"
+
+/* One PWM-period sample, as the converters deliver it. */
+typedef struct {
+    uint16_t ia_cnt, ib_cnt, ic_cnt;   /* ADC counts, 0 .. 2^adc_bits - 1 (ic_cnt: three_phase only) */
+    uint16_t theta_cnt;                /* rotor mechanical angle, counts 0 .. 2^angle_bits - 1 */
+    uint16_t three_phase;              /* 1: ic_cnt is valid (zero-sequence check runs), else 0 */
+} obs_sample_t;
+
+/* Status word bits (obs_output_t.status). */
+#define OBS_ST_INPUT_SAT      (1u << 0)  /* an ADC sample at a rail, or Clarke/Park saturated */
+#define OBS_ST_CALIB_INVALID  (1u << 1)  /* bad version or CRC: nothing is estimated, outputs 0 */
+#define OBS_ST_STANDSTILL     (1u << 2)  /* vehicle held at rest (vx == 0 by the standstill rule) */
+#define OBS_ST_ANGLE_JUMP     (1u << 3)  /* angle innovation beyond the speed envelope */
+#define OBS_ST_I0_NONZERO     (1u << 4)  /* three currents: |i0| > i0 threshold */
+#define OBS_ST_SPEED_LIMIT    (1u << 5)  /* speed estimate clamped to +-max_speed */
+
+/* Every estimate, each in its documented format (README "Signals"): currents Q15 of the
+ * current full scale, the rest Q31 of their full scale in obs_calib_t. */
+typedef struct {
+    q15_t id_q15, iq_q15;
+    q31_t tm_q31;      /* Tm, motor torque (6) */
+    q31_t wm_q31;      /* wm, rotor speed from the angle-tracking observer */
+    q31_t ww_q31;      /* ww = wm / G, wheel speed */
+    q31_t dwm_q31;     /* dwm/dt (18) */
+    q31_t tw_q31;      /* Tw (12) */
+    q31_t tas_q31;     /* Tas (19) */
+    q31_t fx_q31;      /* Fx (20) */
+    q31_t fzf_q31;     /* Fzf (21) */
+    q31_t fzr_q31;     /* Fzr (22) */
+    q31_t ax_q31;      /* ax (24) with the standstill rule */
+    q31_t vx_q31;      /* vx = integral of ax */
+    uint32_t status;   /* OBS_ST_* */
+} obs_output_t;
+
+/* obs_state_t: the caller-owned state, defined here by the core (its fields are private). */
+
+void observer_init(obs_state_t *s, const obs_calib_t *c);
+void observer_reset(obs_state_t *s);
+void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
+
+#endif

@@ -1,0 +1,34 @@
+/* The contract between the board-independent code and a board. Each board/<name>/ folder
+ * implements these functions; hal/host_stub.c implements them from a recording so the host
+ * replay drives the observer exactly as the PWM interrupt does. The observer core
+ * (firmware/) includes no HAL header: only hal/pwm_task.c and the boards' main() use it. */
+#ifndef HAL_H
+#define HAL_H
+
+#include <stdint.h>
+#include "observer.h"
+
+/* Bring up clocks, PWM, ADC, angle sensor and telemetry for the rates in the calibration.
+ * The PWM-period interrupt starts only after hal_pwm_task_register(). */
+void hal_init(const obs_calib_t *calib);
+
+/* The phase currents of this PWM period, as ADC counts (ia_cnt, ib_cnt, ic_cnt,
+ * three_phase of `s`); called from the PWM task only. */
+void hal_currents_read(obs_sample_t *s);
+
+/* The rotor mechanical angle of this PWM period in sensor counts, 0 .. 2^angle_bits - 1
+ * (encoder, resolver-to-digital converter, or recording). */
+uint16_t hal_angle_read(void);
+
+/* `task` runs once per PWM period, from the end-of-conversion interrupt. */
+typedef void (*hal_task_fn)(void);
+void hal_pwm_task_register(hal_task_fn task);
+
+/* A free-running counter for timing (CPU cycles on a board, samples on the host). */
+uint32_t hal_cycles(void);
+uint32_t hal_cycles_hz(void);
+
+/* Send telemetry bytes; background loop only (it may wait for the UART). */
+void hal_telemetry_write(const uint8_t *buf, uint32_t len);
+
+#endif

@@ -1,0 +1,1 @@
+TEST_SRCS += $(wildcard tests/*.c)

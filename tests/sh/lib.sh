@@ -1,0 +1,16 @@
+# Sourced by tests/sh/*.sh: tiny assertion helpers; call `finish` last.
+# Usage: ok "name" command...   (passes when the command exits 0)
+#        skip "name" "why (apt-get install PKG)"
+BUILD=${BUILD:-build}
+SHARED=${SHARED:-../shared}
+H=$BUILD/host
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+_p=0 _f=0 _s=0
+ok() {
+    name=$1; shift
+    if "$@" >"$T/out" 2>&1; then _p=$((_p + 1)); echo "ok   $name"
+    else _f=$((_f + 1)); echo "FAIL $name"; sed 's/^/  | /' "$T/out" | tail -n 15; fi
+}
+skip() { _s=$((_s + 1)); echo "SKIP $1: $2"; }
+finish() { echo "$_p passed, $_f failed, $_s skipped"; [ "$_f" -eq 0 ]; }
