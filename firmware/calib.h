@@ -1,10 +1,100 @@
-/* PLACEHOLDER (core owner replaces): the versioned calibration struct with its CRC-32. */
+/* The observer's calibration: every constant of the per-sample arithmetic, computed once in
+ * double by the calibration compiler (host_sim/calibgen.c) and stored in flash. The firmware
+ * only multiplies and adds; docs/signals.md lists every field with its format and the full
+ * scale of every signal.
+ *
+ * Integrity: `crc32` is crc32_ieee() over all bytes before it (offsetof(obs_calib_t, crc32)),
+ * `version` must be OBS_CALIB_VERSION and `size` sizeof(obs_calib_t); observer_init() checks
+ * all three. The layout has no padding before `crc32` (checked at compile time in
+ * observer.c), so the bytes the host sums are the bytes the target sums: both are
+ * little-endian with 8-byte-aligned int64_t (x86-64, ARM EABI, RISC-V ilp32). Bump the
+ * version whenever a field changes meaning or place.
+ *
+ * Units used below: "turn32" = 2^-32 of a turn (the angle format); "per sample" = per PWM
+ * period Ts. "FS(x)" = the full scale of signal x (obs_scales_t), the value Q31 1.0 stands
+ * for; W = wm * |wm| has the full scale FS(wm)^2. */
 #ifndef CALIB_H
 #define CALIB_H
+
 #include <stdint.h>
+#include "fixed.h"
+
 #define OBS_CALIB_VERSION 1u
+
+/* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
+ * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
+ * (or Q31 factors times Q30 signals): one SMULL/SMLAL per term and one shift. */
+
+/* A closed form as two factors, Q30 (|k| < 2): the rows of obs_calib_t.lin.
+ *   a_cf (24):          acf_q31 = 4 hi32(acf_k0 + k1 * tm_q31 + k2 * w_q30)
+ *   Tw (12), Tas (19),
+ *   Fx (20):            y_q31   = 4 hi32(k1 * tm_q31 + k2 * acf_q31)
+ * (Tw, Tas and Fx are Tm and dwm = (G/Rw) a_cf combined, so they need no constant.) */
 typedef struct {
-    uint32_t version;
-    uint32_t crc32;
+    q31_t k1;     /* per Tm: dy/dTm * FS(Tm) / FS(y) * 2^30 */
+    q31_t k2;     /* a_cf: per W, dy/dW * FS(wm)^2 / FS(ax) * 2^31; others: per a_cf,
+                     dy/da_cf * FS(ax) / FS(y) * 2^30 */
+} obs_lin_t;
+
+#define OBS_LIN_AX  0u
+#define OBS_LIN_TW  1u
+#define OBS_LIN_TAS 2u
+#define OBS_LIN_FX  3u
+#define OBS_LIN_N   4u
+
+typedef struct {
+    uint32_t version;        /* OBS_CALIB_VERSION */
+    uint32_t size;           /* sizeof(obs_calib_t) */
+    int64_t acf_k0;          /* constant of a_cf, -m g (sin(phi) + mu_x) / M / FS(ax) * 2^61 */
+    int64_t fzf_k0;          /* constant of Fzf, a2 m g cos(phi) / L / FS(Fz) * 2^61, L = a1 + a2 */
+    obs_lin_t lin[OBS_LIN_N];
+
+    /* The 32-bit fields, in the order observer_step reads them. */
+
+    /* Inputs. */
+    uint32_t adc_rail;       /* 2^adc_bits - 2: (uint32_t)(cnt - 1) >= adc_rail <=> at a rail */
+    uint32_t adc_shift;      /* 16 - adc_bits: i_q15 = (cnt << adc_shift) - 2^15 */
+    int32_t i0_lim_q15;      /* i0 threshold, Q15 of FS(id) (= current full scale) */
+    uint32_t angle_shift;    /* 32 - angle_bits: theta_m in turn32 = cnt << angle_shift */
+    uint32_t pole_pairs;     /* P / 2 */
+
+    /* Tm (6) = kT (lambda_f iq + (Ld - Lq) id iq), from the exact Q30 products iq * 2^15 and
+     * id * iq: tm_q31 = 4 hi32(tm_k_iq * iq * 2^15 + tm_k_idiq * id * iq). */
+    q31_t tm_k_iq;           /* kT lambda_f FS(i) / FS(Tm) * 2^31 */
+    q31_t tm_k_idiq;         /* kT (Ld - Lq) FS(i)^2 / FS(Tm) * 2^31 */
+
+    /* Angle-tracking PLL (docs/observer.md step 2), in turn32 and turn32 per sample. */
+    uint32_t e_jump;         /* jump threshold (max_speed Ts + 4 sensor counts), turn32 */
+    int32_t pll_ki;          /* Ki Ts^2 2^32: xi (turn32/sample * 2^32) += pll_ki e */
+    int32_t w_max;           /* max_speed Ts, turn32 per sample: both speed limits */
+    int32_t pll_kp;          /* Kp Ts 2^32: w = hi32(xi + pll_kp e) */
+    int32_t w_still;         /* standstill gate: |w| <= w_still reads wm = 0; the largest w
+                                below standstill_speed Ts (0 when that is 0: only w = 0) */
+    uint32_t wm_shift;       /* wm_q31 = 4 hi32((w << wm_shift) * wm_gain) */
+    q31_t wm_gain;           /* 2^(30 - wm_shift) * 2pi / (2^32 Ts) / FS(wm) * 2^31 */
+
+    /* Outputs that follow from another by one product (factors Q30). */
+    q31_t ww_k;              /* ww = 4 hi32(ww_k * wm_q31):      FS(wm) / (G FS(ww)) */
+    q31_t dwm_k;             /* dwm = 4 hi32(dwm_k * acf_q31):   G / Rw * FS(ax) / FS(dwm) */
+    q31_t fzf_k;             /* Fzf = 4 hi32(fzf_k0 + fzf_k * fx_q31): -h / L * FS(Fx) / FS(Fz) */
+    uint32_t fz_sum;         /* m g cos(phi) / FS(Fz) * 2^31, modulo 2^32: Fzr = fz_sum - Fzf
+                                (one FS for both; the sum may exceed it, the difference never) */
+
+    /* The standstill rule and vx (docs/observer.md step 4), Q31 of FS(ax). */
+    q31_t ax_r1;             /* r1 = mu_x m g / M: rolling term of (24) */
+    q31_t ax_r0;             /* r0 = mu_x m g cos(phi) / M: static threshold */
+    int32_t vx_k;            /* FS(ax) Ts / FS(vx) 2^32: vx_acc += vx_k ax_q31, vx_q31 = hi32 */
+    int32_t vx_lim;          /* |vx_q31| is held at most this (room for one more step) */
+
+    /* Rates and sensors, as the params gave them (for the HAL and the host tools). */
+    uint32_t pwm_hz;         /* PWM = sampling rate, Hz (rounded to an integer) */
+    uint32_t adc_bits;       /* ADC resolution */
+    uint32_t angle_bits;     /* angle-sensor resolution, counts per mechanical turn = 2^bits */
+
+    uint32_t crc32;          /* crc32_ieee() of every byte before this field */
 } obs_calib_t;
+
+/* The calibration a firmware build links: the C file `calib --out-c` writes defines it. */
+extern const obs_calib_t obs_calib;
+
 #endif

@@ -1,7 +1,124 @@
-/* PLACEHOLDER (core owner replaces): fixed-point types and primitives. */
+/* Fixed-point types and every arithmetic rule of the project: saturation, rounding, shifts.
+ *
+ * Formats: q15_t holds x * 2^15 for x in [-1, 1); q31_t holds x * 2^31 for x in [-1, 1).
+ * Two rules, each written once: "round half up" (floor of x + half an LSB: fx_rshr32/64, and
+ * fx_hi32_round for a 64-bit accumulator), and truncation (floor: fx_asr32/64, fx_hi32, and
+ * q31_from_acc61, which every Q31 output of the observer goes through).
+ *
+ * This is the only file with right shifts of signed values. C99 leaves them
+ * implementation-defined (6.5.7p5); gcc documents them as arithmetic (sign-extending), and the
+ * project relies on that (tests/test_fixed.c checks it). The conversion of an out-of-range
+ * unsigned value to a signed type (fx_wrap_diff) is likewise implementation-defined, and gcc
+ * defines it as reduction modulo 2^N. Left shifts of negative values are undefined in C99, so
+ * none is written anywhere: scaling up is a multiplication by a power of two.
+ *
+ * Everything is static inline and plain C (no intrinsics): on Cortex-M4 gcc maps the 64-bit
+ * products to SMULL/SMLAL and the 16-bit clamp to SSAT; the host runs the same code. The one
+ * compiler-specific line is the empty asm of fx_opaque(), an optimisation barrier that emits
+ * nothing. */
 #ifndef FIXED_H
 #define FIXED_H
+
+#include <stdbool.h>
 #include <stdint.h>
+
 typedef int16_t q15_t;
 typedef int32_t q31_t;
+
+#define Q15_MAX ((q15_t)0x7FFF)
+#define Q15_MIN ((q15_t)(-0x7FFF - 1))
+#define Q31_MAX ((q31_t)0x7FFFFFFF)
+#define Q31_MIN ((q31_t)(-0x7FFFFFFF - 1))
+
+/* Arithmetic shift right: floor(x / 2^n), 0 <= n <= 31 (resp. 63). */
+static inline int32_t fx_asr32(int32_t x, unsigned n) { return x >> n; }
+static inline int64_t fx_asr64(int64_t x, unsigned n) { return x >> n; }
+
+/* x unchanged, with its value range hidden from the optimizer: gcc otherwise proves facts
+ * such as "x is even" or "x >= 0" and rewrites (int64_t)x * y into a full 64 x 64 multiply
+ * (3 instructions and a register) instead of one SMULL/SMLAL. Generates no instruction and
+ * never changes a result; other compilers get the plain function. */
+#if defined(__GNUC__)
+static inline int32_t fx_opaque(int32_t x)
+{
+    __asm__("" : "+r"(x));
+    return x;
+}
+#else
+static inline int32_t fx_opaque(int32_t x) { return x; }
+#endif
+
+/* The high word of a 64-bit value: floor(x / 2^32). With x = a*b this is the Cortex-M
+ * SMULL/SMLAL high register, so an accumulator in units of 2^-32 costs no shift at all. */
+static inline int32_t fx_hi32(int64_t x) { return (int32_t)(x >> 32); }
+
+/* A Q31 result from a 64-bit accumulator of Q30 x Q31 (or Q31 x Q30) products, acc / 2^30,
+ * truncated to a multiple of 4 LSB: one shift of the high word. |acc| < 2^61 (the result fits). */
+static inline q31_t q31_from_acc61(int64_t acc) { return fx_hi32(acc) * 4; }
+
+/* Rounding shift right, round half up: floor(x / 2^n + 1/2), 1 <= n. Written as the floor
+ * plus the first bit shifted out, so that it cannot overflow even at the top of the range. */
+static inline int32_t fx_rshr32(int32_t x, unsigned n) { return (x >> n) + ((x >> (n - 1u)) & 1); }
+static inline int64_t fx_rshr64(int64_t x, unsigned n)
+{
+    unsigned m = n - 1u;
+    int64_t floor_part = x >> n;
+    int64_t below = x >> m;
+    return floor_part + (below & 1);
+}
+
+/* Saturate to the Q15 / Q31 range. Written as max, then min, then the narrowing: gcc 12 turns
+ * this form into SSAT and keeps later 64-bit products of the result as SMULL (with the cast
+ * inside the min expression it falls back to a full 64 x 64 multiply). */
+static inline q15_t q15_sat(int32_t x)
+{
+    int32_t y = x < Q15_MIN ? Q15_MIN : x;
+    y = y > Q15_MAX ? Q15_MAX : y;
+    return (q15_t)y;
+}
+static inline q31_t q31_sat(int64_t x)
+{
+    int64_t y = x < Q31_MIN ? Q31_MIN : x;
+    y = y > Q31_MAX ? Q31_MAX : y;
+    return (q31_t)y;
+}
+
+/* Saturating add and subtract. */
+static inline q15_t q15_add_sat(q15_t a, q15_t b) { return q15_sat((int32_t)a + b); }
+static inline q15_t q15_sub_sat(q15_t a, q15_t b) { return q15_sat((int32_t)a - b); }
+static inline q31_t q31_add_sat(q31_t a, q31_t b) { return q31_sat((int64_t)a + b); }
+static inline q31_t q31_sub_sat(q31_t a, q31_t b) { return q31_sat((int64_t)a - b); }
+
+/* Products, rounded half up; the only out-of-range case, (-1) * (-1), saturates to MAX. */
+static inline q15_t q15_mul(q15_t a, q15_t b) { return q15_sat(fx_rshr32((int32_t)a * b, 15u)); }
+static inline q31_t q31_mul(q31_t a, q31_t b) { return q31_sat(fx_rshr64((int64_t)a * b, 31u)); }
+
+/* a * k in Q31, rounded half up, for a coefficient k > Q31_MIN: |a * k| < 2^62, so the result
+ * always fits and needs no saturation (the cheap form for calibration constants). */
+static inline q31_t q31_mulk(q31_t a, q31_t k) { return (q31_t)fx_rshr64((int64_t)a * k, 31u); }
+
+/* |x|, saturating (|Q31_MIN| -> Q31_MAX). */
+static inline q31_t q31_abs_sat(q31_t x) { return (x < 0) ? ((x == Q31_MIN) ? Q31_MAX : -x) : x; }
+
+/* -1 if x < 0, else 0 (the sign bit copied into every bit). */
+static inline int32_t fx_sign_mask(int32_t x) { return x >> 31; }
+
+/* -x if mask == -1, x if mask == 0, without a branch; x > Q31_MIN when negated. */
+static inline int32_t fx_negate_if(int32_t x, int32_t mask) { return (x ^ mask) - mask; }
+
+/* Round half up of x / 2^32 from the two halves of a 64-bit accumulator: the high word plus
+ * the top bit of the low word (one ADD with a shifted operand on Arm). The result must fit:
+ * x < 2^63 - 2^31. */
+static inline int32_t fx_hi32_round(int64_t x)
+{
+    return fx_hi32(x) + (int32_t)((uint32_t)x >> 31);
+}
+
+/* x outside [-lim, lim] (lim <= 2^31 - 1), in one add and one unsigned compare. */
+static inline bool fx_outside(int32_t x, uint32_t lim) { return ((uint32_t)x + lim) > (2u * lim); }
+
+/* a - b of two wrapping unsigned quantities (angles: 2^32 = one turn) as the signed difference
+ * in [-2^31, 2^31): the shortest way round. */
+static inline int32_t fx_wrap_diff(uint32_t a, uint32_t b) { return (int32_t)(a - b); }
+
 #endif

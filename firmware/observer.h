@@ -1,5 +1,5 @@
 /* The powertrain observer: phase currents and rotor angle in, every estimate of EQUATIONS.md
- * out, once per PWM period. See docs/observer.md for the algorithm and README.md for the
+ * out, once per PWM period. See docs/observer.md for the algorithm and docs/signals.md for the
  * table of every signal's format and full scale.
  *
  * Usage: observer_init() once with a calibration (checks version and CRC), observer_step()
@@ -27,8 +27,10 @@ typedef struct {
 #define OBS_ST_ANGLE_JUMP     (1u << 3)  /* angle innovation beyond the speed envelope */
 #define OBS_ST_I0_NONZERO     (1u << 4)  /* three currents: |i0| > i0 threshold */
 #define OBS_ST_SPEED_LIMIT    (1u << 5)  /* speed estimate clamped to +-max_speed */
+#define OBS_ST_VX_LIMIT       (1u << 6)  /* vx held at the edge of its full scale (the integral of
+                                            ax left the envelope); ax is still reported */
 
-/* Every estimate, each in its documented format (README "Signals"): currents Q15 of the
+/* Every estimate, each in its documented format (docs/signals.md): currents Q15 of the
  * current full scale, the rest Q31 of their full scale in obs_calib_t. */
 typedef struct {
     q15_t id_q15, iq_q15;
@@ -46,7 +48,21 @@ typedef struct {
     uint32_t status;   /* OBS_ST_* */
 } obs_output_t;
 
-/* obs_state_t: the caller-owned state, defined here by the core (its fields are private). */
+/* The caller-owned state (its fields are private to observer.c). */
+typedef struct {
+    int64_t xi;                 /* PLL speed integrator, turn32 per sample * 2^32 */
+    int64_t vx;                 /* vx accumulator: its high word is vx_q31 */
+    uint32_t theta_hat;         /* PLL predicted mechanical angle, turn32 */
+    uint32_t jumps;             /* consecutive ANGLE_JUMP samples */
+    uint32_t locked;            /* 0 until the first sample after a reset */
+    const obs_calib_t *calib;   /* the calibration observer_init accepted (else a dummy) */
+} obs_state_t;
+
+/* init: check `c` (version, size, CRC) and reset. A refused calibration (or c == NULL) makes
+ * every later step output zeros with OBS_ST_CALIB_INVALID, as does a step called with any other
+ * calibration pointer than the one init accepted.
+ * reset: forget every estimate (PLL re-locks on the next angle, vx = 0); keeps the calibration.
+ * step: one sample in, every estimate out; `out` is fully written on every call. */
 
 void observer_init(obs_state_t *s, const obs_calib_t *c);
 void observer_reset(obs_state_t *s);

@@ -1,4 +1,4 @@
-/* A minimal test harness. A test is `TEST(name) { ... }` at the start of a line in tests/*.c;
+/* A minimal test harness. A test is `TEST(name) { ... }` at the start of a line in any tests/NAME.c;
  * the Makefile finds it by grep, so no list is kept by hand. Checks record the file and line of
  * each failure and let the test go on, so one run shows every broken assertion. */
 #ifndef CHECK_H

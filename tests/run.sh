@@ -36,6 +36,7 @@ part() {
 part unit "$BUILD/host/unit_tests"
 part unit-asan-ubsan "$BUILD/san/unit_tests"
 for t in tests/sh/*.sh; do
+    [ "$(basename "$t")" = lib.sh ] && continue
     [ -f "$t" ] || continue
     part "$(basename "$t" .sh)" sh "$t"
 done

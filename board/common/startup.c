@@ -1,0 +1,51 @@
+/* Reset for every board: enable the FPU, copy initialised data from flash, zero the rest, call
+ * main(). What to copy and what to zero comes from two tables the linker script builds
+ * (linker/<board>.ld, "copy table" and "zero table"), so a board with several RAM regions
+ * (the G474's CCM SRAM) needs no code of its own here. */
+#include <stdint.h>
+#include "cortex_m.h"
+
+/* From the linker script: {load address, start, end} triples and {start, end} pairs. */
+extern const uint32_t __copy_table_start[], __copy_table_end[];
+extern const uint32_t __zero_table_start[], __zero_table_end[];
+
+void Reset_Handler(void)
+{
+    const uint32_t *t;
+
+    /* Before any FP instruction, or it faults with NOCP (ARMv7-M ARM B3.2.20). Nothing below
+     * needs it, but main() may use it. */
+    SCB_CPACR |= CPACR_CP10_CP11_FULL;
+    cpu_dsb();
+    cpu_isb();
+
+    for (t = __copy_table_start; t < __copy_table_end; t += 3) {
+        const uint32_t *src = (const uint32_t *)t[0];
+        uint32_t *dst = (uint32_t *)t[1];
+        uint32_t *end = (uint32_t *)t[2];
+        while (dst < end) {
+            *dst++ = *src++;
+        }
+    }
+    for (t = __zero_table_start; t < __zero_table_end; t += 2) {
+        uint32_t *dst = (uint32_t *)t[0];
+        uint32_t *end = (uint32_t *)t[1];
+        while (dst < end) {
+            *dst++ = 0;
+        }
+    }
+    (void)main();
+    for (;;) {
+        cpu_wfi();
+    }
+}
+
+void Default_Handler(void)
+{
+    for (;;) {
+    }
+}
+
+/* Weak, so that a board can report faults its own way (the QEMU board exits with a status). */
+void NMI_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void HardFault_Handler(void) __attribute__((weak, alias("Default_Handler")));

@@ -1,0 +1,35 @@
+/* Background-loop telemetry (see telemetry.h). */
+#include "telemetry.h"
+
+#include "frame.h"
+#include "hal.h"
+
+void telemetry_init(telemetry_t *t)
+{
+    t->frames = 0;
+    t->sent = 0;
+    t->gave_up = 0;
+}
+
+int telemetry_poll(telemetry_t *t, const snapshot_t *s)
+{
+    obs_output_t out;
+    uint32_t count;   /* publications so far, the one read included */
+    uint8_t buf[FRAME_BYTES];
+
+    /* Cheap test first (one read of the sequence): nothing new since the last frame. Equality
+     * only, so the test survives the counter wrapping. */
+    if (s->seq / 2u == t->sent) {
+        return 0;
+    }
+    if (snapshot_read(s, &out, &count) != 0) {
+        t->gave_up++;
+        return 0;
+    }
+    /* Publication n (from 1) holds the outputs of PWM period n - 1. */
+    (void)frame_encode(buf, (uint16_t)t->frames, count - 1u, &out);
+    hal_telemetry_write(buf, FRAME_BYTES);
+    t->frames++;
+    t->sent = count;
+    return 1;
+}

@@ -1,0 +1,50 @@
+/* 170 MHz from HSI16, in the order RM0440 gives for raising the frequency into range 1 boost
+ * mode (PWR chapter, "Dynamic voltage scaling management": "Range 1 normal mode to range 1
+ * boost mode"), together with the flash read latency (FLASH chapter, "Read access latency",
+ * table of wait states against HCLK: 4 wait states up to 170 MHz in boost mode):
+ *   1. AHB prescaler to /2 before raising the frequency,
+ *   2. PWR_CR5.R1MODE = 0 (boost; range 1 is the reset range),
+ *   3. flash LATENCY = 4 WS (and prefetch, instruction and data caches on), read back,
+ *   4. PLL: HSI16 / M 4 = 4 MHz (input range 2.66..16 MHz) x N 85 = 340 MHz VCO
+ *      (96..344 MHz) / R 2 = 170 MHz; switch SYSCLK to it,
+ *   5. wait at least 1 us, then AHB prescaler back to /1.
+ * APB1 and APB2 stay at /1 (reset value): PCLK1 = PCLK2 = 170 MHz, and the timer clocks are
+ * 170 MHz too (no x2 when the APB prescaler is 1). */
+#include "clock.h"
+#include "stm32g474.h"
+
+#define PLL_M 4u
+#define PLL_N 85u
+
+void clock_init(void)
+{
+    uint32_t i;
+
+    RCC->APB1ENR1 |= RCC_APB1ENR1_PWREN;
+    (void)RCC->APB1ENR1;   /* the enable takes effect before PWR is written */
+
+    RCC->CFGR = (RCC->CFGR & ~(0xFu << RCC_CFGR_HPRE_Pos)) | (RCC_CFGR_HPRE_DIV2 << RCC_CFGR_HPRE_Pos);
+    PWR_CR5 &= ~PWR_CR5_R1MODE;
+    FLASH_ACR = (FLASH_ACR & ~FLASH_ACR_LATENCY_Msk) | 4u | FLASH_ACR_PRFTEN | FLASH_ACR_ICEN |
+                FLASH_ACR_DCEN;
+    while ((FLASH_ACR & FLASH_ACR_LATENCY_Msk) != 4u) {
+    }
+
+    RCC->CR |= RCC_CR_HSION;   /* on since reset; made explicit */
+    while ((RCC->CR & RCC_CR_HSIRDY) == 0u) {
+    }
+    RCC->PLLCFGR = RCC_PLLCFGR_PLLSRC_HSI16 | ((PLL_M - 1u) << RCC_PLLCFGR_PLLM_Pos) |
+                   (PLL_N << RCC_PLLCFGR_PLLN_Pos) | (0u << RCC_PLLCFGR_PLLR_Pos) |
+                   RCC_PLLCFGR_PLLREN;
+    RCC->CR |= RCC_CR_PLLON;
+    while ((RCC->CR & RCC_CR_PLLRDY) == 0u) {
+    }
+    RCC->CFGR = (RCC->CFGR & ~(3u << RCC_CFGR_SW_Pos)) | (RCC_CFGR_SW_PLL << RCC_CFGR_SW_Pos);
+    while (((RCC->CFGR >> RCC_CFGR_SWS_Pos) & 3u) != RCC_CFGR_SW_PLL) {
+    }
+    /* >= 1 us at HCLK = 85 MHz: 200 iterations of a loop of at least 3 cycles is > 7 us. */
+    for (i = 0; i < 200u; i++) {
+        __asm__ volatile("nop");
+    }
+    RCC->CFGR &= ~(0xFu << RCC_CFGR_HPRE_Pos);
+}

@@ -1,0 +1,30 @@
+/* Vector table of the STM32G474 (ARMv7-M ARM B1.5.3; positions from RM0440, NVIC chapter,
+ * vector table): core exceptions, then 102 interrupt positions, of which only ADC1_2
+ * (position 18, the end of the injected conversions) is used. Anything else lands in
+ * Default_Handler, which spins: the watchdog or the debugger sees it. */
+#include <stdint.h>
+#include "cortex_m.h"
+#include "stm32g474.h"
+
+extern uint32_t __stack_top[];
+
+#define D Default_Handler
+#define D2 D, D
+#define D8 D, D, D, D, D, D, D, D
+#define D16 D8, D8
+
+__attribute__((section(".isr_vector"), used))
+const vector_fn vector_table[16u + G474_IRQ_COUNT] = {
+    (vector_fn)(uintptr_t)__stack_top,
+    Reset_Handler,
+    NMI_Handler,
+    HardFault_Handler,
+    D, D, D,          /* MemManage, BusFault, UsageFault */
+    0, 0, 0, 0,       /* reserved */
+    D, D,             /* SVCall, DebugMonitor */
+    0,                /* reserved */
+    D, D,             /* PendSV, SysTick */
+    D16, D2,          /* positions 0 .. 17 */
+    ADC1_2_IRQHandler, /* 18: ADC1 and ADC2 */
+    D8, D8, D8, D8, D8, D8, D8, D8, D8, D8, D2, D   /* positions 19 .. 101 */
+};

@@ -1,0 +1,115 @@
+/* hal.h for the QEMU board: the "converters" are the replay ring (replay.h), the PWM-period
+ * interrupt is CMSDK TIMER0 at pwm_hz, timing is TIMER1 free-running, telemetry is UART0. */
+#include "hal.h"
+
+#include <stddef.h>
+#include "cortex_m.h"
+#include "mps2.h"
+#include "replay.h"
+
+replay_t replay;
+hist_t task_insns;
+uint32_t icount_shift = 7u;
+
+static hal_task_fn task;
+static obs_sample_t current;   /* the sample of the running period */
+static uint32_t period_ticks;
+
+void hal_init(const obs_calib_t *calib)
+{
+    mps2_uart_init();
+    period_ticks = MPS2_CLK_HZ / calib->pwm_hz;   /* 1250 at 20 kHz */
+    TIMER1->CTRL = 0;
+    TIMER1->RELOAD = 0xFFFFFFFFu;
+    TIMER1->VALUE = 0xFFFFFFFFu;
+    TIMER1->CTRL = TIMER_CTRL_EN;
+}
+
+void hal_pwm_task_register(hal_task_fn t)
+{
+    task = t;
+    TIMER0->CTRL = 0;
+    TIMER0->RELOAD = period_ticks - 1u;
+    TIMER0->VALUE = period_ticks - 1u;
+    TIMER0->INTSTATUS = 1u;
+    nvic_enable(TIMER0_IRQN, 0);
+    TIMER0->CTRL = TIMER_CTRL_EN | TIMER_CTRL_IRQEN;
+}
+
+void hal_currents_read(obs_sample_t *s)
+{
+    s->ia_cnt = current.ia_cnt;
+    s->ib_cnt = current.ib_cnt;
+    s->ic_cnt = current.ic_cnt;
+    s->three_phase = current.three_phase;
+}
+
+uint16_t hal_angle_read(void)
+{
+    return current.theta_cnt;
+}
+
+uint32_t hal_cycles(void)
+{
+    return replay_ticks();
+}
+
+uint32_t hal_cycles_hz(void)
+{
+    return MPS2_CLK_HZ;
+}
+
+void hal_telemetry_write(const uint8_t *buf, uint32_t len)
+{
+    mps2_uart_write(buf, len);
+}
+
+void replay_sink(const obs_output_t *out)
+{
+    if (replay.keep_outputs != 0u) {
+        replay.out[replay.out_head & (OUT_RING - 1u)] = *out;
+        replay_barrier();
+        replay.out_head = replay.out_head + 1u;
+    }
+}
+
+void TIMER0_IRQHandler(void)
+{
+    uint32_t t0, t1, tail = replay.in_tail;
+    TIMER0->INTSTATUS = 1u;
+    if (tail == replay.in_head || replay.out_head - replay.out_tail >= OUT_RING) {
+        replay.starved = replay.starved + 1u;
+        return;
+    }
+    replay_barrier();
+    current = replay.in[tail & (IN_RING - 1u)];
+    t0 = replay_ticks();
+    task();
+    t1 = replay_ticks();
+    hist_add(&task_insns, ticks_to_insns(t1 - t0));
+    replay.in_tail = tail + 1u;
+}
+
+void hist_add(hist_t *h, uint32_t v)
+{
+    h->bin[v < HIST_BINS ? v : HIST_BINS - 1u]++;
+    if (h->n == 0u || v < h->min) {
+        h->min = v;
+    }
+    if (v > h->max) {
+        h->max = v;
+    }
+    h->n++;
+}
+
+uint32_t hist_median(const hist_t *h)
+{
+    uint32_t i, seen = 0;
+    for (i = 0; i < HIST_BINS; i++) {
+        seen += h->bin[i];
+        if (2u * seen >= h->n) {
+            return i;
+        }
+    }
+    return HIST_BINS - 1u;
+}

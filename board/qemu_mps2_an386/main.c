@@ -1,0 +1,273 @@
+/* The QEMU board's replay image: the firmware's PWM task on TIMER0, its converter samples
+ * streamed from a file on the host and its outputs streamed back, both by semihosting; the
+ * UART carries the telemetry frames. Arguments (qemu -semihosting-config ...,arg=...):
+ *
+ *   in=FILE     samples: obs_sample_t records as the target lays them out (10 bytes each,
+ *               little-endian), made from a recording by `build/host/target pack`
+ *   out=FILE    optional: every output, obs_output_t records (52 bytes, little-endian)
+ *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
+ *   tel         send telemetry frames on UART0 from the background loop
+ *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
+ *
+ * At the end it prints one line of statistics on the semihosting console and exits 0; a bad
+ * argument or file exits 2, a failed write 1. See board/README.md. */
+#include <stddef.h>
+#include <stdint.h>
+
+#include "cortex_m.h"
+#include "hal.h"
+#include "mps2.h"
+#include "pwm_task.h"
+#include "replay.h"
+#include "semihost.h"
+#include "snapshot.h"
+#include "telemetry.h"
+
+extern const obs_calib_t obs_calib;
+
+#define IN_CHUNK 512u    /* samples per SYS_READ */
+
+static snapshot_t snap;          /* what telemetry reads: the PWM task's outputs */
+static obs_state_t bench_state;  /* the measuring task's own observer */
+static hist_t step_insns;
+static uint32_t pair_insns;      /* instructions of an empty pair of timer reads */
+static uint32_t nops_insns;      /* the same pair around 64 NOPs */
+
+static void on_published(void)
+{
+    const obs_output_t *out = pwm_task_output();
+    snapshot_publish(&snap, out);
+    replay_sink(out);
+}
+
+/* The measuring task: what pwm_task_run does, with the timer read right before and right
+ * after observer_step. */
+static void bench_task(void)
+{
+    static obs_sample_t in;     /* static: the interrupt's stack stays small (one writer) */
+    static obs_output_t out;
+    uint32_t t0, t1;
+    hal_currents_read(&in);
+    in.theta_cnt = hal_angle_read();
+    t0 = replay_ticks();
+    observer_step(&bench_state, &obs_calib, &in, &out);
+    t1 = replay_ticks();
+    hist_add(&step_insns, ticks_to_insns(t1 - t0));
+    snapshot_publish(&snap, &out);
+    replay_sink(&out);
+}
+
+/* The counting itself, against a known answer: 64 NOPs between the two reads must count as
+ * 64 more than the empty pair (tests/sh/target_qemu.sh checks it). */
+static uint32_t measure_nops(void)
+{
+    uint32_t t0 = replay_ticks();
+    __asm__ volatile(".rept 64\n\tnop\n\t.endr" ::: "memory");
+    return ticks_to_insns(replay_ticks() - t0);
+}
+
+static uint32_t measure_pair(void)
+{
+    uint32_t i, best = 0xFFFFFFFFu;
+    for (i = 0; i < 8u; i++) {
+        uint32_t t0 = replay_ticks();
+        uint32_t t1 = replay_ticks();
+        uint32_t n = ticks_to_insns(t1 - t0);
+        best = n < best ? n : best;
+    }
+    return best;
+}
+
+static __attribute__((noreturn)) void fail(uint32_t status, const char *what, const char *name)
+{
+    sh_write0("qemu_mps2_an386: ");
+    sh_write0(what);
+    sh_write0(name);
+    sh_write0("\n");
+    sh_exit(status);
+}
+
+/* Split the command line in place into words; returns the value of "key=VALUE" words. */
+static int word_is(const char *w, const char *key, const char **value)
+{
+    while (*key != '\0' && *w == *key) {
+        w++;
+        key++;
+    }
+    if (*key != '\0') {
+        return 0;
+    }
+    if (value != NULL) {
+        if (*w != '=') {
+            return 0;
+        }
+        *value = w + 1;
+        return 1;
+    }
+    return *w == '\0';
+}
+
+/* Read samples into the ring while a whole chunk fits. Returns 1 at end of file. */
+static int refill(int32_t fd)
+{
+    for (;;) {
+        uint32_t head = replay.in_head;
+        uint32_t space = IN_RING - (head - replay.in_tail);
+        uint32_t at = head & (IN_RING - 1u);
+        uint32_t n = IN_RING - at;   /* contiguous room up to the wrap */
+        int32_t got;
+        if (space < IN_CHUNK) {
+            return 0;
+        }
+        n = n < IN_CHUNK ? n : IN_CHUNK;
+        got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(obs_sample_t));
+        if (got < 0 || (uint32_t)got % sizeof(obs_sample_t) != 0u) {
+            fail(2, "input is not whole samples: ", "in=");
+        }
+        replay.in_head = head + (uint32_t)got / (uint32_t)sizeof(obs_sample_t);
+        if (got == 0) {
+            return 1;
+        }
+    }
+}
+
+/* Write every output the interrupt has finished. */
+static void drain(int32_t fd)
+{
+    for (;;) {
+        uint32_t tail = replay.out_tail;
+        uint32_t n = replay.out_head - tail;
+        uint32_t at = tail & (OUT_RING - 1u);
+        if (n == 0u) {
+            return;
+        }
+        n = n < OUT_RING - at ? n : OUT_RING - at;
+        if (fd >= 0 && sh_write(fd, &replay.out[at], n * (uint32_t)sizeof(obs_output_t)) != 0) {
+            fail(1, "write failed: ", "out=");
+        }
+        replay.out_tail = tail + n;
+    }
+}
+
+static void print_hist(const char *name, const hist_t *h)
+{
+    sh_write0(name);
+    sh_write0(" min=");
+    sh_put_u32(h->min);
+    sh_write0(" median=");
+    sh_put_u32(hist_median(h));
+    sh_write0(" max=");
+    sh_put_u32(h->max);
+}
+
+int main(void)
+{
+    static char cmd[512];
+    const char *in_path = NULL, *out_path = NULL, *v;
+    int bench = 0, tel = 0, eof = 0;
+    int32_t in_fd, out_fd = -1;
+    telemetry_t t;
+    char *p;
+
+    if (sh_cmdline(cmd, sizeof cmd) != 0) {
+        fail(2, "command line too long", "");
+    }
+    for (p = cmd; *p != '\0';) {
+        char *w = p;
+        while (*p != '\0' && *p != ' ') {
+            p++;
+        }
+        if (*p == ' ') {
+            *p++ = '\0';
+        }
+        if (word_is(w, "in", &v)) {
+            in_path = v;
+        } else if (word_is(w, "out", &v)) {
+            out_path = v;
+        } else if (word_is(w, "bench", NULL)) {
+            bench = 1;
+        } else if (word_is(w, "tel", NULL)) {
+            tel = 1;
+        } else if (word_is(w, "shift", &v)) {
+            icount_shift = (uint32_t)(*v - '0');
+            if (icount_shift < 1u || icount_shift > 9u || v[1] != '\0') {
+                fail(2, "shift=N: N must be 1..9", "");
+            }
+        } else if (*w != '\0') {
+            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [shift=N]): ", w);
+        }
+    }
+    if (in_path == NULL) {
+        fail(2, "no input (in=FILE)", "");
+    }
+    in_fd = sh_open(in_path, SH_MODE_RB);
+    if (in_fd < 0) {
+        fail(2, "cannot open ", in_path);
+    }
+    if (out_path != NULL) {
+        out_fd = sh_open(out_path, SH_MODE_WB);
+        if (out_fd < 0) {
+            fail(2, "cannot open ", out_path);
+        }
+    }
+    replay.keep_outputs = out_path != NULL ? 1u : 0u;
+    snapshot_init(&snap);
+    telemetry_init(&t);
+    eof = refill(in_fd);
+
+    hal_init(&obs_calib);
+    pair_insns = measure_pair();
+    nops_insns = measure_nops();
+    observer_init(&bench_state, &obs_calib);
+    pwm_task_init(&obs_calib);
+    pwm_task_set_hook(on_published);
+    hal_pwm_task_register(bench ? bench_task : pwm_task_run);
+
+    for (;;) {
+        int busy = 0;
+        if (!eof) {
+            eof = refill(in_fd);
+        }
+        drain(out_fd);
+        if (tel) {
+            busy = telemetry_poll(&t, &snap);
+        }
+        if (eof && replay.in_tail == replay.in_head) {
+            break;
+        }
+        if (!busy) {
+            cpu_wfi();
+        }
+    }
+    TIMER0->CTRL = 0;
+    drain(out_fd);
+    if (tel) {
+        (void)telemetry_poll(&t, &snap);
+    }
+    if (out_fd >= 0 && sh_close(out_fd) != 0) {
+        fail(1, "close failed: ", out_path);
+    }
+
+    sh_write0("qemu_mps2_an386: samples=");
+    sh_put_u32(task_insns.n);
+    sh_write0(" starved=");
+    sh_put_u32(replay.starved);
+    sh_write0(" frames=");
+    sh_put_u32(t.frames);
+    sh_write0(" icount_shift=");
+    sh_put_u32(icount_shift);
+    sh_write0(" calib_crc=");
+    sh_put_u32(obs_calib.crc32);
+    sh_write0(" pair=");
+    sh_put_u32(pair_insns);
+    sh_write0(" nops64=");
+    sh_put_u32(nops_insns);
+    sh_write0(" | ");
+    print_hist("task_insns", &task_insns);
+    if (bench) {
+        sh_write0(" | ");
+        print_hist("step_insns", &step_insns);
+    }
+    sh_write0("\n");
+    sh_exit(0);
+}

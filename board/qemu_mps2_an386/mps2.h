@@ -1,0 +1,48 @@
+/* The peripherals of the MPS2 AN386 image (Cortex-M4, "Application Note AN386", Arm DAI 0386)
+ * that the QEMU board uses, as qemu-system-arm -M mps2-an386 models them (hw/arm/mps2.c):
+ * the CMSDK APB UART and APB timers, register layouts from the Cortex-M System Design Kit
+ * Technical Reference Manual (Arm DDI 0479C), section 4.3 "APB UART" and 4.4 "APB timer".
+ * Every CMSDK APB peripheral here is clocked at 25 MHz, as is the CPU (SysTick). */
+#ifndef MPS2_H
+#define MPS2_H
+
+#include <stdint.h>
+
+#define MPS2_CLK_HZ 25000000u
+
+typedef struct {
+    volatile uint32_t DATA;       /* 0x00 */
+    volatile uint32_t STATE;      /* 0x04 */
+    volatile uint32_t CTRL;       /* 0x08 */
+    volatile uint32_t INTSTATUS;  /* 0x0C, write 1 to clear (INTCLEAR) */
+    volatile uint32_t BAUDDIV;    /* 0x10, >= 16 */
+} cmsdk_uart_t;
+#define UART_STATE_TXFULL (1u << 0)
+#define UART_CTRL_TXEN    (1u << 0)
+
+typedef struct {
+    volatile uint32_t CTRL;       /* 0x00 */
+    volatile uint32_t VALUE;      /* 0x04, counts down at 25 MHz */
+    volatile uint32_t RELOAD;     /* 0x08, VALUE after reaching 0: period = RELOAD + 1 */
+    volatile uint32_t INTSTATUS;  /* 0x0C, write 1 to clear (INTCLEAR) */
+} cmsdk_timer_t;
+#define TIMER_CTRL_EN    (1u << 0)
+#define TIMER_CTRL_IRQEN (1u << 3)
+
+#define UART0  ((cmsdk_uart_t *)0x40004000u)
+#define TIMER0 ((cmsdk_timer_t *)0x40000000u)
+#define TIMER1 ((cmsdk_timer_t *)0x40001000u)
+
+/* External interrupt numbers (NVIC IRQ n, vector 16 + n). */
+#define TIMER0_IRQN 8u
+#define TIMER1_IRQN 9u
+#define MPS2_IRQ_COUNT 32u
+
+/* The board's handlers (vectors.c). */
+void TIMER0_IRQHandler(void);
+
+/* UART0 (qemu -serial stdio): blocking byte output, for the background loop only. */
+void mps2_uart_init(void);
+void mps2_uart_write(const uint8_t *buf, uint32_t len);
+
+#endif

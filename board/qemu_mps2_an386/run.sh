@@ -1,0 +1,107 @@
+#!/bin/sh
+# Run a recording through the QEMU board's firmware image (board/README.md, "Replay on QEMU").
+#
+#   run.sh replay REC DIR   the image against the host replay, bit for bit: outputs record by
+#                           record, the telemetry frames on the UART, the CSV of
+#                           build/host/replay; exit 0 only if all agree
+#   run.sh bench REC DIR    instructions per observer step (shift 7), printed as a report
+#
+# Environment: BUILD (build), PARAMS (params file or empty: the one the image was built with),
+# QEMU (qemu-system-arm), QEMU_TIMEOUT (seconds, 3600), SHIFT (icount shift for replay: 4,
+# which leaves the background loop time for telemetry; bench always counts at shift 7).
+set -u
+mode=$1 rec=$2 dir=$3
+BUILD=${BUILD:-build}
+QEMU=${QEMU:-qemu-system-arm}
+QEMU_TIMEOUT=${QEMU_TIMEOUT:-3600}
+H=$BUILD/host
+ELF=$BUILD/qemu_mps2_an386/qemu_mps2_an386.elf
+P=""
+[ -n "${PARAMS:-}" ] && P="--params $PARAMS"
+mkdir -p "$dir"
+
+die() { echo "$mode: $*" >&2; exit 1; }
+
+# qemu SHIFT ARG...: one run of the image; its statistics line goes to $dir/stats (then to
+# $dir/$STATS_AS if set).
+qemu() {
+    shift_n=$1; shift
+    args=""
+    for a in "$@" "shift=$shift_n"; do args="$args,arg=$a"; done
+    timeout "$QEMU_TIMEOUT" "$QEMU" -M mps2-an386 -nographic -monitor none \
+        -serial "file:$dir/uart.bin" -icount "shift=$shift_n,align=off,sleep=off" \
+        -semihosting-config "enable=on,target=native$args" -kernel "$ELF" 2>"$dir/stats"
+    rc=$?
+    cat "$dir/stats"
+    [ "$rc" -eq 0 ] || die "qemu exited $rc"
+    grep -q '^qemu_mps2_an386: samples=' "$dir/stats" || die "no statistics line from the image"
+    [ -z "${STATS_AS:-}" ] || cp "$dir/stats" "$dir/$STATS_AS"
+}
+
+stat() { sed -n "s/.* $1=\([0-9]*\).*/\1/p" "$dir/stats" | head -n 1; }
+
+# shellcheck disable=SC2086
+"$H/target" pack $P --in "$rec" --out "$dir/samples" || die "target pack failed"
+n=$(($(wc -c <"$dir/samples") / 10))
+
+case $mode in
+replay)
+    # shellcheck disable=SC2086
+    "$H/target" host $P --in "$rec" --out "$dir/host.out" || die "host replay failed"
+    qemu "${SHIFT:-4}" "in=$dir/samples" "out=$dir/target.out" tel
+    # shellcheck disable=SC2086
+    crc=$("$H/target" crc $P)
+    [ "$(stat calib_crc)" = "$crc" ] || die "the image's calibration (CRC $(stat calib_crc)) is not the host's ($crc): rebuild with the same PARAMS"
+    "$H/target" compare "$dir/host.out" "$dir/target.out" || die "outputs differ (host replay vs QEMU image)"
+    # Telemetry: every frame on the UART is the host's output of the sample it names, field by
+    # field, and the capture decodes cleanly into the estimates CSV.
+    "$H/target" frames-check "$dir/host.out" "$dir/uart.bin" >"$dir/frames" || { cat "$dir/frames"; die "telemetry frames differ from the host outputs"; }
+    frames=$(sed -n 's/^frames: \([0-9]*\),.*/\1/p' "$dir/frames")
+    # shellcheck disable=SC2086
+    "$H/decode" $P --in "$dir/uart.bin" --out "$dir/telemetry.csv" --strict || die "telemetry capture does not decode cleanly"
+    # The same outputs as CSV against build/host/replay's own CSV (signal columns; t_s is the
+    # recording's own time there, k / pwm_hz here).
+    # shellcheck disable=SC2086
+    "$H/target" csv $P --in "$dir/target.out" --out "$dir/target.csv" || die "target csv failed"
+    # shellcheck disable=SC2086
+    "$H/replay" $P --in "$rec" --out "$dir/replay.csv" || die "build/host/replay failed"
+    cut -d, -f2- "$dir/replay.csv" >"$dir/replay.cols"
+    cut -d, -f2- "$dir/target.csv" | cmp -s - "$dir/replay.cols" ||
+        die "the image's estimates CSV differs from build/host/replay's"
+    echo "qemu-replay: $n samples bit-identical (host replay vs QEMU image), $frames telemetry frames equal to the host's outputs, estimates CSV equal to build/host/replay's"
+    ;;
+bench)
+    # Two runs over the same samples: the measuring task (the step alone), then the real PWM
+    # task (pwm_task_run: converter reads, step, diagnosis, publish, hook).
+    STATS_AS=stats.step qemu 7 "in=$dir/samples" bench
+    STATS_AS=stats.task qemu 7 "in=$dir/samples"
+    pair=$(stat pair)
+    lo=$(sed -n 's/.*step_insns min=\([0-9]*\).*/\1/p' "$dir/stats.step")
+    med=$(sed -n 's/.*step_insns min=[0-9]* median=\([0-9]*\).*/\1/p' "$dir/stats.step")
+    hi=$(sed -n 's/.*step_insns min=[0-9]* median=[0-9]* max=\([0-9]*\).*/\1/p' "$dir/stats.step")
+    tlo=$(sed -n 's/.*task_insns min=\([0-9]*\).*/\1/p' "$dir/stats.task")
+    tmed=$(sed -n 's/.*task_insns min=[0-9]* median=\([0-9]*\).*/\1/p' "$dir/stats.task")
+    thi=$(sed -n 's/.*task_insns min=[0-9]* median=[0-9]* max=\([0-9]*\).*/\1/p' "$dir/stats.task")
+    [ -n "$lo" ] && [ -n "$pair" ] || die "no step statistics"
+    est=$(${OBJDUMP:-arm-none-eabi-objdump} -d "$ELF" | awk -v fn=observer_step -f board/common/m4est.awk)
+    cpi=$(echo "$est" | sed -n 's/.*CPI \([0-9.]*\).*/\1/p')
+    awk -v n="$n" -v pair="$pair" -v lo="$lo" -v med="$med" -v hi="$hi" -v tlo="$tlo" -v tmed="$tmed" -v thi="$thi" \
+        -v cpi="$cpi" -v est="$est" 'BEGIN {
+        lo -= pair; med -= pair; hi -= pair; tlo -= pair; tmed -= pair; thi -= pair
+        period = 170e6 / 20000
+        printf "bench-target: %d samples, qemu -icount shift=7 (1 instruction = 3.2 TIMER1 ticks)\n", n
+        printf "  observer_step: min %d, median %d, max %d instructions (empty timer-read pair, %d, subtracted)\n", lo, med, hi, pair
+        printf "                 (the count includes the call itself: argument set-up and bl)\n"
+        printf "  PWM task (pwm_task_run: reads, step, diagnosis, publish, hook): min %d, median %d, max %d instructions\n", tlo, tmed, thi
+        printf "  target: <= 162 instructions for the whole step: %s\n", (hi <= 162 ? "met" : "NOT met")
+        printf "  static model (board/common/m4est.awk): %s\n", est
+        printf "  cycles ~ instructions x CPI %.2f: median %d, max %d; + 22 for exception entry/exit\n", cpi, med * cpi, hi * cpi
+        printf "  share of a 20 kHz period at 170 MHz (%d cycles): median %.1f %%, max %.1f %% (step only)\n", period, 100 * med * cpi / period, 100 * hi * cpi / period
+        printf "  PWM task with entry/exit: median ~%d cycles (%.1f %% of the period), max ~%d (%.1f %%)\n", tmed * cpi + 22, 100 * (tmed * cpi + 22) / period, thi * cpi + 22, 100 * (thi * cpi + 22) / period
+    }'
+    rm -f "$dir/samples"   # 10 bytes a sample: 100 MB for the FTP-75 cold start
+    ;;
+*)
+    die "usage: run.sh replay|bench REC DIR"
+    ;;
+esac

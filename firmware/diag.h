@@ -1,0 +1,121 @@
+/* Fault diagnosis of the observer's inputs: does each sample still mean what the model of
+ * EQUATIONS.md assumes? The paper's model holds "only in the electrical normal state"; this
+ * module notices when the sensors or the inverter leave it and says so in the status word,
+ * instead of letting the observer publish confident nonsense. docs/faults.md describes every
+ * detector, its threshold and its measured latency.
+ *
+ * Usage: diag_init() once with the calibration (checks its version, CRC and ranges),
+ * diag_step() in the PWM task right after observer_step() on the same sample and output
+ * (kept separate so the estimation step keeps its own instruction budget), diag_clear() to
+ * acknowledge faults, diag_reset() to restart the detectors (with observer_reset()).
+ *
+ * diag_step ORs into out->status: the latched fault bits below (bits 16..31; 0..15 are the
+ * observer core's) and OBS_ST_INVALID while any of them stands. A fault bit stays set until
+ * diag_clear() even when its cause goes away; a cause that persists latches it again. The
+ * calibration bits are never cleared: a calibration does not heal while running. The
+ * estimates themselves are left as computed: OBS_ST_INVALID says not to trust them. */
+#ifndef DIAG_H
+#define DIAG_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "observer.h"
+
+/* Calibration, checked once by diag_init (each also sets OBS_ST_INVALID for good). */
+#define OBS_ST_CALIB_VERSION  0x00010000u  /* version is not OBS_CALIB_VERSION: refused */
+#define OBS_ST_CALIB_CRC      0x00020000u  /* size or CRC-32 wrong: refused */
+#define OBS_ST_CALIB_RANGE    0x00040000u  /* a field outside its range (docs/faults.md) */
+/* Latched faults. */
+#define OBS_ST_FAULT_ISUM     0x00080000u  /* three currents: |ia + ib + ic| > 3 i0 threshold */
+#define OBS_ST_FAULT_OPEN_A   0x00100000u  /* phase a (or one of its switches) open */
+#define OBS_ST_FAULT_OPEN_B   0x00200000u  /* phase b ... */
+#define OBS_ST_FAULT_OPEN_C   0x00400000u  /* phase c ... */
+#define OBS_ST_FAULT_OFFSET   0x00800000u  /* a current sensor's offset drifted > i0 threshold */
+#define OBS_ST_FAULT_CLIP     0x01000000u  /* ADC samples at a rail (measurement lost) */
+#define OBS_ST_FAULT_OVERCURRENT 0x02000000u  /* a phase current beyond the overcurrent limit */
+#define OBS_ST_FAULT_ANGLE_JUMP  0x04000000u  /* angle step beyond the speed/acceleration envelope */
+#define OBS_ST_FAULT_ANGLE_STUCK 0x08000000u  /* angle frozen while the current vector turns */
+#define OBS_ST_FAULT_INDEX    0x10000000u  /* angle count past one turn: encoder index lost */
+#define OBS_ST_INVALID        0x80000000u  /* estimates invalid: any bit of OBS_ST_DIAG_ALL stands */
+
+#define OBS_ST_CALIB_ALL (OBS_ST_CALIB_VERSION | OBS_ST_CALIB_CRC | OBS_ST_CALIB_RANGE)
+#define OBS_ST_FAULT_OPEN (OBS_ST_FAULT_OPEN_A | OBS_ST_FAULT_OPEN_B | OBS_ST_FAULT_OPEN_C)
+#define OBS_ST_FAULT_ALL (OBS_ST_FAULT_ISUM | OBS_ST_FAULT_OPEN | OBS_ST_FAULT_OFFSET |      \
+                          OBS_ST_FAULT_CLIP | OBS_ST_FAULT_OVERCURRENT |                    \
+                          OBS_ST_FAULT_ANGLE_JUMP | OBS_ST_FAULT_ANGLE_STUCK |              \
+                          OBS_ST_FAULT_INDEX)
+#define OBS_ST_DIAG_ALL (OBS_ST_CALIB_ALL | OBS_ST_FAULT_ALL)
+
+/* Sectors of the electrical turn over which the phase currents are averaged. */
+#define DIAG_SECTORS 16u
+
+/* One sector's averages over its latest visit. The modulus is the RMS over the visit of
+ * sqrt(2/3 (ia^2 + ib^2 + ic^2)), |i_alpha beta| when the currents sum to 0. */
+typedef struct {
+    int32_t rmean[3];  /* mean ia, ib, ic over the Park's-vector modulus, Q15 (0 if weak) */
+    int32_t rabs[3];   /* mean |ia|, |ib|, |ic| over the modulus, Q15 (0 if weak) */
+    bool strong;       /* the modulus was >= imin, so the ratios mean something */
+    bool sum_over;     /* three sensors: a sample whose currents summed beyond the ISUM limit */
+    int32_t dq0[3];    /* mean id, iq (at each sample's angle) and i0, Q15: the offsets */
+    uint32_t stamp;    /* sample counter when the visit ended */
+} diag_sector_t;
+
+/* The caller-owned state (fields private to diag.c). */
+typedef struct {
+    const obs_calib_t *calib;   /* the calibration diag_init checked */
+    uint32_t calib_st;      /* OBS_ST_CALIB_* found by diag_init */
+    uint32_t latched;       /* OBS_ST_FAULT_* */
+    uint32_t now;           /* samples since reset (wraps; only differences are used) */
+    /* thresholds derived by diag_init */
+    int32_t oc_lim_q15;
+    int32_t isum_lim_q15;
+    int32_t imin_q15;
+    int32_t offset_lim_q15;
+    uint32_t cnt_lim;
+    uint32_t jump_lim;
+    uint32_t rev_max;
+    uint32_t stuck_mode;    /* stuck rotation threshold: 0 = 45 degrees, 1 = 90, 2 = test off */
+    /* per-sample detectors */
+    uint32_t clip_run;
+    uint32_t oc_run;
+    uint32_t isum_score;
+    uint32_t angle_n;       /* angle history: 0, 1, 2 = samples seen (saturates at 2) */
+    uint32_t theta_prev;    /* turn32 */
+    int32_t dtheta_prev;    /* turn32 per sample */
+    bool stuck_ref;         /* stuck_d, stuck_q hold the current vector when the count froze */
+    int32_t stuck_d;
+    int32_t stuck_q;
+    /* sector averages */
+    uint32_t sector;                 /* sector being visited */
+    bool dir_fwd;                    /* the last sector change was forward */
+    uint32_t n;                      /* samples in it so far */
+    bool railed;                     /* one of them was bad (a rail, or a sum far off 0) */
+    bool sum_over;                   /* one of them summed beyond the ISUM limit */
+    int32_t sum[3];
+    int32_t sabs[3];
+    int64_t dqsum[3];
+    uint64_t ssq;                    /* sum of ia^2 + ib^2 + ic^2 */
+    uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
+    diag_sector_t sec[DIAG_SECTORS];
+    uint32_t open_run[3];
+    uint32_t offset_run;
+    int32_t offset_q15[3];           /* latest offset estimate per phase (diag_offsets) */
+} diag_state_t;
+
+/* The calibration checks diag_init runs: 0 or OBS_ST_CALIB_* bits (version first: a
+ * version mismatch is reported as that alone, the other checks would be meaningless). */
+uint32_t diag_calib_check(const obs_calib_t *c);
+
+void diag_init(diag_state_t *s, const obs_calib_t *c);
+void diag_reset(diag_state_t *s);
+void diag_clear(diag_state_t *s);
+void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
+
+/* The latched OBS_ST_FAULT_* and OBS_ST_CALIB_* bits. */
+uint32_t diag_status(const diag_state_t *s);
+
+/* The latest per-phase offset estimates (Q15 of the current full scale); 0 until the rotor
+ * has made one electrical turn fast enough (docs/faults.md). */
+void diag_offsets(const diag_state_t *s, int32_t off_q15[3]);
+
+#endif

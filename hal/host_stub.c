@@ -1,0 +1,127 @@
+/* hal.h on the host: the PWM interrupt is a loop over a recording (see hal_host.h). */
+#include "hal_host.h"
+
+#include <string.h>
+
+static rec_reader_t *reader;
+static hal_task_fn task;
+static obs_sample_t current;
+static double current_t_s;
+static uint64_t current_index;
+static hal_host_sink_fn telemetry;
+static uint32_t rate_hz;
+
+void hal_init(const obs_calib_t *c)
+{
+    (void)c;   /* the host has no peripherals to set up */
+}
+
+/* Field by field through a volatile view: the reader filled `current` with 16-bit stores, and
+ * a merged wider load of them would wait for the stores to retire (no store forwarding), which
+ * costs more than the whole copy. */
+void hal_currents_read(obs_sample_t *s)
+{
+    const volatile obs_sample_t *c = &current;
+    s->ia_cnt = c->ia_cnt;
+    s->ib_cnt = c->ib_cnt;
+    s->ic_cnt = c->ic_cnt;
+    s->three_phase = c->three_phase;
+}
+
+uint16_t hal_angle_read(void)
+{
+    return current.theta_cnt;
+}
+
+void hal_pwm_task_register(hal_task_fn t)
+{
+    task = t;
+}
+
+/* On the host the free-running counter counts samples. */
+uint32_t hal_cycles(void)
+{
+    return (uint32_t)current_index;
+}
+
+uint32_t hal_cycles_hz(void)
+{
+    return rate_hz;
+}
+
+void hal_telemetry_write(const uint8_t *buf, uint32_t len)
+{
+    if (telemetry != NULL) {
+        telemetry(buf, len);
+    }
+}
+
+void hal_host_telemetry(hal_host_sink_fn sink)
+{
+    telemetry = sink;
+}
+
+void hal_host_attach(rec_reader_t *r)
+{
+    reader = r;
+    current_index = 0u;
+    (void)memset(&current, 0, sizeof current);
+    current_t_s = 0.0;
+    rate_hz = (r != NULL) ? (uint32_t)(rec_rate_hz(r) + 0.5) : 0u;
+}
+
+/* A bounded string copy (the stub does without stdio). */
+static void put_msg(char *err, size_t errlen, const char *msg)
+{
+    if ((err != NULL) && (errlen > 0u)) {
+        size_t i = 0u;
+        while (((i + 1u) < errlen) && (msg[i] != '\0')) {
+            err[i] = msg[i];
+            i++;
+        }
+        err[i] = '\0';
+    }
+}
+
+int hal_host_run(uint64_t max_samples, char *err, size_t errlen)
+{
+    uint64_t n = 0u;
+    uint64_t first;
+    int rc = 1;
+    if (reader == NULL) {
+        put_msg(err, errlen, "hal_host_run: no recording attached");
+        rc = -1;
+    } else if (task == NULL) {
+        put_msg(err, errlen, "hal_host_run: no PWM task registered");
+        rc = -1;
+    } else {
+        first = rec_count(reader);
+        while ((rc > 0) && ((max_samples == 0u) || (n < max_samples))) {
+            rc = rec_read(reader, &current_t_s, &current);
+            if (rc > 0) {
+                current_index = first + n;
+                task();
+                n++;
+            }
+        }
+        if (rc < 0) {
+            put_msg(err, errlen, rec_error(reader));
+        }
+    }
+    return (rc < 0) ? -1 : 0;
+}
+
+uint64_t hal_host_index(void)
+{
+    return current_index;
+}
+
+double hal_host_time_s(void)
+{
+    return current_t_s;
+}
+
+const obs_sample_t *hal_host_sample(void)
+{
+    return &current;
+}

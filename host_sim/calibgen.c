@@ -1,0 +1,380 @@
+/* The calibration compiler's core (calibgen.h): every coefficient of docs/observer.md in
+ * double, then the full scales, then the fixed-point constants, each checked against the
+ * integer range it lives in. Field formats: firmware/calib.h and docs/signals.md.
+ *
+ * Full scales: the bound of each signal over the envelope |phase current| <= I_fs (so |id|,
+ * |iq| <= I_fs), |wm| <= max_speed, rounded up to two significant digits and strictly above the
+ * bound (Q31 cannot hold 1.0). After quantising, the worst case of every 64-bit accumulator is
+ * checked in integers; should rounding of the constants push one over, that full scale moves
+ * to the next readable value. */
+#include "calibgen.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <string.h>
+
+#include "crc32.h"
+
+#define TWO_PI 6.283185307179586
+#define TWO_32 4294967296.0
+#define TWO_31 2147483648.0
+#define Q15_FS 32768.0
+
+/* Relative size of the smallest step a gain may be rounded to: a gain below 2^10 LSB would be
+ * off by more than 0.05 % (Ki*Ts^2, the vx step). */
+#define MIN_GAIN_LSB 1024.0
+
+/* A closed form in SI: y = k1 Tm + k2 W + k0 (W = wm |wm|). */
+typedef struct {
+    double k1, k2, k0;
+} lin_si_t;
+
+static int fail(char *err, size_t errlen, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+    return -1;
+}
+
+/* The smallest two-significant-digit value strictly above x (x > 0): 1146 -> 1200,
+ * 1000 -> 1100, 49.1 -> 50. */
+static double readable_above(double x)
+{
+    double unit = pow(10.0, floor(log10(x)) - 1.0);
+    double m = ceil(x / unit * (1.0 - 1e-12));
+    while (m * unit <= x * (1.0 + 1e-9)) {
+        m += 1.0;
+    }
+    return m * unit;
+}
+
+/* Bound of |y| over |Tm| <= tm_max, |W| <= w_max. */
+static double lin_bound(const lin_si_t *l, double tm_max, double w_max)
+{
+    return fabs(l->k1) * tm_max + fabs(l->k2) * w_max + fabs(l->k0);
+}
+
+/* A factor x * 2^bits as an int32, or -1 when |x * 2^bits| does not fit. */
+static int to_fixed(double x, int bits, int32_t *q)
+{
+    double v = ldexp(x, bits);
+    if (!(fabs(v) < TWO_31 - 1.0)) {
+        return -1;
+    }
+    *q = (int32_t)llround(v);
+    return 0;
+}
+
+/* A range [lo, hi] of a Q31 signal, in LSB, and whether it is strictly inside Q31 with a
+ * margin of a few LSB for the truncations. */
+typedef struct {
+    double lo, hi;
+} range_t;
+
+static int in_q31(range_t r)
+{
+    return r.lo > -TWO_31 + 8.0 && r.hi < TWO_31 - 8.0;
+}
+
+int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *err, size_t errlen)
+{
+    /* Parameters, SI. */
+    const double m = p->vehicle_mass_kg, g = p->vehicle_gravity_m_s2, rw = p->vehicle_wheel_radius_m;
+    const double gr = p->vehicle_gear_ratio, eta = p->vehicle_efficiency;
+    const double jt = p->vehicle_inertia_total_kgm2, jw = p->vehicle_wheel_inertia_kgm2;
+    const double jas = p->vehicle_axle_inertia_kgm2, phi = p->vehicle_road_angle_rad;
+    const double a1 = p->vehicle_cg_to_front_axle_m, a2 = p->vehicle_cg_to_rear_axle_m;
+    const double h = p->vehicle_cg_height_m, mu = p->vehicle_rolling_resistance;
+    const double i_fs = p->sensing_current_full_scale_a, w_max = p->sensing_max_speed_radps;
+    const double ts = 1.0 / p->sensing_pwm_hz;
+    const unsigned adc_bits = (unsigned)p->sensing_adc_bits;
+    const unsigned angle_bits = (unsigned)p->sensing_angle_bits;
+    double kt, kair, jstar, dm, mm, cres, r1, r0, mgc, psi_max, tm_max, w2_max, dg;
+    double wn, kp_ts, ki_ts2, w_max_u, e_jump_u, w_still_u, cw, tm_q, wm_q, w_q, vx_k, fz_c0;
+    double alpha[OBS_LIN_N], beta[OBS_LIN_N], *fs_y[OBS_LIN_N];
+    lin_si_t acf_si;
+    range_t acf_r, fx_r = { 0.0, 0.0 };
+    unsigned wm_shift, i;
+
+    memset(c, 0, sizeof *c);
+    memset(fs, 0, sizeof *fs);
+    if (m * rw * rw - jw <= 0.0) {
+        return fail(err, errlen, "vehicle.wheel_inertia_kgm2: m Rw^2 - Jw must be > 0 (delta-m)");
+    }
+    if (a1 + a2 <= 0.0) {
+        return fail(err, errlen, "vehicle.cg_to_front_axle_m: a1 + a2 must be > 0");
+    }
+    /* docs/observer.md step 3 */
+    kt = 3.0 * p->motor_poles / 4.0;
+    kair = 0.5 * p->vehicle_drag_coefficient * p->vehicle_air_density_kg_m3 *
+           p->vehicle_frontal_area_m2;
+    jstar = jt - jw / gr;
+    dm = jt * gr * m / (m * rw * rw - jw);
+    mm = m + dm;
+    cres = m * g * (sin(phi) + mu);
+    r1 = mu * m * g / mm;
+    r0 = mu * m * g * cos(phi) / mm;
+    mgc = m * g * cos(phi);
+    dg = gr / rw;   /* dwm = (G/Rw) a_cf, (18) over (24) */
+    /* a_cf (24) in Tm and W; then y = alpha Tm + beta a_cf for Tw (12), Tas (19), Fx (20) */
+    acf_si.k1 = gr * eta / (rw * mm);
+    acf_si.k2 = -kair * rw * rw / (gr * gr * mm);
+    acf_si.k0 = -cres / mm;
+    alpha[OBS_LIN_TW] = gr * eta;
+    beta[OBS_LIN_TW] = -jstar * dg;
+    alpha[OBS_LIN_TAS] = gr * eta;
+    beta[OBS_LIN_TAS] = -(jstar - jas / gr) * dg;
+    alpha[OBS_LIN_FX] = gr * eta / rw;
+    beta[OBS_LIN_FX] = -jt / rw * dg;
+    fs_y[OBS_LIN_AX] = &fs->ax;
+    fs_y[OBS_LIN_TW] = &fs->tw;
+    fs_y[OBS_LIN_TAS] = &fs->tas;
+    fs_y[OBS_LIN_FX] = &fs->fx;
+
+    /* Envelope |id|, |iq| <= I_fs, |wm| <= max_speed, and the full scales of the inputs. */
+    psi_max = p->motor_flux_wb * i_fs + fabs(p->motor_ld_h - p->motor_lq_h) * i_fs * i_fs;
+    tm_max = kt * psi_max;
+    w2_max = w_max * w_max;
+    fs->id = fs->iq = i_fs;
+    fs->tm = readable_above(tm_max);
+    fs->wm = readable_above(w_max);
+    fs->ww = readable_above(w_max / gr);
+    fs->vx = readable_above(w_max * rw / gr);
+
+    /* Angle-tracking PLL in turn32 (2^-32 turn) and turn32 per sample. */
+    wn = TWO_PI * p->observer_speed_bandwidth_hz;
+    kp_ts = 2.0 * p->observer_speed_damping * wn * ts;
+    ki_ts2 = wn * wn * ts * ts;
+    w_max_u = w_max * ts / TWO_PI * TWO_32;
+    e_jump_u = w_max_u + 4.0 * ldexp(1.0, 32 - (int)angle_bits);
+    if (e_jump_u >= TWO_32 / 4.0) {
+        return fail(err, errlen, "sensing.max_speed_radps: max_speed * Ts + 4 angle counts = %.3g "
+                    "turn per sample: the angle cannot be tracked beyond a quarter turn per sample",
+                    e_jump_u / TWO_32);
+    }
+    if (w_max_u < 4096.0) {
+        return fail(err, errlen, "sensing.max_speed_radps: max_speed * Ts = %.3g turn per sample "
+                    "is below the speed resolution (needs >= 2^-20 turn per sample)",
+                    w_max_u / TWO_32);
+    }
+    if (kp_ts >= 0.5) {
+        return fail(err, errlen, "observer.speed_bandwidth_hz: Kp*Ts = 2 zeta wn Ts = %.3g must be "
+                    "< 0.5 (the PLL is too fast for the sampling rate)", kp_ts);
+    }
+    if (ki_ts2 * TWO_32 < MIN_GAIN_LSB) {
+        return fail(err, errlen, "observer.speed_bandwidth_hz: Ki*Ts^2 = (wn Ts)^2 = %.3g underflows "
+                    "the PLL integrator (needs >= %.3g: raise the bandwidth or lower pwm_hz)",
+                    ki_ts2, MIN_GAIN_LSB / TWO_32);
+    }
+    c->pll_kp = (int32_t)llround(kp_ts * TWO_32);
+    c->pll_ki = (int32_t)llround(ki_ts2 * TWO_32);
+    c->w_max = (int32_t)llround(w_max_u);
+    c->e_jump = (uint32_t)llround(e_jump_u);
+    /* |w| < standstill Ts  <=>  |w| <= ceil(standstill Ts) - 1 for integer w */
+    w_still_u = ceil(p->observer_standstill_speed_radps * ts / TWO_PI * TWO_32) - 1.0;
+    c->w_still = (int32_t)fmin(fmax(w_still_u, 0.0), (double)c->w_max);
+    /* wm_q31 = ((w << wm_shift) * wm_gain) / 2^30: the largest shift that keeps
+     * w_max << shift below 2^31 leaves it >= 2^30, hence wm_gain <= wm_q31(w_max) < 2^31. */
+    for (wm_shift = 0; ldexp((double)c->w_max, (int)wm_shift + 1) < TWO_31; wm_shift++) {
+    }
+    cw = TWO_PI / (TWO_32 * ts) / fs->wm * TWO_31;   /* wm_q31 per turn32/sample */
+    c->wm_shift = wm_shift;
+    c->wm_gain = (q31_t)llround(cw * ldexp(1.0, 30 - (int)wm_shift));
+    wm_q = (double)c->w_max * cw + 4.0;         /* |wm_q31| */
+    w_q = wm_q * wm_q / TWO_32 + 1.0;           /* |w_q30| */
+    if (to_fixed(fs->wm / (gr * fs->ww), 30, &c->ww_k) != 0 || !in_q31((range_t){ -wm_q, wm_q })) {
+        return fail(err, errlen, "sensing.max_speed_radps: internal: wm or ww out of range");
+    }
+
+    /* Tm (6): Q31 factors of the Q30 products; |tm_q31| <= |A| + |B| + 4. */
+    if (to_fixed(kt * p->motor_flux_wb * i_fs / fs->tm, 31, &c->tm_k_iq) != 0 ||
+        to_fixed(kt * (p->motor_ld_h - p->motor_lq_h) * i_fs * i_fs / fs->tm, 31, &c->tm_k_idiq) != 0) {
+        return fail(err, errlen, "motor.flux_wb: internal: Tm factors out of range");
+    }
+    tm_q = fabs((double)c->tm_k_iq) + fabs((double)c->tm_k_idiq) + 4.0;
+
+    /* a_cf, and the full scale of ax: it covers every acceleration the standstill rule makes
+     * (a_cf + 2 r1 moving backwards, a_cf + r1 -+ r0 at rest). */
+    fs->ax = readable_above(lin_bound(&acf_si, tm_max, w2_max) +
+                            fmax(0.0, fmax(fabs(acf_si.k0 + 2.0 * r1), fabs(acf_si.k0 + r1)) -
+                                          fabs(acf_si.k0)));
+    for (;;) {
+        double spread;
+        if (to_fixed(acf_si.k1 * fs->tm / fs->ax, 30, &c->lin[OBS_LIN_AX].k1) == 0 &&
+            to_fixed(acf_si.k2 * fs->wm * fs->wm / fs->ax, 31, &c->lin[OBS_LIN_AX].k2) == 0 &&
+            to_fixed(r1 / fs->ax, 31, &c->ax_r1) == 0 && to_fixed(r0 / fs->ax, 31, &c->ax_r0) == 0) {
+            c->acf_k0 = (int64_t)llround(ldexp(acf_si.k0 / fs->ax, 61));
+            spread = fabs((double)c->lin[OBS_LIN_AX].k1) * tm_q +
+                     fabs((double)c->lin[OBS_LIN_AX].k2) * w_q;
+            acf_r.lo = ((double)c->acf_k0 - spread) / 1073741824.0 - 4.0;
+            acf_r.hi = ((double)c->acf_k0 + spread) / 1073741824.0;
+            if (in_q31((range_t){ acf_r.lo + fmin(0.0, 2.0 * c->ax_r1) - c->ax_r0,
+                                  acf_r.hi + fmax(0.0, 2.0 * c->ax_r1) + c->ax_r0 })) {
+                break;
+            }
+        }
+        fs->ax = readable_above(fs->ax);
+    }
+
+    /* Tw, Tas, Fx = alpha Tm + beta a_cf. The range check substitutes a_cf's own accumulator,
+     * since Tm and a_cf move together (each factor alone may exceed 1). */
+    for (i = OBS_LIN_TW; i < OBS_LIN_N; i++) {
+        const lin_si_t y_si = { alpha[i] + beta[i] * acf_si.k1, beta[i] * acf_si.k2,
+                                beta[i] * acf_si.k0 };
+        *fs_y[i] = readable_above(fmax(lin_bound(&y_si, tm_max, w2_max), 1e-9));
+        for (;;) {
+            obs_lin_t *l = &c->lin[i];
+            if (to_fixed(alpha[i] * fs->tm / *fs_y[i], 30, &l->k1) == 0 &&
+                to_fixed(beta[i] * fs->ax / *fs_y[i], 30, &l->k2) == 0) {
+                const obs_lin_t *a = &c->lin[OBS_LIN_AX];
+                double k_tm = ((double)l->k1 + (double)l->k2 * a->k1 / 1073741824.0) / 1073741824.0;
+                double k_w = (double)l->k2 * a->k2 / 1152921504606846976.0;   /* 2^60 */
+                double k_0 = (double)l->k2 * (double)c->acf_k0 / 1152921504606846976.0;
+                double spread = fabs(k_tm) * tm_q + fabs(k_w) * w_q +
+                                fabs((double)l->k2) * 4.0 / 1073741824.0 + 4.0;
+                range_t r = { k_0 - spread, k_0 + spread };
+                if (in_q31(r)) {
+                    if (i == OBS_LIN_FX) {
+                        fx_r = r;
+                    }
+                    break;
+                }
+            }
+            *fs_y[i] = readable_above(*fs_y[i]);
+        }
+    }
+
+    /* dwm = (G/Rw) a_cf; its full scale bounds the a_cf of (24) (not the standstill cases). */
+    fs->dwm = readable_above(dg * lin_bound(&acf_si, tm_max, w2_max));
+    for (;;) {
+        if (to_fixed(dg * fs->ax / fs->dwm, 30, &c->dwm_k) == 0) {
+            double k = (double)c->dwm_k / 1073741824.0;
+            range_t r = { fmin(k * acf_r.lo, k * acf_r.hi) - 4.0, fmax(k * acf_r.lo, k * acf_r.hi) };
+            if (in_q31(r)) {
+                break;
+            }
+        }
+        fs->dwm = readable_above(fs->dwm);
+    }
+
+    /* Fzf = c0 - (h/L) Fx, Fzr = m g cos(phi) - Fzf: one full scale for both. */
+    fz_c0 = a2 * mgc / (a1 + a2);
+    {
+        const lin_si_t fx_si = { alpha[OBS_LIN_FX] + beta[OBS_LIN_FX] * acf_si.k1,
+                                 beta[OBS_LIN_FX] * acf_si.k2, beta[OBS_LIN_FX] * acf_si.k0 };
+        const lin_si_t fzf_si = { -h / (a1 + a2) * fx_si.k1, -h / (a1 + a2) * fx_si.k2,
+                                  fz_c0 - h / (a1 + a2) * fx_si.k0 };
+        const lin_si_t fzr_si = { -fzf_si.k1, -fzf_si.k2, mgc - fzf_si.k0 };
+        fs->fzf = readable_above(fmax(lin_bound(&fzf_si, tm_max, w2_max),
+                                      lin_bound(&fzr_si, tm_max, w2_max)));
+    }
+    for (;;) {
+        if (to_fixed(-h / (a1 + a2) * fs->fx / fs->fzf, 30, &c->fzf_k) == 0) {
+            double k = (double)c->fzf_k / 1073741824.0, sum = mgc / fs->fzf * TWO_31;
+            double k0, lo, hi;
+            c->fzf_k0 = (int64_t)llround(ldexp(fz_c0 / fs->fzf, 61));
+            k0 = (double)c->fzf_k0 / 1073741824.0;
+            lo = k0 + fmin(k * fx_r.lo, k * fx_r.hi) - 4.0;
+            hi = k0 + fmax(k * fx_r.lo, k * fx_r.hi);
+            if (in_q31((range_t){ lo, hi }) && in_q31((range_t){ sum - hi, sum - lo })) {
+                break;
+            }
+        }
+        fs->fzf = readable_above(fs->fzf);
+    }
+    fs->fzr = fs->fzf;
+    c->fz_sum = (uint32_t)(int64_t)llround(mgc / fs->fzf * TWO_31);   /* modulo 2^32 */
+
+    /* vx accumulator: 2^-32 of a vx LSB. */
+    vx_k = fs->ax * ts / fs->vx * TWO_32;
+    if (vx_k < MIN_GAIN_LSB) {
+        return fail(err, errlen, "sensing.pwm_hz: the vx integrator step FS(ax) Ts / FS(vx) = %.3g "
+                    "underflows (needs >= %.3g)", vx_k / TWO_32, MIN_GAIN_LSB / TWO_32);
+    }
+    c->vx_k = (int32_t)llround(vx_k);
+    /* one more step from vx_lim moves the high word by at most vx_k / 2 + 1 */
+    c->vx_lim = 0x7FFFFFFF - 3 - c->vx_k / 2;
+
+    c->i0_lim_q15 = (int32_t)llround(fmin(p->observer_i0_threshold_a / i_fs * Q15_FS, 32767.0));
+    c->pwm_hz = (uint32_t)llround(p->sensing_pwm_hz);
+    c->adc_bits = adc_bits;
+    c->angle_bits = angle_bits;
+    c->pole_pairs = (uint32_t)llround(p->motor_poles / 2.0);
+    c->adc_shift = 16u - adc_bits;
+    c->adc_rail = (1u << adc_bits) - 2u;
+    c->angle_shift = 32u - angle_bits;
+    c->version = OBS_CALIB_VERSION;
+    c->size = (uint32_t)sizeof *c;
+    c->crc32 = crc32_ieee(c, (uint32_t)offsetof(obs_calib_t, crc32));
+    fs->flags = 0;
+    return 0;
+}
+
+/* An int64 / int32 as a C constant (the most negative value has no literal). */
+static void put_i64(FILE *f, int64_t v)
+{
+    if (v == INT64_MIN) {
+        fputs("(-9223372036854775807LL - 1)", f);
+    } else {
+        fprintf(f, "%lldLL", (long long)v);
+    }
+}
+static void put_i32(FILE *f, int32_t v)
+{
+    if (v == INT32_MIN) {
+        fputs("(-2147483647 - 1)", f);
+    } else {
+        fprintf(f, "%ld", (long)v);
+    }
+}
+
+int calibgen_write_c(FILE *f, const obs_calib_t *c, const obs_scales_t *fs)
+{
+    static const char *const lin_names[OBS_LIN_N] = { "a_cf", "Tw", "Tas", "Fx" };
+    unsigned i;
+    fputs("/* The observer calibration, generated by the calibration compiler (build/host/calib\n"
+          " * --out-c): do not edit. Full scales, the SI value that Q15/Q31 1.0 stands for:\n", f);
+#define X(name, col, unit) fprintf(f, " *   %-11s %14.9g %s\n", col, fs->name, unit);
+    SIGNALS(X)
+#undef X
+    fputs(" */\n#include \"calib.h\"\n\nconst obs_calib_t obs_calib = {\n", f);
+    fprintf(f, "    .version = %luu,\n    .size = %luu,\n    .acf_k0 = ",
+            (unsigned long)c->version, (unsigned long)c->size);
+    put_i64(f, c->acf_k0);
+    fputs(",\n    .fzf_k0 = ", f);
+    put_i64(f, c->fzf_k0);
+    fputs(",\n    .lin = {\n", f);
+    for (i = 0; i < OBS_LIN_N; i++) {
+        fputs("        { ", f);
+        put_i32(f, c->lin[i].k1);
+        fputs(", ", f);
+        put_i32(f, c->lin[i].k2);
+        fprintf(f, " },   /* %s */\n", lin_names[i]);
+    }
+    fputs("    },\n", f);
+#define U(field) fprintf(f, "    ." #field " = %luu,\n", (unsigned long)c->field)
+#define S(field) (fputs("    ." #field " = ", f), put_i32(f, c->field), fputs(",\n", f))
+    U(adc_rail); U(adc_shift); S(i0_lim_q15); U(angle_shift); U(pole_pairs);
+    S(tm_k_iq); S(tm_k_idiq);
+    U(e_jump); S(pll_ki); S(w_max); S(pll_kp); S(w_still); U(wm_shift); S(wm_gain);
+    S(ww_k); S(dwm_k); S(fzf_k); U(fz_sum); S(ax_r1); S(ax_r0); S(vx_k); S(vx_lim);
+    U(pwm_hz); U(adc_bits); U(angle_bits);
+    U(crc32);
+#undef U
+#undef S
+    fputs("};\n", f);
+    return ferror(f) ? -1 : 0;
+}
+
+void calibgen_to_si(const obs_output_t *o, const obs_scales_t *fs, est_t *e)
+{
+    e->id = o->id_q15 / Q15_FS * fs->id;
+    e->iq = o->iq_q15 / Q15_FS * fs->iq;
+#define Q31_SI(name) e->name = o->name##_q31 / TWO_31 * fs->name
+    Q31_SI(tm); Q31_SI(wm); Q31_SI(ww); Q31_SI(dwm); Q31_SI(tw); Q31_SI(tas);
+    Q31_SI(fx); Q31_SI(fzf); Q31_SI(fzr); Q31_SI(ax); Q31_SI(vx);
+#undef Q31_SI
+    e->flags = o->status;
+}

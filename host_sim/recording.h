@@ -1,0 +1,111 @@
+/* Recordings: what the ADC and the angle sensor delivered, one sample per PWM period, as a
+ * CSV file or the compact binary format (README "File formats"). Readers and writers stream
+ * with constant memory, so hours of 20 kHz data are fine.
+ *
+ * Reading: rec_open() picks the format by content (binary magic, or a .bin name) and yields
+ * per sample the time and the obs_sample_t the observer takes. A CSV with physical columns
+ * (t_s, ia_A, ib_A, [ic_A], theta_m_rad) is converted to counts exactly as the converters
+ * would (rec_current_to_cnt, rec_angle_to_cnt); a raw CSV (t_s, ia_cnt, ib_cnt, [ic_cnt],
+ * theta_cnt) and the binary format carry counts. Every other column is an "extra" (e.g. the
+ * truth of a plant simulation), readable by name. Truth columns are named like the estimates
+ * CSV columns (host_sim/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can pair them.
+ *
+ * Writing: rec_writer_open() chooses by name: "*.bin" binary, "-" CSV on stdout, anything
+ * else CSV (counts, lossless). The file appears under its name only when rec_writer_close()
+ * succeeds; until then it is a temp file beside it.
+ *
+ * Errors: every function that can fail fills `err` with "FILE:LINE: field: why" (CSV) or
+ * "FILE: record N: field: why" (binary; N counts frames from 1, "header" for the header). */
+#ifndef RECORDING_H
+#define RECORDING_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include "observer.h"
+#include "params.h"
+
+/* Longest error message any function here produces, with the file name. */
+#define REC_ERR_MAX 1536
+
+/* --- the converters, as the ADC and the angle sensor do it ---------------------------------- */
+
+/* Phase current to ADC count: mid-scale 2^(adc_bits-1) is 0 A, 2^(adc_bits-1) counts span
+ * current_full_scale_a; rounded to nearest (halves up), clamped to 0 .. 2^adc_bits - 1. */
+uint16_t rec_current_to_cnt(const params_t *p, double i_a);
+/* Mechanical angle (any turn, either sign) to sensor count: floor(θ/2π · 2^angle_bits),
+ * wrapped to 0 .. 2^angle_bits - 1. */
+uint16_t rec_angle_to_cnt(const params_t *p, double theta_m_rad);
+
+/* --- reader ---------------------------------------------------------------------------------- */
+
+typedef struct rec_reader rec_reader_t;
+
+/* Open `path` ("-" = stdin). `p` gives the sensing chain (pwm_hz, current_full_scale_a,
+ * adc_bits, angle_bits): the sample period must match pwm_hz within 1 %, and a binary file's
+ * channel scales must match the params. Returns NULL with `err` filled on failure. */
+rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t errlen);
+
+/* Next sample: 1 = `t_s` and `s` filled, 0 = end of input, -1 = bad input (rec_error()). */
+int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s);
+const char *rec_error(const rec_reader_t *r);
+
+/* Samples returned so far (the index of the next one). */
+uint64_t rec_count(const rec_reader_t *r);
+/* 1 for the binary format, 0 for CSV. */
+int rec_is_binary(const rec_reader_t *r);
+/* 1 if three currents are recorded (ic present), else 0. */
+int rec_three_phase(const rec_reader_t *r);
+/* The nominal sample rate: the binary header's, or pwm_hz for CSV. */
+double rec_rate_hz(const rec_reader_t *r);
+/* Frames in the file if known up front (binary with a frame count), else 0. */
+uint64_t rec_frames_hint(const rec_reader_t *r);
+
+/* Extra columns/channels: index by name (-1 if absent), name by index, and the physical value
+ * in the sample rec_read() returned last. */
+size_t rec_extra_count(const rec_reader_t *r);
+const char *rec_extra_name(const rec_reader_t *r, size_t i);
+int rec_extra_find(const rec_reader_t *r, const char *name);
+double rec_extra_value(const rec_reader_t *r, size_t i);
+
+void rec_close(rec_reader_t *r);
+
+/* --- writer ---------------------------------------------------------------------------------- */
+
+/* An extra channel: its name and, for the binary format, the physical value of one int16 LSB
+ * (raw = round(value / scale), which must fit in -32768 .. 32767). CSV writes values as %.9g. */
+typedef struct {
+    const char *name;
+    double scale;
+} rec_channel_t;
+
+typedef struct rec_writer rec_writer_t;
+
+/* Sample k is at t0_s + k / pwm_hz. `extras` (n_extras of them, may be NULL/0) are copied. */
+rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_phase, double t0_s,
+                              const rec_channel_t *extras, size_t n_extras,
+                              char *err, size_t errlen);
+/* One sample: counts from `s` (ic_cnt only if three_phase), `extra` the n_extras values in
+ * physical units (may be NULL if n_extras is 0). 0, or -1 with `err` filled. */
+int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char *err, size_t errlen);
+/* Flush, fill in the frame count, rename into place; frees `w`. 0, or -1 with `err` filled
+ * (the temp file is removed). */
+int rec_writer_close(rec_writer_t *w, char *err, size_t errlen);
+/* Give up: remove the temp file (on stdout: end with a line "# ERROR: why"); frees `w`. */
+void rec_writer_abort(rec_writer_t *w, const char *why);
+
+/* --- an output file that appears only when complete ----------------------------------------- */
+
+/* Any tool's output: written to "<path>.tmp.<pid>", renamed to `path` by outfile_commit.
+ * path "-" is stdout (commit flushes; abort writes "# ERROR: why" and flushes). */
+typedef struct {
+    FILE *f;
+    char path[4096], tmp[4096 + 32];
+    int is_stdout;
+} outfile_t;
+
+int outfile_open(outfile_t *o, const char *path, const char *mode, char *err, size_t errlen);
+int outfile_commit(outfile_t *o, char *err, size_t errlen);
+void outfile_abort(outfile_t *o, const char *why);
+
+#endif

@@ -1,0 +1,168 @@
+/* Files exchanged with the firmware images (see target_io.h). */
+#include "target_io.h"
+
+#include <string.h>
+#include "calibgen.h"
+
+typedef char sample_layout_is_the_targets[sizeof(obs_sample_t) == TARGET_SAMPLE_BYTES ? 1 : -1];
+typedef char output_layout_is_the_targets[sizeof(obs_output_t) == TARGET_OUTPUT_BYTES ? 1 : -1];
+
+int target_calib_load(const char *path, params_t *p, obs_calib_t *c, obs_scales_t *fs)
+{
+    params_src_t src;
+    char err[1024], where[1200];
+    if (path != NULL) {
+        if (params_load_src(path, p, &src, err, sizeof err) != 0) {
+            fprintf(stderr, "%s\n", err);
+            return 2;
+        }
+    } else {
+        memset(&src, 0, sizeof src);
+        src.file = "<defaults>";
+        params_defaults(p);
+    }
+    memset(c, 0, sizeof *c);
+    memset(fs, 0, sizeof *fs);
+    if (calibgen_build(p, c, fs, err, sizeof err) != 0) {
+        params_locate(&src, err, where, sizeof where);
+        fprintf(stderr, "%s\n", where);
+        return 2;
+    }
+    return 0;
+}
+
+int target_io_check(void)
+{
+    const uint32_t one = 1u;
+    uint8_t b;
+    memcpy(&b, &one, 1);
+    return b == 1u ? 0 : -1;
+}
+
+int target_read_output(FILE *f, obs_output_t *o)
+{
+    size_t n = fread(o, 1, TARGET_OUTPUT_BYTES, f);
+    if (n == TARGET_OUTPUT_BYTES) {
+        return 1;
+    }
+    return n == 0 ? 0 : -1;
+}
+
+int target_write_output(FILE *f, const obs_output_t *o)
+{
+    return fwrite(o, 1, TARGET_OUTPUT_BYTES, f) == TARGET_OUTPUT_BYTES ? 0 : -1;
+}
+
+int target_write_sample(FILE *f, const obs_sample_t *s)
+{
+    return fwrite(s, 1, TARGET_SAMPLE_BYTES, f) == TARGET_SAMPLE_BYTES ? 0 : -1;
+}
+
+void target_frames_open(target_frames_t *r, FILE *f)
+{
+    memset(r, 0, sizeof *r);
+    r->f = f;
+}
+
+int target_frames_next(target_frames_t *r, int strict, uint16_t *seq, uint32_t *sample,
+                       obs_output_t *o, char *why, size_t whylen)
+{
+    for (;;) {
+        const char *bad = NULL;
+        unsigned long long at = r->pos;
+        frame_status_t st;
+        r->have += fread(r->buf + r->have, 1, FRAME_BYTES - r->have, r->f);
+        if (r->have < FRAME_BYTES) {
+            if (r->have == 0) {
+                return 0;
+            }
+            r->skipped += r->have;
+            r->have = 0;
+            if (strict) {
+                snprintf(why, whylen, "%llu: frame: capture ends inside a frame", at);
+                return -1;
+            }
+            return 0;
+        }
+        st = frame_decode(r->buf, seq, sample, o);
+        if (st == FRAME_OK) {
+            int gap = r->have_seq && *seq != (uint16_t)(r->last_seq + 1u);
+            if (gap) {
+                r->lost += (uint16_t)(*seq - r->last_seq - 1u);
+            }
+            r->have_seq = 1;
+            r->last_seq = *seq;
+            r->pos += FRAME_BYTES;
+            r->have = 0;
+            if (gap && strict) {
+                snprintf(why, whylen, "%llu: frame: frames lost before this one (sequence gap)", at);
+                return -1;
+            }
+            r->good++;
+            return 1;
+        }
+        /* Not a frame here: drop one byte and look again. */
+        if (st == FRAME_BAD_SYNC) {
+            r->skipped++;
+            bad = "no sync";
+        } else {
+            r->damaged++;
+            bad = st == FRAME_BAD_CRC ? "bad CRC" : "unknown version or length";
+        }
+        memmove(r->buf, r->buf + 1, FRAME_BYTES - 1u);
+        r->have = FRAME_BYTES - 1u;
+        r->pos++;
+        if (strict) {
+            snprintf(why, whylen, "%llu: frame: %s", at, bad);
+            return -1;
+        }
+    }
+}
+
+void target_csv_header(FILE *f)
+{
+    fputs("t_s", f);
+#define X(name, col, unit) fputs("," col, f);
+    SIGNALS(X)
+#undef X
+    fputs(",flags\n", f);
+}
+
+void target_csv_row(FILE *f, double t_s, const est_t *e)
+{
+    fprintf(f, "%.9f", t_s);
+#define X(name, col, unit) fprintf(f, ",%.9g", e->name);
+    SIGNALS(X)
+#undef X
+    fprintf(f, ",0x%08x\n", (unsigned)e->flags);
+}
+
+static const char *const field_name[TARGET_OUTPUT_FIELDS] = {
+    "id_q15", "iq_q15", "tm_q31", "wm_q31", "ww_q31", "dwm_q31", "tw_q31",
+    "tas_q31", "fx_q31", "fzf_q31", "fzr_q31", "ax_q31", "vx_q31", "status"};
+
+const char *target_output_field(unsigned i)
+{
+    return i < TARGET_OUTPUT_FIELDS ? field_name[i] : "?";
+}
+
+long long target_output_value(const obs_output_t *o, unsigned i)
+{
+    switch (i) {
+    case 0: return o->id_q15;
+    case 1: return o->iq_q15;
+    case 2: return o->tm_q31;
+    case 3: return o->wm_q31;
+    case 4: return o->ww_q31;
+    case 5: return o->dwm_q31;
+    case 6: return o->tw_q31;
+    case 7: return o->tas_q31;
+    case 8: return o->fx_q31;
+    case 9: return o->fzf_q31;
+    case 10: return o->fzr_q31;
+    case 11: return o->ax_q31;
+    case 12: return o->vx_q31;
+    case 13: return (long long)o->status;
+    default: return 0;
+    }
+}

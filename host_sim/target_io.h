@@ -1,0 +1,64 @@
+/* Files exchanged with the firmware images (board/README.md, "Replay on QEMU"):
+ *   samples  obs_sample_t records, 10 bytes each: ia_cnt, ib_cnt, ic_cnt, theta_cnt,
+ *            three_phase, each u16 little-endian (the struct as the target lays it out)
+ *   outputs  obs_output_t records, 52 bytes each: id_q15, iq_q15 (i16), tm .. vx (i32),
+ *            status (u32), little-endian (the struct as the target lays it out)
+ * and the estimates CSV that the host replay writes (the same header and number formats), so
+ * that tools can turn target outputs and telemetry into rows comparable with it. */
+#ifndef TARGET_IO_H
+#define TARGET_IO_H
+
+#include <stddef.h>
+#include <stdio.h>
+#include "../board/common/frame.h"
+#include "estimates.h"
+#include "observer.h"
+#include "params.h"
+
+#define TARGET_SAMPLE_BYTES 10u
+#define TARGET_OUTPUT_BYTES 52u
+
+/* The params (defaults when path is NULL) and the calibration the firmware is built from, as
+ * build/host/calib makes it. 0, or 2 with "FILE:LINE: key: why" printed on stderr. */
+int target_calib_load(const char *path, params_t *p, obs_calib_t *c, obs_scales_t *fs);
+
+/* 0, or -1 if this host cannot read the images' files byte for byte (not little-endian). */
+int target_io_check(void);
+
+/* One record; 1 = read, 0 = clean end of file, -1 = a partial record at the end. */
+int target_read_output(FILE *f, obs_output_t *o);
+int target_write_output(FILE *f, const obs_output_t *o);   /* 0 or -1 */
+int target_write_sample(FILE *f, const obs_sample_t *s);   /* 0 or -1 */
+
+/* A telemetry capture, frame by frame (board/common/frame.h): hunts for the sync, checks
+ * version, length and CRC, resynchronises byte by byte after anything that fails, and counts
+ * what it met. Constant memory. */
+typedef struct {
+    FILE *f;
+    uint8_t buf[FRAME_BYTES];
+    size_t have;                   /* bytes in buf */
+    unsigned long long pos;        /* capture offset of buf[0] */
+    unsigned long long good, lost, damaged, skipped;
+    int have_seq;
+    uint16_t last_seq;
+} target_frames_t;
+
+void target_frames_open(target_frames_t *r, FILE *f);
+/* The next good frame: 1 with its fields, 0 at the end of the capture. strict: the first
+ * skipped byte, damaged frame, sequence gap or cut-off end returns -1 instead, with
+ * "BYTE: frame: why" in why. */
+int target_frames_next(target_frames_t *r, int strict, uint16_t *seq, uint32_t *sample,
+                       obs_output_t *o, char *why, size_t whylen);
+
+/* The estimates CSV of build/host/replay: header "t_s,<SIGNALS columns>,flags", rows %.9f,
+ * %.9g per signal, flags 0x%08x. */
+void target_csv_header(FILE *f);
+void target_csv_row(FILE *f, double t_s, const est_t *e);
+
+/* The fields of obs_output_t, for reports ("tm_q31"), in declaration order. */
+#define TARGET_OUTPUT_FIELDS 14u
+const char *target_output_field(unsigned i);
+/* Field i of o as a signed 64-bit value (status unsigned). */
+long long target_output_value(const obs_output_t *o, unsigned i);
+
+#endif

@@ -1,0 +1,167 @@
+/* calib: the calibration compiler. Reads and checks a params file, computes the firmware's
+ * fixed-point calibration (calibgen_build) and writes it as C source.
+ *
+ *   calib [--params FILE] [--out-c FILE.c] [--signals] [--keys]
+ *
+ * Without --params the defaults are used. Prints a summary of the derived constants and full
+ * scales; --signals (the Markdown table of every signal) and --keys (the params key table)
+ * print their table instead, so that the output can go straight into the README.
+ * Exit status: 0 done, 2 bad input (FILE:LINE: key: why on stderr), 1 cannot write output. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "calibgen.h"
+#include "estimates.h"
+#include "params.h"
+#include "reference.h"
+
+static void usage(void)
+{
+    fputs("usage: calib [--params FILE] [--out-c FILE.c] [--signals] [--keys]\n", stderr);
+}
+
+/* Q format bits of a signal (firmware/observer.h): the currents are Q15, the rest Q31. */
+static int signal_q_bits(const char *name)
+{
+    return (strcmp(name, "id") == 0 || strcmp(name, "iq") == 0) ? 15 : 31;
+}
+
+/* The symbol is the CSV column up to its unit suffix: "Tm_Nm" -> "Tm". */
+static void print_symbol(FILE *f, const char *col)
+{
+    const char *u = strchr(col, '_');
+    fprintf(f, "%.*s", u != NULL ? (int)(u - col) : (int)strlen(col), col);
+}
+
+static void print_signals(FILE *f, const obs_scales_t *fs)
+{
+    fputs("| symbol | CSV column | unit | format | full scale | LSB |\n", f);
+    fputs("|---|---|---|---|---|---|\n", f);
+#define X(name, col, unit)                                                                  \
+    fputs("| ", f);                                                                         \
+    print_symbol(f, col);                                                                   \
+    fprintf(f, " | %s | %s | Q%d | %.6g | %.3g |\n", col, unit, signal_q_bits(#name),       \
+            fs->name, fs->name / (double)(1ul << signal_q_bits(#name)));
+    SIGNALS(X)
+#undef X
+}
+
+static void summary_line(const char *name, double v, int digits, const char *unit, const char *why)
+{
+    printf("  %-8s = %12.*f %-7s %s\n", name, digits, v, unit, why);
+}
+
+static void print_summary(const char *label, const params_t *p, const obs_scales_t *fs)
+{
+    ref_derived_t d;
+    ref_derive(p, &d);
+    printf("params: %s\n", label);
+    summary_line("kair", d.kair_kg_m, 5, "kg/m", "1/2 CD rho A");
+    summary_line("delta-m", d.dm_kg, 2, "kg", "Jtotal G m / (m Rw^2 - Jw)");
+    summary_line("M", d.m_eff_kg, 2, "kg", "m + delta-m");
+    summary_line("J*total", d.jstar_kgm2, 4, "kg m^2", "Jtotal - Jw / G");
+    summary_line("Ts", d.ts_s * 1e6, 2, "us", "1 / pwm_hz");
+    printf("full scales (Q15 for the currents, Q31 otherwise):\n");
+#define X(name, col, unit) printf("  %-11s %14.6g %s\n", col, fs->name, unit);
+    SIGNALS(X)
+#undef X
+}
+
+/* Write the calibration to a temporary name and rename it over `path` only when complete. */
+static int write_c(const char *path, const obs_calib_t *c, const obs_scales_t *fs)
+{
+    size_t n = strlen(path) + sizeof ".tmp";
+    char *tmp = malloc(n);
+    FILE *f;
+    int rc = -1;
+    if (tmp == NULL) {
+        fprintf(stderr, "%s: out of memory\n", path);
+        return -1;
+    }
+    (void)snprintf(tmp, n, "%s.tmp", path);
+    f = fopen(tmp, "w");
+    if (f == NULL) {
+        perror(tmp);
+    } else {
+        int wr = calibgen_write_c(f, c, fs);
+        if (fclose(f) != 0 || wr != 0) {
+            fprintf(stderr, "%s: write error\n", tmp);
+        } else if (rename(tmp, path) != 0) {
+            perror(path);
+        } else {
+            rc = 0;
+        }
+        if (rc != 0) {
+            (void)remove(tmp);
+        }
+    }
+    free(tmp);
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+    const char *params_path = NULL, *out_c = NULL;
+    int want_signals = 0, want_keys = 0, i;
+    params_t p;
+    params_src_t src;
+    obs_calib_t calib;
+    obs_scales_t fs;
+    char err[512], where[700];
+
+    for (i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--params") == 0 && i + 1 < argc) {
+            params_path = argv[++i];
+        } else if (strcmp(argv[i], "--out-c") == 0 && i + 1 < argc) {
+            out_c = argv[++i];
+        } else if (strcmp(argv[i], "--signals") == 0) {
+            want_signals = 1;
+        } else if (strcmp(argv[i], "--keys") == 0) {
+            want_keys = 1;
+        } else {
+            fprintf(stderr, "calib: %s: unknown or incomplete option\n", argv[i]);
+            usage();
+            return 2;
+        }
+    }
+
+    if (params_path != NULL) {
+        if (params_load_src(params_path, &p, &src, err, sizeof err) != 0) {
+            fprintf(stderr, "%s\n", err);
+            return 2;
+        }
+    } else {
+        memset(&src, 0, sizeof src);
+        src.file = "<defaults>";
+        params_defaults(&p);
+    }
+    memset(&calib, 0, sizeof calib);
+    memset(&fs, 0, sizeof fs);
+    if (calibgen_build(&p, &calib, &fs, err, sizeof err) != 0) {
+        params_locate(&src, err, where, sizeof where);
+        fprintf(stderr, "%s\n", where);
+        return 2;
+    }
+    if (out_c != NULL && write_c(out_c, &calib, &fs) != 0) {
+        return 1;
+    }
+
+    if (want_keys) {
+        params_print_markdown(stdout);
+    }
+    if (want_signals) {
+        if (want_keys) {
+            putchar('\n');
+        }
+        print_signals(stdout, &fs);
+    }
+    if (!want_keys && !want_signals) {
+        print_summary(src.file, &p, &fs);
+    }
+    if (fflush(stdout) != 0) {
+        perror("stdout");
+        return 1;
+    }
+    return 0;
+}

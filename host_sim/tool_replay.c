@@ -1,0 +1,446 @@
+/* replay: a recording in, the observer's estimates out, through the host HAL stub and the
+ * same PWM task a board runs. --compare runs the double reference beside it on the same
+ * counts; --bench times both over a binary recording. Bad input: message, exit 2. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "calibgen.h"
+#include "estimates.h"
+#include "hal_host.h"
+#include "params.h"
+#include "pwm_task.h"
+#include "recording.h"
+#include "reference.h"
+
+static const char usage[] =
+    "usage: replay [--params FILE] [--in REC] [--out EST.csv] [--every N] [--compare]\n"
+    "       replay [--params FILE] --in REC.bin --bench\n"
+    "  --in REC       recording, CSV or binary (default -: stdin)\n"
+    "  --out EST.csv  estimates CSV (default -: stdout)\n"
+    "  --every N      write every Nth sample (default 1)\n"
+    "  --compare      run the double reference too; report max errors in % of full scale\n"
+    "  --bench        time the fixed-point observer and the reference (no CSV output)\n";
+
+enum {
+#define X(name, col, unit) SIG_##name,
+    SIGNALS(X)
+#undef X
+    N_SIG
+};
+static const char *const sig_col[N_SIG] = {
+#define X(name, col, unit) col,
+    SIGNALS(X)
+#undef X
+};
+static const char *const sig_unit[N_SIG] = {
+#define X(name, col, unit) unit,
+    SIGNALS(X)
+#undef X
+};
+
+/* est_t as an array of its signals, in SIGNALS order. */
+static void est_values(const est_t *e, double v[N_SIG])
+{
+    size_t i = 0;
+#define X(name, col, unit) v[i++] = e->name;
+    SIGNALS(X)
+#undef X
+}
+
+/* The status bits of the algorithm (observer.h), which the reference computes too; the bits
+ * from 16 up are the core's own diagnostics, reported apart. */
+#define ALGO_FLAGS 0x0000ffffu
+
+/* Largest |a - b| of one signal over the run, and where. */
+typedef struct {
+    double max;
+    uint64_t at;
+    double at_t_s;
+} maxerr_t;
+
+static void maxerr_add(maxerr_t *m, double d, uint64_t k, double t_s)
+{
+    if (d > m->max) {
+        m->max = d;
+        m->at = k;
+        m->at_t_s = t_s;
+    }
+}
+
+/* Everything the per-sample hook needs (the hook takes no arguments). */
+static struct {
+    FILE *out;
+    uint64_t every;
+    int compare, progress;
+    double progress_end_s;
+    obs_scales_t fs;
+    ref_t ref;
+    rec_reader_t *rec;
+    int truth[N_SIG];            /* extra column of each signal's truth, -1 if none */
+    est_t fix, ref_out;
+    maxerr_t vs_ref[N_SIG], vs_truth_fix[N_SIG], vs_truth_ref[N_SIG];
+    uint64_t flags_differ, diag_samples;
+    uint32_t diag_bits;
+    double ts_s, dist_fix_m, dist_ref_m, dist_truth_m, vx_truth_mps;
+    double t_end_s;
+} run;
+
+static void write_header(FILE *f)
+{
+    size_t i;
+    fputs("t_s", f);
+    for (i = 0; i < N_SIG; i++) {
+        fprintf(f, ",%s", sig_col[i]);
+    }
+    fputs(",flags\n", f);
+}
+
+static void write_row(FILE *f, double t_s, const est_t *e)
+{
+    double v[N_SIG];
+    size_t i;
+    est_values(e, v);
+    fprintf(f, "%.9f", t_s);
+    for (i = 0; i < N_SIG; i++) {
+        fprintf(f, ",%.9g", v[i]);
+    }
+    fprintf(f, ",0x%08x\n", (unsigned)e->flags);
+}
+
+static void compare_sample(uint64_t k, double t_s)
+{
+    double vf[N_SIG], vr[N_SIG];
+    size_t i;
+    ref_step(&run.ref, hal_host_sample(), &run.ref_out);
+    est_values(&run.fix, vf);
+    est_values(&run.ref_out, vr);
+    for (i = 0; i < N_SIG; i++) {
+        maxerr_add(&run.vs_ref[i], fabs(vf[i] - vr[i]), k, t_s);
+        if (run.truth[i] >= 0) {
+            double tv = rec_extra_value(run.rec, (size_t)run.truth[i]);
+            maxerr_add(&run.vs_truth_fix[i], fabs(vf[i] - tv), k, t_s);
+            maxerr_add(&run.vs_truth_ref[i], fabs(vr[i] - tv), k, t_s);
+        }
+    }
+    if (((run.fix.flags ^ run.ref_out.flags) & ALGO_FLAGS) != 0u) {
+        run.flags_differ++;
+    }
+    if ((run.fix.flags & ~ALGO_FLAGS) != 0u) {
+        run.diag_samples++;
+        run.diag_bits |= run.fix.flags & ~ALGO_FLAGS;
+    }
+    /* Distance as the observer would integrate it: vx at the end of each sample times Ts. */
+    run.dist_fix_m += run.fix.vx * run.ts_s;
+    run.dist_ref_m += run.ref_out.vx * run.ts_s;
+}
+
+static void on_sample(void)
+{
+    uint64_t k = hal_host_index();
+    double t_s = hal_host_time_s();
+    int vx_truth = run.truth[SIG_vx];
+    calibgen_to_si(pwm_task_output(), &run.fs, &run.fix);
+    if (run.compare) {
+        compare_sample(k, t_s);
+    }
+    if (vx_truth >= 0) {
+        run.vx_truth_mps = rec_extra_value(run.rec, (size_t)vx_truth);
+        run.dist_truth_m += run.vx_truth_mps * run.ts_s;
+    }
+    if (run.out != NULL && k % run.every == 0) {
+        write_row(run.out, t_s, &run.fix);
+    }
+    if (run.progress && (k & 0x3ffffu) == 0) {
+        fprintf(stderr, "\rreplay: %.1f s", t_s);
+        if (run.progress_end_s > 0.0) {
+            fprintf(stderr, " of %.1f s", run.progress_end_s);
+        }
+    }
+    run.t_end_s = t_s;
+}
+
+static void print_report(FILE *f, uint64_t n)
+{
+    double vf[N_SIG], vr[N_SIG], fs[N_SIG];
+    size_t i;
+    int any_truth = 0;
+    est_values(&run.fs, fs);
+    est_values(&run.fix, vf);
+    est_values(&run.ref_out, vr);
+    fprintf(f, "compare: %llu samples, %.3f s; fixed-point vs double reference, max |error| in %% "
+            "of full scale\n", (unsigned long long)n, (double)n * run.ts_s);
+    fprintf(f, "  %-11s %12s %-7s %12s %11s %12s\n", "signal", "full scale", "unit", "max err %FS",
+            "at sample", "at t_s");
+    for (i = 0; i < N_SIG; i++) {
+        const maxerr_t *m = &run.vs_ref[i];
+        fprintf(f, "  %-11s %12.6g %-7s %12.3e %11llu %12.6f\n", sig_col[i], fs[i], sig_unit[i],
+                100.0 * m->max / fs[i], (unsigned long long)m->at, m->at_t_s);
+        any_truth |= run.truth[i] >= 0;
+    }
+    fprintf(f, "  status bits 0..15 differ in %llu samples (e.g. STANDSTILL where the two vx reach 0 "
+            "a few samples apart)\n", (unsigned long long)run.flags_differ);
+    fprintf(f, "  fixed-point diagnostics (status bits 16..31): 0x%08x in %llu samples\n",
+            (unsigned)run.diag_bits, (unsigned long long)run.diag_samples);
+    fprintf(f, "vx at end (t = %.6f s): fixed %.6f m/s, reference %.6f m/s, difference %.3e m/s\n",
+            run.t_end_s, vf[SIG_vx], vr[SIG_vx], vf[SIG_vx] - vr[SIG_vx]);
+    fprintf(f, "distance (sum of vx Ts): fixed %.3f m, reference %.3f m", run.dist_fix_m,
+            run.dist_ref_m);
+    if (run.truth[SIG_vx] >= 0) {
+        fprintf(f, ", recording truth %.3f m (fixed %+.3f %%)", run.dist_truth_m,
+                run.dist_truth_m > 0.0 ? 100.0 * (run.dist_fix_m - run.dist_truth_m) / run.dist_truth_m
+                                       : 0.0);
+    }
+    fputc('\n', f);
+    if (!any_truth) {
+        return;
+    }
+    fprintf(f, "against the recording's truth columns (max |error| in %% of full scale):\n");
+    fprintf(f, "  %-11s %12s %12s %11s %12s\n", "signal", "fixed %FS", "ref %FS", "at sample",
+            "at t_s");
+    for (i = 0; i < N_SIG; i++) {
+        if (run.truth[i] >= 0) {
+            const maxerr_t *m = &run.vs_truth_fix[i];
+            fprintf(f, "  %-11s %12.3e %12.3e %11llu %12.6f\n", sig_col[i], 100.0 * m->max / fs[i],
+                    100.0 * run.vs_truth_ref[i].max / fs[i], (unsigned long long)m->at, m->at_t_s);
+        }
+    }
+    if (run.truth[SIG_vx] >= 0) {
+        fprintf(f, "vx at end: truth %.6f m/s, fixed - truth %.3e m/s\n", run.vx_truth_mps,
+                vf[SIG_vx] - run.vx_truth_mps);
+    }
+}
+
+static int replay(const char *in, const char *out_path, const params_t *p, const obs_calib_t *calib)
+{
+    char err[REC_ERR_MAX + 64];
+    outfile_t out;
+    size_t i;
+    uint64_t n;
+    int rc;
+    run.rec = rec_open(in, p, err, sizeof err);
+    if (run.rec == NULL) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (outfile_open(&out, out_path, "w", err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        rec_close(run.rec);
+        return 2;
+    }
+    /* A large buffer: one row is ~200 bytes and a run may write millions. */
+    (void)setvbuf(out.f, NULL, _IOFBF, 1u << 20);
+    run.out = out.f;
+    run.ts_s = 1.0 / rec_rate_hz(run.rec);
+    for (i = 0; i < N_SIG; i++) {
+        run.truth[i] = rec_extra_find(run.rec, sig_col[i]);
+    }
+    run.progress = isatty(fileno(stderr));
+    run.progress_end_s = (double)rec_frames_hint(run.rec) * run.ts_s;
+    if (run.compare) {
+        (void)ref_init(&run.ref, p);
+    }
+    write_header(run.out);
+    hal_init(calib);
+    pwm_task_init(calib);
+    pwm_task_set_hook(on_sample);
+    hal_pwm_task_register(pwm_task_run);
+    hal_host_attach(run.rec);
+    rc = hal_host_run(0, err, sizeof err);
+    n = rec_count(run.rec);
+    if (run.progress) {
+        fputc('\n', stderr);
+    }
+    rec_close(run.rec);
+    if (rc == 0) {
+        rc = outfile_commit(&out, err, sizeof err);
+    } else {
+        outfile_abort(&out, err);
+    }
+    if (rc != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (run.compare) {
+        print_report(out.is_stdout ? stderr : stdout, n);
+    }
+    return 0;
+}
+
+/* --- --bench ---------------------------------------------------------------------------------- */
+
+/* CPU time of this process (user + system, so the file reads count): on a shared machine
+ * it measures the work, not the wait for a core. */
+static double now_s(void)
+{
+    struct timespec ts;
+    (void)clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+typedef enum { PASS_READ, PASS_FIXED, PASS_REF } pass_t;
+
+/* Each pass runs this many times and the fastest counts: the machine is shared, and the
+ * fastest run is the one least disturbed by others. */
+#define BENCH_REPS 3
+
+/* One pass over the file; returns seconds, or -1 on bad input. */
+static double bench_pass(pass_t pass, const char *in, const params_t *p, const obs_calib_t *calib,
+                         uint64_t *n)
+{
+    char err[REC_ERR_MAX + 64];
+    rec_reader_t *r = rec_open(in, p, err, sizeof err);
+    static ref_t ref;
+    obs_sample_t s;
+    est_t e;
+    double t0, t1, t_s;
+    int rc = 0;
+    /* The reader loop's result must be used, or it could be optimised away. */
+    static volatile uint32_t sink;
+    if (r == NULL) {
+        fprintf(stderr, "%s\n", err);
+        return -1.0;
+    }
+    if (!rec_is_binary(r)) {
+        fprintf(stderr, "%s: --bench reads the binary format (write one with scenario --out FILE.bin)\n",
+                in);
+        rec_close(r);
+        return -1.0;
+    }
+    t0 = now_s();
+    switch (pass) {
+    case PASS_READ:
+        while ((rc = rec_read(r, &t_s, &s)) == 1) {
+            sink += s.ia_cnt;
+        }
+        break;
+    case PASS_FIXED:
+        hal_init(calib);
+        pwm_task_init(calib);
+        pwm_task_set_hook(NULL);
+        hal_pwm_task_register(pwm_task_run);
+        hal_host_attach(r);
+        rc = hal_host_run(0, err, sizeof err) == 0 ? 0 : -1;
+        break;
+    case PASS_REF:
+        (void)ref_init(&ref, p);
+        while ((rc = rec_read(r, &t_s, &s)) == 1) {
+            ref_step(&ref, &s, &e);
+        }
+        break;
+    }
+    t1 = now_s();
+    if (rc < 0) {
+        fprintf(stderr, "%s\n", pass == PASS_FIXED ? err : rec_error(r));
+        rec_close(r);
+        return -1.0;
+    }
+    *n = rec_count(r);
+    rec_close(r);
+    return t1 - t0;
+}
+
+static int bench(const char *in, const params_t *p, const obs_calib_t *calib)
+{
+    static const char *const label[] = { "read only (binary reader)", "fixed-point observer (HAL stub)",
+                                         "double reference" };
+    double sec[3], rate[3];
+    uint64_t n = 0;
+    int i;
+    if (strcmp(in, "-") == 0) {
+        fprintf(stderr, "replay: --bench needs a file (--in FILE.bin): it reads it three times\n");
+        return 2;
+    }
+    for (i = 0; i < 3; i++) {
+        int rep;
+        for (rep = 0; rep < BENCH_REPS; rep++) {
+            double s = bench_pass((pass_t)i, in, p, calib, &n);
+            if (s < 0.0) {
+                return 2;
+            }
+            sec[i] = (rep == 0 || s < sec[i]) ? s : sec[i];
+        }
+        rate[i] = (double)n / sec[i];
+        printf("  %-32s %8.2f M samples/s  (%.3f s CPU, %.0fx real time)\n", label[i], rate[i] * 1e-6,
+               sec[i], rate[i] * (1.0 / p->sensing_pwm_hz));
+    }
+    printf("bench: %s, %llu samples (%.1f s at %.0f Hz), best of %d runs each; "
+           "fixed-point / reference = %.2f\n", in,
+           (unsigned long long)n, (double)n / p->sensing_pwm_hz, p->sensing_pwm_hz, BENCH_REPS,
+           rate[PASS_FIXED] / rate[PASS_REF]);
+    return 0;
+}
+
+/* --- main ------------------------------------------------------------------------------------- */
+
+static int bad_usage(const char *why, const char *arg)
+{
+    fprintf(stderr, "replay: %s%s%s\n%s", why, arg != NULL ? ": " : "", arg != NULL ? arg : "", usage);
+    return 2;
+}
+
+int main(int argc, char **argv)
+{
+    const char *params_path = NULL, *in = "-", *out = "-";
+    int do_bench = 0, i;
+    params_t p;
+    params_src_t src;
+    obs_calib_t calib;
+    char err[512], located[1024];
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        int has_val = i + 1 < argc;
+        if (strcmp(a, "--compare") == 0) {
+            run.compare = 1;
+        } else if (strcmp(a, "--bench") == 0) {
+            do_bench = 1;
+        } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            fputs(usage, stdout);
+            return 0;
+        } else if (!has_val && (strcmp(a, "--params") == 0 || strcmp(a, "--in") == 0
+                                || strcmp(a, "--out") == 0 || strcmp(a, "--every") == 0)) {
+            return bad_usage("missing value after", a);
+        } else if (strcmp(a, "--params") == 0) {
+            params_path = argv[++i];
+        } else if (strcmp(a, "--in") == 0) {
+            in = argv[++i];
+        } else if (strcmp(a, "--out") == 0) {
+            out = argv[++i];
+        } else if (strcmp(a, "--every") == 0) {
+            char *end;
+            unsigned long long v;
+            errno = 0;
+            v = strtoull(argv[++i], &end, 10);
+            if (argv[i][0] < '1' || argv[i][0] > '9' || *end != '\0' || errno != 0) {
+                return bad_usage("--every: want a whole number >= 1, got", argv[i]);
+            }
+            run.every = v;
+        } else {
+            return bad_usage("unknown argument", a);
+        }
+    }
+    if (run.every == 0) {
+        run.every = 1;
+    }
+    if (params_path == NULL) {
+        params_defaults(&p);
+        memset(&src, 0, sizeof src);
+        src.file = "(default params)";
+    } else if (params_load_src(params_path, &p, &src, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (calibgen_build(&p, &calib, &run.fs, err, sizeof err) != 0) {
+        params_locate(&src, err, located, sizeof located);
+        fprintf(stderr, "%s\n", located);
+        return 2;
+    }
+    if (do_bench) {
+        return bench(in, &p, &calib);
+    }
+    return replay(in, out, &p, &calib);
+}

@@ -1,0 +1,96 @@
+/* libFuzzer target: observer_step, then diag_step, with an arbitrary calibration choice,
+ * arbitrary state and arbitrary samples. Input: 6 bytes choose the sensing chain (ADC and
+ * angle resolution, poles, PWM rate, speed envelope, i0 threshold: each within its params
+ * range, so the calibration compiler accepts it), then bytes overwrite the observer's state
+ * (all of it but its calibration pointer), then 8 bytes per sample (obs_props.h). A sensing
+ * choice the calibration compiler refuses (e.g. a PLL too fast for the PWM rate) is skipped.
+ * Properties: no crash or sanitizer report, and props_check() on every output. */
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+#include "calibgen.h"
+#include "diag.h"
+#include "fuzz_file.h"
+#include "obs_props.h"
+#include "params.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+/* x moved into [-lim, lim] */
+static int64_t fold(int64_t x, int64_t lim)
+{
+    uint64_t span = 2u * (uint64_t)lim + 1u;
+    return (int64_t)(((uint64_t)x % span) - (uint64_t)lim);   /* modulo 2^64, then in range */
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    static const double pwm[8] = { 2000, 5000, 10000, 16000, 20000, 40000, 80000, 100000 };
+    static uint8_t last_sel[6];
+    static int have;
+    static params_t p;
+    static obs_calib_t c;
+    static obs_scales_t fs;
+    obs_state_t os;
+    diag_state_t ds;
+    props_gen_t g = { 1u, 0u };
+    const size_t coff = offsetof(obs_state_t, calib), cend = coff + sizeof(os.calib);
+    size_t k, n;
+    char err[512], why[256];
+
+    if (size < 6u) {
+        return 0;
+    }
+    if (!have || memcmp(last_sel, data, 6) != 0) {
+        params_defaults(&p);
+        p.sensing_adc_bits = 8 + data[0] % 9;
+        p.sensing_angle_bits = 8 + data[1] % 9;
+        p.motor_poles = 2.0 * (1 + data[2] % 16);
+        p.sensing_pwm_hz = pwm[data[3] % 8];
+        p.sensing_max_speed_radps = 100.0 + 50.0 * (data[4] % 40);
+        p.observer_i0_threshold_a = 5.0 * (data[5] % 64);
+        /* a combination the calibration compiler refuses (with its reason) is not a run */
+        if (params_validate(&p, err, sizeof err) != 0 ||
+            calibgen_build(&p, &c, &fs, err, sizeof err) != 0) {
+            have = 0;
+            return 0;
+        }
+        FUZZ_ASSERT(diag_calib_check(&c) == 0, "diag refuses calibgen's calibration: 0x%x",
+                    (unsigned)diag_calib_check(&c));
+        memcpy(last_sel, data, 6);
+        have = 1;
+    }
+    data += 6;
+    size -= 6;
+
+    observer_init(&os, &c);
+    diag_init(&ds, &c);
+    /* arbitrary state around the calibration pointer */
+    n = size < sizeof os ? size : sizeof os;
+    for (k = 0; k < n; k++) {
+        if (k < coff || k >= cend) {
+            ((uint8_t *)&os)[k] = data[k];
+        }
+    }
+    /* ... with the two accumulators folded into the range the observer keeps them in (its
+     * limits, times 2^32), unless FUZZ_OBS_RAW_STATE is set: a state no sample sequence can
+     * reach (a corrupted RAM word) overflows the vx accumulator, a known limit of the core. */
+    if (getenv("FUZZ_OBS_RAW_STATE") == NULL) {
+        os.xi = fold(os.xi, (int64_t)c.w_max * 4294967296LL);
+        os.vx = fold(os.vx, (int64_t)c.vx_lim * 4294967296LL);
+    }
+    data += n;
+    size -= n;
+    while (size >= 8u) {
+        obs_sample_t in;
+        obs_output_t out;
+        props_sample(&g, &c, data, &in);
+        observer_step(&os, &c, &in, &out);
+        diag_step(&ds, &c, &in, &out);
+        FUZZ_ASSERT(props_check(&c, &fs, p.sensing_max_speed_radps, &in, &out, why, sizeof why) == 0,
+                    "%s", why);
+        data += 8;
+        size -= 8;
+    }
+    return 0;
+}

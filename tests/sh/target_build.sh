@@ -1,0 +1,28 @@
+# The portable core (firmware/*.c) on other cores than the boards' Cortex-M4: it compiles with
+# the project's warnings as errors for Cortex-M0+, Cortex-M7 and RV32IMAC, and its size on each
+# is printed. A missing cross compiler skips that core with one line naming the Debian package
+# (a failure under REQUIRE_ALL=1).
+. tests/sh/lib.sh
+
+for arch in cortex-m0plus cortex-m7 rv32imac; do
+    case $arch in
+    rv32imac) cc=riscv64-unknown-elf-gcc pkg=gcc-riscv64-unknown-elf ;;
+    *) cc=arm-none-eabi-gcc pkg=gcc-arm-none-eabi ;;
+    esac
+    if ! command -v "$cc" >/dev/null 2>&1; then
+        if [ "${REQUIRE_ALL:-0}" = 1 ]; then
+            _f=$((_f + 1))
+            echo "FAIL core on $arch: $cc not installed (apt-get install $pkg), REQUIRE_ALL=1"
+        else
+            skip "core on $arch" "$cc not installed (apt-get install $pkg)"
+        fi
+        continue
+    fi
+    ok "the core compiles warning-free for $arch" make -s BUILD="$BUILD" "core-size-$arch"
+    # Sizes, indented so that tests/run.sh shows them: the observer core (observer, sin/cos
+    # table, CRC) and all of firmware/.
+    awk -v a="$arch" '$NF ~ /\/(observer|trig_table|crc32)\.o$/ { core += $1 + $2 }
+        $NF == "(TOTALS)" { all = $1 + $2 }
+        END { if (all > 0) printf "  core on %s: observer core %d B, firmware/ %d B (text + data)\n", a, core, all }' "$T/out"
+done
+finish

@@ -1,0 +1,110 @@
+# The QEMU board (board/README.md): the bring-up image (UART, semihosting exit status), the
+# replay image against the host replay bit for bit with its telemetry decoded, the instruction
+# count against a known sequence, and that each comparator notices a one-byte change. Without
+# qemu-system-arm or the cross compiler it skips with one line naming the Debian package
+# (a failure under REQUIRE_ALL=1).
+. tests/sh/lib.sh
+
+Q=$BUILD/qemu_mps2_an386
+QEMU=${QEMU:-qemu-system-arm}
+
+need() {   # need COMMAND PACKAGE
+    command -v "$1" >/dev/null 2>&1 && return 0
+    if [ "${REQUIRE_ALL:-0}" = 1 ]; then
+        _f=$((_f + 1))
+        echo "FAIL target_qemu: $1 not installed (apt-get install $2), REQUIRE_ALL=1"
+    else
+        skip "target_qemu" "$1 not installed (apt-get install $2)"
+    fi
+    finish
+    exit $?
+}
+need "$QEMU" qemu-system-arm
+need arm-none-eabi-gcc gcc-arm-none-eabi
+
+IMAGES="$Q/hello.elf $Q/qemu_mps2_an386.elf $H/target $H/decode $H/replay $H/scenario"
+build() {   # build [make variables]: the images and the host tools the checks use
+    # shellcheck disable=SC2086
+    make -s BUILD="$BUILD" "$@" $IMAGES
+}
+# The interrupt's per-frame stack limit is part of the build (-Wstack-usage, board/README.md).
+# If it is what fails, the functional checks still run on a build without it, so that one
+# over-budget frame does not hide whether the replay is bit-exact.
+if ! build >"$T/build" 2>&1; then
+    if grep -q 'error: stack usage' "$T/build"; then
+        _f=$((_f + 1))
+        echo "FAIL interrupt-path frames within the per-frame stack budget (-Wstack-usage)"
+        grep 'error: stack usage' "$T/build" | sed 's/^/  | /'
+    fi
+    ok "the QEMU images and host tools build (per-frame stack limit relaxed)" build ISR_FRAME_MAX=1000000
+    if ! build ISR_FRAME_MAX=1000000 >/dev/null 2>&1; then
+        echo "  the later checks need the images: not run"
+        finish
+        exit $?
+    fi
+else
+    ok "the QEMU images and host tools build" true
+fi
+
+hello() {
+    timeout 30 "$QEMU" -M mps2-an386 -nographic -monitor none -serial stdio \
+        -semihosting-config enable=on,target=native,arg=7 -kernel "$Q/hello.elf" \
+        >"$T/hello.out" 2>"$T/hello.err"
+    rc=$?
+    [ "$rc" -eq 7 ] || { echo "exit status $rc, expected the 7 passed as argument"; return 1; }
+    grep -qx "hello from qemu_mps2_an386" "$T/hello.out" || { echo "UART: $(cat "$T/hello.out")"; return 1; }
+    grep -q "hello: semihosting ok" "$T/hello.err"
+}
+ok "bring-up: UART0 line, semihosting console, exit status 7" hello
+
+# One second at 20 kHz, three phase currents with noise, speeding up from rest.
+printf 'time_s,speed_mps\n0,0\n1,2\n' >"$T/cycle.csv"
+"$H/scenario" --cycle "$T/cycle.csv" --out "$T/full.bin" --three-phase --noise-a 2 >/dev/null 2>&1
+"$H/target" pack --in "$T/full.bin" --out "$T/all.samples" >/dev/null 2>&1
+
+replay() {
+    QEMU_TIMEOUT=300 sh board/qemu_mps2_an386/run.sh replay "$T/full.bin" "$T/r"
+}
+ok "qemu-replay: image outputs and telemetry frames bit-identical to the host replay" replay
+
+# The comparators must see a change: one byte of record 101's vx, one byte inside a frame.
+flip() {   # flip FILE OFFSET: change one byte
+    b=$(od -An -tu1 -j "$2" -N1 "$1" | tr -d ' ')
+    printf "\\$(printf %03o $(((b + 1) % 256)))" | dd of="$1" bs=1 seek="$2" conv=notrunc 2>/dev/null
+}
+compare_sees_change() {
+    [ -f "$T/r/target.out" ] || return 1
+    cp "$T/r/target.out" "$T/bad.out"
+    flip "$T/bad.out" $((100 * 52 + 44))
+    "$H/target" compare "$T/r/host.out" "$T/bad.out" >"$T/cmp" && { echo "compare passed a changed file"; return 1; }
+    grep -q "record 101 (sample 100), field vx_q31" "$T/cmp" || { cat "$T/cmp"; return 1; }
+}
+ok "target compare names the first differing record and field" compare_sees_change
+
+decode_sees_damage() {
+    [ -f "$T/r/uart.bin" ] && [ -f "$T/r/telemetry.csv" ] || return 1
+    cp "$T/r/uart.bin" "$T/bad.uart"
+    flip "$T/bad.uart" $((2 * 66 + 20))
+    "$H/decode" --in "$T/bad.uart" --out "$T/bad.csv" --strict 2>"$T/dec" && { echo "--strict passed a damaged frame"; return 1; }
+    grep -q "bad CRC" "$T/dec" || { cat "$T/dec"; return 1; }
+    # Without --strict it resynchronises: every frame but the damaged one, and says so.
+    "$H/decode" --in "$T/bad.uart" --out "$T/bad.csv" 2>"$T/dec" || return 1
+    good=$(($(wc -l <"$T/r/telemetry.csv") - 2))
+    grep -q "^decode: $good frames, 1 lost, 1 damaged" "$T/dec" || { cat "$T/dec"; echo "expected $good frames"; return 1; }
+}
+ok "decode: a damaged frame fails --strict, otherwise it is dropped and counted" decode_sees_damage
+
+bench() {
+    QEMU_TIMEOUT=300 sh board/qemu_mps2_an386/run.sh bench "$T/full.bin" "$T/b" >"$T/bench" || return 1
+    cat "$T/bench"
+    s=$T/b/stats.step
+    pair=$(sed -n 's/.* pair=\([0-9]*\).*/\1/p' "$s")
+    nops=$(sed -n 's/.* nops64=\([0-9]*\).*/\1/p' "$s")
+    [ "$nops" -eq $((pair + 64)) ] || { echo "64 NOPs counted as $nops - $pair"; return 1; }
+    sed -n 's/.*step_insns min=\([0-9]*\) median=\([0-9]*\) max=\([0-9]*\).*/\1 \2 \3/p' "$s" |
+        awk '{ exit !($1 > 0 && $1 <= $2 && $2 <= $3) }'
+}
+ok "bench: 64 NOPs count as 64 instructions; step min <= median <= max" bench
+# The bench numbers, indented so that tests/run.sh shows them.
+[ -f "$T/bench" ] && sed -n 's/^  observer_step: /  qemu observer_step: /p' "$T/bench"
+finish

@@ -1,0 +1,477 @@
+/* The powertrain plant (host_sim/plant.h). Each check has an oracle the plant does not share:
+ * the energy balance (an invariant of any consistent model), the resistance torque of (16)
+ * written out here, the current loop's designed frequency response (a formula of the PI
+ * design), the double reference's closed forms (H2, written from EQUATIONS.md) with the
+ * friction difference derived by hand, a brute-force MTPA search, and the cycle itself.
+ * The runs are short and at 10 kHz so that the ASan build stays quick. */
+#include "check.h"
+#include "cycle.h"
+#include "params.h"
+#include "plant.h"
+#include "reference.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#define PI_D 3.14159265358979323846
+
+static plant_t pl;   /* large; static keeps it off the (ASan-enlarged) stack */
+
+static void test_params(params_t *p)
+{
+    params_defaults(p);
+    p->sensing_pwm_hz = 10000.0;   /* half the samples of the paper's 20 kHz, same loops */
+}
+
+static int init(const params_t *p)
+{
+    char err[256];
+    if (plant_init(&pl, p, err, sizeof err) != 0) {
+        check_fail(__FILE__, __LINE__, "plant_init: %s", err);
+        return -1;
+    }
+    return 0;
+}
+
+/* A 30 s drive at 1 Hz: a start at 1.5 m/s^2 to 13.5 m/s, a short cruise, braking at
+ * 1.2 m/s^2 to a stop, a few seconds at rest. */
+static int short_cycle(cycle_t *c)
+{
+    static const double v[] = { 0, 0, 0, 1.5, 3, 4.5, 6, 7.5, 9, 10.5, 12, 13, 13.5, 13.5, 13.5,
+                                13.5, 12.3, 11.1, 9.9, 8.7, 7.5, 6.3, 5.1, 3.9, 2.7, 1.5, 0.5, 0,
+                                0, 0, 0 };
+    double t[sizeof v / sizeof v[0]];
+    char err[256];
+    size_t i, n = sizeof v / sizeof v[0];
+    for (i = 0; i < n; i++) {
+        t[i] = (double)i;
+    }
+    if (cycle_from_samples(c, t, v, n, err, sizeof err) != 0) {
+        check_fail(__FILE__, __LINE__, "cycle: %s", err);
+        return -1;
+    }
+    return 0;
+}
+
+static double charge_out_as;   /* integral of the battery current over the last drive() */
+
+/* Drive the cycle; returns the largest |vx - v_cmd| and the lowest vx seen. */
+static double drive(const cycle_t *c, double *vx_min)
+{
+    obs_sample_t s;
+    plant_truth_t tr;
+    double t, t_end = cycle_end_s(c), worst = 0.0;
+    uint64_t k, n = (uint64_t)(t_end / pl.ts_s);
+    *vx_min = 0.0;
+    charge_out_as = 0.0;
+    for (k = 0; k < n; k++) {
+        double v, a;
+        t = (double)k * pl.ts_s;
+        cycle_eval(c, t, &v, &a);
+        plant_step(&pl, v, a, &s, &tr);
+        worst = fmax(worst, fabs(tr.sig.vx - v));
+        *vx_min = fmin(*vx_min, tr.sig.vx);
+        charge_out_as += tr.ibat_a * pl.ts_s;
+    }
+    return worst;
+}
+
+static void check_energy(const char *what)
+{
+    const plant_energy_t *e = &pl.e;
+    double res = plant_energy_residual_j(&pl);
+    /* The issue's target is 1 %. A consistent model with trapezoid accounts of RK4 states does
+     * far better (1e-10 to 3e-6 here), so 2e-5 is asked: that still sees an
+     * error of a tenth of a per cent in any one term (a torque, a loss). */
+    if (!(fabs(res) <= 2e-5 * fabs(e->battery)) || !(e->battery > 0.0)) {
+        check_fail(__FILE__, __LINE__, "%s: energy residual %.6g J of %.6g J from the cells", what,
+                   res, e->battery);
+    }
+}
+
+TEST(plant_energy_balance_paper_params)
+{
+    params_t p;
+    cycle_t c;
+    double vmin;
+    test_params(&p);
+    if (init(&p) != 0 || short_cycle(&c) != 0) {
+        return;
+    }
+    CHECK(drive(&c, &vmin) < 0.894);   /* within 2 mph */
+    CHECK(vmin >= 0.0);
+    check_energy("paper params");
+    CHECK(pl.e.rolling > 0.0 && pl.e.air > 0.0 && pl.e.copper > 0.0 && pl.e.friction > 0.0);
+    /* coulomb counting: the SOC falls by the charge the battery current carried out */
+    CHECK_NEAR(p.battery_soc_init - pl.soc, charge_out_as / (3600.0 * p.battery_capacity_ah), 1e-9);
+    CHECK(charge_out_as > 0.0);
+    cycle_free(&c);
+}
+
+/* Every loss path on at once: grade, gearbox efficiency, wheel and axle inertia, dead time,
+ * sensor noise, offset and delay, an auxiliary load, a lossier boost. */
+TEST(plant_energy_balance_every_loss)
+{
+    params_t p;
+    cycle_t c;
+    double vmin, worst;
+    test_params(&p);
+    p.vehicle_road_angle_rad = 0.03;
+    p.vehicle_efficiency = 0.95;
+    p.vehicle_wheel_inertia_kgm2 = 1.0;
+    p.vehicle_axle_inertia_kgm2 = 0.2;
+    p.plant_dead_time_s = 2e-6;
+    p.plant_current_noise_a = 1.0;
+    p.plant_current_offset_a = 0.5;
+    p.plant_angle_delay_s = 20e-6;
+    p.plant_aux_power_w = 500.0;
+    p.plant_boost_efficiency = 0.95;
+    p.plant_three_phase = 1.0;
+    if (init(&p) != 0 || short_cycle(&c) != 0) {
+        return;
+    }
+    worst = drive(&c, &vmin);
+    CHECK(worst < 0.894);
+    CHECK(vmin >= 0.0);
+    check_energy("every loss");
+    CHECK(pl.e.gear > 0.0 && pl.e.grade > 0.0 && pl.e.boost > 0.0 && pl.e.aux > 0.0);
+    cycle_free(&c);
+}
+
+/* Constant-speed cruise: the motor supplies the resistances of (16) through the gear, plus
+ * its own viscous friction. Written out here from the params. */
+static void cruise(double phi, double eta, double v0)
+{
+    params_t p;
+    cycle_t c;
+    obs_sample_t s;
+    plant_truth_t tr;
+    double t[2] = { 0.0, 4.0 }, v[2], g, rw, wm, f_res, want, sum = 0.0, vx_err = 0.0;
+    char err[256];
+    uint64_t k, n, n_avg = 0;
+    test_params(&p);
+    p.vehicle_road_angle_rad = phi;
+    p.vehicle_efficiency = eta;
+    v[0] = v[1] = v0;
+    if (init(&p) != 0 || cycle_from_samples(&c, t, v, 2, err, sizeof err) != 0) {
+        return;
+    }
+    g = p.vehicle_gear_ratio;
+    rw = p.vehicle_wheel_radius_m;
+    wm = v0 * g / rw;
+    pl.wm_radps = wm;   /* already rolling */
+    pl.stuck = 0;
+    /* (16) with the rolling term on the normal force m g cos(phi) (the plant's, docs/paper.md) */
+    f_res = p.vehicle_mass_kg * p.vehicle_gravity_m_s2 *
+                (sin(phi) + p.vehicle_rolling_resistance * cos(phi)) +
+            0.5 * p.vehicle_drag_coefficient * p.vehicle_air_density_kg_m3 * p.vehicle_frontal_area_m2 * v0 * v0;
+    want = f_res * rw / (g * eta) + p.motor_viscous_friction_nms * wm;
+    n = (uint64_t)(4.0 * p.sensing_pwm_hz);
+    for (k = 0; k < n; k++) {
+        plant_step(&pl, v0, 0.0, &s, &tr);
+        if (k >= n / 2) {
+            sum += tr.sig.tm;
+            n_avg++;
+            vx_err = fmax(vx_err, fabs(tr.sig.vx - v0));
+        }
+    }
+    CHECK_NEAR(sum / (double)n_avg, want, 1e-3 * want + 0.02);
+    CHECK(vx_err < 0.005);
+    cycle_free(&c);
+}
+
+TEST(plant_cruise_torque_is_resistance_torque)
+{
+    cruise(0.0, 1.0, 20.0);
+    cruise(0.0, 1.0, 8.0);
+    cruise(0.04, 0.93, 15.0);
+}
+
+/* The current loop: PI zero on the winding's pole, crossover wc; with the loop's 1.5 periods of
+ * delay (one of computation, half of the zero-order hold) the closed loop is
+ * T(jw) = L / (1 + L), L = (wc / jw) exp(-jw 1.5 Ts). The rotor is held at speed (a
+ * dynamometer) so that the decoupling is in play. */
+static double loop_gain_model(double w, double wc, double ts)
+{
+    double re = -(wc / w) * sin(w * 1.5 * ts), im = -(wc / w) * cos(w * 1.5 * ts);
+    return sqrt(re * re + im * im) / sqrt((1.0 + re) * (1.0 + re) + im * im);
+}
+
+static double sine_gain(const params_t *p, double f_hz, int d_axis)
+{
+    obs_sample_t s;
+    double w = 2.0 * PI_D * f_hz, sc = 0.0, ss = 0.0;
+    uint64_t k, n = (uint64_t)(0.2 * p->sensing_pwm_hz), n0 = n / 2;
+    if (init(p) != 0) {
+        return 0.0;
+    }
+    pl.mode = PLANT_CURRENT;
+    pl.lock_speed = 1;
+    pl.wm_radps = 300.0;
+    pl.stuck = 0;
+    for (k = 0; k < n; k++) {
+        double r = 20.0 * sin(w * pl.ts_s * (double)k);
+        pl.iq_ref_a = 100.0 + (d_axis ? 0.0 : r);
+        pl.id_ref_a = -50.0 + (d_axis ? r : 0.0);
+        plant_step(&pl, 0.0, 0.0, &s, NULL);
+        if (k >= n0) {
+            double t = pl.ts_s * (double)(k + 1), y = d_axis ? pl.id_a + 50.0 : pl.iq_a - 100.0;
+            sc += y * cos(w * t);
+            ss += y * sin(w * t);
+        }
+    }
+    return 2.0 * sqrt(sc * sc + ss * ss) / (double)(n - n0) / 20.0;
+}
+
+TEST(plant_current_loop_bandwidth)
+{
+    params_t p;
+    obs_sample_t s;
+    double fc, wc, peak = 0.0, t63 = -1.0, id_max = 0.0, step = 30.0, g1, g2;
+    uint64_t k;
+    int axis;
+    params_defaults(&p);   /* 20 kHz: the loop as designed for the paper's controller */
+    fc = p.plant_current_bw_hz;
+    wc = 2.0 * PI_D * fc;
+    for (axis = 0; axis < 2; axis++) {
+        g1 = sine_gain(&p, fc, axis);
+        CHECK_NEAR(g1, loop_gain_model(wc, wc, 1.0 / p.sensing_pwm_hz), 0.02);
+        g2 = sine_gain(&p, 2.0 * fc, axis);
+        CHECK_NEAR(g2, loop_gain_model(2.0 * wc, wc, 1.0 / p.sensing_pwm_hz), 0.02);
+        g2 = sine_gain(&p, 0.25 * fc, axis);
+        CHECK_NEAR(g2, loop_gain_model(0.25 * wc, wc, 1.0 / p.sensing_pwm_hz), 0.01);
+        CHECK(g1 > 1.0 / sqrt(2.0));   /* -3 dB lies above the designed bandwidth */
+    }
+
+    /* step inside the linear range of the inverter */
+    if (init(&p) != 0) {
+        return;
+    }
+    pl.mode = PLANT_CURRENT;
+    pl.lock_speed = 1;
+    pl.wm_radps = 300.0;
+    pl.stuck = 0;
+    pl.iq_ref_a = 100.0;
+    for (k = 0; k < 4000; k++) {
+        plant_step(&pl, 0.0, 0.0, &s, NULL);
+    }
+    pl.iq_ref_a = 100.0 + step;
+    for (k = 0; k < 400; k++) {
+        double di;
+        plant_step(&pl, 0.0, 0.0, &s, NULL);
+        di = pl.iq_a - 100.0;
+        peak = fmax(peak, di);
+        id_max = fmax(id_max, fabs(pl.id_a));
+        if (t63 < 0.0 && di >= 0.632 * step) {
+            t63 = pl.ts_s * (double)(k + 1);
+        }
+    }
+    CHECK(t63 > 0.0 && t63 <= 1.0 / wc + 2.0 * pl.ts_s);   /* first order in 1/wc, plus the delay */
+    CHECK(peak < 1.1 * step);
+    CHECK_NEAR(pl.iq_a, 100.0 + step, 1.0);
+    /* the decoupling keeps the d axis out of it, but for the loop delay: the q step's
+     * back-EMF change wLq diq goes uncompensated for 1.5 periods */
+    CHECK(id_max < 0.15 * step);
+    CHECK(fabs(pl.id_a) < 1.0);
+}
+
+/* The plant's mechanics against the closed forms, fed the same id, iq, wm. Without friction
+ * they are the same physics written twice; Bm makes every output the closed form at the torque
+ * Tm - Bm wm, so Fx differs by -(G/Rw) (1 - Jtotal G / (Rw^2 M)) Bm wm. */
+TEST(plant_mechanics_match_closed_forms)
+{
+    static const double iqs[] = { -300.0, -50.0, 0.0, 80.0, 400.0 }, ids[] = { 0.0, -150.0 };
+    static const double wms[] = { 1.0, 150.0, 600.0 };
+    params_t p;
+    est_t a, b;
+    size_t i, j, k;
+    double m_eff, k1;
+    params_defaults(&p);
+    p.motor_viscous_friction_nms = 0.0;
+    p.vehicle_axle_inertia_kgm2 = 0.3;   /* Jas enters Tas; with Jw = 0 the two agree */
+    if (init(&p) != 0) {
+        return;
+    }
+    for (i = 0; i < 5; i++) {
+        for (j = 0; j < 2; j++) {
+            for (k = 0; k < 3; k++) {
+                plant_mechanics(&pl, ids[j], iqs[i], wms[k], 0, &a);
+                ref_closed_forms(&p, ids[j], iqs[i], wms[k], &b);
+                CHECK_NEAR(a.tm, b.tm, 1e-9 * fabs(b.tm) + 1e-9);
+                CHECK_NEAR(a.dwm, b.dwm, 1e-9 * fabs(b.dwm) + 1e-9);
+                CHECK_NEAR(a.tas, b.tas, 1e-9 * fabs(b.tas) + 1e-9);
+                CHECK_NEAR(a.tw, b.tw, 1e-9 * fabs(b.tw) + 1e-9);
+                CHECK_NEAR(a.fx, b.fx, 1e-9 * fabs(b.fx) + 1e-9);
+                CHECK_NEAR(a.fzf, b.fzf, 1e-9 * fabs(b.fzf));
+                CHECK_NEAR(a.fzr, b.fzr, 1e-9 * fabs(b.fzr));
+                CHECK_NEAR(a.ax, b.ax, 1e-9 * fabs(b.ax) + 1e-12);
+            }
+        }
+    }
+
+    params_defaults(&p);   /* with the paper's Bm */
+    if (init(&p) != 0) {
+        return;
+    }
+    m_eff = p.vehicle_mass_kg + p.vehicle_inertia_total_kgm2 * p.vehicle_gear_ratio /
+                                    (p.vehicle_wheel_radius_m * p.vehicle_wheel_radius_m);
+    k1 = p.vehicle_gear_ratio / p.vehicle_wheel_radius_m *
+         (1.0 - p.vehicle_inertia_total_kgm2 * p.vehicle_gear_ratio /
+                    (p.vehicle_wheel_radius_m * p.vehicle_wheel_radius_m * m_eff));
+    for (k = 0; k < 3; k++) {
+        double bw = p.motor_viscous_friction_nms * wms[k];
+        plant_mechanics(&pl, -50.0, 250.0, wms[k], 0, &a);
+        ref_closed_forms(&p, -50.0, 250.0, wms[k], &b);
+        CHECK_NEAR(a.fx - b.fx, -k1 * bw, 1e-9 * fabs(b.fx));
+        CHECK_NEAR(a.fzf - b.fzf, p.vehicle_cg_height_m * k1 * bw /
+                   (p.vehicle_cg_to_front_axle_m + p.vehicle_cg_to_rear_axle_m), 1e-9 * fabs(b.fzf));
+        CHECK_NEAR((a.ax - b.ax) * m_eff, -bw * p.vehicle_gear_ratio / p.vehicle_wheel_radius_m, 1e-9);
+    }
+
+    /* a wheel inertia: the plant's rotating inertia is sized from the paper's delta-m, so the
+     * acceleration still agrees (Fx does not: docs/paper.md "Inertia") */
+    params_defaults(&p);
+    p.motor_viscous_friction_nms = 0.0;
+    p.vehicle_wheel_inertia_kgm2 = 2.0;
+    if (init(&p) != 0) {
+        return;
+    }
+    plant_mechanics(&pl, 0.0, 200.0, 300.0, 0, &a);
+    ref_closed_forms(&p, 0.0, 200.0, 300.0, &b);
+    CHECK_NEAR(a.ax, b.ax, 1e-9 * fabs(b.ax));
+    CHECK_NEAR(a.fzf + a.fzr, p.vehicle_mass_kg * p.vehicle_gravity_m_s2, 1e-9 * a.fzf);
+
+    /* Newton for the car body, whatever the driveline: Fx = m ax + resistances; and the two
+     * wheel-side inertias take Jas dww and Jw dww out of the torque */
+    params_defaults(&p);
+    p.vehicle_wheel_inertia_kgm2 = 2.0;
+    p.vehicle_axle_inertia_kgm2 = 0.5;
+    p.vehicle_efficiency = 0.9;
+    p.vehicle_road_angle_rad = 0.05;
+    if (init(&p) != 0) {
+        return;
+    }
+    for (i = 0; i < 5; i++) {
+        for (k = 0; k < 3; k++) {
+            double v, f_res;
+            plant_mechanics(&pl, -30.0, iqs[i], wms[k], 0, &a);
+            v = a.vx;
+            f_res = p.vehicle_mass_kg * p.vehicle_gravity_m_s2 *
+                        (sin(p.vehicle_road_angle_rad) + p.vehicle_rolling_resistance * cos(p.vehicle_road_angle_rad)) +
+                    0.5 * p.vehicle_drag_coefficient * p.vehicle_air_density_kg_m3 * p.vehicle_frontal_area_m2 * v * v;
+            CHECK_NEAR(a.fx, p.vehicle_mass_kg * a.ax + f_res, 1e-9 * (fabs(a.fx) + f_res));
+            CHECK_NEAR(a.tw - a.fx * p.vehicle_wheel_radius_m, 2.0 * a.dwm / p.vehicle_gear_ratio, 1e-9 * fabs(a.tw) + 1e-9);
+            CHECK_NEAR(a.tas - a.tw, 0.5 * a.dwm / p.vehicle_gear_ratio, 1e-9 * fabs(a.tas) + 1e-9);
+            CHECK_NEAR(a.ax, a.dwm * p.vehicle_wheel_radius_m / p.vehicle_gear_ratio, 1e-12);
+        }
+    }
+}
+
+/* MTPA: at a given current amplitude no current angle gives more torque (brute force over the
+ * angle, torque (6) written here). */
+TEST(plant_mtpa_is_max_torque_per_amp)
+{
+    params_t p;
+    double is = 300.0, best = 0.0, best_beta = 0.0, beta, id, iq, t_mtpa, kt;
+    params_defaults(&p);
+    if (init(&p) != 0) {
+        return;
+    }
+    kt = 0.75 * p.motor_poles;
+    for (beta = 0.0; beta < PI_D / 2.0; beta += 1e-5) {
+        double t;
+        id = -is * sin(beta);
+        iq = is * cos(beta);
+        t = kt * iq * (p.motor_flux_wb + (p.motor_ld_h - p.motor_lq_h) * id);
+        if (t > best) {
+            best = t;
+            best_beta = beta;
+        }
+    }
+    t_mtpa = plant_mtpa_torque(&pl, is);
+    CHECK_NEAR(t_mtpa, best, 1e-6 * best);
+    /* the reference for that torque at low speed is that current vector */
+    (void)plant_current_ref(&pl, t_mtpa, 50.0, &id, &iq);
+    (void)plant_current_ref(&pl, t_mtpa, 50.0, &id, &iq);   /* Newton warm start converged */
+    CHECK_NEAR(sqrt(id * id + iq * iq), is, 0.01);
+    CHECK_NEAR(atan2(-id, iq), best_beta, 1e-3);
+    /* braking: the mirror image in iq */
+    (void)plant_current_ref(&pl, -t_mtpa, 50.0, &id, &iq);
+    CHECK_NEAR(iq, -is * cos(best_beta), 0.05);
+}
+
+/* Flux weakening: at high speed the reference keeps the steady-state voltage inside the
+ * margin of Vdc / sqrt(3) and still gives the torque when it can. */
+TEST(plant_flux_weakening_within_voltage_limit)
+{
+    params_t p;
+    double id, iq, wm = 900.0, we, vd, vq, vlim, t;
+    unsigned f;
+    params_defaults(&p);
+    if (init(&p) != 0) {
+        return;
+    }
+    we = 0.5 * p.motor_poles * wm;
+    vlim = p.plant_voltage_margin * p.plant_dc_link_v / sqrt(3.0);
+    f = plant_current_ref(&pl, 150.0, wm, &id, &iq);
+    CHECK(f & PLANT_F_FIELD_WEAK);
+    CHECK(id < 0.0);
+    vd = p.motor_rs_ohm * id - we * p.motor_lq_h * iq;
+    vq = p.motor_rs_ohm * iq + we * (p.motor_ld_h * id + p.motor_flux_wb);
+    CHECK(sqrt(vd * vd + vq * vq) <= 1.01 * vlim);   /* Rs is neglected in the ellipse: 1 % */
+    t = 0.75 * p.motor_poles * iq * (p.motor_flux_wb + (p.motor_ld_h - p.motor_lq_h) * id);
+    CHECK_NEAR(t, 150.0, 1.5);
+    CHECK(sqrt(id * id + iq * iq) <= p.plant_current_max_a + 1e-9);
+    /* below base speed no weakening */
+    f = plant_current_ref(&pl, 100.0, 100.0, &id, &iq);
+    CHECK((f & PLANT_F_FIELD_WEAK) == 0);
+}
+
+/* At rest: below the static threshold the car does not move; above it, it moves forwards; on a
+ * grade with the driver stopped the brake holds it. */
+TEST(plant_standstill_rule)
+{
+    params_t p;
+    obs_sample_t s;
+    plant_truth_t tr;
+    double hold_n, tm_hold;
+    uint64_t k;
+    test_params(&p);
+    if (init(&p) != 0) {
+        return;
+    }
+    hold_n = p.vehicle_rolling_resistance * p.vehicle_mass_kg * p.vehicle_gravity_m_s2;
+    tm_hold = hold_n * p.vehicle_wheel_radius_m / p.vehicle_gear_ratio;
+    pl.mode = PLANT_TORQUE;
+    pl.tm_cmd_nm = 0.9 * tm_hold;
+    for (k = 0; k < 5000; k++) {
+        plant_step(&pl, 0.0, 0.0, &s, &tr);
+    }
+    CHECK(pl.wm_radps == 0.0 && (tr.sig.flags & PLANT_F_STUCK));
+    CHECK(tr.sig.ax == 0.0);
+    pl.tm_cmd_nm = 1.2 * tm_hold;
+    for (k = 0; k < 5000; k++) {
+        plant_step(&pl, 0.0, 0.0, &s, &tr);
+    }
+    CHECK(pl.wm_radps > 0.0 && !(tr.sig.flags & PLANT_F_STUCK));
+    /* backwards torque from rest: held (hill-hold), never rolls back */
+    if (init(&p) != 0) {
+        return;
+    }
+    pl.mode = PLANT_TORQUE;
+    pl.tm_cmd_nm = -5.0 * tm_hold;
+    for (k = 0; k < 5000; k++) {
+        plant_step(&pl, 0.0, 0.0, &s, &tr);
+    }
+    CHECK(pl.wm_radps == 0.0);
+
+    p.vehicle_road_angle_rad = -0.05;   /* downhill it would roll: the driver's brake holds */
+    if (init(&p) != 0) {
+        return;
+    }
+    for (k = 0; k < 5000; k++) {
+        plant_step(&pl, 0.0, 0.0, &s, &tr);
+    }
+    CHECK(pl.wm_radps == 0.0 && pl.hold);
+}

@@ -1,0 +1,446 @@
+/* Recording readers and writers: the converters against hand-computed counts, CSV and binary
+ * round trips (crossing the reader's buffer boundary), and every bad-input message with its
+ * line or record number. */
+#include "check.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "params.h"
+#include "recording.h"
+
+#define PI 3.14159265358979323846
+
+/* Scratch files under BUILD/test_tmp, named with the pid (the plain and sanitized runners may
+ * overlap); each test removes what it made. */
+static const char *tmp_path(const char *name)
+{
+    static char path[1200];
+    snprintf(path, sizeof path, "%s/test_tmp", test_build_dir());
+    (void)mkdir(path, 0777);
+    snprintf(path, sizeof path, "%s/test_tmp/%ld_%s", test_build_dir(), (long)getpid(), name);
+    return path;
+}
+
+static void write_text(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "wb");
+    CHECK(f != NULL);
+    if (f != NULL) {
+        fputs(text, f);
+        fclose(f);
+    }
+}
+
+static int file_exists(const char *path)
+{
+    struct stat st;
+    return stat(path, &st) == 0;
+}
+
+/* --- converters ------------------------------------------------------------------------------ */
+
+TEST(rec_current_to_cnt_hand_numbers)
+{
+    params_t p;
+    params_defaults(&p);   /* 1000 A full scale, 12 bits: 2048 counts per 1000 A, 0 A = 2048 */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 0.0), 2048);
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 0.48828125), 2049);      /* one LSB = 1000/2048 A */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 0.244140625), 2049);     /* half an LSB rounds up */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, -0.244140625), 2048);    /* ... also below zero */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 0.2441), 2048);          /* just under half */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, -0.25), 2047);           /* -0.512 LSB */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 100.0), 2253);           /* 204.8 -> 205 */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, -100.0), 1843);          /* -204.8 -> -205 */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 999.6), 4095);           /* 2047.18 -> 2047 */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 1000.0), 4095);          /* clamped at the rail */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, -1000.0), 0);
+    CHECK_EQ_INT(rec_current_to_cnt(&p, -5000.0), 0);
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 1e9), 4095);
+    p.sensing_adc_bits = 10.0;
+    p.sensing_current_full_scale_a = 200.0;   /* 512 counts per 200 A */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 1.0), 515);              /* 2.56 -> 3 */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, -1.0), 509);             /* -2.56 -> -3 */
+    CHECK_EQ_INT(rec_current_to_cnt(&p, 300.0), 1023);
+}
+
+TEST(rec_angle_to_cnt_hand_numbers)
+{
+    params_t p;
+    params_defaults(&p);   /* 4096 counts per turn */
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, 0.0), 0);
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, PI), 2048);
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, PI / 2.0), 1024);
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, 2.0 * PI * 1.5 / 4096.0), 1);     /* floor, not round */
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, 2.0 * PI * 0.99 / 4096.0), 0);
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, -1e-9), 4095);                     /* just below 0 wraps */
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, -PI), 2048);
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, 2.0 * PI * 3.0 + 2.0 * PI * 3.2 / 4096.0), 3);
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, 2.0 * PI * 1000.0 + PI / 2.0 + 1e-6), 1024);
+    p.sensing_angle_bits = 8.0;
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, PI), 128);
+    CHECK_EQ_INT(rec_angle_to_cnt(&p, 2.0 * PI * 255.5 / 256.0), 255);
+}
+
+/* The reader converts physical columns with the same converters. */
+TEST(rec_physical_csv_converts_like_the_adc)
+{
+    params_t p;
+    char err[REC_ERR_MAX];
+    rec_reader_t *r;
+    obs_sample_t s;
+    double t;
+    const char *path = tmp_path("phys.csv");
+    params_defaults(&p);
+    write_text(path, "# a lab recording\n"
+                     "t_s, ia_A, ib_A, theta_m_rad, vx_mps\n"
+                     "0.0, 100, -100, 3.14159265358979, 1.5\n"
+                     "0.00005, 0.244140625, -1000, -1e-9, 2.5\r\n"
+                     "\n"
+                     "# comment between rows\n"
+                     "0.0001, 2000, 0, 6.2832, 3.5");   /* no final newline */
+    r = rec_open(path, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r == NULL) {
+        fprintf(stderr, "  %s\n", err);
+        return;
+    }
+    CHECK_EQ_INT(rec_is_binary(r), 0);
+    CHECK_EQ_INT(rec_three_phase(r), 0);
+    CHECK_EQ_INT(rec_extra_count(r), 1);
+    CHECK_EQ_INT(rec_extra_find(r, "vx_mps"), 0);
+    CHECK_EQ_INT(rec_extra_find(r, "ia_A"), -1);
+    CHECK_EQ_INT(rec_read(r, &t, &s), 1);
+    CHECK_EQ_INT(s.ia_cnt, 2253);
+    CHECK_EQ_INT(s.ib_cnt, 1843);
+    CHECK_EQ_INT(s.theta_cnt, 2047);   /* 3.14159265358979 is just under pi */
+    CHECK_EQ_INT(s.three_phase, 0);
+    CHECK_NEAR(rec_extra_value(r, 0), 1.5, 0.0);
+    CHECK_EQ_INT(rec_read(r, &t, &s), 1);
+    CHECK_NEAR(t, 0.00005, 0.0);
+    CHECK_EQ_INT(s.ia_cnt, 2049);
+    CHECK_EQ_INT(s.ib_cnt, 0);
+    CHECK_EQ_INT(s.theta_cnt, 4095);
+    CHECK_EQ_INT(rec_read(r, &t, &s), 1);
+    CHECK_EQ_INT(s.ia_cnt, 4095);
+    CHECK_EQ_INT(s.theta_cnt, 0);      /* 6.2832 is just over 2 pi */
+    CHECK_NEAR(rec_extra_value(r, 0), 3.5, 0.0);
+    CHECK_EQ_INT(rec_read(r, &t, &s), 0);
+    CHECK_EQ_INT(rec_count(r), 3);
+    rec_close(r);
+    (void)remove(path);
+}
+
+/* --- round trips ----------------------------------------------------------------------------- */
+
+/* A deterministic sample sequence that visits every count range, the rails included. */
+static void make_sample(uint64_t k, int three, obs_sample_t *s, double extra[2])
+{
+    uint32_t x = (uint32_t)(k * 2654435761u);
+    s->ia_cnt = (uint16_t)(x % 4096u);
+    s->ib_cnt = (uint16_t)((x >> 12) % 4096u);
+    s->ic_cnt = three ? (uint16_t)((k * 7u) % 4096u) : 0u;
+    s->theta_cnt = (uint16_t)((k * 13u) % 4096u);
+    s->three_phase = (uint16_t)three;
+    extra[0] = 1e-3 * (double)(k % 20000u) - 10.0;   /* -10 .. 10, e.g. m/s */
+    extra[1] = -1234.5 + 0.25 * (double)(k % 7u);
+}
+
+static void round_trip(const char *name, int three, uint64_t n)
+{
+    const rec_channel_t ch[2] = { { "vx_mps", 1e-3 }, { "Fx_N", 0.25 } };
+    char err[REC_ERR_MAX];
+    const char *path = tmp_path(name);
+    params_t p;
+    rec_writer_t *w;
+    rec_reader_t *r;
+    obs_sample_t s, got;
+    double ex[2], t;
+    uint64_t k, bad = 0;
+    int bin = strstr(name, ".bin") != NULL;
+    params_defaults(&p);
+    (void)remove(path);
+    w = rec_writer_open(path, &p, three, 2.0, ch, 2, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        fprintf(stderr, "  %s\n", err);
+        return;
+    }
+    for (k = 0; k < n; k++) {
+        make_sample(k, three, &s, ex);
+        CHECK_EQ_INT(rec_write(w, &s, ex, err, sizeof err), 0);
+    }
+    CHECK(!file_exists(path));   /* not under its name until complete */
+    CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
+    CHECK(file_exists(path));
+    r = rec_open(path, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r == NULL) {
+        fprintf(stderr, "  %s\n", err);
+        return;
+    }
+    CHECK_EQ_INT(rec_is_binary(r), bin);
+    CHECK_EQ_INT(rec_three_phase(r), three);
+    CHECK_EQ_INT(rec_frames_hint(r), bin ? n : 0);
+    CHECK_EQ_INT(rec_extra_count(r), 2);
+    CHECK(strcmp(rec_extra_name(r, 1), "Fx_N") == 0);
+    for (k = 0; k < n; k++) {
+        if (rec_read(r, &t, &got) != 1) {
+            check_fail(__FILE__, __LINE__, "sample %llu: %s", (unsigned long long)k, rec_error(r));
+            break;
+        }
+        make_sample(k, three, &s, ex);
+        /* Counts exact; time to the 1 ns the CSV prints; extras to the binary's half LSB or
+         * the CSV's 9 significant digits. */
+        bad += got.ia_cnt != s.ia_cnt || got.ib_cnt != s.ib_cnt || got.ic_cnt != s.ic_cnt
+               || got.theta_cnt != s.theta_cnt || got.three_phase != s.three_phase
+               || fabs(t - (2.0 + (double)k / 20000.0)) > 1e-9
+               || fabs(rec_extra_value(r, 0) - ex[0]) > (bin ? 0.5e-3 : 1e-8)
+               || fabs(rec_extra_value(r, 1) - ex[1]) > (bin ? 0.125 : 1e-5);
+    }
+    CHECK_EQ_INT(bad, 0);
+    CHECK_EQ_INT(rec_read(r, &t, &got), 0);
+    CHECK_EQ_INT(rec_count(r), n);
+    rec_close(r);
+    (void)remove(path);
+}
+
+/* 150 000 samples: several of the reader's 1 MiB buffers, frames split across a refill. */
+TEST(rec_round_trip_csv_two_currents) { round_trip("rt2.csv", 0, 150000); }
+TEST(rec_round_trip_csv_three_currents) { round_trip("rt3.csv", 1, 1000); }
+TEST(rec_round_trip_bin_two_currents) { round_trip("rt2.bin", 0, 150000); }
+TEST(rec_round_trip_bin_three_currents) { round_trip("rt3.bin", 1, 1000); }
+
+TEST(rec_writer_abort_leaves_nothing)
+{
+    char err[REC_ERR_MAX];
+    const char *path = tmp_path("aborted.bin");
+    params_t p;
+    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    rec_writer_t *w;
+    params_defaults(&p);
+    (void)remove(path);
+    w = rec_writer_open(path, &p, 0, 0.0, NULL, 0, err, sizeof err);
+    CHECK(w != NULL);
+    if (w != NULL) {
+        CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
+        rec_writer_abort(w, "test");
+    }
+    CHECK(!file_exists(path));
+    CHECK(rec_writer_open(tmp_path("x.txt"), &p, 0, 0.0, NULL, 0, err, sizeof err) == NULL);
+    CHECK(strstr(err, "must end in .csv or .bin") != NULL);
+}
+
+/* A binary extra that does not fit int16 at its scale is an error naming it and the record. */
+TEST(rec_writer_extra_out_of_range)
+{
+    const rec_channel_t ch = { "Tm_Nm", 0.01 };
+    char err[REC_ERR_MAX];
+    params_t p;
+    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    double v = 100.0;
+    rec_writer_t *w;
+    params_defaults(&p);
+    w = rec_writer_open(tmp_path("range.bin"), &p, 0, 0.0, &ch, 1, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        return;
+    }
+    CHECK_EQ_INT(rec_write(w, &s, &v, err, sizeof err), 0);
+    v = 400.0;
+    CHECK_EQ_INT(rec_write(w, &s, &v, err, sizeof err), -1);
+    CHECK(strstr(err, "record 2: Tm_Nm:") != NULL);
+    rec_writer_abort(w, "test");
+}
+
+/* --- bad input ------------------------------------------------------------------------------- */
+
+/* Read `path` to the end; the error (at open or while reading) must contain `want`. */
+static void expect_error(const char *path, const params_t *p, const char *want)
+{
+    char err[REC_ERR_MAX];
+    rec_reader_t *r = rec_open(path, p, err, sizeof err);
+    obs_sample_t s;
+    double t;
+    int rc = -1;
+    if (r != NULL) {
+        while ((rc = rec_read(r, &t, &s)) == 1) {
+        }
+        snprintf(err, sizeof err, "%s", rc < 0 ? rec_error(r) : "(no error)");
+        rec_close(r);
+    }
+    if (strstr(err, want) == NULL) {
+        check_fail(__FILE__, __LINE__, "%s: got \"%s\", want \"%s\"", path, err, want);
+    }
+}
+
+static void expect_csv_error(const char *text, const char *want_after_path)
+{
+    char want[1400];
+    const char *path = tmp_path("bad.csv");
+    params_t p;
+    params_defaults(&p);
+    write_text(path, text);
+    snprintf(want, sizeof want, "%s:%s", path, want_after_path);
+    expect_error(path, &p, want);
+}
+
+#define HDR "t_s,ia_A,ib_A,theta_m_rad\n"
+TEST(rec_csv_errors_name_line_and_field)
+{
+    expect_csv_error(HDR "0,1,2,3\n0.00005,1,2\n", "3: row: 3 fields, the header has 4");
+    expect_csv_error(HDR "0,1,2,3\n0.00005,1,2,3,4\n", "3: row: 5 fields, the header has 4");
+    expect_csv_error("# c\n" HDR "0,1,2,3\n0.00005,1,x2,3\n", "4: ib_A: 'x2' is not a number");
+    expect_csv_error(HDR "0,1,,3\n", "2: ib_A: '' is not a number");
+    expect_csv_error(HDR "0,1,nan,3\n", "2: ib_A: 'nan' is not a finite number");
+    expect_csv_error("t_s,ia_A,ib_A\n0,1,2\n", "1: theta_m_rad: required column missing");
+    expect_csv_error("ia_A,ib_A,theta_m_rad\n", "1: t_s: required column missing");
+    expect_csv_error("t_s,ia_cnt,theta_cnt\n", "1: ib_cnt: required column missing");
+    expect_csv_error("t_s,ia_A,,theta_m_rad\n", "1: header: column 3 has no name");
+    expect_csv_error("t_s,ia_A,ia_A,theta_m_rad\n", "1: ia_A: column named twice");
+    expect_csv_error("# only comments\n", "1: header: no header line");
+    expect_csv_error(HDR "0,1,2,3\n0,1,2,3\n", "3: t_s: 0 is not after the previous sample's 0");
+    expect_csv_error(HDR "0.001,1,2,3\n0.0009,1,2,3\n", "3: t_s: 0.0009 is not after");
+    /* 1.2 % slow fails, 0.8 % passes (so the next line's 1.2 % fast is the first error) */
+    expect_csv_error(HDR "0,1,2,3\n0.0000506,1,2,3\n", "3: t_s: step 50.6 us is 1.2 % off");
+    expect_csv_error(HDR "0,1,2,3\n0.0000504,1,2,3\n0.0000998,1,2,3\n", "4: t_s: step 49.4 us");
+    expect_csv_error(HDR "0,1,2,3\n# ERROR: disk full\n", "3: input: its producer failed");
+    expect_csv_error("t_s,ia_cnt,ib_cnt,theta_cnt\n0,1,2,3\n0.00005,4096,2,3\n",
+                     "3: ia_cnt: 4096 is outside 0..4095");
+    expect_csv_error("t_s,ia_cnt,ib_cnt,theta_cnt\n0,1,2,-1\n", "2: theta_cnt: -1 is outside 0..4095");
+    expect_csv_error("t_s,ia_cnt,ib_cnt,theta_cnt\n0,1,2.5,3\n", "2: ib_cnt: 2.5 is not a whole count");
+    (void)remove(tmp_path("bad.csv"));
+}
+
+/* Write a valid binary recording of n frames, then let the test damage it. */
+static void write_bin(const char *path, uint64_t n)
+{
+    char err[REC_ERR_MAX];
+    params_t p;
+    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    rec_writer_t *w;
+    uint64_t k;
+    params_defaults(&p);
+    w = rec_writer_open(path, &p, 0, 0.0, NULL, 0, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        return;
+    }
+    for (k = 0; k < n; k++) {
+        CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
+    }
+    CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
+}
+
+static void patch(const char *path, long off, const void *bytes, size_t n)
+{
+    FILE *f = fopen(path, "r+b");
+    CHECK(f != NULL);
+    if (f != NULL) {
+        CHECK_EQ_INT(fseek(f, off, SEEK_SET), 0);
+        CHECK_EQ_INT(fwrite(bytes, 1, n, f), n);
+        fclose(f);
+    }
+}
+
+/* Header (40 bytes) + 3 channels of 56 bytes = 208; frames of 6 bytes. */
+#define HDR_BYTES 208L
+TEST(rec_bin_errors_name_record_and_field)
+{
+    const char *path = tmp_path("bad.bin");
+    char want[1400];
+    params_t p;
+    params_defaults(&p);
+
+    write_bin(path, 10);
+    CHECK_EQ_INT(truncate(path, HDR_BYTES + 6 * 7 + 4), 0);   /* record 8 cut after 4 bytes */
+    snprintf(want, sizeof want, "%s: record 8: truncated frame (4 of 6 bytes)", path);
+    expect_error(path, &p, want);
+
+    write_bin(path, 10);
+    CHECK_EQ_INT(truncate(path, HDR_BYTES + 6 * 7), 0);       /* whole frames, but too few */
+    snprintf(want, sizeof want, "%s: record 8: truncated: the header says 10 frames", path);
+    expect_error(path, &p, want);
+
+    write_bin(path, 10);
+    CHECK_EQ_INT(truncate(path, 100), 0);
+    snprintf(want, sizeof want, "%s: header: truncated (100 of 208 bytes)", path);
+    expect_error(path, &p, want);
+
+    write_bin(path, 10);
+    patch(path, 0, "EVREX", 5);
+    snprintf(want, sizeof want, "%s: header: magic: not an EV recording", path);
+    expect_error(path, &p, want);
+
+    write_bin(path, 10);
+    patch(path, 8, "\x02\x00", 2);
+    snprintf(want, sizeof want, "%s: header: version: 2 is not supported", path);
+    expect_error(path, &p, want);
+
+    write_bin(path, 10);
+    patch(path, HDR_BYTES + 6 * 4 + 2, "\x00\x10", 2);       /* record 5: ib_cnt = 4096 */
+    snprintf(want, sizeof want, "%s: record 5: ib_cnt: 4096 is outside 0..4095", path);
+    expect_error(path, &p, want);
+
+    write_bin(path, 10);
+    {
+        FILE *f = fopen(path, "ab");
+        CHECK(f != NULL);
+        if (f != NULL) {
+            fputs("junk!!", f);
+            fclose(f);
+        }
+    }
+    snprintf(want, sizeof want, "%s: record 11: data beyond the header's frame count 10", path);
+    expect_error(path, &p, want);
+
+    /* Recorded with another sensing chain than the params say. */
+    write_bin(path, 10);
+    p.sensing_current_full_scale_a = 500.0;
+    snprintf(want, sizeof want, "%s: header: ia_cnt: scale", path);
+    expect_error(path, &p, want);
+    params_defaults(&p);
+    p.sensing_pwm_hz = 10000.0;
+    snprintf(want, sizeof want, "%s: header: sample_rate_hz: 20000 is off pwm_hz 10000", path);
+    expect_error(path, &p, want);
+
+    /* A .bin name with text in it is judged as binary: bad magic, not a CSV parse error. */
+    write_text(path, HDR "0,1,2,3\n");
+    snprintf(want, sizeof want, "%s: header: magic:", path);
+    params_defaults(&p);
+    expect_error(path, &p, want);
+    (void)remove(path);
+}
+
+/* frame_count 0 = until end of file: a whole number of frames is fine. */
+TEST(rec_bin_frame_count_zero_reads_to_eof)
+{
+    const char *path = tmp_path("eof.bin");
+    char err[REC_ERR_MAX];
+    params_t p;
+    rec_reader_t *r;
+    obs_sample_t s;
+    double t;
+    int n = 0;
+    params_defaults(&p);
+    write_bin(path, 10);
+    patch(path, 32, "\0\0\0\0\0\0\0\0", 8);
+    CHECK_EQ_INT(truncate(path, HDR_BYTES + 6 * 7), 0);
+    r = rec_open(path, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r == NULL) {
+        return;
+    }
+    while (rec_read(r, &t, &s) == 1) {
+        n++;
+        CHECK_EQ_INT(s.theta_cnt, 300);
+    }
+    CHECK_EQ_INT(n, 7);
+    CHECK_NEAR(t, 6.0 / 20000.0, 1e-15);
+    rec_close(r);
+    (void)remove(path);
+}
