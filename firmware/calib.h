@@ -49,14 +49,18 @@ typedef struct {
     int64_t fzf_k0;          /* constant of Fzf, a2 m g cos(phi) / L / FS(Fz) * 2^61, L = a1 + a2 */
     obs_lin_t lin[OBS_LIN_N];
 
-    /* The 32-bit fields, in the order observer_step reads them. */
+    /* The 32-bit fields, in the order observer_step reads them (neighbours it reads together
+     * load as one LDRD). */
 
     /* Inputs. */
     uint32_t adc_rail;       /* 2^adc_bits - 2: (uint32_t)(cnt - 1) >= adc_rail <=> at a rail */
-    uint32_t adc_shift;      /* 16 - adc_bits: i_q15 = (cnt << adc_shift) - 2^15 */
-    int32_t i0_lim_q15;      /* i0 threshold, Q15 of FS(id) (= current full scale) */
-    uint32_t angle_shift;    /* 32 - angle_bits: theta_m in turn32 = cnt << angle_shift */
+    uint32_t adc_k;          /* 2^(18 - adc_bits): 4 i_q15 = cnt * adc_k + adc_off (Q17 current) */
+    int32_t adc_off;         /* -2^17, the Q17 current of count 0 (a field, so that it loads with
+                                adc_k in one LDRD) */
+    uint32_t angle_k;        /* 2^(32 - angle_bits): theta_m in turn32 = cnt * angle_k + angle_half */
+    uint32_t angle_half;     /* angle_k / 2: a count stands for the centre of its cell */
     uint32_t pole_pairs;     /* P / 2 */
+    int32_t i0_lim_q15;      /* i0 threshold, Q15 of FS(id) (= current full scale) */
 
     /* Tm (6) = kT (lambda_f iq + (Ld - Lq) id iq), from the exact Q30 products iq * 2^15 and
      * id * iq: tm_q31 = 4 hi32(tm_k_iq * iq * 2^15 + tm_k_idiq * id * iq). */
@@ -64,29 +68,36 @@ typedef struct {
     q31_t tm_k_idiq;         /* kT (Ld - Lq) FS(i)^2 / FS(Tm) * 2^31 */
 
     /* Angle-tracking PLL (docs/observer.md step 2), in turn32 and turn32 per sample. */
-    uint32_t e_jump;         /* jump threshold (max_speed Ts + 4 sensor counts), turn32 */
     int32_t pll_ki;          /* Ki Ts^2 2^32: xi (turn32/sample * 2^32) += pll_ki e */
-    int32_t w_max;           /* max_speed Ts, turn32 per sample: both speed limits */
     int32_t pll_kp;          /* Kp Ts 2^32: w = hi32(xi + pll_kp e) */
+    int32_t w_max;           /* max_speed Ts, turn32 per sample: both speed limits, the seed's too */
+    int32_t w_free;          /* |hi32(xi)| <= w_free: neither speed limit can act this sample,
+                                w_max - ceil(pll_kp e_jump / 2^32) - 2 (|e| <= e_jump), >= 0 */
     int32_t w_still;         /* standstill gate: |w| <= w_still reads wm = 0; the largest w
                                 below standstill_speed Ts (0 when that is 0: only w = 0) */
     uint32_t wm_shift;       /* wm_q31 = 4 hi32((w << wm_shift) * wm_gain) */
     q31_t wm_gain;           /* 2^(30 - wm_shift) * 2pi / (2^32 Ts) / FS(wm) * 2^31 */
 
-    /* Outputs that follow from another by one product (factors Q30). */
-    q31_t ww_k;              /* ww = 4 hi32(ww_k * wm_q31):      FS(wm) / (G FS(ww)) */
-    q31_t dwm_k;             /* dwm = 4 hi32(dwm_k * acf_q31):   G / Rw * FS(ax) / FS(dwm) */
+    /* Outputs that follow from another by one product (factors Q30). ww and dwm need none:
+     * FS(ww) = FS(wm) / G and FS(dwm) = (G / Rw) FS(ax) exactly, so ww_q31 = wm_q31 and
+     * dwm_q31 = acf_q31 (dwm = (G / Rw) a_cf, (18) over (24)). */
     q31_t fzf_k;             /* Fzf = 4 hi32(fzf_k0 + fzf_k * fx_q31): -h / L * FS(Fx) / FS(Fz) */
     uint32_t fz_sum;         /* m g cos(phi) / FS(Fz) * 2^31, modulo 2^32: Fzr = fz_sum - Fzf
                                 (one FS for both; the sum may exceed it, the difference never) */
 
-    /* The standstill rule and vx (docs/observer.md step 4), Q31 of FS(ax). */
-    q31_t ax_r1;             /* r1 = mu_x m g / M: rolling term of (24) */
-    q31_t ax_r0;             /* r0 = mu_x m g cos(phi) / M: static threshold */
+    /* vx (docs/observer.md step 4). */
     int32_t vx_k;            /* FS(ax) Ts / FS(vx) 2^32: vx_acc += vx_k ax_q31, vx_q31 = hi32 */
     int32_t vx_lim;          /* |vx_q31| is held at most this (room for one more step) */
 
-    /* Rates and sensors, as the params gave them (for the HAL and the host tools). */
+    /* Read on the rare paths only. */
+    uint32_t e_jump;         /* jump threshold (max_speed Ts + 4 sensor counts), turn32 */
+    q31_t ax_r1;             /* r1 = mu_x m g / M: rolling term of (24), Q31 of FS(ax) */
+    q31_t ax_r0;             /* r0 = mu_x m g cos(phi) / M: static threshold, Q31 of FS(ax) */
+
+    /* Rates and sensors, as the params gave them (for the HAL, the diagnosis and the host
+     * tools; the step reads the products above). */
+    uint32_t adc_shift;      /* 16 - adc_bits: i_q15 = (cnt << adc_shift) - 2^15 */
+    uint32_t angle_shift;    /* 32 - angle_bits: cnt << angle_shift is the start of the cell */
     uint32_t pwm_hz;         /* PWM = sampling rate, Hz (rounded to an integer) */
     uint32_t adc_bits;       /* ADC resolution */
     uint32_t angle_bits;     /* angle-sensor resolution, counts per mechanical turn = 2^bits */

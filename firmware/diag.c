@@ -26,18 +26,18 @@
 #define JUMP_MIN      0x400000u   /* ... but never below 1/1024 turn (4 counts of 12 bits) */
 #define REV_DIV       4u      /* one electrical turn within 1/4 s to evaluate the sectors */
 #define STEADY_X      2       /* offset verdict: what the model leaves, <= 2 x the threshold */
-#define ZERO_Q15      3277    /* a phase "at 0" in a sector: mean |ix| < 0.1 of the modulus */
+#define ZERO_Q14      1638    /* a phase "at 0" in a sector: mean |ix| < 0.1 of the modulus */
 #define ZERO_SECTORS  5u      /* open phase or switch: the phase at 0 in 5 sectors or more */
 
 #define SECTOR_SHIFT  28u     /* sector of an electrical turn32 angle: its top 4 bits */
 #define SECTOR_MASK   (DIAG_SECTORS - 1u)
-#define SECTOR_HALF   0x08000000u   /* half a sector, turn32: the centre of sector k */
 #define ALL_SECTORS   0xFFFFu       /* one bit per sector */
 
 /* Clarke and its inverse, Q31: 1/3, 1/sqrt(3), sqrt(3)/2. */
 #define K_THIRD       715827883
 #define K_RSQRT3      1239850262
 #define K_SQRT3_2     1859775393
+
 
 static uint32_t u32_max(uint32_t a, uint32_t b) { return (a > b) ? a : b; }
 static int32_t i32_max(int32_t a, int32_t b) { return (a > b) ? a : b; }
@@ -168,9 +168,10 @@ void diag_reset(diag_state_t *s)
     s->n = 0u;
     s->railed = false;
     s->sum_over = false;
-    s->ssq = 0u;
     s->valid = 0u;
     s->offset_run = 0u;
+    s->eval_part = 0u;
+    s->open_sig = false;
     for (x = 0u; x < 3u; x++) {
         s->sum[x] = 0;
         s->sabs[x] = 0;
@@ -327,13 +328,20 @@ static void park(uint32_t theta_e, const int32_t i[3], int32_t dq0[3])
 {
     q31_t sn;
     q31_t cs;
-    /* |2 ia - ib - ic| < 2^18, |ib - ic| < 2^17: the products are < 2^50 */
-    const int32_t ial = fx_hi32((int64_t)((2 * i[0]) - i[1] - i[2]) * (2 * (int64_t)K_THIRD));
-    const int32_t ibe = fx_hi32((int64_t)(i[1] - i[2]) * (2 * (int64_t)K_RSQRT3));
+    /* x / 3 = hi32(2x * (2^31 / 3)): |2 (2 ia - ib - ic)| < 2^19, |2 (ib - ic)| < 2^18, so
+     * every factor fits 32 bits and each product is one 32 x 32 -> 64 multiply */
+    const int32_t al2 = 2 * ((2 * i[0]) - i[1] - i[2]);
+    const int32_t be2 = 2 * (i[1] - i[2]);
+    const int32_t z2 = 2 * (i[0] + i[1] + i[2]);
+    const int32_t ial = fx_hi32((int64_t)al2 * K_THIRD);
+    const int32_t ibe = fx_hi32((int64_t)be2 * K_RSQRT3);
+    /* 2 ial, 2 ibe < 2^18 fit 32 bits, so each product is one 32 x 32 -> 64 multiply */
+    const int32_t ial2 = 2 * ial;
+    const int32_t ibe2 = 2 * ibe;
     trig_sincos_q31(theta_e, &sn, &cs);
-    dq0[0] = fx_hi32(((int64_t)ial * (2 * (int64_t)cs)) + ((int64_t)ibe * (2 * (int64_t)sn)));
-    dq0[1] = fx_hi32(((int64_t)ibe * (2 * (int64_t)cs)) - ((int64_t)ial * (2 * (int64_t)sn)));
-    dq0[2] = fx_hi32((int64_t)(i[0] + i[1] + i[2]) * (2 * (int64_t)K_THIRD));
+    dq0[0] = fx_hi32(((int64_t)ial2 * cs) + ((int64_t)ibe2 * sn));
+    dq0[1] = fx_hi32(((int64_t)ibe2 * cs) - ((int64_t)ial2 * sn));
+    dq0[2] = fx_hi32((int64_t)z2 * K_THIRD);
 }
 
 /* Stuck: while the count stands, the rotor moves less than a count, and so does the current
@@ -363,17 +371,36 @@ static void check_stuck(diag_state_t *s, int32_t d, bool rail, const int32_t dq0
 
 /* --- sector averages: open phase, open switch, offset ------------------------------------- */
 
-/* Rotate v (Q15, |v| < 2^17) by the sector centre's angle, or by minus it (inv != 0). */
-static void rotate(uint32_t k, bool inv, const int32_t v[2], int32_t out[2])
+/* Rotate (v0, v1) (Q15, |v| < 2^17) by the sector centre's angle, or by minus it. */
+static void rotate(uint32_t k, bool inv, int32_t v0, int32_t v1, int32_t *r0, int32_t *r1)
 {
-    q31_t sn;
-    q31_t cs;
-    trig_sincos_q31((k << SECTOR_SHIFT) + SECTOR_HALF, &sn, &cs);
-    if (inv) {
-        sn = -sn;   /* |sn| <= Q31_MAX: no overflow */
-    }
-    out[0] = fx_hi32(((int64_t)v[0] * (2 * (int64_t)cs)) - ((int64_t)v[1] * (2 * (int64_t)sn)));
-    out[1] = fx_hi32(((int64_t)v[0] * (2 * (int64_t)sn)) + ((int64_t)v[1] * (2 * (int64_t)cs)));
+    /* cos and sin of each sector's centre, round(2^31 cos, sin((k + 1/2) pi / 8)): a table, so
+     * an evaluation costs no trigonometry. A wrong entry biases every offset estimate, which
+     * tests/test_diag.c (diag_offset_detected_and_estimated) checks to 1.5 A. */
+    static const q31_t centre_q31[DIAG_SECTORS][2] = {
+        {  2106220352,   418953276 },   /*  0:  11.25 deg */
+        {  1785567396,  1193077991 },   /*  1:  33.75 deg */
+        {  1193077991,  1785567396 },   /*  2:  56.25 deg */
+        {   418953276,  2106220352 },   /*  3:  78.75 deg */
+        {  -418953276,  2106220352 },   /*  4: 101.25 deg */
+        { -1193077991,  1785567396 },   /*  5: 123.75 deg */
+        { -1785567396,  1193077991 },   /*  6: 146.25 deg */
+        { -2106220352,   418953276 },   /*  7: 168.75 deg */
+        { -2106220352,  -418953276 },   /*  8: 191.25 deg */
+        { -1785567396, -1193077991 },   /*  9: 213.75 deg */
+        { -1193077991, -1785567396 },   /* 10: 236.25 deg */
+        {  -418953276, -2106220352 },   /* 11: 258.75 deg */
+        {   418953276, -2106220352 },   /* 12: 281.25 deg */
+        {  1193077991, -1785567396 },   /* 13: 303.75 deg */
+        {  1785567396, -1193077991 },   /* 14: 326.25 deg */
+        {  2106220352,  -418953276 },   /* 15: 348.75 deg */
+    };
+    const q31_t cs = centre_q31[k][0];
+    const q31_t sn = inv ? -centre_q31[k][1] : centre_q31[k][1];   /* |sin| < Q31_MAX */
+    const int32_t v02 = 2 * v0;   /* 2 v < 2^18: one 32 x 32 -> 64 multiply each */
+    const int32_t v12 = 2 * v1;
+    *r0 = fx_hi32(((int64_t)v02 * cs) - ((int64_t)v12 * sn));
+    *r1 = fx_hi32(((int64_t)v02 * sn) + ((int64_t)v12 * cs));
 }
 
 /* The offsets over the last turn, when it can tell them. In the rotor frame each sector's
@@ -385,123 +412,144 @@ static void rotate(uint32_t k, bool inv, const int32_t v[2], int32_t out[2])
  * turn" and o is trusted (a ramp that passes this leaks at most ~1/pi of it into o); else
  * there is no verdict this time. Twice the threshold lets a turn that is half before and half
  * after a new offset of up to 3.5 thresholds (in the dq magnitude) pass, so detection takes
- * about half a turn. Returns 1 with s->offset_q15 set (inverse Clarke of o, plus i0), or 0. */
+ * about half a turn. Returns true with s->offset_q15 set (inverse Clarke of o, plus i0). */
 static bool offsets(diag_state_t *s)
 {
-    int32_t f[2] = { 0, 0 };
-    int32_t o[2] = { 0, 0 };
+    const int32_t lim = STEADY_X * s->offset_lim_q15;
+    int32_t fd = 0;
+    int32_t fq = 0;
+    int32_t oa = 0;
+    int32_t ob = 0;
     int32_t z = 0;
     uint32_t k;
     bool steady = true;
     for (k = 0u; k < DIAG_SECTORS; k++) {
-        int32_t st[2];
-        rotate(k, false, s->sec[k].dq0, st);
-        f[0] += s->sec[k].dq0[0];   /* 16 sectors of < 2^17: < 2^21 */
-        f[1] += s->sec[k].dq0[1];
-        o[0] += st[0];
-        o[1] += st[1];
+        int32_t ra;
+        int32_t rb;
+        rotate(k, false, s->sec[k].dq0[0], s->sec[k].dq0[1], &ra, &rb);
+        fd += s->sec[k].dq0[0];   /* 16 sectors of < 2^17: < 2^21 */
+        fq += s->sec[k].dq0[1];
+        oa += ra;
+        ob += rb;
         z += s->sec[k].dq0[2];
     }
-    f[0] /= (int32_t)DIAG_SECTORS;   /* means (divisions truncate: < 1 LSB) */
-    f[1] /= (int32_t)DIAG_SECTORS;
-    o[0] /= (int32_t)DIAG_SECTORS;
-    o[1] /= (int32_t)DIAG_SECTORS;
+    fd /= (int32_t)DIAG_SECTORS;   /* means (divisions truncate: < 1 LSB) */
+    fq /= (int32_t)DIAG_SECTORS;
+    oa /= (int32_t)DIAG_SECTORS;
+    ob /= (int32_t)DIAG_SECTORS;
     z /= (int32_t)DIAG_SECTORS;
     for (k = 0u; k < DIAG_SECTORS; k++) {
-        int32_t ro[2];
-        rotate(k, true, o, ro);
-        if ((i32_abs(s->sec[k].dq0[0] - f[0] - ro[0]) > (STEADY_X * s->offset_lim_q15)) ||
-            (i32_abs(s->sec[k].dq0[1] - f[1] - ro[1]) > (STEADY_X * s->offset_lim_q15))) {
+        int32_t rd;
+        int32_t rq;
+        rotate(k, true, oa, ob, &rd, &rq);
+        if ((i32_abs(s->sec[k].dq0[0] - fd - rd) > lim) || (i32_abs(s->sec[k].dq0[1] - fq - rq) > lim)) {
             steady = false;
         }
     }
     if (steady) {
-        const int32_t half_al = o[0] / 2;
-        const int32_t obe_s = fx_hi32((int64_t)o[1] * (2 * (int64_t)K_SQRT3_2));
-        s->offset_q15[0] = o[0] + z;
+        const int32_t half_al = oa / 2;
+        const int32_t ob2 = 2 * ob;
+        const int32_t obe_s = fx_hi32((int64_t)ob2 * K_SQRT3_2);
+        s->offset_q15[0] = oa + z;
         s->offset_q15[1] = (obe_s - half_al) + z;
         s->offset_q15[2] = (-half_al - obe_s) + z;
     }
     return steady;
 }
 
-/* Over the last electrical turn (every sector fresh): the normalised average phase currents
- * (Park's-vector method), and the offsets. */
-static void evaluate(diag_state_t *s)
+/* The open tests need a turning current vector (a fundamental, the mean dq vector, of imin
+ * at least: a DC offset alone has a modulus but no fundamental), the ratios of 12 sectors at
+ * least (an open phase leaves the modulus near 0 in a few), and clean sums: with three
+ * sensors a dead one reads exactly like an open phase, so a turn with any sample summing
+ * beyond the ISUM limit, or ISUM standing, gives no open verdict. */
+static bool open_tests_apply(const diag_state_t *s)
 {
-    /* ratio sums: 16 sectors of < 2^17 (|ix| <= 2^16 over a modulus >= |ix| / sqrt(2)) */
-    int32_t rmean[3] = { 0, 0, 0 };
-    int32_t rabs[3] = { 0, 0, 0 };
+    const int64_t lim = (int64_t)DIAG_SECTORS * s->imin_q15;
     int32_t sd = 0;
     int32_t sq = 0;
-    int32_t n = 0;
-    uint32_t zero[3] = { 0u, 0u, 0u };   /* strong sectors where |ix| < |is| / 10 */
-    bool sum_over = false;
-    bool open_sig = false;
-    bool offset_over = false;
-    bool verdict;
+    uint32_t n = 0u;
     uint32_t k;
-    uint32_t x;
-    int64_t lim;
-
+    bool sum_over = false;
     for (k = 0u; k < DIAG_SECTORS; k++) {
-        const diag_sector_t *e = &s->sec[k];
-        sd += e->dq0[0];
-        sq += e->dq0[1];
-        if (e->sum_over) {
+        sd += s->sec[k].dq0[0];
+        sq += s->sec[k].dq0[1];
+        if (s->sec[k].sum_over) {
             sum_over = true;
         }
+        if (s->sec[k].strong) {
+            n++;
+        }
+    }
+    return ((((int64_t)sd * sd) + ((int64_t)sq * sq)) >= (lim * lim)) && (n >= 12u) &&
+           (!sum_over) && ((s->latched & OBS_ST_FAULT_ISUM) == 0u);
+}
+
+/* Phase x over the turn, the normalised average phase currents (Park's-vector method). Per
+ * sector, |ix| / |is| of a healthy sinusoid is |cos| of the sector's angle, whatever the
+ * amplitude does across the turn: the mean over the turn is 2/pi = 0.64 and the mean of
+ * ix / |is| is 0. Open phase: the first falls to 0 (test: < 1/4). Open switch: one polarity
+ * is missing, so the mean is as large as the mean of the magnitude (0.39 each in theory;
+ * test: mean > 1/4 and magnitude - |mean| < 1/8). Either must also leave the phase at 0
+ * (< 1/10 of |is|) in 5 sectors or more (open switch: 8, open phase: all; healthy: 2 at most,
+ * near the zero crossings; a sensor offset as large as the current: 2 or 3), which keeps a
+ * large offset from reading as an open switch. */
+static bool open_signature(const diag_state_t *s, uint32_t x)
+{
+    int32_t rm = 0;   /* Q14 sums: 16 sectors of < 2^16 (|ix| <= 2 |is| for an inferred ic) */
+    int32_t ra = 0;
+    int32_t n = 0;
+    uint32_t zero = 0u;
+    uint32_t k;
+    bool open = false;
+    for (k = 0u; k < DIAG_SECTORS; k++) {
+        const diag_sector_t *e = &s->sec[k];
         if (e->strong) {
             n++;
-            for (x = 0u; x < 3u; x++) {
-                rmean[x] += e->rmean[x];
-                rabs[x] += e->rabs[x];
-                if (e->rabs[x] < ZERO_Q15) {
-                    zero[x]++;
-                }
+            rm += e->rmean[x];
+            ra += e->rabs[x];
+            if (e->rabs[x] < ZERO_Q14) {
+                zero++;
             }
         }
     }
-    /* The open tests need a turning current vector (a fundamental, the mean dq vector, of
-     * imin at least: a DC offset alone has a modulus but no fundamental), and the ratios of
-     * 12 sectors at least (an open phase leaves the modulus near 0 in a few). Per sector,
-     * |ix| / |is| of a healthy sinusoid is |cos| of the sector's angle, whatever the
-     * amplitude does across the turn: the mean over the turn is 2/pi = 0.64 and the mean of
-     * ix / |is| is 0. Open phase: the first falls to 0 (test: < 1/4). Open switch: one
-     * polarity is missing, so the mean is as large as the mean of the magnitude (0.39 each
-     * in theory; test: mean > 1/4 and magnitude - |mean| < 1/8). Either must also leave the
-     * phase at 0 for 5 sectors or more (open switch: 8, open phase: all; healthy: 2 at most,
-     * near the zero crossings; a sensor offset as large as the current: 2 or 3), which keeps
-     * a large offset from reading as an open switch. (With three sensors, a sample whose
-     * currents do not sum to 0 spoils its sector, as a railed one does: a dead sensor reads
-     * like an open phase otherwise; a turn with any sample summing beyond the ISUM limit,
-     * or ISUM standing, gives no open verdict at all.) */
-    lim = (int64_t)DIAG_SECTORS * s->imin_q15;
-    if (((((int64_t)sd * sd) + ((int64_t)sq * sq)) >= (lim * lim)) && (n >= 12) &&
-        (!sum_over) && ((s->latched & OBS_ST_FAULT_ISUM) == 0u)) {
-        const int32_t one = n * 32768;   /* n sectors of ratio 1.0 */
-        for (x = 0u; x < 3u; x++) {
-            const int32_t am = i32_abs(rmean[x]);
-            const bool open_phase = (4 * rabs[x]) < one;
-            const bool open_switch = ((4 * am) > one) && ((8 * (rabs[x] - am)) < one);
-            if ((open_phase || open_switch) && (zero[x] >= ZERO_SECTORS)) {
-                open_sig = true;
-                s->open_run[x]++;
-                if (s->open_run[x] >= EVAL_RUN) {
-                    s->open_run[x] = EVAL_RUN;
-                    s->latched |= (OBS_ST_FAULT_OPEN_A << x);
-                }
-            } else {
-                s->open_run[x] = 0u;
+    {
+        const int32_t one = n * 16384;   /* n sectors of ratio 1.0 (Q14) */
+        const int32_t am = i32_abs(rm);
+        const bool open_phase = (4 * ra) < one;
+        const bool open_switch = ((4 * am) > one) && ((8 * (ra - am)) < one);
+        open = (open_phase || open_switch) && (zero >= ZERO_SECTORS);
+    }
+    return open;
+}
+
+/* Over the last electrical turn (every sector fresh), in two parts on consecutive samples so
+ * that no PWM period carries the whole cost: first the open tests ... */
+static void evaluate_open(diag_state_t *s)
+{
+    const bool apply = open_tests_apply(s);
+    uint32_t x;
+    s->open_sig = false;
+    for (x = 0u; x < 3u; x++) {
+        if (apply && open_signature(s, x)) {
+            s->open_sig = true;
+            s->open_run[x]++;
+            if (s->open_run[x] >= EVAL_RUN) {
+                s->open_run[x] = EVAL_RUN;
+                s->latched |= (OBS_ST_FAULT_OPEN_A << x);
             }
-        }
-    } else {
-        for (x = 0u; x < 3u; x++) {
+        } else {
             s->open_run[x] = 0u;
         }
     }
-    /* a turn with currents summing beyond the ISUM limit is ISUM's to judge */
-    verdict = offsets(s) && (!sum_over);
+}
+
+/* ... then the offsets. (A turn summing beyond the ISUM limit still gets an offset verdict:
+ * with three sensors a single-sensor offset is a sum fault too, and both bits are right.) */
+static void evaluate_offsets(diag_state_t *s)
+{
+    const bool verdict = offsets(s);
+    bool offset_over = false;
+    uint32_t x;
     for (x = 0u; x < 3u; x++) {
         if (i32_abs(s->offset_q15[x]) > s->offset_lim_q15) {
             offset_over = true;
@@ -509,7 +557,7 @@ static void evaluate(diag_state_t *s)
     }
     /* An open phase or switch shifts the means too: that is OPEN's, not an offset. A turn
      * without a verdict (not steady) leaves the count as it was. */
-    if (open_sig) {
+    if (s->open_sig) {
         s->offset_run = 0u;
     } else if (verdict) {
         if (offset_over) {
@@ -534,38 +582,40 @@ static void clear_sums(diag_state_t *s)
         s->sabs[x] = 0;
         s->dqsum[x] = 0;
     }
-    s->ssq = 0u;
     s->n = 0u;
     s->railed = false;
     s->sum_over = false;
 }
 
-/* End the visit of s->sector: store its averages. */
+/* End the visit of s->sector: store its averages. 32-bit divisions only (one instruction
+ * on Cortex-M4; a 64-bit one is a libgcc call of ~100 cycles). */
 static void close_sector(diag_state_t *s)
 {
     diag_sector_t *e = &s->sec[s->sector];
     const int32_t n = (int32_t)s->n;   /* 1 .. rev_max <= 25000 */
-    /* 2/3 of the mean square: <= 2/3 * 2^30 * (1 + 1 + 4) = 2^32 (inferred ic up to 2^16). */
-    const uint64_t ms = (2u * s->ssq) / (3u * (uint64_t)s->n);
-    const uint32_t ms32 = (ms > 0xFFFFFFFFu) ? 0xFFFFFFFFu : (uint32_t)ms;
-    const uint32_t mod_u = isqrt32(ms32);   /* < 2^16 */
-    const int32_t mod = (int32_t)mod_u;
     uint32_t x;
+    int32_t mod;
+    for (x = 0u; x < 3u; x++) {
+        e->dq0[x] = s->dqsum[x] / n;   /* divisions truncate: < 1 LSB of Q15 */
+    }
+    /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
+     * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
+     * a quarter of it fits isqrt32, and twice its root is the modulus (+-1 LSB). */
+    {
+        const int64_t m2 = ((int64_t)e->dq0[0] * e->dq0[0]) + ((int64_t)e->dq0[1] * e->dq0[1]);
+        const uint64_t m2u = (uint64_t)m2;   /* >= 0 */
+        const uint64_t quarter = m2u >> 2;   /* < 2^31 */
+        const uint32_t root = isqrt32((uint32_t)quarter);
+        const uint32_t twice = 2u * root;     /* < 2^17 */
+        mod = (int32_t)twice;
+    }
     e->strong = mod >= s->imin_q15;
     for (x = 0u; x < 3u; x++) {
-        /* divisions truncate: < 1 LSB of Q15. Ratios: |mean| <= 2^16 * 2^15 / imin: fits */
+        /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; ratios in Q14 */
         const int32_t mean = s->sum[x] / n;
         const int32_t mabs = s->sabs[x] / n;
-        const int64_t dq = s->dqsum[x] / n;
-        int64_t rm = 0;
-        int64_t ra = 0;
-        if (e->strong) {
-            rm = ((int64_t)mean * 32768) / mod;
-            ra = ((int64_t)mabs * 32768) / mod;
-        }
-        e->rmean[x] = (int32_t)rm;
-        e->rabs[x] = (int32_t)ra;
-        e->dq0[x] = (int32_t)dq;
+        e->rmean[x] = e->strong ? ((mean * 16384) / mod) : 0;
+        e->rabs[x] = e->strong ? ((mabs * 16384) / mod) : 0;
     }
     e->sum_over = s->sum_over;
     e->stamp = s->now;
@@ -605,8 +655,8 @@ static void track_sectors(diag_state_t *s, uint32_t theta_e, bool rail, const in
                 s->valid &= ~((uint32_t)1u << k);
             }
         }
-        if (s->valid == ALL_SECTORS) {
-            evaluate(s);
+        if ((s->valid == ALL_SECTORS) && (s->eval_part == 0u)) {
+            s->eval_part = 1u;   /* the next two samples evaluate this turn */
         }
     }
     s->sector = sector;
@@ -614,12 +664,10 @@ static void track_sectors(diag_state_t *s, uint32_t theta_e, bool rail, const in
         s->railed = true;
     }
     for (x = 0u; x < 3u; x++) {
-        /* n <= rev_max <= 25000 samples of |i| <= 2^16: the int32 sums stay < 2^31 */
+        /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: the sums stay < 2^31 */
         s->sum[x] += i[x];
         s->sabs[x] += i32_abs(i[x]);
         s->dqsum[x] += dq0[x];
-        const int64_t sq = (int64_t)i[x] * i[x];   /* >= 0, < 2^33 */
-        s->ssq += (uint64_t)sq;
     }
     s->n++;
     /* Too slow for a turn within rev_max: forget everything (also keeps the sums in range
@@ -650,6 +698,17 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         park(theta_e, i, dq0);
         check_stuck(s, d, rail, dq0);
         track_sectors(s, theta_e, rail, i, dq0);
+        if (s->valid != ALL_SECTORS) {
+            s->eval_part = 0u;   /* the turn is gone */
+        } else if (s->eval_part == 1u) {
+            evaluate_open(s);
+            s->eval_part = 2u;
+        } else if (s->eval_part == 2u) {
+            evaluate_offsets(s);
+            s->eval_part = 0u;
+        } else {
+            /* nothing due */
+        }
         out->status |= s->latched;
         if (s->latched != 0u) {
             out->status |= OBS_ST_INVALID;

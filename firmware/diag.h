@@ -49,11 +49,11 @@
 /* Sectors of the electrical turn over which the phase currents are averaged. */
 #define DIAG_SECTORS 16u
 
-/* One sector's averages over its latest visit. The modulus is the RMS over the visit of
- * sqrt(2/3 (ia^2 + ib^2 + ic^2)), |i_alpha beta| when the currents sum to 0. */
+/* One sector's averages over its latest visit; the Park's-vector modulus |is| is that of the
+ * mean dq current over the visit. */
 typedef struct {
-    int32_t rmean[3];  /* mean ia, ib, ic over the Park's-vector modulus, Q15 (0 if weak) */
-    int32_t rabs[3];   /* mean |ia|, |ib|, |ic| over the modulus, Q15 (0 if weak) */
+    int32_t rmean[3];  /* mean ia, ib, ic over the Park's-vector modulus, Q14 (0 if weak) */
+    int32_t rabs[3];   /* mean |ia|, |ib|, |ic| over the modulus, Q14 (0 if weak) */
     bool strong;       /* the modulus was >= imin, so the ratios mean something */
     bool sum_over;     /* three sensors: a sample whose currents summed beyond the ISUM limit */
     int32_t dq0[3];    /* mean id, iq (at each sample's angle) and i0, Q15: the offsets */
@@ -93,12 +93,13 @@ typedef struct {
     bool sum_over;                   /* one of them summed beyond the ISUM limit */
     int32_t sum[3];
     int32_t sabs[3];
-    int64_t dqsum[3];
-    uint64_t ssq;                    /* sum of ia^2 + ib^2 + ic^2 */
+    int32_t dqsum[3];
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
     diag_sector_t sec[DIAG_SECTORS];
     uint32_t open_run[3];
     uint32_t offset_run;
+    uint32_t eval_part;              /* 0: none due, 1: open tests next sample, 2: offsets */
+    bool open_sig;                   /* the open tests of this turn saw a signature */
     int32_t offset_q15[3];           /* latest offset estimate per phase (diag_offsets) */
 } diag_state_t;
 

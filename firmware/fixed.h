@@ -12,15 +12,28 @@
  * defines it as reduction modulo 2^N. Left shifts of negative values are undefined in C99, so
  * none is written anywhere: scaling up is a multiplication by a power of two.
  *
- * Everything is static inline and plain C (no intrinsics): on Cortex-M4 gcc maps the 64-bit
- * products to SMULL/SMLAL and the 16-bit clamp to SSAT; the host runs the same code. The one
- * compiler-specific line is the empty asm of fx_opaque(), an optimisation barrier that emits
- * nothing. */
+ * Everything is static inline and plain C, with one exception behind one switch (FX_ACLE_SAT,
+ * below): on a core with the DSP extension the sticky saturation of fx_ssat16/18() is SSAT and
+ * the Q flag (ACLE intrinsics), and fx_mla_hi32/fx_mls_hi32() are SMMLA/SMMLS; elsewhere (the
+ * host, Cortex-M0+, RISC-V) they are plain C with bit for bit the same results and the same
+ * "saturated" answer (tests/test_fixed.c; tests/sh/target_qemu.sh compares the two builds).
+ * On Cortex-M4 gcc maps the 64-bit products to SMULL/SMLAL. The one other compiler-specific
+ * line is the empty asm of fx_opaque(), an optimisation barrier that emits nothing. */
 #ifndef FIXED_H
 #define FIXED_H
 
 #include <stdbool.h>
 #include <stdint.h>
+
+/* The one switch: cores with the DSP extension's saturation and Q flag (Cortex-M4/M7) take the
+ * ACLE intrinsics and two DSP instructions below; every other build the portable C, which gives
+ * the same values bit for bit. */
+#if defined(__ARM_FEATURE_SAT) && defined(__ARM_FEATURE_QBIT) && defined(__ARM_FEATURE_DSP)
+#define FX_ACLE_SAT 1
+#include <arm_acle.h>
+#else
+#define FX_ACLE_SAT 0
+#endif
 
 typedef int16_t q15_t;
 typedef int32_t q31_t;
@@ -82,6 +95,90 @@ static inline q31_t q31_sat(int64_t x)
     y = y > Q31_MAX ? Q31_MAX : y;
     return (q31_t)y;
 }
+
+/* Sticky saturation: fx_sat_clear() once, then any number of fx_ssat16() (to [-2^15, 2^15),
+ * the Q15 range) and fx_ssat18() (to [-2^17, 2^17)), then fx_sat_occurred() is 1 if any of
+ * them saturated, else 0. The state lives in *f on the portable path and in the core's Q flag
+ * (APSR.Q) with the ACLE intrinsics, where *f is unused: clear is MRS/BFI/MSR, each saturation
+ * one SSAT, occurred MRS/UBFX. The Q flag is part of the xPSR an exception stacks and restores,
+ * so an interrupt of higher priority cannot disturb it; clear comes first because a handler
+ * starts with whatever the interrupted code left in it. Between clear and occurred nothing else
+ * may set it: gcc compiles no plain C clamp to SSAT in a function that reads Q. */
+typedef struct {
+    uint32_t any;   /* portable path: 1 once a value saturated */
+} fx_sat_t;
+
+#if FX_ACLE_SAT
+static inline void fx_sat_clear(fx_sat_t *f)
+{
+    (void)f;
+    __set_saturation_occurred(0);
+}
+/* gcc 12's arm_acle.h expands __ssat into an int32_t initialised from its unsigned builtin, a
+ * -Wsign-conversion warning inside the macro; the value is the saturated int32 either way. */
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wsign-conversion"
+#endif
+static inline int32_t fx_ssat16(int32_t x, fx_sat_t *f)
+{
+    (void)f;
+    return __ssat(x, 16);
+}
+static inline int32_t fx_ssat18(int32_t x, fx_sat_t *f)
+{
+    (void)f;
+    return __ssat(x, 18);
+}
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+static inline uint32_t fx_sat_occurred(const fx_sat_t *f)
+{
+    (void)f;
+    return (uint32_t)__saturation_occurred();
+}
+/* a + hi32(n * m) and hi32(a 2^32 - n * m): SMMLA and SMMLS, which ACLE has no intrinsic for
+ * (gcc 12 emits SMULL and an add). Pure asm: gcc still schedules and removes them freely. The
+ * (void) uses are for static analysis, which does not see the asm's operands. */
+static inline int32_t fx_mla_hi32(int32_t a, int32_t n, int32_t m)
+{
+    int32_t r;
+    __asm__("smmla %0, %1, %2, %3" : "=r"(r) : "r"(n), "r"(m), "r"(a));
+    (void)a;
+    (void)n;
+    (void)m;
+    return r;
+}
+static inline int32_t fx_mls_hi32(int32_t a, int32_t n, int32_t m)
+{
+    int32_t r;
+    __asm__("smmls %0, %1, %2, %3" : "=r"(r) : "r"(n), "r"(m), "r"(a));
+    (void)a;
+    (void)n;
+    (void)m;
+    return r;
+}
+#else
+static inline void fx_sat_clear(fx_sat_t *f) { f->any = 0u; }
+static inline int32_t fx_ssat_bits(int32_t x, int32_t lo, fx_sat_t *f)
+{
+    int32_t y = (x < lo) ? lo : ((x > ((-lo) - 1)) ? ((-lo) - 1) : x);
+    f->any |= (y != x) ? 1u : 0u;
+    return y;
+}
+static inline int32_t fx_ssat16(int32_t x, fx_sat_t *f) { return fx_ssat_bits(x, -0x8000, f); }
+static inline int32_t fx_ssat18(int32_t x, fx_sat_t *f) { return fx_ssat_bits(x, -0x20000, f); }
+static inline uint32_t fx_sat_occurred(const fx_sat_t *f) { return f->any; }
+static inline int32_t fx_mla_hi32(int32_t a, int32_t n, int32_t m)
+{
+    return a + fx_hi32((int64_t)n * m);
+}
+static inline int32_t fx_mls_hi32(int32_t a, int32_t n, int32_t m)
+{
+    return fx_hi32(((int64_t)a * 0x100000000LL) - ((int64_t)n * m));
+}
+#endif
 
 /* Saturating add and subtract. */
 static inline q15_t q15_add_sat(q15_t a, q15_t b) { return q15_sat((int32_t)a + b); }

@@ -1,9 +1,13 @@
-/* The observer core: docs/observer.md in fixed point. observer_step is one straight function
- * with no loop, no division and no call (the helpers of fixed.h and trig.h are inline), so that
- * it stays within its budget of instructions on a Cortex-M4 (docs/signals.md, "Cost"). The
- * rare events (a rail, a saturation, a jump, a limit) take short detours; the common path
- * has no branch taken but the direction of motion. Formats of every intermediate are in the
- * comments; the constants, and their formats, are in calib.h. */
+/* The observer core: docs/observer.md in fixed point. observer_step is one function with no
+ * loop and no division, and no call on its common paths (the helpers of fixed.h and trig.h are
+ * inline; the one call, vx_backward, serves a car moving backwards), so that it stays within
+ * its budget of instructions on a Cortex-M4 (docs/signals.md, "Cost"). The common path is the
+ * straight line; every rare event (a rail, a jump, the PLL's start, a speed limit, the car not
+ * moving forward) is one test on it and a detour aside, and the detours that occur in a drive
+ * (the start, standstill, setting off, stopping) replace work rather than add it. Every
+ * saturation is one fx_ssat16() or fx_ssat18() (SSAT on the target) whose sticky flag is
+ * INPUT_SAT. Formats of every intermediate are in the comments; the constants, and their
+ * formats, are in calib.h. */
 #include <stddef.h>
 #include "observer.h"
 #include "crc32.h"
@@ -12,47 +16,35 @@
 /* The CRC covers the bytes before crc32, so there must be no padding among them: the sum of
  * the member sizes is the offset of crc32 (a negative array size stops the build otherwise). */
 typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
-                                   2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 25u * 4u &&
+                                   2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 28u * 4u &&
                                    sizeof(obs_lin_t) == 8u) ? 1 : -1];
 
 /* RARE(cond): the condition of a rare event (a rail, a limit, a jump), so that gcc lays the
- * common path out straight and the event's work aside. */
+ * common path out straight and the event's work aside. (gcc 12 drops the hint when it is given
+ * as `(cond) ? 1L : 0L`: the conversion must be a cast, docs/misra-deviations.md.)
+ * NOINLINE: a function kept out of line and out of gcc's interprocedural passes (noipa), so
+ * that its caller keeps nothing for it in registers. */
 #if defined(__GNUC__)
-#define RARE(cond) (__builtin_expect((cond) ? 1L : 0L, 0L) != 0L)
+#define RARE(cond) (__builtin_expect((long)(cond), 0L) != 0L)
 #else
 #define RARE(cond) (cond)
 #endif
+#if defined(__clang__)
+#define NOINLINE __attribute__((noinline))
+#elif defined(__GNUC__)
+#define NOINLINE __attribute__((noinline, noipa))
+#else
+#define NOINLINE
+#endif
 
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
-#define ADC_MID_Q15 32768            /* mid-scale count shifted to 16 bits: 0 A */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
 #define INV_3_Q32 1431655765         /* 1/3 * 2^32 */
 
-/* An ADC count in Q15 of the current full scale. A count at a rail sets INPUT_SAT; one above
- * the converter's range is read as the top rail. */
-static inline int32_t adc_q15(const obs_calib_t *c, uint32_t cnt, uint32_t *st)
-{
-    uint32_t k = cnt, scaled;
-    if (RARE((k - 1u) >= c->adc_rail)) {
-        *st |= OBS_ST_INPUT_SAT;
-        if (k != 0u) {
-            k = c->adc_rail + 1u;
-        }
-    }
-    scaled = k << c->adc_shift;
-    return (int32_t)scaled - ADC_MID_Q15;
-}
-
-/* x limited to Q15; a limited value sets INPUT_SAT. (Kept as int32_t: a q15_t here would
- * cost a sign extension before every later product.) */
-static inline int32_t limit_q15(int32_t x, uint32_t *st)
-{
-    int32_t y = q15_sat(x);
-    if (RARE(y != x)) {
-        *st |= OBS_ST_INPUT_SAT;
-    }
-    return y;
-}
+/* obs_state_t.seed: the PLL starts on two samples (docs/observer.md step 2). */
+#define SEED_LOCKED 0u               /* tracking */
+#define SEED_SECOND 1u               /* the next sample gives the speed, theta_m2 - theta_m1 */
+#define SEED_FIRST 2u                /* the next sample is the first: theta_hat = theta_m */
 
 /* x limited to [-lim, lim]; a limited value sets `bit`. */
 static inline int32_t limit_sym(int32_t x, uint32_t lim, uint32_t bit, uint32_t *st)
@@ -65,25 +57,157 @@ static inline int32_t limit_sym(int32_t x, uint32_t lim, uint32_t bit, uint32_t 
     return y;
 }
 
+/* An ADC count at a rail or beyond: INPUT_SAT, and a count above the converter's range is read
+ * as the top rail. */
+static inline uint32_t adc_rail(const obs_calib_t *c, uint32_t cnt, uint32_t *st)
+{
+    uint32_t k = cnt;
+    if ((k - 1u) >= c->adc_rail) {
+        *st |= OBS_ST_INPUT_SAT;
+        if (k != 0u) {
+            k = c->adc_rail + 1u;
+        }
+    }
+    return k;
+}
+
+/* An ADC count as a Q17 current (4 i_q15), exact: cnt 2^(18 - adc_bits) + off, off = adc_off. */
+static inline int32_t adc_q17(const obs_calib_t *c, uint32_t cnt, int32_t off)
+{
+    return fx_wrap_diff(cnt * c->adc_k, 0u) + off;
+}
+
 /* A closed form without a constant, (k1 tm + k2 x) / 2^30 (calib.h). */
 static inline q31_t lin_eval(const obs_lin_t *l, q31_t tm, q31_t x)
 {
     return q31_from_acc61(((int64_t)l->k1 * tm) + ((int64_t)l->k2 * x));
 }
 
+/* One ordinary PLL update with innovation e (|e| <= e_jump): xi += Ki e, w = xi + Kp e, both
+ * limited to +-w_max, theta_hat += w. While |hi32(xi)| <= w_free neither limit can act
+ * (|hi32(xi + Kp e) - hi32(xi)| <= hi32(pll_kp e_jump) + 1, calib.h), so one test stands for
+ * both. Returns w. */
+static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e, uint32_t *st)
+{
+    int32_t w;
+    int64_t xi = s->xi + ((int64_t)c->pll_ki * e);
+    if (RARE(fx_outside(fx_hi32(xi), (uint32_t)c->w_free))) {
+        if (fx_outside(fx_hi32(xi), (uint32_t)c->w_max)) {
+            xi = (int64_t)limit_sym(fx_hi32(xi), (uint32_t)c->w_max, OBS_ST_SPEED_LIMIT, st) *
+                 0x100000000LL;
+        }
+        s->xi = xi;
+        w = limit_sym(fx_hi32(xi + ((int64_t)c->pll_kp * e)), (uint32_t)c->w_max,
+                      OBS_ST_SPEED_LIMIT, st);
+    } else {
+        s->xi = xi;
+        w = fx_hi32(xi + ((int64_t)c->pll_kp * e));
+    }
+    s->theta_hat += (uint32_t)w;
+    return w;
+}
+
+/* The PLL's rare path (docs/observer.md step 2): one of the two samples of the start, a jump,
+ * or the sample after one. After a jump and while starting, e_lim is 0 and the prediction odd
+ * (theta_m never is), so that the next sample comes here too, whatever its innovation; the
+ * common path never touches jumps or seed. Returns w, the speed of this sample; xi and
+ * theta_hat are left as the next sample needs them. */
+static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t theta_m, int32_t e,
+                               uint32_t *st)
+{
+    int32_t w;
+    uint32_t seed = s->seed;
+    if (seed == SEED_SECOND) {   /* the speed is the step since the first sample, theta_hat - 1 */
+        w = fx_wrap_diff((uint32_t)e + 1u, 0u);
+        if (fx_outside(w, c->angle_k)) {
+            w = limit_sym(w, (uint32_t)c->w_max, OBS_ST_SPEED_LIMIT, st);
+        } else {
+            w = 0;   /* one count or none: sensor jitter, not a speed */
+        }
+        s->xi = (int64_t)w * 0x100000000LL;
+        s->e_lim = c->e_jump;
+        s->theta_hat = theta_m + (uint32_t)w;
+        s->seed = SEED_LOCKED;
+    } else if (seed == SEED_FIRST) {   /* after a reset (xi = 0): theta_hat = theta_m + 2^-32 turn */
+        w = 0;
+        s->theta_hat = theta_m + 1u;
+        s->seed = SEED_SECOND;
+    } else if (!fx_outside(e, c->e_jump)) {   /* the sample after a jump tracks again */
+        w = pll_track(s, c, e, st);
+        s->e_lim = c->e_jump;   /* after the update: gcc would merge the two updates' tails */
+        s->jumps = 0u;
+    } else {   /* a jump: coast (xi is within its limits); the 8th in a row re-locks */
+        *st |= OBS_ST_ANGLE_JUMP;
+        w = fx_hi32(s->xi);
+        s->e_lim = 0u;
+        s->jumps++;
+        if (s->jumps >= PLL_RELOCK_JUMPS) {   /* this sample is the first of a start */
+            s->jumps = 0u;
+            s->theta_hat = theta_m + 1u;
+            s->seed = SEED_SECOND;
+        } else {
+            s->theta_hat = (s->theta_hat + (uint32_t)w) | 1u;   /* predicts on, odd */
+        }
+    }
+    return w;
+}
+
+/* vx by the standstill rule (docs/observer.md step 4) for a car moving backwards: s->vx < 0 is
+ * the speed before the sample and becomes the one after it; returns the status bits. The other
+ * cases are step()'s. Out of line (NOINLINE): a drive forwards never comes here. */
+NOINLINE static uint32_t vx_backward(obs_state_t *s, const obs_calib_t *c, q31_t acf)
+{
+    int64_t vx_next = s->vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));   /* rolling reversed */
+    uint32_t st = 0u;
+    if (fx_hi32(vx_next) >= 0) {
+        vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
+        st = OBS_ST_STANDSTILL;
+    } else if (fx_outside(fx_hi32(vx_next), (uint32_t)c->vx_lim)) {
+        vx_next = -(int64_t)c->vx_lim * 0x100000000LL;
+        st = OBS_ST_VX_LIMIT;
+    } else {
+        /* still moving backwards */
+    }
+    s->vx = vx_next;
+    return st;
+}
+
+/* vx after a sample moving forward (vx > 0 before it): the stop, and the limit. */
+static inline int64_t vx_forward(const obs_calib_t *c, int64_t vx, q31_t acf, uint32_t *st)
+{
+    int64_t vx_next = vx + ((int64_t)c->vx_k * acf);
+    int32_t hi = fx_hi32(vx_next);
+    if (RARE(((uint32_t)hi - 1u) >= (uint32_t)c->vx_lim)) {   /* not in [1, lim] */
+        if (hi < 0) {
+            vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
+            *st |= OBS_ST_STANDSTILL;
+        } else if (hi > 0) {
+            vx_next = (int64_t)c->vx_lim * 0x100000000LL;
+            *st |= OBS_ST_VX_LIMIT;
+        } else if (vx_next == 0) {
+            *st |= OBS_ST_STANDSTILL;
+        } else {
+            /* below one LSB of vx_q31, still moving */
+        }
+    }
+    return vx_next;
+}
+
 void observer_reset(obs_state_t *s)
 {
     s->xi = 0;
     s->vx = 0;
-    s->theta_hat = 0;
-    s->jumps = 0;
-    s->locked = 0;
+    s->e_lim = 0u;         /* every sample takes the rare path until the PLL has started */
+    s->theta_hat = 1u;     /* odd: theta_m - theta_hat is never 0 */
+    s->jumps = 0u;
+    s->seed = SEED_FIRST;
 }
 
 void observer_init(obs_state_t *s, const obs_calib_t *c)
 {
-    /* The calibration a refused init points at: no caller can pass it, so step refuses. */
-    static const obs_calib_t refused;
+    /* The calibration a refused init points at: no caller can pass it, so step refuses. Never
+     * read; not const, so that its 176 zero bytes are RAM (.bss), not flash. */
+    static obs_calib_t refused;
     s->calib = &refused;
     if ((c != NULL) && (c->version == OBS_CALIB_VERSION) &&
         (c->size == (uint32_t)sizeof(obs_calib_t)) &&
@@ -96,43 +220,49 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
 /* observer_step with a calibration init accepted. */
 static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
 {
-    uint32_t st = 0;
-    int32_t ia, ib, i_alpha, i_beta, e, w_hat, ax;
-    uint32_t theta_m, moving, pre;
-    q31_t sin_e, cos_e, id, iq, tm, wm, w, acf, fx, fzf;
-    int32_t sum, iq_q30, idiq_q30, w_scaled;
-    int64_t xi, vx, vx_next;
+    fx_sat_t sat;
+    uint32_t st = 0u, ca, cb, theta_m;
+    int32_t a4, b4, t2, i_alpha4, i_beta4, neg_alpha4, iq_q30, idiq_q30, e, w, adc_off, vx_hi;
+    q31_t sin_e, cos_e, id, iq, tm, wm, w2, acf, fx, fzf;
+    int64_t vx, vx_next;
 
-    /* 1. Currents, Q15 of the current full scale. Clarke (1), amplitude-invariant, rounded
-     * half up; the sums stay within 2^19, so the products with the Q31/Q32 constants fit. */
-    ia = adc_q15(c, in->ia_cnt, &st);
-    ib = adc_q15(c, in->ib_cnt, &st);
+    fx_sat_clear(&sat);
+
+    /* 1. Currents as Q17 (4 i_q15), exact. Clarke (1), amplitude-invariant, in Q17: i_beta =
+     * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i0 likewise;
+     * i_alpha and i_beta limited to [-2^17, 2^17). Two currents: i_alpha = ia is in range. */
+    ca = in->ia_cnt;
+    cb = in->ib_cnt;
+    if (RARE(((ca - 1u) >= c->adc_rail) || ((cb - 1u) >= c->adc_rail))) {
+        ca = adc_rail(c, ca, &st);
+        cb = adc_rail(c, cb, &st);
+    }
+    adc_off = c->adc_off;
+    a4 = adc_q17(c, ca, adc_off);
+    b4 = fx_opaque(adc_q17(c, cb, adc_off));
     if (in->three_phase != 0u) {   /* i_alpha = (2 ia - ib - ic)/3 = ia - i0 */
-        int32_t ic = adc_q15(c, in->ic_cnt, &st);
-        int32_t i0;
-        sum = ia + ib + ic;
-        i0 = fx_hi32_round((int64_t)sum * INV_3_Q32);
-        i_alpha = limit_q15(ia - i0, &st);
-        sum = fx_opaque(2 * (ib - ic));
-        i_beta = limit_q15(fx_hi32_round((int64_t)sum * INV_SQRT3_Q31), &st);
-        if (RARE(fx_outside(i0, (uint32_t)c->i0_lim_q15))) {
+        int32_t c4 = adc_q17(c, adc_rail(c, in->ic_cnt, &st), adc_off);
+        int32_t sum = a4 + b4 + c4;
+        int32_t i0_4 = fx_hi32((int64_t)sum * INV_3_Q32);
+        i_alpha4 = fx_ssat18(a4 - i0_4, &sat);
+        t2 = 2 * (b4 - c4);
+        if (RARE(fx_outside(i0_4, 4u * (uint32_t)c->i0_lim_q15))) {
             st |= OBS_ST_I0_NONZERO;
         }
     } else {
-        i_alpha = ia;
-        sum = fx_opaque((2 * ia) + (4 * ib));
-        i_beta = limit_q15(fx_hi32_round((int64_t)sum * INV_SQRT3_Q31), &st);
+        i_alpha4 = a4;
+        t2 = (2 * a4) + (4 * b4);
     }
+    i_beta4 = fx_ssat18(fx_hi32((int64_t)t2 * INV_SQRT3_Q31), &sat);
 
-    /* Angles in turn32 (2^32 = one turn): theta_e = (P/2) theta_m wraps in the product. Park:
-     * Q17 current * Q30 trig = Q47, so the rounded high word is Q15; |sum| < 2^49. */
-    theta_m = (uint32_t)in->theta_cnt << c->angle_shift;
+    /* Angles in turn32 (2^32 = one turn), a count read as the centre of its cell; theta_e =
+     * (P/2) theta_m wraps in the product. Park: Q17 current * Q30 trig = Q47, so the rounded
+     * high word is Q15; |sum| < 2^49. */
+    theta_m = ((uint32_t)in->theta_cnt * c->angle_k) + c->angle_half;
     trig_sincos_q30(theta_m * c->pole_pairs, &sin_e, &cos_e);
-    i_alpha *= 4;
-    i_beta *= 4;
-    id = limit_q15(fx_hi32_round(((int64_t)i_alpha * cos_e) + ((int64_t)i_beta * sin_e)), &st);
-    i_alpha = fx_opaque(-i_alpha);
-    iq = limit_q15(fx_hi32_round(((int64_t)i_beta * cos_e) + ((int64_t)i_alpha * sin_e)), &st);
+    id = fx_ssat16(fx_hi32_round(((int64_t)i_alpha4 * cos_e) + ((int64_t)i_beta4 * sin_e)), &sat);
+    neg_alpha4 = fx_opaque(-i_alpha4);
+    iq = fx_ssat16(fx_hi32_round(((int64_t)i_beta4 * cos_e) + ((int64_t)neg_alpha4 * sin_e)), &sat);
     out->id_q15 = (q15_t)id;
     out->iq_q15 = (q15_t)iq;
 
@@ -140,93 +270,73 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     iq_q30 = iq * 32768;
     idiq_q30 = id * iq;
     tm = q31_from_acc61(((int64_t)c->tm_k_iq * iq_q30) + ((int64_t)c->tm_k_idiq * idiq_q30));
-    out->tm_q31 = tm;
 
-    /* 2. Speed: the type-2 PLL on theta_m, in turn32 (angle) and turn32 per sample (speed).
-     * A jump coasts with e = 0 (fx_opaque: see fixed.h). */
-    if (RARE(s->locked == 0u)) {
-        s->locked = 1u;
-        s->theta_hat = theta_m;
-        s->xi = 0;
-    }
+    /* 2. Speed: the type-2 PLL on theta_m, in turn32 (angle) and turn32 per sample (speed). */
     e = fx_wrap_diff(theta_m, s->theta_hat);
-    if (RARE(fx_outside(e, c->e_jump))) {
-        st |= OBS_ST_ANGLE_JUMP;
-        e = 0;
-        s->jumps++;
-        if (s->jumps >= PLL_RELOCK_JUMPS) {
-            s->theta_hat = theta_m;   /* re-lock: the sensor was re-referenced */
-            s->jumps = 0;
-        }
+    if (!RARE(fx_outside(e, s->e_lim))) {
+        w = pll_track(s, c, fx_opaque(e), &st);   /* fx_opaque: see fixed.h */
     } else {
-        s->jumps = 0;
+        w = pll_rare(s, c, theta_m, e, &st);
     }
-    e = fx_opaque(e);
-    xi = s->xi + ((int64_t)c->pll_ki * e);
-    if (RARE(fx_outside(fx_hi32(xi), (uint32_t)c->w_max))) {
-        xi = (int64_t)limit_sym(fx_hi32(xi), (uint32_t)c->w_max, OBS_ST_SPEED_LIMIT, &st) *
-             0x100000000LL;
-    }
-    s->xi = xi;
-    w_hat = limit_sym(fx_hi32(xi + ((int64_t)c->pll_kp * e)), (uint32_t)c->w_max,
-                      OBS_ST_SPEED_LIMIT, &st);
-    s->theta_hat += (uint32_t)w_hat;
 
-    /* Output speed, Q31 of FS(wm); inside the standstill gate it reads 0 (angle-LSB jitter). */
-    pre = 1u << c->wm_shift;
-    w_scaled = w_hat * (int32_t)pre;
-    wm = q31_from_acc61((int64_t)w_scaled * c->wm_gain);
-    if (!fx_outside(w_hat, (uint32_t)c->w_still)) {
-        wm = 0;
+    /* Output speed, Q31 of FS(wm), and W = wm |wm|, Q30 of FS(wm)^2 (|wm| with the sign of w,
+     * which is wm's; |wm| < 2^31 by the calibration); inside the standstill gate both are 0
+     * (angle-LSB jitter). ww = wm / G has the same Q31 value: FS(ww) = FS(wm) / G. */
+    wm = 0;
+    w2 = 0;
+    if (fx_outside(w, (uint32_t)c->w_still)) {
+        uint32_t pre = (uint32_t)1u << c->wm_shift;
+        int32_t w_scaled = w * (int32_t)pre;
+        wm = fx_opaque(q31_from_acc61((int64_t)w_scaled * c->wm_gain));
+        w2 = fx_hi32((int64_t)wm * fx_negate_if(wm, fx_sign_mask(w)));
     }
-    wm = fx_opaque(wm);
+    w2 = fx_opaque(w2);
+    out->tm_q31 = tm;
     out->wm_q31 = wm;
-    /* W = wm |wm|, Q30 of FS(wm)^2; |wm| taken with the sign of w_hat, which is wm's (or wm is
-     * 0), and |wm| < 2^31 by the calibration. */
-    w = fx_opaque(fx_hi32((int64_t)wm * fx_negate_if(wm, fx_sign_mask(w_hat))));
-    out->ww_q31 = q31_from_acc61((int64_t)c->ww_k * wm);
 
-    /* 3. Closed forms: a_cf (24), then dwm (18), Tw (12), Tas (19), Fx (20) from Tm and a_cf,
-     * Fzf (21) from Fx, Fzr (22) = m g cos(phi) - Fzf. */
+    /* 3. Closed forms: a_cf (24), dwm (18) = (G/Rw) a_cf, whose Q31 value is a_cf's (FS(dwm) =
+     * (G/Rw) FS(ax)), Tw (12), Tas (19), Fx (20) from Tm and a_cf, Fzf (21) from Fx, Fzr (22) =
+     * m g cos(phi) - Fzf. */
     acf = fx_opaque(q31_from_acc61(c->acf_k0 + ((int64_t)c->lin[OBS_LIN_AX].k1 * tm) +
-                                   ((int64_t)c->lin[OBS_LIN_AX].k2 * w)));
-    out->dwm_q31 = q31_from_acc61((int64_t)c->dwm_k * acf);
+                                   ((int64_t)c->lin[OBS_LIN_AX].k2 * w2)));
+    out->ww_q31 = wm;
+    out->dwm_q31 = acf;
     out->tw_q31 = lin_eval(&c->lin[OBS_LIN_TW], tm, acf);
     out->tas_q31 = lin_eval(&c->lin[OBS_LIN_TAS], tm, acf);
     fx = lin_eval(&c->lin[OBS_LIN_FX], tm, acf);
-    out->fx_q31 = fx;
     fzf = q31_from_acc61(c->fzf_k0 + ((int64_t)c->fzf_k * fx));
+    out->fx_q31 = fx;
     out->fzf_q31 = fzf;
     out->fzr_q31 = fx_wrap_diff(c->fz_sum, (uint32_t)fzf);
+    out->ax_q31 = acf;
 
     /* 4. vx = sum of ax Ts, exact in 64 bits, where ax is a_cf shaped by the standstill rule
-     * (the FS of ax covers every case below). The ax output stays a_cf (docs/observer.md). */
+     * (the FS of ax covers every case). Straight path: moving forward and staying so inside
+     * the envelope. At rest: held while |a_free| <= r0, else it starts with a_free -+ r0 (a
+     * step of at least vx_k, below vx_k 2^31: never 0, never beyond vx_lim). */
     vx = s->vx;
-    moving = 1u;
-    if (vx > 0) {
-        ax = acf;
-    } else if (vx < 0) {
-        ax = acf + (2 * c->ax_r1);   /* rolling resistance now opposes backward motion */
+    if (RARE(fx_hi32(vx) <= 0)) {
+        if (vx == 0) {
+            int32_t a_free = acf + c->ax_r1;
+            vx_next = 0;
+            if (RARE(fx_outside(a_free, (uint32_t)c->ax_r0))) {
+                vx_next = (int64_t)c->vx_k * (a_free - ((a_free < 0) ? -c->ax_r0 : c->ax_r0));
+            } else {
+                st |= OBS_ST_STANDSTILL;
+            }
+        } else if (vx > 0) {   /* below one LSB of vx_q31 */
+            vx_next = vx_forward(c, vx, acf, &st);
+        } else {
+            st |= vx_backward(s, c, acf);
+            vx_next = s->vx;
+        }
     } else {
-        int32_t a_free = acf + c->ax_r1;
-        int32_t r0 = c->ax_r0;
-        ax = a_free - ((a_free > r0) ? r0 : ((a_free < -r0) ? -r0 : a_free));
-        moving = 0u;
-    }
-    vx_next = vx + ((int64_t)c->vx_k * ax);
-    if (RARE((moving != 0u) && ((fx_hi32(vx_next) < 0) != (fx_hi32(vx) < 0)))) {
-        vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
-    }
-    if (RARE(fx_outside(fx_hi32(vx_next), (uint32_t)c->vx_lim))) {
-        vx_next = (int64_t)limit_sym(fx_hi32(vx_next), (uint32_t)c->vx_lim, OBS_ST_VX_LIMIT, &st) *
-                  0x100000000LL;
-    }
-    if (RARE(vx_next == 0)) {
-        st |= OBS_ST_STANDSTILL;
+        vx_next = vx_forward(c, vx, acf, &st);
     }
     s->vx = vx_next;
-    out->ax_q31 = acf;
-    out->vx_q31 = fx_hi32(vx_next);
+    vx_hi = fx_hi32(vx_next);
+    st |= fx_sat_occurred(&sat);
+    out->vx_q31 = vx_hi;
     out->status = st;
 }
 
@@ -235,8 +345,7 @@ void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
     if (c == s->calib) {
         step(s, c, in, out);
     } else {
-        static const obs_output_t zero;
-        *out = zero;
-        out->status = OBS_ST_CALIB_INVALID;
+        static const obs_output_t refused = { .status = OBS_ST_CALIB_INVALID };
+        *out = refused;
     }
 }

@@ -1,43 +1,45 @@
 /* sin and cos of an angle given as an unsigned turn fraction (2^32 = one turn, so angles wrap
  * for free; a 16-bit angle a is a << 16). One table, one lookup routine for both values.
  *
- * Method: sin over [0, 3/4 turn] in TRIG_TABLE_LEN Q30 entries, step h = pi/256. For an angle
- * in the first half turn, sin is interpolated at the angle and cos a quarter turn further
- * along, at the same interval index + 128, with the same fraction (one address, two pairs of
- * loads); in the second half turn both are negated (sin(x + pi) = -sin x). No quadrant logic.
+ * Method: the table holds sin at the TRIG_STEPS nodes i h of a turn, h = 2 pi / 512, over one
+ * and a quarter turns (so cos(i h) is the entry a quarter turn further on: no quadrant logic,
+ * no negation). An angle x is taken from its nearest node x0 = i h (i = x / h rounded, the
+ * offset d = x - x0 in [-h/2, h/2)) by the first-order Taylor step of both values, which the
+ * pair of entries at that one node gives:
+ *     sin x = S + C d,   cos x = C - S d,   S = sin x0, C = cos x0.
+ * d comes from the 23 bits below the node index, scaled to radians by one product; then each
+ * value is one more product and an add. Cost on Cortex-M4: 2 loads and 3 SMULL.
  *
- * Scaling and accuracy: the table is sin * (1 + h^2/16), which centres the chord error of the
- * linear interpolation: |error| <= h^2/16 = 9.4e-6 (0.31 LSB of Q15) everywhere; the Q30
- * entries and the truncated interpolation add < 3e-9. The Q30 values lie in
+ * Scaling and accuracy: the true values are S cos d + C sin d and C cos d - S sin d, so the
+ * step leaves S (1 - cos d) ~ S d^2 / 2, between 0 and h^2/8. The table is sin * (1 - h^2/16),
+ * which centres that: |error| <= h^2/16 = 9.41e-6 (0.31 LSB of Q15) everywhere, plus the third
+ * order C d^3 / 6 - C d h^2/16 (< 2e-8) and < 3e-9 from the Q30 entries and the truncated
+ * products (tests/test_trig.c checks the sum against h^2/16 + 4e-9). The Q30 values lie in
  * [-(1 + 1e-5), 1 + 1e-5] * 2^30. trig_sincos_q15() rounds half up and saturates, so its error
- * is < 0.82 LSB of Q15, and at most the 1 LSB of saturation where the true value is +1.
- * Only the top 32 - 9 = 23 bits below the half-turn bit are used (index 8, fraction 23). */
+ * is < 0.82 LSB of Q15, and at most the 1 LSB of saturation where the true value is +1. A half
+ * turn on negates both values to within 1 LSB of Q30 (the products truncate towards -inf). */
 #ifndef TRIG_H
 #define TRIG_H
 
 #include <stdint.h>
 #include "fixed.h"
 
-#define TRIG_HALF_STEPS 256u                                  /* table steps per half turn */
-#define TRIG_TABLE_LEN (((TRIG_HALF_STEPS * 3u) / 2u) + 1u)   /* [0, 3/4 turn], both ends */
+#define TRIG_STEPS 512u                                   /* table nodes per turn */
+#define TRIG_TABLE_LEN (TRIG_STEPS + (TRIG_STEPS / 4u))   /* [0, 5/4 turn) */
+#define TRIG_STEP_RAD_Q32 52707179                        /* h = 2 pi / 512 rad, * 2^32 */
 
 extern const q31_t trig_sin_q30[TRIG_TABLE_LEN];
-
-/* Linear interpolation in the table from entry t[0] to t[1], frac in [0, 1) as 0.31. */
-static inline q31_t trig_interp(const q31_t *t, int32_t frac)
-{
-    int32_t rise = t[1] - t[0];
-    return t[0] + (2 * fx_hi32((int64_t)rise * frac));
-}
 
 /* sin and cos of `angle`, Q30 (see the accuracy above). */
 static inline void trig_sincos_q30(uint32_t angle, q31_t *s, q31_t *c)
 {
-    const q31_t *t = &trig_sin_q30[(angle << 1) >> 24];       /* interval in the half turn */
-    int32_t frac = fx_opaque((int32_t)((angle << 9) >> 1));   /* 23 bits below it, 0.31 */
-    int32_t neg = fx_sign_mask(fx_wrap_diff(angle, 0u));      /* second half turn: -1 */
-    *s = fx_negate_if(trig_interp(t, frac), neg);
-    *c = fx_negate_if(trig_interp(&t[TRIG_HALF_STEPS / 2u], frac), neg);
+    const q31_t *t = &trig_sin_q30[(angle + 0x00400000u) >> 23];   /* the nearest node */
+    int32_t d = fx_wrap_diff(angle << 9, 0u);     /* offset from it, 2^-32 of a step */
+    int32_t d_rad = fx_hi32((int64_t)d * TRIG_STEP_RAD_Q32);      /* rad * 2^32 */
+    q31_t sin0 = t[0];
+    q31_t cos0 = t[TRIG_STEPS / 4u];
+    *s = fx_mla_hi32(sin0, cos0, d_rad);   /* sin0 + floor(cos0 d_rad / 2^32) */
+    *c = fx_mls_hi32(cos0, sin0, d_rad);   /* cos0 - ceil(sin0 d_rad / 2^32) */
 }
 
 /* sin and cos of `angle`, Q15: rounded half up and saturated. */

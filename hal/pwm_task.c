@@ -8,14 +8,10 @@
 static obs_state_t state;
 static diag_state_t diag;   /* fault diagnosis, run right after each observer step */
 static const obs_calib_t *calib;
-static obs_output_t published;
 static pwm_task_hook_fn hook;
-
-/* The one place the output leaves the task: swap this for a tear-free snapshot. */
-static void publish(const obs_output_t *out)
-{
-    published = *out;
-}
+/* This period's estimates. Static, like the sample below, to keep them off the interrupt
+ * stack (its budget is 128 B, board/README.md). */
+static obs_output_t out;
 
 void pwm_task_init(const obs_calib_t *c)
 {
@@ -26,13 +22,11 @@ void pwm_task_init(const obs_calib_t *c)
 
 void pwm_task_run(void)
 {
-    obs_sample_t in;
-    obs_output_t out;
+    static obs_sample_t in;
     hal_currents_read(&in);
     in.theta_cnt = hal_angle_read();
     observer_step(&state, calib, &in, &out);
     diag_step(&diag, calib, &in, &out);
-    publish(&out);
     if (hook != NULL) {
         hook();
     }
@@ -40,7 +34,7 @@ void pwm_task_run(void)
 
 const obs_output_t *pwm_task_output(void)
 {
-    return &published;
+    return &out;
 }
 
 void pwm_task_set_hook(pwm_task_hook_fn h)

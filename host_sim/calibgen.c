@@ -4,7 +4,8 @@
  *
  * Full scales: the bound of each signal over the envelope |phase current| <= I_fs (so |id|,
  * |iq| <= I_fs), |wm| <= max_speed, rounded up to two significant digits and strictly above the
- * bound (Q31 cannot hold 1.0). After quantising, the worst case of every 64-bit accumulator is
+ * bound (Q31 cannot hold 1.0); FS(ww) is FS(wm) / G and FS(dwm) is (G / Rw) FS(ax) exactly (so
+ * that ww_q31 = wm_q31 and dwm_q31 = acf_q31). After quantising, the worst case of every 64-bit accumulator is
  * checked in integers; should rounding of the constants push one over, that full scale moves
  * to the next readable value. */
 #include "calibgen.h"
@@ -140,7 +141,7 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     fs->id = fs->iq = i_fs;
     fs->tm = readable_above(tm_max);
     fs->wm = readable_above(w_max);
-    fs->ww = readable_above(w_max / gr);
+    fs->ww = fs->wm / gr;   /* exactly: ww_q31 = wm_q31, no product (calib.h) */
     fs->vx = readable_above(w_max * rw / gr);
 
     /* Angle-tracking PLL in turn32 (2^-32 turn) and turn32 per sample. */
@@ -172,6 +173,17 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     c->pll_ki = (int32_t)llround(ki_ts2 * TWO_32);
     c->w_max = (int32_t)llround(w_max_u);
     c->e_jump = (uint32_t)llround(e_jump_u);
+    /* |w - hi32(xi)| <= hi32(pll_kp e) + 1 for |e| <= e_jump (the floor of a 64-bit sum): with
+     * |hi32(xi)| <= w_free neither speed limit can act. */
+    {
+        int64_t w_free = (int64_t)c->w_max - (((int64_t)c->pll_kp * c->e_jump + 0xFFFFFFFFLL) >> 32) - 2;
+        if (w_free < 0) {
+            return fail(err, errlen, "sensing.max_speed_radps: max_speed * Ts = %.3g turn per sample "
+                        "is below Kp Ts times the jump threshold (%.3g): raise it, or lower "
+                        "observer.speed_bandwidth_hz", w_max_u / TWO_32, kp_ts * e_jump_u / TWO_32);
+        }
+        c->w_free = (int32_t)w_free;
+    }
     /* |w| < standstill Ts  <=>  |w| <= ceil(standstill Ts) - 1 for integer w */
     w_still_u = ceil(p->observer_standstill_speed_radps * ts / TWO_PI * TWO_32) - 1.0;
     c->w_still = (int32_t)fmin(fmax(w_still_u, 0.0), (double)c->w_max);
@@ -184,8 +196,8 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     c->wm_gain = (q31_t)llround(cw * ldexp(1.0, 30 - (int)wm_shift));
     wm_q = (double)c->w_max * cw + 4.0;         /* |wm_q31| */
     w_q = wm_q * wm_q / TWO_32 + 1.0;           /* |w_q30| */
-    if (to_fixed(fs->wm / (gr * fs->ww), 30, &c->ww_k) != 0 || !in_q31((range_t){ -wm_q, wm_q })) {
-        return fail(err, errlen, "sensing.max_speed_radps: internal: wm or ww out of range");
+    if (!in_q31((range_t){ -wm_q, wm_q })) {
+        return fail(err, errlen, "sensing.max_speed_radps: internal: wm out of range");
     }
 
     /* Tm (6): Q31 factors of the Q30 products; |tm_q31| <= |A| + |B| + 4. */
@@ -246,18 +258,8 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
         }
     }
 
-    /* dwm = (G/Rw) a_cf; its full scale bounds the a_cf of (24) (not the standstill cases). */
-    fs->dwm = readable_above(dg * lin_bound(&acf_si, tm_max, w2_max));
-    for (;;) {
-        if (to_fixed(dg * fs->ax / fs->dwm, 30, &c->dwm_k) == 0) {
-            double k = (double)c->dwm_k / 1073741824.0;
-            range_t r = { fmin(k * acf_r.lo, k * acf_r.hi) - 4.0, fmax(k * acf_r.lo, k * acf_r.hi) };
-            if (in_q31(r)) {
-                break;
-            }
-        }
-        fs->dwm = readable_above(fs->dwm);
-    }
+    /* dwm = (G/Rw) a_cf exactly, (18) over (24): FS(dwm) = (G/Rw) FS(ax), so dwm_q31 = acf_q31. */
+    fs->dwm = dg * fs->ax;
 
     /* Fzf = c0 - (h/L) Fx, Fzr = m g cos(phi) - Fzf: one full scale for both. */
     fz_c0 = a2 * mgc / (a1 + a2);
@@ -303,8 +305,12 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     c->angle_bits = angle_bits;
     c->pole_pairs = (uint32_t)llround(p->motor_poles / 2.0);
     c->adc_shift = 16u - adc_bits;
+    c->adc_k = 1u << (c->adc_shift + 2u);
+    c->adc_off = -131072;
     c->adc_rail = (1u << adc_bits) - 2u;
     c->angle_shift = 32u - angle_bits;
+    c->angle_k = 1u << c->angle_shift;
+    c->angle_half = c->angle_k / 2u;
     c->version = OBS_CALIB_VERSION;
     c->size = (uint32_t)sizeof *c;
     c->crc32 = crc32_ieee(c, (uint32_t)offsetof(obs_calib_t, crc32));
@@ -356,11 +362,12 @@ int calibgen_write_c(FILE *f, const obs_calib_t *c, const obs_scales_t *fs)
     fputs("    },\n", f);
 #define U(field) fprintf(f, "    ." #field " = %luu,\n", (unsigned long)c->field)
 #define S(field) (fputs("    ." #field " = ", f), put_i32(f, c->field), fputs(",\n", f))
-    U(adc_rail); U(adc_shift); S(i0_lim_q15); U(angle_shift); U(pole_pairs);
+    U(adc_rail); U(adc_k); S(adc_off); U(angle_k); U(angle_half); U(pole_pairs); S(i0_lim_q15);
     S(tm_k_iq); S(tm_k_idiq);
-    U(e_jump); S(pll_ki); S(w_max); S(pll_kp); S(w_still); U(wm_shift); S(wm_gain);
-    S(ww_k); S(dwm_k); S(fzf_k); U(fz_sum); S(ax_r1); S(ax_r0); S(vx_k); S(vx_lim);
-    U(pwm_hz); U(adc_bits); U(angle_bits);
+    S(pll_ki); S(pll_kp); S(w_max); S(w_free); S(w_still); U(wm_shift); S(wm_gain);
+    S(fzf_k); U(fz_sum); S(vx_k); S(vx_lim);
+    U(e_jump); S(ax_r1); S(ax_r0);
+    U(adc_shift); U(angle_shift); U(pwm_hz); U(adc_bits); U(angle_bits);
     U(crc32);
 #undef U
 #undef S

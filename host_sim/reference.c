@@ -28,6 +28,7 @@ void ref_derive(const params_t *p, ref_derived_t *d)
 
     d->i_fs_a = p->sensing_current_full_scale_a;
     d->i_max_a = d->i_fs_a * 32767.0 / 32768.0;
+    d->i_max17_a = d->i_fs_a * 131071.0 / 131072.0;
     d->adc_mid_cnt = ldexp(1.0, (int)p->sensing_adc_bits - 1);
     d->adc_max_cnt = (1u << (unsigned)p->sensing_adc_bits) - 1u;
     d->angle_cnt = 1u << (unsigned)p->sensing_angle_bits;
@@ -133,7 +134,7 @@ int ref_init(ref_t *r, const params_t *p)
 
 void ref_reset(ref_t *r)
 {
-    r->started = 0;
+    r->seed = 2;
     r->theta_hat_rad = 0.0;
     r->xi_radps = 0.0;
     r->w_hat_radps = 0.0;
@@ -180,35 +181,54 @@ static double wrap_pm_pi(double e)
 static double speed_observer(ref_t *r, double theta_m, uint32_t *flags)
 {
     const ref_derived_t *d = &r->d;
-    double e;
-    if (!r->started) {
-        r->started = 1;
-        r->theta_hat_rad = theta_m;
-        r->xi_radps = 0.0;
-        r->jumps = 0;
-    }
-    e = wrap_pm_pi(theta_m - r->theta_hat_rad);
-    if (fabs(e) > d->e_jump_rad) {
-        /* A glitch: coast (e = 0). Eight in a row is a real re-reference: re-lock the
-         * angle, keep the speed integrator. */
-        *flags |= OBS_ST_ANGLE_JUMP;
-        e = 0.0;
-        r->jumps++;
-        if (r->jumps >= 8u) {
-            r->theta_hat_rad = theta_m;
+    double lsb = TWO_PI / (double)d->angle_cnt;
+    r->e_rad = 0.0;
+    if (r->seed == 0) {
+        double e = wrap_pm_pi(theta_m - r->theta_hat_rad);
+        if (fabs(e) > d->e_jump_rad) {
+            /* A glitch: coast (e = 0). Eight in a row is a real re-reference: this sample is
+             * the first of a start (below), xi kept. */
+            *flags |= OBS_ST_ANGLE_JUMP;
+            e = 0.0;
+            r->jumps++;
+            if (r->jumps >= 8u) {
+                r->jumps = 0;
+                r->seed = 2;
+            }
+        } else {
             r->jumps = 0;
         }
-    } else {
-        r->jumps = 0;
+        if (r->seed == 0) {
+            r->e_rad = e;
+            r->xi_radps = limit(r->xi_radps + d->ki_1ps2 * d->ts_s * e, -d->wmax_radps,
+                                d->wmax_radps, OBS_ST_SPEED_LIMIT, flags);
+            r->w_hat_radps = limit(r->xi_radps + d->kp_1ps * e, -d->wmax_radps, d->wmax_radps,
+                                   OBS_ST_SPEED_LIMIT, flags);
+            /* prediction for the next sample, kept in one turn */
+            r->theta_hat_rad += r->w_hat_radps * d->ts_s;
+            r->theta_hat_rad -= TWO_PI * floor(r->theta_hat_rad / TWO_PI);
+            return r->w_hat_radps;
+        }
     }
-    r->e_rad = e;
-    r->xi_radps = limit(r->xi_radps + d->ki_1ps2 * d->ts_s * e, -d->wmax_radps, d->wmax_radps,
-                        OBS_ST_SPEED_LIMIT, flags);
-    r->w_hat_radps = limit(r->xi_radps + d->kp_1ps * e, -d->wmax_radps, d->wmax_radps,
-                           OBS_ST_SPEED_LIMIT, flags);
-    /* prediction for the next sample, kept in one turn */
-    r->theta_hat_rad += r->w_hat_radps * d->ts_s;
-    r->theta_hat_rad -= TWO_PI * floor(r->theta_hat_rad / TWO_PI);
+    if (r->seed == 2) {
+        /* The first sample of a start (after a reset, or re-locking): theta_hat for the next
+         * sample is theta_m, no prediction; the speed is xi as it stands (0 after a reset). */
+        r->seed = 1;
+        r->theta_hat_rad = theta_m;
+        r->w_hat_radps = r->xi_radps;
+    } else {
+        /* The second: the speed is the step from the first, limited; a step of one count or
+         * none is sensor jitter, speed 0. Then tracking, predicting from theta_m. */
+        double step = wrap_pm_pi(theta_m - r->theta_hat_rad);
+        if (fabs(step) < 1.5 * lsb) {
+            step = 0.0;
+        }
+        r->seed = 0;
+        r->xi_radps = limit(step / d->ts_s, -d->wmax_radps, d->wmax_radps, OBS_ST_SPEED_LIMIT, flags);
+        r->w_hat_radps = r->xi_radps;
+        r->theta_hat_rad = theta_m + r->w_hat_radps * d->ts_s;
+        r->theta_hat_rad -= TWO_PI * floor(r->theta_hat_rad / TWO_PI);
+    }
     return r->w_hat_radps;
 }
 
@@ -234,13 +254,14 @@ void ref_step(ref_t *r, const obs_sample_t *in, est_t *out)
         i_alpha = ia;
         i_beta = (ia + 2.0 * ib) / sqrt(3.0);
     }
-    i_alpha = limit(i_alpha, -d->i_fs_a, d->i_max_a, OBS_ST_INPUT_SAT, &flags);
-    i_beta = limit(i_beta, -d->i_fs_a, d->i_max_a, OBS_ST_INPUT_SAT, &flags);
+    i_alpha = limit(i_alpha, -d->i_fs_a, d->i_max17_a, OBS_ST_INPUT_SAT, &flags);
+    i_beta = limit(i_beta, -d->i_fs_a, d->i_max17_a, OBS_ST_INPUT_SAT, &flags);
 
-    /* theta_m = 2 pi cnt / 2^bits; theta_e = (P/2) theta_m wrapped to one turn, done on the
-     * count so that it is exact. */
-    theta_m = TWO_PI * (double)th / (double)d->angle_cnt;
-    theta_e = TWO_PI * (double)((d->pole_pairs * th) % d->angle_cnt) / (double)d->angle_cnt;
+    /* theta_m = 2 pi (cnt + 1/2) / 2^bits, the centre of the count's cell; theta_e = (P/2)
+     * theta_m wrapped to one turn, done on the half counts so that it is exact. */
+    theta_m = TWO_PI * ((double)th + 0.5) / (double)d->angle_cnt;
+    theta_e = TWO_PI * (double)((d->pole_pairs * (2u * th + 1u)) % (2u * d->angle_cnt)) /
+              (2.0 * (double)d->angle_cnt);
     c = cos(theta_e);
     s = sin(theta_e);
     id = limit(i_alpha * c + i_beta * s, -d->i_fs_a, d->i_max_a, OBS_ST_INPUT_SAT, &flags);

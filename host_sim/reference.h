@@ -26,7 +26,8 @@ typedef struct {
     double r1_mps2;         /* mu_x m g / M: the rolling term of (24) */
     double r0_mps2;         /* mu_x m g cos(phi) / M: static threshold at rest */
     double i_fs_a;          /* current full scale; currents are limited to [-i_fs, i_max] */
-    double i_max_a;         /* i_fs * 32767/32768, the largest Q15 value */
+    double i_max_a;         /* i_fs * 32767/32768, the largest Q15 value: id, iq */
+    double i_max17_a;       /* i_fs * (1 - 2^-17), the largest Q17 value: i_alpha, i_beta */
     double adc_mid_cnt;     /* 2^(adc_bits-1): the count of 0 A */
     uint32_t adc_max_cnt;   /* 2^adc_bits - 1: the upper rail */
     uint32_t angle_cnt;     /* counts per mechanical turn, 2^angle_bits */
@@ -41,7 +42,7 @@ typedef struct {
     params_t p;
     ref_derived_t d;
     /* angle-tracking observer (docs/observer.md step 2) */
-    int started;              /* 0 until the first sample after a reset */
+    int seed;                 /* 2: the next sample is the first of a start, 1: the second, 0: tracking */
     double theta_hat_rad;     /* predicted mechanical angle of this sample, in [0, 2 pi) */
     double xi_radps;          /* integrator state */
     double w_hat_radps;       /* PLL speed, before the standstill gate */

@@ -2,34 +2,9 @@
 #include "target_io.h"
 
 #include <string.h>
-#include "calibgen.h"
 
 typedef char sample_layout_is_the_targets[sizeof(obs_sample_t) == TARGET_SAMPLE_BYTES ? 1 : -1];
 typedef char output_layout_is_the_targets[sizeof(obs_output_t) == TARGET_OUTPUT_BYTES ? 1 : -1];
-
-int target_calib_load(const char *path, params_t *p, obs_calib_t *c, obs_scales_t *fs)
-{
-    params_src_t src;
-    char err[1024], where[1200];
-    if (path != NULL) {
-        if (params_load_src(path, p, &src, err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
-            return 2;
-        }
-    } else {
-        memset(&src, 0, sizeof src);
-        src.file = "<defaults>";
-        params_defaults(p);
-    }
-    memset(c, 0, sizeof *c);
-    memset(fs, 0, sizeof *fs);
-    if (calibgen_build(p, c, fs, err, sizeof err) != 0) {
-        params_locate(&src, err, where, sizeof where);
-        fprintf(stderr, "%s\n", where);
-        return 2;
-    }
-    return 0;
-}
 
 int target_io_check(void)
 {
@@ -117,24 +92,6 @@ int target_frames_next(target_frames_t *r, int strict, uint16_t *seq, uint32_t *
             return -1;
         }
     }
-}
-
-void target_csv_header(FILE *f)
-{
-    fputs("t_s", f);
-#define X(name, col, unit) fputs("," col, f);
-    SIGNALS(X)
-#undef X
-    fputs(",flags\n", f);
-}
-
-void target_csv_row(FILE *f, double t_s, const est_t *e)
-{
-    fprintf(f, "%.9f", t_s);
-#define X(name, col, unit) fprintf(f, ",%.9g", e->name);
-    SIGNALS(X)
-#undef X
-    fprintf(f, ",0x%08x\n", (unsigned)e->flags);
 }
 
 static const char *const field_name[TARGET_OUTPUT_FIELDS] = {

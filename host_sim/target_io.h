@@ -3,24 +3,18 @@
  *            three_phase, each u16 little-endian (the struct as the target lays it out)
  *   outputs  obs_output_t records, 52 bytes each: id_q15, iq_q15 (i16), tm .. vx (i32),
  *            status (u32), little-endian (the struct as the target lays it out)
- * and the estimates CSV that the host replay writes (the same header and number formats), so
- * that tools can turn target outputs and telemetry into rows comparable with it. */
+ * Target outputs and telemetry become rows of the estimates CSV with host_sim/estcsv.h, the
+ * writer the host replay uses, so that the files compare byte for byte. */
 #ifndef TARGET_IO_H
 #define TARGET_IO_H
 
 #include <stddef.h>
 #include <stdio.h>
 #include "../board/common/frame.h"
-#include "estimates.h"
 #include "observer.h"
-#include "params.h"
 
 #define TARGET_SAMPLE_BYTES 10u
 #define TARGET_OUTPUT_BYTES 52u
-
-/* The params (defaults when path is NULL) and the calibration the firmware is built from, as
- * build/host/calib makes it. 0, or 2 with "FILE:LINE: key: why" printed on stderr. */
-int target_calib_load(const char *path, params_t *p, obs_calib_t *c, obs_scales_t *fs);
 
 /* 0, or -1 if this host cannot read the images' files byte for byte (not little-endian). */
 int target_io_check(void);
@@ -49,11 +43,6 @@ void target_frames_open(target_frames_t *r, FILE *f);
  * "BYTE: frame: why" in why. */
 int target_frames_next(target_frames_t *r, int strict, uint16_t *seq, uint32_t *sample,
                        obs_output_t *o, char *why, size_t whylen);
-
-/* The estimates CSV of build/host/replay: header "t_s,<SIGNALS columns>,flags", rows %.9f,
- * %.9g per signal, flags 0x%08x. */
-void target_csv_header(FILE *f);
-void target_csv_row(FILE *f, double t_s, const est_t *e);
 
 /* The fields of obs_output_t, for reports ("tm_q31"), in declaration order. */
 #define TARGET_OUTPUT_FIELDS 14u

@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "calibgen.h"
+#include "cli.h"
 #include "estimates.h"
 #include "params.h"
 #include "reference.h"
@@ -108,7 +109,6 @@ int main(int argc, char **argv)
     params_src_t src;
     obs_calib_t calib;
     obs_scales_t fs;
-    char err[512], where[700];
 
     for (i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--params") == 0 && i + 1 < argc) {
@@ -126,21 +126,7 @@ int main(int argc, char **argv)
         }
     }
 
-    if (params_path != NULL) {
-        if (params_load_src(params_path, &p, &src, err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
-            return 2;
-        }
-    } else {
-        memset(&src, 0, sizeof src);
-        src.file = "<defaults>";
-        params_defaults(&p);
-    }
-    memset(&calib, 0, sizeof calib);
-    memset(&fs, 0, sizeof fs);
-    if (calibgen_build(&p, &calib, &fs, err, sizeof err) != 0) {
-        params_locate(&src, err, where, sizeof where);
-        fprintf(stderr, "%s\n", where);
+    if (cli_load_calib(params_path, &p, &src, &calib, &fs) != 0) {
         return 2;
     }
     if (out_c != NULL && write_c(out_c, &calib, &fs) != 0) {

@@ -15,6 +15,8 @@
 #include <string.h>
 
 #include "calibgen.h"
+#include "cli.h"
+#include "estcsv.h"
 #include "params.h"
 #include "recording.h"
 #include "target_io.h"
@@ -54,7 +56,7 @@ int main(int argc, char **argv)
         fputs(usage, stderr);
         return 2;
     }
-    if (target_calib_load(params_path, &p, &calib, &fs) != 0) {
+    if (cli_load_calib(params_path, &p, NULL, &calib, &fs) != 0) {
         return 2;
     }
     in = strcmp(in_path, "-") == 0 ? stdin : fopen(in_path, "rb");
@@ -69,12 +71,12 @@ int main(int argc, char **argv)
         }
         return 2;
     }
-    target_csv_header(o.f);
+    est_csv_header(o.f);
     target_frames_open(&fr, in);
     while ((r = target_frames_next(&fr, strict, &seq, &sample, &out, why, sizeof why)) == 1) {
         est_t e;
         calibgen_to_si(&out, &fs, &e);
-        target_csv_row(o.f, (double)sample / p.sensing_pwm_hz, &e);
+        est_csv_row(o.f, (double)sample / p.sensing_pwm_hz, &e);
     }
     if (r < 0) {
         fprintf(stderr, "%s:%s\n", in_path, why);

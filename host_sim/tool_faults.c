@@ -12,6 +12,7 @@
  *
  * DIR: every *_mps.csv in it (../shared/cycles). Exit 0 when every injection was detected
  * within its target and there was no false alarm, 1 otherwise, 2 on bad options or input. */
+#include "cli.h"
 #include "cycle.h"
 #include "calibgen.h"
 #include "diag.h"
@@ -409,16 +410,7 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    if (cfg.params_path != NULL) {
-        if (params_load(cfg.params_path, &p, err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
-            return 2;
-        }
-    } else {
-        params_defaults(&p);
-    }
-    if (calibgen_build(&p, &calib, &fs, err, sizeof err) != 0) {
-        fprintf(stderr, "faults: %s\n", err);
+    if (cli_load_calib(cfg.params_path, &p, NULL, &calib, &fs) != 0) {
         return 2;
     }
     nc = list_cycles(cfg.cycles_dir, cfg.only, names);
@@ -427,8 +419,7 @@ int main(int argc, char **argv)
     }
     for (i = 0; i < nc; i++) {
         snprintf(path, sizeof path, "%s/%s", cfg.cycles_dir, names[i]);
-        if (cycle_load(path, &cycles[i], err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
+        if (cli_load_cycle("faults", path, &cycles[i]) != 0) {
             return 2;
         }
     }

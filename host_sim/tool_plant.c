@@ -9,6 +9,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "cli.h"
 #include "cycle.h"
 #include "estimates.h"
 #include "params.h"
@@ -258,16 +259,9 @@ int main(int argc, char **argv)
         }
         return 2;
     }
-    if (cfg.params_path != NULL) {
-        if (params_load_src(cfg.params_path, &p, &src, err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
-            return 2;
-        }
-    } else {
-        params_defaults(&p);
-    }
-    if ((cfg.builtin ? cycle_builtin(&cyc) : cycle_load(cfg.cycle_path, &cyc, err, sizeof err)) != 0) {
-        fprintf(stderr, "%s\n", cfg.builtin ? "plant: out of memory" : err);
+    /* parse_args made sure that exactly one of --cycle and --builtin was given */
+    if (cli_load_params(cfg.params_path, &p, &src) != 0
+        || cli_load_cycle("plant", cfg.cycle_path, &cyc) != 0) {
         return 2;
     }
     pl = malloc(sizeof *pl);
@@ -277,13 +271,7 @@ int main(int argc, char **argv)
         return 2;
     }
     if (plant_init(pl, &p, err, sizeof err) != 0) {
-        char located[ERR_MAX + 256];
-        if (cfg.params_path != NULL) {
-            params_locate(&src, err, located, sizeof located);
-        } else {
-            snprintf(located, sizeof located, "plant: %s", err);
-        }
-        fprintf(stderr, "%s\n", located);
+        (void)cli_params_error(&src, err);
         free(pl);
         cycle_free(&cyc);
         return 2;

@@ -10,7 +10,8 @@
 #include <unistd.h>
 
 #include "calibgen.h"
-#include "estimates.h"
+#include "cli.h"
+#include "estcsv.h"
 #include "hal_host.h"
 #include "params.h"
 #include "pwm_task.h"
@@ -25,32 +26,6 @@ static const char usage[] =
     "  --every N      write every Nth sample (default 1)\n"
     "  --compare      run the double reference too; report max errors in % of full scale\n"
     "  --bench        time the fixed-point observer and the reference (no CSV output)\n";
-
-enum {
-#define X(name, col, unit) SIG_##name,
-    SIGNALS(X)
-#undef X
-    N_SIG
-};
-static const char *const sig_col[N_SIG] = {
-#define X(name, col, unit) col,
-    SIGNALS(X)
-#undef X
-};
-static const char *const sig_unit[N_SIG] = {
-#define X(name, col, unit) unit,
-    SIGNALS(X)
-#undef X
-};
-
-/* est_t as an array of its signals, in SIGNALS order. */
-static void est_values(const est_t *e, double v[N_SIG])
-{
-    size_t i = 0;
-#define X(name, col, unit) v[i++] = e->name;
-    SIGNALS(X)
-#undef X
-}
 
 /* The status bits of the algorithm (observer.h), which the reference computes too; the bits
  * from 16 up are the core's own diagnostics, reported apart. */
@@ -89,28 +64,6 @@ static struct {
     double ts_s, dist_fix_m, dist_ref_m, dist_truth_m, vx_truth_mps;
     double t_end_s;
 } run;
-
-static void write_header(FILE *f)
-{
-    size_t i;
-    fputs("t_s", f);
-    for (i = 0; i < N_SIG; i++) {
-        fprintf(f, ",%s", sig_col[i]);
-    }
-    fputs(",flags\n", f);
-}
-
-static void write_row(FILE *f, double t_s, const est_t *e)
-{
-    double v[N_SIG];
-    size_t i;
-    est_values(e, v);
-    fprintf(f, "%.9f", t_s);
-    for (i = 0; i < N_SIG; i++) {
-        fprintf(f, ",%.9g", v[i]);
-    }
-    fprintf(f, ",0x%08x\n", (unsigned)e->flags);
-}
 
 static void compare_sample(uint64_t k, double t_s)
 {
@@ -153,7 +106,7 @@ static void on_sample(void)
         run.dist_truth_m += run.vx_truth_mps * run.ts_s;
     }
     if (run.out != NULL && k % run.every == 0) {
-        write_row(run.out, t_s, &run.fix);
+        est_csv_row(run.out, t_s, &run.fix);
     }
     if (run.progress && (k & 0x3ffffu) == 0) {
         fprintf(stderr, "\rreplay: %.1f s", t_s);
@@ -244,13 +197,8 @@ static int replay(const char *in, const char *out_path, const params_t *p, const
     if (run.compare) {
         (void)ref_init(&run.ref, p);
     }
-    write_header(run.out);
-    hal_init(calib);
-    pwm_task_init(calib);
-    pwm_task_set_hook(on_sample);
-    hal_pwm_task_register(pwm_task_run);
-    hal_host_attach(run.rec);
-    rc = hal_host_run(0, err, sizeof err);
+    est_csv_header(run.out);
+    rc = cli_replay(run.rec, calib, on_sample, err, sizeof err);
     n = rec_count(run.rec);
     if (run.progress) {
         fputc('\n', stderr);
@@ -319,12 +267,7 @@ static double bench_pass(pass_t pass, const char *in, const params_t *p, const o
         }
         break;
     case PASS_FIXED:
-        hal_init(calib);
-        pwm_task_init(calib);
-        pwm_task_set_hook(NULL);
-        hal_pwm_task_register(pwm_task_run);
-        hal_host_attach(r);
-        rc = hal_host_run(0, err, sizeof err) == 0 ? 0 : -1;
+        rc = cli_replay(r, calib, NULL, err, sizeof err) == 0 ? 0 : -1;
         break;
     case PASS_REF:
         (void)ref_init(&ref, p);
@@ -388,9 +331,7 @@ int main(int argc, char **argv)
     const char *params_path = NULL, *in = "-", *out = "-";
     int do_bench = 0, i;
     params_t p;
-    params_src_t src;
     obs_calib_t calib;
-    char err[512], located[1024];
     for (i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has_val = i + 1 < argc;
@@ -426,17 +367,7 @@ int main(int argc, char **argv)
     if (run.every == 0) {
         run.every = 1;
     }
-    if (params_path == NULL) {
-        params_defaults(&p);
-        memset(&src, 0, sizeof src);
-        src.file = "(default params)";
-    } else if (params_load_src(params_path, &p, &src, err, sizeof err) != 0) {
-        fprintf(stderr, "%s\n", err);
-        return 2;
-    }
-    if (calibgen_build(&p, &calib, &run.fs, err, sizeof err) != 0) {
-        params_locate(&src, err, located, sizeof located);
-        fprintf(stderr, "%s\n", located);
+    if (cli_load_calib(params_path, &p, NULL, &calib, &run.fs) != 0) {
         return 2;
     }
     if (do_bench) {

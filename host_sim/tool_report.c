@@ -10,7 +10,8 @@
 #include <unistd.h>
 
 #include "calibgen.h"
-#include "estimates.h"
+#include "cli.h"
+#include "estcsv.h"
 #include "hal_host.h"
 #include "params.h"
 #include "plant.h"
@@ -29,31 +30,6 @@ static const char usage_text[] =
     "  --include FILE     an HTML fragment appended to the page (e.g. sweep --html)\n"
     "  --out FILE         the HTML report (- = stdout)\n"
     "Prints the observer-vs-plant error table (max and RMS in % of full scale) on stdout.\n";
-
-enum {
-#define X(name, col, unit) SIG_##name,
-    SIGNALS(X)
-#undef X
-    N_SIG
-};
-static const char *const sig_col[N_SIG] = {
-#define X(name, col, unit) col,
-    SIGNALS(X)
-#undef X
-};
-static const char *const sig_unit[N_SIG] = {
-#define X(name, col, unit) unit,
-    SIGNALS(X)
-#undef X
-};
-
-static void est_values(const est_t *e, double v[N_SIG])
-{
-    size_t i = 0;
-#define X(name, col, unit) v[i++] = e->name;
-    SIGNALS(X)
-#undef X
-}
 
 /* The six signals of the paper's Fig. 11, in its panel order. */
 static const struct {
@@ -436,7 +412,6 @@ int main(int argc, char **argv)
     const char *params_path = NULL, *rec_path = NULL, *out_path = NULL, *include = NULL;
     const char *title = "EV powertrain observer: the paper's FTP-75 experiment (section 3.3)";
     params_t p;
-    params_src_t src;
     obs_calib_t calib;
     outfile_t out;
     char err[ERR_MAX];
@@ -468,22 +443,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "report: --rec and --out are required\n%s", usage_text);
         return 2;
     }
-    if (params_path != NULL) {
-        if (params_load_src(params_path, &p, &src, err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
-            return 2;
-        }
-    } else {
-        params_defaults(&p);
-    }
-    if (calibgen_build(&p, &calib, &run.fs, err, sizeof err) != 0) {
-        char located[ERR_MAX + 256];
-        if (params_path != NULL) {
-            params_locate(&src, err, located, sizeof located);
-        } else {
-            snprintf(located, sizeof located, "report: %s", err);
-        }
-        fprintf(stderr, "%s\n", located);
+    if (cli_load_calib(params_path, &p, NULL, &calib, &run.fs) != 0) {
         return 2;
     }
     run.rec = rec_open(rec_path, &p, err, sizeof err);
@@ -511,12 +471,7 @@ int main(int argc, char **argv)
     run.vbat_max = run.ibat_max = -INFINITY;
     run.progress = isatty(fileno(stderr));
 
-    hal_init(&calib);
-    pwm_task_init(&calib);
-    pwm_task_set_hook(on_sample);
-    hal_pwm_task_register(pwm_task_run);
-    hal_host_attach(run.rec);
-    rc = hal_host_run(0, err, sizeof err);
+    rc = cli_replay(run.rec, &calib, on_sample, err, sizeof err);
     n = rec_count(run.rec);
     if (run.progress) {
         fputc('\n', stderr);

@@ -18,6 +18,7 @@
 #include <string.h>
 
 #include "calibgen.h"
+#include "cli.h"
 #include "estimates.h"
 #include "observer.h"
 #include "params.h"
@@ -38,10 +39,10 @@ static const char usage_text[] =
     "usage: sweep [--params FILE] --out-dir DIR\n"
     "  writes DIR/sweep.csv, DIR/fig12.svg .. DIR/fig16c.svg and DIR/sweep.html\n";
 
-/* What each point yields, from either implementation. */
-typedef struct {
-    double dwm, tas, fx, fzf, fzr, ax, vx;
-} point_out_t;
+/* What each point yields, from either implementation: dwm, tas, fx, fzf, fzr, ax and vx of the
+ * estimates (the others stay unused). An est_t, so that one picker serves the points and the
+ * full scales. */
+typedef est_t point_out_t;
 
 typedef struct {
     double iq_a, wm_radps;
@@ -126,7 +127,7 @@ static void ref_point(const params_t *p, double iq_a, double wm_radps, point_out
 typedef enum { X_IQ, X_WM_RPM, X_DWM } xsel_t;
 typedef enum { Y_AX, Y_VX, Y_FX, Y_FZF, Y_FZR } ysel_t;
 
-static double pick_y(const point_out_t *o, ysel_t y)
+static double pick_y(const est_t *o, ysel_t y)
 {
     switch (y) {
     case Y_AX: return o->ax;
@@ -150,17 +151,6 @@ typedef struct {
 
 static figdiff_t diffs[16];
 static size_t n_diffs;
-
-static double fs_of(const obs_scales_t *fs, ysel_t y)
-{
-    switch (y) {
-    case Y_AX: return fs->ax;
-    case Y_VX: return fs->vx;
-    case Y_FX: return fs->fx;
-    case Y_FZF: return fs->fzf;
-    default: return fs->fzr;
-    }
-}
 
 /* One figure: for each curve (a row of points and a y signal) the reference as a line and the
  * core as markers in the same colour. */
@@ -190,7 +180,7 @@ static int figure(const char *dir, const char *file, const char *title, const ch
                 bx[nc][k] = pick_x(&rows[r][k], xs);
                 bd[nc][k] = pick_y(&rows[r][k].dbl, ys[y]);
                 bf[nc][k] = pick_y(&rows[r][k].fix, ys[y]);
-                maxd = fmax(maxd, 100.0 * fabs(d) / fs_of(fs, ys[y]));
+                maxd = fmax(maxd, 100.0 * fabs(d) / pick_y(fs, ys[y]));
             }
             snprintf(labels[nc], sizeof labels[0], "%s%s%s", n_ys > 1 ? ynames[ys[y]] : "",
                      n_ys > 1 ? ", " : "", row_label[r]);
@@ -264,7 +254,6 @@ int main(int argc, char **argv)
     static const ysel_t y_ax[1] = { Y_AX }, y_vx[1] = { Y_VX }, y_fx[1] = { Y_FX };
     static const ysel_t y_fz[2] = { Y_FZF, Y_FZR };
     params_t p;
-    params_src_t src;
     obs_calib_t calib;
     obs_scales_t fs;
     outfile_t html;
@@ -291,22 +280,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "sweep: --out-dir is required\n%s", usage_text);
         return 2;
     }
-    if (params_path != NULL) {
-        if (params_load_src(params_path, &p, &src, err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
-            return 2;
-        }
-    } else {
-        params_defaults(&p);
-    }
-    if (calibgen_build(&p, &calib, &fs, err, sizeof err) != 0) {
-        char located[ERR_MAX + 256];
-        if (params_path != NULL) {
-            params_locate(&src, err, located, sizeof located);
-        } else {
-            snprintf(located, sizeof located, "sweep: %s", err);
-        }
-        fprintf(stderr, "%s\n", located);
+    if (cli_load_calib(params_path, &p, NULL, &calib, &fs) != 0) {
         return 2;
     }
 

@@ -24,7 +24,8 @@
 
 #include "../board/common/frame.h"
 #include "calibgen.h"
-#include "hal_host.h"
+#include "cli.h"
+#include "estcsv.h"
 #include "params.h"
 #include "pwm_task.h"
 #include "recording.h"
@@ -71,20 +72,30 @@ static int finish_out(outfile_t *o, int rc, const char *why)
     return rc;
 }
 
-static int cmd_pack(cfg_t *c)
+/* pack and host: the recording c->in and the output c->out. 0, or 2 with the message printed. */
+static int open_rec_and_out(const cfg_t *c, rec_reader_t **rec, outfile_t *o)
 {
     char err[REC_ERR_MAX];
+    *rec = rec_open(c->in, &c->p, err, sizeof err);
+    if (*rec == NULL) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (open_out(o, c->out) != 0) {
+        rec_close(*rec);
+        return 2;
+    }
+    return 0;
+}
+
+static int cmd_pack(cfg_t *c)
+{
     outfile_t o;
     obs_sample_t s;
     double t_s;
     int r, rc = 0;
-    rec_reader_t *rec = rec_open(c->in, &c->p, err, sizeof err);
-    if (rec == NULL) {
-        fprintf(stderr, "%s\n", err);
-        return 2;
-    }
-    if (open_out(&o, c->out) != 0) {
-        rec_close(rec);
+    rec_reader_t *rec;
+    if (open_rec_and_out(c, &rec, &o) != 0) {
         return 2;
     }
     while ((r = rec_read(rec, &t_s, &s)) == 1) {
@@ -118,22 +129,12 @@ static int cmd_host(cfg_t *c)
     char err[REC_ERR_MAX];
     outfile_t o;
     int rc = 0;
-    rec_reader_t *rec = rec_open(c->in, &c->p, err, sizeof err);
-    if (rec == NULL) {
-        fprintf(stderr, "%s\n", err);
-        return 2;
-    }
-    if (open_out(&o, c->out) != 0) {
-        rec_close(rec);
+    rec_reader_t *rec;
+    if (open_rec_and_out(c, &rec, &o) != 0) {
         return 2;
     }
     host_out = o.f;
-    hal_init(&c->calib);
-    pwm_task_init(&c->calib);
-    pwm_task_set_hook(on_sample);
-    hal_pwm_task_register(pwm_task_run);
-    hal_host_attach(rec);
-    if (hal_host_run(0, err, sizeof err) != 0) {
+    if (cli_replay(rec, &c->calib, on_sample, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         rc = 2;
     } else if (host_write_failed) {
@@ -151,6 +152,18 @@ static FILE *open_in(const char *path)
         fprintf(stderr, "%s:0: file: cannot open\n", path);
     }
     return f;
+}
+
+/* csv and frames: the outputs file c->in (returned) and the output c->out; NULL with the
+ * message printed if either fails. */
+static FILE *open_in_and_out(const cfg_t *c, outfile_t *o)
+{
+    FILE *in = open_in(c->in);
+    if (in != NULL && open_out(o, c->out) != 0) {
+        fclose(in);
+        in = NULL;
+    }
+    return in;
 }
 
 /* The fields of a and b that differ, as "differ: record ..." lines; 1 if any. */
@@ -263,8 +276,8 @@ static int cmd_frames_check(const char *out_path, const char *cap_path)
 
 static int cmd_csv(cfg_t *c)
 {
-    FILE *in = open_in(c->in);
     outfile_t o;
+    FILE *in = open_in_and_out(c, &o);
     obs_output_t x;
     est_t e;
     unsigned long long k;
@@ -272,14 +285,10 @@ static int cmd_csv(cfg_t *c)
     if (in == NULL) {
         return 2;
     }
-    if (open_out(&o, c->out) != 0) {
-        fclose(in);
-        return 2;
-    }
-    target_csv_header(o.f);
+    est_csv_header(o.f);
     for (k = 0; (r = target_read_output(in, &x)) == 1; k++) {
         calibgen_to_si(&x, &c->fs, &e);
-        target_csv_row(o.f, (double)k / c->p.sensing_pwm_hz, &e);
+        est_csv_row(o.f, (double)k / c->p.sensing_pwm_hz, &e);
     }
     if (r < 0) {
         fprintf(stderr, "%s: record %llu: record: partial record at the end\n", c->in, k + 1);
@@ -291,18 +300,14 @@ static int cmd_csv(cfg_t *c)
 
 static int cmd_frames(cfg_t *c)
 {
-    FILE *in = open_in(c->in);
     outfile_t o;
+    FILE *in = open_in_and_out(c, &o);
     obs_output_t x;
     uint8_t buf[FRAME_BYTES];
     unsigned long long k;
     uint16_t seq = 0;
     int r, rc = 0;
     if (in == NULL) {
-        return 2;
-    }
-    if (open_out(&o, c->out) != 0) {
-        fclose(in);
         return 2;
     }
     for (k = 0; (r = target_read_output(in, &x)) == 1; k++) {
@@ -360,7 +365,7 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    if (target_calib_load(c.params, &c.p, &c.calib, &c.fs) != 0) {
+    if (cli_load_calib(c.params, &c.p, NULL, &c.calib, &c.fs) != 0) {
         return 2;
     }
     if (strcmp(cmd, "crc") == 0) {

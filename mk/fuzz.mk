@@ -10,7 +10,8 @@
 # Targets are tests/fuzz/fuzz_NAME.c -> build/fuzz/NAME, linked with every firmware, host
 # library and telemetry-frame object built by clang with -fsanitize=fuzzer-no-link,address,
 # undefined. clang comes from Debian (packages clang and libclang-rt-14-dev); without it
-# make test skips the short fuzz run (tests/sh/fuzz_short.sh) and make fuzz says so.
+# make test skips the short fuzz run (tests/sh/fuzz_short.sh, which builds the targets itself,
+# so that a build failure is one failed test, not a stopped suite) and make fuzz says so.
 FUZZ_CC    ?= clang
 FUZZ_TIME  ?= 60
 SOAK_STEPS ?= 100000000
@@ -41,7 +42,6 @@ $(BUILD)/san/soak: $(BUILD)/san/obj/tests/fuzz/soak.o $(BUILD)/san/libev.a
 .PHONY: fuzz fuzz-bins soak
 ifneq ($(FUZZ_RT),)
 fuzz-bins: $(FUZZ_BINS)
-test: $(FUZZ_BINS)
 fuzz: $(FUZZ_BINS)
 	$(Q)BUILD=$(BUILD) FUZZ_TIME=$(FUZZ_TIME) FUZZ_KEEP=1 sh tests/sh/fuzz_short.sh
 else

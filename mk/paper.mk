@@ -4,8 +4,7 @@
 # for Tas, Fx, Fzf, Fzr, vx, ax, evaluates Figs. 12-16 (sweep), and writes
 # build/paper/report.html (Figs. 9-16 as SVG).
 #   make paper [CYCLE=FILE] [PARAMS=FILE]
-# make plant-run: the same comparison on the built-in drive profile (replay --compare table,
-# then the max/RMS table), for `make run`.
+# make run (mk/run.mk) is the same comparison on the built-in drive profile.
 # make paper-shot: build/paper/report.png, a headless-Chromium screenshot of the report.
 PAPER_DIR    := $(BUILD)/paper
 PAPER_FTP75  := $(SHARED)/cycles/ftp75_coldstart_0_505_mps.csv
@@ -13,7 +12,7 @@ PAPER_CYCLE   = $(if $(CYCLE),$(CYCLE),$(PAPER_FTP75))
 PAPER_PARAMS  = $(if $(PARAMS),--params $(PARAMS))
 PAPER_TOOLS  := $(BUILD)/host/plant $(BUILD)/host/report $(BUILD)/host/sweep
 
-.PHONY: paper plant-run paper-shot
+.PHONY: paper paper-shot
 paper: $(PAPER_TOOLS)
 	@mkdir -p $(PAPER_DIR)/sweep
 	@echo "  PLANT   $(PAPER_CYCLE) -> $(PAPER_DIR)/cycle.bin"
@@ -23,16 +22,6 @@ paper: $(PAPER_TOOLS)
 	@echo "  REPORT  $(PAPER_DIR)/cycle.bin -> $(PAPER_DIR)/report.html"
 	$(Q)$(BUILD)/host/report $(PAPER_PARAMS) --rec $(PAPER_DIR)/cycle.bin \
 		--include $(PAPER_DIR)/sweep/sweep.html --out $(PAPER_DIR)/report.html
-
-plant-run: $(BUILD)/host/plant $(BUILD)/host/replay $(BUILD)/host/report
-	@mkdir -p $(BUILD)/run
-	@echo "  PLANT   built-in profile -> $(BUILD)/run/plant.bin"
-	$(Q)$(BUILD)/host/plant $(PAPER_PARAMS) --builtin --out $(BUILD)/run/plant.bin
-	@echo "  REPLAY  $(BUILD)/run/plant.bin -> $(BUILD)/run/plant_estimates.csv"
-	$(Q)$(BUILD)/host/replay $(PAPER_PARAMS) --in $(BUILD)/run/plant.bin \
-		--out $(BUILD)/run/plant_estimates.csv --every $(or $(EVERY),100) --compare
-	$(Q)$(BUILD)/host/report $(PAPER_PARAMS) --rec $(BUILD)/run/plant.bin \
-		--title "EV powertrain observer vs plant: built-in profile" --out $(BUILD)/run/plant_report.html
 
 paper-shot:
 	$(Q)command -v chromium >/dev/null || { echo "paper-shot: needs chromium (apt-get install chromium)"; exit 1; }

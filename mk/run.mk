@@ -1,9 +1,12 @@
-# make run: the main job. Synthesise a drive with scenario (the built-in profile, or
-# CYCLE=FILE: a time_s,speed_mps CSV or an EPA *col.txt), replay it through the HAL stub and
-# the fixed-point observer beside the double reference (replay --compare), print the error
-# table and keep the estimates (every EVERY-th sample) in build/run/estimates.csv.
+# make run: the main job. Simulate a drive with the powertrain plant (the built-in profile, or
+# CYCLE=FILE: a time_s,speed_mps CSV or an EPA *col.txt), replay the recording through the HAL
+# stub and the fixed-point observer beside the double reference (replay --compare), and print
+# both tables: fixed point vs double, and observer vs the plant's truth. The estimates (every
+# EVERY-th sample) land in build/run/estimates.csv, the plots in build/run/report.html.
+# make run-scenario: the same replay on a recording synthesised by inverting the observer's own
+# model (build/host/scenario), so that the observer is checked against its own equations.
 # make bench: replay --bench on the FTP-75 cold start (10.1 M samples at 20 kHz), synthesised
-# once into build/bench/ftp75.bin. PARAMS=FILE applies to both.
+# once into build/bench/ftp75.bin. PARAMS=FILE applies to all three.
 RUN_DIR   := $(BUILD)/run
 BENCH_DIR := $(BUILD)/bench
 FTP75     := $(SHARED)/cycles/ftp75_coldstart_0_505_mps.csv
@@ -11,16 +14,32 @@ CYCLE     ?=
 PARAMS    ?=
 EVERY     ?= 100
 RUN_PARAMS = $(if $(PARAMS),--params $(PARAMS))
+RUN_CYCLE  = $(if $(CYCLE),--cycle $(CYCLE),--builtin)
+RUN_FROM   = $(if $(CYCLE),$(CYCLE),built-in profile)
 
-.PHONY: run bench
-run: $(BUILD)/host/scenario $(BUILD)/host/replay
-	@mkdir -p $(RUN_DIR)
-	@$(if $(Q),echo "  SCEN    $(if $(CYCLE),$(CYCLE),built-in profile) -> $(RUN_DIR)/profile.bin")
-	$(Q)$(BUILD)/host/scenario $(RUN_PARAMS) $(if $(CYCLE),--cycle $(CYCLE),--builtin) \
-		--out $(RUN_DIR)/profile.bin
-	@$(if $(Q),echo "  REPLAY  $(RUN_DIR)/profile.bin -> $(RUN_DIR)/estimates.csv (every $(EVERY) samples)")
-	$(Q)$(BUILD)/host/replay $(RUN_PARAMS) --in $(RUN_DIR)/profile.bin \
+# The replay step that run and run-scenario share: $(call run_replay,RECORDING).
+define run_replay
+	@$(if $(Q),echo "  REPLAY  $(1) -> $(RUN_DIR)/estimates.csv (every $(EVERY) samples)")
+	$(Q)$(BUILD)/host/replay $(RUN_PARAMS) --in $(1) \
 		--out $(RUN_DIR)/estimates.csv --every $(EVERY) --compare
+endef
+
+.PHONY: run run-scenario bench
+run: $(BUILD)/host/plant $(BUILD)/host/replay $(BUILD)/host/report
+	@mkdir -p $(RUN_DIR)
+	@$(if $(Q),echo "  PLANT   $(RUN_FROM) -> $(RUN_DIR)/plant.bin")
+	$(Q)$(BUILD)/host/plant $(RUN_PARAMS) $(RUN_CYCLE) --out $(RUN_DIR)/plant.bin
+	$(call run_replay,$(RUN_DIR)/plant.bin)
+	@$(if $(Q),echo "  REPORT  $(RUN_DIR)/plant.bin -> $(RUN_DIR)/report.html")
+	$(Q)$(BUILD)/host/report $(RUN_PARAMS) --rec $(RUN_DIR)/plant.bin \
+		--title "EV powertrain observer vs plant: $(if $(CYCLE),$(notdir $(CYCLE)),built-in profile)" \
+		--out $(RUN_DIR)/report.html
+
+run-scenario: $(BUILD)/host/scenario $(BUILD)/host/replay
+	@mkdir -p $(RUN_DIR)
+	@$(if $(Q),echo "  SCEN    $(RUN_FROM) -> $(RUN_DIR)/profile.bin")
+	$(Q)$(BUILD)/host/scenario $(RUN_PARAMS) $(RUN_CYCLE) --out $(RUN_DIR)/profile.bin
+	$(call run_replay,$(RUN_DIR)/profile.bin)
 
 $(BENCH_DIR)/ftp75.bin: $(FTP75) $(BUILD)/host/scenario
 	@mkdir -p $(@D)

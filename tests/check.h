@@ -35,4 +35,9 @@ void check_fail(const char *file, int line, const char *fmt, ...);
 const char *test_shared_dir(void);
 const char *test_build_dir(void);
 
+/* A scratch file BUILD/test_tmp/<pid>_NAME (the directory is made; the pid keeps the plain and
+ * sanitized runners, which may overlap, apart). The test removes what it made. The path is in a
+ * static buffer, valid until the next call. */
+const char *test_tmp_path(const char *name);
+
 #endif

@@ -65,7 +65,9 @@ static void eq_bounds(const params_t *p, bounds_t *b)
 }
 
 /* Each full scale is readable and above its bound; rounding up to two digits adds < 10 %, and a
- * bump for the rounding of the constants one more step: so below 1.25 x the bound. */
+ * bump for the rounding of the constants one more step: so below 1.25 x the bound. FS(ww) and
+ * FS(dwm) are the exceptions: FS(wm) / G and (G / Rw) FS(ax) exactly, so that the observer
+ * stores wm_q31 as ww_q31 and a_cf's Q31 as dwm_q31. */
 static void check_scales(const params_t *p, const char *what)
 {
     obs_calib_t c;
@@ -83,8 +85,10 @@ static void check_scales(const params_t *p, const char *what)
     } while (0)
     FS(tm, b.tm);
     FS(wm, b.wm);
-    FS(ww, b.ww);
-    FS(dwm, b.dwm);
+    CHECK(fs.ww == fs.wm / p->vehicle_gear_ratio);   /* not rounded: ww_q31 = wm_q31 */
+    CHECK(fs.ww > b.ww);
+    CHECK_NEAR(fs.dwm, fs.ax * p->vehicle_gear_ratio / p->vehicle_wheel_radius_m, 1e-12 * fs.dwm);
+    CHECK(fs.dwm > (b.dwm));
     FS(tw, b.tw);
     FS(tas, b.tas);
     FS(fx, b.fx);
@@ -131,7 +135,7 @@ TEST(calibgen_default_full_scales)
     CHECK_NEAR(fs.tm, 1200.0, 0.0);   /* 3*8/4 * (0.071*1000 + 0.12e-3*1000^2) = 1146 */
     CHECK_NEAR(fs.wm, 1100.0, 0.0);   /* 1000, strictly above */
     CHECK_NEAR(fs.vx, 50.0, 0.0);     /* 1000 * 0.43 / 8.75 = 49.1 */
-    CHECK_NEAR(fs.ww, 120.0, 0.0);    /* 1000 / 8.75 = 114.3 */
+    CHECK_NEAR(fs.ww, 1100.0 / 8.75, 1e-12);   /* FS(wm) / G exactly: ww_q31 = wm_q31 */
 }
 
 TEST(calibgen_integrity_fields)
@@ -152,6 +156,10 @@ TEST(calibgen_integrity_fields)
     CHECK_EQ_INT(c.pole_pairs, 4);
     CHECK_EQ_INT(c.adc_shift, 4);
     CHECK_EQ_INT(c.angle_shift, 20);
+    CHECK_EQ_INT(c.adc_k, 64);              /* 2^(18 - 12): a count in Q17 */
+    CHECK_EQ_INT(c.adc_off, -131072);       /* count 0 is -FS: -2^17 in Q17 */
+    CHECK_EQ_INT(c.angle_k, 1u << 20);      /* one sensor count in turn32 */
+    CHECK_EQ_INT(c.angle_half, 1u << 19);   /* half of it: the centre of the cell */
     observer_init(&s, &c);
     observer_step(&s, &c, &in, &o);
     CHECK((o.status & OBS_ST_CALIB_INVALID) == 0);
@@ -185,6 +193,61 @@ TEST(calibgen_rejects_unrepresentable)
     params_defaults(&p);
     p.sensing_max_speed_radps = 0.1;   /* 8e-7 turn a sample: 3418 LSB, below 2^12 LSB of speed */
     check_rejects(&p, "sensing.max_speed_radps");
+    params_defaults(&p);
+    p.sensing_angle_bits = 8.0;        /* 4 counts = 1/64 turn: Kp Ts e_jump = 3.1e-2 * 1.6e-2 turn */
+    p.sensing_max_speed_radps = 20.0;  /* is 3 times max_speed Ts = 1.6e-4 turn: no free band */
+    check_rejects(&p, "sensing.max_speed_radps");
+}
+
+/* The PLL's one test for both speed limits (firmware/observer.c pll_track): with |hi32(xi)| <=
+ * w_free and |e| <= e_jump, neither xi nor w = hi32(xi + pll_kp e) can leave +-w_max. Checked
+ * per parameter set against the bound recomputed here in 128-bit integers, then on the
+ * corners and a pseudo-random sample of (xi, e) through the same expression as the core. */
+TEST(calibgen_w_free_keeps_speeds_in_range)
+{
+    static const struct { int key; double v; } sets[] = {
+        { 0, 0.0 }, { 1, 16.0 }, { 1, 8.0 }, { 2, 1000.0 }, { 2, 100000.0 }, { 3, 100.0 }, { 4, 150.0 },
+    };
+    size_t i;
+    for (i = 0; i < sizeof sets / sizeof sets[0]; i++) {
+        params_t p;
+        obs_calib_t c;
+        obs_scales_t fs;
+        char err[256];
+        unsigned k, x = 4711u;
+        __int128 kp_e;
+        params_defaults(&p);
+        switch (sets[i].key) {
+        case 1: p.sensing_angle_bits = sets[i].v; break;
+        case 2: p.sensing_pwm_hz = sets[i].v; p.observer_speed_bandwidth_hz = 20.0; break;
+        case 3: p.sensing_max_speed_radps = sets[i].v; break;
+        case 4: p.observer_speed_bandwidth_hz = sets[i].v; break;
+        default: break;
+        }
+        CHECK_EQ_INT(calibgen_build(&p, &c, &fs, err, sizeof err), 0);
+        kp_e = (__int128)c.pll_kp * c.e_jump;   /* the largest |pll_kp e|, e_jump < 2^31 */
+        CHECK(c.w_free >= 0);
+        CHECK((__int128)(c.w_free + 1) * ((__int128)1 << 32) + kp_e <= (__int128)c.w_max * ((__int128)1 << 32));
+        CHECK(c.w_still <= c.w_max);
+        for (k = 0; k < 200000u; k++) {
+            int64_t xi;
+            int32_t e, w;
+            int64_t hi, mag;
+            x = x * 1103515245u + 12345u;   /* the first 8: the corners */
+            hi = (int64_t)c.w_free - ((k > 8u) ? (int64_t)(x % ((uint32_t)c.w_free + 1u)) : 0);
+            xi = ((k & 2u) ? -hi : hi) * 4294967296LL + ((k & 1u) ? 0xFFFFFFFFLL : 0);
+            x = x * 1103515245u + 12345u;
+            mag = (int64_t)c.e_jump - ((k > 8u) ? (int64_t)(x % c.e_jump) : 0);
+            e = (int32_t)((k & 4u) ? mag : -mag);
+            w = (int32_t)(((__int128)xi + (__int128)c.pll_kp * e) >> 32);
+            if (w > c.w_max || w < -c.w_max) {
+                CHECK(w <= c.w_max && w >= -c.w_max);
+                printf("  xi %lld e %ld: w %ld beyond w_max %ld\n", (long long)xi, (long)e, (long)w,
+                       (long)c.w_max);
+                break;
+            }
+        }
+    }
 }
 
 /* calibgen_write_c: the file read back gives every field, and the full scales are listed. */
@@ -224,8 +287,9 @@ TEST(calibgen_write_c_reads_back)
             }
             F(version) F(size) F(acf_k0) F(fzf_k0) F(pwm_hz) F(adc_bits) F(angle_bits)
             F(pole_pairs) F(adc_shift) F(adc_rail) F(angle_shift) F(i0_lim_q15) F(tm_k_iq)
-            F(tm_k_idiq) F(pll_kp) F(pll_ki) F(w_max) F(e_jump) F(w_still) F(wm_shift) F(wm_gain)
-            F(dwm_k) F(ww_k) F(fzf_k) F(fz_sum) F(ax_r1) F(ax_r0) F(vx_k) F(vx_lim) F(crc32)
+            F(tm_k_idiq) F(pll_kp) F(pll_ki) F(w_max) F(e_jump) F(w_free) F(w_still) F(wm_shift) F(wm_gain)
+            F(fzf_k) F(fz_sum) F(ax_r1) F(ax_r0) F(vx_k) F(vx_lim) F(adc_k) F(adc_off) F(angle_k)
+            F(angle_half) F(crc32)
 #undef F
         }
     }

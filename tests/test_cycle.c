@@ -2,6 +2,7 @@
  * and their PROVENANCE.md (hand-checked rows, maxima, trapezoid distances), a PCHIP example
  * worked by hand, and the interpolant's defining properties. */
 #include "check.h"
+#include "testutil.h"
 #include "cycle.h"
 
 #include <math.h>
@@ -9,17 +10,6 @@
 #include <string.h>
 
 #define MPH 0.44704
-
-static int load_shared(const char *file, cycle_t *c)
-{
-    char path[512], err[512];
-    snprintf(path, sizeof path, "%s/cycles/%s", test_shared_dir(), file);
-    if (cycle_load(path, c, err, sizeof err) != 0) {
-        check_fail(__FILE__, __LINE__, "%s", err);
-        return -1;
-    }
-    return 0;
-}
 
 static size_t argmax(const cycle_t *c)
 {
@@ -35,7 +25,7 @@ static size_t argmax(const cycle_t *c)
 TEST(cycle_csv_udds)
 {
     cycle_t c;
-    if (load_shared("udds_mps.csv", &c) != 0) {
+    if (test_load_cycle("udds_mps.csv", &c) != 0) {
         return;
     }
     /* PROVENANCE.md: 1370 rows, t 0..1369, max 25.347 m/s (56.7 mph) at 240 s, 11.990 km */
@@ -58,10 +48,10 @@ static void check_epa_matches(const char *txt, const char *csv, size_t rows, dou
 {
     cycle_t a, b;
     size_t k, bad = 0;
-    if (load_shared(txt, &a) != 0) {
+    if (test_load_cycle(txt, &a) != 0) {
         return;
     }
-    if (load_shared(csv, &b) != 0) {
+    if (test_load_cycle(csv, &b) != 0) {
         cycle_free(&a);
         return;
     }
@@ -87,11 +77,11 @@ TEST(cycle_epa_text_formats)
     check_epa_matches("ftpcol.txt", "ftp75_mps.csv", 1875, 1874.0);
     /* us06col.txt: a quoted column-name line ending in a tab */
     check_epa_matches("us06col.txt", "us06_mps.csv", 601, 600.0);
-    if (load_shared("us06col.txt", &c) == 0) {
+    if (test_load_cycle("us06col.txt", &c) == 0) {
         CHECK_NEAR(c.v_mps[argmax(&c)], 80.3 * MPH, 1e-9);   /* PROVENANCE: 80.3 mph */
         cycle_free(&c);
     }
-    if (load_shared("uddscol.txt", &c) == 0) {
+    if (test_load_cycle("uddscol.txt", &c) == 0) {
         CHECK_NEAR(c.v_mps[21], 3.0 * MPH, 1e-12);   /* the file's row "21<TAB>3" */
         CHECK_NEAR(c.v_mps[240], 56.7 * MPH, 1e-12);
         cycle_free(&c);
@@ -151,7 +141,7 @@ TEST(cycle_interpolation_properties)
     cycle_t c;
     size_t k, through = 0, outside = 0, jumps = 0, deriv_bad = 0, dist_bad = 0;
     double vmin = 1.0;
-    if (load_shared("us06_mps.csv", &c) != 0) {
+    if (test_load_cycle("us06_mps.csv", &c) != 0) {
         return;
     }
     for (k = 0; k < c.n; k++) {

@@ -242,9 +242,10 @@ TEST(diag_healthy_is_silent)
     }
 }
 
-/* A torque change at low speed: the current ramps from 0 to 600 A within one electrical turn.
- * The plain mean over the turn is then off by ~ramp/(2 pi) ~ 95 A, far above the offset
- * threshold; the detrended estimate must not be fooled. */
+/* A torque change at low speed: the current ramps from 0 to 600 A within one electrical turn
+ * and back. The plain mean of a phase current over a turn is then off by up to ~ramp/(2 pi)
+ * ~ 95 A, far above the 20 A offset threshold: the turn is not steady, and no verdict may come
+ * of it (nor an open phase from the sectors at no current). */
 TEST(diag_current_ramp_is_not_an_offset)
 {
     bench_t b;

@@ -227,3 +227,63 @@ TEST(fixed_wrap_outside_negate)
         }
     }
 }
+
+/* Sticky saturation (the portable side of FX_ACLE_SAT, which the host runs; the target's SSAT
+ * and Q flag give the same values and answer, tests/sh/target_qemu.sh compares the two bit for
+ * bit): values clamped to [-2^15, 2^15) and [-2^17, 2^17), and the flag set once any value was
+ * clamped and cleared by fx_sat_clear only. */
+TEST(fixed_sticky_saturation)
+{
+    int i, k;
+    fx_sat_t f;
+    for (i = 0; i < N_EDGES; i++) {
+        int32_t x = edges32[i];
+        int32_t w16 = x < -32768 ? -32768 : (x > 32767 ? 32767 : x);
+        int32_t w18 = x < -131072 ? -131072 : (x > 131071 ? 131071 : x);
+        fx_sat_clear(&f);
+        CHECK_EQ_INT(fx_ssat16(x, &f), w16);
+        CHECK_EQ_INT(fx_sat_occurred(&f), w16 != x);
+        fx_sat_clear(&f);
+        CHECK_EQ_INT(fx_ssat18(x, &f), w18);
+        CHECK_EQ_INT(fx_sat_occurred(&f), w18 != x);
+    }
+    /* sticky: one saturation among many in-range values stays seen */
+    fx_sat_clear(&f);
+    (void)fx_ssat16(40000, &f);
+    for (k = -1000; k <= 1000; k++) {
+        (void)fx_ssat16(k, &f);
+        (void)fx_ssat18(k * 100, &f);
+    }
+    CHECK_EQ_INT(fx_sat_occurred(&f), 1);
+    fx_sat_clear(&f);
+    CHECK_EQ_INT(fx_sat_occurred(&f), 0);
+}
+
+/* fx_mla_hi32 = a + floor(n m / 2^32), fx_mls_hi32 = floor((a 2^32 - n m) / 2^32) (SMMLA and
+ * SMMLS on the target), against exact 128-bit arithmetic. */
+TEST(fixed_mla_mls_hi32)
+{
+    int i, j, k;
+    for (k = 0; k < 400000 + N_EDGES * N_EDGES; k++) {
+        int32_t a, n, m;
+        i128 mla, mls;
+        if (k < N_EDGES * N_EDGES) {
+            i = k / N_EDGES;
+            j = k % N_EDGES;
+            a = edges32[(i + j) % N_EDGES] / 4;   /* the sum must fit: |a| + |nm / 2^32| < 2^31 */
+            n = edges32[i];
+            m = edges32[j];
+        } else {
+            a = rnd32() / 4;
+            n = rnd32();
+            m = rnd32();
+        }
+        mla = (i128)a + floor_div_pow2((i128)n * m, 32u);
+        mls = floor_div_pow2(((i128)a << 32) - (i128)n * m, 32u);
+        if (fx_mla_hi32(a, n, m) != mla || fx_mls_hi32(a, n, m) != mls) {
+            CHECK_EQ_INT(fx_mla_hi32(a, n, m), (long long)mla);
+            CHECK_EQ_INT(fx_mls_hi32(a, n, m), (long long)mls);
+            break;
+        }
+    }
+}

@@ -23,14 +23,15 @@
  * after the plain one in make test, and the slice still covers the idle start, the first hills
  * up to 14.5 m/s and the first stop (125 s), where the standstill rule acts. */
 #include "check.h"
+#include "testutil.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include "calibgen.h"
+#include "cli.h"
 #include "cycle.h"
 #include "estimates.h"
 #include "hal_host.h"
@@ -156,7 +157,8 @@ static int synthesise(const params_t *p, const cycle_t *cyc, const char *path, u
 
 TEST(golden_ftp75_fixed_point_vs_reference)
 {
-    char cyc_path[1024], rec_path[1024], err[REC_ERR_MAX];
+    char err[REC_ERR_MAX];
+    const char *rec_path;
     params_t p;
     cycle_t cyc;
     obs_calib_t calib;
@@ -166,15 +168,11 @@ TEST(golden_ftp75_fixed_point_vs_reference)
     size_t i;
 
     params_defaults(&p);
-    snprintf(cyc_path, sizeof cyc_path, "%s/cycles/ftp75_coldstart_0_505_mps.csv", test_shared_dir());
-    if (cycle_load(cyc_path, &cyc, err, sizeof err) != 0) {
-        check_fail(__FILE__, __LINE__, "%s", err);
+    if (test_load_cycle("ftp75_coldstart_0_505_mps.csv", &cyc) != 0) {
         return;
     }
     max_n = (uint64_t)(SAN_SLICE_S * p.sensing_pwm_hz);
-    snprintf(rec_path, sizeof rec_path, "%s/test_tmp", test_build_dir());
-    (void)mkdir(rec_path, 0777);
-    snprintf(rec_path, sizeof rec_path, "%s/test_tmp/golden_%ld.bin", test_build_dir(), (long)getpid());
+    rec_path = test_tmp_path("golden.bin");
     if (synthesise(&p, &cyc, rec_path, max_n, &n_rec) != 0) {
         cycle_free(&cyc);
         return;
@@ -195,12 +193,8 @@ TEST(golden_ftp75_fixed_point_vs_reference)
         (void)remove(rec_path);
         return;
     }
-    hal_init(&calib);
-    pwm_task_init(&calib);
-    pwm_task_set_hook(golden_hook);
-    hal_pwm_task_register(pwm_task_run);
-    hal_host_attach(r);
-    CHECK_EQ_INT(hal_host_run(0, err, sizeof err), 0);
+    /* the replay as the host tools run it */
+    CHECK_EQ_INT(cli_replay(r, &calib, golden_hook, err, sizeof err), 0);
     pwm_task_set_hook(NULL);
     rec_close(r);
     (void)remove(rec_path);
@@ -255,16 +249,14 @@ static void stub_task(void)
 
 TEST(hal_host_stub_fires_the_task_once_per_sample)
 {
-    char path[1024], err[REC_ERR_MAX];
+    const char *path = test_tmp_path("stub.bin");
+    char err[REC_ERR_MAX];
     params_t p;
     rec_writer_t *w;
     rec_reader_t *r;
     obs_sample_t s;
     unsigned k;
     params_defaults(&p);
-    snprintf(path, sizeof path, "%s/test_tmp", test_build_dir());
-    (void)mkdir(path, 0777);
-    snprintf(path, sizeof path, "%s/test_tmp/stub_%ld.bin", test_build_dir(), (long)getpid());
     w = rec_writer_open(path, &p, 1, 3.0, NULL, 0, err, sizeof err);
     CHECK(w != NULL);
     if (w == NULL) {

@@ -67,7 +67,7 @@ static void rig_step_dq(rig_t *r, double id, double iq, double w_radps)
     double turn = ldexp(1.0, (int)r->p.sensing_angle_bits), te, al, be;
     r->theta_cnt += w_radps / r->p.sensing_pwm_hz / TWO_PI * turn;
     in.theta_cnt = angle_count(r);
-    te = TWO_PI * fmod(in.theta_cnt * floor(r->p.motor_poles / 2.0), turn) / turn;
+    te = TWO_PI * fmod((in.theta_cnt + 0.5) * floor(r->p.motor_poles / 2.0), turn) / turn;
     al = id * cos(te) - iq * sin(te);
     be = id * sin(te) + iq * cos(te);
     in.ia_cnt = count_of(r, al);
@@ -322,11 +322,14 @@ TEST(observer_no_overflow_at_envelope_corners)
 
 /* ---- the angle-tracking PLL -------------------------------------------------------------- */
 
-/* docs/observer.md step 2 in double, independent of firmware/. */
+/* docs/observer.md step 2 in double, independent of firmware/. With seeding = 0 it is the
+ * start the observer had before the two-sample seeding (theta_hat = theta_m and xi = 0 on the
+ * first sample, then tracking; a re-lock kept predicting), for the comparison at rest. */
 typedef struct {
-    int started;
+    int seeding;
+    int start;          /* samples of a start still to come: 2 (the first), 1 (the second), 0 */
     unsigned jumps;
-    double th, xi, w, kp, ki, ts, wmax, ejump, still;
+    double th, xi, w, kp, ki, ts, wmax, ejump, still, lsb;
     uint32_t flags;
 } pll_t;
 
@@ -334,49 +337,76 @@ static void pll_init(pll_t *q, const params_t *p)
 {
     double wn = TWO_PI * p->observer_speed_bandwidth_hz;
     memset(q, 0, sizeof *q);
+    q->seeding = 1;
+    q->start = 2;
     q->kp = 2.0 * p->observer_speed_damping * wn;
     q->ki = wn * wn;
     q->ts = 1.0 / p->sensing_pwm_hz;
     q->wmax = p->sensing_max_speed_radps;
-    q->ejump = q->wmax * q->ts + 4.0 * TWO_PI / ldexp(1.0, (int)p->sensing_angle_bits);
+    q->lsb = TWO_PI / ldexp(1.0, (int)p->sensing_angle_bits);
+    q->ejump = q->wmax * q->ts + 4.0 * q->lsb;
     q->still = p->observer_standstill_speed_radps;
+}
+
+static double pll_wrap(double e) { return e - TWO_PI * floor(e / TWO_PI + 0.5); }
+
+static double pll_limit(pll_t *q, double x)
+{
+    if (fabs(x) > q->wmax) {
+        q->flags |= OBS_ST_SPEED_LIMIT;
+        return copysign(q->wmax, x);
+    }
+    return x;
 }
 
 /* Returns the gated output speed; q->flags gets ANGLE_JUMP / SPEED_LIMIT. */
 static double pll_step(pll_t *q, double theta_m)
 {
-    double e, w;
+    double e;
     q->flags = 0;
-    if (!q->started) {
-        q->started = 1;
+    e = pll_wrap(theta_m - q->th);
+    if (q->start == 2) {            /* first sample: theta_hat = theta_m */
         q->th = theta_m;
-        q->xi = 0.0;
-    }
-    e = theta_m - q->th;
-    e -= TWO_PI * floor(e / TWO_PI + 0.5);
-    if (fabs(e) > q->ejump) {
+        e = 0.0;
+        q->start = 1;
+        if (!q->seeding) {
+            q->xi = 0.0;
+            q->start = 0;
+        }
+    } else if (q->start == 1) {     /* second: xi = the step, theta_hat = theta_m2 */
+        q->xi = pll_limit(q, fabs(e) < 1.5 * q->lsb ? 0.0 : e / q->ts);
+        q->th = theta_m;
+        e = 0.0;
+        q->start = 0;
+    } else if (fabs(e) > q->ejump) {
         q->flags |= OBS_ST_ANGLE_JUMP;
         e = 0.0;
-        if (++q->jumps >= 8u) {
-            q->th = theta_m;
+        if (++q->jumps >= 8u) {     /* re-lock: a start from this sample, xi kept */
             q->jumps = 0;
+            q->th = theta_m;
+            q->start = q->seeding ? 1 : 0;
+            if (q->seeding) {
+                q->w = q->xi;
+                return fabs(q->w) < q->still ? 0.0 : q->w;
+            }
         }
     } else {
         q->jumps = 0;
     }
-    q->xi += q->ki * q->ts * e;
-    if (fabs(q->xi) > q->wmax) {
-        q->xi = copysign(q->wmax, q->xi);
-        q->flags |= OBS_ST_SPEED_LIMIT;
+    if (q->start == 1) {            /* the first sample of a start predicts nothing */
+        q->w = q->xi;
+    } else {
+        q->xi = pll_limit(q, q->xi + q->ki * q->ts * e);
+        q->w = pll_limit(q, q->xi + q->kp * e);
+        q->th += q->w * q->ts;
     }
-    w = q->xi + q->kp * e;
-    if (fabs(w) > q->wmax) {
-        w = copysign(q->wmax, w);
-        q->flags |= OBS_ST_SPEED_LIMIT;
-    }
-    q->th += w * q->ts;
-    q->w = w;
-    return fabs(w) < q->still ? 0.0 : w;
+    return fabs(q->w) < q->still ? 0.0 : q->w;
+}
+
+/* The sensor count as the observer reads it: the centre of its cell. */
+static double theta_of_count(const rig_t *r)
+{
+    return TWO_PI * (angle_count(r) + 0.5) / ldexp(1.0, (int)r->p.sensing_angle_bits);
 }
 
 /* A speed profile through acceleration, reversal and rest: the fixed-point PLL follows the
@@ -389,10 +419,9 @@ TEST(observer_pll_matches_double_pll)
     rig_t r;
     pll_t q;
     unsigned k, n;
-    double worst = 0.0, turn;
+    double worst = 0.0;
     rig_init(&r);
     pll_init(&q, &r.p);
-    turn = ldexp(1.0, (int)r.p.sensing_angle_bits);
     n = (unsigned)(6.0 * r.p.sensing_pwm_hz);
     for (k = 0; k < n; k++) {
         double t = k / r.p.sensing_pwm_hz, w, wd;
@@ -401,7 +430,7 @@ TEST(observer_pll_matches_double_pll)
             w = 0.0;
         }
         rig_step_dq(&r, 0.0, 100.0, w);
-        wd = pll_step(&q, TWO_PI * angle_count(&r) / turn);
+        wd = pll_step(&q, theta_of_count(&r));
         if (fabs(fabs(q.w) - q.still) > 1e-3) {
             worst = fmax(worst, fabs(r.e.wm - wd));
         }
@@ -409,6 +438,87 @@ TEST(observer_pll_matches_double_pll)
     }
     CHECK(worst <= 1e-3);
     printf("note: PLL vs double PLL max |dwm| %.3g rad/s\n", worst);
+}
+
+/* Started (and re-started by observer_reset) with the rotor already turning: the two-sample
+ * start seeds the speed with the step between them, whole counts per sample (docs/observer.md:
+ * within 1 count = 30.7 rad/s at 12 bits, 20 kHz), and the loop pulls the rest in without a
+ * jump. Measured (tests print it): within 1 % of the speed at the second sample from 400 and
+ * 800 rad/s, after ~16 ms from 100 rad/s (seed 3 counts = 92 rad/s, 8 % low); the start of
+ * before took 43, 311 and 1158 ms with hundreds to thousands of jump samples. Bounds: 2
+ * samples at 400 and 800 rad/s, 25 ms at 100 rad/s (the loop's 2 % settling of a speed step
+ * is 17 ms, docs/observer.md), both ways round, and no jump at all. The double PLL of this file
+ * follows on every sample. */
+TEST(observer_pll_locks_at_speed)
+{
+    static const double speeds[] = { 100.0, 400.0, 800.0, -100.0, -400.0, -800.0 };
+    size_t i;
+    for (i = 0; i < sizeof speeds / sizeof speeds[0]; i++) {
+        rig_t r;
+        pll_t q;
+        unsigned k, n, jumps = 0, last_out = 0;
+        double w = speeds[i], worst = 0.0, bound_s = fabs(w) < 200.0 ? 0.025 : 2.0 / 20000.0;
+        rig_init(&r);
+        pll_init(&q, &r.p);
+        r.theta_cnt = 1234.567;
+        n = (unsigned)(0.2 * r.p.sensing_pwm_hz);
+        for (k = 0; k < n; k++) {
+            double wd;
+            rig_step_dq(&r, 0.0, 0.0, w);
+            wd = pll_step(&q, theta_of_count(&r));
+            worst = fmax(worst, fabs(r.e.wm - wd));
+            jumps += (r.o.status & OBS_ST_ANGLE_JUMP) != 0 ? 1u : 0u;
+            if (fabs(r.e.wm - w) > 0.01 * fabs(w)) {
+                last_out = k + 1u;
+            }
+            CHECK_EQ_INT(r.o.status & (OBS_ST_ANGLE_JUMP | OBS_ST_SPEED_LIMIT), q.flags);
+        }
+        CHECK_EQ_INT(jumps, 0);
+        CHECK(last_out / r.p.sensing_pwm_hz <= bound_s);
+        CHECK(worst <= 1e-3);
+        printf("note: PLL started at %.0f rad/s: within 1 %% from %.2f ms on (bound %.2f ms)\n", w,
+               last_out * 1e3 / r.p.sensing_pwm_hz, bound_s * 1e3);
+        /* observer_reset at speed: the same start again */
+        observer_reset(&r.s);
+        pll_init(&q, &r.p);
+        last_out = 0;
+        for (k = 0; k < n; k++) {
+            rig_step_dq(&r, 0.0, 0.0, w);
+            if (fabs(r.e.wm - w) > 0.01 * fabs(w)) {
+                last_out = k + 1u;
+            }
+            CHECK((r.o.status & OBS_ST_ANGLE_JUMP) == 0);
+        }
+        CHECK(last_out / r.p.sensing_pwm_hz <= bound_s);
+    }
+}
+
+/* A start at rest is what it was before the two-sample seeding: the second sample's step is 0,
+ * so xi = 0 and theta_hat = theta_m, exactly as an ordinary update with e = 0. Every speed of a
+ * drive from rest equals, in double, that of the start of before, and the fixed-point observer
+ * follows it (to the 1e-3 rad/s of observer_pll_matches_double_pll). */
+TEST(observer_start_at_rest_unchanged)
+{
+    rig_t r;
+    pll_t now, before;
+    unsigned k, n, differ = 0;
+    double worst = 0.0;
+    rig_init(&r);
+    pll_init(&now, &r.p);
+    pll_init(&before, &r.p);
+    before.seeding = 0;
+    r.theta_cnt = 777.3;
+    n = (unsigned)(2.0 * r.p.sensing_pwm_hz);
+    for (k = 0; k < n; k++) {
+        double t = k / r.p.sensing_pwm_hz, w = t < 0.5 ? 0.0 : 400.0 * (t - 0.5), a, b;
+        rig_step_dq(&r, 0.0, 200.0, w);
+        a = pll_step(&now, theta_of_count(&r));
+        b = pll_step(&before, theta_of_count(&r));
+        differ += (a != b || now.th != before.th || now.xi != before.xi) ? 1u : 0u;
+        worst = fmax(worst, fabs(r.e.wm - a));
+    }
+    CHECK_EQ_INT(differ, 0);
+    CHECK(worst <= 1e-3);
 }
 
 /* Near +-max speed the angle wraps 150 times a second: no glitch, no flag, the speed within
@@ -451,7 +561,7 @@ TEST(observer_pll_no_drift)
         uint32_t predicted = r.s.theta_hat;   /* the PLL's prediction for this sample */
         rig_step_dq(&r, 0.0, 0.0, w_true * fmin(1.0, k / 20000.0));
         if (k > 40000u) {
-            double e = fabs((double)fx_wrap_diff((uint32_t)angle_count(&r) << r.c.angle_shift, predicted)) /
+            double e = fabs((double)fx_wrap_diff((uint32_t)angle_count(&r) * r.c.angle_k + r.c.angle_half, predicted)) /
                        4294967296.0 * turn;
             worst_e = fmax(worst_e, e);
         }
@@ -697,7 +807,7 @@ TEST(observer_matches_reference)
         if (k == n / 2u) {
             in.theta_cnt = (uint16_t)((in.theta_cnt + 1234u) % (unsigned)turn);
         }
-        te = TWO_PI * fmod(in.theta_cnt * floor(r.p.motor_poles / 2.0), turn) / turn;
+        te = TWO_PI * fmod((in.theta_cnt + 0.5) * floor(r.p.motor_poles / 2.0), turn) / turn;
         al = id * cos(te) - iq * sin(te);
         be = id * sin(te) + iq * cos(te);
         in.ia_cnt = count_of(&r, al);

@@ -15,17 +15,6 @@
 
 #define PI 3.14159265358979323846
 
-/* Scratch files under BUILD/test_tmp, named with the pid (the plain and sanitized runners may
- * overlap); each test removes what it made. */
-static const char *tmp_path(const char *name)
-{
-    static char path[1200];
-    snprintf(path, sizeof path, "%s/test_tmp", test_build_dir());
-    (void)mkdir(path, 0777);
-    snprintf(path, sizeof path, "%s/test_tmp/%ld_%s", test_build_dir(), (long)getpid(), name);
-    return path;
-}
-
 static void write_text(const char *path, const char *text)
 {
     FILE *f = fopen(path, "wb");
@@ -94,7 +83,7 @@ TEST(rec_physical_csv_converts_like_the_adc)
     rec_reader_t *r;
     obs_sample_t s;
     double t;
-    const char *path = tmp_path("phys.csv");
+    const char *path = test_tmp_path("phys.csv");
     params_defaults(&p);
     write_text(path, "# a lab recording\n"
                      "t_s, ia_A, ib_A, theta_m_rad, vx_mps\n"
@@ -154,7 +143,7 @@ static void round_trip(const char *name, int three, uint64_t n)
 {
     const rec_channel_t ch[2] = { { "vx_mps", 1e-3 }, { "Fx_N", 0.25 } };
     char err[REC_ERR_MAX];
-    const char *path = tmp_path(name);
+    const char *path = test_tmp_path(name);
     params_t p;
     rec_writer_t *w;
     rec_reader_t *r;
@@ -218,7 +207,7 @@ TEST(rec_round_trip_bin_three_currents) { round_trip("rt3.bin", 1, 1000); }
 TEST(rec_writer_abort_leaves_nothing)
 {
     char err[REC_ERR_MAX];
-    const char *path = tmp_path("aborted.bin");
+    const char *path = test_tmp_path("aborted.bin");
     params_t p;
     obs_sample_t s = { 2048, 2048, 0, 0, 0 };
     rec_writer_t *w;
@@ -231,7 +220,7 @@ TEST(rec_writer_abort_leaves_nothing)
         rec_writer_abort(w, "test");
     }
     CHECK(!file_exists(path));
-    CHECK(rec_writer_open(tmp_path("x.txt"), &p, 0, 0.0, NULL, 0, err, sizeof err) == NULL);
+    CHECK(rec_writer_open(test_tmp_path("x.txt"), &p, 0, 0.0, NULL, 0, err, sizeof err) == NULL);
     CHECK(strstr(err, "must end in .csv or .bin") != NULL);
 }
 
@@ -245,7 +234,7 @@ TEST(rec_writer_extra_out_of_range)
     double v = 100.0;
     rec_writer_t *w;
     params_defaults(&p);
-    w = rec_writer_open(tmp_path("range.bin"), &p, 0, 0.0, &ch, 1, err, sizeof err);
+    w = rec_writer_open(test_tmp_path("range.bin"), &p, 0, 0.0, &ch, 1, err, sizeof err);
     CHECK(w != NULL);
     if (w == NULL) {
         return;
@@ -281,7 +270,7 @@ static void expect_error(const char *path, const params_t *p, const char *want)
 static void expect_csv_error(const char *text, const char *want_after_path)
 {
     char want[1400];
-    const char *path = tmp_path("bad.csv");
+    const char *path = test_tmp_path("bad.csv");
     params_t p;
     params_defaults(&p);
     write_text(path, text);
@@ -313,7 +302,7 @@ TEST(rec_csv_errors_name_line_and_field)
                      "3: ia_cnt: 4096 is outside 0..4095");
     expect_csv_error("t_s,ia_cnt,ib_cnt,theta_cnt\n0,1,2,-1\n", "2: theta_cnt: -1 is outside 0..4095");
     expect_csv_error("t_s,ia_cnt,ib_cnt,theta_cnt\n0,1,2.5,3\n", "2: ib_cnt: 2.5 is not a whole count");
-    (void)remove(tmp_path("bad.csv"));
+    (void)remove(test_tmp_path("bad.csv"));
 }
 
 /* Write a valid binary recording of n frames, then let the test damage it. */
@@ -351,7 +340,7 @@ static void patch(const char *path, long off, const void *bytes, size_t n)
 #define HDR_BYTES 208L
 TEST(rec_bin_errors_name_record_and_field)
 {
-    const char *path = tmp_path("bad.bin");
+    const char *path = test_tmp_path("bad.bin");
     char want[1400];
     params_t p;
     params_defaults(&p);
@@ -419,7 +408,7 @@ TEST(rec_bin_errors_name_record_and_field)
 /* frame_count 0 = until end of file: a whole number of frames is fine. */
 TEST(rec_bin_frame_count_zero_reads_to_eof)
 {
-    const char *path = tmp_path("eof.bin");
+    const char *path = test_tmp_path("eof.bin");
     char err[REC_ERR_MAX];
     params_t p;
     rec_reader_t *r;

@@ -30,22 +30,23 @@ static uint32_t counts_per_turn(const params_t *p)
     return 1u << (unsigned)p->sensing_angle_bits;
 }
 
-/* The nearest sensor count of a mechanical angle (any real value). */
+/* The sensor count of a mechanical angle (any real value): the cell that holds it, as an
+ * encoder counts (README "File formats": floor). */
 static uint16_t angle_count(const params_t *p, double theta_m)
 {
     double n = (double)counts_per_turn(p);
-    double c = floor(theta_m / (2.0 * PI) * n + 0.5);
+    double c = floor(theta_m / (2.0 * PI) * n);
     c -= n * floor(c / n);
     return (uint16_t)c;
 }
 
 /* A sample with rotor-frame currents id, iq at sensor count theta_cnt: the electrical angle is
- * taken from the count, as the sensor reports it. */
+ * the centre of the count's cell, as docs/observer.md reads a count. */
 static obs_sample_t sample_dq(const params_t *p, double id, double iq, uint16_t theta_cnt,
                               int three_phase)
 {
     obs_sample_t s;
-    double th_e = (p->motor_poles / 2.0) * 2.0 * PI * theta_cnt / (double)counts_per_turn(p);
+    double th_e = (p->motor_poles / 2.0) * 2.0 * PI * (theta_cnt + 0.5) / (double)counts_per_turn(p);
     double ial = id * cos(th_e) - iq * sin(th_e);
     double ibe = id * sin(th_e) + iq * cos(th_e);
     memset(&s, 0, sizeof s);
@@ -418,6 +419,11 @@ TEST(ref_pll_speed_step_response)
     ts = 1.0 / p.sensing_pwm_hz;
     n = (int)(0.1 / ts);
     CHECK(ref_init(&r, &p) == 0);
+    /* tracking at rest first: the step is the loop's, not the start's (docs/observer.md) */
+    for (k = 0; k < 100; k++) {
+        obs_sample_t s = sample_dq(&p, 0.0, 0.0, angle_count(&p, 0.0), 0);
+        ref_step(&r, &s, &o);
+    }
     for (k = 0; k < n; k++) {
         double t = k * ts;
         obs_sample_t s = sample_dq(&p, 0.0, 0.0, angle_count(&p, w * t), 0);
@@ -558,6 +564,56 @@ TEST(ref_pll_glitch_and_relock)
     CHECK_NEAR(o.wm, w, 1.0);
 }
 
+TEST(ref_pll_locks_at_speed)
+{
+    /* Started with the rotor turning (docs/observer.md step 2): the second sample seeds xi with
+     * the step between the first two, whole counts per sample (26 counts = 797.8 rad/s for 800,
+     * 13 = 399 for 400, 3 = 92 for 100 at 12 bits and 20 kHz), then the loop pulls the rest in
+     * without a jump: within 1 % at the second sample from 400 and 800 rad/s, within the 2 %
+     * settling time of the loop (17 ms, ref_pll_speed_step_response) plus the seed's 8 % from
+     * 100 rad/s: 25 ms. Before the seeding these took 43, 311 and 1158 ms. */
+    static const double speeds[] = { 100.0, 400.0, 800.0, -800.0 };
+    params_t p;
+    size_t i;
+    params_defaults(&p);
+    for (i = 0; i < sizeof speeds / sizeof speeds[0]; i++) {
+        ref_t r;
+        est_t o;
+        double w = speeds[i], ts = 1.0 / p.sensing_pwm_hz, seed = 0.0;
+        int k, n = (int)(0.2 / ts), jumps = 0, last_out = 0;
+        CHECK(ref_init(&r, &p) == 0);
+        for (k = 0; k < n; k++) {
+            obs_sample_t s = sample_dq(&p, 0.0, 0.0, angle_count(&p, 2.0 + w * k * ts), 0);
+            ref_step(&r, &s, &o);
+            jumps += (o.flags & OBS_ST_ANGLE_JUMP) != 0;
+            if (k == 1) {
+                seed = r.w_hat_radps;
+            }
+            if (fabs(o.wm - w) > 0.01 * fabs(w)) {
+                last_out = k + 1;
+            }
+        }
+        CHECK_EQ_INT(jumps, 0);
+        /* the seed is a whole number of counts per sample, within one of the speed */
+        CHECK_NEAR(fmod(fabs(seed) * ts / (2.0 * PI / 4096.0) + 0.5, 1.0), 0.5, 1e-9);
+        CHECK_NEAR(seed, w, 2.0 * PI / 4096.0 / ts);
+        CHECK(last_out * ts <= (fabs(w) < 200.0 ? 0.025 : 2.0 * ts));
+    }
+    {
+        /* a start at rest seeds 0, also with the sensor toggling one count */
+        ref_t r;
+        est_t o;
+        int k;
+        CHECK(ref_init(&r, &p) == 0);
+        for (k = 0; k < 2; k++) {
+            obs_sample_t s = sample_dq(&p, 0.0, 0.0, (uint16_t)(300 + k), 0);
+            ref_step(&r, &s, &o);
+        }
+        CHECK_NEAR(r.xi_radps, 0.0, 0);
+        CHECK_NEAR(o.wm, 0.0, 0);
+    }
+}
+
 TEST(ref_pll_jump_threshold)
 {
     /* e_jump = wmax Ts + 4 LSB = 1000 * 50e-6 + 4 * 2 pi / 4096 = 0.05614 rad = 36.6 counts:
@@ -634,8 +690,9 @@ TEST(ref_dq_invariant_to_common_rotation)
                 for (c = 0; c < 4; c++) {
                     ref_t r1, r2;
                     est_t o1, o2;
-                    double th_e0 = 4.0 * 2.0 * PI * th0[b] / 4096.0;
-                    double th_e1 = 4.0 * 2.0 * PI * ((th0[b] + dth[c]) % 4096) / 4096.0;
+                    /* the electrical angles the counts stand for: cell centres */
+                    double th_e0 = 4.0 * 2.0 * PI * (th0[b] + 0.5) / 4096.0;
+                    double th_e1 = 4.0 * 2.0 * PI * ((th0[b] + dth[c]) % 4096 + 0.5) / 4096.0;
                     /* the same stator-frame vector, then rotated by the offset */
                     double mag = hypot(vec[a][0], vec[a][1]);
                     double ang = atan2(vec[a][1], vec[a][0]) + th_e0;
@@ -696,9 +753,10 @@ TEST(ref_input_saturation)
     ref_t r;
     est_t o;
     obs_sample_t s;
-    double ifs;
+    double ifs, th, ia, ib, ibe;
     params_defaults(&p);
     ifs = p.sensing_current_full_scale_a;
+    th = p.motor_poles / 2.0 * 2.0 * PI * 0.5 / 4096.0;   /* theta_e of count 0: its cell centre */
     CHECK(ref_init(&r, &p) == 0);
     /* a mid-range sample: no flag */
     s = sample_dq(&p, 100.0, 200.0, 10, 0);
@@ -716,21 +774,27 @@ TEST(ref_input_saturation)
     s.ib_cnt = adc_count(&p, -400.0);
     ref_step(&r, &s, &o);
     CHECK(o.flags & OBS_ST_INPUT_SAT);
-    CHECK_NEAR(o.id, ifs * 2047.0 / 2048.0, 1e-9);
+    ia = ifs * 2047.0 / 2048.0;
+    ib = ((double)s.ib_cnt - 2048.0) / 2048.0 * ifs;
+    ibe = (ia + 2.0 * ib) / sqrt(3.0);
+    CHECK_NEAR(o.id, ia * cos(th) + ibe * sin(th), 1e-9);   /* (1), inside the Q15 range */
     s.ia_cnt = 4094;
     ref_step(&r, &s, &o);
     CHECK(!(o.flags & OBS_ST_INPUT_SAT));
-    /* ia = ib = 0.8 I_fs: i_beta = 2.4 I_fs / sqrt(3) = 1.39 I_fs is limited to the Q15 range */
+    /* ia = ib = 0.8 I_fs: i_beta = 2.4 I_fs / sqrt(3) = 1.39 I_fs is limited to the Q17 range,
+     * [-I_fs, I_fs (1 - 2^-17)]; then iq = -i_alpha sin + i_beta cos is inside the Q15 one */
     memset(&s, 0, sizeof s);
     s.ia_cnt = s.ib_cnt = adc_count(&p, 0.8 * ifs);
     s.theta_cnt = 0;
     ref_step(&r, &s, &o);
     CHECK(o.flags & OBS_ST_INPUT_SAT);
-    CHECK_NEAR(o.iq, ifs * 32767.0 / 32768.0, 1e-9);   /* theta_e = 0: iq = i_beta, limited */
+    ia = ((double)s.ia_cnt - 2048.0) / 2048.0 * ifs;
+    CHECK_NEAR(o.iq, -ia * sin(th) + ifs * 131071.0 / 131072.0 * cos(th), 1e-9);
     s.ia_cnt = s.ib_cnt = adc_count(&p, -0.8 * ifs);
     ref_step(&r, &s, &o);
     CHECK(o.flags & OBS_ST_INPUT_SAT);
-    CHECK_NEAR(o.iq, -ifs, 1e-9);
+    ia = ((double)s.ia_cnt - 2048.0) / 2048.0 * ifs;
+    CHECK_NEAR(o.iq, -ia * sin(th) - ifs * cos(th), 1e-9);
 }
 
 TEST(ref_zero_sequence_flag)

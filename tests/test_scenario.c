@@ -4,6 +4,7 @@
  * cycle's speed. MTPA is checked against a brute-force search, the currents against a forward
  * Clarke/Park written here from EQUATIONS.md (1), the angle against the speed. */
 #include "check.h"
+#include "testutil.h"
 #include "cycle.h"
 #include "params.h"
 #include "reference.h"
@@ -14,17 +15,6 @@
 #include <string.h>
 
 #define TWO_PI 6.283185307179586
-
-static int load_shared(const char *file, cycle_t *c)
-{
-    char path[512], err[512];
-    snprintf(path, sizeof path, "%s/cycles/%s", test_shared_dir(), file);
-    if (cycle_load(path, c, err, sizeof err) != 0) {
-        check_fail(__FILE__, __LINE__, "%s", err);
-        return -1;
-    }
-    return 0;
-}
 
 static int start(scen_t *s, const params_t *p, const cycle_t *c, int mtpa, double noise_a,
                  uint64_t seed)
@@ -150,7 +140,7 @@ TEST(scenario_inverts_model_us06_mtpa)
     inversion_t r;
     params_defaults(&p);
     p.sensing_pwm_hz = 1000.0;
-    if (load_shared("us06_mps.csv", &c) != 0) {
+    if (test_load_cycle("us06_mps.csv", &c) != 0) {
         return;
     }
     invert(&p, &c, 1, &r);
@@ -294,7 +284,7 @@ TEST(scenario_angle_consistent_with_speed)
     params_defaults(&p);
     p.sensing_pwm_hz = 1000.0;
     ts = 1.0 / p.sensing_pwm_hz;
-    if (load_shared("udds_mps.csv", &c) != 0 || start(&s, &p, &c, 0, 0.0, 0) != 0) {
+    if (test_load_cycle("udds_mps.csv", &c) != 0 || start(&s, &p, &c, 0, 0.0, 0) != 0) {
         return;
     }
     while (scen_next(&s, &x)) {

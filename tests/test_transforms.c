@@ -12,9 +12,10 @@
 #define SQRT3 1.7320508075688772
 
 /* Park's error against the exact transform of the same counts: sin/cos err <= 9.4e-6
- * (trig.h) times |i_alpha| + |i_beta| <= 2.2 gives 0.7 LSB; i_beta is rounded to Q15 first
- * (0.5 LSB, times |sin| <= 1); the result is rounded (0.5 LSB). */
-#define PARK_TOL_LSB 1.7
+ * (trig.h) times |i_alpha| + |i_beta| <= 2.2 gives 0.7 LSB; i_alpha (three currents) and
+ * i_beta are truncated to Q17 first (< 0.25 LSB each, times |cos| + |sin| <= 1.42: 0.36); the
+ * result is rounded (0.5 LSB). */
+#define PARK_TOL_LSB 1.6
 
 typedef struct {
     params_t p;
@@ -58,19 +59,21 @@ static void step(rig_t *r, uint16_t ia, uint16_t ib, uint16_t ic, int three, uin
     observer_step(&r->s, &r->c, &in, o);
 }
 
-/* The electrical angle of a sensor count, exactly: (P/2) cnt modulo one turn. */
+/* The electrical angle of a sensor count, exactly: (P/2) (cnt + 1/2) modulo one turn (a count
+ * stands for the centre of its cell, docs/observer.md). */
 static double theta_e_of(const rig_t *r, uint16_t theta)
 {
     unsigned long turn = 1ul << (unsigned)r->p.sensing_angle_bits;
     unsigned long pp = (unsigned long)(r->p.motor_poles / 2.0);
-    return TWO_PI * (double)((pp * theta) % turn) / (double)turn;
+    return TWO_PI * (double)((pp * (2ul * theta + 1ul)) % (2ul * turn)) / (2.0 * (double)turn);
 }
 
-/* x limited to [-I_fs, I_fs) as docs/observer.md says; *sat records a limit, *margin the
- * smallest distance of any value to the limit. */
-static double lim1(double x, double i_fs, int *sat, double *margin)
+/* x limited to [-I_fs, I_fs) as docs/observer.md says, at the resolution of `bits` (17 for
+ * i_alpha and i_beta, 15 for id and iq); *sat records a limit, *margin the smallest distance
+ * of any value to the limit. */
+static double lim1(double x, double i_fs, int bits, int *sat, double *margin)
 {
-    double hi = i_fs * 32767.0 / 32768.0;
+    double hi = i_fs * (1.0 - ldexp(1.0, -bits));
     if (x > hi || x < -i_fs) {
         *sat = 1;
     }
@@ -92,11 +95,11 @@ static void park_double(const rig_t *r, uint16_t a, uint16_t b, uint16_t cc, int
         al = ia;
         be = (ia + 2.0 * ib) / SQRT3;
     }
-    al = lim1(al, i_fs, sat, &margin);
-    be = lim1(be, i_fs, sat, &margin);
+    al = lim1(al, i_fs, 17, sat, &margin);
+    be = lim1(be, i_fs, 17, sat, &margin);
     th = theta_e_of(r, theta);
-    *id = lim1(al * cos(th) + be * sin(th), i_fs, sat, &margin);
-    *iq = lim1(-al * sin(th) + be * cos(th), i_fs, sat, &margin);
+    *id = lim1(al * cos(th) + be * sin(th), i_fs, 15, sat, &margin);
+    *iq = lim1(-al * sin(th) + be * cos(th), i_fs, 15, sat, &margin);
     if (margin < 2.0 * i_fs / 32768.0) {
         *sat = -1;   /* within rounding of a limit: either reading is right */
     }
@@ -163,15 +166,17 @@ TEST(transforms_park_saturates_at_alpha_cos_minus_one)
 {
     rig_t r;
     obs_output_t o;
-    uint16_t mid = 32768u, half_turn_e = 2048u / 4u;   /* theta_e = pi with 4 pole pairs */
+    uint16_t mid = 32768u, half_turn_e = 2048u / 4u;   /* theta_e = pi + 4 half counts, 4 pole pairs */
+    double d = TWO_PI * 4.0 * 0.5 / 4096.0;            /* those 4 half counts: 3.1e-3 rad */
     rig_init(&r, 16.0, 8.0);
-    /* i_alpha = ia = -FS (count 0, a rail), i_beta = (ia + 2 ib)/sqrt3 with ib = +FS/2 -> 0 */
+    /* i_alpha = ia = -FS (count 0, a rail), i_beta = (ia + 2 ib)/sqrt3 with ib = +FS/2 -> 0:
+     * id = FS cos(d) = 32767.85 LSB, rounded to 32768, saturated */
     step(&r, 0, (uint16_t)(mid + 16384u), 0, 0, half_turn_e, &o);
     CHECK_EQ_INT(o.id_q15, 32767);
     CHECK((o.status & OBS_ST_INPUT_SAT) != 0);
-    step(&r, 0, (uint16_t)(mid + 16384u), 0, 0, 0, &o);   /* theta_e = 0: id = -1 exactly */
+    step(&r, 0, (uint16_t)(mid + 16384u), 0, 0, 0, &o);   /* theta_e = d: id = -FS cos(d) */
     CHECK_EQ_INT(o.id_q15, -32768);
-    CHECK_NEAR(o.iq_q15, 0, 1);
+    CHECK_NEAR(o.iq_q15, 32768.0 * sin(d), 1.0);
     /* three currents: i_alpha = (2 ia - ib - ic)/3 = -4/3 FS saturates to -1 first */
     step(&r, 0, 65535u, 65535u, 1, half_turn_e, &o);
     CHECK_EQ_INT(o.id_q15, 32767);

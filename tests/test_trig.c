@@ -4,22 +4,28 @@
 #include "trig.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <stdint.h>
 
 #define TWO_PI 6.283185307179586
-#define H_STEP (3.141592653589793 / 256.0)
-/* trig.h: interpolation error <= h^2/16 (plus O(h^4) terms, 1e-10 here), and < 3e-9 from the
- * Q30 entries and the truncated interpolation. */
+#define H_STEP (TWO_PI / TRIG_STEPS)
+/* trig.h: the first-order step from the nearest node errs by <= h^2/16, plus third-order
+ * terms below 2e-8 and < 3e-9 from the Q30 entries and the truncated products; the sum is
+ * checked against h^2/16 + 4e-9 (the third-order terms peak where the second-order one does
+ * not). */
 #define Q30_TOL (H_STEP * H_STEP / 16.0 + 4e-9)
 
 static double turn_rad(uint32_t a) { return (double)a / 4294967296.0 * TWO_PI; }
 
-/* Every table entry is the documented formula, recomputed here. */
+/* Every table entry is the documented formula, recomputed here; and the table covers a turn
+ * and a quarter, so that the cosine of every node is an entry. */
 TEST(trig_table_is_scaled_sine)
 {
     unsigned i;
+    CHECK_EQ_INT(TRIG_TABLE_LEN, TRIG_STEPS + TRIG_STEPS / 4u);
+    CHECK_NEAR(TRIG_STEP_RAD_Q32, H_STEP * 4294967296.0, 0.5);
     for (i = 0; i < TRIG_TABLE_LEN; i++) {
-        double want = sin(i * H_STEP) * (1.0 + H_STEP * H_STEP / 16.0) * 1073741824.0;
+        double want = sin(i * H_STEP) * (1.0 - H_STEP * H_STEP / 16.0) * 1073741824.0;
         CHECK_NEAR(trig_sin_q30[i], want, 0.5);
     }
 }
@@ -75,8 +81,9 @@ TEST(trig_q30_error_bound)
     printf("note: trig Q30 max error %.3g (bound %.3g)\n", worst, Q30_TOL);
 }
 
-/* Symmetries that hold exactly by construction: a half turn negates both values; the angle
- * wraps at 2^32; Q31 saturates at +-1 and never reaches Q31_MIN. */
+/* Symmetries: a half turn on negates both values to within 1 LSB of Q30 (the products truncate
+ * towards -inf, trig.h); the angle wraps at 2^32; Q31 never reaches Q31_MIN and stays within
+ * the Q30 bound. */
 TEST(trig_symmetry_and_q31)
 {
     uint32_t a;
@@ -85,9 +92,9 @@ TEST(trig_symmetry_and_q31)
         uint32_t ang = a * 32768u + a;
         trig_sincos_q30(ang, &s0, &c0);
         trig_sincos_q30(ang + 0x80000000u, &s1, &c1);
-        if (s1 != -s0 || c1 != -c0) {
-            CHECK_EQ_INT(s1, -s0);
-            CHECK_EQ_INT(c1, -c0);
+        if (abs(s1 + s0) > 1 || abs(c1 + c0) > 1) {
+            CHECK_NEAR(s1, -s0, 1);
+            CHECK_NEAR(c1, -c0, 1);
             break;
         }
         trig_sincos_q31(ang, &s1, &c1);
@@ -101,12 +108,14 @@ TEST(trig_symmetry_and_q31)
     }
     {
         q31_t s, c;
-        trig_sincos_q31(0x40000000u, &s, &c);
-        CHECK_EQ_INT(s, Q31_MAX);   /* sin(90 deg) = 1, saturated */
+        trig_sincos_q31(0x40000000u, &s, &c);   /* sin(90 deg) = 1 - h^2/16 at the node */
+        CHECK_NEAR(s / 2147483648.0, 1.0, Q30_TOL);
+        CHECK_EQ_INT(c, 0);
         trig_sincos_q31(0u, &s, &c);
         CHECK_EQ_INT(s, 0);
-        CHECK_EQ_INT(c, Q31_MAX);
+        CHECK_NEAR(c / 2147483648.0, 1.0, Q30_TOL);
         trig_sincos_q31(0x80000000u, &s, &c);
-        CHECK_EQ_INT(c, -Q31_MAX);
+        CHECK_NEAR(c / 2147483648.0, -1.0, Q30_TOL);
+        CHECK(c > Q31_MIN);
     }
 }

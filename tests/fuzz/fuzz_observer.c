@@ -1,9 +1,9 @@
 /* libFuzzer target: observer_step, then diag_step, with an arbitrary calibration choice,
  * arbitrary state and arbitrary samples. Input: 6 bytes choose the sensing chain (ADC and
  * angle resolution, poles, PWM rate, speed envelope, i0 threshold: each within its params
- * range, so the calibration compiler accepts it), then bytes overwrite the observer's state
- * (all of it but its calibration pointer), then 8 bytes per sample (obs_props.h). A sensing
- * choice the calibration compiler refuses (e.g. a PLL too fast for the PWM rate) is skipped.
+ * range), then 8 bytes per sample (obs_props.h). A choice the calibration compiler refuses
+ * (e.g. a PLL too fast for the PWM rate) is skipped. The state is whatever the samples lead
+ * to from reset (or, with FUZZ_OBS_RAW_STATE set, raw bytes from the input).
  * Properties: no crash or sanitizer report, and props_check() on every output. */
 #include <stddef.h>
 #include <stdlib.h>
@@ -15,13 +15,6 @@
 #include "params.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
-
-/* x moved into [-lim, lim] */
-static int64_t fold(int64_t x, int64_t lim)
-{
-    uint64_t span = 2u * (uint64_t)lim + 1u;
-    return (int64_t)(((uint64_t)x % span) - (uint64_t)lim);   /* modulo 2^64, then in range */
-}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
@@ -65,22 +58,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
     observer_init(&os, &c);
     diag_init(&ds, &c);
-    /* arbitrary state around the calibration pointer */
-    n = size < sizeof os ? size : sizeof os;
-    for (k = 0; k < n; k++) {
-        if (k < coff || k >= cend) {
-            ((uint8_t *)&os)[k] = data[k];
+    /* Arbitrary states: every state a sample sequence can reach (the fuzzer chooses the whole
+     * sequence from reset). With FUZZ_OBS_RAW_STATE set, the next bytes overwrite the state as
+     * it stands in memory, all but its calibration pointer: a state no sequence reaches (a
+     * corrupted RAM word); that finds the core's unguarded invariants (docs/faults.md). */
+    if (getenv("FUZZ_OBS_RAW_STATE") != NULL) {
+        n = size < sizeof os ? size : sizeof os;
+        for (k = 0; k < n; k++) {
+            if (k < coff || k >= cend) {
+                ((uint8_t *)&os)[k] = data[k];
+            }
         }
+        data += n;
+        size -= n;
     }
-    /* ... with the two accumulators folded into the range the observer keeps them in (its
-     * limits, times 2^32), unless FUZZ_OBS_RAW_STATE is set: a state no sample sequence can
-     * reach (a corrupted RAM word) overflows the vx accumulator, a known limit of the core. */
-    if (getenv("FUZZ_OBS_RAW_STATE") == NULL) {
-        os.xi = fold(os.xi, (int64_t)c.w_max * 4294967296LL);
-        os.vx = fold(os.vx, (int64_t)c.vx_lim * 4294967296LL);
-    }
-    data += n;
-    size -= n;
     while (size >= 8u) {
         obs_sample_t in;
         obs_output_t out;

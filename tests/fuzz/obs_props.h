@@ -119,8 +119,9 @@ static inline int props_check(const obs_calib_t *c, const obs_scales_t *fs, doub
         ial = i[0];
         ibe = (i[0] + 2.0 * i[1]) / sqrt(3.0);
     }
-    th = ldexp((double)(uint32_t)(((uint32_t)in->theta_cnt << c->angle_shift) * c->pole_pairs),
-               -32) * 2.0 * 3.14159265358979323846;
+    /* the count stands for the centre of its cell (calib.h: angle_half) */
+    th = ldexp((double)(uint32_t)((((uint32_t)in->theta_cnt << c->angle_shift) + c->angle_half) *
+                                  c->pole_pairs), -32) * 2.0 * 3.14159265358979323846;
     idr = (ial * cos(th) + ibe * sin(th)) * 32768.0;
     iqr = (-ial * sin(th) + ibe * cos(th)) * 32768.0;
     if (fabs(ial) * 32768.0 <= 32765.5 && fabs(ibe) * 32768.0 <= 32765.5 && fabs(idr) <= 32765.5 &&

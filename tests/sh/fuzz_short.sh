@@ -1,5 +1,5 @@
 #!/bin/sh
-# A short run of every libFuzzer target (tests/fuzz/fuzz_*.c, built by mk/fuzz.mk):
+# A short run of every libFuzzer target (tests/fuzz/fuzz_*.c, built here by `make fuzz-bins`):
 # FUZZ_TIME seconds each (default 3; make fuzz uses 60), from the committed seed corpus.
 # Passes when no target finds a crash, a sanitizer report, a broken property or a hang
 # (-timeout 10 s per input). New inputs go to a scratch corpus ($BUILD/fuzz/corpus/<target>
@@ -31,6 +31,9 @@ if ! command -v clang >/dev/null 2>&1; then
     skip "fuzz" "clang not installed (apt-get install clang libclang-rt-14-dev)"
 elif [ -z "$names" ]; then
     skip "fuzz" "no targets in tests/fuzz"
+elif ! MAKEFLAGS= ${MAKE:-make} -s BUILD="$BUILD" fuzz-bins >"$T/build" 2>&1; then
+    _f=$((_f + 1)); echo "FAIL fuzz targets build (make fuzz-bins)"
+    grep -E 'error|Error' "$T/build" | head -n 12 | sed 's/^/  | /'
 else
     : > "$T/summary"
     for n in $names; do

@@ -1,6 +1,7 @@
 # Sourced by tests/sh/*.sh: tiny assertion helpers; call `finish` last.
 # Usage: ok "name" command...   (passes when the command exits 0)
 #        skip "name" "why (apt-get install PKG)"
+#        have "name" COMMAND PKG   (0 if COMMAND is installed, else skips "name" and returns 1)
 BUILD=${BUILD:-build}
 SHARED=${SHARED:-../shared}
 H=$BUILD/host
@@ -13,4 +14,16 @@ ok() {
     else _f=$((_f + 1)); echo "FAIL $name"; sed 's/^/  | /' "$T/out" | tail -n 15; fi
 }
 skip() { _s=$((_s + 1)); echo "SKIP $1: $2"; }
+# A missing tool skips with one line naming the Debian package; CI sets REQUIRE_ALL=1, under
+# which it is a failure, so that CI cannot pass on a machine that ran nothing.
+have() {
+    command -v "$2" >/dev/null 2>&1 && return 0
+    if [ "${REQUIRE_ALL:-0}" = 1 ]; then
+        _f=$((_f + 1))
+        echo "FAIL $1: $2 not installed (apt-get install $3), REQUIRE_ALL=1"
+    else
+        skip "$1" "$2 not installed (apt-get install $3)"
+    fi
+    return 1
+}
 finish() { echo "$_p passed, $_f failed, $_s skipped"; [ "$_f" -eq 0 ]; }

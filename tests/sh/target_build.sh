@@ -9,15 +9,7 @@ for arch in cortex-m0plus cortex-m7 rv32imac; do
     rv32imac) cc=riscv64-unknown-elf-gcc pkg=gcc-riscv64-unknown-elf ;;
     *) cc=arm-none-eabi-gcc pkg=gcc-arm-none-eabi ;;
     esac
-    if ! command -v "$cc" >/dev/null 2>&1; then
-        if [ "${REQUIRE_ALL:-0}" = 1 ]; then
-            _f=$((_f + 1))
-            echo "FAIL core on $arch: $cc not installed (apt-get install $pkg), REQUIRE_ALL=1"
-        else
-            skip "core on $arch" "$cc not installed (apt-get install $pkg)"
-        fi
-        continue
-    fi
+    have "core on $arch" "$cc" "$pkg" || continue
     ok "the core compiles warning-free for $arch" make -s BUILD="$BUILD" "core-size-$arch"
     # Sizes, indented so that tests/run.sh shows them: the observer core (observer, sin/cos
     # table, CRC) and all of firmware/.

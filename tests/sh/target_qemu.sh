@@ -8,14 +8,8 @@
 Q=$BUILD/qemu_mps2_an386
 QEMU=${QEMU:-qemu-system-arm}
 
-need() {   # need COMMAND PACKAGE
-    command -v "$1" >/dev/null 2>&1 && return 0
-    if [ "${REQUIRE_ALL:-0}" = 1 ]; then
-        _f=$((_f + 1))
-        echo "FAIL target_qemu: $1 not installed (apt-get install $2), REQUIRE_ALL=1"
-    else
-        skip "target_qemu" "$1 not installed (apt-get install $2)"
-    fi
+need() {   # need COMMAND PACKAGE: without it nothing here can run
+    have target_qemu "$1" "$2" && return 0
     finish
     exit $?
 }
