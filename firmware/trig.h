@@ -8,7 +8,7 @@
  * pair of entries at that one node gives:
  *     sin x = S + C d,   cos x = C - S d,   S = sin x0, C = cos x0.
  * d comes from the 23 bits below the node index, scaled to radians by one product; then each
- * value is one more product and an add. Cost on Cortex-M4: 2 loads and 3 SMULL.
+ * value is one more product and an add. Cost on Cortex-M4: 2 loads, a SMULL, a SMMLA, a SMMLS.
  *
  * Scaling and accuracy: the true values are S cos d + C sin d and C cos d - S sin d, so the
  * step leaves S (1 - cos d) ~ S d^2 / 2, between 0 and h^2/8. The table is sin * (1 - h^2/16),
@@ -17,7 +17,8 @@
  * products (tests/test_trig.c checks the sum against h^2/16 + 4e-9). The Q30 values lie in
  * [-(1 + 1e-5), 1 + 1e-5] * 2^30. trig_sincos_q15() rounds half up and saturates, so its error
  * is < 0.82 LSB of Q15, and at most the 1 LSB of saturation where the true value is +1. A half
- * turn on negates both values to within 1 LSB of Q30 (the products truncate towards -inf). */
+ * turn on negates both values to within 1 LSB of Q30 (the products are truncated: sin adds the
+ * floor of its product, cos subtracts the ceiling of its own, as SMMLA and SMMLS do). */
 #ifndef TRIG_H
 #define TRIG_H
 

@@ -279,7 +279,7 @@ TEST(fixed_mla_mls_hi32)
             m = rnd32();
         }
         mla = (i128)a + floor_div_pow2((i128)n * m, 32u);
-        mls = floor_div_pow2(((i128)a << 32) - (i128)n * m, 32u);
+        mls = floor_div_pow2((i128)a * ((i128)1 << 32) - (i128)n * m, 32u);
         if (fx_mla_hi32(a, n, m) != mla || fx_mls_hi32(a, n, m) != mls) {
             CHECK_EQ_INT(fx_mla_hi32(a, n, m), (long long)mla);
             CHECK_EQ_INT(fx_mls_hi32(a, n, m), (long long)mls);
