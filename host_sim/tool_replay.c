@@ -230,7 +230,10 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-typedef enum { PASS_READ, PASS_FIXED, PASS_REF } pass_t;
+/* PASS_STEP and PASS_REF do the same work on either side (read a sample, one step), so their
+ * ratio compares the two observers; PASS_TASK is what a replay runs: the HAL stub firing the
+ * PWM task, which adds the fault diagnosis (firmware/diag.c) to the step. */
+typedef enum { PASS_READ, PASS_STEP, PASS_TASK, PASS_REF, PASS_N } pass_t;
 
 /* Each pass runs this many times and the fastest counts: the machine is shared, and the
  * fastest run is the one least disturbed by others. */
@@ -243,6 +246,8 @@ static double bench_pass(pass_t pass, const char *in, const params_t *p, const o
     char err[REC_ERR_MAX + 64];
     rec_reader_t *r = rec_open(in, p, err, sizeof err);
     static ref_t ref;
+    static obs_state_t obs;
+    obs_output_t o;
     obs_sample_t s;
     est_t e;
     double t0, t1, t_s;
@@ -266,8 +271,17 @@ static double bench_pass(pass_t pass, const char *in, const params_t *p, const o
             sink += s.ia_cnt;
         }
         break;
-    case PASS_FIXED:
+    case PASS_STEP:
+        observer_init(&obs, calib);
+        while ((rc = rec_read(r, &t_s, &s)) == 1) {
+            observer_step(&obs, calib, &s, &o);
+        }
+        sink += o.status;
+        break;
+    case PASS_TASK:
         rc = cli_replay(r, calib, NULL, err, sizeof err) == 0 ? 0 : -1;
+        break;
+    case PASS_N:
         break;
     case PASS_REF:
         (void)ref_init(&ref, p);
@@ -278,7 +292,7 @@ static double bench_pass(pass_t pass, const char *in, const params_t *p, const o
     }
     t1 = now_s();
     if (rc < 0) {
-        fprintf(stderr, "%s\n", pass == PASS_FIXED ? err : rec_error(r));
+        fprintf(stderr, "%s\n", pass == PASS_TASK ? err : rec_error(r));
         rec_close(r);
         return -1.0;
     }
@@ -289,16 +303,18 @@ static double bench_pass(pass_t pass, const char *in, const params_t *p, const o
 
 static int bench(const char *in, const params_t *p, const obs_calib_t *calib)
 {
-    static const char *const label[] = { "read only (binary reader)", "fixed-point observer (HAL stub)",
-                                         "double reference" };
-    double sec[3], rate[3];
+    static const char *const label[PASS_N] = { "read only (binary reader)",
+                                               "fixed-point observer_step",
+                                               "PWM task (HAL stub, step, diagnosis)",
+                                               "double reference" };
+    double sec[PASS_N], rate[PASS_N];
     uint64_t n = 0;
     int i;
     if (strcmp(in, "-") == 0) {
-        fprintf(stderr, "replay: --bench needs a file (--in FILE.bin): it reads it three times\n");
+        fprintf(stderr, "replay: --bench needs a file (--in FILE.bin): it reads it several times\n");
         return 2;
     }
-    for (i = 0; i < 3; i++) {
+    for (i = 0; i < (int)PASS_N; i++) {
         int rep;
         for (rep = 0; rep < BENCH_REPS; rep++) {
             double s = bench_pass((pass_t)i, in, p, calib, &n);
@@ -308,13 +324,13 @@ static int bench(const char *in, const params_t *p, const obs_calib_t *calib)
             sec[i] = (rep == 0 || s < sec[i]) ? s : sec[i];
         }
         rate[i] = (double)n / sec[i];
-        printf("  %-32s %8.2f M samples/s  (%.3f s CPU, %.0fx real time)\n", label[i], rate[i] * 1e-6,
+        printf("  %-38s %8.2f M samples/s  (%.3f s CPU, %.0fx real time)\n", label[i], rate[i] * 1e-6,
                sec[i], rate[i] * (1.0 / p->sensing_pwm_hz));
     }
     printf("bench: %s, %llu samples (%.1f s at %.0f Hz), best of %d runs each; "
-           "fixed-point / reference = %.2f\n", in,
+           "observer_step / reference = %.2f\n", in,
            (unsigned long long)n, (double)n / p->sensing_pwm_hz, p->sensing_pwm_hz, BENCH_REPS,
-           rate[PASS_FIXED] / rate[PASS_REF]);
+           rate[PASS_STEP] / rate[PASS_REF]);
     return 0;
 }
 
