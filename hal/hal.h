@@ -20,6 +20,15 @@ void hal_currents_read(obs_sample_t *s);
  * (encoder, resolver-to-digital converter, or recording). */
 uint16_t hal_angle_read(void);
 
+/* The brake-light switch (the pedal), sampled with this PWM period's converters: read it from
+ * the PWM task (on the QEMU board and the host it belongs to the period's sample, so a read
+ * from the background loop would depend on timing). A board without the switch wired, or a
+ * recording without a `brake` column, gives HAL_BRAKE_UNKNOWN. */
+#define HAL_BRAKE_RELEASED 0u
+#define HAL_BRAKE_PRESSED  1u
+#define HAL_BRAKE_UNKNOWN  2u
+uint16_t hal_brake_read(void);
+
 /* `task` runs once per PWM period, from the end-of-conversion interrupt. */
 typedef void (*hal_task_fn)(void);
 void hal_pwm_task_register(hal_task_fn task);

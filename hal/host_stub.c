@@ -10,6 +10,7 @@ static double current_t_s;
 static uint64_t current_index;
 static hal_host_sink_fn telemetry;
 static uint32_t rate_hz;
+static uint16_t current_brake = HAL_BRAKE_UNKNOWN;
 
 void hal_init(const obs_calib_t *c)
 {
@@ -31,6 +32,11 @@ void hal_currents_read(obs_sample_t *s)
 uint16_t hal_angle_read(void)
 {
     return current.theta_cnt;
+}
+
+uint16_t hal_brake_read(void)
+{
+    return current_brake;
 }
 
 void hal_pwm_task_register(hal_task_fn t)
@@ -67,6 +73,7 @@ void hal_host_attach(rec_reader_t *r)
     current_index = 0u;
     (void)memset(&current, 0, sizeof current);
     current_t_s = 0.0;
+    current_brake = HAL_BRAKE_UNKNOWN;
     rate_hz = (r != NULL) ? (uint32_t)(rec_rate_hz(r) + 0.5) : 0u;
 }
 
@@ -100,6 +107,7 @@ int hal_host_run(uint64_t max_samples, char *err, size_t errlen)
             rc = rec_read(reader, &current_t_s, &current);
             if (rc > 0) {
                 current_index = first + n;
+                current_brake = (uint16_t)rec_brake(reader);
                 task();
                 n++;
             }

@@ -16,6 +16,7 @@
 #define PERIOD_TOL   0.01         /* sample period vs 1/pwm_hz */
 #define SCALE_TOL    1e-9         /* binary channel scale vs the params, relative */
 #define TWO_PI       6.283185307179586476925
+#define BRAKE_NAME   "brake"      /* the brake-light switch: 0 or 1, optional (README) */
 
 /* Binary layout (all little-endian). */
 static const unsigned char BIN_MAGIC[8] = { 'E', 'V', 'R', 'E', 'C', '\r', '\n', 0x1a };
@@ -151,6 +152,8 @@ struct rec_reader {
     size_t in_off[IN_N];         /* binary: byte offset of each input in a frame */
     size_t nextra;
     size_t extra_col[REC_MAX_COLS];
+    int brake_col;               /* column/channel of the brake switch, -1 if absent */
+    unsigned brake;              /* its value in the last sample: HAL_BRAKE_* */
     /* CSV */
     unsigned long line;
     int raw, t_col;
@@ -221,7 +224,7 @@ static void list_extras(rec_reader_t *r)
     int k, used;
     r->nextra = 0;
     for (i = 0; i < r->ncols; i++) {
-        used = (r->fmt == FMT_CSV && (int)i == r->t_col);
+        used = (r->fmt == FMT_CSV && (int)i == r->t_col) || (int)i == r->brake_col;
         for (k = 0; k < IN_N; k++) {
             used |= (r->in_col[k] == (int)i);
         }
@@ -344,7 +347,21 @@ static int csv_header(rec_reader_t *r)
         }
     }
     r->three_phase = r->in_col[IN_IC] >= 0;
+    r->brake_col = find_col(r, BRAKE_NAME);
     list_extras(r);
+    return 0;
+}
+
+/* The brake switch of this sample from its field (raw value, or NAN if absent): 0 or 1. */
+static int set_brake(rec_reader_t *r, double v, const char *where)
+{
+    if (r->brake_col < 0) {
+        r->brake = HAL_BRAKE_UNKNOWN;
+    } else if (v == 0.0 || v == 1.0) {
+        r->brake = v == 0.0 ? HAL_BRAKE_RELEASED : HAL_BRAKE_PRESSED;
+    } else {
+        return fail(r, "%s: " BRAKE_NAME ": %.9g is not 0 (released) or 1 (pressed)", where, v);
+    }
     return 0;
 }
 
@@ -420,6 +437,13 @@ static int csv_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
         }
     }
     r->t_prev = t;
+    if (r->brake_col >= 0) {
+        char where[sizeof r->name + 32];
+        snprintf(where, sizeof where, "%s:%lu", r->name, r->line);
+        if (set_brake(r, r->val[r->brake_col], where) != 0) {
+            return -1;
+        }
+    }
     s->three_phase = (uint16_t)r->three_phase;
     s->ic_cnt = 0;
     if (r->raw) {
@@ -541,6 +565,14 @@ static int bin_header(rec_reader_t *r)
     for (k = 0; k < IN_N; k++) {
         r->in_off[k] = r->in_col[k] >= 0 ? 2u * (size_t)r->in_col[k] : 0u;
     }
+    r->brake_col = find_col(r, BRAKE_NAME);
+    if (r->brake_col >= 0) {
+        const bin_chan_t *c = &r->chan[r->brake_col];
+        if (c->is_signed || c->scale != 1.0 || c->offset != 0.0) {
+            return fail(r, "%s: header: " BRAKE_NAME ": must be unsigned, scale 1, offset 0 "
+                        "(0 released, 1 pressed)", r->name);
+        }
+    }
     r->frame_bytes = 2u * nch;
     r->period_s = 1.0 / r->rate_hz;
     r->pos += hsize;
@@ -613,6 +645,16 @@ static int bin_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
     if ((uint32_t)(s->ia_cnt | s->ib_cnt | s->ic_cnt) > r->adc_max || s->theta_cnt > r->angle_max) {
         return bin_range_error(r, s);
     }
+    if (r->brake_col >= 0) {
+        uint16_t b = get_u16(p + 2u * (size_t)r->brake_col);
+        if (b > 1u) {
+            char where[sizeof r->name + 32];
+            snprintf(where, sizeof where, "%s: record %llu", r->name,
+                     (unsigned long long)r->count + 1u);
+            return set_brake(r, (double)b, where);
+        }
+        r->brake = b;
+    }
     *t_s = r->t0_s + (double)r->count * r->period_s;
     r->count++;
     return 1;
@@ -628,6 +670,8 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
         return NULL;
     }
     snprintf(r->name, sizeof r->name, "%s", strcmp(path, "-") == 0 ? "<stdin>" : path);
+    r->brake_col = -1;
+    r->brake = HAL_BRAKE_UNKNOWN;
     r->p = *p;
     r->pwm_hz = p->sensing_pwm_hz;
     r->i_fs = p->sensing_current_full_scale_a;
@@ -698,6 +742,11 @@ double rec_rate_hz(const rec_reader_t *r)
 uint64_t rec_frames_hint(const rec_reader_t *r)
 {
     return r->fmt == FMT_BIN ? r->frames : 0u;
+}
+
+unsigned rec_brake(const rec_reader_t *r)
+{
+    return r->brake;
 }
 
 size_t rec_extra_count(const rec_reader_t *r)
@@ -820,6 +869,7 @@ struct rec_writer {
     double rate_hz, t0_s;
     uint64_t count;
     size_t nextra;
+    int brake_i;   /* the extra that is the brake switch, -1 if none */
     char name[REC_MAX_COLS][REC_NAME_LEN];
     double scale[REC_MAX_COLS];
     size_t wlen;
@@ -850,7 +900,7 @@ static int bin_write_header(rec_writer_t *w, const params_t *p, char *err, size_
     }
     bin_chan(t + BIN_CHAN_SIZE * nch++, "theta_cnt", 0, th_lsb, 0.0);
     for (i = 0; i < w->nextra; i++) {
-        bin_chan(t + BIN_CHAN_SIZE * nch++, w->name[i], 1, w->scale[i], 0.0);
+        bin_chan(t + BIN_CHAN_SIZE * nch++, w->name[i], (int)i != w->brake_i, w->scale[i], 0.0);
     }
     size = BIN_FIXED_SIZE + BIN_CHAN_SIZE * nch;
     memcpy(h, BIN_MAGIC, sizeof BIN_MAGIC);
@@ -927,9 +977,14 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
     w->rate_hz = p->sensing_pwm_hz;
     w->t0_s = t0_s;
     w->nextra = n_extras;
+    w->brake_i = -1;
     for (i = 0; i < n_extras; i++) {
         strcpy(w->name[i], extras[i].name);
         w->scale[i] = extras[i].scale;
+        if (strcmp(extras[i].name, BRAKE_NAME) == 0) {
+            w->brake_i = (int)i;
+            w->scale[i] = 1.0;
+        }
     }
     if (outfile_open(&w->out, path, bin ? "wb" : "w", err, errlen) != 0) {
         free(w);
@@ -960,6 +1015,11 @@ static int flush_wbuf(rec_writer_t *w, char *err, size_t errlen)
 int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char *err, size_t errlen)
 {
     size_t i;
+    if (w->brake_i >= 0 && extra[w->brake_i] != 0.0 && extra[w->brake_i] != 1.0) {
+        say(err, errlen, "%s: record %llu: " BRAKE_NAME ": %.9g is not 0 or 1", w->out.path,
+            (unsigned long long)w->count + 1u, extra[w->brake_i]);
+        return -1;
+    }
     if (!w->bin) {
         FILE *f = w->out.f;
         fprintf(f, "%.9f,%u,%u", w->t0_s + (double)w->count / w->rate_hz, s->ia_cnt, s->ib_cnt);

@@ -7,7 +7,9 @@
  * (t_s, ia_A, ib_A, [ic_A], theta_m_rad) is converted to counts exactly as the converters
  * would (rec_current_to_cnt, rec_angle_to_cnt); a raw CSV (t_s, ia_cnt, ib_cnt, [ic_cnt],
  * theta_cnt) and the binary format carry counts. Every other column is an "extra" (e.g. the
- * truth of a plant simulation), readable by name. Truth columns are named like the estimates
+ * truth of a plant simulation), readable by name. The optional column/channel `brake` (the
+ * brake-light switch, 0 or 1; binary: unsigned, scale 1, offset 0) is an input, not an extra:
+ * rec_brake() gives it, HAL_BRAKE_UNKNOWN when the recording has none. Truth columns are named like the estimates
  * CSV columns (host_sim/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can pair them.
  *
  * Writing: rec_writer_open() chooses by name: "*.bin" binary, "-" CSV on stdout, anything
@@ -22,6 +24,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include "hal.h"
 #include "observer.h"
 #include "params.h"
 
@@ -61,6 +64,10 @@ double rec_rate_hz(const rec_reader_t *r);
 /* Frames in the file if known up front (binary with a frame count), else 0. */
 uint64_t rec_frames_hint(const rec_reader_t *r);
 
+/* The brake-light switch in the sample rec_read() returned last: HAL_BRAKE_RELEASED (0),
+ * HAL_BRAKE_PRESSED (1), or HAL_BRAKE_UNKNOWN if the recording has no `brake` column. */
+unsigned rec_brake(const rec_reader_t *r);
+
 /* Extra columns/channels: index by name (-1 if absent), name by index, and the physical value
  * in the sample rec_read() returned last. */
 size_t rec_extra_count(const rec_reader_t *r);
@@ -73,7 +80,9 @@ void rec_close(rec_reader_t *r);
 /* --- writer ---------------------------------------------------------------------------------- */
 
 /* An extra channel: its name and, for the binary format, the physical value of one int16 LSB
- * (raw = round(value / scale), which must fit in -32768 .. 32767). CSV writes values as %.9g. */
+ * (raw = round(value / scale), which must fit in -32768 .. 32767). CSV writes values as %.9g.
+ * An extra named "brake" is the brake-light switch input instead: its value must be 0 or 1
+ * (rec_write fails otherwise) and the binary channel is unsigned, scale 1 (`scale` ignored). */
 typedef struct {
     const char *name;
     double scale;

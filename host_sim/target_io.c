@@ -3,7 +3,7 @@
 
 #include <string.h>
 
-typedef char sample_layout_is_the_targets[sizeof(obs_sample_t) == TARGET_SAMPLE_BYTES ? 1 : -1];
+typedef char sample_layout_is_the_targets[sizeof(obs_sample_t) + 2u == TARGET_SAMPLE_BYTES ? 1 : -1];
 typedef char output_layout_is_the_targets[sizeof(obs_output_t) == TARGET_OUTPUT_BYTES ? 1 : -1];
 
 int target_io_check(void)
@@ -28,9 +28,10 @@ int target_write_output(FILE *f, const obs_output_t *o)
     return fwrite(o, 1, TARGET_OUTPUT_BYTES, f) == TARGET_OUTPUT_BYTES ? 0 : -1;
 }
 
-int target_write_sample(FILE *f, const obs_sample_t *s)
+int target_write_sample(FILE *f, const obs_sample_t *s, unsigned brake)
 {
-    return fwrite(s, 1, TARGET_SAMPLE_BYTES, f) == TARGET_SAMPLE_BYTES ? 0 : -1;
+    const uint8_t b[2] = { (uint8_t)(brake & 0xffu), (uint8_t)(brake >> 8) };
+    return fwrite(s, 1, sizeof *s, f) == sizeof *s && fwrite(b, 1, 2, f) == 2 ? 0 : -1;
 }
 
 void target_frames_open(target_frames_t *r, FILE *f)

@@ -1,6 +1,7 @@
 /* Files exchanged with the firmware images (board/README.md, "Replay on QEMU"):
- *   samples  obs_sample_t records, 10 bytes each: ia_cnt, ib_cnt, ic_cnt, theta_cnt,
- *            three_phase, each u16 little-endian (the struct as the target lays it out)
+ *   samples  12-byte records: ia_cnt, ib_cnt, ic_cnt, theta_cnt, three_phase (obs_sample_t
+ *            as the target lays it out), then the brake-light switch (HAL_BRAKE_*), each u16
+ *            little-endian (replay_sample_t of board/qemu_mps2_an386/replay.h)
  *   outputs  obs_output_t records, 52 bytes each: id_q15, iq_q15 (i16), tm .. vx (i32),
  *            status (u32), little-endian (the struct as the target lays it out)
  * Target outputs and telemetry become rows of the estimates CSV with host_sim/estcsv.h, the
@@ -13,7 +14,7 @@
 #include "../board/common/frame.h"
 #include "observer.h"
 
-#define TARGET_SAMPLE_BYTES 10u
+#define TARGET_SAMPLE_BYTES 12u
 #define TARGET_OUTPUT_BYTES 52u
 
 /* 0, or -1 if this host cannot read the images' files byte for byte (not little-endian). */
@@ -22,7 +23,8 @@ int target_io_check(void);
 /* One record; 1 = read, 0 = clean end of file, -1 = a partial record at the end. */
 int target_read_output(FILE *f, obs_output_t *o);
 int target_write_output(FILE *f, const obs_output_t *o);   /* 0 or -1 */
-int target_write_sample(FILE *f, const obs_sample_t *s);   /* 0 or -1 */
+/* One samples record: the converters' sample and the brake switch (HAL_BRAKE_*). 0 or -1. */
+int target_write_sample(FILE *f, const obs_sample_t *s, unsigned brake);
 
 /* A telemetry capture, frame by frame (board/common/frame.h): hunts for the sync, checks
  * version, length and CRC, resynchronises byte by byte after anything that fails, and counts

@@ -99,7 +99,7 @@ static int cmd_pack(cfg_t *c)
         return 2;
     }
     while ((r = rec_read(rec, &t_s, &s)) == 1) {
-        if (target_write_sample(o.f, &s) != 0) {
+        if (target_write_sample(o.f, &s, rec_brake(rec)) != 0) {
             fprintf(stderr, "%s: write error\n", c->out);
             rc = 1;
             break;

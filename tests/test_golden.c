@@ -232,6 +232,7 @@ static struct {
     obs_sample_t seen[16];
     uint64_t index[16];
     uint32_t cycles[16];
+    uint16_t brake[16];
     double t_s[16];
 } stub;
 
@@ -243,6 +244,7 @@ static void stub_task(void)
         stub.index[stub.calls] = hal_host_index();
         stub.cycles[stub.calls] = hal_cycles();
         stub.t_s[stub.calls] = hal_host_time_s();
+        stub.brake[stub.calls] = hal_brake_read();
     }
     stub.calls++;
 }
@@ -250,31 +252,35 @@ static void stub_task(void)
 TEST(hal_host_stub_fires_the_task_once_per_sample)
 {
     const char *path = test_tmp_path("stub.bin");
+    const rec_channel_t brake = { "brake", 1.0 };
     char err[REC_ERR_MAX];
+    double pressed;
     params_t p;
     rec_writer_t *w;
     rec_reader_t *r;
     obs_sample_t s;
     unsigned k;
     params_defaults(&p);
-    w = rec_writer_open(path, &p, 1, 3.0, NULL, 0, err, sizeof err);
+    w = rec_writer_open(path, &p, 1, 3.0, &brake, 1, err, sizeof err);
     CHECK(w != NULL);
     if (w == NULL) {
         return;
     }
     for (k = 0; k < 10u; k++) {
+        pressed = (double)(k % 3u == 1u);
         s.ia_cnt = (uint16_t)(100u + k);
         s.ib_cnt = (uint16_t)(200u + k);
         s.ic_cnt = (uint16_t)(300u + k);
         s.theta_cnt = (uint16_t)(400u + k);
         s.three_phase = 1;
-        CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
+        CHECK_EQ_INT(rec_write(w, &s, &pressed, err, sizeof err), 0);
     }
     CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
 
     memset(&stub, 0, sizeof stub);
     hal_pwm_task_register(stub_task);
     hal_host_attach(NULL);
+    CHECK_EQ_INT(hal_brake_read(), HAL_BRAKE_UNKNOWN);
     CHECK_EQ_INT(hal_host_run(0, err, sizeof err), -1);   /* nothing attached */
     r = rec_open(path, &p, err, sizeof err);
     CHECK(r != NULL);
@@ -296,11 +302,12 @@ TEST(hal_host_stub_fires_the_task_once_per_sample)
         CHECK_EQ_INT(stub.index[k], k);
         CHECK_EQ_INT(stub.cycles[k], k);
         CHECK_NEAR(stub.t_s[k], 3.0 + (double)k / 20000.0, 1e-12);
+        CHECK_EQ_INT(stub.brake[k], k % 3u == 1u ? HAL_BRAKE_PRESSED : HAL_BRAKE_RELEASED);
     }
     rec_close(r);
 
     /* Bad input part-way: the samples before it ran, then -1 with the reader's message. */
-    CHECK_EQ_INT(truncate(path, 40 + 4 * 56 + 8 * 6 + 3), 0);
+    CHECK_EQ_INT(truncate(path, 40 + 5 * 56 + 10 * 6 + 3), 0);
     r = rec_open(path, &p, err, sizeof err);
     CHECK(r != NULL);
     if (r != NULL) {
@@ -308,7 +315,7 @@ TEST(hal_host_stub_fires_the_task_once_per_sample)
         hal_host_attach(r);
         CHECK_EQ_INT(hal_host_run(0, err, sizeof err), -1);
         CHECK_EQ_INT(stub.calls, 6);
-        CHECK(strstr(err, "record 7: truncated frame (3 of 8 bytes)") != NULL);
+        CHECK(strstr(err, "record 7: truncated frame (3 of 10 bytes)") != NULL);
         rec_close(r);
     }
     hal_host_attach(NULL);

@@ -433,3 +433,127 @@ TEST(rec_bin_frame_count_zero_reads_to_eof)
     rec_close(r);
     (void)remove(path);
 }
+
+/* --- the brake-light switch ---------------------------------------------------------------- */
+
+/* brake of sample k in the round trip below: runs of 3 released, 3 pressed */
+static double brake_of(uint64_t k)
+{
+    return (double)((k / 3u) % 2u);
+}
+
+static void brake_round_trip(const char *name)
+{
+    const rec_channel_t ch[2] = { { "vx_mps", 1e-3 }, { "brake", 123.0 } };   /* scale ignored */
+    char err[REC_ERR_MAX];
+    const char *path = test_tmp_path(name);
+    params_t p;
+    rec_writer_t *w;
+    rec_reader_t *r;
+    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    double ex[2], t;
+    uint64_t k, bad = 0;
+    params_defaults(&p);
+    w = rec_writer_open(path, &p, 0, 0.0, ch, 2, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        return;
+    }
+    for (k = 0; k < 20; k++) {
+        ex[0] = 0.5;
+        ex[1] = brake_of(k);
+        CHECK_EQ_INT(rec_write(w, &s, ex, err, sizeof err), 0);
+    }
+    ex[1] = 0.5;   /* neither released nor pressed */
+    CHECK_EQ_INT(rec_write(w, &s, ex, err, sizeof err), -1);
+    CHECK(strstr(err, "record 21: brake: 0.5 is not 0 or 1") != NULL);
+    CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
+    r = rec_open(path, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r == NULL) {
+        fprintf(stderr, "  %s\n", err);
+        return;
+    }
+    CHECK_EQ_INT(rec_extra_count(r), 1);          /* the switch is an input, not an extra */
+    CHECK_EQ_INT(rec_extra_find(r, "brake"), -1);
+    CHECK_EQ_INT(rec_brake(r), HAL_BRAKE_UNKNOWN); /* nothing read yet */
+    for (k = 0; k < 20; k++) {
+        CHECK_EQ_INT(rec_read(r, &t, &s), 1);
+        bad += rec_brake(r) != (unsigned)brake_of(k) || fabs(rec_extra_value(r, 0) - 0.5) > 1e-9;
+    }
+    CHECK_EQ_INT(bad, 0);
+    rec_close(r);
+    (void)remove(path);
+}
+
+TEST(rec_brake_round_trip_csv) { brake_round_trip("brake.csv"); }
+TEST(rec_brake_round_trip_bin) { brake_round_trip("brake.bin"); }
+
+TEST(rec_brake_absent_is_unknown)
+{
+    char err[REC_ERR_MAX];
+    const char *path = test_tmp_path("nobrake.csv");
+    params_t p;
+    rec_reader_t *r;
+    obs_sample_t s;
+    double t;
+    params_defaults(&p);
+    write_text(path, HDR "0,1,2,3\n");
+    r = rec_open(path, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r != NULL) {
+        CHECK_EQ_INT(rec_read(r, &t, &s), 1);
+        CHECK_EQ_INT(rec_brake(r), HAL_BRAKE_UNKNOWN);
+        rec_close(r);
+    }
+    (void)remove(path);
+}
+
+TEST(rec_brake_csv_errors)
+{
+    const char *h = "t_s,ia_A,ib_A,theta_m_rad,brake\n";
+    char text[256];
+    snprintf(text, sizeof text, "%s0,1,2,3,1\n0.00005,1,2,3,0.5\n", h);
+    expect_csv_error(text, "3: brake: 0.5 is not 0 (released) or 1 (pressed)");
+    snprintf(text, sizeof text, "%s0,1,2,3,2\n", h);
+    expect_csv_error(text, "2: brake: 2 is not 0 (released) or 1 (pressed)");
+    snprintf(text, sizeof text, "%s0,1,2,3,-1\n", h);
+    expect_csv_error(text, "2: brake: -1 is not 0 (released) or 1 (pressed)");
+    snprintf(text, sizeof text, "%s0,1,2,3,on\n", h);
+    expect_csv_error(text, "2: brake: 'on' is not a number");
+    (void)remove(test_tmp_path("bad.csv"));
+}
+
+/* Header 40 + 4 channels of 56 = 264 bytes; frames of 8 bytes, the brake word last. */
+TEST(rec_brake_bin_errors)
+{
+    const rec_channel_t ch = { "brake", 1.0 };
+    const char *path = test_tmp_path("badbrake.bin");
+    char err[REC_ERR_MAX], want[1400];
+    params_t p;
+    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    double b = 1.0;
+    rec_writer_t *w;
+    int k;
+    params_defaults(&p);
+    for (k = 0; k < 2; k++) {
+        w = rec_writer_open(path, &p, 0, 0.0, &ch, 1, err, sizeof err);
+        CHECK(w != NULL);
+        if (w == NULL) {
+            return;
+        }
+        CHECK_EQ_INT(rec_write(w, &s, &b, err, sizeof err), 0);
+        CHECK_EQ_INT(rec_write(w, &s, &b, err, sizeof err), 0);
+        CHECK_EQ_INT(rec_write(w, &s, &b, err, sizeof err), 0);
+        CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
+        if (k == 0) {
+            patch(path, 264L + 8 * 2 + 6, "\x02\x00", 2);   /* record 3: brake = 2 */
+            snprintf(want, sizeof want, "%s: record 3: brake: 2 is not 0 (released) or 1", path);
+        } else {
+            patch(path, 40L + 56 * 3 + 32, "\x01", 1);       /* the channel made signed */
+            snprintf(want, sizeof want, "%s: header: brake: must be unsigned, scale 1", path);
+        }
+        expect_error(path, &p, want);
+    }
+    (void)remove(path);
+}

@@ -12,7 +12,10 @@
  * ADC1 converts ia (PA0, IN1), ib (PA1, IN2), ic (PB0, IN15) as one injected sequence; the
  * end-of-injected-sequence interrupt (JEOS, ADC1_2 position 18) runs the registered task.
  * The handler does nothing else: no waiting, no telemetry.
- * The handler, the converter reads and the task's code are in CCM SRAM (linker script). */
+ * The handler, the converter reads and the task's code are in CCM SRAM (linker script).
+ * Brake-light switch: PB5 (Arduino connector D4), a digital input with the
+ * internal pull-down (RM0440 GPIOx_PUPDR = 10), high = pedal pressed. The car's 12 V switch
+ * line needs a divider or an optocoupler to 3.3 V; an open wire reads as released. */
 #include "hal.h"
 
 #include <stddef.h>
@@ -39,8 +42,19 @@ static void pin_mode(gpio_t *port, uint32_t pin, uint32_t mode, uint32_t af)
     port->AFR[pin / 8u] = (port->AFR[pin / 8u] & ~(0xFu << (4u * (pin % 8u)))) |
                           (af << (4u * (pin % 8u)));
 }
+#define MODE_INPUT 0u
 #define MODE_AF 2u
 #define MODE_ANALOG 3u
+#define PULL_DOWN 2u        /* GPIOx_PUPDR: 00 none, 01 pull-up, 10 pull-down */
+#define BRAKE_PIN 5u        /* PB5 */
+
+static void brake_init(void)
+{
+    RCC->AHB2ENR |= RCC_AHB2ENR_GPIOBEN;
+    (void)RCC->AHB2ENR;
+    GPIOB->PUPDR = (GPIOB->PUPDR & ~(3u << (2u * BRAKE_PIN))) | (PULL_DOWN << (2u * BRAKE_PIN));
+    GPIOB->MODER = (GPIOB->MODER & ~(3u << (2u * BRAKE_PIN))) | (MODE_INPUT << (2u * BRAKE_PIN));
+}
 
 /* TIMx_BDTR.DTG for a dead time in ns, t_DTS = 1 / f_TIM1 (CKD = 00). Encodings (RM0440,
  * TIMx_BDTR): 0xxxxxxx: DTG x t_DTS; 10xxxxxx: (64 + x) x 2 t_DTS; 110xxxxx: (32 + x) x 8 t_DTS;
@@ -157,6 +171,7 @@ void hal_init(const obs_calib_t *calib)
     usart_init();
     angle_init(calib);
     adc_init();
+    brake_init();
     pwm_init(calib->pwm_hz);
 }
 
@@ -173,6 +188,11 @@ __attribute__((section(".ccm_text"))) void hal_currents_read(obs_sample_t *s)
     s->ib_cnt = (uint16_t)ADC1->JDR[1];
     s->ic_cnt = (uint16_t)ADC1->JDR[2];
     s->three_phase = 1u;
+}
+
+__attribute__((section(".ccm_text"))) uint16_t hal_brake_read(void)
+{
+    return (uint16_t)((GPIOB->IDR >> BRAKE_PIN) & 1u);
 }
 
 __attribute__((section(".ccm_text"))) void ADC1_2_IRQHandler(void)

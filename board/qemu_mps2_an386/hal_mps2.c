@@ -9,10 +9,11 @@
 
 replay_t replay;
 hist_t task_insns;
+uint32_t brake_pressed;
 uint32_t icount_shift = 7u;
 
 static hal_task_fn task;
-static obs_sample_t current;   /* the sample of the running period */
+static replay_sample_t current;   /* the sample of the running period */
 static uint32_t period_ticks;
 
 void hal_init(const obs_calib_t *calib)
@@ -38,15 +39,20 @@ void hal_pwm_task_register(hal_task_fn t)
 
 void hal_currents_read(obs_sample_t *s)
 {
-    s->ia_cnt = current.ia_cnt;
-    s->ib_cnt = current.ib_cnt;
-    s->ic_cnt = current.ic_cnt;
-    s->three_phase = current.three_phase;
+    s->ia_cnt = current.s.ia_cnt;
+    s->ib_cnt = current.s.ib_cnt;
+    s->ic_cnt = current.s.ic_cnt;
+    s->three_phase = current.s.three_phase;
 }
 
 uint16_t hal_angle_read(void)
 {
-    return current.theta_cnt;
+    return current.s.theta_cnt;
+}
+
+uint16_t hal_brake_read(void)
+{
+    return current.brake;
 }
 
 uint32_t hal_cycles(void)
@@ -88,6 +94,7 @@ void TIMER0_IRQHandler(void)
     t1 = replay_ticks();
     hist_add(&task_insns, ticks_to_insns(t1 - t0));
     replay.in_tail = tail + 1u;
+    brake_pressed += hal_brake_read() == HAL_BRAKE_PRESSED ? 1u : 0u;   /* outside the timing */
 }
 
 void hist_add(hist_t *h, uint32_t v)

@@ -2,8 +2,8 @@
  * streamed from a file on the host and its outputs streamed back, both by semihosting; the
  * UART carries the telemetry frames. Arguments (qemu -semihosting-config ...,arg=...):
  *
- *   in=FILE     samples: obs_sample_t records as the target lays them out (10 bytes each,
- *               little-endian), made from a recording by `build/host/target pack`
+ *   in=FILE     samples: replay_sample_t records (replay.h: obs_sample_t and the brake
+ *               switch, 12 bytes each, little-endian), made by `build/host/target pack`
  *   out=FILE    optional: every output, obs_output_t records (52 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
@@ -120,11 +120,11 @@ static int refill(int32_t fd)
             return 0;
         }
         n = n < IN_CHUNK ? n : IN_CHUNK;
-        got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(obs_sample_t));
-        if (got < 0 || (uint32_t)got % sizeof(obs_sample_t) != 0u) {
+        got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(replay_sample_t));
+        if (got < 0 || (uint32_t)got % sizeof(replay_sample_t) != 0u) {
             fail(2, "input is not whole samples: ", "in=");
         }
-        replay.in_head = head + (uint32_t)got / (uint32_t)sizeof(obs_sample_t);
+        replay.in_head = head + (uint32_t)got / (uint32_t)sizeof(replay_sample_t);
         if (got == 0) {
             return 1;
         }
@@ -262,6 +262,8 @@ int main(void)
     sh_put_u32(pair_insns);
     sh_write0(" nops64=");
     sh_put_u32(nops_insns);
+    sh_write0(" brake_pressed=");
+    sh_put_u32(brake_pressed);
     sh_write0(" | ");
     print_hist("task_insns", &task_insns);
     if (bench) {

@@ -16,8 +16,16 @@
 #define IN_RING 4096u    /* samples, power of two */
 #define OUT_RING 2048u   /* outputs, power of two */
 
+/* One record of the samples file (`target pack`): the converters' sample and the brake-light
+ * switch of the same period (HAL_BRAKE_*), 12 bytes. */
 typedef struct {
-    obs_sample_t in[IN_RING];
+    obs_sample_t s;
+    uint16_t brake;
+} replay_sample_t;
+typedef char replay_sample_is_12_bytes[sizeof(replay_sample_t) == 12u ? 1 : -1];
+
+typedef struct {
+    replay_sample_t in[IN_RING];
     obs_output_t out[OUT_RING];
     volatile uint32_t in_head, in_tail;    /* background writes head, interrupt tail */
     volatile uint32_t out_head, out_tail;  /* interrupt writes head, background tail */
@@ -64,6 +72,9 @@ static inline uint32_t ticks_to_insns(uint32_t ticks)
 
 /* The whole task per interrupt (HAL reads, step, publish, sink), measured by the HAL. */
 extern hist_t task_insns;
+/* Periods whose hal_brake_read() said pressed: the statistics line shows that the switch got
+ * through the samples file to the HAL. */
+extern uint32_t brake_pressed;
 
 /* Called from the interrupt with each period's output (the PWM task's hook). */
 void replay_sink(const obs_output_t *out);

@@ -82,6 +82,19 @@ ok "sample period off > 1 %" bad_csv period '80,$s/^0\.00/0.10/'      '80: t_s: 
 ok "producer's # ERROR line" bad_csv error  '120a\
 # ERROR: disk full'  '121: input: its producer failed'
 
+# The brake-light switch column: 0 or 1 replays, anything else is an error at its line.
+awk -F, -v OFS=, 'NR == 2 { print $0, "brake"; next } NR > 2 { print $0, (NR % 7 == 0) } NR == 1' \
+    "$T/good.csv" >"$T/brake.csv"
+brake_ok() { "$R" --in "$T/brake.csv" --out "$T/brake_est.csv" && cmp "$T/brake_est.csv" "$T/est.csv"; }
+ok "a brake column (0/1) replays; the estimates do not depend on it" brake_ok
+bad_brake() {
+    sed "$1" "$T/brake.csv" >"$T/badb.csv"
+    expect_bad brake "$T/badb.csv" "$T/badb.csv:$2"
+}
+ok "brake value 2 is an error"   bad_brake '60s/,[01]$/,2/'   '60: brake: 2 is not 0 (released) or 1 (pressed)'
+ok "brake value 0.5 is an error" bad_brake '61s/,[01]$/,0.5/' '61: brake: 0.5 is not 0 (released) or 1 (pressed)'
+ok "brake value 'on' is an error" bad_brake '62s/,[01]$/,on/' "62: brake: 'on' is not a number"
+
 # A failure on stdout: the output so far, then "# ERROR: ...", exit 2.
 stdout_fail() {
     sed '150s/,0.000$//' "$T/good.csv" | "$R" --in - --out - >"$T/so.csv" 2>"$T/err"

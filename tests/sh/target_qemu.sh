@@ -61,6 +61,24 @@ replay() {
 }
 ok "qemu-replay: image outputs and telemetry frames bit-identical to the host replay" replay
 
+# The brake-light switch through the samples file to the image's hal_brake_read(): 4000
+# samples, pressed in 1600 of them (k mod 5 >= 3); the replay stays bit-identical.
+awk 'BEGIN {
+    print "t_s,ia_A,ib_A,theta_m_rad,brake"
+    for (k = 0; k < 4000; k++) {
+        t = k / 20000; e = 40 * t
+        printf "%.9f,%.6f,%.6f,%.9f,%d\n", t, -50 * sin(e), -50 * sin(e - 2.0943951), 10 * t, (k % 5 >= 3)
+    }
+}' >"$T/brake.csv"
+brake_replay() {
+    QEMU_TIMEOUT=120 sh board/qemu_mps2_an386/run.sh replay "$T/brake.csv" "$T/rb" >"$T/rb.log" 2>&1 ||
+        { tail -n 5 "$T/rb.log"; return 1; }
+    [ "$(od -An -tu2 -j $((12 * 3 + 10)) -N2 "$T/rb/samples" | tr -d ' ')" = 1 ] ||
+        { echo "record 4's brake word is not 1"; return 1; }
+    grep -q ' brake_pressed=1600 ' "$T/rb/stats" || { cat "$T/rb/stats"; echo "want brake_pressed=1600"; return 1; }
+}
+ok "brake switch: packed as the 6th word, read by the image's HAL (1600 of 4000 pressed)" brake_replay
+
 # The comparators must see a change: one byte of record 101's vx, one byte inside a frame.
 flip() {   # flip FILE OFFSET: change one byte
     b=$(od -An -tu1 -j "$2" -N1 "$1" | tr -d ' ')
