@@ -19,7 +19,7 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 1u
+#define OBS_CALIB_VERSION 2u
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -41,6 +41,62 @@ typedef struct {
 #define OBS_LIN_TAS 2u
 #define OBS_LIN_FX  3u
 #define OBS_LIN_N   4u
+
+/* A constant factor of the estimators (firmware/estimator.c): y = floor(x k / 2^sh), for
+ * |scale| < 2^30, with k = scale 2^sh rounded and sh the largest that keeps |k| < 2^30 (the
+ * calibration compiler picks it), so that every factor keeps about 29 significant bits. */
+typedef struct {
+    int32_t k;
+    uint32_t sh;
+} est_k_t;
+
+/* The estimators' constants (docs/estimator.md; formats of firmware/estimator.h: V = Q16 m/s,
+ * A = Q24 m/s^2, F = Q8 N, M = Q8 kg, P = Q30). All 32-bit, so no padding. */
+typedef struct {
+    uint32_t enable;         /* [estimator] enable: 0 = the paper's open closed forms only */
+    uint32_t decim;          /* PWM samples per block N (BG_TASK_DECIM): the sums are of N */
+    est_k_t fd_tm;           /* drive force F from the block's sum of tm_q31 >> 5: (G eta / Rw)
+                                32 / N FS(Tm) 2^-31 2^8 */
+    est_k_t fd_wm;           /* its viscous part, F per wm_q31: (G eta / Rw) Bm FS(wm) 2^-23 */
+    est_k_t v_wm;            /* wheel speed V per wm_q31: Rw / G FS(wm) 2^-15 */
+    est_k_t air;             /* air drag F per V^2 (Q16 of m^2/s^2): kair 2^-8 */
+    int32_t kv_tb;           /* block period Tb 2^24: v (Q48) += a (A) kv_tb */
+    int32_t k1_q32;          /* Kalman gain of vx, K1 2^32 (K1 < 0.5) */
+    int32_t k2_q24;          /* Kalman gain of the disturbance, K2 2^24, 1/s */
+    int32_t gmu;             /* A: g mu_x, the rolling term */
+    int32_t x2_init;         /* A: g sin(phi), the params' road angle */
+    int32_t x2_max;          /* A: g sin(0.5 rad), the grade's bound */
+    int32_t m0;              /* M: the params' mass m0 */
+    int32_t dm;              /* M: delta-m of (17) with m0 */
+    int32_t x1_min, x1_max;  /* Q28: m0 / mass_max_kg, m0 / mass_min_kg */
+    uint32_t inv_m_sh;       /* 1 / (m + dm) is the factor (2^(24 + sh) / M, sh) */
+    int32_t v_gate;          /* V: |wheel - predicted speed| beyond this is spin or lock */
+    int32_t v_move;          /* V: RLS only above this speed */
+    int32_t v_stop;          /* V: at rest when wm = 0 and vx below this */
+    uint32_t coast_max;      /* blocks: after this long coasting, vx restarts at the wheel's */
+    uint32_t rls_decim;      /* blocks per RLS update (the sub-rate) */
+    uint32_t rls_window;     /* RLS updates per window (the integrated model's span), <= 16 */
+    uint32_t hold_blocks;    /* blocks the RLS stays frozen after a brake */
+    int32_t lam1, lam2;      /* P: forgetting of mass and grade, per RLS update */
+    int32_t p1_min, p1_max, p1_init;   /* P: mass covariance bounds and start */
+    int32_t p2_min, p2_max, p2_init;   /* P: grade covariance bounds and start */
+    int32_t exc_lp;          /* P: low-pass factor of the regressor's mean (1 - lam2) */
+    int32_t exc_min;         /* A: the regressor must differ from its mean by this for mass */
+    uint32_t conv_updates;   /* informative mass updates until "converged" */
+    int32_t brake_det;       /* A: switch unknown: an unexplained deceleration beyond this */
+    est_k_t z_dv;            /* A per V over the window: 2^8 / Tw */
+    est_k_t u_mean;          /* F per F: 1 / rls_decim (sub-period mean) */
+    est_k_t u_win;           /* F per F: 1 / rls_window (window mean) */
+    est_k_t u_dv;            /* F per V over the window: dm / Tw 2^-8 */
+    est_k_t phi_u;           /* A per F: 2^16 / m0 */
+    est_k_t mg;              /* F per M: g */
+    est_k_t s_x2;            /* Q30 sin(grade) per A: 2^6 / g */
+    est_k_t fz_a2;           /* F per F: a2 / (a1 + a2) */
+    est_k_t fz_h;            /* F per F: h / (a1 + a2) */
+    est_k_t o_vx, o_ax, o_f, o_fz, o_m, o_fb;   /* outputs: Q31 of their full scale per
+                                                   V, A, F, F, M, F */
+    est_k_t o_grade;         /* Q31 of FS(grade) per Q30 sin(grade) */
+} obs_est_calib_t;
 
 typedef struct {
     uint32_t version;        /* OBS_CALIB_VERSION */
@@ -101,6 +157,8 @@ typedef struct {
     uint32_t pwm_hz;         /* PWM = sampling rate, Hz (rounded to an integer) */
     uint32_t adc_bits;       /* ADC resolution */
     uint32_t angle_bits;     /* angle-sensor resolution, counts per mechanical turn = 2^bits */
+
+    obs_est_calib_t est;     /* the estimators (background task), after all the step reads */
 
     uint32_t crc32;          /* crc32_ieee() of every byte before this field */
 } obs_calib_t;

@@ -16,8 +16,10 @@
 /* The CRC covers the bytes before crc32, so there must be no padding among them: the sum of
  * the member sizes is the offset of crc32 (a negative array size stops the build otherwise). */
 typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
-                                   2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 28u * 4u &&
-                                   sizeof(obs_lin_t) == 8u) ? 1 : -1];
+                                   2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 28u * 4u +
+                                   sizeof(obs_est_calib_t) &&
+                                   sizeof(obs_lin_t) == 8u &&
+                                   (sizeof(obs_est_calib_t) % 4u) == 0u) ? 1 : -1];
 
 /* RARE(cond): the condition of a rare event (a rail, a limit, a jump), so that gcc lays the
  * common path out straight and the event's work aside. (gcc 12 drops the hint when it is given
@@ -203,15 +205,20 @@ void observer_reset(obs_state_t *s)
     s->seed = SEED_FIRST;
 }
 
+int observer_calib_ok(const obs_calib_t *c)
+{
+    return ((c != NULL) && (c->version == OBS_CALIB_VERSION) &&
+            (c->size == (uint32_t)sizeof(obs_calib_t)) &&
+            (c->crc32 == crc32_ieee(c, (uint32_t)offsetof(obs_calib_t, crc32)))) ? 1 : 0;
+}
+
 void observer_init(obs_state_t *s, const obs_calib_t *c)
 {
     /* The calibration a refused init points at: no caller can pass it, so step refuses. Never
-     * read; not const, so that its 176 zero bytes are RAM (.bss), not flash. */
+     * read; not const, so that its zero bytes are RAM (.bss), not flash. */
     static obs_calib_t refused;
     s->calib = &refused;
-    if ((c != NULL) && (c->version == OBS_CALIB_VERSION) &&
-        (c->size == (uint32_t)sizeof(obs_calib_t)) &&
-        (c->crc32 == crc32_ieee(c, (uint32_t)offsetof(obs_calib_t, crc32)))) {
+    if (observer_calib_ok(c) != 0) {
         s->calib = c;
     }
     observer_reset(s);

@@ -27,6 +27,11 @@ typedef struct {
 #define OBS_ST_ANGLE_JUMP     (1u << 3)  /* angle innovation beyond the speed envelope */
 #define OBS_ST_I0_NONZERO     (1u << 4)  /* three currents: |i0| > i0 threshold */
 #define OBS_ST_SPEED_LIMIT    (1u << 5)  /* speed estimate clamped to +-max_speed */
+/* Bits 13-15: the estimators' (firmware/estimator.h, [estimator] enable = 1). */
+#define OBS_ST_EST_CONVERGED  (1u << 13) /* the mass has had enough informative updates */
+#define OBS_ST_BRAKING        (1u << 14) /* friction braking (switch, or inferred without it) */
+#define OBS_ST_WHEEL_SLIP     (1u << 15) /* implausible wheel acceleration (spin or lock): vx
+                                            coasts on the model */
 #define OBS_ST_VX_LIMIT       (1u << 6)  /* vx held at the edge of its full scale (the integral of
                                             ax left the envelope); ax is still reported */
 
@@ -46,6 +51,11 @@ typedef struct {
     q31_t ax_q31;      /* ax (24) with the standstill rule */
     q31_t vx_q31;      /* vx = integral of ax */
     uint32_t status;   /* OBS_ST_* */
+    /* The estimators' (firmware/estimator.h), published by the background task and written
+     * into each sample's output by the PWM task (hal/pwm_task.c); observer_step leaves them. */
+    q31_t mass_q31;    /* vehicle mass estimate */
+    q31_t grade_q31;   /* road grade estimate (rad, uphill > 0) */
+    q31_t fbrake_q31;  /* friction-brake force estimate (>= 0) */
 } obs_output_t;
 
 /* The caller-owned state (its fields are private to observer.c). */
@@ -66,6 +76,8 @@ typedef struct {
  * step: one sample in, every estimate out; `out` is fully written on every call. */
 
 void observer_init(obs_state_t *s, const obs_calib_t *c);
+/* 1 if `c` is a calibration init accepts (not NULL, version, size and CRC match), else 0. */
+int observer_calib_ok(const obs_calib_t *c);
 void observer_reset(obs_state_t *s);
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
 

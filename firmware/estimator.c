@@ -1,0 +1,302 @@
+/* The estimators (estimator.h, docs/estimator.md) in fixed point. Runs in the background task
+ * once per block (1 kHz at the defaults): the vx Kalman filter, the brake force and the outputs;
+ * every rls_decim blocks (50 Hz) the mass and grade RLS. Formats are in estimator.h. Divisions:
+ * none per block; four per RLS update (the two gains, the mass and its inverse), 64 by 32 bits. */
+#include "estimator.h"
+
+/* y = floor(x k / 2^sh), saturated to int32 (calib.h est_k_t). */
+static int32_t mulk(int32_t x, est_k_t f)
+{
+    return q31_sat(fx_asr64((int64_t)x * f.k, f.sh));
+}
+
+/* a b / 2^sh, saturated to int32. */
+static int32_t mul_sh(int32_t a, int32_t b, unsigned sh)
+{
+    return q31_sat(fx_asr64((int64_t)a * b, sh));
+}
+
+static int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
+{
+    return (x < lo) ? lo : ((x > hi) ? hi : x);
+}
+
+static int32_t abs32(int32_t x)
+{
+    return q31_abs_sat(x);
+}
+
+/* 1 / (m + dm) as a factor from F to A: k = 2^(24 + sh) / mm (M), sh from the calibration so
+ * that k < 2^31 down to the lightest mass the bounds allow. */
+static void set_mass(est_state_t *s, const obs_est_calib_t *c)
+{
+    int64_t num = (int64_t)c->m0 * 0x10000000LL;   /* m0 / x1: M, x1 in Q28 */
+    s->m = q31_sat(num / s->x1);
+    s->mm = s->m + c->dm;
+    s->inv_mm.sh = c->inv_m_sh;
+    s->inv_mm.k = q31_sat(((int64_t)1 << (24u + c->inv_m_sh)) / s->mm);
+}
+
+void estimator_reset(est_state_t *s, const obs_calib_t *cal)
+{
+    const obs_est_calib_t *c = &cal->est;
+    uint32_t i;
+    s->v = 0;
+    s->d = 0;
+    s->x1 = 0x10000000;   /* 1.0 in Q28: m = m0 */
+    s->x2 = c->x2_init;
+    s->p1 = c->p1_init;
+    s->p2 = c->p2_init;
+    s->d_ref = 0;
+    s->phi_lp = 0;
+    s->u_sub = 0;
+    for (i = 0u; i < EST_WINDOW_MAX; i++) {
+        s->u_ring[i] = 0;
+        s->v_ring[i] = 0;
+    }
+    s->v_ring[EST_WINDOW_MAX] = 0;
+    s->ring_at = 0u;
+    s->u_at = 0u;
+    s->run = 0u;
+    s->sub_ok = 1u;
+    s->blk = 0u;
+    s->hold = 0u;
+    s->coast = 0u;
+    s->updates = 0u;
+    s->braking = 0u;
+    s->slip = 0u;
+    if (s->ok != 0u) {
+        set_mass(s, c);
+    } else {
+        s->m = 0;
+        s->mm = 0;
+        s->inv_mm.k = 0;
+        s->inv_mm.sh = 0u;
+    }
+}
+
+void estimator_init(est_state_t *s, const obs_calib_t *c)
+{
+    s->ok = ((observer_calib_ok(c) != 0) && (c->est.enable != 0u)) ? 1u : 0u;
+    estimator_reset(s, c);
+}
+
+/* Mass, grade, no brake: the results of a refused or disabled estimator, and before any block. */
+void estimator_result_reset(const obs_calib_t *cal, est_result_t *r)
+{
+    const obs_est_calib_t *c = &cal->est;
+    int32_t s_q30 = mulk(c->x2_init, c->s_x2);
+    r->fx_q31 = 0;
+    r->fzf_q31 = 0;
+    r->fzr_q31 = 0;
+    r->ax_q31 = 0;
+    r->vx_q31 = 0;
+    r->status = OBS_ST_STANDSTILL;
+    r->mass_q31 = mulk(c->m0, c->o_m);
+    r->grade_q31 = mulk(s_q30, c->o_grade);
+    r->fbrake_q31 = 0;
+    if (observer_calib_ok(cal) == 0) {
+        r->status = 0u;
+        r->mass_q31 = 0;
+        r->grade_q31 = 0;
+    }
+}
+
+/* One scalar RLS step with forgetting lam: the gain's q = p / (lam + phi^2 p) is also the new
+ * covariance, bounded to [p_min, p_max]. phi2_p = phi^2 p (P). Returns q (P). */
+static int32_t rls_q(int32_t *p, int64_t phi2_p, int32_t lam, int32_t p_min, int32_t p_max)
+{
+    int64_t den = (int64_t)lam + phi2_p;
+    int32_t q = q31_sat(((int64_t)*p * 0x40000000LL) / den);
+    *p = clamp32(q, p_min, p_max);
+    return q;
+}
+
+/* The mass and grade update at the end of a window of rls_window sub-periods, all informative:
+ * Vahidi's model integrated over the window Tw, z = x1 phi - x2 with
+ *   z   = dv / Tw + g mu                           (A, measured: the wheel speed's change)
+ *   phi = (mean(Fd - Fair) - dm dv / Tw) / m0      (A, the regressor: torque, known)
+ * and x1 = m0 / m, x2 = g sin(grade). The grade updates every time; the mass only when the
+ * regressor differs from its recent mean (torque changing: excitation). */
+static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int32_t u_sum)
+{
+    int32_t z = mulk(dv, c->z_dv) + c->gmu;
+    int32_t ubar = mulk(u_sum, c->u_win) - mulk(dv, c->u_dv);
+    int32_t phi = mulk(ubar, c->phi_u);
+    int32_t e, q, dphi;
+    const int32_t a_lim = 11 << 24;   /* |phi|, |e| <= 11 m/s^2 keep the products in range */
+    phi = clamp32(phi, -a_lim, a_lim);
+
+    /* grade: regressor -1 */
+    e = clamp32(z - mul_sh(s->x1, phi, 28u) + s->x2, -a_lim, a_lim);
+    q = rls_q(&s->p2, (int64_t)s->p2, c->lam2, c->p2_min, c->p2_max);
+    s->x2 = clamp32(s->x2 - mul_sh(q, e, 30u), -c->x2_max, c->x2_max);
+
+    /* mass: regressor phi, when excited */
+    dphi = phi - s->phi_lp;
+    s->phi_lp += mul_sh(dphi, c->exc_lp, 30u);
+    if (abs32(dphi) > c->exc_min) {
+        int64_t phisq = ((int64_t)phi * phi) / 16777216;   /* A (Q24 of (m/s^2)^2), < 2^31 */
+        int64_t phi2_p = fx_asr64(phisq * s->p1, 24u);     /* P */
+        e = clamp32(z - mul_sh(s->x1, phi, 28u) + s->x2, -a_lim, a_lim);
+        q = rls_q(&s->p1, phi2_p, c->lam1, c->p1_min, c->p1_max);
+        /* dx1 (Q28) = q (P) phi e (A * A / 2^24 = A) / 2^26 */
+        s->x1 = clamp32(s->x1 + mul_sh(q, mul_sh(phi, e, 24u), 26u), c->x1_min, c->x1_max);
+        set_mass(s, c);
+        if (s->updates < c->conv_updates) {
+            s->updates++;
+        }
+    }
+}
+
+/* The sub-rate: sums per sub-period, a ring of rls_window of them, the update when the last
+ * rls_window sub-periods were all informative (moving, no brake or its hold-off, no slip). */
+static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32_t vm,
+                      uint32_t informative)
+{
+    s->u_sub = q31_sat((int64_t)s->u_sub + u);
+    if (informative == 0u) {
+        s->sub_ok = 0u;
+    }
+    s->blk++;
+    if (s->blk >= c->rls_decim) {
+        uint32_t n = c->rls_window, at = s->ring_at, i, oldest;
+        int64_t sum = 0;
+        s->u_ring[s->u_at] = mulk(s->u_sub, c->u_mean);
+        s->u_at = ((s->u_at + 1u) >= n) ? 0u : (s->u_at + 1u);
+        s->v_ring[at] = vm;
+        s->run = (s->sub_ok != 0u) ? (s->run + 1u) : 0u;
+        s->ring_at = (at >= n) ? 0u : (at + 1u);   /* v_ring holds n + 1 speeds */
+        oldest = s->ring_at;                        /* n sub-periods ago */
+        if (s->run >= n) {
+            for (i = 0u; i < n; i++) {
+                sum += s->u_ring[i];
+            }
+            rls_update(s, c, vm - s->v_ring[oldest], q31_sat(sum));
+            s->run = n;
+        }
+        s->u_sub = 0;
+        s->blk = 0u;
+        s->sub_ok = 1u;
+    }
+}
+
+/* Q31 output of x with factor k, and Fz from the static load and Fx. */
+void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est_result_t *r)
+{
+    const obs_est_calib_t *c = &cal->est;
+    int32_t tm_sum = acc->tm, wm = acc->wm;
+    uint32_t brake = acc->brake, st = 0u, informative;
+    int32_t fd, vm, v, fair, ares, fres, amod, d, ax, fb = 0, fx, s_q30, cos_q30, mgc, fzf;
+    acc->tm = 0;
+    if (s->ok == 0u) {
+        return;
+    }
+
+    /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
+     * speed, drag at the fused speed, grade and rolling at the estimated mass and grade. */
+    fd = mulk(tm_sum, c->fd_tm) - mulk(wm, c->fd_wm);
+    vm = mulk(wm, c->v_wm);
+    v = fx_hi32(s->v);
+    fair = mulk(mul_sh(v, abs32(v), 16u), c->air);
+    ares = s->x2 + ((v > 0) ? c->gmu : ((v < 0) ? -c->gmu : 0));
+    fres = mul_sh(s->m, ares, 24u);
+    amod = mulk(fd - fair - fres, s->inv_mm);
+    d = fx_hi32(s->d);
+
+    if ((wm == 0) && (v <= c->v_stop)) {
+        /* At rest: the car is held (static friction, brake); nothing to fuse or integrate. */
+        s->v = 0;
+        s->slip = 0u;
+        s->coast = 0u;
+        ax = 0;
+    } else {
+        int64_t vp = s->v + ((int64_t)(amod + d) * c->kv_tb);
+        int32_t innov = vm - fx_hi32(vp);
+        if (abs32(innov) > c->v_gate) {
+            /* The wheel is not the car's speed (spin or lock): coast on the model, and give
+             * up after coast_max blocks (the model has lost it: restart at the wheel). */
+            s->slip = 1u;
+            s->coast++;
+            if (s->coast > c->coast_max) {
+                vp = (int64_t)vm * 0x100000000LL;
+                s->coast = 0u;
+            }
+        } else {
+            s->slip = 0u;
+            s->coast = 0u;
+            vp += (int64_t)innov * c->k1_q32;
+            s->d += (int64_t)innov * c->k2_q24 * 65536;
+        }
+        s->v = (vp < 0) ? 0 : vp;
+        ax = amod + fx_hi32(s->d);
+    }
+
+    /* The friction brake: what the deceleration needs beyond the model, from the disturbance.
+     * With the switch, the disturbance before the press is the model's own error, kept aside
+     * and restored at the release. Without it, an unexplained deceleration beyond brake_det
+     * reads as braking (less than that reads as grade). */
+    if (brake != EST_BRAKE_UNKNOWN) {
+        if ((brake == EST_BRAKE_PRESSED) && (s->braking == 0u)) {
+            s->d_ref = d;
+            s->braking = 1u;
+        } else if ((brake != EST_BRAKE_PRESSED) && (s->braking != 0u)) {
+            s->d = (int64_t)s->d_ref * 0x100000000LL;
+            s->braking = 0u;
+            ax = amod + s->d_ref;
+        } else {
+            /* unchanged */
+        }
+    } else {
+        int32_t dn = fx_hi32(s->d);
+        s->d_ref = 0;
+        if ((s->braking == 0u) && (dn < -c->brake_det)) {
+            s->braking = 1u;
+        } else if ((s->braking != 0u) && (dn > -(c->brake_det / 2))) {
+            s->braking = 0u;
+        } else {
+            /* unchanged */
+        }
+    }
+    if (s->braking != 0u) {
+        fb = -mul_sh(s->mm, fx_hi32(s->d) - s->d_ref, 24u);
+        fb = (fb < 0) ? 0 : fb;
+        s->hold = c->hold_blocks;
+        st |= OBS_ST_BRAKING;
+    }
+
+    /* The sub-rate: mass and grade. */
+    informative = ((v > c->v_move) && (s->slip == 0u) && (s->braking == 0u) && (s->hold == 0u))
+                  ? 1u : 0u;
+    if (s->hold > 0u) {
+        s->hold--;
+    }
+    rls_block(s, c, fd - fair, vm, informative);
+
+    /* Outputs: Fx the tyre force (drive less the rotating parts' inertia less the brake), the
+     * axle loads from it with the estimated mass and grade (cos = 1 - sin^2 / 2). */
+    fx = fd - mul_sh(c->dm, ax, 24u) - fb;
+    s_q30 = mulk(s->x2, c->s_x2);
+    cos_q30 = 0x40000000 - mul_sh(s_q30, s_q30, 31u);
+    mgc = mul_sh(mulk(s->m, c->mg), cos_q30, 30u);
+    fzf = mulk(mgc, c->fz_a2) - mulk(fx, c->fz_h);
+    v = fx_hi32(s->v);
+    r->fx_q31 = mulk(fx, c->o_f);
+    r->fzf_q31 = mulk(fzf, c->o_fz);
+    r->fzr_q31 = mulk(mgc - fzf, c->o_fz);
+    r->ax_q31 = mulk(ax, c->o_ax);
+    r->vx_q31 = mulk(v, c->o_vx);
+    r->mass_q31 = mulk(s->m, c->o_m);
+    r->grade_q31 = mulk(s_q30, c->o_grade);
+    r->fbrake_q31 = mulk(fb, c->o_fb);
+    if (s->v == 0) {
+        st |= OBS_ST_STANDSTILL;
+    }
+    if (s->slip != 0u) {
+        st |= OBS_ST_WHEEL_SLIP;
+    }
+    if (s->updates >= c->conv_updates) {
+        st |= OBS_ST_EST_CONVERGED;
+    }
+    r->status = st;
+}

@@ -1,0 +1,108 @@
+/* The estimators beyond the paper (docs/estimator.md): vehicle speed and acceleration fused with
+ * the measured wheel speed (a steady-state Kalman filter on [vx, disturbance]), mass and road
+ * grade online (recursive least squares with separate forgetting, Vahidi et al. 2005), and the
+ * friction-brake force, with the outputs Fx, Fzf, Fzr, ax, vx re-based on them.
+ *
+ * Two rates (HELPERS.md, the background task): the PWM task adds each sample into the block's
+ * accumulator (est_accumulate, a few instructions), the background task runs estimator_block()
+ * once per closed block of `decim` samples with that accumulator, and writes a result that the
+ * PWM task copies into every output two blocks later (est_publish). The state is the caller's,
+ * the calibration const (obs_calib_t.est). No HAL, no heap, no floating point.
+ *
+ * Fixed-point formats of the background (all int32 unless said):
+ *   V  Q16 m/s        (LSB 1.5e-5 m/s);  the fused speed is Q48 in 64 bits
+ *   A  Q24 m/s^2      (LSB 6.0e-8 m/s^2); the disturbance is Q56 in 64 bits
+ *   F  Q8 N           (LSB 3.9e-3 N, range +-8.4 MN)
+ *   M  Q8 kg          (LSB 3.9e-3 kg)
+ *   P  Q30            (the RLS covariances and forgetting factors)
+ *   x1 = m0 / m, Q28; x2 = g sin(grade), A. */
+#ifndef ESTIMATOR_H
+#define ESTIMATOR_H
+
+#include <stdint.h>
+#include "fixed.h"
+#include "calib.h"
+#include "observer.h"
+
+#define EST_TM_SHIFT 5u      /* each sample adds tm_q31 / 2^5: a block of up to 32 fits int32 */
+#define EST_WINDOW_MAX 16u   /* largest rls_window */
+
+/* The brake switch as the HAL gives it (hal.h HAL_BRAKE_*; firmware/ includes no HAL). */
+#define EST_BRAKE_RELEASED 0u
+#define EST_BRAKE_PRESSED 1u
+#define EST_BRAKE_UNKNOWN 2u
+
+/* The ISR's hand-off for one block: written by the PWM task during the block, read and cleared
+ * by the background task after it (one per block parity, HELPERS.md). */
+typedef struct {
+    int32_t tm;       /* sum of tm_q31 / 2^5 over the block's samples */
+    int32_t wm;       /* wm_q31 of the block's last sample (the PLL has smoothed it already) */
+    uint32_t brake;   /* EST_BRAKE_* of the block's last sample */
+} est_acc_t;
+
+/* One block's results, in the output formats (Q31 of the full scales, calib --signals): the
+ * PWM task copies them into obs_output_t (est_publish). */
+typedef struct {
+    q31_t fx_q31, fzf_q31, fzr_q31, ax_q31, vx_q31;
+    uint32_t status;   /* OBS_ST_STANDSTILL and the estimator bits (OBS_ST_EST_*) */
+    q31_t mass_q31, grade_q31, fbrake_q31;
+} est_result_t;
+
+/* The status bits the estimator owns in an output when it is enabled. */
+#define EST_ST_MASK (OBS_ST_STANDSTILL | OBS_ST_VX_LIMIT | OBS_ST_EST_CONVERGED | \
+                     OBS_ST_BRAKING | OBS_ST_WHEEL_SLIP)
+
+/* The caller-owned state (fields private to estimator.c). */
+typedef struct {
+    int64_t v;                   /* fused speed, Q48 m/s */
+    int64_t d;                   /* disturbance acceleration, Q56 m/s^2 */
+    int32_t x1, x2;              /* m0 / m (Q28), g sin(grade) (A) */
+    int32_t p1, p2;              /* RLS covariances, P */
+    int32_t m, mm;               /* mass, mass + delta-m (M) */
+    est_k_t inv_mm;              /* 1 / (m + dm): F -> A */
+    int32_t d_ref;               /* A: the disturbance before the brake was pressed */
+    int32_t phi_lp;              /* A: the regressor's recent mean */
+    int32_t u_sub;               /* F: sum of the drive force less drag over this sub-period */
+    int32_t u_ring[EST_WINDOW_MAX];       /* F: sub-period means */
+    int32_t v_ring[EST_WINDOW_MAX + 1u];  /* V: wheel speed at the sub-period ends */
+    uint32_t ring_at, u_at, run, sub_ok, blk;
+    uint32_t hold, coast, updates;
+    uint32_t braking, slip, ok;
+} est_state_t;
+
+/* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every
+ * block keep the reset results), then reset. reset: mass and grade back to the params', vx 0.
+ * result_reset: the results before any block completed (mass m0, grade phi, no brake, vx 0). */
+void estimator_init(est_state_t *s, const obs_calib_t *c);
+void estimator_reset(est_state_t *s, const obs_calib_t *c);
+void estimator_result_reset(const obs_calib_t *c, est_result_t *r);
+
+/* The background's work for one closed block: reads *acc and clears it, writes *r. */
+void estimator_block(est_state_t *s, const obs_calib_t *c, est_acc_t *acc, est_result_t *r);
+
+/* PWM task, every sample, after observer_step: this sample into the block's accumulator. */
+static inline void est_accumulate(est_acc_t *a, const obs_output_t *o, uint32_t brake)
+{
+    a->tm += fx_asr32(o->tm_q31, EST_TM_SHIFT);
+    a->wm = o->wm_q31;
+    a->brake = brake;
+}
+
+/* PWM task, every sample: the published results into the output. Enabled, they replace Fx,
+ * Fzf, Fzr, ax, vx and the estimator's status bits; either way they give mass, grade, brake. */
+static inline void est_publish(const est_result_t *r, uint32_t enable, obs_output_t *o)
+{
+    if (enable != 0u) {
+        o->fx_q31 = r->fx_q31;
+        o->fzf_q31 = r->fzf_q31;
+        o->fzr_q31 = r->fzr_q31;
+        o->ax_q31 = r->ax_q31;
+        o->vx_q31 = r->vx_q31;
+        o->status = (o->status & ~EST_ST_MASK) | r->status;
+    }
+    o->mass_q31 = r->mass_q31;
+    o->grade_q31 = r->grade_q31;
+    o->fbrake_q31 = r->fbrake_q31;
+}
+
+#endif
