@@ -2,6 +2,7 @@
 #include "hal_host.h"
 
 #include <string.h>
+#include "bg_task.h"
 
 static rec_reader_t *reader;
 static hal_task_fn task;
@@ -101,6 +102,7 @@ int hal_host_run(uint64_t max_samples, char *err, size_t errlen)
             if (rc > 0) {
                 current_index = first + n;
                 task();
+                (void)bg_task_poll();   /* the board's main loop, between two interrupts */
                 n++;
             }
         }

@@ -2,6 +2,7 @@
 #include "pwm_task.h"
 
 #include <stddef.h>
+#include "bg_task.h"
 #include "diag.h"
 #include "hal.h"
 
@@ -12,12 +13,18 @@ static pwm_task_hook_fn hook;
 /* This period's estimates. Static, like the sample below, to keep them off the interrupt
  * stack (its budget is 128 B, board/README.md). */
 static obs_output_t out;
+/* Samples into the current block, and blocks closed (bg_task.h). */
+static uint32_t block_phase;
+static volatile uint32_t blocks;
 
 void pwm_task_init(const obs_calib_t *c)
 {
     calib = c;
     observer_init(&state, c);
     diag_init(&diag, c);
+    block_phase = 0u;
+    blocks = 0u;
+    bg_task_init(c);
 }
 
 void pwm_task_run(void)
@@ -30,6 +37,15 @@ void pwm_task_run(void)
     if (hook != NULL) {
         hook();
     }
+    if (++block_phase == BG_TASK_DECIM) {
+        block_phase = 0u;
+        blocks++;
+    }
+}
+
+uint32_t pwm_task_blocks(void)
+{
+    return blocks;
 }
 
 const obs_output_t *pwm_task_output(void)

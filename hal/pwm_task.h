@@ -3,7 +3,8 @@
  * board's main() does
  *     hal_init(&obs_calib); pwm_task_init(&obs_calib); hal_pwm_task_register(pwm_task_run);
  * and its hook publishes pwm_task_output() into a tear-free snapshot (firmware/snapshot.h),
- * which the background loop reads. */
+ * which the background loop reads. The background loop also calls bg_task_poll() (bg_task.h),
+ * which pwm_task_init() resets. */
 #ifndef PWM_TASK_H
 #define PWM_TASK_H
 
@@ -14,6 +15,10 @@ void pwm_task_init(const obs_calib_t *calib);
 
 /* The hal_task_fn: one PWM period. */
 void pwm_task_run(void);
+
+/* Blocks of BG_TASK_DECIM periods closed since pwm_task_init() (wraps; bg_task.h). The block
+ * closes after the hook of its last period. */
+uint32_t pwm_task_blocks(void);
 
 /* This period's output. Read it only from the task's own context (the hook): the next period
  * overwrites it. The background loop reads the snapshot the hook publishes. */

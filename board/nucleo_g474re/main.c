@@ -2,6 +2,7 @@
  * telemetry frames on USART2 (the ST-LINK virtual COM port) from the background loop. */
 #include <stdint.h>
 
+#include "bg_task.h"
 #include "cortex_m.h"
 #include "hal.h"
 #include "pwm_task.h"
@@ -30,7 +31,7 @@ int main(void)
     pwm_task_set_hook(publish);
     hal_pwm_task_register(pwm_task_run);
     for (;;) {
-        if (telemetry_poll(&t, &snap) == 0) {
+        if ((bg_task_poll() == 0u) && (telemetry_poll(&t, &snap) == 0)) {
             cpu_wfi();   /* the next PWM interrupt brings a new output */
         }
     }

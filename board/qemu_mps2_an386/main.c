@@ -14,6 +14,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "bg_task.h"
 #include "cortex_m.h"
 #include "hal.h"
 #include "mps2.h"
@@ -224,13 +225,13 @@ int main(void)
     hal_pwm_task_register(bench ? bench_task : pwm_task_run);
 
     for (;;) {
-        int busy = 0;
+        int busy = bg_task_poll() != 0u;
         if (!eof) {
             eof = refill(in_fd);
         }
         drain(out_fd);
-        if (tel) {
-            busy = telemetry_poll(&t, &snap);
+        if (tel && telemetry_poll(&t, &snap) != 0) {
+            busy = 1;
         }
         if (eof && replay.in_tail == replay.in_head) {
             break;
@@ -240,6 +241,7 @@ int main(void)
         }
     }
     TIMER0->CTRL = 0;
+    (void)bg_task_poll();
     drain(out_fd);
     if (tel) {
         (void)telemetry_poll(&t, &snap);
@@ -254,6 +256,10 @@ int main(void)
     sh_put_u32(replay.starved);
     sh_write0(" frames=");
     sh_put_u32(t.frames);
+    sh_write0(" bg_blocks=");
+    sh_put_u32(bg_task_done());
+    sh_write0(" bg_overruns=");
+    sh_put_u32(bg_task_overruns());
     sh_write0(" icount_shift=");
     sh_put_u32(icount_shift);
     sh_write0(" calib_crc=");
