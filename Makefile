@@ -21,7 +21,10 @@ endif
 WARN := -Wall -Wextra -Werror -Wconversion -Wsign-conversion -Wshadow -Wundef -Wdouble-promotion \
         -Wstrict-prototypes -Wmissing-prototypes -Wvla
 STD  := -std=c99
-INC  := -Ifirmware -Ihal -Ihost_sim
+# host_sim/ is one folder per role (README, "Layout"), each with its module.mk; headers are
+# included by bare name, so each folder is on the include path, and board/common for frame.h.
+HOST_SIM_DIRS := $(patsubst %/module.mk,%,$(sort $(wildcard host_sim/*/module.mk)))
+INC  := -Ifirmware -Ihal $(addprefix -I,$(HOST_SIM_DIRS)) -Iboard/common
 
 HOST_CC     ?= gcc
 HOST_CFLAGS := $(STD) -O2 -g $(WARN) $(INC) -MMD -MP -D_POSIX_C_SOURCE=200809L
@@ -33,9 +36,10 @@ HOST_LDLIBS := -lm
 # --- sources, filled in by the module.mk files ------------------------------------------------
 FW_SRCS      :=   # firmware/: the portable observer core
 HOSTLIB_SRCS :=   # host-only library code (hal host stub, host_sim library)
-TOOLS        :=   # host tools: build/host/$(tool) from host_sim/tool_$(tool).c
+TOOLS        :=   # host tools: build/host/$(tool) from host_sim/tools/$(tool).c
 TEST_SRCS    :=   # tests/*.c, linked into one runner
-include $(sort $(wildcard firmware/module.mk hal/module.mk host_sim/module.mk tests/module.mk))
+include $(sort $(wildcard firmware/module.mk hal/module.mk tests/module.mk)) \
+        $(addsuffix /module.mk,$(HOST_SIM_DIRS))
 
 # --- host variants: "host" (plain, -O2) and "san" (ASan + UBSan) --------------------------------
 HOST_OBJ = $(patsubst %.c,$(BUILD)/$(1)/obj/%.o,$(FW_SRCS) $(HOSTLIB_SRCS))
@@ -62,7 +66,9 @@ $(BUILD)/host/libev.a: $(call HOST_OBJ,host)
 $(BUILD)/san/libev.a: $(call HOST_OBJ,san)
 	$(Q)rm -f $@ && ar rcs $@ $^
 
-$(BUILD)/host/%: $(BUILD)/host/obj/host_sim/tool_%.o $(BUILD)/host/libev.a
+# A static pattern rule: its objects are named targets, not intermediates make would delete.
+HOST_TOOLS := $(addprefix $(BUILD)/host/,$(TOOLS))
+$(HOST_TOOLS): $(BUILD)/host/%: $(BUILD)/host/obj/host_sim/tools/%.o $(BUILD)/host/libev.a
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(HOST_CC) $^ -o $@ $(HOST_LDLIBS)
 
@@ -79,7 +85,6 @@ $(BUILD)/host/unit_tests: $(call TEST_OBJ,host) $(BUILD)/host/libev.a
 $(BUILD)/san/unit_tests: $(call TEST_OBJ,san) $(BUILD)/san/libev.a
 	$(Q)$(HOST_CC) $(SAN_FLAGS) $^ -o $@ $(HOST_LDLIBS)
 
-HOST_TOOLS := $(addprefix $(BUILD)/host/,$(TOOLS))
 all: $(HOST_TOOLS)
 
 # --- boards and other targets, each in its own fragment ---------------------------------------

@@ -1,5 +1,5 @@
 /* The observer's calibration: every constant of the per-sample arithmetic, computed once in
- * double by the calibration compiler (host_sim/calibgen.c) and stored in flash. The firmware
+ * double by the calibration compiler (host_sim/model/calibgen.c) and stored in flash. The firmware
  * only multiplies and adds; docs/signals.md lists every field with its format and the full
  * scale of every signal.
  *

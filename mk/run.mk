@@ -7,12 +7,19 @@
 # model (build/host/scenario), so that the observer is checked against its own equations.
 # make bench: replay --bench on the FTP-75 cold start (10.1 M samples at 20 kHz), synthesised
 # once into build/bench/ftp75.bin. PARAMS=FILE applies to all three.
+# The recording run and run-scenario replay is big (about 250 MB for the 299 s built-in
+# profile) and nobody reads it: it is deleted once replay and report have read it, unless
+# KEEP=1. It cannot go through a pipe: the binary writer patches its frame count at the end,
+# and the CSV on stdout would carry the truth unquantised, so the error tables would change.
 RUN_DIR   := $(BUILD)/run
 BENCH_DIR := $(BUILD)/bench
 FTP75     := $(SHARED)/cycles/ftp75_coldstart_0_505_mps.csv
 CYCLE     ?=
 PARAMS    ?=
 EVERY     ?= 100
+KEEP      ?= 0
+# $(call run_drop,RECORDING): the last step of run and run-scenario.
+run_drop   = $(if $(filter 1,$(KEEP)),,$(Q)rm -f $(1))
 RUN_PARAMS = $(if $(PARAMS),--params $(PARAMS))
 RUN_CYCLE  = $(if $(CYCLE),--cycle $(CYCLE),--builtin)
 RUN_FROM   = $(if $(CYCLE),$(CYCLE),built-in profile)
@@ -34,12 +41,14 @@ run: $(BUILD)/host/plant $(BUILD)/host/replay $(BUILD)/host/report
 	$(Q)$(BUILD)/host/report $(RUN_PARAMS) --rec $(RUN_DIR)/plant.bin \
 		--title "EV powertrain observer vs plant: $(if $(CYCLE),$(notdir $(CYCLE)),built-in profile)" \
 		--out $(RUN_DIR)/report.html
+	$(call run_drop,$(RUN_DIR)/plant.bin)
 
 run-scenario: $(BUILD)/host/scenario $(BUILD)/host/replay
 	@mkdir -p $(RUN_DIR)
 	@$(if $(Q),echo "  SCEN    $(RUN_FROM) -> $(RUN_DIR)/profile.bin")
 	$(Q)$(BUILD)/host/scenario $(RUN_PARAMS) $(RUN_CYCLE) --out $(RUN_DIR)/profile.bin
 	$(call run_replay,$(RUN_DIR)/profile.bin)
+	$(call run_drop,$(RUN_DIR)/profile.bin)
 
 $(BENCH_DIR)/ftp75.bin: $(FTP75) $(BUILD)/host/scenario
 	@mkdir -p $(@D)

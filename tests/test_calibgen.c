@@ -1,4 +1,4 @@
-/* host_sim/calibgen.c: the full scales against bounds derived here from EQUATIONS.md, the
+/* host_sim/model/calibgen.c: the full scales against bounds derived here from EQUATIONS.md, the
  * integrity fields, the errors for what cannot be represented, the C writer (read back field
  * by field) and the SI conversion. */
 #include "check.h"

@@ -1,4 +1,4 @@
-/* Drive-cycle reader and interpolation (host_sim/cycle.h). References: the shared cycle files
+/* Drive-cycle reader and interpolation (host_sim/io/cycle.h). References: the shared cycle files
  * and their PROVENANCE.md (hand-checked rows, maxima, trapezoid distances), a PCHIP example
  * worked by hand, and the interpolant's defining properties. */
 #include "check.h"

@@ -1,7 +1,7 @@
 /* The observer core end to end: calibration checks, the closed forms against a double
  * evaluation of EQUATIONS.md written here, the angle-tracking PLL against a double PLL of
  * docs/observer.md written here, the standstill rule, the vx integrator, and a few seconds
- * against H2's reference observer (host_sim/reference.c). Tolerances are stated in LSB of the
+ * against H2's reference observer (host_sim/model/reference.c). Tolerances are stated in LSB of the
  * signal's format or in % of its full scale, each with its reason. */
 #include "check.h"
 #include "calibgen.h"
@@ -774,7 +774,7 @@ TEST(observer_reset_restarts)
     CHECK_EQ_INT(r.o.vx_q31, 0);
 }
 
-/* ---- against the double reference observer (host_sim/reference.c) ------------------------ */
+/* ---- against the double reference observer (host_sim/model/reference.c) ------------------------ */
 
 /* Four seconds of synthetic input (speed ramps both ways, torque steps, two and three currents,
  * an angle glitch): every signal within 0.01 % of its full scale, except

@@ -1,4 +1,4 @@
-/* The powertrain plant (host_sim/plant.h). Each check has an oracle the plant does not share:
+/* The powertrain plant (host_sim/sim/plant.h). Each check has an oracle the plant does not share:
  * the energy balance (an invariant of any consistent model), the resistance torque of (16)
  * written out here, the current loop's designed frequency response (a formula of the PI
  * design), the double reference's closed forms (H2, written from EQUATIONS.md) with the

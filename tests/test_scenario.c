@@ -1,4 +1,4 @@
-/* Scenario synthesis (host_sim/scenario.h). The oracle is the forward model: H2's double
+/* Scenario synthesis (host_sim/sim/scenario.h). The oracle is the forward model: H2's double
  * reference (ref_closed_forms, ref_vx_step: docs/observer.md steps 3-4) fed with the
  * synthesised id, iq, wm must give back the cycle's acceleration, and its integrated speed the
  * cycle's speed. MTPA is checked against a brute-force search, the currents against a forward

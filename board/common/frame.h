@@ -13,7 +13,7 @@
  *                  u32 status   = obs_output_t, field by field, in its formats (README "Signals")
  *   62     4     CRC-32 (crc32_ieee, firmware/crc32.h) of bytes 2..61 (version to payload end)
  * Every multi-byte field is little-endian. 66 bytes in all: about 1400 frames/s at 921600 baud.
- * The host decoder is build/host/decode (host_sim/tool_decode.c). */
+ * The host decoder is build/host/decode (host_sim/tools/decode.c). */
 #ifndef FRAME_H
 #define FRAME_H
 

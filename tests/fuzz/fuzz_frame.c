@@ -1,5 +1,5 @@
 /* libFuzzer target: the telemetry frame decoder (board/common/frame.c), the way the host
- * decoder (host_sim/tool_decode.c) meets a byte stream: at every offset. Properties: no crash
+ * decoder (host_sim/tools/decode.c) meets a byte stream: at every offset. Properties: no crash
  * or sanitizer report; a frame that decodes re-encodes to exactly its bytes (the decoder
  * accepts nothing the encoder would not write). */
 #include <string.h>

@@ -1,4 +1,4 @@
-/* libFuzzer target: the params parser (host_sim/params.c) on arbitrary file contents.
+/* libFuzzer target: the params parser (host_sim/model/params.c) on arbitrary file contents.
  * Properties: no crash or sanitizer report; a load either succeeds with a params_t that
  * passes params_validate and has every key within its declared range, or fails with a
  * message that starts "FILE:LINE: ". */

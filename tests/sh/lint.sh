@@ -12,6 +12,8 @@ SUPP=lint/cppcheck-suppressions.txt
 DEV=docs/misra-deviations.md
 # As the host build sees them, with the target's type sizes (int and pointers 32 bit).
 INCS="-Ifirmware -Ihal"
+# hal/hal_host.h includes the host recording reader: every host_sim/ folder, as the Makefile has
+HOST_INCS=$(for d in host_sim/*/; do printf ' -I%s' "${d%/}"; done)
 
 findings() {   # file: its findings, or the reason it is missing
     if [ -s "$1" ]; then
@@ -44,7 +46,7 @@ run_clang_tidy() {
         case $f in firmware/*) ff=-mgeneral-regs-only ;; esac
         # clang-tidy prints "N warnings generated" on stderr: only its stdout is findings.
         clang-tidy --quiet --config-file=lint/clang-tidy.yaml "$f" -- \
-            -std=c99 -D_POSIX_C_SOURCE=200809L $ff $INCS -Ihost_sim \
+            -std=c99 -D_POSIX_C_SOURCE=200809L $ff $INCS $HOST_INCS -Iboard/common \
             -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wundef -Wdouble-promotion \
             -Wstrict-prototypes -Wmissing-prototypes -Wvla \
             >>"$L/clang-tidy.txt" 2>>"$L/clang-tidy.log" || true

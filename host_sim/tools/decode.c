@@ -6,7 +6,7 @@
  *   decode [--params FILE] --in CAPTURE --out EST.csv [--strict]
  *
  * The decoder hunts for the sync bytes, checks version, length and CRC, and resynchronises
- * byte by byte after anything that fails (host_sim/target_io.h); a summary on stderr counts
+ * byte by byte after anything that fails (host_sim/io/target_io.h); a summary on stderr counts
  * good frames, frames lost (gaps in the sequence number), damaged frames and skipped bytes.
  * --strict turns the first skipped byte, damaged frame, gap or cut-off end into an error.
  * Exit status: 0 done, 1 cannot write, 2 bad input (FILE:BYTE: frame: why; also a capture with

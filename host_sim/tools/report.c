@@ -346,7 +346,7 @@ static int write_html(FILE *f, const char *title, const char *rec_path, const ch
     fputs("</h1>\n<p>Recording <code>", f);
     svg_write_text(f, rec_path);
     fprintf(f, "</code>: %llu samples, %.3f s at %.0f Hz. The observer is the fixed-point core "
-               "(firmware/) run through the HAL stub; the plant is host_sim/plant.c "
+               "(firmware/) run through the HAL stub; the plant is host_sim/sim/plant.c "
                "(docs/paper.md). Errors are observer minus plant, in %% of each signal's full "
                "scale (the observer's Q31 range).</p>\n",
             (unsigned long long)n, run.t_last_s - run.t0_s, 1.0 / run.ts_s);

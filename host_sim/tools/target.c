@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../board/common/frame.h"
+#include "frame.h"
 #include "calibgen.h"
 #include "cli.h"
 #include "estcsv.h"

@@ -48,7 +48,7 @@ typedef struct {
     /* what the sensors see: noise added, currents clamped to +-I_fs */
     double ia_A, ib_A, ic_A;
     double theta_m_rad;        /* wrapped to [0, 2 pi) (beyond, after an injected index-loss) */
-    /* truth (named as in the estimates CSV, host_sim/estimates.h) */
+    /* truth (named as in the estimates CSV, host_sim/io/estimates.h) */
     double vx_mps, ax_mps2;    /* the cycle's speed and acceleration */
     double id_A, iq_A, tm_Nm;  /* noise-free, unclamped */
     double wm_radps;

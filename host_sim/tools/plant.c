@@ -1,4 +1,4 @@
-/* plant: simulate the powertrain (host_sim/plant.h) over a drive cycle and write a recording
+/* plant: simulate the powertrain (host_sim/sim/plant.h) over a drive cycle and write a recording
  * of the observer's inputs with the plant's truth at every sample. Bad input: message, exit 2;
  * a write error: exit 1 (no partial file is left under the output name). */
 #include <math.h>

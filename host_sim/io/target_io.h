@@ -3,14 +3,14 @@
  *            three_phase, each u16 little-endian (the struct as the target lays it out)
  *   outputs  obs_output_t records, 52 bytes each: id_q15, iq_q15 (i16), tm .. vx (i32),
  *            status (u32), little-endian (the struct as the target lays it out)
- * Target outputs and telemetry become rows of the estimates CSV with host_sim/estcsv.h, the
+ * Target outputs and telemetry become rows of the estimates CSV with host_sim/io/estcsv.h, the
  * writer the host replay uses, so that the files compare byte for byte. */
 #ifndef TARGET_IO_H
 #define TARGET_IO_H
 
 #include <stddef.h>
 #include <stdio.h>
-#include "../board/common/frame.h"
+#include "frame.h"
 #include "observer.h"
 
 #define TARGET_SAMPLE_BYTES 10u

@@ -1,5 +1,5 @@
 /* scenario: a recording of the observer's inputs (and the truth) synthesised from a speed trace
- * by inverting the vehicle model (host_sim/scenario.h).
+ * by inverting the vehicle model (host_sim/sim/scenario.h).
  *
  *   scenario [--params FILE] (--cycle FILE | --builtin) --out REC [--mtpa] [--noise-a A]
  *            [--seed N] [--three-phase] [--raw] [--fault KIND@T_S]
@@ -72,7 +72,7 @@ static int set_seed(cfg_t *c, const char *a, char *err, size_t errlen)
     return 0;
 }
 
-/* --fault KIND[=VALUE]@T_S (host_sim/faultinj.h, docs/faults.md) */
+/* --fault KIND[=VALUE]@T_S (host_sim/sim/faultinj.h, docs/faults.md) */
 static int set_fault(cfg_t *c, const char *a, char *err, size_t errlen)
 {
     if (fi_parse(a, &c->o.fault, err, errlen) != 0) {

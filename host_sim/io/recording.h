@@ -8,7 +8,7 @@
  * would (rec_current_to_cnt, rec_angle_to_cnt); a raw CSV (t_s, ia_cnt, ib_cnt, [ic_cnt],
  * theta_cnt) and the binary format carry counts. Every other column is an "extra" (e.g. the
  * truth of a plant simulation), readable by name. Truth columns are named like the estimates
- * CSV columns (host_sim/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can pair them.
+ * CSV columns (host_sim/io/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can pair them.
  *
  * Writing: rec_writer_open() chooses by name: "*.bin" binary, "-" CSV on stdout, anything
  * else CSV (counts, lossless). The file appears under its name only when rec_writer_close()
