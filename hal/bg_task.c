@@ -1,6 +1,7 @@
 /* The background task (see bg_task.h). */
 #include "bg_task.h"
 
+#include "est_task.h"
 #include "pwm_task.h"
 
 static const obs_calib_t *bg_calib;   /* what the background modules run with */
@@ -17,8 +18,7 @@ void bg_task_init(const obs_calib_t *c)
 /* The background work for block k (its accumulators are acc[k & 1], its results res[k & 1]). */
 static void bg_task_run(uint32_t k)
 {
-    (void)bg_calib;
-    (void)k;
+    est_task_run(bg_calib, k);
 }
 
 uint32_t bg_task_poll(void)

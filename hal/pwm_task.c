@@ -4,6 +4,7 @@
 #include <stddef.h>
 #include "bg_task.h"
 #include "diag.h"
+#include "est_task.h"
 #include "hal.h"
 
 static obs_state_t state;
@@ -24,6 +25,7 @@ void pwm_task_init(const obs_calib_t *c)
     diag_init(&diag, c);
     block_phase = 0u;
     blocks = 0u;
+    est_task_init(c);
     bg_task_init(c);
 }
 
@@ -34,6 +36,7 @@ void pwm_task_run(void)
     in.theta_cnt = hal_angle_read();
     observer_step(&state, calib, &in, &out);
     diag_step(&diag, calib, &in, &out);
+    est_task_sample(calib, blocks, hal_brake_read(), &out);
     if (hook != NULL) {
         hook();
     }

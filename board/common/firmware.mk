@@ -29,7 +29,7 @@ TGT_LDFLAGS := $(M4_FLAGS) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--fatal
 TGT_LDLIBS  := -lgcc
 
 # The board-independent sources in every image that runs the observer.
-FW_TASK_SRCS := hal/pwm_task.c hal/bg_task.c
+FW_TASK_SRCS := hal/pwm_task.c hal/bg_task.c hal/est_task.c
 FW_ISR_SRCS  := $(FW_SRCS) $(FW_TASK_SRCS)
 
 # The calibration, from the calibration compiler: defaults, or PARAMS=file.

@@ -42,6 +42,8 @@ static int16_t as_i16(uint32_t v)
 
 /* The q31 fields of obs_output_t after id/iq, in order. */
 #define FRAME_Q31_FIELDS(X) X(tm) X(wm) X(ww) X(dwm) X(tw) X(tas) X(fx) X(fzf) X(fzr) X(ax) X(vx)
+/* The estimators' fields, after status. */
+#define FRAME_EST_FIELDS(X) X(mass) X(grade) X(fbrake)
 
 uint32_t frame_encode(uint8_t *buf, uint16_t seq, uint32_t sample, const obs_output_t *o)
 {
@@ -58,6 +60,9 @@ uint32_t frame_encode(uint8_t *buf, uint16_t seq, uint32_t sample, const obs_out
     FRAME_Q31_FIELDS(X)
 #undef X
     p = put32(p, o->status);
+#define X(f) p = put32(p, (uint32_t)o->f##_q31);
+    FRAME_EST_FIELDS(X)
+#undef X
     (void)put32(p, crc32_ieee(buf + 2, FRAME_HEADER_BYTES - 2u + FRAME_PAYLOAD_BYTES));
     return FRAME_BYTES;
 }
@@ -85,5 +90,9 @@ frame_status_t frame_decode(const uint8_t *buf, uint16_t *seq, uint32_t *sample,
     FRAME_Q31_FIELDS(X)
 #undef X
     o->status = get32(p);
+    p += 4;
+#define X(f) o->f##_q31 = as_i32(get32(p)); p += 4;
+    FRAME_EST_FIELDS(X)
+#undef X
     return FRAME_OK;
 }

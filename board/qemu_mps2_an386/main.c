@@ -4,7 +4,7 @@
  *
  *   in=FILE     samples: replay_sample_t records (replay.h: obs_sample_t and the brake
  *               switch, 12 bytes each, little-endian), made by `build/host/target pack`
- *   out=FILE    optional: every output, obs_output_t records (52 bytes, little-endian)
+ *   out=FILE    optional: every output, obs_output_t records (64 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions

@@ -25,9 +25,12 @@ void est_csv_header(FILE *f)
     size_t i;
     fputs("t_s", f);
     for (i = 0; i < N_SIG; i++) {
+        if (i == (size_t)(N_SIG - N_EST_SIG)) {
+            fputs(",flags", f);
+        }
         fprintf(f, ",%s", sig_col[i]);
     }
-    fputs(",flags\n", f);
+    fputs("\n", f);
 }
 
 void est_csv_row(FILE *f, double t_s, const est_t *e)
@@ -37,7 +40,10 @@ void est_csv_row(FILE *f, double t_s, const est_t *e)
     est_values(e, v);
     fprintf(f, "%.9f", t_s);
     for (i = 0; i < N_SIG; i++) {
+        if (i == (size_t)(N_SIG - N_EST_SIG)) {
+            fprintf(f, ",0x%08x", (unsigned)e->flags);
+        }
         fprintf(f, ",%.9g", v[i]);
     }
-    fprintf(f, ",0x%08x\n", (unsigned)e->flags);
+    fputs("\n", f);
 }

@@ -15,13 +15,20 @@ enum {
 #undef X
     N_SIG
 };
+/* How many of them are the estimators' (the last ones, written after flags). */
+enum {
+#define X(name, col, unit) SIG_EST_##name,
+    EST_SIGNALS(X)
+#undef X
+    N_EST_SIG
+};
 
 extern const char *const sig_col[N_SIG];    /* CSV column: "id_A", ... */
 extern const char *const sig_unit[N_SIG];   /* "A", ... */
 
 void est_values(const est_t *e, double v[N_SIG]);
 
-/* The estimates CSV (README "File formats"): header "t_s,<SIGNALS columns>,flags", rows t_s as
+/* The estimates CSV (README "File formats"): header "t_s,<SIGNALS columns but the estimators'>,flags,<EST_SIGNALS columns>", rows t_s as
  * %.9f, each signal %.9g, flags 0x%08x. */
 void est_csv_header(FILE *f);
 void est_csv_row(FILE *f, double t_s, const est_t *e);

@@ -20,7 +20,14 @@
     X(fzf, "Fzf_N",      "N")          \
     X(fzr, "Fzr_N",      "N")          \
     X(ax,  "ax_mps2",    "m/s^2")      \
-    X(vx,  "vx_mps",     "m/s")
+    X(vx,  "vx_mps",     "m/s")        \
+    EST_SIGNALS(X)
+
+/* The estimators' signals (firmware/estimator.h): the CSV writes them after `flags`. */
+#define EST_SIGNALS(X)                 \
+    X(mass,   "mass_kg",  "kg")        \
+    X(grade,  "grade_rad", "rad")      \
+    X(fbrake, "Fbrake_N", "N")
 
 typedef struct {
 #define X(name, col, unit) double name;

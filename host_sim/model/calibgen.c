@@ -14,7 +14,9 @@
 #include <stdarg.h>
 #include <string.h>
 
+#include "bg_task.h"
 #include "crc32.h"
+#include "estimator.h"
 
 #define TWO_PI 6.283185307179586
 #define TWO_32 4294967296.0
@@ -77,6 +79,157 @@ typedef struct {
 static int in_q31(range_t r)
 {
     return r.lo > -TWO_31 + 8.0 && r.hi < TWO_31 - 8.0;
+}
+
+/* A constant factor of the estimators (calib.h est_k_t): k = scale 2^sh with the largest sh
+ * that keeps |k| < 2^30 (|scale| < 2^30), 0 for 0. */
+static est_k_t est_k(double scale)
+{
+    est_k_t f = { 0, 0u };
+    int sh = 0;
+    if (scale != 0.0 && fabs(scale) < 1073741824.0) {
+        while (sh < 62 && fabs(ldexp(scale, sh + 1)) < 1073741824.0) {
+            sh++;
+        }
+        f.k = (int32_t)llround(ldexp(scale, sh));
+        f.sh = (uint32_t)sh;
+    }
+    return f;
+}
+
+/* The steady-state Kalman gain of x = [v, d], v' = v + Tb (a + d), d' = d, y = v, with the
+ * process noise (sa Tb)^2 on v and (sd Tb)^2 on d and the measurement noise sv^2: the Riccati
+ * recursion iterated to its fixed point. */
+static void kalman_gain(double tb, double sv, double sa, double sd, double *k1, double *k2)
+{
+    double p11 = 1.0, p12 = 0.0, p22 = 1.0;
+    int i;
+    for (i = 0; i < 200000; i++) {
+        /* predict: P = F P F' + Q, F = [1 Tb; 0 1] */
+        double a11 = p11 + 2.0 * tb * p12 + tb * tb * p22 + sa * sa * tb * tb;
+        double a12 = p12 + tb * p22, a22 = p22 + sd * sd * tb * tb;
+        double s = a11 + sv * sv, g1 = a11 / s, g2 = a12 / s;
+        double n11 = (1.0 - g1) * a11, n12 = (1.0 - g1) * a12, n22 = a22 - g2 * a12;
+        int done = fabs(g1 - *k1) < 1e-15 && fabs(g2 - *k2) < 1e-13;
+        *k1 = g1;
+        *k2 = g2;
+        p11 = n11;
+        p12 = n12;
+        p22 = n22;
+        if (done && i > 10) {
+            break;
+        }
+    }
+}
+
+/* The estimators' constants (calib.h obs_est_calib_t) and the full scales of mass, grade and
+ * brake force. */
+static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_t *fs, char *err,
+                     size_t errlen)
+{
+    obs_est_calib_t *c = &cal->est;
+    const double m0 = p->vehicle_mass_kg, g = p->vehicle_gravity_m_s2, rw = p->vehicle_wheel_radius_m;
+    const double gr = p->vehicle_gear_ratio, eta = p->vehicle_efficiency;
+    const double n = (double)BG_TASK_DECIM, tb = n / p->sensing_pwm_hz;
+    const double kair = 0.5 * p->vehicle_drag_coefficient * p->vehicle_air_density_kg_m3 *
+                        p->vehicle_frontal_area_m2;
+    const double l = p->vehicle_cg_to_front_axle_m + p->vehicle_cg_to_rear_axle_m;
+    const double m_lo = p->estimator_mass_min_kg, m_hi = p->estimator_mass_max_kg;
+    double k1 = 0.0, k2 = 0.0, decim, window, tw, mm_lo;
+    unsigned sh;
+
+    if (!(m_lo <= m0 && m0 <= m_hi)) {
+        return fail(err, errlen, "estimator.mass_min_kg: the bounds [%g, %g] kg must hold "
+                    "vehicle.mass_kg = %g", m_lo, m_hi, m0);
+    }
+    if (!(m0 / m_lo < 7.9)) {
+        return fail(err, errlen, "estimator.mass_min_kg: must be above vehicle.mass_kg / 7.9 "
+                    "(m0/m is Q28)");
+    }
+    decim = floor(1.0 / (p->estimator_rls_rate_hz * tb) + 0.5);
+    if (decim < 1.0) {
+        return fail(err, errlen, "estimator.rls_rate_hz: above the block rate %g Hz", 1.0 / tb);
+    }
+    window = floor(p->estimator_rls_window_s / (decim * tb) + 0.5);
+    if (window < 1.0 || window > (double)EST_WINDOW_MAX) {
+        return fail(err, errlen, "estimator.rls_window_s: %g RLS periods, must be 1 .. %u",
+                    window, EST_WINDOW_MAX);
+    }
+    if (!(p->estimator_mass_cov_min <= p->estimator_mass_cov_init &&
+          p->estimator_mass_cov_init <= p->estimator_mass_cov_max)) {
+        return fail(err, errlen, "estimator.mass_cov_init: must be within [mass_cov_min, mass_cov_max]");
+    }
+    if (!(p->estimator_grade_cov_min <= p->estimator_grade_cov_init &&
+          p->estimator_grade_cov_init <= p->estimator_grade_cov_max)) {
+        return fail(err, errlen, "estimator.grade_cov_init: must be within [grade_cov_min, grade_cov_max]");
+    }
+    tw = window * decim * tb;
+    kalman_gain(tb, p->estimator_vx_meas_noise_mps, p->estimator_vx_accel_noise_mps2,
+                p->estimator_vx_disturbance_rate_mps3, &k1, &k2);
+    if (!(k1 < 0.5) || !(k2 * 16777216.0 < TWO_31 - 1.0) || ldexp(k1, 32) < MIN_GAIN_LSB) {
+        return fail(err, errlen, "estimator.vx_meas_noise_mps: the Kalman gains (%g, %g /s) are "
+                    "out of range (K1 in [2^-22, 0.5), K2 < 128 /s)", k1, k2);
+    }
+
+    c->enable = (uint32_t)p->estimator_enable;
+    c->decim = BG_TASK_DECIM;
+    c->fd_tm = est_k(gr * eta / rw * ldexp(1.0, (int)EST_TM_SHIFT) / n * fs->tm / TWO_31 * 256.0);
+    c->fd_wm = est_k(gr * eta / rw * p->motor_viscous_friction_nms * fs->wm / TWO_31 * 256.0);
+    c->v_wm = est_k(rw / gr * fs->wm / TWO_31 * 65536.0);
+    c->air = est_k(kair / 256.0);
+    c->kv_tb = (int32_t)llround(tb * 16777216.0);
+    c->k1_q32 = (int32_t)llround(ldexp(k1, 32));
+    c->k2_q24 = (int32_t)llround(k2 * 16777216.0);
+    c->gmu = (int32_t)llround(g * p->vehicle_rolling_resistance * 16777216.0);
+    c->x2_init = (int32_t)llround(g * sin(p->vehicle_road_angle_rad) * 16777216.0);
+    c->x2_max = (int32_t)llround(g * sin(0.5) * 16777216.0);
+    c->m0 = (int32_t)llround(m0 * 256.0);
+    c->dm = (int32_t)llround(dm * 256.0);
+    c->x1_min = (int32_t)llround(m0 / m_hi * 268435456.0);
+    c->x1_max = (int32_t)llround(m0 / m_lo * 268435456.0);
+    mm_lo = (m_lo + dm) * 256.0;   /* 2^(24 + sh) / mm < 2^30 */
+    for (sh = 0; sh < 38u && ldexp(1.0, 24 + (int)sh + 1) / mm_lo < 1073741824.0; sh++) {
+    }
+    c->inv_m_sh = sh;
+    c->v_gate = (int32_t)llround(p->estimator_slip_gate_mps * 65536.0);
+    c->v_move = (int32_t)llround(p->estimator_rls_min_speed_mps * 65536.0);
+    c->v_stop = (int32_t)llround(p->estimator_stop_speed_mps * 65536.0);
+    c->coast_max = (uint32_t)llround(p->estimator_coast_max_s / tb);
+    c->rls_decim = (uint32_t)decim;
+    c->rls_window = (uint32_t)window;
+    c->hold_blocks = (uint32_t)llround(p->estimator_brake_hold_s / tb);
+    c->lam1 = (int32_t)llround(p->estimator_rls_mass_forgetting * 1073741824.0);
+    c->lam2 = (int32_t)llround(p->estimator_rls_grade_forgetting * 1073741824.0);
+    c->p1_min = (int32_t)llround(p->estimator_mass_cov_min * 1073741824.0);
+    c->p1_max = (int32_t)llround(p->estimator_mass_cov_max * 1073741824.0);
+    c->p1_init = (int32_t)llround(p->estimator_mass_cov_init * 1073741824.0);
+    c->p2_min = (int32_t)llround(p->estimator_grade_cov_min * 1073741824.0);
+    c->p2_max = (int32_t)llround(p->estimator_grade_cov_max * 1073741824.0);
+    c->p2_init = (int32_t)llround(p->estimator_grade_cov_init * 1073741824.0);
+    c->exc_lp = (int32_t)llround((1.0 - p->estimator_rls_grade_forgetting) * 1073741824.0);
+    c->exc_min = (int32_t)llround(p->estimator_rls_excitation_mps2 * 16777216.0);
+    c->conv_updates = (uint32_t)llround(p->estimator_converged_s / (decim * tb));
+    c->brake_det = (int32_t)llround(p->estimator_brake_detect_mps2 * 16777216.0);
+    c->z_dv = est_k(256.0 / tw);
+    c->u_mean = est_k(1.0 / decim);
+    c->u_win = est_k(1.0 / window);
+    c->u_dv = est_k(dm / tw / 256.0);
+    c->phi_u = est_k(65536.0 / m0);
+    c->mg = est_k(g);
+    c->s_x2 = est_k(64.0 / g);
+    c->fz_a2 = est_k(p->vehicle_cg_to_rear_axle_m / l);
+    c->fz_h = est_k(p->vehicle_cg_height_m / l);
+    fs->mass = readable_above(m_hi);
+    fs->grade = readable_above(0.5);
+    fs->fbrake = readable_above(2.0 * g * m_hi);
+    c->o_vx = est_k(TWO_31 / 65536.0 / fs->vx);
+    c->o_ax = est_k(TWO_31 / 16777216.0 / fs->ax);
+    c->o_f = est_k(TWO_31 / 256.0 / fs->fx);
+    c->o_fz = est_k(TWO_31 / 256.0 / fs->fzf);
+    c->o_m = est_k(TWO_31 / 256.0 / fs->mass);
+    c->o_fb = est_k(TWO_31 / 256.0 / fs->fbrake);
+    c->o_grade = est_k(2.0 / fs->grade);   /* Q30 sin ~ grade in rad, to Q31 of FS */
+    return 0;
 }
 
 int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *err, size_t errlen)
@@ -311,6 +464,9 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     c->angle_shift = 32u - angle_bits;
     c->angle_k = 1u << c->angle_shift;
     c->angle_half = c->angle_k / 2u;
+    if (est_build(p, dm, c, fs, err, errlen) != 0) {
+        return -1;
+    }
     c->version = OBS_CALIB_VERSION;
     c->size = (uint32_t)sizeof *c;
     c->crc32 = crc32_ieee(c, (uint32_t)offsetof(obs_calib_t, crc32));
@@ -334,6 +490,25 @@ static void put_i32(FILE *f, int32_t v)
     } else {
         fprintf(f, "%ld", (long)v);
     }
+}
+
+/* The estimators' fields as designated initialisers (inside `.est = { ... }`). */
+static void est_write_c(FILE *f, const obs_est_calib_t *c)
+{
+#define EU(field) fprintf(f, "        ." #field " = %luu,\n", (unsigned long)c->field)
+#define ES(field) (fputs("        ." #field " = ", f), put_i32(f, c->field), fputs(",\n", f))
+#define EK(field) (fprintf(f, "        ." #field " = { "), put_i32(f, c->field.k), \
+                   fprintf(f, ", %luu },\n", (unsigned long)c->field.sh))
+    EU(enable); EU(decim); EK(fd_tm); EK(fd_wm); EK(v_wm); EK(air); ES(kv_tb); ES(k1_q32);
+    ES(k2_q24); ES(gmu); ES(x2_init); ES(x2_max); ES(m0); ES(dm); ES(x1_min); ES(x1_max);
+    EU(inv_m_sh); ES(v_gate); ES(v_move); ES(v_stop); EU(coast_max); EU(rls_decim);
+    EU(rls_window); EU(hold_blocks); ES(lam1); ES(lam2); ES(p1_min); ES(p1_max); ES(p1_init);
+    ES(p2_min); ES(p2_max); ES(p2_init); ES(exc_lp); ES(exc_min); EU(conv_updates);
+    ES(brake_det); EK(z_dv); EK(u_mean); EK(u_win); EK(u_dv); EK(phi_u); EK(mg); EK(s_x2);
+    EK(fz_a2); EK(fz_h); EK(o_vx); EK(o_ax); EK(o_f); EK(o_fz); EK(o_m); EK(o_fb); EK(o_grade);
+#undef EU
+#undef ES
+#undef EK
 }
 
 int calibgen_write_c(FILE *f, const obs_calib_t *c, const obs_scales_t *fs)
@@ -368,6 +543,9 @@ int calibgen_write_c(FILE *f, const obs_calib_t *c, const obs_scales_t *fs)
     S(fzf_k); U(fz_sum); S(vx_k); S(vx_lim);
     U(e_jump); S(ax_r1); S(ax_r0);
     U(adc_shift); U(angle_shift); U(pwm_hz); U(adc_bits); U(angle_bits);
+    fputs("    .est = {\n", f);
+    est_write_c(f, &c->est);
+    fputs("    },\n", f);
     U(crc32);
 #undef U
 #undef S
@@ -382,6 +560,7 @@ void calibgen_to_si(const obs_output_t *o, const obs_scales_t *fs, est_t *e)
 #define Q31_SI(name) e->name = o->name##_q31 / TWO_31 * fs->name
     Q31_SI(tm); Q31_SI(wm); Q31_SI(ww); Q31_SI(dwm); Q31_SI(tw); Q31_SI(tas);
     Q31_SI(fx); Q31_SI(fzf); Q31_SI(fzr); Q31_SI(ax); Q31_SI(vx);
+    Q31_SI(mass); Q31_SI(grade); Q31_SI(fbrake);
 #undef Q31_SI
     e->flags = o->status;
 }

@@ -84,6 +84,11 @@ static void closed_forms(const params_t *p, const ref_derived_t *d, double id, d
     o->fzr = (a1 * m * g * cos(phi) + h * o->fx) / (a1 + a2);           /* (22) */
     o->ax = ((3.0 * P * gr * eta / (4.0 * rw)) * psi - (kair * rw * rw / (gr * gr)) * w2 -
              d->c_res_n) / M;                                            /* (24) */
+    /* The estimators' outputs with [estimator] enable = 0 (firmware/estimator.h): the params'
+     * mass and road angle, no brake force. */
+    o->mass = m;
+    o->grade = phi;
+    o->fbrake = 0.0;
 }
 
 void ref_closed_forms(const params_t *p, double id_A, double iq_A, double wm_radps, est_t *out)

@@ -55,7 +55,7 @@ int fr_run(const params_t *p, const obs_calib_t *c, const cycle_t *cyc, const sc
     diag_init(&ds, c);
     while (scen_next(&sc, &x) && x.t_s <= t1_s) {
         obs_sample_t in;
-        obs_output_t out;
+        obs_output_t out = { 0 };   /* observer_step leaves the estimators' fields */
         uint32_t st;
         in.ia_cnt = rec_current_to_cnt(p, x.ia_A);
         in.ib_cnt = rec_current_to_cnt(p, x.ib_A);

@@ -230,6 +230,9 @@ void plant_mechanics(const plant_t *pl, double id_a, double iq_a, double wm_radp
     o->ax = dww * pl->rw;
     o->vx = ww * pl->rw;
     o->flags = stuck ? PLANT_F_STUCK : 0u;
+    o->mass = pl->m;
+    o->grade = asin(pl->sin_phi);
+    o->fbrake = 0.0;
 }
 
 /* --- current references ----------------------------------------------------------------- */

@@ -133,6 +133,9 @@ static void truth_channels(const params_t *p, rec_channel_t ch[N_CH])
     full[CH_fzf] = full[CH_fzr] = fz;
     full[CH_ax] = ax;
     full[CH_vx] = full[CH_v_cmd_mps] = vmax;
+    full[CH_mass] = m;
+    full[CH_grade] = 0.5;
+    full[CH_fbrake] = 2.0 * m * p->vehicle_gravity_m_s2;
     full[CH_soc] = 1.0;
     full[CH_vbat_v] = vbat;
     full[CH_ibat_a] = 2.0 * p->plant_power_max_w / p->battery_nominal_v;

@@ -76,7 +76,7 @@ static void core_point(const params_t *p, const obs_calib_t *c, const obs_scales
         /* inverse Park and Clarke with id = 0 */
         double ia = -iq * sin(the), ib = -iq * sin(the - 2.0 * PI_D / 3.0);
         obs_sample_t in;
-        obs_output_t out;
+        obs_output_t out = { 0 };   /* observer_step leaves the estimators' fields */
         est_t e;
         in.ia_cnt = rec_current_to_cnt(p, ia);
         in.ib_cnt = rec_current_to_cnt(p, ib);

@@ -1,0 +1,30 @@
+/* The estimators' place in the two-rate design (firmware/estimator.h, hal/bg_task.h): the
+ * double-buffered hand-off by block parity, the interrupt's side (est_task_sample, every PWM
+ * period, after the observer step) and the background's (est_task_run, once per closed block).
+ * During block j the interrupt adds into est_task_acc[j & 1] and publishes est_task_res[j & 1]
+ * (the results of block j - 2); the run for block k reads est_task_acc[k & 1] and writes
+ * est_task_res[k & 1]. */
+#ifndef EST_TASK_H
+#define EST_TASK_H
+
+#include "estimator.h"
+
+extern est_acc_t est_task_acc[2];
+extern est_result_t est_task_res[2];
+
+/* estimator_init and both results at their reset values; called by pwm_task_init(). */
+void est_task_init(const obs_calib_t *calib);
+
+/* The background's run for block k (from bg_task_run). */
+void est_task_run(const obs_calib_t *calib, uint32_t k);
+
+/* The interrupt's part for a sample of block `block`: accumulate, then publish into *o. */
+static inline void est_task_sample(const obs_calib_t *c, uint32_t block, uint32_t brake,
+                                   obs_output_t *o)
+{
+    uint32_t j = block & 1u;
+    est_accumulate(&est_task_acc[j], o, brake);
+    est_publish(&est_task_res[j], c->est.enable, o);
+}
+
+#endif
