@@ -81,14 +81,22 @@ void estimator_init(est_state_t *s, const obs_calib_t *c)
     estimator_reset(s, c);
 }
 
+/* m g cos(grade) (F) for mass m (M) and sin(grade) s_q30 (Q30), cos = 1 - sin^2 / 2. */
+static int32_t static_load(const obs_est_calib_t *c, int32_t m, int32_t s_q30)
+{
+    int32_t cos_q30 = 0x40000000 - mul_sh(s_q30, s_q30, 31u);
+    return mul_sh(mulk(m, c->mg), cos_q30, 30u);
+}
+
 /* Mass, grade, no brake: the results of a refused or disabled estimator, and before any block. */
 void estimator_result_reset(const obs_calib_t *cal, est_result_t *r)
 {
     const obs_est_calib_t *c = &cal->est;
     int32_t s_q30 = mulk(c->x2_init, c->s_x2);
+    int32_t mgc = static_load(c, c->m0, s_q30), fzf = mulk(mgc, c->fz_a2);
     r->fx_q31 = 0;
-    r->fzf_q31 = 0;
-    r->fzr_q31 = 0;
+    r->fzf_q31 = mulk(fzf, c->o_fz);
+    r->fzr_q31 = mulk(mgc - fzf, c->o_fz);
     r->ax_q31 = 0;
     r->vx_q31 = 0;
     r->status = OBS_ST_STANDSTILL;
@@ -181,13 +189,12 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
     }
 }
 
-/* Q31 output of x with factor k, and Fz from the static load and Fx. */
 void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est_result_t *r)
 {
     const obs_est_calib_t *c = &cal->est;
     int32_t tm_sum = acc->tm, wm = acc->wm;
     uint32_t brake = acc->brake, st = 0u, informative;
-    int32_t fd, vm, v, fair, ares, fres, amod, d, ax, fb = 0, fx, s_q30, cos_q30, mgc, fzf;
+    int32_t fd, vm, v, fair, ares, fres, amod, d, ax, fb = 0, fx, s_q30, mgc, fzf;
     acc->tm = 0;
     if (s->ok == 0u) {
         return;
@@ -277,8 +284,7 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
      * axle loads from it with the estimated mass and grade (cos = 1 - sin^2 / 2). */
     fx = fd - mul_sh(c->dm, ax, 24u) - fb;
     s_q30 = mulk(s->x2, c->s_x2);
-    cos_q30 = 0x40000000 - mul_sh(s_q30, s_q30, 31u);
-    mgc = mul_sh(mulk(s->m, c->mg), cos_q30, 30u);
+    mgc = static_load(c, s->m, s_q30);
     fzf = mulk(mgc, c->fz_a2) - mulk(fx, c->fz_h);
     v = fx_hi32(s->v);
     r->fx_q31 = mulk(fx, c->o_f);

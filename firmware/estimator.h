@@ -83,7 +83,9 @@ void estimator_block(est_state_t *s, const obs_calib_t *c, est_acc_t *acc, est_r
 /* PWM task, every sample, after observer_step: this sample into the block's accumulator. */
 static inline void est_accumulate(est_acc_t *a, const obs_output_t *o, uint32_t brake)
 {
-    a->tm += fx_asr32(o->tm_q31, EST_TM_SHIFT);
+    /* modulo 2^32 (fx_wrap_diff): a block's sum fits, and an accumulator nobody clears (no
+     * background running) must wrap rather than overflow */
+    a->tm = fx_wrap_diff((uint32_t)a->tm + (uint32_t)fx_asr32(o->tm_q31, EST_TM_SHIFT), 0u);
     a->wm = o->wm_q31;
     a->brake = brake;
 }

@@ -258,7 +258,7 @@ TEST(calibgen_write_c_reads_back)
     obs_scales_t fs;
     char err[256], line[512];
     FILE *f = tmpfile();
-    int seen_fs = 0, seen_def = 0;
+    int seen_fs = 0, seen_def = 0, in_est = 0;
     unsigned lin = 0;
     params_defaults(&p);
     p.vehicle_road_angle_rad = -0.2;   /* some negative constants */
@@ -291,7 +291,29 @@ TEST(calibgen_write_c_reads_back)
             F(fzf_k) F(fz_sum) F(ax_r1) F(ax_r0) F(vx_k) F(vx_lim) F(adc_k) F(adc_off) F(angle_k)
             F(angle_half) F(crc32)
 #undef F
+#define EV(field) F(field)
+#define F(field)                                                                             \
+            if (in_est && strcmp(name, #field) == 0) {                                       \
+                back.est.field = (__typeof__(back.est.field))v;                              \
+            }
+#define EK(field) (void)0;
+            EST_CALIB_FIELDS(EV, EV, EK)
+#undef F
+#undef EK
+#undef EV
         }
+        if (sscanf(line, " .%63[a-z0-9_] = { %lld , %lld", name, &k1, &k2) == 3) {
+#define EV(field)
+#define EK(field)                                                                            \
+            if (strcmp(name, #field) == 0) {                                                 \
+                back.est.field.k = (int32_t)k1;                                              \
+                back.est.field.sh = (uint32_t)k2;                                            \
+            }
+            EST_CALIB_FIELDS(EV, EV, EK)
+#undef EK
+#undef EV
+        }
+        in_est |= strstr(line, ".est = {") != NULL;
     }
     fclose(f);
     CHECK(seen_fs == 1 && seen_def == 1);

@@ -168,6 +168,7 @@ TEST(golden_ftp75_fixed_point_vs_reference)
     size_t i;
 
     params_defaults(&p);
+    p.estimator_enable = 0.0;   /* the paper's open closed forms, as the reference computes */
     if (test_load_cycle("ftp75_coldstart_0_505_mps.csv", &cyc) != 0) {
         return;
     }

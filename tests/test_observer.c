@@ -783,6 +783,12 @@ TEST(observer_reset_restarts)
  *    outputs that use W (dwm, Tw, Tas, Fx, Fz, ax: the air term there is < 1e-5 of FS);
  *  - vx: compared to 0.01 % of FS too, being the integral of an ax that agrees.
  * The reference quantises nothing, so the difference is the fixed-point error itself. */
+/* The signals observer_step computes: all but the estimators' (firmware/estimator.h), which
+ * the PWM task adds. */
+#define X(name, col, unit) +1
+enum { N_ALL_SIG = 0 SIGNALS(X), N_EST_ONLY = 0 EST_SIGNALS(X), N_OBS_ONLY = N_ALL_SIG - N_EST_ONLY };
+#undef X
+
 TEST(observer_matches_reference)
 {
     rig_t r;
@@ -821,7 +827,7 @@ TEST(observer_matches_reference)
         skipped += gate ? 1u : 0u;
         j = 0;
 #define X(name, col, unit)                                                                   \
-        if (!gate || j < 3) {                                                                \
+        if ((!gate || j < 3) && j < N_OBS_ONLY) {                                            \
             worst[j] = fmax(worst[j], fabs(r.e.name - e_ref.name) / r.fs.name * 100.0);     \
         }                                                                                    \
         j++;

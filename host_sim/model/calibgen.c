@@ -134,18 +134,10 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     const double kair = 0.5 * p->vehicle_drag_coefficient * p->vehicle_air_density_kg_m3 *
                         p->vehicle_frontal_area_m2;
     const double l = p->vehicle_cg_to_front_axle_m + p->vehicle_cg_to_rear_axle_m;
-    const double m_lo = p->estimator_mass_min_kg, m_hi = p->estimator_mass_max_kg;
+    const double m_lo = p->estimator_mass_min_ratio * m0, m_hi = p->estimator_mass_max_ratio * m0;
     double k1 = 0.0, k2 = 0.0, decim, window, tw, mm_lo;
     unsigned sh;
 
-    if (!(m_lo <= m0 && m0 <= m_hi)) {
-        return fail(err, errlen, "estimator.mass_min_kg: the bounds [%g, %g] kg must hold "
-                    "vehicle.mass_kg = %g", m_lo, m_hi, m0);
-    }
-    if (!(m0 / m_lo < 7.9)) {
-        return fail(err, errlen, "estimator.mass_min_kg: must be above vehicle.mass_kg / 7.9 "
-                    "(m0/m is Q28)");
-    }
     decim = floor(1.0 / (p->estimator_rls_rate_hz * tb) + 0.5);
     if (decim < 1.0) {
         return fail(err, errlen, "estimator.rls_rate_hz: above the block rate %g Hz", 1.0 / tb);
@@ -495,17 +487,11 @@ static void put_i32(FILE *f, int32_t v)
 /* The estimators' fields as designated initialisers (inside `.est = { ... }`). */
 static void est_write_c(FILE *f, const obs_est_calib_t *c)
 {
-#define EU(field) fprintf(f, "        ." #field " = %luu,\n", (unsigned long)c->field)
-#define ES(field) (fputs("        ." #field " = ", f), put_i32(f, c->field), fputs(",\n", f))
-#define EK(field) (fprintf(f, "        ." #field " = { "), put_i32(f, c->field.k), \
-                   fprintf(f, ", %luu },\n", (unsigned long)c->field.sh))
-    EU(enable); EU(decim); EK(fd_tm); EK(fd_wm); EK(v_wm); EK(air); ES(kv_tb); ES(k1_q32);
-    ES(k2_q24); ES(gmu); ES(x2_init); ES(x2_max); ES(m0); ES(dm); ES(x1_min); ES(x1_max);
-    EU(inv_m_sh); ES(v_gate); ES(v_move); ES(v_stop); EU(coast_max); EU(rls_decim);
-    EU(rls_window); EU(hold_blocks); ES(lam1); ES(lam2); ES(p1_min); ES(p1_max); ES(p1_init);
-    ES(p2_min); ES(p2_max); ES(p2_init); ES(exc_lp); ES(exc_min); EU(conv_updates);
-    ES(brake_det); EK(z_dv); EK(u_mean); EK(u_win); EK(u_dv); EK(phi_u); EK(mg); EK(s_x2);
-    EK(fz_a2); EK(fz_h); EK(o_vx); EK(o_ax); EK(o_f); EK(o_fz); EK(o_m); EK(o_fb); EK(o_grade);
+#define EU(field) fprintf(f, "        ." #field " = %luu,\n", (unsigned long)c->field);
+#define ES(field) fputs("        ." #field " = ", f); put_i32(f, c->field); fputs(",\n", f);
+#define EK(field) fputs("        ." #field " = { ", f); put_i32(f, c->field.k); \
+                  fprintf(f, ", %luu },\n", (unsigned long)c->field.sh);
+    EST_CALIB_FIELDS(EU, ES, EK)
 #undef EU
 #undef ES
 #undef EK

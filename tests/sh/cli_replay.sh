@@ -3,7 +3,7 @@
 . tests/sh/lib.sh
 
 R=$H/replay
-HDR='t_s,id_A,iq_A,Tm_Nm,wm_radps,ww_radps,dwm_radps2,Tw_Nm,Tas_Nm,Fx_N,Fzf_N,Fzr_N,ax_mps2,vx_mps,flags'
+HDR='t_s,id_A,iq_A,Tm_Nm,wm_radps,ww_radps,dwm_radps2,Tw_Nm,Tas_Nm,Fx_N,Fzf_N,Fzr_N,ax_mps2,vx_mps,flags,mass_kg,grade_rad,Fbrake_N'
 
 # A physical recording of n samples at 20 kHz: 100 A of iq-like current on a slowly turning rotor.
 make_rec() {
@@ -85,8 +85,13 @@ ok "producer's # ERROR line" bad_csv error  '120a\
 # The brake-light switch column: 0 or 1 replays, anything else is an error at its line.
 awk -F, -v OFS=, 'NR == 2 { print $0, "brake"; next } NR > 2 { print $0, (NR % 7 == 0) } NR == 1' \
     "$T/good.csv" >"$T/brake.csv"
-brake_ok() { "$R" --in "$T/brake.csv" --out "$T/brake_est.csv" && cmp "$T/brake_est.csv" "$T/est.csv"; }
-ok "a brake column (0/1) replays; the estimates do not depend on it" brake_ok
+brake_ok() {
+    printf '[estimator]\nenable = 0\n' >"$T/est_off.ini"
+    "$R" --params "$T/est_off.ini" --in "$T/brake.csv" --out "$T/brake_est.csv" &&
+        "$R" --params "$T/est_off.ini" --in "$T/good.csv" --out "$T/good_off.csv" &&
+        cmp "$T/brake_est.csv" "$T/good_off.csv"
+}
+ok "a brake column (0/1) replays; with [estimator] enable = 0 the estimates do not depend on it" brake_ok
 bad_brake() {
     sed "$1" "$T/brake.csv" >"$T/badb.csv"
     expect_bad brake "$T/badb.csv" "$T/badb.csv:$2"

@@ -87,7 +87,7 @@ flip() {   # flip FILE OFFSET: change one byte
 compare_sees_change() {
     [ -f "$T/r/target.out" ] || return 1
     cp "$T/r/target.out" "$T/bad.out"
-    flip "$T/bad.out" $((100 * 52 + 44))
+    flip "$T/bad.out" $((100 * 64 + 44))
     "$H/target" compare "$T/r/host.out" "$T/bad.out" >"$T/cmp" && { echo "compare passed a changed file"; return 1; }
     grep -q "record 101 (sample 100), field vx_q31" "$T/cmp" || { cat "$T/cmp"; return 1; }
 }
@@ -96,7 +96,7 @@ ok "target compare names the first differing record and field" compare_sees_chan
 decode_sees_damage() {
     [ -f "$T/r/uart.bin" ] && [ -f "$T/r/telemetry.csv" ] || return 1
     cp "$T/r/uart.bin" "$T/bad.uart"
-    flip "$T/bad.uart" $((2 * 66 + 20))
+    flip "$T/bad.uart" $((2 * 78 + 20))
     "$H/decode" --in "$T/bad.uart" --out "$T/bad.csv" --strict 2>"$T/dec" && { echo "--strict passed a damaged frame"; return 1; }
     grep -q "bad CRC" "$T/dec" || { cat "$T/dec"; return 1; }
     # Without --strict it resynchronises: every frame but the damaged one, and says so.

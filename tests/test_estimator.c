@@ -1,0 +1,348 @@
+/* The estimators (firmware/estimator.h) on their own, block by block, against a vehicle written
+ * here in double precision: M a = (G eta / Rw)(Tm - Bm wm) - m g (sin(grade) + mu) - kair v^2
+ * - Fbrake, M = m + delta-m, with the true mass, grade and brake force the estimator does not
+ * know. The blocks' sums are made from that truth as the PWM task makes them (est_accumulate on
+ * 20 samples of Q31 Tm and wm), so the test shares only the formats with the code under test. */
+#include <math.h>
+#include <string.h>
+
+#include "check.h"
+#include "calibgen.h"
+#include "estimator.h"
+#include "params.h"
+
+#define DEG (3.14159265358979 / 180.0)
+
+typedef struct {
+    params_t p;
+    obs_calib_t c;
+    obs_scales_t fs;
+    est_state_t s;
+    est_result_t r;
+    est_t out;          /* r in SI */
+    /* the truth */
+    double m, grade, fbrake, v, a, t;
+    double tm_bias;     /* N m added to the torque the estimator sees (a model error) */
+    double wheel_extra; /* m/s added to the wheel speed it sees (spin) */
+    unsigned brake;     /* EST_BRAKE_* given to the estimator */
+} bench_t;
+
+static void bench_init(bench_t *b, double m_true, void (*tweak)(params_t *))
+{
+    char err[256];
+    memset(b, 0, sizeof *b);
+    params_defaults(&b->p);
+    if (tweak != NULL) {
+        tweak(&b->p);
+    }
+    if (calibgen_build(&b->p, &b->c, &b->fs, err, sizeof err) != 0) {
+        check_fail(__FILE__, __LINE__, "calibgen_build: %s", err);
+    }
+    estimator_init(&b->s, &b->c);
+    estimator_result_reset(&b->c, &b->r);
+    b->m = m_true;
+    b->brake = EST_BRAKE_RELEASED;
+}
+
+static double q31(double x, double fs) { return floor(x / fs * 2147483648.0); }
+
+/* One block of the true vehicle under motor torque tm (N m): 20 samples, Euler at the PWM
+ * rate, then the estimator's block. */
+static void bench_block(bench_t *b, double tm)
+{
+    const params_t *p = &b->p;
+    double g = p->vehicle_gravity_m_s2, rw = p->vehicle_wheel_radius_m, gr = p->vehicle_gear_ratio;
+    double kair = 0.5 * p->vehicle_drag_coefficient * p->vehicle_air_density_kg_m3 *
+                  p->vehicle_frontal_area_m2;
+    double dm = p->vehicle_inertia_total_kgm2 * gr / (rw * rw);
+    double ts = 1.0 / p->sensing_pwm_hz;
+    est_acc_t acc = { 0, 0, EST_BRAKE_UNKNOWN };
+    unsigned i;
+    for (i = 0; i < 20u; i++) {
+        obs_output_t o;
+        double wm = b->v * gr / rw;
+        double fd = gr * p->vehicle_efficiency / rw * (tm - p->motor_viscous_friction_nms * wm);
+        double res = b->m * g * (sin(b->grade) + (b->v > 0.0 ? p->vehicle_rolling_resistance : 0.0)) +
+                     kair * b->v * b->v + (b->v > 0.0 ? b->fbrake : 0.0);
+        b->a = (fd - res) / (b->m + dm);
+        b->v += b->a * ts;
+        if (b->v < 0.0) {
+            b->v = 0.0;
+            b->a = 0.0;
+        }
+        b->t += ts;
+        memset(&o, 0, sizeof o);
+        o.tm_q31 = (q31_t)q31(tm + b->tm_bias, b->fs.tm);
+        o.wm_q31 = (q31_t)q31((b->v + b->wheel_extra) * gr / rw, b->fs.wm);
+        est_accumulate(&acc, &o, b->brake);
+    }
+    estimator_block(&b->s, &b->c, &acc, &b->r);
+    b->out.vx = b->r.vx_q31 / 2147483648.0 * b->fs.vx;
+    b->out.ax = b->r.ax_q31 / 2147483648.0 * b->fs.ax;
+    b->out.fx = b->r.fx_q31 / 2147483648.0 * b->fs.fx;
+    b->out.fzf = b->r.fzf_q31 / 2147483648.0 * b->fs.fzf;
+    b->out.fzr = b->r.fzr_q31 / 2147483648.0 * b->fs.fzr;
+    b->out.mass = b->r.mass_q31 / 2147483648.0 * b->fs.mass;
+    b->out.grade = b->r.grade_q31 / 2147483648.0 * b->fs.grade;
+    b->out.fbrake = b->r.fbrake_q31 / 2147483648.0 * b->fs.fbrake;
+    b->out.flags = b->r.status;
+}
+
+/* A drive with the torque changing: a speed that weaves between 8 and 22 m/s, the torque of
+ * a speed loop around it plus a 0.5 Hz ripple (excitation). */
+static double drive_torque(const bench_t *b)
+{
+    double v_ref = 15.0 + 7.0 * sin(2.0 * 3.14159265 * b->t / 40.0);
+    double ff = (b->m * 9.81 * (sin(b->grade) + 0.013)) * 0.43 / 8.75;
+    return ff + 150.0 * (v_ref - b->v) + 40.0 * sin(2.0 * 3.14159265 * 0.5 * b->t);
+}
+
+static void run_drive(bench_t *b, double seconds, double grade_amp, double *grade_sq,
+                      double *vx_max_err, unsigned *n)
+{
+    unsigned k, blocks = (unsigned)(seconds * 1000.0);
+    for (k = 0; k < blocks; k++) {
+        b->grade = grade_amp * sin(2.0 * 3.14159265 * b->t / 90.0);
+        bench_block(b, drive_torque(b));
+        if (grade_sq != NULL && b->t > 120.0) {
+            *grade_sq += (b->out.grade - b->grade) * (b->out.grade - b->grade);
+            (*n)++;
+        }
+        if (vx_max_err != NULL && b->t > 1.0) {
+            double e = fabs(b->out.vx - b->v);
+            *vx_max_err = e > *vx_max_err ? e : *vx_max_err;
+        }
+    }
+}
+
+static void start_rolling(bench_t *b, double v)
+{
+    /* the car is already at speed; let the filter settle on it for 2 s at constant torque */
+    unsigned k;
+    b->v = v;
+    for (k = 0; k < 2000u; k++) {
+        bench_block(b, drive_torque(b));
+    }
+}
+
+/* vx never drifts: a torque seen 10 % too high (a biased model acceleration) over a 20-minute
+ * drive; the open integral of the same model would be off by tens of m/s. */
+TEST(estimator_vx_drift_free)
+{
+    static bench_t b;
+    double vx_err = 0.0, dist_t = 0.0, dist_e = 0.0, open_v = 0.0;
+    unsigned k;
+    bench_init(&b, 1450.0, NULL);
+    b.tm_bias = 20.0;   /* N m: about 10 % of the cruise torque */
+    start_rolling(&b, 10.0);
+    for (k = 0; k < 1200000u; k++) {
+        double tm = drive_torque(&b);
+        bench_block(&b, tm);
+        dist_t += b.v * 1e-3;
+        dist_e += b.out.vx * 1e-3;
+        open_v += 20.0 * 8.75 / 0.43 / (1450.0 + 246.5) * 1e-3;   /* what the bias alone adds */
+        if (fabs(b.out.vx - b.v) > vx_err) {
+            vx_err = fabs(b.out.vx - b.v);
+        }
+    }
+    CHECK(vx_err < 0.05);
+    CHECK_NEAR(dist_e / dist_t, 1.0, 0.003);
+    CHECK(open_v > 100.0);   /* the bias would carry an open integral far away */
+    /* the mass absorbs the torque error partly, the disturbance the rest: ax stays true */
+    CHECK_NEAR(b.out.ax, b.a, 0.05);
+}
+
+static void m0_1015(params_t *p) { p->vehicle_mass_kg = 1015.0; }   /* truth 1450: -30 % */
+static void m0_2175(params_t *p) { p->vehicle_mass_kg = 2175.0; }   /* truth 1450: +50 % */
+
+static void mass_grade_case(void (*tweak)(params_t *))
+{
+    static bench_t b;
+    double gsq = 0.0, vx_err = 0.0;
+    unsigned n = 0;
+    bench_init(&b, 1450.0, tweak);
+    start_rolling(&b, 12.0);
+    run_drive(&b, 300.0, 0.04, &gsq, &vx_err, &n);
+    CHECK_NEAR(b.out.mass / 1450.0, 1.0, 0.015);
+    CHECK(n > 0u && sqrt(gsq / n) < 0.3 * DEG);
+    CHECK(vx_err < 0.15);
+    CHECK((b.out.flags & OBS_ST_EST_CONVERGED) != 0u);
+    /* Fz from the estimated mass and grade: the static part within 1.5 % of m g */
+    CHECK_NEAR(b.out.fzf + b.out.fzr, 1450.0 * 9.81 * cos(b.grade), 0.015 * 1450.0 * 9.81);
+}
+
+TEST(estimator_mass_from_minus_30_percent) { mass_grade_case(m0_1015); }
+TEST(estimator_mass_from_plus_50_percent) { mass_grade_case(m0_2175); }
+
+/* The bounds: a truth far outside [mass_min_ratio, mass_max_ratio] m0 ends at the bound. */
+static void tight_bounds(params_t *p)
+{
+    p->estimator_mass_min_ratio = 1300.0 / 1450.0;
+    p->estimator_mass_max_ratio = 1600.0 / 1450.0;
+}
+
+TEST(estimator_mass_bounds)
+{
+    static bench_t b;
+    bench_init(&b, 2500.0, tight_bounds);
+    start_rolling(&b, 12.0);
+    run_drive(&b, 100.0, 0.0, NULL, NULL, NULL);
+    CHECK_NEAR(b.out.mass, 1600.0, 0.01);
+    bench_init(&b, 900.0, tight_bounds);
+    start_rolling(&b, 12.0);
+    run_drive(&b, 100.0, 0.0, NULL, NULL, NULL);
+    CHECK_NEAR(b.out.mass, 1300.0, 0.01);
+}
+
+/* The gating: below rls_min_speed_mps, and while braking plus brake_hold_s after it, mass and
+ * grade do not move (bit for bit), however wrong they are. */
+TEST(estimator_gating)
+{
+    static bench_t b;
+    est_result_t before;
+    unsigned k;
+    bench_init(&b, 1800.0, NULL);
+    b.v = 2.0;   /* below 3 m/s: crawl with changing torque */
+    for (k = 0; k < 20000u; k++) {
+        bench_block(&b, 60.0 + 50.0 * sin(k * 1e-3 * 3.0));
+        if (b.v > 2.8) {
+            b.v = 2.0;
+        }
+    }
+    CHECK_EQ_INT(b.r.mass_q31, q31(1450.0, b.fs.mass));
+    /* at speed, pressed brake: frozen through the brake and brake_hold_s after it */
+    start_rolling(&b, 20.0);
+    before = b.r;
+    b.brake = EST_BRAKE_PRESSED;
+    b.fbrake = 3000.0;
+    for (k = 0; k < 3000u; k++) {
+        bench_block(&b, 50.0 * sin(k * 1e-3 * 5.0));
+    }
+    CHECK_EQ_INT(b.r.mass_q31, before.mass_q31);
+    CHECK_EQ_INT(b.r.grade_q31, before.grade_q31);
+    CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
+    b.brake = EST_BRAKE_RELEASED;
+    b.fbrake = 0.0;
+    for (k = 0; k < 1900u; k++) {   /* within the 2 s hold */
+        bench_block(&b, drive_torque(&b));
+    }
+    CHECK_EQ_INT(b.r.mass_q31, before.mass_q31);
+    CHECK_EQ_INT(b.r.grade_q31, before.grade_q31);
+    CHECK((b.out.flags & OBS_ST_BRAKING) == 0u);
+    CHECK_EQ_INT(b.r.fbrake_q31, 0);
+    for (k = 0; k < 3000u; k++) {   /* after it, the RLS moves again */
+        bench_block(&b, drive_torque(&b));
+    }
+    CHECK(b.r.mass_q31 != before.mass_q31);
+}
+
+/* The brake force on a synthetic stop: 25 m/s, the pedal pressed, the force ramping to 8 kN
+ * in 0.5 s, held, and released at 5 m/s; regeneration 40 N m meanwhile. With the switch, and
+ * without it (detected as an unexplained deceleration, slightly later). */
+static void braking_case(unsigned brake_known, double tol)
+{
+    static bench_t b;
+    double sq = 0.0, peak = 8000.0, t0;
+    unsigned n = 0, k;
+    bench_init(&b, 1450.0, NULL);
+    start_rolling(&b, 25.0);
+    for (k = 0; k < 30000u; k++) {   /* converge mass first */
+        bench_block(&b, drive_torque(&b));
+        if (b.v < 20.0) {
+            b.v = 20.0;
+        }
+    }
+    b.v = 25.0;
+    for (k = 0; k < 1000u; k++) {
+        bench_block(&b, 60.0);
+    }
+    t0 = b.t;
+    b.brake = brake_known ? EST_BRAKE_PRESSED : EST_BRAKE_UNKNOWN;
+    while (b.v > 5.0) {
+        double tb = b.t - t0;
+        b.fbrake = peak * (tb < 0.5 ? tb / 0.5 : 1.0);
+        bench_block(&b, -40.0);
+        if (tb > 0.1) {
+            sq += (b.out.fbrake - b.fbrake) * (b.out.fbrake - b.fbrake);
+            n++;
+        }
+        CHECK(fabs(b.out.vx - b.v) < 0.15);
+    }
+    CHECK(n > 100u && sqrt(sq / n) < tol * peak);
+    CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
+    b.fbrake = 0.0;
+    b.brake = brake_known ? EST_BRAKE_RELEASED : EST_BRAKE_UNKNOWN;
+    for (k = 0; k < 2000u; k++) {
+        bench_block(&b, 60.0);
+    }
+    CHECK((b.out.flags & OBS_ST_BRAKING) == 0u);
+    CHECK_NEAR(b.out.fbrake, 0.0, 1.0);
+    CHECK_NEAR(b.out.ax, b.a, 0.05);
+}
+
+TEST(estimator_brake_force) { braking_case(1u, 0.08); }
+TEST(estimator_brake_force_no_switch) { braking_case(0u, 0.15); }
+
+/* Spin: the wheel runs 2 m/s ahead of the car for 1 s (low mu launch). vx coasts on the model
+ * and stays with the car; the bit says so; grip back, the bit clears. */
+TEST(estimator_wheel_spin)
+{
+    static bench_t b;
+    unsigned k, flagged = 0;
+    bench_init(&b, 1450.0, NULL);
+    start_rolling(&b, 8.0);
+    for (k = 0; k < 1000u; k++) {
+        b.wheel_extra = 2.0 * (k < 100u ? k / 100.0 : 1.0);
+        bench_block(&b, 100.0);
+        flagged += (b.out.flags & OBS_ST_WHEEL_SLIP) != 0u;
+        CHECK(fabs(b.out.vx - b.v) < 0.15);
+    }
+    CHECK(flagged > 900u);
+    b.wheel_extra = 0.0;
+    for (k = 0; k < 100u; k++) {
+        bench_block(&b, 100.0);
+    }
+    CHECK((b.out.flags & OBS_ST_WHEEL_SLIP) == 0u);
+    CHECK(fabs(b.out.vx - b.v) < 0.05);
+}
+
+/* At rest: vx is exactly 0 and STANDSTILL is set; the results before any block are the params'
+ * mass, grade and static axle loads. */
+TEST(estimator_rest_and_reset)
+{
+    static bench_t b;
+    unsigned k;
+    double mg = 1450.0 * 9.81;
+    bench_init(&b, 1450.0, NULL);
+    CHECK_EQ_INT(b.r.vx_q31, 0);
+    CHECK_NEAR(b.r.mass_q31 / 2147483648.0 * b.fs.mass, 1450.0, 0.01);
+    CHECK_NEAR(b.r.fzf_q31 / 2147483648.0 * b.fs.fzf, mg * 1.4 / 2.8, 0.1);
+    CHECK_NEAR(b.r.fzr_q31 / 2147483648.0 * b.fs.fzr, mg * 1.4 / 2.8, 0.1);
+    for (k = 0; k < 1000u; k++) {
+        bench_block(&b, 0.0);
+    }
+    CHECK_EQ_INT(b.r.vx_q31, 0);
+    CHECK((b.r.status & OBS_ST_STANDSTILL) != 0u);
+}
+
+/* enable = 0: the publish leaves every observer output as it was and gives the params' mass,
+ * grade and no brake; the background does nothing. */
+static void disable(params_t *p) { p->estimator_enable = 0.0; }
+
+TEST(estimator_disabled_leaves_outputs)
+{
+    static bench_t b;
+    obs_output_t o, want;
+    unsigned i;
+    bench_init(&b, 1450.0, disable);
+    for (i = 0; i < 500u; i++) {
+        bench_block(&b, 100.0);
+    }
+    memset(&o, 0x5a, sizeof o);
+    want = o;
+    est_publish(&b.r, b.c.est.enable, &o);
+    CHECK(memcmp(&o, &want, offsetof(obs_output_t, mass_q31)) == 0);
+    CHECK_NEAR(o.mass_q31 / 2147483648.0 * b.fs.mass, 1450.0, 0.01);
+    CHECK_EQ_INT(o.grade_q31, 0);
+    CHECK_EQ_INT(o.fbrake_q31, 0);
+}
