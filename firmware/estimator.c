@@ -49,6 +49,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->p2 = c->p2_init;
     s->d_ref = 0;
     s->phi_lp = 0;
+    s->z_lp = 0;
     s->u_sub = 0;
     for (i = 0u; i < EST_WINDOW_MAX; i++) {
         s->u_ring[i] = 0;
@@ -128,33 +129,38 @@ static int32_t rls_q(int32_t *p, int64_t phi2_p, int32_t lam, int32_t p_min, int
  * regressor differs from its recent mean (torque changing: excitation). */
 static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int32_t u_sum)
 {
-    int32_t z = mulk(dv, c->z_dv) + c->gmu;
+    const int32_t a_lim = 11 << 24;   /* |phi|, |z|, |e| <= 11 m/s^2 keep products in range */
+    int32_t z = clamp32(mulk(dv, c->z_dv) + c->gmu, -a_lim, a_lim);
     int32_t ubar = mulk(u_sum, c->u_win) - mulk(dv, c->u_dv);
-    int32_t phi = mulk(ubar, c->phi_u);
-    int32_t e, q, dphi;
-    const int32_t a_lim = 11 << 24;   /* |phi|, |e| <= 11 m/s^2 keep the products in range */
-    phi = clamp32(phi, -a_lim, a_lim);
+    int32_t phi = clamp32(mulk(ubar, c->phi_u), -a_lim, a_lim);
+    int32_t e, q, dphi, dz;
 
-    /* grade: regressor -1 */
+    /* One error for both unknowns, before either moves (Vahidi's multiple forgetting). */
     e = clamp32(z - mul_sh(s->x1, phi, 28u) + s->x2, -a_lim, a_lim);
-    q = rls_q(&s->p2, (int64_t)s->p2, c->lam2, c->p2_min, c->p2_max);
-    s->x2 = clamp32(s->x2 - mul_sh(q, e, 30u), -c->x2_max, c->x2_max);
 
-    /* mass: regressor phi, when excited */
+    /* Mass: on the deviations from the recent means, z - z_lp = x1 (phi - phi_lp) plus the
+     * grade's change over the means' span (small): the grade drops out, and the update needs
+     * the regressor to deviate (the torque changing: excitation). */
     dphi = phi - s->phi_lp;
+    dz = z - s->z_lp;
     s->phi_lp += mul_sh(dphi, c->exc_lp, 30u);
+    s->z_lp += mul_sh(dz, c->exc_lp, 30u);
     if (abs32(dphi) > c->exc_min) {
-        int64_t phisq = ((int64_t)phi * phi) / 16777216;   /* A (Q24 of (m/s^2)^2), < 2^31 */
-        int64_t phi2_p = fx_asr64(phisq * s->p1, 24u);     /* P */
-        e = clamp32(z - mul_sh(s->x1, phi, 28u) + s->x2, -a_lim, a_lim);
+        int64_t phisq = ((int64_t)dphi * dphi) / 16777216;   /* A (Q24 of (m/s^2)^2), < 2^31 */
+        int64_t phi2_p = fx_asr64(phisq * s->p1, 24u);       /* P */
+        int32_t e1 = clamp32(dz - mul_sh(s->x1, dphi, 28u), -a_lim, a_lim);
         q = rls_q(&s->p1, phi2_p, c->lam1, c->p1_min, c->p1_max);
-        /* dx1 (Q28) = q (P) phi e (A * A / 2^24 = A) / 2^26 */
-        s->x1 = clamp32(s->x1 + mul_sh(q, mul_sh(phi, e, 24u), 26u), c->x1_min, c->x1_max);
+        /* dx1 (Q28) = q (P) dphi e1 (A * A / 2^24 = A) / 2^26 */
+        s->x1 = clamp32(s->x1 + mul_sh(q, mul_sh(dphi, e1, 24u), 26u), c->x1_min, c->x1_max);
         set_mass(s, c);
         if (s->updates < c->conv_updates) {
             s->updates++;
         }
     }
+
+    /* Grade: regressor -1, every informative update. */
+    q = rls_q(&s->p2, (int64_t)s->p2, c->lam2, c->p2_min, c->p2_max);
+    s->x2 = clamp32(s->x2 - mul_sh(q, e, 30u), -c->x2_max, c->x2_max);
 }
 
 /* The sub-rate: sums per sub-period, a ring of rls_window of them, the update when the last

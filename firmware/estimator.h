@@ -61,7 +61,7 @@ typedef struct {
     int32_t m, mm;               /* mass, mass + delta-m (M) */
     est_k_t inv_mm;              /* 1 / (m + dm): F -> A */
     int32_t d_ref;               /* A: the disturbance before the brake was pressed */
-    int32_t phi_lp;              /* A: the regressor's recent mean */
+    int32_t phi_lp, z_lp;        /* A: recent means of the regressor and the output */
     int32_t u_sub;               /* F: sum of the drive force less drag over this sub-period */
     int32_t u_ring[EST_WINDOW_MAX];       /* F: sub-period means */
     int32_t v_ring[EST_WINDOW_MAX + 1u];  /* V: wheel speed at the sub-period ends */
