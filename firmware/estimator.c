@@ -56,6 +56,12 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->v_ring[i] = 0;
     }
     s->v_ring[EST_WINDOW_MAX] = 0;
+    for (i = 0u; i < 2u; i++) {
+        s->snap_v[i] = 0;
+        s->snap_d[i] = 0;
+        s->snap_a[i] = 0;
+        s->snap_n[i] = 0u;
+    }
     s->ring_at = 0u;
     s->u_at = 0u;
     s->run = 0u;
@@ -163,6 +169,27 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     s->x2 = clamp32(s->x2 - mul_sh(q, e, 30u), -c->x2_max, c->x2_max);
 }
 
+/* The filter's snapshots (est_state_t.snap_*): this block's model acceleration into both sums,
+ * and at a sub-period's end (not while slipping) a new snapshot. */
+static void snap_block(est_state_t *s, const obs_est_calib_t *c, int32_t amod)
+{
+    uint32_t i;
+    for (i = 0u; i < 2u; i++) {
+        s->snap_a[i] = q31_sat((int64_t)s->snap_a[i] + amod);
+        s->snap_n[i]++;
+    }
+    if (((s->blk + 1u) >= c->rls_decim) && (s->slip == 0u)) {
+        s->snap_v[1] = s->snap_v[0];
+        s->snap_d[1] = s->snap_d[0];
+        s->snap_a[1] = s->snap_a[0];
+        s->snap_n[1] = s->snap_n[0];
+        s->snap_v[0] = s->v;
+        s->snap_d[0] = fx_hi32(s->d);
+        s->snap_a[0] = 0;
+        s->snap_n[0] = 0u;
+    }
+}
+
 /* The sub-rate: sums per sub-period, a ring of rls_window of them, the update when the last
  * rls_window sub-periods were all informative (moving, no brake or its hold-off, no slip). */
 static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32_t vm,
@@ -228,7 +255,14 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
         int32_t innov = vm - fx_hi32(vp);
         if (abs32(innov) > c->v_gate) {
             /* The wheel is not the car's speed (spin or lock): coast on the model, and give
-             * up after coast_max blocks (the model has lost it: restart at the wheel). */
+             * up after coast_max blocks (the model has lost it: restart at the wheel). The
+             * wheel has misled the filter for some blocks already: at the first such block,
+             * go back to the filter of two sub-periods ago and coast from there. */
+            if (s->slip == 0u) {
+                s->d = (int64_t)s->snap_d[1] * 0x100000000LL;
+                vp = s->snap_v[1] + ((int64_t)s->snap_a[1] * c->kv_tb) +
+                     ((int64_t)s->snap_d[1] * (int32_t)s->snap_n[1] * c->kv_tb);
+            }
             s->slip = 1u;
             s->coast++;
             if (s->coast > c->coast_max) {
@@ -244,6 +278,7 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
         s->v = (vp < 0) ? 0 : vp;
         ax = amod + fx_hi32(s->d);
     }
+    snap_block(s, c, amod);
 
     /* The friction brake: what the deceleration needs beyond the model, from the disturbance.
      * With the switch, the disturbance before the press is the model's own error, kept aside

@@ -65,6 +65,11 @@ typedef struct {
     int32_t u_sub;               /* F: sum of the drive force less drag over this sub-period */
     int32_t u_ring[EST_WINDOW_MAX];       /* F: sub-period means */
     int32_t v_ring[EST_WINDOW_MAX + 1u];  /* V: wheel speed at the sub-period ends */
+    /* the filter as it was one and two sub-periods ago, and the model's acceleration since
+     * (A sums): a spin or lock is seen some blocks late, and the filter goes back to before */
+    int64_t snap_v[2];
+    int32_t snap_d[2], snap_a[2];
+    uint32_t snap_n[2];
     uint32_t ring_at, u_at, run, sub_ok, blk;
     uint32_t hold, coast, updates;
     uint32_t braking, slip, ok;

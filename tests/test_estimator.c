@@ -212,9 +212,10 @@ TEST(estimator_mass_bounds)
 TEST(estimator_gating)
 {
     static bench_t b;
-    est_result_t before;
+    est_result_t before, reset;
     unsigned k;
     bench_init(&b, 1800.0, NULL);
+    reset = b.r;
     b.v = 2.0;   /* below 3 m/s: crawl with changing torque */
     for (k = 0; k < 20000u; k++) {
         bench_block(&b, 60.0 + 50.0 * sin(k * 1e-3 * 3.0));
@@ -222,7 +223,8 @@ TEST(estimator_gating)
             b.v = 2.0;
         }
     }
-    CHECK_EQ_INT(b.r.mass_q31, q31(1450.0, b.fs.mass));
+    CHECK_EQ_INT(b.r.mass_q31, reset.mass_q31);
+    CHECK_EQ_INT(b.r.grade_q31, reset.grade_q31);
     /* at speed, pressed brake: frozen through the brake and brake_hold_s after it */
     start_rolling(&b, 20.0);
     before = b.r;
