@@ -16,6 +16,16 @@
  * the local error of the rotation is then below (0.25)^5 / 120 = 8e-6 of the current. */
 #define MAX_ROT_PER_SUBSTEP_RAD 0.25
 
+/* The slip ratio's denominator never falls below this speed: at a standstill the ratio is
+ * undefined, and the tyre's force gradient C Fz / v would make the equations stiff. */
+#define SLIP_V_MIN_MPS 0.5
+
+/* The built-in hills: grade in fractions of road.grade_amplitude_pct at fractions of
+ * road.grade_period_m, linear in between, repeating: a flat start, a long climb, a steep
+ * descent, rolling hills. */
+static const double HILL_X[] = { 0.0, 0.0625, 0.15625, 0.28125, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0 };
+static const double HILL_G[] = { 0.0, 0.0,    1.0,     1.0,     -0.6,  -1.0, 0.2,  0.5,  -0.3,  0.0 };
+
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 static double sq(double x) { return x * x; }
 /* fmin/fmax are library calls at -O2 without -ffast-math; the plant's values are never NaN */
@@ -48,7 +58,7 @@ int plant_init(plant_t *pl, const params_t *p, char *err, size_t errlen)
     pl->g = p->vehicle_gear_ratio;
     pl->eta = p->vehicle_efficiency;
     pl->rw = p->vehicle_wheel_radius_m;
-    pl->m = p->vehicle_mass_kg;
+    pl->m = p->vehicle_mass_kg;   /* the nominal mass until the rotating inertia is derived */
     pl->grav = p->vehicle_gravity_m_s2;
     pl->sin_phi = sin(p->vehicle_road_angle_rad);
     pl->cos_phi = cos(p->vehicle_road_angle_rad);
@@ -75,6 +85,12 @@ int plant_init(plant_t *pl, const params_t *p, char *err, size_t errlen)
         return fail(err, errlen, "vehicle.inertia_total_kgm2",
                     "too small to hold the rotor, axle and wheel inertias (J_total/G < Jm + (Jas+Jw)/G^2)",
                     p->vehicle_inertia_total_kgm2);
+    }
+    /* The true mass carries the payload; the rotating parts stay those of the nominal car. */
+    pl->m = p->vehicle_mass_kg + p->load_payload_kg;
+    if (!(pl->m > 0.0)) {
+        return fail(err, errlen, "load.payload_kg", "leaves the car no mass (mass_kg + payload <= 0)",
+                    p->load_payload_kg);
     }
     pl->m_eff = pl->m + dm;
     pl->v_per_wm = pl->rw / pl->g;
@@ -145,7 +161,102 @@ int plant_init(plant_t *pl, const params_t *p, char *err, size_t errlen)
     pl->stuck = 1;
     pl->vbat_v = plant_ocv(pl, pl->soc);
     pl->rng = (uint64_t)p->plant_noise_seed * 0x9E3779B97F4A7C15ull + 0x2545F4914F6CDD1Dull;
+
+    /* A real drive (docs/paper.md "A real drive"): every part is off with the defaults. */
+    pl->phi0 = p->vehicle_road_angle_rad;
+    if (p->road_grade_amplitude_pct > 0.0) {
+        pl->grade_x = HILL_X;
+        pl->grade_pct = HILL_G;
+        pl->grade_n = sizeof HILL_X / sizeof HILL_X[0];
+        pl->grade_sx = p->road_grade_period_m;
+        pl->grade_sg = p->road_grade_amplitude_pct;
+        pl->grade_period_m = p->road_grade_period_m;
+    }
+    pl->regen_f_n = pl->m * p->brake_regen_decel_mps2;
+    pl->regen_p_w = p->brake_regen_power_w;
+    pl->blend = pl->regen_f_n > 0.0 || pl->regen_p_w > 0.0;
+    pl->liftoff_f_n = pl->m * p->brake_liftoff_decel_mps2;
+    pl->slip_c = p->tyre_slip_stiffness;
+    pl->mu_peak = p->tyre_peak_mu;
+    pl->rear_drive = p->tyre_driven_axle != 0.0;
+    pl->patch_mu = p->tyre_patch_mu;
+    pl->patch_x0 = p->tyre_patch_start_m;
+    pl->patch_x1 = p->tyre_patch_start_m + p->tyre_patch_length_m;
+    pl->tcs_slip = p->tyre_tcs_slip;
+    if (pl->slip_c > 0.0 && pl->h * hi(pl->mu_peak, pl->patch_mu) >= pl->a1 + pl->a2) {
+        return fail(err, errlen, "tyre.peak_mu", "h mu >= the wheelbase: the car would tip over",
+                    pl->mu_peak);
+    }
+    if (pl->patch_mu > 0.0 && pl->slip_c == 0.0) {
+        return fail(err, errlen, "tyre.patch_mu", "needs tyre.slip_stiffness > 0 (ideal grip has no mu)",
+                    pl->patch_mu);
+    }
+    /* Without the car: the driveline's inertia at the motor, braking [0] / motoring [1]. */
+    pl->inv_jw[0] = 1.0 / (pl->g / pl->eta * pl->j_motor + pl->j_wheel / pl->g);
+    pl->inv_jw[1] = 1.0 / (pl->g * pl->eta * pl->j_motor + pl->j_wheel / pl->g);
+    if (pl->grade_n > 0) {
+        pl->sin_phi = sin(plant_grade_rad(pl, 0.0));
+        pl->cos_phi = cos(plant_grade_rad(pl, 0.0));
+    }
     return 0;
+}
+
+int plant_set_grade(plant_t *pl, const double *x_m, const double *grade_pct, size_t n,
+                    char *err, size_t errlen)
+{
+    if (pl->prm.road_grade_amplitude_pct > 0.0) {
+        return fail(err, errlen, "road.grade_amplitude_pct", "a grade file replaces the built-in "
+                    "hills: set this to 0", pl->prm.road_grade_amplitude_pct);
+    }
+    pl->grade_x = x_m;
+    pl->grade_pct = grade_pct;
+    pl->grade_n = n;
+    pl->grade_sx = 1.0;
+    pl->grade_sg = 1.0;
+    pl->grade_period_m = 0.0;
+    pl->sin_phi = sin(plant_grade_rad(pl, pl->x_m));
+    pl->cos_phi = cos(plant_grade_rad(pl, pl->x_m));
+    return 0;
+}
+
+double plant_grade_rad(const plant_t *pl, double x_m)
+{
+    const double *x = pl->grade_x, *g = pl->grade_pct;
+    double u, pct;
+    size_t lo_i = 0, hi_i;
+    if (pl->grade_n == 0) {
+        return pl->phi0;
+    }
+    u = x_m / pl->grade_sx;
+    if (pl->grade_period_m > 0.0) {
+        u -= floor(u);
+    }
+    if (u <= x[0]) {
+        pct = g[0];
+    } else if (u >= x[pl->grade_n - 1]) {
+        pct = g[pl->grade_n - 1];
+    } else {
+        hi_i = pl->grade_n - 1;
+        while (hi_i - lo_i > 1) {   /* x[lo_i] < u < x[hi_i] */
+            size_t mid = (lo_i + hi_i) / 2;
+            if (x[mid] <= u) {
+                lo_i = mid;
+            } else {
+                hi_i = mid;
+            }
+        }
+        pct = g[lo_i] + (g[hi_i] - g[lo_i]) * (u - x[lo_i]) / (x[hi_i] - x[lo_i]);
+    }
+    return pl->phi0 + atan(pct * pl->grade_sg / 100.0);
+}
+
+double plant_tyre_mu(const plant_t *pl, double slip)
+{
+    double peak = pl->mu_peak;
+    if (pl->patch_mu > 0.0 && pl->x_m >= pl->patch_x0 && pl->x_m < pl->patch_x1) {
+        peak = pl->patch_mu;
+    }
+    return peak * tanh(pl->slip_c * slip / peak);
 }
 
 double plant_ocv(const plant_t *pl, double soc)
@@ -153,9 +264,15 @@ double plant_ocv(const plant_t *pl, double soc)
     return pl->ocv_nom_v * (1.0 + pl->ocv_span * (soc - 0.5));
 }
 
+/* Slip mode: the car's speed is a state of its own (tyre.slip_stiffness > 0). */
+static int slipping(const plant_t *pl)
+{
+    return pl->slip_c > 0.0;
+}
+
 double plant_stored_energy(const plant_t *pl)
 {
-    double v = pl->wm_radps * pl->v_per_wm;
+    double v = slipping(pl) ? pl->vx_mps : pl->wm_radps * pl->v_per_wm;
     return 0.5 * pl->m * v * v + 0.5 * pl->j_rot * sq(pl->wm_radps)
          + 0.75 * (pl->ld * sq(pl->id_a) + pl->lq * sq(pl->iq_a));
 }
@@ -170,7 +287,7 @@ double plant_energy_residual_j(const plant_t *pl)
 {
     const plant_energy_t *e = &pl->e;
     return e->battery - (e->battery_r + e->boost + e->aux + e->copper + e->friction + e->gear
-                         + e->rolling + e->air + e->grade + e->held
+                         + e->rolling + e->air + e->grade + e->held + e->brake + e->slip
                          + plant_stored_energy(pl) - pl->stored0_j);
 }
 
@@ -197,8 +314,52 @@ static double rotor_accel(const plant_t *pl, double tm, double wm, double s_v)
     double t_net = tm - pl->bm * wm;
     int motoring = t_net * wm >= 0.0;
     double ge = motoring ? pl->g * pl->eta : pl->g * pl->inv_eta;
-    double v = wm * pl->v_per_wm;
-    return (ge * t_net - pl->rw * resistance_n(pl, v, s_v)) * pl->inv_jeq[motoring];
+    double v = wm * pl->v_per_wm, f_res = resistance_n(pl, v, s_v);
+    if (pl->fb_n != 0.0) {
+        f_res += pl->fb_n * s_v;   /* the friction brakes, against the motion */
+    }
+    return (ge * t_net - pl->rw * f_res) * pl->inv_jeq[motoring];
+}
+
+/* --- tyre slip (docs/paper.md "A real drive") ---------------------------------------------- */
+
+static double slip_ratio(const plant_t *pl, double wm, double vx)
+{
+    double vw = wm * pl->v_per_wm;
+    return (vw - vx) / hi(hi(fabs(vx), fabs(vw)), SLIP_V_MIN_MPS);
+}
+
+/* The driven axle's tyre force at rotor speed wm and car speed vx, mu(slip) times the axle's
+ * load; the load follows the load transfer of the total force (tyre force minus the friction
+ * brakes' fb_s, signed), solved in closed form: front Fz = (a2 W + h fb_s) / (L + h mu),
+ * rear Fz = (a1 W - h fb_s) / (L - h mu). The friction brakes act on the car directly. */
+static double tyre_force(const plant_t *pl, double wm, double vx, double fb_s)
+{
+    double mu = plant_tyre_mu(pl, slip_ratio(pl, wm, vx));
+    double w = pl->m * pl->grav * pl->cos_phi, l = pl->a1 + pl->a2;
+    double fz = pl->rear_drive ? (pl->a1 * w - pl->h * fb_s) / (l - pl->h * mu)
+                               : (pl->a2 * w + pl->h * fb_s) / (l + pl->h * mu);
+    return mu * hi(fz, 0.0);
+}
+
+/* The driveline alone (rotor, gearbox, axles, wheels) turned by the motor against the tyre. */
+static double rotor_accel_slip(const plant_t *pl, double tm, double wm, double ft)
+{
+    double t_net = tm - pl->bm * wm;
+    int motoring = t_net * wm >= 0.0;
+    double ge = motoring ? pl->g * pl->eta : pl->g * pl->inv_eta;
+    return (ge * t_net - pl->rw * ft) * pl->inv_jw[motoring];
+}
+
+/* The car body: m dvx/dt = F_tyre - resistances - brakes. At rest (s_v = 0) static rolling
+ * friction, the grade and the brakes hold it until the tyre force beats them, forwards. */
+static double car_accel(const plant_t *pl, double ft, double vx, double s_v)
+{
+    if (s_v == 0.0) {
+        double f = ft - pl->m * pl->grav * (pl->sin_phi + pl->mu * pl->cos_phi) - pl->fb_n;
+        return f > 0.0 ? f / pl->m : 0.0;
+    }
+    return (ft - resistance_n(pl, vx, s_v) - pl->fb_n * s_v) / pl->m;
 }
 
 static double motor_torque(const plant_t *pl, double id, double iq)
@@ -209,7 +370,10 @@ static double motor_torque(const plant_t *pl, double id, double iq)
 void plant_mechanics(const plant_t *pl, double id_a, double iq_a, double wm_radps, int stuck, est_t *o)
 {
     double tm = motor_torque(pl, id_a, iq_a);
-    double dwm = stuck ? 0.0 : rotor_accel(pl, tm, wm_radps, sgn(wm_radps));
+    double vx = slipping(pl) ? pl->vx_mps : 0.0, s_v = sgn(vx), fb_s = pl->fb_n * s_v;
+    double ft = slipping(pl) ? tyre_force(pl, wm_radps, vx, fb_s) : 0.0;
+    double dwm = stuck ? 0.0 : slipping(pl) ? rotor_accel_slip(pl, tm, wm_radps, ft)
+                                            : rotor_accel(pl, tm, wm_radps, sgn(wm_radps));
     double t_net = tm - pl->bm * wm_radps;
     double tgear = t_net - pl->j_motor * dwm;
     double tas = pl->g * eta_eff(pl, t_net, wm_radps) * tgear;
@@ -223,12 +387,21 @@ void plant_mechanics(const plant_t *pl, double id_a, double iq_a, double wm_radp
     o->tas = tas;                                   /* torque into the axle shafts */
     o->tw = tas - pl->jas * dww;                    /* (10) */
     o->fx = (o->tw - pl->jw * dww) * pl->inv_rw;    /* tyre/road force */
+    if (slipping(pl)) {
+        o->fx = ft - fb_s;                          /* = the above minus the brakes */
+    } else if (pl->fb_n != 0.0 && !stuck) {
+        o->fx -= pl->fb_n * sgn(wm_radps);          /* total: drive minus friction brakes */
+    }
     /* Load transfer as (14)-(15): the tractive force acts at the contact, everything it
      * accelerates or overcomes is taken at CG height (the paper's two-wheel model). */
     o->fzf = (pl->a2 * pl->m * pl->grav * pl->cos_phi - pl->h * o->fx) * pl->inv_axles;
     o->fzr = (pl->a1 * pl->m * pl->grav * pl->cos_phi + pl->h * o->fx) * pl->inv_axles;
     o->ax = dww * pl->rw;
     o->vx = ww * pl->rw;
+    if (slipping(pl)) {
+        o->ax = stuck ? 0.0 : car_accel(pl, ft, vx, s_v);
+        o->vx = vx;
+    }
     o->flags = stuck ? PLANT_F_STUCK : 0u;
 }
 
@@ -407,6 +580,7 @@ static double cnt_to_a(const plant_t *pl, uint16_t cnt)
 
 typedef struct {
     double id, iq, wm, th;
+    double vx;      /* slip mode only: the car's speed */
 } xstate_t;
 
 typedef struct {
@@ -419,8 +593,17 @@ static void deriv(const plant_t *pl, const xstate_t *x, const xinput_t *u, xstat
     double we = pl->pp * x->wm;
     dx->id = (u->vd - pl->rs * x->id + we * pl->lq * x->iq) * pl->inv_ld;              /* (3), (5) */
     dx->iq = (u->vq - pl->rs * x->iq - we * (pl->ld * x->id + pl->flux)) * pl->inv_lq; /* (4), (5) */
-    dx->wm = u->frozen ? 0.0 : rotor_accel(pl, motor_torque(pl, x->id, x->iq), x->wm, u->s_v);
     dx->th = x->wm;
+    dx->vx = 0.0;
+    if (u->frozen) {
+        dx->wm = 0.0;
+    } else if (slipping(pl)) {
+        double ft = tyre_force(pl, x->wm, x->vx, pl->fb_n * u->s_v);
+        dx->wm = rotor_accel_slip(pl, motor_torque(pl, x->id, x->iq), x->wm, ft);
+        dx->vx = car_accel(pl, ft, x->vx, u->s_v);
+    } else {
+        dx->wm = rotor_accel(pl, motor_torque(pl, x->id, x->iq), x->wm, u->s_v);
+    }
 }
 
 static void axpy(xstate_t *out, const xstate_t *x, double a, const xstate_t *d)
@@ -429,6 +612,7 @@ static void axpy(xstate_t *out, const xstate_t *x, double a, const xstate_t *d)
     out->iq = x->iq + a * d->iq;
     out->wm = x->wm + a * d->wm;
     out->th = x->th + a * d->th;
+    out->vx = x->vx + a * d->vx;
 }
 
 static void rk4(const plant_t *pl, xstate_t *x, const xinput_t *u, double h)
@@ -446,6 +630,7 @@ static void rk4(const plant_t *pl, xstate_t *x, const xinput_t *u, double h)
     x->iq += h6 * (k1.iq + 2.0 * k2.iq + 2.0 * k3.iq + k4.iq);
     x->wm += h6 * (k1.wm + 2.0 * k2.wm + 2.0 * k3.wm + k4.wm);
     x->th += h6 * (k1.th + 2.0 * k2.th + 2.0 * k3.th + k4.th);
+    x->vx += h6 * (k1.vx + 2.0 * k2.vx + 2.0 * k3.vx + k4.vx);
 }
 
 /* Gearbox loss (1 - eta_eff) Tgear wm, >= 0 whichever way the power flows. */
@@ -509,6 +694,9 @@ static int held_at_rest(const plant_t *pl)
     if (!pl->stuck || pl->lock_speed) {
         return 0;
     }
+    if (slipping(pl)) {   /* car and wheels at rest; a positive torque turns the wheels first */
+        return pl->hold || motor_torque(pl, pl->id_a, pl->iq_a) <= 0.0;
+    }
     f_free = pl->g * pl->eta * motor_torque(pl, pl->id_a, pl->iq_a) * pl->inv_rw - pl->m * pl->grav * pl->sin_phi;
     return pl->hold || f_free <= pl->mu * pl->m * pl->grav * pl->cos_phi;
 }
@@ -517,18 +705,22 @@ static int held_at_rest(const plant_t *pl)
  * PLANT_F_BATT_LIM or 0. */
 static unsigned integrate(plant_t *pl, int rest)
 {
-    xstate_t x = { pl->id_a, pl->iq_a, pl->wm_radps, pl->theta_m_rad };
+    xstate_t x = { pl->id_a, pl->iq_a, pl->wm_radps, pl->theta_m_rad, pl->vx_mps };
     xinput_t u;
     double ts = pl->ts_s, h, ratio = pl->v_per_wm;
     double id0 = pl->id_a, iq0 = pl->iq_a, w0 = pl->wm_radps, r0[3], r1[3], gl0, p_dc;
-    int n, i, stuck0 = rest;
+    double v0 = slipping(pl) ? pl->vx_mps : w0 * ratio, v1, p_slip0 = 0.0;
+    int n, i, stuck0 = rest, slip = slipping(pl);
     unsigned flags;
 
     u.vd = pl->vd_v;
     u.vq = pl->vq_v;
     u.frozen = pl->lock_speed || rest;
-    u.s_v = sgn(w0);
-    if (pl->stuck && !u.frozen) {
+    u.s_v = sgn(slip ? v0 : w0);
+    if (slip) {
+        pl->stuck = 0;
+        p_slip0 = tyre_force(pl, w0, v0, pl->fb_n * u.s_v) * (w0 * ratio - v0);
+    } else if (pl->stuck && !u.frozen) {
         pl->stuck = 0;   /* breaking away, forwards */
         u.s_v = 1.0;
     }
@@ -539,7 +731,18 @@ static unsigned integrate(plant_t *pl, int rest)
     for (i = 0; i < n; i++) {
         rk4(pl, &x, &u, h);
     }
-    if (!u.frozen && sgn(x.wm) != u.s_v) {
+    if (slip) {
+        /* Neither the car nor the wheels reverse through zero: each is held there. */
+        if (x.vx < 0.0) {
+            pl->e.held += 0.5 * pl->m * x.vx * x.vx;
+            x.vx = 0.0;
+        }
+        if (x.wm < 0.0) {
+            pl->e.held += 0.5 * pl->j_rot * x.wm * x.wm;
+            x.wm = 0.0;
+        }
+        pl->stuck = x.vx == 0.0 && x.wm == 0.0;
+    } else if (!u.frozen && sgn(x.wm) != u.s_v) {
         /* The car stops within this period: it is held, it does not reverse through zero. */
         pl->e.held += 0.5 * (pl->j_rot + pl->m * ratio * ratio) * x.wm * x.wm;
         x.wm = 0.0;
@@ -555,14 +758,24 @@ static unsigned integrate(plant_t *pl, int rest)
     p_dc = 1.5 * (u.vd * 0.5 * (id0 + x.id) + u.vq * 0.5 * (iq0 + x.iq));
     pl->e.copper += 1.5 * pl->rs * 0.5 * (sq(id0) + sq(iq0) + sq(x.id) + sq(x.iq)) * ts;
     pl->e.friction += pl->bm * 0.5 * (sq(w0) + sq(x.wm)) * ts;
-    resistance_powers(pl, w0 * ratio, r0);
-    resistance_powers(pl, x.wm * ratio, r1);
+    v1 = slip ? x.vx : x.wm * ratio;
+    resistance_powers(pl, v0, r0);
+    resistance_powers(pl, v1, r1);
     if (!stuck0) {
         pl->e.rolling += 0.5 * (r0[0] + r1[0]) * ts;
         pl->e.air += 0.5 * (r0[1] + r1[1]) * ts;
         pl->e.grade += 0.5 * (r0[2] + r1[2]) * ts;
+        if (pl->fb_n != 0.0) {
+            pl->e.brake += pl->fb_n * 0.5 * (fabs(v0) + fabs(v1)) * ts;
+        }
     }
-    pl->e.gear += 0.5 * (gl0 + gear_loss_w(pl, x.id, x.iq, x.wm, pl->stuck)) * ts;
+    if (slip) {
+        double p_slip1 = tyre_force(pl, x.wm, x.vx, pl->fb_n * u.s_v) * (x.wm * ratio - x.vx);
+        pl->e.slip += 0.5 * (p_slip0 + p_slip1) * ts;
+    }
+    pl->vx_mps = v1;
+    pl->e.gear += 0.5 * (gl0 + gear_loss_w(pl, x.id, x.iq, x.wm, slip ? stuck0 : pl->stuck)) * ts;
+    pl->x_m += 0.5 * (v0 + v1) * ts;
 
     pl->id_a = x.id;
     pl->iq_a = x.iq;
@@ -579,14 +792,51 @@ int plant_outer_due(const plant_t *pl)
 
 /* --- control ------------------------------------------------------------------------------ */
 
+/* Brake blending: of a braking force demand f < 0, the motor takes up to the regenerative
+ * limits (force m * regen_decel, power regen_power / |v|), the friction brakes the rest.
+ * Returns the motor's part; pl->fb_n gets the friction brakes' (>= 0). */
+static double blend_brakes(plant_t *pl, double f, double v)
+{
+    double lim = -f;
+    pl->fb_n = 0.0;
+    if (!pl->blend || f >= 0.0) {
+        return f;
+    }
+    if (pl->regen_f_n > 0.0) {
+        lim = lo(lim, pl->regen_f_n);
+    }
+    if (pl->regen_p_w > 0.0 && fabs(v) > 0.0) {
+        lim = lo(lim, pl->regen_p_w / fabs(v));
+    }
+    pl->fb_n = -f - lim;
+    return -lim;
+}
+
+/* Traction control (slip mode): while the driven wheels slip more than tcs_slip, the drive
+ * torque is cut to what the tyre transmits now, so the wheels come back to the road's speed. */
+static double tcs_torque(const plant_t *pl, double t)
+{
+    double ft;
+    if (!slipping(pl) || t <= 0.0 || slip_ratio(pl, pl->wm_radps, pl->vx_mps) <= pl->tcs_slip) {
+        return t;
+    }
+    ft = tyre_force(pl, pl->wm_radps, pl->vx_mps, pl->fb_n * sgn(pl->vx_mps));
+    return lo(t, ft * pl->v_per_wm * pl->inv_eta + pl->bm * pl->wm_radps);
+}
+
 /* The driver: PI on the vehicle speed plus feed-forward of the cycle's acceleration and the
- * resistances, as a torque command inside the motor's envelope. */
+ * resistances, as a torque command inside the motor's envelope. The brake-light switch is on
+ * while the demand brakes harder than the accelerator lifted does (m * liftoff_decel), and
+ * while the brake holds the car at a stop. */
 static double driver_torque(plant_t *pl, double v_cmd, double a_cmd, unsigned *flags)
 {
-    double ratio = pl->v_per_wm, v = pl->wm_radps * ratio, e = v_cmd - v, f, t, tlim, t_lim;
+    double ratio = pl->v_per_wm, v = slipping(pl) ? pl->vx_mps : pl->wm_radps * ratio;
+    double e = v_cmd - v, f, t, tlim, t_lim;
     if (v_cmd <= 0.0 && a_cmd <= 0.0 && pl->stuck) {
         pl->hold = 1;      /* stopped and told to stay: the brake holds, the motor rests */
         pl->xv = 0.0;
+        pl->fb_n = 0.0;
+        pl->brake_sw = 1;
         return 0.0;
     }
     pl->hold = 0;
@@ -594,12 +844,14 @@ static double driver_torque(plant_t *pl, double v_cmd, double a_cmd, unsigned *f
     if (pl->feedforward) {
         f += pl->m_eff * a_cmd + resistance_n(pl, v_cmd, v_cmd > 0.0 ? 1.0 : 0.0);
     }
+    pl->brake_sw = f < -pl->liftoff_f_n;
+    f = blend_brakes(pl, f, v);
     t = f * ratio * (f >= 0.0 ? pl->inv_eta : pl->eta) + pl->bm * pl->wm_radps;
     tlim = pl->tmax_nm;
     if (fabs(pl->wm_radps) * tlim > pl->pmax_w) {
         tlim = pl->pmax_w / fabs(pl->wm_radps);
     }
-    t_lim = clamp(t, tlim);
+    t_lim = tcs_torque(pl, clamp(t, tlim));
     if (t_lim != t) {
         *flags |= PLANT_F_TORQUE_LIM;
     }
@@ -652,6 +904,12 @@ void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *
     unsigned flags = 0;
     int rest;
 
+    if (pl->grade_n > 0) {   /* the road under the car, held over the period */
+        double phi = plant_grade_rad(pl, pl->x_m);
+        pl->sin_phi = sin(phi);
+        pl->cos_phi = cos(phi);
+    }
+
     /* Sampling instant: the phase currents at the PWM centre, the angle `angle_delay_s` old. */
     ia = pl->id_a * c - pl->iq_a * s;
     ib = pl->id_a * (-0.5 * c + 0.5 * SQRT3 * s) - pl->iq_a * (-0.5 * s - 0.5 * SQRT3 * c);
@@ -693,6 +951,12 @@ void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *
         plant_mechanics(pl, pl->id_a, pl->iq_a, pl->wm_radps, rest || pl->lock_speed, &tr->sig);
         tr->v_cmd_mps = v_cmd_mps;
         tr->tm_cmd_nm = tm_cmd;
+        tr->mass_kg = pl->m;
+        tr->grade_rad = plant_grade_rad(pl, pl->x_m);
+        tr->fbrake_n = rest ? 0.0 : pl->fb_n;
+        tr->slip = slipping(pl) ? slip_ratio(pl, pl->wm_radps, pl->vx_mps) : 0.0;
+        tr->distance_m = pl->x_m;
+        tr->brake = (double)pl->brake_sw;
     }
 
     /* the period that starts now applies what was computed one period ago */

@@ -27,6 +27,13 @@ typedef struct {
     double ibat_a;        /* battery current (> 0 discharging), same period */
     double pbat_w;        /* battery terminal power, same period */
     double vd_v, vq_v;    /* inverter output voltage applied over the period that follows */
+    /* a real drive (docs/paper.md "A real drive"): */
+    double mass_kg;       /* the car's true mass: vehicle.mass_kg + load.payload_kg */
+    double grade_rad;     /* road angle at the car's position (vehicle.road_angle_rad + profile) */
+    double fbrake_n;      /* friction-brake force at the wheels, >= 0 (opposes the motion) */
+    double slip;          /* driven wheels' slip ratio (ww Rw - vx) / max(|vx|, |ww Rw|, v_min) */
+    double distance_m;    /* distance travelled */
+    double brake;         /* the brake-light switch: 1 while the driver presses the pedal */
 } plant_truth_t;
 
 /* The recording's plant columns beside the SIGNALS ones: X(plant_truth_t field, column, unit).
@@ -35,7 +42,12 @@ typedef struct {
     X(v_cmd_mps, "v_cmd_mps", "m/s")            \
     X(soc,       "soc",       "-")              \
     X(vbat_v,    "vbat_V",    "V")              \
-    X(ibat_a,    "ibat_A",    "A")
+    X(ibat_a,    "ibat_A",    "A")              \
+    X(mass_kg,   "mass_kg",   "kg")             \
+    X(grade_rad, "grade_rad", "rad")            \
+    X(fbrake_n,  "Fbrake_N",  "N")              \
+    X(slip,      "slip",      "-")              \
+    X(brake,     "brake",     "-")
 
 #define PLANT_F_STUCK      (1u << 0)  /* vehicle held at rest (static rolling friction, brake) */
 #define PLANT_F_TORQUE_LIM (1u << 1)  /* torque command clipped by the torque/power envelope */
@@ -57,6 +69,8 @@ typedef struct {
     double air;          /* work against aerodynamic drag */
     double grade;        /* work against the grade (potential energy) */
     double held;         /* kinetic energy removed when the car is stopped within a step */
+    double brake;        /* friction brakes: integral of Fbrake |v| */
+    double slip;         /* tyre slip: integral of F_tyre (ww Rw - vx) */
 } plant_energy_t;
 
 /* Modes for tests and benches; normal driving is PLANT_DRIVE. */
@@ -91,6 +105,19 @@ typedef struct {
     double noise_a, offset_a, angle_delay_s, dead_v;
     double angle_lsb_rad;
     double boost_eff, inv_boost_eff, aux_w, cap_as, soc_per_coulomb, ocv_nom_v, ocv_span, rbat, inv_2rbat;
+    /* a real drive (docs/paper.md "A real drive"); all off with the defaults */
+    double phi0;                           /* vehicle.road_angle_rad */
+    const double *grade_x, *grade_pct;     /* the grade profile (not owned), NULL = none */
+    size_t grade_n;
+    double grade_period_m;                 /* > 0: the profile repeats (the built-in hills) */
+    double regen_f_n, regen_p_w, liftoff_f_n;   /* braking: force, power limits; pedal threshold */
+    int blend;                             /* friction brakes take what regen may not */
+    double slip_c, mu_peak;                /* tyre: slip stiffness, peak mu; slip_c 0 = rigid */
+    int rear_drive;
+    double patch_mu, patch_x0, patch_x1;   /* a low-mu patch of the road, patch_mu 0 = none */
+    double tcs_slip;                       /* the driver's traction control: slip it allows */
+    double grade_sx, grade_sg;             /* the profile's distance and grade scales */
+    double inv_jw[2];      /* slip: 1 / driveline inertia seen at the motor without the car */
 
     /* --- state --- */
     uint64_t k;            /* samples so far */
@@ -103,6 +130,11 @@ typedef struct {
     double tm_cmd_hold_nm, id_ref_hold_a, iq_ref_hold_a;   /* outer loop's outputs, held */
     unsigned outer_flags;
     double vbat_v, ibat_a, pbat_w;
+    double x_m;            /* distance travelled */
+    double vx_mps;         /* the car's speed: wm Rw / G without slip, its own state with it */
+    double fb_n;           /* friction-brake force (>= 0) the driver asks, held like the torque */
+    double fb_hold_n;
+    int brake_sw;          /* the pedal: 1 pressed */
     uint64_t rng;
     int have_gauss;
     double gauss_next;
@@ -118,6 +150,18 @@ typedef struct {
 /* Check the params the plant needs beyond params_validate and derive its constants; the
  * vehicle starts at rest. 0, or -1 with "key: why" in err. */
 int plant_init(plant_t *pl, const params_t *p, char *err, size_t errlen);
+
+/* The grade profile: grade_pct[i] (%) at distance x_m[i] (increasing), linear in between and
+ * constant beyond the ends; the arrays are not copied (keep them alive). Replaces the built-in
+ * hills of road.grade_amplitude_pct (an error if that is not 0: "key: why" in err). */
+int plant_set_grade(plant_t *pl, const double *x_m, const double *grade_pct, size_t n,
+                    char *err, size_t errlen);
+
+/* The road angle at distance x_m: vehicle.road_angle_rad + atan(grade / 100). */
+double plant_grade_rad(const plant_t *pl, double x_m);
+
+/* The tyre's friction coefficient at slip ratio `slip`: peak_mu tanh(C slip / peak_mu). */
+double plant_tyre_mu(const plant_t *pl, double slip);
 
 /* One PWM period: sample the sensors (`s`) and the truth (`tr`, may be NULL) at t = k Ts,
  * run the driver and current control on the samples, integrate the plant to (k+1) Ts. */

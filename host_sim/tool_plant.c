@@ -12,6 +12,7 @@
 #include "cli.h"
 #include "cycle.h"
 #include "estimates.h"
+#include "grade.h"
 #include "params.h"
 #include "plant.h"
 #include "recording.h"
@@ -22,17 +23,19 @@
 static void usage(FILE *f)
 {
     fputs("usage: plant [--params FILE] (--cycle FILE | --builtin) (--out REC | --bench)\n"
-          "             [--duration S]\n"
+          "             [--duration S] [--grade FILE]\n"
           "  --cycle FILE   drive cycle: time_s,speed_mps CSV or EPA *col.txt\n"
           "  --builtin      the built-in drive profile instead\n"
           "  --out REC      recording: *.bin binary, else CSV (- = stdout)\n"
           "  --bench        simulate only, write nothing (times the plant alone)\n"
           "  --duration S   stop after S seconds of the cycle\n"
+          "  --grade FILE   road grade profile: distance_m,grade_pct CSV (replaces the\n"
+          "                 built-in hills of [road] grade_amplitude_pct, which must be 0)\n"
           "The summary (tracking error, SOC, energy balance, speed) goes to stderr.\n", f);
 }
 
 typedef struct {
-    const char *params_path, *cycle_path, *out_path;
+    const char *params_path, *cycle_path, *out_path, *grade_path;
     int builtin, bench;
     double duration_s;
 } cfg_t;
@@ -57,6 +60,8 @@ static int parse_args(int argc, char **argv, cfg_t *c)
             c->cycle_path = argv[++i];
         } else if (has_val && strcmp(a, "--out") == 0) {
             c->out_path = argv[++i];
+        } else if (has_val && strcmp(a, "--grade") == 0) {
+            c->grade_path = argv[++i];
         } else if (has_val && strcmp(a, "--duration") == 0) {
             char *end;
             c->duration_s = strtod(argv[++i], &end);
@@ -121,6 +126,7 @@ static void truth_channels(const params_t *p, rec_channel_t ch[N_CH])
     double fz = m * p->vehicle_gravity_m_s2 + p->vehicle_cg_height_m * fx
               / (p->vehicle_cg_to_front_axle_m + p->vehicle_cg_to_rear_axle_m);
     double vbat = p->battery_nominal_v * (1.0 + p->battery_ocv_span);
+    double m_true = m + fabs(p->load_payload_kg);
     double full[N_CH];
     size_t k;
     full[CH_id] = full[CH_iq] = i_fs;
@@ -136,6 +142,11 @@ static void truth_channels(const params_t *p, rec_channel_t ch[N_CH])
     full[CH_soc] = 1.0;
     full[CH_vbat_v] = vbat;
     full[CH_ibat_a] = 2.0 * p->plant_power_max_w / p->battery_nominal_v;
+    full[CH_mass_kg] = m_true;
+    full[CH_grade_rad] = 0.5;                  /* vehicle.road_angle_rad's range; +-45 deg fit */
+    full[CH_fbrake_n] = m_true * p->vehicle_gravity_m_s2 * 2.0;   /* up to 4 g of braking */
+    full[CH_slip] = 1.0;
+    full[CH_brake] = 1.0;                      /* the switch: rec_writer makes it unsigned, scale 1 */
     for (k = 0; k < N_CH; k++) {
         ch[k].name = ch_name[k];
         ch[k].scale = full[k] / 16384.0;
@@ -236,6 +247,13 @@ static double now_s(void)
 
 /* --- main --------------------------------------------------------------------------------- */
 
+static grade_t grade;   /* the --grade profile; the plant points into it until exit */
+
+static void free_grade(void)
+{
+    grade_free(&grade);
+}
+
 int main(int argc, char **argv)
 {
     cfg_t cfg;
@@ -275,6 +293,21 @@ int main(int argc, char **argv)
         free(pl);
         cycle_free(&cyc);
         return 2;
+    }
+    if (cfg.grade_path != NULL) {
+        int bad = grade_load(cfg.grade_path, &grade, err, sizeof err) != 0;
+        (void)atexit(free_grade);
+        if (bad) {
+            fprintf(stderr, "%s\n", err);
+        } else if (plant_set_grade(pl, grade.x_m, grade.pct, grade.n, err, sizeof err) != 0) {
+            (void)cli_params_error(&src, err);
+            bad = 1;
+        }
+        if (bad) {
+            free(pl);
+            cycle_free(&cyc);
+            return 2;
+        }
     }
     t0 = cycle_start_s(&cyc);
     t_end = cycle_end_s(&cyc);
