@@ -694,7 +694,7 @@ static int held_at_rest(const plant_t *pl)
     if (!pl->stuck || pl->lock_speed) {
         return 0;
     }
-    if (slipping(pl)) {   /* car and wheels at rest; a positive torque turns the wheels first */
+    if (slipping(pl)) {   /* the car at rest; a positive torque turns the wheels first */
         return pl->hold || motor_torque(pl, pl->id_a, pl->iq_a) <= 0.0;
     }
     f_free = pl->g * pl->eta * motor_torque(pl, pl->id_a, pl->iq_a) * pl->inv_rw - pl->m * pl->grav * pl->sin_phi;
@@ -718,7 +718,10 @@ static unsigned integrate(plant_t *pl, int rest)
     u.frozen = pl->lock_speed || rest;
     u.s_v = sgn(slip ? v0 : w0);
     if (slip) {
-        pl->stuck = 0;
+        if (u.frozen && !pl->lock_speed && x.wm != 0.0) {   /* the brake stops the wheels too */
+            pl->e.held += 0.5 * pl->j_rot * x.wm * x.wm;
+            x.wm = w0 = 0.0;
+        }
         p_slip0 = tyre_force(pl, w0, v0, pl->fb_n * u.s_v) * (w0 * ratio - v0);
     } else if (pl->stuck && !u.frozen) {
         pl->stuck = 0;   /* breaking away, forwards */
@@ -741,7 +744,7 @@ static unsigned integrate(plant_t *pl, int rest)
             pl->e.held += 0.5 * pl->j_rot * x.wm * x.wm;
             x.wm = 0.0;
         }
-        pl->stuck = x.vx == 0.0 && x.wm == 0.0;
+        pl->stuck = x.vx == 0.0;   /* the car at rest (its wheels may still turn) */
     } else if (!u.frozen && sgn(x.wm) != u.s_v) {
         /* The car stops within this period: it is held, it does not reverse through zero. */
         pl->e.held += 0.5 * (pl->j_rot + pl->m * ratio * ratio) * x.wm * x.wm;
@@ -812,16 +815,23 @@ static double blend_brakes(plant_t *pl, double f, double v)
     return -lim;
 }
 
-/* Traction control (slip mode): while the driven wheels slip more than tcs_slip, the drive
- * torque is cut to what the tyre transmits now, so the wheels come back to the road's speed. */
+/* Traction control (slip mode), reactive as a real one is: the drive torque is capped at
+ * (1 + 2 (tcs_slip - slip) / tcs_slip) times what the tyre transmits at its peak on this road
+ * (its load and mu). Below tcs_slip the cap lies above the grip, so a demand beyond the grip
+ * spins the wheels up; at tcs_slip it is the grip, so the spin settles there. On a dry road
+ * the cap lies far above the demand. Continuous in the slip: no torque steps. */
 static double tcs_torque(const plant_t *pl, double t)
 {
-    double ft;
-    if (!slipping(pl) || t <= 0.0 || slip_ratio(pl, pl->wm_radps, pl->vx_mps) <= pl->tcs_slip) {
+    double ft, w, l, mu, gain;
+    if (!slipping(pl) || t <= 0.0) {
         return t;
     }
-    ft = tyre_force(pl, pl->wm_radps, pl->vx_mps, pl->fb_n * sgn(pl->vx_mps));
-    return lo(t, ft * pl->v_per_wm * pl->inv_eta + pl->bm * pl->wm_radps);
+    mu = plant_tyre_mu(pl, 1.0);
+    w = pl->m * pl->grav * pl->cos_phi;
+    l = pl->a1 + pl->a2;
+    ft = mu * (pl->rear_drive ? pl->a1 * w / (l - pl->h * mu) : pl->a2 * w / (l + pl->h * mu));
+    gain = hi(0.0, 1.0 + 2.0 * (pl->tcs_slip - slip_ratio(pl, pl->wm_radps, pl->vx_mps)) / pl->tcs_slip);
+    return lo(t, gain * ft * pl->v_per_wm * pl->inv_eta + pl->bm * pl->wm_radps);
 }
 
 /* The driver: PI on the vehicle speed plus feed-forward of the cycle's acceleration and the
