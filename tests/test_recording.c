@@ -12,18 +12,9 @@
 
 #include "params.h"
 #include "recording.h"
+#include "testutil.h"
 
 #define PI 3.14159265358979323846
-
-static void write_text(const char *path, const char *text)
-{
-    FILE *f = fopen(path, "wb");
-    CHECK(f != NULL);
-    if (f != NULL) {
-        fputs(text, f);
-        fclose(f);
-    }
-}
 
 static int file_exists(const char *path)
 {
@@ -85,7 +76,7 @@ TEST(rec_physical_csv_converts_like_the_adc)
     double t;
     const char *path = test_tmp_path("phys.csv");
     params_defaults(&p);
-    write_text(path, "# a lab recording\n"
+    test_write_text(path, "# a lab recording\n"
                      "t_s, ia_A, ib_A, theta_m_rad, vx_mps\n"
                      "0.0, 100, -100, 3.14159265358979, 1.5\n"
                      "0.00005, 0.244140625, -1000, -1e-9, 2.5\r\n"
@@ -273,7 +264,7 @@ static void expect_csv_error(const char *text, const char *want_after_path)
     const char *path = test_tmp_path("bad.csv");
     params_t p;
     params_defaults(&p);
-    write_text(path, text);
+    test_write_text(path, text);
     snprintf(want, sizeof want, "%s:%s", path, want_after_path);
     expect_error(path, &p, want);
 }
@@ -398,7 +389,7 @@ TEST(rec_bin_errors_name_record_and_field)
     expect_error(path, &p, want);
 
     /* A .bin name with text in it is judged as binary: bad magic, not a CSV parse error. */
-    write_text(path, HDR "0,1,2,3\n");
+    test_write_text(path, HDR "0,1,2,3\n");
     snprintf(want, sizeof want, "%s: header: magic:", path);
     params_defaults(&p);
     expect_error(path, &p, want);
@@ -498,7 +489,7 @@ TEST(rec_brake_absent_is_unknown)
     obs_sample_t s;
     double t;
     params_defaults(&p);
-    write_text(path, HDR "0,1,2,3\n");
+    test_write_text(path, HDR "0,1,2,3\n");
     r = rec_open(path, &p, err, sizeof err);
     CHECK(r != NULL);
     if (r != NULL) {

@@ -17,6 +17,16 @@ int test_load_cycle(const char *name, cycle_t *c)
     return 0;
 }
 
+void test_write_text(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "wb");
+    CHECK(f != NULL);
+    if (f != NULL) {
+        fputs(text, f);
+        fclose(f);
+    }
+}
+
 const char *test_tmp_path(const char *name)
 {
     static char path[1200];

@@ -8,4 +8,7 @@
  * message names the file), so that a test can return at once. */
 int test_load_cycle(const char *name, cycle_t *c);
 
+/* Write `text` to `path` (a check failure if it cannot). */
+void test_write_text(const char *path, const char *text);
+
 #endif
