@@ -6,8 +6,12 @@
 
 #include <stdint.h>
 
-/* X(name, csv_column, unit) in estimates-CSV order (after t_s; flags comes last). */
-#define SIGNALS(X)                     \
+/* X(name, csv_column, unit) in estimates-CSV order (after t_s; then flags, then the
+ * estimators'). */
+#define SIGNALS(X) OBS_SIGNALS(X) EST_SIGNALS(X)
+
+/* The observer's signals (firmware/observer.h). */
+#define OBS_SIGNALS(X)                 \
     X(id,  "id_A",       "A")          \
     X(iq,  "iq_A",       "A")          \
     X(tm,  "Tm_Nm",      "N m")        \
@@ -20,8 +24,7 @@
     X(fzf, "Fzf_N",      "N")          \
     X(fzr, "Fzr_N",      "N")          \
     X(ax,  "ax_mps2",    "m/s^2")      \
-    X(vx,  "vx_mps",     "m/s")        \
-    EST_SIGNALS(X)
+    X(vx,  "vx_mps",     "m/s")
 
 /* The estimators' signals (firmware/estimator.h): the CSV writes them after `flags`. */
 #define EST_SIGNALS(X)                 \

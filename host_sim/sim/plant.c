@@ -403,9 +403,6 @@ void plant_mechanics(const plant_t *pl, double id_a, double iq_a, double wm_radp
         o->vx = vx;
     }
     o->flags = stuck ? PLANT_F_STUCK : 0u;
-    o->mass = pl->m;
-    o->grade = asin(pl->sin_phi);
-    o->fbrake = 0.0;
 }
 
 /* --- current references ----------------------------------------------------------------- */

@@ -88,9 +88,11 @@ static int parse_args(int argc, char **argv, cfg_t *c)
 
 /* --- the recording's truth channels ------------------------------------------------------- */
 
+/* The observer's signals: the estimators' truth (mass, grade, brake force) is among the
+ * plant's columns. */
 enum {
 #define X(name, col, unit) CH_##name,
-    SIGNALS(X)
+    OBS_SIGNALS(X)
 #undef X
 #define X(field, col, unit) CH_##field,
     PLANT_COLUMNS(X)
@@ -101,7 +103,7 @@ enum {
 
 static const char *const ch_name[N_CH] = {
 #define X(name, col, unit) col,
-    SIGNALS(X)
+    OBS_SIGNALS(X)
 #undef X
 #define X(field, col, unit) col,
     PLANT_COLUMNS(X)
@@ -139,9 +141,6 @@ static void truth_channels(const params_t *p, rec_channel_t ch[N_CH])
     full[CH_fzf] = full[CH_fzr] = fz;
     full[CH_ax] = ax;
     full[CH_vx] = full[CH_v_cmd_mps] = vmax;
-    full[CH_mass] = m;
-    full[CH_grade] = 0.5;
-    full[CH_fbrake] = 2.0 * m * p->vehicle_gravity_m_s2;
     full[CH_soc] = 1.0;
     full[CH_vbat_v] = vbat;
     full[CH_ibat_a] = 2.0 * p->plant_power_max_w / p->battery_nominal_v;
@@ -160,7 +159,7 @@ static void truth_channels(const params_t *p, rec_channel_t ch[N_CH])
 static void truth_values(const plant_truth_t *tr, double v[N_CH])
 {
 #define X(name, col, unit) v[CH_##name] = tr->sig.name;
-    SIGNALS(X)
+    OBS_SIGNALS(X)
 #undef X
 #define X(field, col, unit) v[CH_##field] = tr->field;
     PLANT_COLUMNS(X)
