@@ -64,11 +64,14 @@ typedef struct {
     int32_t k1_q32;          /* Kalman gain of vx, K1 2^32 (K1 < 0.5) */
     int32_t k2_q24;          /* Kalman gain of the disturbance, K2 2^24, 1/s */
     int32_t gmu;             /* A: g mu_x, the rolling term */
-    int32_t x2_init;         /* A: g sin(phi), the params' road angle */
-    int32_t x2_max;          /* A: g sin(0.5 rad), the grade's bound */
+    int32_t x1_init;         /* Q28: m0 / (m0 + dm) */
+    int32_t x2_init;         /* A: (m0 / (m0 + dm)) g (mu + sin(phi)), phi the params' road angle */
+    int32_t x2_max;          /* A: g (mu + sin(0.5 rad)), x2's bound */
+    int32_t gs_init;         /* A: g sin(phi) */
+    int32_t gs_max;          /* A: g sin(0.5 rad), the grade's bound */
     int32_t m0;              /* M: the params' mass m0 */
     int32_t dm;              /* M: delta-m of (17) with m0 */
-    int32_t x1_min, x1_max;  /* Q28: m0 / mass_max_kg, m0 / mass_min_kg */
+    int32_t x1_min, x1_max;  /* Q28: m0 / (m_max + dm), m0 / (m_min + dm), the mass bounds */
     uint32_t inv_m_sh;       /* 1 / (m + dm) is the factor (2^(24 + sh) / M, sh) */
     int32_t v_gate;          /* V: |wheel - predicted speed| beyond this is spin or lock */
     int32_t v_move;          /* V: RLS only above this speed */
@@ -87,7 +90,6 @@ typedef struct {
     est_k_t z_dv;            /* A per V over the window: 2^8 / Tw */
     est_k_t u_mean;          /* F per F: 1 / rls_decim (sub-period mean) */
     est_k_t u_win;           /* F per F: 1 / rls_window (window mean) */
-    est_k_t u_dv;            /* F per V over the window: dm / Tw 2^-8 */
     est_k_t phi_u;           /* A per F: 2^16 / m0 */
     est_k_t mg;              /* F per M: g */
     est_k_t s_x2;            /* Q30 sin(grade) per A: 2^6 / g */
@@ -102,10 +104,10 @@ typedef struct {
  * calibration compiler's C writer and its read-back test). */
 #define EST_CALIB_FIELDS(U, S, K)                                                           \
     U(enable) U(decim) K(fd_tm) K(fd_wm) K(v_wm) K(air) S(kv_tb) S(k1_q32) S(k2_q24) S(gmu)  \
-    S(x2_init) S(x2_max) S(m0) S(dm) S(x1_min) S(x1_max) U(inv_m_sh) S(v_gate) S(v_move)      \
+    S(x1_init) S(x2_init) S(x2_max) S(gs_init) S(gs_max) S(m0) S(dm) S(x1_min) S(x1_max) U(inv_m_sh) S(v_gate) S(v_move)      \
     S(v_stop) U(coast_max) U(rls_decim) U(rls_window) U(hold_blocks) S(lam1) S(lam2)         \
     S(p1_min) S(p1_max) S(p1_init) S(p2_min) S(p2_max) S(p2_init) S(exc_lp) S(exc_min)       \
-    U(conv_updates) S(brake_det) K(z_dv) K(u_mean) K(u_win) K(u_dv) K(phi_u) K(mg) K(s_x2)   \
+    U(conv_updates) S(brake_det) K(z_dv) K(u_mean) K(u_win) K(phi_u) K(mg) K(s_x2)   \
     K(fz_a2) K(fz_h) K(o_vx) K(o_ax) K(o_f) K(o_fz) K(o_m) K(o_fb) K(o_grade)
 
 typedef struct {

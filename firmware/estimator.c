@@ -26,15 +26,22 @@ static int32_t abs32(int32_t x)
     return q31_abs_sat(x);
 }
 
-/* 1 / (m + dm) as a factor from F to A: k = 2^(24 + sh) / mm (M), sh from the calibration so
- * that k < 2^31 down to the lightest mass the bounds allow. */
+/* From the RLS unknowns x1 = m0 / M (M = m + dm) and x2 = (m / M) g (mu + sin(grade)): M and
+ * its inverse (a factor from F to A, k = 2^(24 + sh) / M, sh from the calibration so that k <
+ * 2^31 down to the lightest mass the bounds allow), m, and g sin(grade) = x2 M / m - g mu. The
+ * mass ratio M / m is Q28 (three divisions; only when x1 moved). */
 static void set_mass(est_state_t *s, const obs_est_calib_t *c)
 {
-    int64_t num = (int64_t)c->m0 * 0x10000000LL;   /* m0 / x1: M, x1 in Q28 */
-    s->m = q31_sat(num / s->x1);
-    s->mm = s->m + c->dm;
+    s->mm = q31_sat(((int64_t)c->m0 * 0x10000000LL) / s->x1);
+    s->m = s->mm - c->dm;
     s->inv_mm.sh = c->inv_m_sh;
     s->inv_mm.k = q31_sat(((int64_t)1 << (24u + c->inv_m_sh)) / s->mm);
+    s->ratio = q31_sat(((int64_t)s->mm * 0x10000000LL) / s->m);
+}
+
+static void set_grade(est_state_t *s, const obs_est_calib_t *c)
+{
+    s->gs = clamp32(mul_sh(s->x2, s->ratio, 28u) - c->gmu, -c->gs_max, c->gs_max);
 }
 
 void estimator_reset(est_state_t *s, const obs_calib_t *cal)
@@ -43,7 +50,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     uint32_t i;
     s->v = 0;
     s->d = 0;
-    s->x1 = 0x10000000;   /* 1.0 in Q28: m = m0 */
+    s->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
     s->x2 = c->x2_init;
     s->p1 = c->p1_init;
     s->p2 = c->p2_init;
@@ -74,9 +81,12 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->slip = 0u;
     if (s->ok != 0u) {
         set_mass(s, c);
+        s->gs = c->gs_init;   /* as the reset results say, not x2 M / m - g mu rounded */
     } else {
         s->m = 0;
         s->mm = 0;
+        s->ratio = 0;
+        s->gs = 0;
         s->inv_mm.k = 0;
         s->inv_mm.sh = 0u;
     }
@@ -99,7 +109,7 @@ static int32_t static_load(const obs_est_calib_t *c, int32_t m, int32_t s_q30)
 void estimator_result_reset(const obs_calib_t *cal, est_result_t *r)
 {
     const obs_est_calib_t *c = &cal->est;
-    int32_t s_q30 = mulk(c->x2_init, c->s_x2);
+    int32_t s_q30 = mulk(c->gs_init, c->s_x2);
     int32_t mgc = static_load(c, c->m0, s_q30), fzf = mulk(mgc, c->fz_a2);
     r->fx_q31 = 0;
     r->fzf_q31 = mulk(fzf, c->o_fz);
@@ -129,16 +139,16 @@ static int32_t rls_q(int32_t *p, int64_t phi2_p, int32_t lam, int32_t p_min, int
 
 /* The mass and grade update at the end of a window of rls_window sub-periods, all informative:
  * Vahidi's model integrated over the window Tw, z = x1 phi - x2 with
- *   z   = dv / Tw + g mu                           (A, measured: the wheel speed's change)
- *   phi = (mean(Fd - Fair) - dm dv / Tw) / m0      (A, the regressor: torque, known)
- * and x1 = m0 / m, x2 = g sin(grade). The grade updates every time; the mass only when the
- * regressor differs from its recent mean (torque changing: excitation). */
+ *   z   = dv / Tw                  (A, measured: the wheel speed's change)
+ *   phi = mean(Fd - Fair) / m0     (A, the regressor: from the torque alone, so noise-free:
+ *                                   no errors in the variables)
+ * and x1 = m0 / (m + dm), x2 = (m / (m + dm)) g (mu + sin(grade)). The grade updates every
+ * time; the mass only when the regressor differs from its recent mean (torque changing). */
 static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int32_t u_sum)
 {
     const int32_t a_lim = 11 << 24;   /* |phi|, |z|, |e| <= 11 m/s^2 keep products in range */
-    int32_t z = clamp32(mulk(dv, c->z_dv) + c->gmu, -a_lim, a_lim);
-    int32_t ubar = mulk(u_sum, c->u_win) - mulk(dv, c->u_dv);
-    int32_t phi = clamp32(mulk(ubar, c->phi_u), -a_lim, a_lim);
+    int32_t z = clamp32(mulk(dv, c->z_dv), -a_lim, a_lim);
+    int32_t phi = clamp32(mulk(mulk(u_sum, c->u_win), c->phi_u), -a_lim, a_lim);
     int32_t e, q, dphi, dz;
 
     /* One error for both unknowns, before either moves (Vahidi's multiple forgetting). */
@@ -167,6 +177,7 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     /* Grade: regressor -1, every informative update. */
     q = rls_q(&s->p2, (int64_t)s->p2, c->lam2, c->p2_min, c->p2_max);
     s->x2 = clamp32(s->x2 - mul_sh(q, e, 30u), -c->x2_max, c->x2_max);
+    set_grade(s, c);
 }
 
 /* The filter's snapshots (est_state_t.snap_*): this block's model acceleration into both sums,
@@ -227,21 +238,20 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
     const obs_est_calib_t *c = &cal->est;
     int32_t tm_sum = acc->tm, wm = acc->wm;
     uint32_t brake = acc->brake, st = 0u, informative;
-    int32_t fd, vm, v, fair, ares, fres, amod, d, ax, fb = 0, fx, s_q30, mgc, fzf;
+    int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fx, s_q30, mgc, fzf;
     acc->tm = 0;
     if (s->ok == 0u) {
         return;
     }
 
     /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
-     * speed, drag at the fused speed, grade and rolling at the estimated mass and grade. */
+     * speed, drag at the fused speed; the model's acceleration with the estimated mass, and
+     * grade and rolling (x2; moving forward, the filter holds vx >= 0). */
     fd = mulk(tm_sum, c->fd_tm) - mulk(wm, c->fd_wm);
     vm = mulk(wm, c->v_wm);
     v = fx_hi32(s->v);
     fair = mulk(mul_sh(v, abs32(v), 16u), c->air);
-    ares = s->x2 + ((v > 0) ? c->gmu : ((v < 0) ? -c->gmu : 0));
-    fres = mul_sh(s->m, ares, 24u);
-    amod = mulk(fd - fair - fres, s->inv_mm);
+    amod = mulk(fd - fair, s->inv_mm) - s->x2;
     d = fx_hi32(s->d);
 
     if ((wm == 0) && (v <= c->v_stop)) {
@@ -324,7 +334,7 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
     /* Outputs: Fx the tyre force (drive less the rotating parts' inertia less the brake), the
      * axle loads from it with the estimated mass and grade (cos = 1 - sin^2 / 2). */
     fx = fd - mul_sh(c->dm, ax, 24u) - fb;
-    s_q30 = mulk(s->x2, c->s_x2);
+    s_q30 = mulk(s->gs, c->s_x2);
     mgc = static_load(c, s->m, s_q30);
     fzf = mulk(mgc, c->fz_a2) - mulk(fx, c->fz_h);
     v = fx_hi32(s->v);

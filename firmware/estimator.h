@@ -15,7 +15,7 @@
  *   F  Q8 N           (LSB 3.9e-3 N, range +-8.4 MN)
  *   M  Q8 kg          (LSB 3.9e-3 kg)
  *   P  Q30            (the RLS covariances and forgetting factors)
- *   x1 = m0 / m, Q28; x2 = g sin(grade), A. */
+ *   the RLS unknowns x1 = m0 / (m + dm), Q28; x2 = (m / (m + dm)) g (mu + sin(grade)), A. */
 #ifndef ESTIMATOR_H
 #define ESTIMATOR_H
 
@@ -56,7 +56,9 @@ typedef struct {
 typedef struct {
     int64_t v;                   /* fused speed, Q48 m/s */
     int64_t d;                   /* disturbance acceleration, Q56 m/s^2 */
-    int32_t x1, x2;              /* m0 / m (Q28), g sin(grade) (A) */
+    int32_t x1, x2;              /* m0 / (m + dm) (Q28), (m / (m + dm)) g (mu + sin(grade)) (A) */
+    int32_t ratio;               /* (m + dm) / m, Q28 */
+    int32_t gs;                  /* g sin(grade), A */
     int32_t p1, p2;              /* RLS covariances, P */
     int32_t m, mm;               /* mass, mass + delta-m (M) */
     est_k_t inv_mm;              /* 1 / (m + dm): F -> A */

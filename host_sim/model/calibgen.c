@@ -173,12 +173,17 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->k1_q32 = (int32_t)llround(ldexp(k1, 32));
     c->k2_q24 = (int32_t)llround(k2 * 16777216.0);
     c->gmu = (int32_t)llround(g * p->vehicle_rolling_resistance * 16777216.0);
-    c->x2_init = (int32_t)llround(g * sin(p->vehicle_road_angle_rad) * 16777216.0);
-    c->x2_max = (int32_t)llround(g * sin(0.5) * 16777216.0);
+    c->x1_init = (int32_t)llround(m0 / (m0 + dm) * 268435456.0);
+    c->x2_init = (int32_t)llround(m0 / (m0 + dm) * g *
+                                  (p->vehicle_rolling_resistance + sin(p->vehicle_road_angle_rad)) *
+                                  16777216.0);
+    c->x2_max = (int32_t)llround(g * (p->vehicle_rolling_resistance + sin(0.5)) * 16777216.0);
+    c->gs_init = (int32_t)llround(g * sin(p->vehicle_road_angle_rad) * 16777216.0);
+    c->gs_max = (int32_t)llround(g * sin(0.5) * 16777216.0);
     c->m0 = (int32_t)llround(m0 * 256.0);
     c->dm = (int32_t)llround(dm * 256.0);
-    c->x1_min = (int32_t)llround(m0 / m_hi * 268435456.0);
-    c->x1_max = (int32_t)llround(m0 / m_lo * 268435456.0);
+    c->x1_min = (int32_t)llround(m0 / (m_hi + dm) * 268435456.0);
+    c->x1_max = (int32_t)llround(m0 / (m_lo + dm) * 268435456.0);
     mm_lo = (m_lo + dm) * 256.0;   /* 2^(24 + sh) / mm < 2^30 */
     for (sh = 0; sh < 38u && ldexp(1.0, 24 + (int)sh + 1) / mm_lo < 1073741824.0; sh++) {
     }
@@ -205,7 +210,6 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->z_dv = est_k(256.0 / tw);
     c->u_mean = est_k(1.0 / decim);
     c->u_win = est_k(1.0 / window);
-    c->u_dv = est_k(dm / tw / 256.0);
     c->phi_u = est_k(65536.0 / m0);
     c->mg = est_k(g);
     c->s_x2 = est_k(64.0 / g);
