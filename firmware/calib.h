@@ -83,7 +83,7 @@ typedef struct {
     int32_t lam1, lam2;      /* P: forgetting of mass and grade, per RLS update */
     int32_t p1_min, p1_max, p1_init;   /* P: mass covariance bounds and start */
     int32_t p2_min, p2_max, p2_init;   /* P: grade covariance bounds and start */
-    int32_t exc_lp;          /* P: low-pass factor of the regressor's mean (1 - lam2) */
+    int32_t exc_lp;          /* P: low-pass factor of the recent means, 1 - exp(-T / rls_mean_s) */
     int32_t exc_min;         /* A: the regressor must differ from its mean by this for mass */
     uint32_t conv_updates;   /* informative mass updates until "converged" */
     int32_t brake_det;       /* A: switch unknown: an unexplained deceleration beyond this */

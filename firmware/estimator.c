@@ -72,6 +72,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->ring_at = 0u;
     s->u_at = 0u;
     s->run = 0u;
+    s->fresh = 1u;
     s->sub_ok = 1u;
     s->blk = 0u;
     s->hold = 0u;
@@ -157,6 +158,12 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     /* Mass: on the deviations from the recent means, z - z_lp = x1 (phi - phi_lp) plus the
      * grade's change over the means' span (small): the grade drops out, and the update needs
      * the regressor to deviate (the torque changing: excitation). */
+    if (s->fresh != 0u) {
+        /* the first update after a gap: the means are of another stretch of road */
+        s->phi_lp = phi;
+        s->z_lp = z;
+        s->fresh = 0u;
+    }
     dphi = phi - s->phi_lp;
     dz = z - s->z_lp;
     s->phi_lp += mul_sh(dphi, c->exc_lp, 30u);
@@ -218,6 +225,9 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
         s->u_at = ((s->u_at + 1u) >= n) ? 0u : (s->u_at + 1u);
         s->v_ring[at] = vm;
         s->run = (s->sub_ok != 0u) ? (s->run + 1u) : 0u;
+        if (s->run == 0u) {
+            s->fresh = 1u;
+        }
         s->ring_at = (at >= n) ? 0u : (at + 1u);   /* v_ring holds n + 1 speeds */
         oldest = s->ring_at;                        /* n sub-periods ago */
         if (s->run >= n) {
@@ -328,6 +338,10 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
                   ? 1u : 0u;
     if (s->hold > 0u) {
         s->hold--;
+        if (s->hold == 0u) {
+            /* the grade went on changing while it was frozen: let it move fast again */
+            s->p2 = c->p2_init;
+        }
     }
     rls_block(s, c, fd - fair, vm, informative);
 

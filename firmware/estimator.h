@@ -72,7 +72,7 @@ typedef struct {
     int64_t snap_v[2];
     int32_t snap_d[2], snap_a[2];
     uint32_t snap_n[2];
-    uint32_t ring_at, u_at, run, sub_ok, blk;
+    uint32_t ring_at, u_at, run, fresh, sub_ok, blk;
     uint32_t hold, coast, updates;
     uint32_t braking, slip, ok;
 } est_state_t;

@@ -203,7 +203,7 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->p2_min = (int32_t)llround(p->estimator_grade_cov_min * 1073741824.0);
     c->p2_max = (int32_t)llround(p->estimator_grade_cov_max * 1073741824.0);
     c->p2_init = (int32_t)llround(p->estimator_grade_cov_init * 1073741824.0);
-    c->exc_lp = (int32_t)llround((1.0 - p->estimator_rls_grade_forgetting) * 1073741824.0);
+    c->exc_lp = (int32_t)llround((1.0 - exp(-decim * tb / p->estimator_rls_mean_s)) * 1073741824.0);
     c->exc_min = (int32_t)llround(p->estimator_rls_excitation_mps2 * 16777216.0);
     c->conv_updates = (uint32_t)llround(p->estimator_converged_s / (decim * tb));
     c->brake_det = (int32_t)llround(p->estimator_brake_detect_mps2 * 16777216.0);
