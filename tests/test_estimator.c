@@ -269,9 +269,11 @@ static void braking_case(unsigned brake_known, double tol)
             n++;
         }
         CHECK(fabs(b.out.vx - b.v) < 0.15);
+    }
     CHECK(n > 100u && sqrt(sq / n) < tol * peak);
     CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
     b.fbrake = 0.0;
+    b.brake = brake_known ? EST_BRAKE_RELEASED : EST_BRAKE_UNKNOWN;
     for (k = 0; k < 2000u; k++) {
         bench_block(&b, 60.0);
     }
@@ -295,6 +297,7 @@ TEST(estimator_wheel_spin)
         b.wheel_extra = 2.0 * (k < 100u ? k / 100.0 : 1.0);
         bench_block(&b, 100.0);
         flagged += (b.out.flags & OBS_ST_WHEEL_SLIP) != 0u;
+        CHECK(fabs(b.out.vx - b.v) < 0.15);
     }
     CHECK(flagged > 900u);
     b.wheel_extra = 0.0;
