@@ -100,16 +100,6 @@ typedef struct {
     est_k_t o_grade;         /* Q31 of FS(grade) per Q30 sin(grade) */
 } obs_est_calib_t;
 
-/* Every field of obs_est_calib_t by kind, in order: U unsigned, S signed, K an est_k_t (for the
- * calibration compiler's C writer and its read-back test). */
-#define EST_CALIB_FIELDS(U, S, K)                                                           \
-    U(enable) U(decim) K(fd_tm) K(fd_wm) K(v_wm) K(air) S(kv_tb) S(k1_q32) S(k2_q24) S(gmu)  \
-    S(x1_init) S(x2_init) S(x2_max) S(gs_init) S(gs_max) S(m0) S(dm) S(x1_min) S(x1_max) U(inv_m_sh) S(v_gate) S(v_move)      \
-    S(v_stop) U(coast_max) U(rls_decim) U(rls_window) U(hold_blocks) S(lam1) S(lam2)         \
-    S(p1_min) S(p1_max) S(p1_init) S(p2_min) S(p2_max) S(p2_init) S(exc_lp) S(exc_min)       \
-    U(conv_updates) S(brake_det) K(z_dv) K(u_mean) K(u_win) K(phi_u) K(mg) K(s_x2)   \
-    K(fz_a2) K(fz_h) K(o_vx) K(o_ax) K(o_f) K(o_fz) K(o_m) K(o_fb) K(o_grade)
-
 typedef struct {
     uint32_t version;        /* OBS_CALIB_VERSION */
     uint32_t size;           /* sizeof(obs_calib_t) */

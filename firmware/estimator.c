@@ -26,6 +26,17 @@ static int32_t abs32(int32_t x)
     return q31_abs_sat(x);
 }
 
+/* 2^n, n <= 62, without a shift of a signed value (fixed.h). */
+static int64_t pow2(uint32_t n)
+{
+    int64_t p = 1;
+    uint32_t i;
+    for (i = 0u; i < n; i++) {
+        p *= 2;
+    }
+    return p;
+}
+
 /* From the RLS unknowns x1 = m0 / M (M = m + dm) and x2 = (m / M) g (mu + sin(grade)): M and
  * its inverse (a factor from F to A, k = 2^(24 + sh) / M, sh from the calibration so that k <
  * 2^31 down to the lightest mass the bounds allow), m, and g sin(grade) = x2 M / m - g mu. The
@@ -35,7 +46,7 @@ static void set_mass(est_state_t *s, const obs_est_calib_t *c)
     s->mm = q31_sat(((int64_t)c->m0 * 0x10000000LL) / s->x1);
     s->m = s->mm - c->dm;
     s->inv_mm.sh = c->inv_m_sh;
-    s->inv_mm.k = q31_sat(((int64_t)1 << (24u + c->inv_m_sh)) / s->mm);
+    s->inv_mm.k = q31_sat(pow2(24u + c->inv_m_sh) / s->mm);
     s->ratio = q31_sat(((int64_t)s->mm * 0x10000000LL) / s->m);
 }
 
@@ -95,7 +106,10 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
 
 void estimator_init(est_state_t *s, const obs_calib_t *c)
 {
-    s->ok = ((observer_calib_ok(c) != 0) && (c->est.enable != 0u)) ? 1u : 0u;
+    s->ok = 0u;
+    if ((observer_calib_ok(c) != 0) && (c->est.enable != 0u)) {
+        s->ok = 1u;
+    }
     estimator_reset(s, c);
 }
 
@@ -147,7 +161,7 @@ static int32_t rls_q(int32_t *p, int64_t phi2_p, int32_t lam, int32_t p_min, int
  * time; the mass only when the regressor differs from its recent mean (torque changing). */
 static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int32_t u_sum)
 {
-    const int32_t a_lim = 11 << 24;   /* |phi|, |z|, |e| <= 11 m/s^2 keep products in range */
+    const int32_t a_lim = 0x0B000000;   /* |phi|, |z|, |e| <= 11 m/s^2 keep products in range */
     int32_t z = clamp32(mulk(dv, c->z_dv), -a_lim, a_lim);
     int32_t phi = clamp32(mulk(mulk(u_sum, c->u_win), c->phi_u), -a_lim, a_lim);
     int32_t e, q, dphi, dz;
@@ -219,8 +233,7 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
     }
     s->blk++;
     if (s->blk >= c->rls_decim) {
-        uint32_t n = c->rls_window, at = s->ring_at, i, oldest;
-        int64_t sum = 0;
+        uint32_t n = c->rls_window, at = s->ring_at, oldest;
         s->u_ring[s->u_at] = mulk(s->u_sub, c->u_mean);
         s->u_at = ((s->u_at + 1u) >= n) ? 0u : (s->u_at + 1u);
         s->v_ring[at] = vm;
@@ -231,6 +244,8 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
         s->ring_at = (at >= n) ? 0u : (at + 1u);   /* v_ring holds n + 1 speeds */
         oldest = s->ring_at;                        /* n sub-periods ago */
         if (s->run >= n) {
+            int64_t sum = 0;
+            uint32_t i;
             for (i = 0u; i < n; i++) {
                 sum += s->u_ring[i];
             }
@@ -243,16 +258,12 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
     }
 }
 
-void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est_result_t *r)
+/* estimator_block's work, for an accepted and enabled calibration. */
+static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
+                      uint32_t brake, est_result_t *r)
 {
-    const obs_est_calib_t *c = &cal->est;
-    int32_t tm_sum = acc->tm, wm = acc->wm;
-    uint32_t brake = acc->brake, st = 0u, informative;
+    uint32_t st = 0u, informative;
     int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fx, s_q30, mgc, fzf;
-    acc->tm = 0;
-    if (s->ok == 0u) {
-        return;
-    }
 
     /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
      * speed, drag at the fused speed; the model's acceleration with the estimated mass, and
@@ -271,7 +282,7 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
         s->coast = 0u;
         ax = 0;
     } else {
-        int64_t vp = s->v + ((int64_t)(amod + d) * c->kv_tb);
+        int64_t vp = s->v + (((int64_t)amod + d) * c->kv_tb);
         int32_t innov = vm - fx_hi32(vp);
         if (abs32(innov) > c->v_gate) {
             /* The wheel is not the car's speed (spin or lock): coast on the model, and give
@@ -334,8 +345,10 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
     }
 
     /* The sub-rate: mass and grade. */
-    informative = ((v > c->v_move) && (s->slip == 0u) && (s->braking == 0u) && (s->hold == 0u))
-                  ? 1u : 0u;
+    informative = 0u;
+    if ((v > c->v_move) && (s->slip == 0u) && (s->braking == 0u) && (s->hold == 0u)) {
+        informative = 1u;
+    }
     if (s->hold > 0u) {
         s->hold--;
         if (s->hold == 0u) {
@@ -370,4 +383,13 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
         st |= OBS_ST_EST_CONVERGED;
     }
     r->status = st;
+}
+
+void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est_result_t *r)
+{
+    int32_t tm_sum = acc->tm;
+    acc->tm = 0;
+    if (s->ok != 0u) {
+        block_run(s, &cal->est, tm_sum, acc->wm, acc->brake, r);
+    }
 }

@@ -28,9 +28,9 @@ typedef struct {
 #define OBS_ST_I0_NONZERO     (1u << 4)  /* three currents: |i0| > i0 threshold */
 #define OBS_ST_SPEED_LIMIT    (1u << 5)  /* speed estimate clamped to +-max_speed */
 /* Bits 13-15: the estimators' (firmware/estimator.h, [estimator] enable = 1). */
-#define OBS_ST_EST_CONVERGED  (1u << 13) /* the mass has had enough informative updates */
-#define OBS_ST_BRAKING        (1u << 14) /* friction braking (switch, or inferred without it) */
-#define OBS_ST_WHEEL_SLIP     (1u << 15) /* implausible wheel acceleration (spin or lock): vx
+#define OBS_ST_EST_CONVERGED  0x00002000u /* the mass has had enough informative updates */
+#define OBS_ST_BRAKING        0x00004000u /* friction braking (switch, or inferred without it) */
+#define OBS_ST_WHEEL_SLIP     0x00008000u /* implausible wheel acceleration (spin or lock): vx
                                             coasts on the model */
 #define OBS_ST_VX_LIMIT       (1u << 6)  /* vx held at the edge of its full scale (the integral of
                                             ax left the envelope); ax is still reported */

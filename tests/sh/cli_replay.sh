@@ -29,8 +29,8 @@ good_run() {
     "$R" --in "$T/good.csv" --out "$T/est.csv" || return 1
     [ "$(head -n 1 "$T/est.csv")" = "$HDR" ] || { echo "header: $(head -n 1 "$T/est.csv")"; return 1; }
     [ "$(wc -l <"$T/est.csv")" -eq 201 ] || { echo "rows: $(wc -l <"$T/est.csv")"; return 1; }
-    # 15 fields per row, flags as 0x%08x
-    awk -F, 'NR > 1 && (NF != 15 || length($15) != 10 || $15 !~ /^0x[0-9a-f]+$/) { print "row " NR ": " $0; bad = 1 }
+    # 18 fields per row, flags as 0x%08x (15th), then mass, grade, brake force
+    awk -F, 'NR > 1 && (NF != 18 || length($15) != 10 || $15 !~ /^0x[0-9a-f]+$/) { print "row " NR ": " $0; bad = 1 }
              END { exit bad }' "$T/est.csv"
 }
 ok "replay writes the estimates CSV: exact header, one row per sample" good_run
