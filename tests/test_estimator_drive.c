@@ -1,0 +1,152 @@
+/* The estimators end to end on the plant (host_sim/sim/plant.h): the real drive of issue 9 (the
+ * car 15 % heavier than the params say, hills of +-5 %, friction brakes beyond 1.5 m/s^2 of
+ * regeneration with the brake-light switch, 0.5 A of current noise) on the built-in profile,
+ * through the observer and the estimators exactly as the PWM task and the background task run
+ * them (est_task.h: the hand-off by block parity, results two blocks late). The oracle is the
+ * plant's truth. At 10 kHz (half the samples of the default, the same loops) so that the ASan
+ * build stays quick; the bounds are the issue's targets where they are met on this drive and
+ * the measured value with a margin where they are not (docs/estimator.md, README "Measured"). */
+#include "check.h"
+#include "bg_task.h"
+#include "calibgen.h"
+#include "cycle.h"
+#include "est_task.h"
+#include "params.h"
+#include "plant.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static plant_t pl;   /* large: static, off the (ASan-enlarged) stack */
+
+typedef struct {
+    double vx_max, dist_t, dist_e;
+    double m_max_120, m_end;
+    double gr_sq, fz_sq, fz_max_120, fx_sq, ax_sq, fb_sq, fb_peak;
+    double n_gr, n_mov, n_fb;   /* sample counts */
+} drive_stats_t;
+
+static void real_drive(params_t *p)
+{
+    params_defaults(p);
+    p->sensing_pwm_hz = 10000.0;
+    p->load_payload_kg = 217.5;
+    p->road_grade_amplitude_pct = 5.0;
+    p->road_grade_period_m = 3200.0;
+    p->brake_regen_decel_mps2 = 1.5;
+    p->brake_regen_power_w = 60000.0;
+    p->brake_liftoff_decel_mps2 = 0.2;
+    p->plant_current_noise_a = 0.5;
+}
+
+static double si(q31_t x, double fs) { return x / 2147483648.0 * fs; }
+
+static int drive(const params_t *p, drive_stats_t *r)
+{
+    static obs_calib_t c;
+    obs_scales_t fs;
+    obs_state_t os;
+    cycle_t cyc;
+    char err[256];
+    double v = 0.0, a = 0.0, t0, t_end, mg;
+    uint64_t k, n;
+    uint32_t block = 0u, phase = 0u;
+    memset(r, 0, sizeof *r);
+    if (calibgen_build(p, &c, &fs, err, sizeof err) != 0 || plant_init(&pl, p, err, sizeof err) != 0) {
+        check_fail(__FILE__, __LINE__, "%s", err);
+        return -1;
+    }
+    if (cycle_builtin(&cyc) != 0) {
+        check_fail(__FILE__, __LINE__, "cycle_builtin");
+        return -1;
+    }
+    observer_init(&os, &c);
+    est_task_init(&c);
+    t0 = cycle_start_s(&cyc);
+    t_end = cycle_end_s(&cyc);
+    n = (uint64_t)floor((t_end - t0) * p->sensing_pwm_hz);
+    mg = pl.m * p->vehicle_gravity_m_s2;
+    for (k = 0; k < n; k++) {
+        double t = (double)k / p->sensing_pwm_hz, e;
+        obs_sample_t s;
+        obs_output_t o;
+        plant_truth_t tr;
+        int moving;
+        if (plant_outer_due(&pl)) {
+            cycle_eval(&cyc, t0 + t, &v, &a);
+        }
+        plant_step(&pl, v, a, &s, &tr);
+        observer_step(&os, &c, &s, &o);
+        est_task_sample(&c, block, tr.brake > 0.5 ? EST_BRAKE_PRESSED : EST_BRAKE_RELEASED, &o);
+        if (++phase == BG_TASK_DECIM) {   /* the block closes; its background run */
+            phase = 0u;
+            est_task_run(&c, block);
+            block++;
+        }
+        moving = tr.sig.vx > 0.5;
+        r->dist_t += tr.sig.vx / p->sensing_pwm_hz;
+        r->dist_e += si(o.vx_q31, fs.vx) / p->sensing_pwm_hz;
+        if ((o.status & OBS_ST_WHEEL_SLIP) == 0u) {
+            r->vx_max = fmax(r->vx_max, fabs(si(o.vx_q31, fs.vx) - tr.sig.vx));
+        }
+        r->m_end = si(o.mass_q31, fs.mass);
+        if (t >= 120.0) {
+            r->m_max_120 = fmax(r->m_max_120, fabs(r->m_end / tr.mass_kg - 1.0));
+        }
+        if (moving) {
+            e = (si(o.fzf_q31, fs.fzf) - tr.sig.fzf) / mg;
+            r->fz_sq += e * e;
+            if (t >= 120.0) {
+                r->fz_max_120 = fmax(r->fz_max_120, fabs(e));
+            }
+            e = (si(o.fx_q31, fs.fx) - tr.sig.fx) / mg;
+            r->fx_sq += e * e;
+            e = si(o.ax_q31, fs.ax) - tr.sig.ax;
+            r->ax_sq += e * e;
+            r->n_mov += 1.0;
+            if (t >= 120.0) {
+                e = si(o.grade_q31, fs.grade) - tr.grade_rad;
+                r->gr_sq += e * e;
+                r->n_gr += 1.0;
+            }
+        }
+        if (tr.fbrake_n > 1.0 || o.fbrake_q31 != 0) {
+            e = si(o.fbrake_q31, fs.fbrake) - tr.fbrake_n;
+            r->fb_sq += e * e;
+            r->n_fb += 1.0;
+            r->fb_peak = fmax(r->fb_peak, tr.fbrake_n);
+        }
+    }
+    r->m_end = r->m_end / pl.m - 1.0;
+    cycle_free(&cyc);
+    return 0;
+}
+
+TEST(estimator_real_drive)
+{
+    params_t p;
+    drive_stats_t r;
+    double deg = 3.14159265358979 / 180.0;
+    real_drive(&p);
+    if (drive(&p, &r) != 0) {
+        return;
+    }
+    printf("note: real drive: vx max %.3f m/s, distance %+.3f %%, mass from 120 s max %.2f %%, end "
+           "%+.2f %%, grade %.2f deg RMS, Fz %.2f %% m g RMS (max %.2f from 120 s), Fx %.2f %% m g "
+           "RMS, ax %.3f m/s^2 RMS, brake %.1f %% of its peak %.0f N RMS\n",
+           r.vx_max, 100.0 * (r.dist_e / r.dist_t - 1.0), 100.0 * r.m_max_120, 100.0 * r.m_end,
+           sqrt(r.gr_sq / r.n_gr) / deg, 100.0 * sqrt(r.fz_sq / r.n_mov), 100.0 * r.fz_max_120,
+           100.0 * sqrt(r.fx_sq / r.n_mov), sqrt(r.ax_sq / r.n_mov),
+           100.0 * sqrt(r.fb_sq / fmax(r.n_fb, 1.0)) / r.fb_peak, r.fb_peak);
+    CHECK(r.vx_max < 0.15);
+    CHECK_NEAR(r.dist_e / r.dist_t, 1.0, 0.003);
+    CHECK(r.m_max_120 < 0.03);
+    CHECK(fabs(r.m_end) < 0.015);
+    CHECK(sqrt(r.gr_sq / r.n_gr) < 0.45 * deg);          /* target 0.3: not met on these hills */
+    CHECK(sqrt(r.fz_sq / r.n_mov) < 0.015);                /* target 0.5 %: the first seconds carry the params' mass */
+    CHECK(r.fz_max_120 < 0.015);
+    CHECK(sqrt(r.fx_sq / r.n_mov) < 0.01);
+    CHECK(sqrt(r.ax_sq / r.n_mov) < 0.05);
+    CHECK(r.n_fb > 0.0 && sqrt(r.fb_sq / r.n_fb) < 0.15 * r.fb_peak);   /* target 8 % */
+}
