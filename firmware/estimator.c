@@ -281,6 +281,12 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         s->slip = 0u;
         s->coast = 0u;
         ax = 0;
+    } else if (s->v == 0) {
+        /* Setting off (the rotor speed has left the PLL's standstill gate): start at the wheel
+         * speed. No update of d: around the gate the speed flickers between 0 and the gate's
+         * value, and each innovation would wind d up while vx is reset at rest. */
+        s->v = (int64_t)vm * 0x100000000LL;
+        ax = amod + d;
     } else {
         int64_t vp = s->v + (((int64_t)amod + d) * c->kv_tb);
         int32_t innov = vm - fx_hi32(vp);

@@ -9,7 +9,8 @@
 PAPER_DIR    := $(BUILD)/paper
 PAPER_FTP75  := $(SHARED)/cycles/ftp75_coldstart_0_505_mps.csv
 PAPER_CYCLE   = $(if $(CYCLE),$(CYCLE),$(PAPER_FTP75))
-PAPER_PARAMS  = $(if $(PARAMS),--params $(PARAMS))
+# Without PARAMS, the paper's closed forms alone ([estimator] enable = 0).
+PAPER_PARAMS  = --params $(if $(PARAMS),$(PARAMS),host_sim/sim/paper.params)
 PAPER_TOOLS  := $(BUILD)/host/plant $(BUILD)/host/report $(BUILD)/host/sweep
 
 .PHONY: paper paper-shot
