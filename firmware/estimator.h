@@ -37,7 +37,7 @@
 typedef struct {
     int32_t tm;       /* sum of tm_q31 / 2^5 over the block's samples */
     int32_t wm;       /* wm_q31 of the block's last sample (the PLL has smoothed it already) */
-    uint32_t brake;   /* EST_BRAKE_* of the block's last sample */
+    uint32_t brake;   /* EST_BRAKE_* of the block's last sample (est_close) */
 } est_acc_t;
 
 /* One block's results, in the output formats (Q31 of the full scales, calib --signals): the
@@ -87,12 +87,17 @@ void estimator_result_reset(const obs_calib_t *c, est_result_t *r);
 /* The background's work for one closed block: reads *acc and clears it, writes *r. */
 void estimator_block(est_state_t *s, const obs_calib_t *c, est_acc_t *acc, est_result_t *r);
 
-/* PWM task, every sample, after observer_step: this sample into the block's accumulator. */
-static inline void est_accumulate(est_acc_t *a, const obs_output_t *o, uint32_t brake)
+/* PWM task, every sample, after observer_step: this sample's torque into the block's sum. */
+static inline void est_accumulate(est_acc_t *a, const obs_output_t *o)
 {
     /* modulo 2^32 (fx_wrap_diff): a block's sum fits, and an accumulator nobody clears (no
      * background running) must wrap rather than overflow */
     a->tm = fx_wrap_diff((uint32_t)a->tm + (uint32_t)fx_asr32(o->tm_q31, EST_TM_SHIFT), 0u);
+}
+
+/* PWM task, at the block's last sample (after est_accumulate): its rotor speed and switch. */
+static inline void est_close(est_acc_t *a, const obs_output_t *o, uint32_t brake)
+{
     a->wm = o->wm_q31;
     a->brake = brake;
 }

@@ -19,12 +19,18 @@ void est_task_init(const obs_calib_t *calib);
 void est_task_run(const obs_calib_t *calib, uint32_t k);
 
 /* The interrupt's part for a sample of block `block`: accumulate, then publish into *o. */
-static inline void est_task_sample(const obs_calib_t *c, uint32_t block, uint32_t brake,
-                                   obs_output_t *o)
+static inline void est_task_sample(const obs_calib_t *c, uint32_t block, obs_output_t *o)
 {
     uint32_t j = block & 1u;
-    est_accumulate(&est_task_acc[j], o, brake);
+    est_accumulate(&est_task_acc[j], o);
     est_publish(&est_task_res[j], c->est.enable, o);
+}
+
+/* The interrupt's part at the last sample of block `block` (after est_task_sample): the rotor
+ * speed and the brake-light switch (HAL_BRAKE_*) it closes with. */
+static inline void est_task_close(uint32_t block, uint32_t brake, const obs_output_t *o)
+{
+    est_close(&est_task_acc[block & 1u], o, brake);
 }
 
 #endif

@@ -36,11 +36,12 @@ void pwm_task_run(void)
     in.theta_cnt = hal_angle_read();
     observer_step(&state, calib, &in, &out);
     diag_step(&diag, calib, &in, &out);
-    est_task_sample(calib, blocks, hal_brake_read(), &out);
+    est_task_sample(calib, blocks, &out);
     if (hook != NULL) {
         hook();
     }
     if (++block_phase == BG_TASK_DECIM) {
+        est_task_close(blocks, hal_brake_read(), &out);
         block_phase = 0u;
         blocks++;
     }

@@ -74,7 +74,10 @@ static void bench_block(bench_t *b, double tm)
         memset(&o, 0, sizeof o);
         o.tm_q31 = (q31_t)q31(tm + b->tm_bias, b->fs.tm);
         o.wm_q31 = (q31_t)q31((b->v + b->wheel_extra) * gr / rw, b->fs.wm);
-        est_accumulate(&acc, &o, b->brake);
+        est_accumulate(&acc, &o);
+        if (i == 19u) {
+            est_close(&acc, &o, b->brake);
+        }
     }
     estimator_block(&b->s, &b->c, &acc, &b->r);
     b->out.vx = b->r.vx_q31 / 2147483648.0 * b->fs.vx;
