@@ -57,14 +57,9 @@ static void set_grade(est_state_t *s, const obs_est_calib_t *c)
 
 void estimator_reset(est_state_t *s, const obs_calib_t *cal)
 {
-    const obs_est_calib_t *c = &cal->est;
     uint32_t i;
     s->v = 0;
     s->d = 0;
-    s->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
-    s->x2 = c->x2_init;
-    s->p1 = c->p1_init;
-    s->p2 = c->p2_init;
     s->d_ref = 0;
     s->phi_lp = 0;
     s->z_lp = 0;
@@ -92,9 +87,18 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->braking = 0u;
     s->slip = 0u;
     if (s->ok != 0u) {
+        const obs_est_calib_t *c = &cal->est;
+        s->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
+        s->x2 = c->x2_init;
+        s->p1 = c->p1_init;
+        s->p2 = c->p2_init;
         set_mass(s, c);
         s->gs = c->gs_init;   /* as the reset results say, not x2 M / m - g mu rounded */
-    } else {
+    } else {   /* a refused or disabled calibration (or NULL) is not read */
+        s->x1 = 0;
+        s->x2 = 0;
+        s->p1 = 0;
+        s->p2 = 0;
         s->m = 0;
         s->mm = 0;
         s->ratio = 0;
@@ -123,19 +127,22 @@ static int32_t static_load(const obs_est_calib_t *c, int32_t m, int32_t s_q30)
 /* Mass, grade, no brake: the results of a refused or disabled estimator, and before any block. */
 void estimator_result_reset(const obs_calib_t *cal, est_result_t *r)
 {
-    const obs_est_calib_t *c = &cal->est;
-    int32_t s_q30 = mulk(c->gs_init, c->s_x2);
-    int32_t mgc = static_load(c, c->m0, s_q30), fzf = mulk(mgc, c->fz_a2);
     r->fx_q31 = 0;
-    r->fzf_q31 = mulk(fzf, c->o_fz);
-    r->fzr_q31 = mulk(mgc - fzf, c->o_fz);
     r->ax_q31 = 0;
     r->vx_q31 = 0;
-    r->status = OBS_ST_STANDSTILL;
-    r->mass_q31 = mulk(c->m0, c->o_m);
-    r->grade_q31 = mulk(s_q30, c->o_grade);
     r->fbrake_q31 = 0;
-    if (observer_calib_ok(cal) == 0) {
+    if (observer_calib_ok(cal) != 0) {
+        const obs_est_calib_t *c = &cal->est;
+        int32_t s_q30 = mulk(c->gs_init, c->s_x2);
+        int32_t mgc = static_load(c, c->m0, s_q30), fzf = mulk(mgc, c->fz_a2);
+        r->fzf_q31 = mulk(fzf, c->o_fz);
+        r->fzr_q31 = mulk(mgc - fzf, c->o_fz);
+        r->status = OBS_ST_STANDSTILL;
+        r->mass_q31 = mulk(c->m0, c->o_m);
+        r->grade_q31 = mulk(s_q30, c->o_grade);
+    } else {   /* refused (or NULL): all 0, as the observer's outputs */
+        r->fzf_q31 = 0;
+        r->fzr_q31 = 0;
         r->status = 0u;
         r->mass_q31 = 0;
         r->grade_q31 = 0;

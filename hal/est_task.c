@@ -3,12 +3,17 @@
 
 est_acc_t est_task_acc[2];
 est_result_t est_task_res[2];
+uint32_t est_task_enabled;
 static est_state_t est;
 
 void est_task_init(const obs_calib_t *calib)
 {
     uint32_t i;
     estimator_init(&est, calib);
+    est_task_enabled = 0u;
+    if ((observer_calib_ok(calib) != 0) && (calib->est.enable != 0u)) {
+        est_task_enabled = 1u;
+    }
     for (i = 0u; i < 2u; i++) {
         est_task_acc[i].tm = 0;
         est_task_acc[i].wm = 0;

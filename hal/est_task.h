@@ -11,6 +11,8 @@
 
 extern est_acc_t est_task_acc[2];
 extern est_result_t est_task_res[2];
+/* 1 when the calibration was accepted and has [estimator] enable = 1 (est_task_init). */
+extern uint32_t est_task_enabled;
 
 /* estimator_init and both results at their reset values; called by pwm_task_init(). */
 void est_task_init(const obs_calib_t *calib);
@@ -19,11 +21,11 @@ void est_task_init(const obs_calib_t *calib);
 void est_task_run(const obs_calib_t *calib, uint32_t k);
 
 /* The interrupt's part for a sample of block `block`: accumulate, then publish into *o. */
-static inline void est_task_sample(const obs_calib_t *c, uint32_t block, obs_output_t *o)
+static inline void est_task_sample(uint32_t block, obs_output_t *o)
 {
     uint32_t j = block & 1u;
     est_accumulate(&est_task_acc[j], o);
-    est_publish(&est_task_res[j], c->est.enable, o);
+    est_publish(&est_task_res[j], est_task_enabled, o);
 }
 
 /* The interrupt's part at the last sample of block `block` (after est_task_sample): the rotor

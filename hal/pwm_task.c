@@ -36,7 +36,7 @@ void pwm_task_run(void)
     in.theta_cnt = hal_angle_read();
     observer_step(&state, calib, &in, &out);
     diag_step(&diag, calib, &in, &out);
-    est_task_sample(calib, blocks, &out);
+    est_task_sample(blocks, &out);
     if (hook != NULL) {
         hook();
     }

@@ -351,3 +351,31 @@ TEST(estimator_disabled_leaves_outputs)
     CHECK_EQ_INT(o.grade_q31, 0);
     CHECK_EQ_INT(o.fbrake_q31, 0);
 }
+
+/* A refused calibration (NULL, or a bad CRC): the estimator reads nothing of it, its results are
+ * all 0 like the observer's, blocks change nothing, and the publish leaves the outputs alone. */
+TEST(estimator_refused_calibration)
+{
+    static bench_t b;
+    est_state_t s;
+    est_result_t r;
+    est_acc_t acc = { 12345, 678, EST_BRAKE_PRESSED };
+    obs_output_t o, want;
+    bench_init(&b, 1450.0, NULL);
+    b.c.crc32 ^= 1u;
+    estimator_init(&s, &b.c);
+    estimator_result_reset(&b.c, &r);
+    CHECK_EQ_INT(r.mass_q31, 0);
+    CHECK_EQ_INT(r.fzf_q31, 0);
+    CHECK_EQ_INT(r.status, 0);
+    estimator_block(&s, &b.c, &acc, &r);
+    CHECK_EQ_INT(acc.tm, 0);   /* the sum is still cleared for the next block of its parity */
+    CHECK_EQ_INT(r.mass_q31, 0);
+    estimator_init(&s, NULL);
+    estimator_result_reset(NULL, &r);
+    CHECK_EQ_INT(r.grade_q31, 0);
+    memset(&o, 0x33, sizeof o);
+    want = o;
+    est_publish(&r, 0u, &o);
+    CHECK(memcmp(&o, &want, offsetof(obs_output_t, mass_q31)) == 0);
+}
