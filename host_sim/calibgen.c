@@ -9,6 +9,7 @@
  * checked in integers; should rounding of the constants push one over, that full scale moves
  * to the next readable value. */
 #include "calibgen.h"
+#include "can_dbc.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -98,6 +99,7 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     lin_si_t acf_si;
     range_t acf_r, fx_r = { 0.0, 0.0 };
     unsigned wm_shift, i;
+    can_calib_t cc;
 
     memset(c, 0, sizeof *c);
     memset(fs, 0, sizeof *fs);
@@ -315,7 +317,8 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     c->size = (uint32_t)sizeof *c;
     c->crc32 = crc32_ieee(c, (uint32_t)offsetof(obs_calib_t, crc32));
     fs->flags = 0;
-    return 0;
+    /* The CAN output's constants follow from the same params: refuse what it cannot carry. */
+    return can_calib_build(p, fs, &cc, err, errlen);
 }
 
 /* An int64 / int32 as a C constant (the most negative value has no literal). */

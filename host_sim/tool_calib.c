@@ -1,8 +1,10 @@
 /* calib: the calibration compiler. Reads and checks a params file, computes the firmware's
  * fixed-point calibration (calibgen_build) and writes it as C source.
  *
- *   calib [--params FILE] [--out-c FILE.c] [--signals] [--keys]
+ *   calib [--params FILE] [--out-c FILE.c] [--dbc FILE.dbc] [--signals] [--keys]
  *
+ * --dbc writes the DBC of the CAN output (board/common/can_msg.h): fixed scaling, identifiers
+ * from can.base_id; with the defaults it is the checked-in board/common/ev_observer.dbc.
  * Without --params the defaults are used. Prints a summary of the derived constants and full
  * scales; --signals (the Markdown table of every signal) and --keys (the params key table)
  * print their table instead, so that the output can go straight into the README.
@@ -12,6 +14,7 @@
 #include <string.h>
 
 #include "calibgen.h"
+#include "can_dbc.h"
 #include "cli.h"
 #include "estimates.h"
 #include "params.h"
@@ -19,7 +22,8 @@
 
 static void usage(void)
 {
-    fputs("usage: calib [--params FILE] [--out-c FILE.c] [--signals] [--keys]\n", stderr);
+    fputs("usage: calib [--params FILE] [--out-c FILE.c] [--dbc FILE.dbc] [--signals] [--keys]\n",
+          stderr);
 }
 
 /* Q format bits of a signal (firmware/observer.h): the currents are Q15, the rest Q31. */
@@ -69,8 +73,26 @@ static void print_summary(const char *label, const params_t *p, const obs_scales
 #undef X
 }
 
-/* Write the calibration to a temporary name and rename it over `path` only when complete. */
-static int write_c(const char *path, const obs_calib_t *c, const obs_scales_t *fs)
+/* What write_file writes. */
+typedef struct {
+    const obs_calib_t *c;
+    const obs_scales_t *fs;
+    const can_calib_t *cc;
+    const params_t *p;
+} outputs_t;
+
+static int put_c(FILE *f, const outputs_t *o)
+{
+    return calibgen_write_c(f, o->c, o->fs) != 0 || can_calib_write_c(f, o->cc) != 0 ? -1 : 0;
+}
+
+static int put_dbc(FILE *f, const outputs_t *o)
+{
+    return can_dbc_write(f, o->cc->base_id, o->p->can_rate_hz);
+}
+
+/* Write a file to a temporary name and rename it over `path` only when complete. */
+static int write_file(const char *path, int (*put)(FILE *, const outputs_t *), const outputs_t *o)
 {
     size_t n = strlen(path) + sizeof ".tmp";
     char *tmp = malloc(n);
@@ -85,7 +107,7 @@ static int write_c(const char *path, const obs_calib_t *c, const obs_scales_t *f
     if (f == NULL) {
         perror(tmp);
     } else {
-        int wr = calibgen_write_c(f, c, fs);
+        int wr = put(f, o);
         if (fclose(f) != 0 || wr != 0) {
             fprintf(stderr, "%s: write error\n", tmp);
         } else if (rename(tmp, path) != 0) {
@@ -103,18 +125,23 @@ static int write_c(const char *path, const obs_calib_t *c, const obs_scales_t *f
 
 int main(int argc, char **argv)
 {
-    const char *params_path = NULL, *out_c = NULL;
+    const char *params_path = NULL, *out_c = NULL, *dbc = NULL;
     int want_signals = 0, want_keys = 0, i;
     params_t p;
     params_src_t src;
     obs_calib_t calib;
     obs_scales_t fs;
+    can_calib_t cc;
+    outputs_t o;
+    char err[256];
 
     for (i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--params") == 0 && i + 1 < argc) {
             params_path = argv[++i];
         } else if (strcmp(argv[i], "--out-c") == 0 && i + 1 < argc) {
             out_c = argv[++i];
+        } else if (strcmp(argv[i], "--dbc") == 0 && i + 1 < argc) {
+            dbc = argv[++i];
         } else if (strcmp(argv[i], "--signals") == 0) {
             want_signals = 1;
         } else if (strcmp(argv[i], "--keys") == 0) {
@@ -129,8 +156,23 @@ int main(int argc, char **argv)
     if (cli_load_calib(params_path, &p, &src, &calib, &fs) != 0) {
         return 2;
     }
-    if (out_c != NULL && write_c(out_c, &calib, &fs) != 0) {
+    if (can_calib_build(&p, &fs, &cc, err, sizeof err) != 0) {
+        return cli_params_error(&src, err);   /* calibgen_build checked it: not reached */
+    }
+    o.c = &calib;
+    o.fs = &fs;
+    o.cc = &cc;
+    o.p = &p;
+    if (out_c != NULL && write_file(out_c, put_c, &o) != 0) {
         return 1;
+    }
+    if (dbc != NULL) {
+        if (strcmp(dbc, "-") == 0) {
+            return put_dbc(stdout, &o) != 0 || fflush(stdout) != 0 ? 1 : 0;
+        }
+        if (write_file(dbc, put_dbc, &o) != 0) {
+            return 1;
+        }
     }
 
     if (want_keys) {

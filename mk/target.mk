@@ -17,8 +17,10 @@ endif
 
 # The host library also holds the boards' telemetry frame code (board/common/frame.c), which
 # the decoder and the test encoder share with the firmware (the libev.a recipes archive $^).
-$(BUILD)/host/libev.a: $(BUILD)/host/obj/board/common/frame.o
-$(BUILD)/san/libev.a: $(BUILD)/san/obj/board/common/frame.o
+$(BUILD)/host/libev.a: $(BUILD)/host/obj/board/common/frame.o $(BUILD)/host/obj/board/common/can_msg.o
+$(BUILD)/san/libev.a: $(BUILD)/san/obj/board/common/frame.o $(BUILD)/san/obj/board/common/can_msg.o
+# The CAN packing (board/common/can_msg.c) runs on the targets: no floating point, as firmware/.
+$(BUILD)/host/obj/board/common/can_msg.o $(BUILD)/san/obj/board/common/can_msg.o: HOST_CFLAGS += $(FW_HOST_FLAGS)
 
 # --- make size: every board's main image against the budgets (board/common/size.sh) ---------
 SIZE_ENV = OBJDUMP=$(TGT_OBJDUMP) NM=$(TGT_NM) CC=$(TGT_CC) ISR_STACK_MAX=$(ISR_STACK_MAX) \

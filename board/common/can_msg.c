@@ -1,0 +1,157 @@
+/* CAN messages of the observer's estimates (see can_msg.h). */
+#include "can_msg.h"
+
+#include "fixed.h"
+
+uint8_t can_crc8(uint8_t crc, const uint8_t *p, uint32_t n)
+{
+    uint32_t i, b;
+    uint32_t r = crc;
+    for (i = 0; i < n; i++) {
+        r ^= p[i];
+        for (b = 0; b < 8u; b++) {
+            r = (r & 0x80u) != 0u ? ((r << 1) ^ 0x1Du) : (r << 1);
+        }
+        r &= 0xFFu;
+    }
+    return (uint8_t)r;
+}
+
+uint8_t can_e2e_crc(const can_frame_t *f)
+{
+    uint8_t id[2];
+    id[0] = (uint8_t)f->id;
+    id[1] = (uint8_t)(f->id >> 8);
+    return can_crc8(can_crc8(0x00u, id, 2u), &f->data[1], CAN_DLC - 1u);
+}
+
+static void put16(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+}
+
+/* A Q31 value in raw steps of its signal, rounded, saturated to the 16-bit range. */
+static int32_t to_raw(q31_t v, int32_t k)
+{
+    int32_t r = (int32_t)fx_rshr64((int64_t)v * k, 31u + CAN_K_SHIFT);
+    return r > CAN_RAW_MAX ? CAN_RAW_MAX : (r < -CAN_RAW_MAX ? -CAN_RAW_MAX : r);
+}
+
+void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *o,
+              const can_calib_t *c)
+{
+    uint32_t i;
+    f->id = c->base_id + m;
+    for (i = 0; i < CAN_DLC; i++) {
+        f->data[i] = 0;
+    }
+    f->data[1] = (uint8_t)(counter % CAN_COUNTER_MOD);
+    /* Q15 fields times 2^16 are Q31 (|q15| <= 2^15: the product fits). */
+#define X(name, field, q, msg, byte, factor, comment)                                        \
+    if (m == (msg)) {                                                                         \
+        put16(&f->data[byte], (uint32_t)to_raw((q31_t)o->field * (int32_t)(1u << (31 - (q))), \
+                                               c->k[CAN_SIG_##name]));                        \
+    }
+    CAN_SIGNALS(X)
+#undef X
+    if (m == CAN_STATUS_MSG) {
+        put16(&f->data[CAN_STATUS_BYTE], o->status);
+        put16(&f->data[CAN_STATUS_BYTE + 2u], o->status >> 16);
+    }
+    f->data[0] = can_e2e_crc(f);
+}
+
+int32_t can_raw16(const can_frame_t *f, uint32_t b)
+{
+    uint32_t v = (uint32_t)f->data[b] | ((uint32_t)f->data[b + 1u] << 8);
+    return (int32_t)v - (int32_t)((v & 0x8000u) << 1);
+}
+
+uint32_t can_raw32(const can_frame_t *f, uint32_t b)
+{
+    return (uint32_t)f->data[b] | ((uint32_t)f->data[b + 1u] << 8) |
+           ((uint32_t)f->data[b + 2u] << 16) | ((uint32_t)f->data[b + 3u] << 24);
+}
+
+void can_tx_init(can_tx_t *t, const can_calib_t *c)
+{
+    t->calib = c;
+    t->countdown = 0;   /* sample 0 is due */
+    t->latched = 0;
+    t->sent = 0;
+    t->overrun = 0;
+    t->slot_sample = 0;
+}
+
+/* One core, so ordering the plain slot against the volatile count takes only the compiler. */
+static void barrier(void)
+{
+    __asm__ volatile("" ::: "memory");
+}
+
+void can_tx_latch(can_tx_t *t, uint32_t sample, const obs_output_t *o)
+{
+    if (t->countdown != 0u) {
+        t->countdown--;
+        return;
+    }
+    t->countdown = t->calib->period_samples - 1u;
+    t->slot = *o;
+    t->slot_sample = sample;
+    barrier();
+    t->latched = t->latched + 1u;
+}
+
+int can_tx_poll(can_tx_t *t, can_send_fn send, void *ctx)
+{
+    obs_output_t o;
+    uint32_t n = t->latched, sample, m;
+    if (n == t->sent) {
+        return 0;
+    }
+    barrier();
+    o = t->slot;
+    sample = t->slot_sample;
+    barrier();
+    if (t->latched != n) {
+        /* The next cycle overwrote the slot while it was copied: take that one next time. */
+        t->overrun++;
+        return 0;
+    }
+    if (n - t->sent > 1u) {
+        t->overrun += n - t->sent - 1u;
+    }
+    for (m = 0; m < CAN_N_MSGS; m++) {
+        can_frame_t f;
+        can_pack(&f, m, n - 1u, &o, t->calib);   /* counter = cycle index: a gap shows */
+        send(&f, sample, ctx);
+    }
+    t->sent = n;
+    return 1;
+}
+
+static char hex_digit(uint32_t v)
+{
+    return "0123456789ABCDEF"[v & 15u];
+}
+
+uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t ms)
+{
+    uint32_t i, n = 0;
+    buf[n++] = 't';
+    buf[n++] = hex_digit(f->id >> 8);
+    buf[n++] = hex_digit(f->id >> 4);
+    buf[n++] = hex_digit(f->id);
+    buf[n++] = hex_digit(CAN_DLC);
+    for (i = 0; i < CAN_DLC; i++) {
+        buf[n++] = hex_digit((uint32_t)f->data[i] >> 4);
+        buf[n++] = hex_digit(f->data[i]);
+    }
+    ms %= 60000u;
+    for (i = 0; i < 4u; i++) {
+        buf[n++] = hex_digit(ms >> (12u - 4u * i));
+    }
+    buf[n++] = '\r';
+    return n;
+}

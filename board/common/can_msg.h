@@ -1,0 +1,134 @@
+/* The observer's estimates on CAN: the message table, the packing, the E2E protection and the
+ * transmit schedule. Portable C with no HAL and no floating point, shared by the boards (which
+ * send the frames: FDCAN1 on the G474, SLCAN text on the QEMU board's UART1) and the host
+ * (build/host/replay --can-log writes them, build/host/decode reads them, build/host/calib --dbc
+ * describes them in board/common/ev_observer.dbc). board/README.md, "CAN", has the layout.
+ *
+ * Classic CAN 2.0A, 500 kbit/s, 8 data bytes, Intel (little-endian) byte order. Every message:
+ *   byte 0      CRC-8 of AUTOSAR E2E profile 1, data ID mode BOTH (can_e2e_crc below)
+ *   byte 1      bits 0..3: alive counter 0..14 (E2E profile 1: 15 is not used), bits 4..7: 0
+ *   bytes 2..7  signals, signed 16-bit raw values (or the 32-bit status word), fixed SI
+ *               scaling: value = raw * factor, independent of the params (the full scales,
+ *               which depend on them, enter only through can_calib_t)
+ * The identifier of message m is can.base_id + m (params). All messages of one cycle hold the
+ * same sample and carry the same counter value. */
+#ifndef CAN_MSG_H
+#define CAN_MSG_H
+
+#include <stdint.h>
+#include "observer.h"
+
+#define CAN_BITRATE 500000u
+#define CAN_DLC 8u
+#define CAN_COUNTER_MOD 15u   /* E2E profile 1: the counter runs 0..14 */
+
+/* The messages, in transmit order: X(index, name, comment). */
+#define CAN_MESSAGES(X)                                                                     \
+    X(0, "EVO_Motor",   "dq currents and motor torque")                                      \
+    X(1, "EVO_Speed",   "rotor and wheel speed, rotor acceleration")                         \
+    X(2, "EVO_Driveline", "wheel and axle-shaft torque, tractive force")                     \
+    X(3, "EVO_Chassis", "axle loads and longitudinal acceleration")                          \
+    X(4, "EVO_Vehicle", "vehicle speed (bytes 4..7 free for further estimates)")             \
+    X(5, "EVO_Status",  "status word (bytes 6..7 free)")
+#define CAN_N_MSGS 6u
+
+/* The scaled signals: X(name, field, q, msg, byte, factor, comment). `name` is the estimates
+ * CSV column's SIGNALS name (host_sim/estimates.h), `field` the obs_output_t member, `q` its Q
+ * format (15 or 31), `byte` the first of its two bytes, `factor` the SI value of one raw step
+ * (used on the host only: the DBC, the calibration and the decoder). Adding a signal is one
+ * line here (free slots: EVO_Vehicle bytes 4 and 6, EVO_Status byte 6); its range is
+ * +-32767 * factor, which must cover its full scale (tests/sh/can_python.sh checks it). */
+#define CAN_SIGNALS(X)                                                                        \
+    X(id,  id_q15,  15, 0, 2, 0.05,  "d-axis current")                                        \
+    X(iq,  iq_q15,  15, 0, 4, 0.05,  "q-axis current")                                        \
+    X(tm,  tm_q31,  31, 0, 6, 0.1,   "motor torque, positive driving the vehicle forward")    \
+    X(wm,  wm_q31,  31, 1, 2, 0.05,  "rotor speed, positive for forward travel")              \
+    X(ww,  ww_q31,  31, 1, 4, 0.01,  "wheel speed, positive for forward travel")              \
+    X(dwm, dwm_q31, 31, 1, 6, 0.02,  "rotor acceleration")                                    \
+    X(tw,  tw_q31,  31, 2, 2, 0.5,   "wheel torque, positive propulsive")                     \
+    X(tas, tas_q31, 31, 2, 4, 0.5,   "axle-shaft torque, positive propulsive")                \
+    X(fx,  fx_q31,  31, 2, 6, 1.0,   "longitudinal tractive force, ISO 8855 x forward: positive propulsive") \
+    X(fzf, fzf_q31, 31, 3, 2, 1.0,   "front axle normal load, ISO 8855 z up: positive pressing the road") \
+    X(fzr, fzr_q31, 31, 3, 4, 1.0,   "rear axle normal load, ISO 8855 z up: positive pressing the road") \
+    X(ax,  ax_q31,  31, 3, 6, 0.001, "longitudinal acceleration, ISO 8855 x forward")         \
+    X(vx,  vx_q31,  31, 4, 2, 0.01,  "longitudinal vehicle speed, ISO 8855 x forward")
+
+enum {
+#define X(name, field, q, msg, byte, factor, comment) CAN_SIG_##name,
+    CAN_SIGNALS(X)
+#undef X
+    CAN_N_SIGNALS
+};
+
+/* The status word (obs_output_t.status, OBS_ST_* bits) as one 32-bit signal. */
+#define CAN_STATUS_MSG 5u
+#define CAN_STATUS_BYTE 2u
+
+/* raw = round(q31 * k / 2^(31 + CAN_K_SHIFT)), k = FS / factor * 2^CAN_K_SHIFT: FS / factor
+ * must stay below 2^(31 - CAN_K_SHIFT) for k to fit (calibgen refuses more). */
+#define CAN_K_SHIFT 14u
+#define CAN_RAW_MAX 32767
+
+/* What the params decide, written by the calibration compiler next to obs_calib
+ * (`calib --out-c`). */
+typedef struct {
+    uint32_t base_id;          /* identifier of message 0, 11 bits */
+    uint32_t period_samples;   /* PWM periods per transmit cycle: pwm_hz / can.rate_hz */
+    int32_t k[CAN_N_SIGNALS];  /* per signal, see CAN_K_SHIFT */
+} can_calib_t;
+
+extern const can_calib_t can_calib;
+
+typedef struct {
+    uint32_t id;
+    uint8_t data[CAN_DLC];
+} can_frame_t;
+
+/* CRC-8 SAE J1850 (polynomial 0x1D, MSB first) continued from register value `crc`, with no
+ * final XOR: SAE J1850 itself is can_crc8(0xFF, ...) ^ 0xFF (check 0x4B for "123456789"). */
+uint8_t can_crc8(uint8_t crc, const uint8_t *p, uint32_t n);
+
+/* E2E profile 1 CRC of a frame, data ID = the identifier, mode BOTH: CRC-8 SAE J1850 register
+ * from 0x00 over the data ID's low byte, its high byte and data bytes 1..7, no final XOR (what
+ * AUTOSAR's chained Crc_CalculateCRC8 calls with start 0xFF and a final ^ 0xFF amount to). */
+uint8_t can_e2e_crc(const can_frame_t *f);
+
+/* Message m of a cycle: the signals of `o` scaled by `c`, the counter, the CRC. */
+void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *o,
+              const can_calib_t *c);
+
+/* The raw value of a 16-bit signal (at byte b) and of the status word, for decoders. */
+int32_t can_raw16(const can_frame_t *f, uint32_t b);
+uint32_t can_raw32(const can_frame_t *f, uint32_t b);
+
+/* The transmit schedule, by sample count so that the host and every board send the same frames:
+ * a cycle for sample 0, period_samples, 2 period_samples, ... The PWM side latches the output
+ * of a due sample (can_tx_latch, from the task's hook: a copy and a count, no packing); the
+ * background side packs and sends it (can_tx_poll). One slot: a cycle not sent before the next
+ * one is due is overwritten and counted in `overrun`. */
+typedef struct {
+    const can_calib_t *calib;
+    uint32_t countdown;        /* PWM periods until the next due sample (ISR side) */
+    volatile uint32_t latched; /* cycles latched (ISR side writes) */
+    uint32_t sent;             /* cycles sent (background side writes) */
+    uint32_t overrun;          /* cycles lost to a late background loop */
+    uint32_t slot_sample;      /* the latched sample's index */
+    obs_output_t slot;
+} can_tx_t;
+
+void can_tx_init(can_tx_t *t, const can_calib_t *c);
+
+/* Called once per PWM period with its sample index and output. */
+void can_tx_latch(can_tx_t *t, uint32_t sample, const obs_output_t *o);
+
+/* Send the latched cycle, if one is new: CAN_N_MSGS calls of `send` (in message order) with
+ * the cycle's sample index. Returns 1 if it sent, else 0. */
+typedef void (*can_send_fn)(const can_frame_t *f, uint32_t sample, void *ctx);
+int can_tx_poll(can_tx_t *t, can_send_fn send, void *ctx);
+
+/* SLCAN (Lawicel) text of a frame, "tIIILDD..DDMMMM\r": identifier, length, data, and the
+ * time stamp in ms modulo 60000. Returns the length written (CAN_SLCAN_MAX at most). */
+#define CAN_SLCAN_MAX 26u
+uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t ms);
+
+#endif

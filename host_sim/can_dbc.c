@@ -1,0 +1,202 @@
+/* CAN calibration, DBC and decoding on the host (see can_dbc.h). */
+#include "can_dbc.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <string.h>
+
+#include "diag.h"
+#include "estcsv.h"
+
+const double can_factor[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, factor, comment) factor,
+    CAN_SIGNALS(X)
+#undef X
+};
+
+static const char *const msg_name[CAN_N_MSGS] = {
+#define X(i, name, comment) name,
+    CAN_MESSAGES(X)
+#undef X
+};
+
+static const char *const msg_comment[CAN_N_MSGS] = {
+#define X(i, name, comment) comment,
+    CAN_MESSAGES(X)
+#undef X
+};
+
+/* The status bits by name, for the VAL_ table (observer.h, diag.h). */
+static const struct {
+    uint32_t bit;
+    const char *name;
+} status_bits[] = {
+    { OBS_ST_INPUT_SAT, "INPUT_SAT" },       { OBS_ST_CALIB_INVALID, "CALIB_INVALID" },
+    { OBS_ST_STANDSTILL, "STANDSTILL" },     { OBS_ST_ANGLE_JUMP, "ANGLE_JUMP" },
+    { OBS_ST_I0_NONZERO, "I0_NONZERO" },     { OBS_ST_SPEED_LIMIT, "SPEED_LIMIT" },
+    { OBS_ST_VX_LIMIT, "VX_LIMIT" },         { OBS_ST_CALIB_VERSION, "CALIB_VERSION" },
+    { OBS_ST_CALIB_CRC, "CALIB_CRC" },       { OBS_ST_CALIB_RANGE, "CALIB_RANGE" },
+    { OBS_ST_FAULT_ISUM, "FAULT_ISUM" },     { OBS_ST_FAULT_OPEN_A, "FAULT_OPEN_A" },
+    { OBS_ST_FAULT_OPEN_B, "FAULT_OPEN_B" }, { OBS_ST_FAULT_OPEN_C, "FAULT_OPEN_C" },
+    { OBS_ST_FAULT_OFFSET, "FAULT_OFFSET" }, { OBS_ST_FAULT_CLIP, "FAULT_CLIP" },
+    { OBS_ST_FAULT_OVERCURRENT, "FAULT_OVERCURRENT" },
+    { OBS_ST_FAULT_ANGLE_JUMP, "FAULT_ANGLE_JUMP" },
+    { OBS_ST_FAULT_ANGLE_STUCK, "FAULT_ANGLE_STUCK" },
+    { OBS_ST_FAULT_INDEX, "FAULT_INDEX" },   { OBS_ST_INVALID, "INVALID" },
+};
+
+static int fail(char *err, size_t errlen, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+    return -1;
+}
+
+int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, char *err,
+                    size_t errlen)
+{
+    double per = p->sensing_pwm_hz / p->can_rate_hz;
+    const double fsv[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, factor, comment) fs->name,
+        CAN_SIGNALS(X)
+#undef X
+    };
+    size_t i;
+    memset(cc, 0, sizeof *cc);
+    if (fabs(per - floor(per + 0.5)) > 1e-9 * per || per < 1.0) {
+        return fail(err, errlen, "can.rate_hz: sensing.pwm_hz / can.rate_hz = %.6g must be a whole "
+                    "number (the frames are scheduled by sample count)", per);
+    }
+    cc->base_id = (uint32_t)p->can_base_id;
+    cc->period_samples = (uint32_t)floor(per + 0.5);
+    for (i = 0; i < CAN_N_SIGNALS; i++) {
+        double k = ldexp(fsv[i] / can_factor[i], (int)CAN_K_SHIFT);
+        if (!(k < 2147483647.0)) {
+            return fail(err, errlen, "can: the full scale of %s (%.6g) is beyond %.6g, the most its "
+                        "CAN scaling can carry", sig_col[i], fsv[i],
+                        ldexp(can_factor[i], 31 - (int)CAN_K_SHIFT));
+        }
+        cc->k[i] = (int32_t)llround(k);
+    }
+    return 0;
+}
+
+int can_calib_write_c(FILE *f, const can_calib_t *cc)
+{
+    size_t i;
+    fputs("\n/* The CAN output (board/common/can_msg.h). */\n#include \"can_msg.h\"\n\n"
+          "const can_calib_t can_calib = {\n", f);
+    fprintf(f, "    .base_id = %luu,\n    .period_samples = %luu,\n    .k = {",
+            (unsigned long)cc->base_id, (unsigned long)cc->period_samples);
+    for (i = 0; i < CAN_N_SIGNALS; i++) {
+        fprintf(f, "%s%ld", i == 0 ? " " : ", ", (long)cc->k[i]);
+    }
+    fputs(" },\n};\n", f);
+    return ferror(f) ? -1 : 0;
+}
+
+/* The estimates-CSV column and unit of a CAN signal (its SIGNALS name). */
+static size_t sig_index(size_t can_sig)
+{
+    static const size_t map[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, factor, comment) SIG_##name,
+        CAN_SIGNALS(X)
+#undef X
+    };
+    return map[can_sig];
+}
+
+int can_dbc_write(FILE *f, uint32_t base_id, double rate_hz)
+{
+    static const char *const sig_comment[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, factor, comment) comment,
+        CAN_SIGNALS(X)
+#undef X
+    };
+    static const uint32_t sig_msg[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, factor, comment) msg,
+        CAN_SIGNALS(X)
+#undef X
+    };
+    static const uint32_t sig_byte[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, factor, comment) byte,
+        CAN_SIGNALS(X)
+#undef X
+    };
+    uint32_t m;
+    size_t i;
+    fputs("VERSION \"ev_observer 1\"\n\n\nNS_ :\n    CM_\n    BA_DEF_\n    BA_\n    VAL_\n"
+          "    BA_DEF_DEF_\n\nBS_:\n\nBU_: EVO\n\n", f);
+    for (m = 0; m < CAN_N_MSGS; m++) {
+        fprintf(f, "BO_ %lu %s: %u EVO\n", (unsigned long)(base_id + m), msg_name[m], CAN_DLC);
+        fprintf(f, " SG_ %s_CRC : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n", msg_name[m]);
+        fprintf(f, " SG_ %s_Counter : 8|4@1+ (1,0) [0|14] \"\" Vector__XXX\n", msg_name[m]);
+        for (i = 0; i < CAN_N_SIGNALS; i++) {
+            double hi = CAN_RAW_MAX * can_factor[i];
+            if (sig_msg[i] != m) {
+                continue;
+            }
+            fprintf(f, " SG_ %s : %lu|16@1- (%.9g,0) [%.9g|%.9g] \"%s\" Vector__XXX\n",
+                    sig_col[sig_index(i)], (unsigned long)(8u * sig_byte[i]), can_factor[i], -hi,
+                    hi, sig_unit[sig_index(i)]);
+        }
+        if (m == CAN_STATUS_MSG) {
+            fprintf(f, " SG_ flags : %u|32@1+ (1,0) [0|4294967295] \"\" Vector__XXX\n",
+                    8u * CAN_STATUS_BYTE);
+        }
+        fputs("\n", f);
+    }
+    fputs("\nCM_ \"EV powertrain observer estimates (build/host/calib --dbc; board/README.md, CAN). "
+          "Classic CAN 2.0A, 500 kbit/s, Intel byte order. Signs: ISO 8855 vehicle axes, x "
+          "forward, y left, z up; forces and torques positive when propulsive (Fx > 0 drives the "
+          "vehicle forward), speeds positive for forward travel. Byte 0 of every message is the "
+          "AUTOSAR E2E profile 1 CRC-8 (SAE J1850 polynomial 0x1D, data ID = identifier, mode "
+          "BOTH), byte 1 bits 0..3 its alive counter 0..14. All messages of a cycle hold the same "
+          "sample; a capture's time stamp is that sample's time.\";\n", f);
+    fputs("CM_ BU_ EVO \"Inverter controller running the powertrain observer\";\n", f);
+    for (m = 0; m < CAN_N_MSGS; m++) {
+        fprintf(f, "CM_ BO_ %lu \"%s\";\n", (unsigned long)(base_id + m), msg_comment[m]);
+        fprintf(f, "CM_ SG_ %lu %s_CRC \"E2E profile 1 CRC-8 over the data ID (low, high byte) "
+                "and bytes 1..7\";\n", (unsigned long)(base_id + m), msg_name[m]);
+        fprintf(f, "CM_ SG_ %lu %s_Counter \"E2E profile 1 alive counter, +1 per cycle modulo 15 "
+                "(a jump = cycles lost)\";\n", (unsigned long)(base_id + m), msg_name[m]);
+    }
+    for (i = 0; i < CAN_N_SIGNALS; i++) {
+        fprintf(f, "CM_ SG_ %lu %s \"%s\";\n", (unsigned long)(base_id + sig_msg[i]),
+                sig_col[sig_index(i)], sig_comment[i]);
+    }
+    fprintf(f, "CM_ SG_ %lu flags \"Status word: OBS_ST_* bits (docs/signals.md); bits 0..15 "
+            "the observer's, 16..31 the fault diagnosis'. The value table names each bit.\";\n",
+            (unsigned long)(base_id + CAN_STATUS_MSG));
+    fputs("BA_DEF_  \"BusType\" STRING ;\nBA_DEF_  \"Baudrate\" INT 1000 1000000;\n"
+          "BA_DEF_ BO_  \"GenMsgCycleTime\" INT 0 65535;\nBA_DEF_ BO_  \"GenMsgSendType\" STRING ;\n"
+          "BA_DEF_DEF_  \"BusType\" \"CAN\";\nBA_DEF_DEF_  \"Baudrate\" 500000;\n"
+          "BA_DEF_DEF_  \"GenMsgCycleTime\" 0;\nBA_DEF_DEF_  \"GenMsgSendType\" \"Cyclic\";\n"
+          "BA_ \"BusType\" \"CAN\";\n", f);
+    fprintf(f, "BA_ \"Baudrate\" %u;\n", CAN_BITRATE);
+    for (m = 0; m < CAN_N_MSGS; m++) {
+        fprintf(f, "BA_ \"GenMsgCycleTime\" BO_ %lu %.0f;\n", (unsigned long)(base_id + m),
+                1000.0 / rate_hz);
+    }
+    fprintf(f, "VAL_ %lu flags 0 \"none\"", (unsigned long)(base_id + CAN_STATUS_MSG));
+    for (i = 0; i < sizeof status_bits / sizeof status_bits[0]; i++) {
+        fprintf(f, " %lu \"%s\"", (unsigned long)status_bits[i].bit, status_bits[i].name);
+    }
+    fputs(" ;\n", f);
+    return ferror(f) ? -1 : 0;
+}
+
+void can_unpack_si(const can_frame_t *fr, uint32_t m, est_t *e)
+{
+#define X(name, field, q, msg, byte, factor, comment)                                         \
+    if (m == (msg)) {                                                                         \
+        e->name = (double)can_raw16(fr, byte) * (factor);                                     \
+    }
+    CAN_SIGNALS(X)
+#undef X
+    if (m == CAN_STATUS_MSG) {
+        e->flags = can_raw32(fr, CAN_STATUS_BYTE);
+    }
+}

@@ -1,0 +1,193 @@
+/* The CAN output (board/common/can_msg.c, host_sim/can_dbc.c) against hand-derived values: the
+ * CRC-8 check value, the E2E profile 1 CRC of a frame by AUTOSAR's own chained definition, the
+ * bytes of a packed message, the schedule, the SLCAN text and the calibration's checks. */
+#include "check.h"
+
+#include <string.h>
+
+#include "calibgen.h"
+#include "can_dbc.h"
+#include "params.h"
+
+/* SAE J1850 CRC-8 (poly 0x1D, init 0xFF, final XOR 0xFF): the catalogue's check value for
+ * "123456789" is 0x4B; with init 0 and no XOR (the register E2E profile 1 leaves) it is 0x37
+ * (worked out by hand / an independent script, not by this code). */
+TEST(can_crc8_check_values)
+{
+    static const uint8_t digits[] = "123456789";
+    CHECK_EQ_INT(can_crc8(0xFFu, digits, 9u) ^ 0xFFu, 0x4B);
+    CHECK_EQ_INT(can_crc8(0x00u, digits, 9u), 0x37);
+    /* Chaining: the register carries over, as one call over the concatenation. */
+    CHECK_EQ_INT(can_crc8(can_crc8(0xFFu, digits, 4u), digits + 4, 5u) ^ 0xFFu, 0x4B);
+}
+
+/* AUTOSAR Crc_CalculateCRC8 as the CRC library specifies it: a first call starts from 0xFF, a
+ * later one from start ^ 0xFF; the result is the register ^ 0xFF. Written bit by bit from
+ * the LSB side of a shift register, unlike can_crc8, so that the two are not one code. */
+static uint8_t autosar_crc8(const uint8_t *p, uint32_t n, uint8_t start, int first)
+{
+    uint32_t r = first ? 0xFFu : (uint32_t)(start ^ 0xFFu), i, b;
+    for (i = 0; i < n; i++) {
+        for (b = 0; b < 8u; b++) {
+            uint32_t in = ((uint32_t)p[i] >> (7u - b)) & 1u;
+            uint32_t top = (r >> 7) & 1u;
+            r = (r << 1) & 0xFFu;
+            if ((top ^ in) != 0u) {
+                r ^= 0x1Du;
+            }
+        }
+    }
+    return (uint8_t)(r ^ 0xFFu);
+}
+
+/* E2E_P01Protect, data ID mode BOTH, CRC at byte 0, counter at byte 1: CRC8 of the ID low byte
+ * (start 0xFF, not first), then the high byte, then bytes 1..7, and a final ^ 0xFF. */
+static uint8_t e2e_p01_reference(uint32_t id, const uint8_t *d)
+{
+    uint8_t lo = (uint8_t)id, hi = (uint8_t)(id >> 8), c;
+    c = autosar_crc8(&lo, 1u, 0xFFu, 0);
+    c = autosar_crc8(&hi, 1u, c, 0);
+    c = autosar_crc8(d + 1, 7u, c, 0);
+    return (uint8_t)(c ^ 0xFFu);
+}
+
+static can_calib_t default_calib(void)
+{
+    params_t p;
+    obs_scales_t fs;
+    obs_calib_t c;
+    can_calib_t cc;
+    char err[256];
+    params_defaults(&p);
+    CHECK(calibgen_build(&p, &c, &fs, err, sizeof err) == 0);
+    CHECK(can_calib_build(&p, &fs, &cc, err, sizeof err) == 0);
+    return cc;
+}
+
+/* EVO_Motor with id = +500 A (Q15 0.5 of 1000 A), iq = -500 A, Tm = 1000 N m (Q31 of
+ * 1200 N m), counter 3: raw 10000 = 0x2710, -10000 = 0xD8F0 (0.05 A, 0.05 A, 0.1 N m per
+ * step), CRC 0x0E (E2E profile 1 over 0x3A0 and the bytes, by the reference above and an
+ * independent script). */
+TEST(can_pack_hand_derived_frame)
+{
+    static const uint8_t want[CAN_DLC] = { 0x0E, 0x03, 0x10, 0x27, 0xF0, 0xD8, 0x10, 0x27 };
+    can_calib_t cc = default_calib();
+    obs_output_t o;
+    can_frame_t f;
+    memset(&o, 0, sizeof o);
+    o.id_q15 = 16384;
+    o.iq_q15 = -16384;
+    o.tm_q31 = 1789569707;   /* 2^31 * 1000 / 1200 */
+    CHECK_EQ_INT(cc.base_id, 0x3A0);
+    CHECK_EQ_INT(cc.period_samples, 200);   /* 20 kHz / 100 Hz */
+    can_pack(&f, 0u, 3u, &o, &cc);
+    CHECK_EQ_INT(f.id, 0x3A0);
+    CHECK(memcmp(f.data, want, CAN_DLC) == 0);
+    CHECK_EQ_INT(can_e2e_crc(&f), e2e_p01_reference(f.id, f.data));
+    CHECK_EQ_INT(can_raw16(&f, 4u), -10000);
+    /* The counter wraps at 15 (E2E profile 1 never sends 15). */
+    can_pack(&f, 0u, 15u + 3u, &o, &cc);
+    CHECK(memcmp(f.data, want, CAN_DLC) == 0);
+}
+
+/* Full scale and beyond: raw saturates at +-32767 (the DBC's range), the status word is whole,
+ * and every message's CRC is E2E profile 1's. */
+TEST(can_pack_saturates_and_status)
+{
+    can_calib_t cc = default_calib();
+    obs_output_t o;
+    can_frame_t f;
+    est_t e;
+    uint32_t m;
+    memset(&o, 0, sizeof o);
+    memset(&e, 0, sizeof e);
+    o.fx_q31 = Q31_MAX;      /* 21000 N: raw 21000, inside */
+    o.fzf_q31 = Q31_MIN;     /* -11000 N */
+    o.vx_q31 = -1073741824;  /* -25 m/s */
+    o.status = 0x80000005u;
+    for (m = 0; m < CAN_N_MSGS; m++) {
+        can_pack(&f, m, m, &o, &cc);
+        CHECK_EQ_INT(f.data[0], e2e_p01_reference(f.id, f.data));
+        CHECK_EQ_INT(f.data[1], m);
+        can_unpack_si(&f, m, &e);
+    }
+    CHECK_NEAR(e.fx, 21000.0, 1e-9);
+    CHECK_NEAR(e.fzf, -11000.0, 1e-9);
+    CHECK_NEAR(e.vx, -25.0, 1e-9);
+    CHECK_EQ_INT(e.flags, 0x80000005u);
+    cc.k[CAN_SIG_fx] *= 2;   /* a full scale of 42000 N: 2^31 - 1 would be raw 42000 */
+    can_pack(&f, 2u, 0u, &o, &cc);
+    CHECK_EQ_INT(can_raw16(&f, 6u), 32767);
+}
+
+static uint32_t sent_samples[16], n_sent;
+
+static void record(const can_frame_t *f, uint32_t sample, void *ctx)
+{
+    (void)ctx;
+    if (f->id == 0x3A0u) {   /* message 0: one per cycle */
+        if (n_sent < 16u) {
+            sent_samples[n_sent] = sample;
+        }
+        n_sent++;
+    }
+}
+
+/* Cycles at samples 0, P, 2P, ..., each sent once; a background that falls behind by two
+ * cycles sends the newest and counts the one it lost. */
+TEST(can_schedule_by_sample_count)
+{
+    can_calib_t cc = default_calib();
+    can_tx_t t;
+    obs_output_t o;
+    uint32_t k;
+    memset(&o, 0, sizeof o);
+    cc.period_samples = 4u;
+    can_tx_init(&t, &cc);
+    n_sent = 0;
+    for (k = 0; k < 12u; k++) {
+        can_tx_latch(&t, k, &o);
+        (void)can_tx_poll(&t, record, NULL);
+        CHECK_EQ_INT(can_tx_poll(&t, record, NULL), 0);   /* nothing new */
+    }
+    CHECK_EQ_INT(n_sent, 3);
+    CHECK_EQ_INT(sent_samples[0], 0);
+    CHECK_EQ_INT(sent_samples[1], 4);
+    CHECK_EQ_INT(sent_samples[2], 8);
+    for (k = 12; k < 21u; k++) {   /* cycles at 12, 16, 20 latched, nothing polled */
+        can_tx_latch(&t, k, &o);
+    }
+    CHECK_EQ_INT(can_tx_poll(&t, record, NULL), 1);
+    CHECK_EQ_INT(sent_samples[3], 20);
+    CHECK_EQ_INT(t.overrun, 2);
+}
+
+TEST(can_slcan_text)
+{
+    can_frame_t f;
+    char buf[CAN_SLCAN_MAX + 1];
+    uint32_t n;
+    static const uint8_t d[CAN_DLC] = { 0x0E, 0x03, 0x10, 0x27, 0xF0, 0xD8, 0x10, 0x27 };
+    f.id = 0x3A5;
+    memcpy(f.data, d, CAN_DLC);
+    n = can_slcan_format(buf, &f, 60000u + 0x1234u);   /* the time stamp wraps at 60 s */
+    buf[n] = '\0';
+    CHECK_EQ_INT(n, CAN_SLCAN_MAX);
+    CHECK(strcmp(buf, "t3A580E031027F0D810271234\r") == 0);
+}
+
+TEST(can_calib_refuses)
+{
+    params_t p;
+    obs_scales_t fs;
+    obs_calib_t c;
+    char err[256];
+    params_defaults(&p);
+    p.can_rate_hz = 300.0;   /* 20000 / 300 is not whole */
+    CHECK(calibgen_build(&p, &c, &fs, err, sizeof err) != 0);
+    CHECK(strstr(err, "can.rate_hz") != NULL);
+    params_defaults(&p);
+    p.sensing_current_full_scale_a = 1e5;   /* 100 kA / 0.05 A per step: beyond 2^17 steps */
+    CHECK(calibgen_build(&p, &c, &fs, err, sizeof err) != 0);
+    CHECK(strstr(err, "id_A") != NULL);
+}
