@@ -10,6 +10,8 @@
 #include <unistd.h>
 
 #include "calibgen.h"
+#include "can_dbc.h"
+#include "can_log.h"
 #include "cli.h"
 #include "estcsv.h"
 #include "hal_host.h"
@@ -20,11 +22,14 @@
 
 static const char usage[] =
     "usage: replay [--params FILE] [--in REC] [--out EST.csv] [--every N] [--compare]\n"
+    "              [--can-log FILE]\n"
     "       replay [--params FILE] --in REC.bin --bench\n"
     "  --in REC       recording, CSV or binary (default -: stdin)\n"
     "  --out EST.csv  estimates CSV (default -: stdout)\n"
     "  --every N      write every Nth sample (default 1)\n"
     "  --compare      run the double reference too; report max errors in % of full scale\n"
+    "  --can-log FILE the CAN frames a board sends for this recording, as a candump -l log\n"
+    "                 (time stamp = the time of the sample the frames carry)\n"
     "  --bench        time the fixed-point observer and the reference (no CSV output)\n";
 
 /* The status bits of the algorithm (observer.h), which the reference computes too; the bits
@@ -63,7 +68,17 @@ static struct {
     uint32_t diag_bits;
     double ts_s, dist_fix_m, dist_ref_m, dist_truth_m, vx_truth_mps;
     double t_end_s;
+    FILE *can_out;               /* --can-log, or NULL */
+    can_calib_t can_calib;
+    can_tx_t can_tx;
+    uint32_t pwm_hz;
 } run;
+
+static void can_frame_out(const can_frame_t *f, uint32_t sample, void *ctx)
+{
+    (void)ctx;
+    can_log_line(run.can_out, f, can_sample_us(sample, run.pwm_hz));
+}
 
 static void compare_sample(uint64_t k, double t_s)
 {
@@ -98,6 +113,11 @@ static void on_sample(void)
     double t_s = hal_host_time_s();
     int vx_truth = run.truth[SIG_vx];
     calibgen_to_si(pwm_task_output(), &run.fs, &run.fix);
+    if (run.can_out != NULL) {
+        /* As a board does: latch on the PWM side, then the background's turn. */
+        can_tx_latch(&run.can_tx, (uint32_t)k, pwm_task_output());
+        (void)can_tx_poll(&run.can_tx, can_frame_out, NULL);
+    }
     if (run.compare) {
         compare_sample(k, t_s);
     }
@@ -168,10 +188,11 @@ static void print_report(FILE *f, uint64_t n)
     }
 }
 
-static int replay(const char *in, const char *out_path, const params_t *p, const obs_calib_t *calib)
+static int replay(const char *in, const char *out_path, const char *can_path, const params_t *p,
+                  const obs_calib_t *calib)
 {
     char err[REC_ERR_MAX + 64];
-    outfile_t out;
+    outfile_t out, can;
     size_t i;
     uint64_t n;
     int rc;
@@ -184,6 +205,18 @@ static int replay(const char *in, const char *out_path, const params_t *p, const
         fprintf(stderr, "%s\n", err);
         rec_close(run.rec);
         return 2;
+    }
+    if (can_path != NULL) {
+        if (can_calib_build(p, &run.fs, &run.can_calib, err, sizeof err) != 0 ||
+            outfile_open(&can, can_path, "w", err, sizeof err) != 0) {
+            fprintf(stderr, "%s\n", err);
+            outfile_abort(&out, err);
+            rec_close(run.rec);
+            return 2;
+        }
+        run.can_out = can.f;
+        run.pwm_hz = calib->pwm_hz;
+        can_tx_init(&run.can_tx, &run.can_calib);
     }
     /* A large buffer: one row is ~200 bytes and a run may write millions. */
     (void)setvbuf(out.f, NULL, _IOFBF, 1u << 20);
@@ -208,6 +241,13 @@ static int replay(const char *in, const char *out_path, const params_t *p, const
         rc = outfile_commit(&out, err, sizeof err);
     } else {
         outfile_abort(&out, err);
+    }
+    if (run.can_out != NULL) {
+        if (rc == 0) {
+            rc = outfile_commit(&can, err, sizeof err);
+        } else {
+            outfile_abort(&can, err);
+        }
     }
     if (rc != 0) {
         fprintf(stderr, "%s\n", err);
@@ -344,7 +384,7 @@ static int bad_usage(const char *why, const char *arg)
 
 int main(int argc, char **argv)
 {
-    const char *params_path = NULL, *in = "-", *out = "-";
+    const char *params_path = NULL, *in = "-", *out = "-", *can_path = NULL;
     int do_bench = 0, i;
     params_t p;
     obs_calib_t calib;
@@ -359,7 +399,8 @@ int main(int argc, char **argv)
             fputs(usage, stdout);
             return 0;
         } else if (!has_val && (strcmp(a, "--params") == 0 || strcmp(a, "--in") == 0
-                                || strcmp(a, "--out") == 0 || strcmp(a, "--every") == 0)) {
+                                || strcmp(a, "--out") == 0 || strcmp(a, "--every") == 0
+                                || strcmp(a, "--can-log") == 0)) {
             return bad_usage("missing value after", a);
         } else if (strcmp(a, "--params") == 0) {
             params_path = argv[++i];
@@ -367,6 +408,8 @@ int main(int argc, char **argv)
             in = argv[++i];
         } else if (strcmp(a, "--out") == 0) {
             out = argv[++i];
+        } else if (strcmp(a, "--can-log") == 0) {
+            can_path = argv[++i];
         } else if (strcmp(a, "--every") == 0) {
             char *end;
             unsigned long long v;
@@ -389,5 +432,5 @@ int main(int argc, char **argv)
     if (do_bench) {
         return bench(in, &p, &calib);
     }
-    return replay(in, out, &p, &calib);
+    return replay(in, out, can_path, &p, &calib);
 }

@@ -61,7 +61,7 @@ uint32_t hal_cycles_hz(void)
 
 void hal_telemetry_write(const uint8_t *buf, uint32_t len)
 {
-    mps2_uart_write(buf, len);
+    mps2_uart_write(UART0, buf, len);
 }
 
 void replay_sink(const obs_output_t *out)

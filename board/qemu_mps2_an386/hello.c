@@ -18,7 +18,7 @@ int main(void)
     const char *p;
 
     mps2_uart_init();
-    mps2_uart_write((const uint8_t *)hello, sizeof hello - 1u);
+    mps2_uart_write(UART0, (const uint8_t *)hello, sizeof hello - 1u);
     if (data_word != 0x5EED1234u || bss_word != 0u) {
         sh_write0("hello: .data/.bss not initialised\n");
         sh_exit(4);

@@ -7,6 +7,8 @@
  *   out=FILE    optional: every output, obs_output_t records (52 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
+ *   can         send the CAN frames (board/common/can_msg.h) as SLCAN text on UART1 from the
+ *               background loop, time stamp = the sample's time in ms modulo 60000
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
  *
  * At the end it prints one line of statistics on the semihosting console and exits 0; a bad
@@ -14,6 +16,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "can_msg.h"
 #include "cortex_m.h"
 #include "hal.h"
 #include "mps2.h"
@@ -28,6 +31,7 @@ extern const obs_calib_t obs_calib;
 #define IN_CHUNK 512u    /* samples per SYS_READ */
 
 static snapshot_t snap;          /* what telemetry reads: the PWM task's outputs */
+static can_tx_t can_tx;          /* the CAN schedule: latched here, sent by the background */
 static obs_state_t bench_state;  /* the measuring task's own observer */
 static hist_t step_insns;
 static uint32_t pair_insns;      /* instructions of an empty pair of timer reads */
@@ -37,7 +41,19 @@ static void on_published(void)
 {
     const obs_output_t *out = pwm_task_output();
     snapshot_publish(&snap, out);
+    /* The sample being processed: the interrupt advances in_tail after the task. */
+    can_tx_latch(&can_tx, replay.in_tail, out);
     replay_sink(out);
+}
+
+/* One frame as SLCAN text on UART1, stamped with its sample's time in ms. */
+static void can_send_slcan(const can_frame_t *f, uint32_t sample, void *ctx)
+{
+    char buf[CAN_SLCAN_MAX];
+    uint32_t ms = (uint32_t)(((uint64_t)sample * 1000u / obs_calib.pwm_hz) % 60000u);
+    uint32_t n = can_slcan_format(buf, f, ms);
+    (void)ctx;
+    mps2_uart_write(UART1, (const uint8_t *)buf, n);
 }
 
 /* The measuring task: what pwm_task_run does, with the timer read right before and right
@@ -164,7 +180,7 @@ int main(void)
 {
     static char cmd[512];
     const char *in_path = NULL, *out_path = NULL, *v;
-    int bench = 0, tel = 0, eof = 0;
+    int bench = 0, tel = 0, can = 0, eof = 0;
     int32_t in_fd, out_fd = -1;
     telemetry_t t;
     char *p;
@@ -188,13 +204,15 @@ int main(void)
             bench = 1;
         } else if (word_is(w, "tel", NULL)) {
             tel = 1;
+        } else if (word_is(w, "can", NULL)) {
+            can = 1;
         } else if (word_is(w, "shift", &v)) {
             icount_shift = (uint32_t)(*v - '0');
             if (icount_shift < 1u || icount_shift > 9u || v[1] != '\0') {
                 fail(2, "shift=N: N must be 1..9", "");
             }
         } else if (*w != '\0') {
-            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [shift=N]): ", w);
+            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [shift=N]): ", w);
         }
     }
     if (in_path == NULL) {
@@ -213,6 +231,7 @@ int main(void)
     replay.keep_outputs = out_path != NULL ? 1u : 0u;
     snapshot_init(&snap);
     telemetry_init(&t);
+    can_tx_init(&can_tx, &can_calib);
     eof = refill(in_fd);
 
     hal_init(&obs_calib);
@@ -232,6 +251,9 @@ int main(void)
         if (tel) {
             busy = telemetry_poll(&t, &snap);
         }
+        if (can) {
+            busy |= can_tx_poll(&can_tx, can_send_slcan, NULL);
+        }
         if (eof && replay.in_tail == replay.in_head) {
             break;
         }
@@ -244,6 +266,9 @@ int main(void)
     if (tel) {
         (void)telemetry_poll(&t, &snap);
     }
+    if (can) {
+        (void)can_tx_poll(&can_tx, can_send_slcan, NULL);
+    }
     if (out_fd >= 0 && sh_close(out_fd) != 0) {
         fail(1, "close failed: ", out_path);
     }
@@ -254,6 +279,10 @@ int main(void)
     sh_put_u32(replay.starved);
     sh_write0(" frames=");
     sh_put_u32(t.frames);
+    sh_write0(" can_cycles=");
+    sh_put_u32(can_tx.sent);
+    sh_write0(" can_overrun=");
+    sh_put_u32(can_tx.overrun);
     sh_write0(" icount_shift=");
     sh_put_u32(icount_shift);
     sh_write0(" calib_crc=");

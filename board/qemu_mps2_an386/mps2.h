@@ -30,6 +30,7 @@ typedef struct {
 #define TIMER_CTRL_IRQEN (1u << 3)
 
 #define UART0  ((cmsdk_uart_t *)0x40004000u)
+#define UART1  ((cmsdk_uart_t *)0x40005000u)   /* qemu's second -serial */
 #define TIMER0 ((cmsdk_timer_t *)0x40000000u)
 #define TIMER1 ((cmsdk_timer_t *)0x40001000u)
 
@@ -41,8 +42,9 @@ typedef struct {
 /* The board's handlers (vectors.c). */
 void TIMER0_IRQHandler(void);
 
-/* UART0 (qemu -serial stdio): blocking byte output, for the background loop only. */
+/* UART0 (the first qemu -serial: telemetry) and UART1 (the second: CAN frames as SLCAN text):
+ * blocking byte output, for the background loop only. */
 void mps2_uart_init(void);
-void mps2_uart_write(const uint8_t *buf, uint32_t len);
+void mps2_uart_write(cmsdk_uart_t *u, const uint8_t *buf, uint32_t len);
 
 #endif

@@ -2,8 +2,10 @@
 # Run a recording through the QEMU board's firmware image (board/README.md, "Replay on QEMU").
 #
 #   run.sh replay REC DIR   the image against the host replay, bit for bit: outputs record by
-#                           record, the telemetry frames on the UART, the CSV of
-#                           build/host/replay; exit 0 only if all agree
+#                           record, the telemetry frames on UART0, the CSV of
+#                           build/host/replay, the CAN frames (SLCAN on UART1, written as the
+#                           candump log DIR/can.log) against build/host/replay --can-log;
+#                           exit 0 only if all agree
 #   run.sh bench REC DIR    instructions per observer step (shift 7), printed as a report
 #
 # Environment: BUILD (build), PARAMS (params file or empty: the one the image was built with),
@@ -29,7 +31,7 @@ qemu() {
     args=""
     for a in "$@" "shift=$shift_n"; do args="$args,arg=$a"; done
     timeout "$QEMU_TIMEOUT" "$QEMU" -M mps2-an386 -nographic -monitor none \
-        -serial "file:$dir/uart.bin" -icount "shift=$shift_n,align=off,sleep=off" \
+        -serial "file:$dir/uart.bin" -serial "file:$dir/can.slcan" -icount "shift=$shift_n,align=off,sleep=off" \
         -semihosting-config "enable=on,target=native$args" -kernel "$ELF" 2>"$dir/stats"
     rc=$?
     cat "$dir/stats"
@@ -48,7 +50,7 @@ case $mode in
 replay)
     # shellcheck disable=SC2086
     "$H/target" host $P --in "$rec" --out "$dir/host.out" || die "host replay failed"
-    qemu "${SHIFT:-4}" "in=$dir/samples" "out=$dir/target.out" tel
+    qemu "${SHIFT:-4}" "in=$dir/samples" "out=$dir/target.out" tel can
     # shellcheck disable=SC2086
     crc=$("$H/target" crc $P)
     [ "$(stat calib_crc)" = "$crc" ] || die "the image's calibration (CRC $(stat calib_crc)) is not the host's ($crc): rebuild with the same PARAMS"
@@ -64,11 +66,18 @@ replay)
     # shellcheck disable=SC2086
     "$H/target" csv $P --in "$dir/target.out" --out "$dir/target.csv" || die "target csv failed"
     # shellcheck disable=SC2086
-    "$H/replay" $P --in "$rec" --out "$dir/replay.csv" || die "build/host/replay failed"
+    "$H/replay" $P --in "$rec" --out "$dir/replay.csv" --can-log "$dir/host_can.log" || die "build/host/replay failed"
     cut -d, -f2- "$dir/replay.csv" >"$dir/replay.cols"
     cut -d, -f2- "$dir/target.csv" | cmp -s - "$dir/replay.cols" ||
         die "the image's estimates CSV differs from build/host/replay's"
-    echo "qemu-replay: $n samples bit-identical (host replay vs QEMU image), $frames telemetry frames equal to the host's outputs, estimates CSV equal to build/host/replay's"
+    # CAN: the SLCAN text on UART1 decodes cleanly (E2E CRC and counters), becomes a candump log
+    # with the samples' times, and that log is the host replay's, byte for byte.
+    # shellcheck disable=SC2086
+    "$H/decode" $P --in "$dir/can.slcan" --out "$dir/can.csv" --can-log "$dir/can.log" --strict ||
+        die "the CAN capture (SLCAN on UART1) does not decode cleanly"
+    cmp "$dir/can.log" "$dir/host_can.log" || die "the image's CAN frames ($dir/can.log) differ from build/host/replay --can-log's"
+    [ "$(stat can_overrun)" = 0 ] || die "the image lost $(stat can_overrun) CAN cycles (background loop late)"
+    echo "qemu-replay: $n samples bit-identical (host replay vs QEMU image), $frames telemetry frames equal to the host's outputs, estimates CSV equal to build/host/replay's, $(stat can_cycles) CAN cycles ($(wc -l <"$dir/can.log") frames) equal to build/host/replay --can-log's"
     ;;
 bench)
     # Two runs over the same samples: the measuring task (the step alone), then the real PWM

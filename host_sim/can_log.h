@@ -1,0 +1,58 @@
+/* CAN captures on the host: candump -l logs ("(1.010000) can0 3A0#0E031027F0D81027") and SLCAN
+ * text ("t3A580E031027F0D810271234\r", as the QEMU board sends it on UART1), read line by line
+ * and assembled into cycles of the message set (board/common/can_msg.h) with the E2E checks.
+ *
+ * Time: a candump line carries its own. An SLCAN line carries ms modulo 60000; the reader
+ * unwraps it and puts it on the transmit grid (cycle n at sample n * period_samples): that
+ * is exact because a cycle lasts at least 2 ms (can.rate_hz <= 500) and the stamp is the
+ * sample time rounded down to a ms. */
+#ifndef CAN_LOG_H
+#define CAN_LOG_H
+
+#include <stdio.h>
+#include <stddef.h>
+#include "estimates.h"
+#include "../board/common/can_msg.h"
+
+/* The time of sample `sample` of a pwm_hz run in microseconds, floored. */
+unsigned long long can_sample_us(unsigned long long sample, uint32_t pwm_hz);
+
+/* One candump -l line of frame fr at time t_us. Interface "can0". */
+void can_log_line(FILE *f, const can_frame_t *fr, unsigned long long t_us);
+
+typedef struct {
+    FILE *f;
+    const char *path;
+    const can_calib_t *calib;
+    uint32_t pwm_hz;
+    unsigned long line;
+    int slcan;                     /* -1 not known yet, 0 candump, 1 SLCAN */
+    unsigned long long ms_base;    /* SLCAN: ms added by unwrapping */
+    uint32_t ms_last;
+    int have_ms;
+    /* The cycle being assembled. */
+    est_t e;
+    unsigned long long t_us;
+    uint32_t have;                 /* bit m: message m is in */
+    uint32_t counter;
+    can_frame_t fr[CAN_N_MSGS];
+    int have_counter;              /* a previous whole cycle's counter is known */
+    uint32_t last_counter;
+    unsigned long long cycles, frames, other_ids, bad_crc, lost, incomplete;
+} can_reader_t;
+
+void can_reader_open(can_reader_t *r, FILE *f, const char *path, const can_calib_t *c,
+                     uint32_t pwm_hz);
+
+/* The first byte of the file says which format (peeked, not consumed): '(' candump, 't' or
+ * 'T' SLCAN. */
+int can_capture_kind(FILE *f);   /* 1 CAN capture, 0 something else */
+
+/* The next whole cycle: 1 with its estimates, time and CAN_N_MSGS frames, 0 at the end. A line that is neither
+ * format is an error (-1, "LINE: why" in why). A CRC failure, a counter jump (cycles lost) or
+ * an incomplete cycle is counted and reported in why with return 2 (the caller prints it and
+ * goes on, or stops if strict); the frame or cycle is dropped. */
+int can_reader_next(can_reader_t *r, est_t *e, unsigned long long *t_us, can_frame_t *frames,
+                    char *why, size_t whylen);
+
+#endif
