@@ -27,3 +27,20 @@ have() {
     return 1
 }
 finish() { echo "$_p passed, $_f failed, $_s skipped"; [ "$_f" -eq 0 ]; }
+# have_py NAME "MODULE..." PKGS: PY = a python3 that imports every MODULE (the PATH's, else the
+# distribution's, where Debian's python3-* packages install), else skip (fail under REQUIRE_ALL).
+have_py() {
+    for PY in python3 /usr/bin/python3; do
+        command -v "$PY" >/dev/null 2>&1 || continue
+        _ok=1
+        for _m in $2; do "$PY" -c "import $_m" >/dev/null 2>&1 || _ok=0; done
+        [ "$_ok" = 1 ] && return 0
+    done
+    if [ "${REQUIRE_ALL:-0}" = 1 ]; then
+        _f=$((_f + 1))
+        echo "FAIL $1: python3 modules $2 missing (apt-get install $3), REQUIRE_ALL=1"
+    else
+        skip "$1" "python3 modules $2 missing (apt-get install $3)"
+    fi
+    return 1
+}

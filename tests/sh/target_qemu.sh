@@ -59,7 +59,27 @@ printf 'time_s,speed_mps\n0,0\n1,2\n' >"$T/cycle.csv"
 replay() {
     QEMU_TIMEOUT=300 sh board/qemu_mps2_an386/run.sh replay "$T/full.bin" "$T/r"
 }
-ok "qemu-replay: image outputs and telemetry frames bit-identical to the host replay" replay
+ok "qemu-replay: image outputs, telemetry frames and CAN frames bit-identical to the host replay" replay
+
+# The image's CAN capture (SLCAN text on UART1) read by python-can's slcan interface and the
+# candump log made of it by can.io, both decoded with the DBC by canmatrix: every signal within
+# one DBC step of build/host/replay's estimate of the same sample.
+if have_py "the QEMU image's CAN capture decoded by python-can + canmatrix" "can canmatrix" "python3-can python3-canmatrix"; then
+    for cap in can.slcan can.log; do
+        ok "python-can reads the image's $cap, canmatrix decodes it: within one DBC step of the host replay" \
+            "$PY" tests/can_check.py compare board/common/ev_observer.dbc "$T/r/$cap" "$T/r/replay.csv" 20000 100
+        [ -f "$T/out" ] && sed -n "s/^  \(id_A .*\)/  can steps (QEMU $cap): \1/p" "$T/out"
+    done
+fi
+
+slcan_damage() {
+    [ -f "$T/r/can.slcan" ] || return 1
+    # The 8th frame (EVO_Speed of cycle 1), byte 5 of its text: one data nibble.
+    tr '\r' '\n' <"$T/r/can.slcan" | awk 'NR == 8 { $0 = substr($0, 1, 8) (substr($0, 9, 1) == "0" ? "1" : "0") substr($0, 10) } { printf "%s\r", $0 }' >"$T/bad.slcan"
+    "$H/decode" --in "$T/bad.slcan" --out "$T/bad.csv" --strict 2>"$T/dec" && { echo "--strict passed a damaged frame"; return 1; }
+    grep -q "bad.slcan:8: crc: EVO_Speed (0x3A1)" "$T/dec" || { cat "$T/dec"; return 1; }
+}
+ok "decode: a damaged SLCAN frame is named by line and fails --strict" slcan_damage
 
 # The comparators must see a change: one byte of record 101's vx, one byte inside a frame.
 flip() {   # flip FILE OFFSET: change one byte

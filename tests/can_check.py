@@ -1,0 +1,185 @@
+"""The CAN output checked with the field's own tools: python-can reads the captures (candump -l
+logs with can.io, SLCAN text with its slcan interface), canmatrix loads the DBC and decodes
+the frames. Nothing here uses the project's C code; the E2E profile 1 CRC is recomputed from
+AUTOSAR's definition.
+
+  can_check.py dbc DBC SIGNALS.md
+      the DBC parses; every estimates-CSV signal is in it; each signal's range covers its
+      full scale (SIGNALS.md: the table of `calib --signals`); classic CAN, 8 bytes, Intel
+  can_check.py compare DBC CAPTURE REPLAY.csv PWM_HZ RATE_HZ
+      every frame of CAPTURE (candump log, or SLCAN text when it starts with 't') has a good
+      E2E CRC and counter; decoded with the DBC, every signal is within one DBC step of
+      build/host/replay's estimate of the same sample (REPLAY.csv: every sample), the status
+      word equal. Prints the largest error of each signal in DBC steps.
+Exit status 0 when all holds, 1 otherwise.
+"""
+import contextlib
+import csv
+import io
+import sys
+
+with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+    import can                # python3-can
+    import canmatrix.formats  # python3-canmatrix (prints the formats it lacks on import)
+
+N_MSGS = 6
+
+
+def load_dbc(path):
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        dbs = canmatrix.formats.loadp(path)
+    return dbs[next(iter(dbs))]
+
+
+def crc8_autosar(data, start, first):
+    """AUTOSAR Crc_CalculateCRC8 (SAE J1850, poly 0x1D): init 0xFF or start ^ 0xFF, out ^ 0xFF."""
+    reg = 0xFF if first else start ^ 0xFF
+    for b in data:
+        reg ^= b
+        for _ in range(8):
+            reg = ((reg << 1) ^ 0x1D) & 0xFF if reg & 0x80 else (reg << 1) & 0xFF
+    return reg ^ 0xFF
+
+
+def e2e_p01_crc(can_id, data):
+    """E2E_P01 with data ID mode BOTH, CRC at byte 0: ID low byte, high byte, bytes 1..7."""
+    crc = crc8_autosar([can_id & 0xFF], 0xFF, False)
+    crc = crc8_autosar([(can_id >> 8) & 0xFF], crc, False)
+    crc = crc8_autosar(data[1:], crc, False)
+    return crc ^ 0xFF
+
+
+def fail(msg):
+    print("can_check: " + msg)
+    sys.exit(1)
+
+
+def cmd_dbc(dbc_path, signals_md):
+    db = load_dbc(dbc_path)
+    full_scale = {}
+    for line in open(signals_md):
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 6 and cells[1].endswith(tuple("ANmsx2")) and cells[3].startswith("Q"):
+            full_scale[cells[1]] = float(cells[4])
+    if not full_scale:
+        fail("no signal table in " + signals_md)
+    found = {}
+    for frame in db.frames:
+        if frame.size != 8 or frame.arbitration_id.extended or frame.is_fd:
+            fail("%s: want a classic 11-bit frame of 8 bytes" % frame.name)
+        for s in frame.signals:
+            if not s.is_little_endian:
+                fail("%s: not Intel byte order" % s.name)
+            found[s.name] = s
+    problems = []
+    for name, fs in sorted(full_scale.items()):
+        s = found.get(name)
+        if s is None:
+            problems.append("%s: not in the DBC" % name)
+            continue
+        lo, hi = float(s.min), float(s.max)
+        if not (lo <= -fs and hi >= fs):
+            problems.append("%s: range [%g, %g] does not cover the full scale +-%g" % (name, lo, hi, fs))
+        # The range must be reachable: the raw field holds it.
+        raw_hi = (2 ** (s.size - 1) - 1) * float(s.factor)
+        if hi > raw_hi + 1e-9:
+            problems.append("%s: max %g beyond what %d bits carry" % (name, hi, s.size))
+        print("  %-11s range +-%-10g full scale %-9g step %s %s" % (name, hi, fs, s.factor, s.unit))
+    if "flags" not in found or len(found["flags"].values) < 8:
+        problems.append("flags: no status word with value texts")
+    if problems:
+        fail("; ".join(problems))
+    print("dbc: %d frames, %d signals parse; every signal's range covers its full scale"
+          % (len(db.frames), len(found)))
+
+
+def read_capture(path):
+    """(time stamp or None, Message) for each frame of a candump log or an SLCAN capture."""
+    with open(path, "rb") as f:
+        head = f.read(1)
+    if head in (b"t", b"T"):
+        # python-can's slcan interface on a loopback "serial port" (pyserial's loop://, whose
+        # buffer is small) fed with the capture one line at a time.
+        lines = open(path, "rb").read().split(b"\r")
+        bus = can.interface.Bus(interface="slcan", channel="loop://", sleep_after_open=0)
+        out = []
+        try:
+            bus.serialPortOrig.reset_input_buffer()   # what the bus wrote when it opened
+            for line in lines[:-1]:
+                bus.serialPortOrig.write(line + b"\r")
+                msg = bus.recv(timeout=1.0)
+                if msg is None:
+                    fail("%s: python-can read no frame from %r" % (path, line))
+                out.append((None, msg))
+        finally:
+            bus.shutdown()
+        return out
+    return [(m.timestamp, m) for m in can.io.CanutilsLogReader(path)]
+
+
+def cmd_compare(dbc_path, capture, replay_csv, pwm_hz, rate_hz):
+    db = load_dbc(dbc_path)
+    period = round(pwm_hz / rate_hz)
+    rows = list(csv.DictReader(open(replay_csv)))
+    frames = read_capture(capture)
+    if not frames:
+        fail("%s: no frames" % capture)
+    by_id = {f.arbitration_id.id: f for f in db.frames}
+    base = min(by_id)
+    steps = {}
+    cycles = 0
+    last_counter = None
+    for i, (stamp, msg) in enumerate(frames):
+        frame = by_id.get(msg.arbitration_id)
+        if frame is None:
+            fail("frame %d: identifier 0x%X not in the DBC" % (i, msg.arbitration_id))
+        data = bytes(msg.data)
+        m = msg.arbitration_id - base
+        cycle = i // N_MSGS
+        if m != i % N_MSGS:
+            fail("frame %d: 0x%X out of the message order" % (i, msg.arbitration_id))
+        if data[0] != e2e_p01_crc(msg.arbitration_id, data):
+            fail("frame %d: E2E CRC 0x%02X, want 0x%02X" % (i, data[0], e2e_p01_crc(msg.arbitration_id, data)))
+        decoded = frame.decode(data)
+        counter = decoded[frame.name + "_Counter"].raw_value
+        if counter != cycle % 15:
+            fail("frame %d: counter %d in cycle %d" % (i, counter, cycle))
+        if m == 0:
+            if last_counter is not None and counter != (last_counter + 1) % 15:
+                fail("frame %d: counter jumps" % i)
+            last_counter = counter
+            cycles += 1
+        sample = cycle * period
+        if stamp is not None and round(stamp * pwm_hz) != sample:
+            fail("frame %d: time stamp %.6f is not sample %d's" % (i, stamp, sample))
+        row = rows[sample]
+        for s in frame.signals:
+            if s.name.startswith(frame.name + "_"):
+                continue
+            value = decoded[s.name]
+            if s.name == "flags":
+                if value.raw_value != int(row["flags"], 16):
+                    fail("frame %d: flags 0x%08x, replay 0x%s" % (i, value.raw_value, row["flags"]))
+                continue
+            err = abs(float(value.phys_value) - float(row[s.name])) / float(s.factor)
+            steps[s.name] = max(steps.get(s.name, 0.0), err)
+    worst = max(steps.values())
+    print("compare: %d cycles, %d frames of %s decoded by python-can + canmatrix against "
+          "build/host/replay; max error in DBC steps:" % (cycles, len(frames), capture))
+    print("  " + ", ".join("%s %.3f" % (k, v) for k, v in steps.items()))
+    if worst > 1.0:
+        fail("a signal is more than one DBC step from the host replay")
+
+
+def main(argv):
+    if len(argv) == 4 and argv[1] == "dbc":
+        cmd_dbc(argv[2], argv[3])
+    elif len(argv) == 7 and argv[1] == "compare":
+        cmd_compare(argv[2], argv[3], argv[4], float(argv[5]), float(argv[6]))
+    else:
+        print(__doc__)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main(sys.argv)

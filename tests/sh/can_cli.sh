@@ -1,0 +1,113 @@
+# The CAN output on the host (board/README.md, "CAN"): the checked-in DBC is what calib --dbc
+# writes; build/host/replay --can-log and build/host/decode agree with each other and with the
+# replay's own estimates; damage, lost frames and bad lines are reported as FILE:LINE: why;
+# then the field's tools: can-utils reads the log, python-can and canmatrix decode it with the
+# DBC (each skips with one line naming its Debian package when missing).
+. tests/sh/lib.sh
+
+DBC=board/common/ev_observer.dbc
+
+dbc_in_sync() {
+    "$H/calib" --dbc "$T/gen.dbc" >/dev/null || return 1
+    cmp "$T/gen.dbc" "$DBC" || { echo "$DBC is not what build/host/calib --dbc writes: run it"; diff "$T/gen.dbc" "$DBC" | head; return 1; }
+}
+ok "board/common/ev_observer.dbc is build/host/calib --dbc's output" dbc_in_sync
+
+base_id_follows_params() {
+    printf '[can]\nbase_id = 256\nrate_hz = 50\n' >"$T/b.ini"
+    "$H/calib" --params "$T/b.ini" --dbc "$T/b.dbc" >/dev/null || return 1
+    grep -q '^BO_ 256 EVO_Motor: 8 EVO$' "$T/b.dbc" && grep -q '^BO_ 261 EVO_Status: 8 EVO$' "$T/b.dbc" &&
+        grep -q '^BA_ "GenMsgCycleTime" BO_ 256 20;$' "$T/b.dbc"
+}
+ok "calib --dbc: identifiers from can.base_id, cycle time from can.rate_hz" base_id_follows_params
+
+refuses_rate() {
+    printf '[can]\nrate_hz = 300\n' >"$T/r.ini"
+    "$H/calib" --params "$T/r.ini" >/dev/null 2>"$T/err" && { echo "accepted 20000 / 300"; return 1; }
+    [ $? -eq 2 ] && grep -q "r.ini:2: can.rate_hz: .* must be a whole number" "$T/err" || { cat "$T/err"; return 1; }
+}
+ok "calib refuses a CAN rate that does not divide pwm_hz (FILE:LINE: key: why, exit 2)" refuses_rate
+
+# Two seconds from rest, 20 kHz, every sample in the CSV.
+printf 'time_s,speed_mps\n0,0\n2,5\n' >"$T/cycle.csv"
+"$H/scenario" --cycle "$T/cycle.csv" --out "$T/rec.bin" >/dev/null 2>&1
+"$H/replay" --in "$T/rec.bin" --out "$T/replay.csv" --can-log "$T/can.log" >/dev/null 2>&1
+
+replay_log() {
+    [ "$(wc -l <"$T/can.log")" -eq $((201 * 6)) ] || { echo "$(wc -l <"$T/can.log") frames, want 201 cycles x 6"; return 1; }
+    # Cycle n is sample 200 n: 10 ms apart, from 0.
+    sed -n '7p;1206p' "$T/can.log" | cut -d'#' -f1 >"$T/times"
+    printf '(0000000000.010000) can0 3A0\n(0000000002.000000) can0 3A5\n' | cmp - "$T/times"
+}
+ok "replay --can-log: 201 cycles of 6 frames in 2 s at 100 Hz, time stamp = the sample's time" replay_log
+
+# decode's CSV against the replay's rows of the same samples: within one DBC step (half a step
+# plus nothing, with rounding), the status word equal.
+decode_matches_replay() {
+    "$H/decode" --in "$T/can.log" --out "$T/can.csv" --strict --can-log "$T/again.log" 2>"$T/err" || { cat "$T/err"; return 1; }
+    cmp "$T/again.log" "$T/can.log" || return 1
+    awk -F, -v steps="0.05 0.05 0.1 0.05 0.01 0.02 0.5 0.5 1 1 1 0.001 0.01" '
+        BEGIN { n = split(steps, st, " ") }
+        NR == FNR { if (FNR > 1) row[FNR - 2] = $0; next }
+        FNR == 1 { next }
+        {
+            k = int($1 * 20000 + 0.5); split(row[k], r, ",")
+            for (i = 2; i <= n + 1; i++) {
+                e = ($i - r[i]) / st[i - 1]; if (e < 0) e = -e
+                if (e > worst[i]) worst[i] = e
+                if (e > 1) { print "row " FNR ": column " i " is " e " steps from the replay"; bad = 1 }
+            }
+            if ($NF != r[n + 2]) { print "row " FNR ": flags " $NF " vs " r[n + 2]; bad = 1 }
+            rows++
+        }
+        END { if (rows != 201) { print rows " rows"; bad = 1 }
+              m = 0; for (i in worst) if (worst[i] > m) m = worst[i]
+              printf "largest error %.3f DBC steps\n", m; exit bad }' "$T/replay.csv" "$T/can.csv"
+}
+ok "decode of the log: 201 rows, each signal within one DBC step of the replay, flags equal" decode_matches_replay
+
+# Damage: one data byte changed (CRC), one frame dropped (incomplete cycle), a cycle dropped
+# (counter jump), a line that is no frame.
+flip_data() {   # change data byte 3 of line $1 (after "IDD#": 2 hex digits a byte)
+    awk -v l="$1" 'NR == l { d = substr($3, 11, 2); x = (d == "00") ? "01" : "00"; $3 = substr($3, 1, 10) x substr($3, 13) } { print }' "$T/can.log"
+}
+decode_reports() {
+    flip_data 20 >"$T/bad.log"
+    "$H/decode" --in "$T/bad.log" --out "$T/x.csv" --strict 2>"$T/err" && { echo "--strict passed a bad CRC"; return 1; }
+    grep -q "bad.log:20: crc: EVO_Speed (0x3A1)" "$T/err" || { cat "$T/err"; return 1; }
+    "$H/decode" --in "$T/bad.log" --out "$T/x.csv" 2>"$T/err" || { cat "$T/err"; return 1; }
+    # The damaged frame's cycle is incomplete, so the next whole one shows a cycle lost.
+    grep -q "200 cycles (candump), 1206 frames, 1 cycles lost, 1 bad CRC or counter, 1 incomplete" "$T/err" || { cat "$T/err"; return 1; }
+    sed '31,36d' "$T/can.log" >"$T/gap.log"   # cycle 5 gone
+    "$H/decode" --in "$T/gap.log" --out "$T/x.csv" 2>"$T/err" || { cat "$T/err"; return 1; }
+    grep -q "gap.log:36: counter: 6 after 4: 1 cycles lost" "$T/err" || { cat "$T/err"; return 1; }
+    sed '40d' "$T/can.log" >"$T/cut.log"
+    "$H/decode" --in "$T/cut.log" --out "$T/x.csv" --strict 2>"$T/err" && return 1
+    grep -q "cut.log:42: cycle: a new cycle starts before the last one was whole" "$T/err" || { cat "$T/err"; return 1; }
+    { head -3 "$T/can.log"; echo "(0.5) can0 3A0#00"; } >"$T/syntax.log"
+    "$H/decode" --in "$T/syntax.log" --out "$T/x.csv" 2>"$T/err"
+    [ $? -eq 2 ] && grep -q "syntax.log:4: candump: the time stamp wants 6 digits" "$T/err" || { cat "$T/err"; return 1; }
+}
+ok "decode: bad CRC, lost cycle, incomplete cycle, bad line: FILE:LINE: why (exit 2 where fatal)" decode_reports
+
+# can-utils reads the log as a candump log.
+if have "can-utils log2asc reads replay --can-log" log2asc can-utils; then
+    asc() {
+        log2asc -I "$T/can.log" can0 >"$T/can.asc" || return 1
+        n=$(grep -c ' Rx ' "$T/can.asc")
+        [ "$n" -eq 1206 ] || { echo "log2asc: $n frames"; return 1; }
+        # (log2asc takes the first time stamp with a non-zero second as its start.)
+        grep -q "^ *[0-9.]* 1  3A0 *Rx   d 8 $(head -1 "$T/can.log" | sed 's/.*#//; s/../& /g; s/ $//')\$" "$T/can.asc"
+    }
+    ok "can-utils log2asc reads replay --can-log: 1206 frames, the first one's bytes" asc
+fi
+
+if have_py "python-can + canmatrix on the DBC and the log" "can canmatrix" "python3-can python3-canmatrix"; then
+    "$H/calib" --signals >"$T/signals.md"
+    ok "canmatrix: the DBC parses, every estimate is in it, each range covers its full scale" \
+        "$PY" tests/can_check.py dbc "$DBC" "$T/signals.md"
+    ok "python-can reads replay --can-log, canmatrix decodes it: within one DBC step of the replay" \
+        "$PY" tests/can_check.py compare "$DBC" "$T/can.log" "$T/replay.csv" 20000 100
+    [ -f "$T/out" ] && sed -n 's/^  \(id_A .*\)/  can steps (host log): \1/p' "$T/out"
+fi
+finish
