@@ -84,25 +84,6 @@ void can_tx_init(can_tx_t *t, const can_calib_t *c)
     t->slot_sample = 0;
 }
 
-/* One core, so ordering the plain slot against the volatile count takes only the compiler. */
-static void barrier(void)
-{
-    __asm__ volatile("" ::: "memory");
-}
-
-void can_tx_latch(can_tx_t *t, uint32_t sample, const obs_output_t *o)
-{
-    if (t->countdown != 0u) {
-        t->countdown--;
-        return;
-    }
-    t->countdown = t->calib->period_samples - 1u;
-    t->slot = *o;
-    t->slot_sample = sample;
-    barrier();
-    t->latched = t->latched + 1u;
-}
-
 int can_tx_poll(can_tx_t *t, can_send_fn send, void *ctx)
 {
     obs_output_t o;
@@ -110,10 +91,10 @@ int can_tx_poll(can_tx_t *t, can_send_fn send, void *ctx)
     if (n == t->sent) {
         return 0;
     }
-    barrier();
+    can_barrier();
     o = t->slot;
     sample = t->slot_sample;
-    barrier();
+    can_barrier();
     if (t->latched != n) {
         /* The next cycle overwrote the slot while it was copied: take that one next time. */
         t->overrun++;

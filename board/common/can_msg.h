@@ -118,8 +118,26 @@ typedef struct {
 
 void can_tx_init(can_tx_t *t, const can_calib_t *c);
 
-/* Called once per PWM period with its sample index and output. */
-void can_tx_latch(can_tx_t *t, uint32_t sample, const obs_output_t *o);
+/* One core, so ordering the plain slot against the volatile count takes only the compiler. */
+static inline void can_barrier(void)
+{
+    __asm__ volatile("" ::: "memory");
+}
+
+/* Called once per PWM period with its sample index and output. Inline: it runs in the PWM
+ * task's hook, from whatever memory the board puts that in (the G474's CCM SRAM). */
+static inline void can_tx_latch(can_tx_t *t, uint32_t sample, const obs_output_t *o)
+{
+    if (t->countdown != 0u) {
+        t->countdown--;
+        return;
+    }
+    t->countdown = t->calib->period_samples - 1u;
+    t->slot = *o;
+    t->slot_sample = sample;
+    can_barrier();
+    t->latched = t->latched + 1u;
+}
 
 /* Send the latched cycle, if one is new: CAN_N_MSGS calls of `send` (in message order) with
  * the cycle's sample index. Returns 1 if it sent, else 0. */

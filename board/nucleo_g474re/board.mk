@@ -11,7 +11,8 @@ ANGLE ?= encoder
 G474_ISR := board/nucleo_g474re/hal_g474.c board/nucleo_g474re/main.c \
             board/nucleo_g474re/angle_$(ANGLE).c
 G474_SRCS := board/common/startup.c board/common/libc_min.c board/common/frame.c \
-             board/common/telemetry.c board/nucleo_g474re/vectors.c board/nucleo_g474re/clock.c \
+             board/common/telemetry.c board/common/can_msg.c board/nucleo_g474re/fdcan.c \
+             board/nucleo_g474re/vectors.c board/nucleo_g474re/clock.c \
              $(G474_ISR) $(FW_SRCS) $(FW_TASK_SRCS)
 nucleo_g474re_CFLAGS :=
 
@@ -34,4 +35,4 @@ nucleo_g474re_FLASH_ORIGIN := 0x08000000
 nucleo_g474re_FLASH_BYTES := 524288
 nucleo_g474re_IMAGE_BUDGET := 24576
 nucleo_g474re_ISR := ADC1_2_IRQHandler
-nucleo_g474re_ISR_EDGES := ADC1_2_IRQHandler>pwm_task_run,pwm_task_run>publish
+nucleo_g474re_ISR_EDGES := ADC1_2_IRQHandler>pwm_task_run,pwm_task_run>publish,can_tx_poll>fdcan_send

@@ -1,7 +1,9 @@
 /* hal.h on the NUCLEO-G474RE (register level, RM0440; see board/README.md for the pins).
  *
  * PWM: TIM1, centre-aligned mode 1 at pwm_hz: the counter runs 0 -> ARR -> 0 once per PWM
- * period, ARR = f_TIM1 / (2 pwm_hz) (4250 at 20 kHz). CH1..CH3 in PWM mode 1 with their
+ * period, ARR = f_TIM1 / (PSC + 1) / (2 pwm_hz) (4250 at 20 kHz). TIM1's counter is 16-bit:
+ * below 1297 Hz ARR would not fit, so PSC is the smallest prescaler that makes it fit (0 from
+ * 1298 Hz up; the params allow 1000 Hz at the least, PSC = 1). CH1..CH3 in PWM mode 1 with their
  * complementary outputs and DEAD_TIME_NS of dead time (TIMx_BDTR.DTG); all three high sides
  * are off around the top of the count, where the low sides conduct and the low-side shunts
  * carry the phase currents.
@@ -19,6 +21,8 @@
 #include "angle.h"
 #include "clock.h"
 #include "cortex_m.h"
+#include "fdcan.h"
+#include "g474_status.h"
 #include "stm32g474.h"
 
 #define DEAD_TIME_NS 500u      /* power-stage dependent: set for the gate driver in use */
@@ -31,6 +35,7 @@
 #define ADC_LEAD ((SYSCLK_HZ / ADC_CLK_HZ) * 13u / 4u)   /* 6.5 / 2 ADC cycles */
 
 __attribute__((section(".ccm_bss"))) static hal_task_fn task;
+volatile uint32_t g474_init_error;
 
 static void pin_mode(gpio_t *port, uint32_t pin, uint32_t mode, uint32_t af)
 {
@@ -61,9 +66,18 @@ static uint32_t dead_time_dtg(uint32_t ns)
     return 0xE0u | ((ticks > 63u ? 63u : ticks) - 32u);
 }
 
+/* TIM1 ticks per half PWM period at prescaler psc + 1. */
+static uint32_t pwm_half_ticks(uint32_t pwm_hz, uint32_t psc)
+{
+    return SYSCLK_HZ / (psc + 1u) / (2u * pwm_hz);
+}
+
 static void pwm_init(uint32_t pwm_hz)
 {
-    uint32_t arr = SYSCLK_HZ / (2u * pwm_hz);
+    /* The smallest prescaler with ARR <= 0xFFFF (16-bit counter, RM0440 "TIM1/TIM8/TIM20"). */
+    uint32_t psc = (SYSCLK_HZ / (2u * pwm_hz) - 1u) / 0xFFFFu;
+    uint32_t arr = pwm_half_ticks(pwm_hz, psc);
+    uint32_t lead = ADC_LEAD / (psc + 1u);
     RCC->APB2ENR |= RCC_APB2ENR_TIM1EN;
     (void)RCC->APB2ENR;
     /* CH1 PA8, CH2 PA9, CH3 PA10 (AF6); CH1N PB13, CH2N PB14 (AF6), CH3N PB15 (AF4). */
@@ -75,7 +89,7 @@ static void pwm_init(uint32_t pwm_hz)
     pin_mode(GPIOB, 15u, MODE_AF, 4u);
 
     TIM1->CR1 = (1u << TIM_CR1_CMS_Pos) | TIM_CR1_ARPE;
-    TIM1->PSC = 0;
+    TIM1->PSC = psc;
     TIM1->ARR = arr;
     TIM1->CCMR1 = (TIM_OCM_PWM1 << TIM_CCMR_OC_M_Pos) | TIM_CCMR_OC_PE |
                   (TIM_OCM_PWM1 << (TIM_CCMR_OC_M_Pos + 8u)) | (TIM_CCMR_OC_PE << 8u);
@@ -85,7 +99,7 @@ static void pwm_init(uint32_t pwm_hz)
     TIM1->CCR1 = arr / 2u;
     TIM1->CCR2 = arr / 2u;
     TIM1->CCR3 = arr / 2u;
-    TIM1->CCR4 = arr - ADC_LEAD;
+    TIM1->CCR4 = arr - lead;
     TIM1->CCER = TIM_CCER_CCxE(1u) | TIM_CCER_CCxNE(1u) | TIM_CCER_CCxE(2u) | TIM_CCER_CCxNE(2u) |
                  TIM_CCER_CCxE(3u) | TIM_CCER_CCxNE(3u);
     TIM1->CR2 = TIM_CR2_MMS2_OC4REF << TIM_CR2_MMS2_Pos;
@@ -95,7 +109,18 @@ static void pwm_init(uint32_t pwm_hz)
     TIM1->EGR = TIM_EGR_UG;   /* load the preloaded ARR and CCRx */
 }
 
-static void adc_init(void)
+/* ADC_CFGR.RES for a resolution: the G474's ADC converts 12, 10, 8 or 6 bits (more only by
+ * oversampling, which this board does not set up). */
+static int adc_res(uint32_t bits, uint32_t *res)
+{
+    if (bits > 12u || bits < 6u || bits % 2u != 0u) {
+        return -1;
+    }
+    *res = (12u - bits) / 2u;
+    return 0;
+}
+
+static void adc_init(uint32_t res)
 {
     uint32_t i;
     RCC->AHB2ENR |= RCC_AHB2ENR_GPIOAEN | RCC_AHB2ENR_GPIOBEN | RCC_AHB2ENR_ADC12EN;
@@ -125,6 +150,7 @@ static void adc_init(void)
     ADC1->CR = ADC_CR_ADVREGEN | ADC_CR_ADEN;
     while ((ADC1->ISR & ADC_ISR_ADRDY) == 0u) {
     }
+    ADC1->CFGR = (ADC1->CFGR & ~ADC_CFGR_RES_Msk) | (res << ADC_CFGR_RES_Pos);   /* ADSTART = 0 */
     ADC1->SMPR1 = (ADC_SMP_6_5 << (3u * 1u)) | (ADC_SMP_6_5 << (3u * 2u));
     ADC1->SMPR2 = ADC_SMP_6_5 << (3u * (15u - 10u));
     ADC1->JSQR = (2u << ADC_JSQR_JL_Pos) | (ADC_JSQR_JEXTSEL_TIM1_TRGO2 << ADC_JSQR_JEXTSEL_Pos) |
@@ -148,20 +174,40 @@ static void usart_init(void)
     USART2->CR1 = USART_CR1_FIFOEN | USART_CR1_TE | USART_CR1_UE;
 }
 
+/* A calibration this board cannot run: say so (g474_init_error, LD2 on PA5 lit) and start
+ * neither the ADC nor the PWM, so the power stage never switches. */
+static void refuse(uint32_t why)
+{
+    g474_init_error = why;
+    RCC->AHB2ENR |= RCC_AHB2ENR_GPIOAEN;
+    (void)RCC->AHB2ENR;
+    GPIOA->MODER = (GPIOA->MODER & ~(3u << (2u * 5u))) | (1u << (2u * 5u));
+    GPIOA->BSRR = 1u << 5;
+}
+
 void hal_init(const obs_calib_t *calib)
 {
+    uint32_t res = 0;
     clock_init();
     DEMCR |= DEMCR_TRCENA;
     DWT_CYCCNT = 0;
     DWT_CTRL |= DWT_CTRL_CYCCNTENA;
     usart_init();
+    fdcan_init();
+    if (adc_res(calib->adc_bits, &res) != 0) {
+        refuse(G474_INIT_ADC_BITS);
+        return;
+    }
     angle_init(calib);
-    adc_init();
+    adc_init(res);
     pwm_init(calib->pwm_hz);
 }
 
 void hal_pwm_task_register(hal_task_fn t)
 {
+    if (g474_init_error != 0u) {
+        return;   /* refused at hal_init: no PWM */
+    }
     task = t;
     nvic_enable(ADC1_2_IRQN, 0);
     TIM1->CR1 |= TIM_CR1_CEN;   /* the first trigger comes half a period later */

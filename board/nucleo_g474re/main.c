@@ -1,8 +1,12 @@
 /* NUCLEO-G474RE firmware: the observer in the ADC1 end-of-injected-sequence interrupt, the
- * telemetry frames on USART2 (the ST-LINK virtual COM port) from the background loop. */
+ * telemetry frames on USART2 (the ST-LINK virtual COM port) and the CAN messages on FDCAN1
+ * from the background loop. */
+#include <stddef.h>
 #include <stdint.h>
 
+#include "can_msg.h"
 #include "cortex_m.h"
+#include "fdcan.h"
 #include "hal.h"
 #include "pwm_task.h"
 #include "snapshot.h"
@@ -12,11 +16,18 @@ extern const obs_calib_t obs_calib;
 
 /* Written by the interrupt, read by the loop: in CCM SRAM with the rest of the interrupt's data. */
 __attribute__((section(".ccm_bss"))) static snapshot_t snap;
+/* The CAN schedule: the hook latches each due sample, the loop packs and sends it. */
+__attribute__((section(".ccm_bss"))) static can_tx_t can_tx;
+__attribute__((section(".ccm_bss"))) static uint32_t samples;   /* PWM periods since start */
 
-/* The PWM task's hook: hand each output to the background loop through the snapshot. */
+/* The PWM task's hook: hand each output to the background loop through the snapshot, and
+ * the CAN cycle's sample to the CAN schedule. */
 __attribute__((section(".ccm_text"))) static void publish(void)
 {
-    snapshot_publish(&snap, pwm_task_output());
+    const obs_output_t *out = pwm_task_output();
+    snapshot_publish(&snap, out);
+    can_tx_latch(&can_tx, samples, out);
+    samples++;
 }
 
 int main(void)
@@ -25,12 +36,16 @@ int main(void)
     SCB_VTOR = (uint32_t)(uintptr_t)vector_table;
     snapshot_init(&snap);
     telemetry_init(&t);
+    can_tx_init(&can_tx, &can_calib);
     hal_init(&obs_calib);
     pwm_task_init(&obs_calib);
     pwm_task_set_hook(publish);
     hal_pwm_task_register(pwm_task_run);
     for (;;) {
-        if (telemetry_poll(&t, &snap) == 0) {
+        int busy = can_tx_poll(&can_tx, fdcan_send, NULL);
+        fdcan_pump();
+        busy |= telemetry_poll(&t, &snap);
+        if (busy == 0) {
             cpu_wfi();   /* the next PWM interrupt brings a new output */
         }
     }

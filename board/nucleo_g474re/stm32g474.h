@@ -55,6 +55,9 @@ typedef struct {
 #define RCC_AHB2ENR_ADC12EN (1u << 13)
 #define RCC_APB1ENR1_TIM4EN (1u << 2)
 #define RCC_APB1ENR1_USART2EN (1u << 17)
+#define RCC_APB1ENR1_FDCANEN (1u << 25)
+#define RCC_CCIPR_FDCANSEL_Pos 24u   /* FDCANSEL[1:0]: 00 HSE, 01 PLL "Q", 10 PCLK1 */
+#define RCC_CCIPR_FDCANSEL_PCLK1 2u
 #define RCC_APB1ENR1_PWREN  (1u << 28)
 #define RCC_APB2ENR_TIM1EN  (1u << 11)
 
@@ -175,6 +178,8 @@ typedef struct {
 #define ADC_JSQR_JEXTEN_Pos  7u     /* JEXTEN[1:0]: 01 = rising edge */
 #define ADC_JSQR_JSQ_Pos(n) (9u + 6u * ((n) - 1u))   /* JSQn[4:0] */
 #define ADC_SMP_6_5 1u              /* SMPx[2:0] = 001: 6.5 ADC clock cycles */
+#define ADC_CFGR_RES_Pos 3u         /* RES[1:0]: 00 12 bit, 01 10 bit, 10 8 bit, 11 6 bit */
+#define ADC_CFGR_RES_Msk (3u << ADC_CFGR_RES_Pos)
 
 /* --- USART2, RM0440 "Universal synchronous/asynchronous receiver transmitter (USART)",
  * USART registers (base 0x4000 4400). */
@@ -196,6 +201,65 @@ typedef struct {
 #define USART_CR1_FIFOEN (1u << 29)
 #define USART_ISR_TXFNF  (1u << 7)  /* transmit FIFO not full (TXE when FIFO disabled) */
 
+/* --- FDCAN1, RM0440 "FD controller area network (FDCAN)", FDCAN registers (base 0x4000 6400,
+ * the clock divider of all instances at 0x4000 6500) and its message RAM (base 0x4000 A400).
+ * The G4's message RAM layout is fixed (RM0440 "Message RAM"), per instance 0x350 bytes:
+ * 28 standard filters (1 word each) at 0x000, 8 extended filters (2 words) at 0x070, Rx FIFO 0
+ * and 1 (3 elements of 18 words) at 0x0B0 and 0x188, the Tx event FIFO (3 x 2 words) at
+ * 0x260, the Tx FIFO/queue (3 elements of 18 words) at 0x278. */
+typedef struct {
+    reg32_t CREL;        /* 0x000 */
+    reg32_t ENDN;        /* 0x004 */
+    reg32_t rsvd0;
+    reg32_t DBTP;        /* 0x00C data bit timing (FD only) */
+    reg32_t TEST;        /* 0x010 */
+    reg32_t RWD;         /* 0x014 */
+    reg32_t CCCR;        /* 0x018 CC control */
+    reg32_t NBTP;        /* 0x01C nominal bit timing and prescaler */
+    reg32_t TSCC, TSCV, TOCC, TOCV;   /* 0x020 .. 0x02C */
+    reg32_t rsvd1[4];
+    reg32_t ECR;         /* 0x040 error counters */
+    reg32_t PSR;         /* 0x044 protocol status */
+    reg32_t TDCR;        /* 0x048 */
+    reg32_t rsvd2;
+    reg32_t IR, IE, ILS, ILE;         /* 0x050 .. 0x05C */
+    reg32_t rsvd3[8];
+    reg32_t RXGFC;       /* 0x080 global filter configuration */
+    reg32_t XIDAM, HPMS;              /* 0x084, 0x088 */
+    reg32_t rsvd4;
+    reg32_t RXF0S, RXF0A, RXF1S, RXF1A;   /* 0x090 .. 0x09C */
+    reg32_t rsvd5[8];
+    reg32_t TXBC;        /* 0x0C0 Tx buffer configuration */
+    reg32_t TXFQS;       /* 0x0C4 Tx FIFO/queue status */
+    reg32_t TXBRP;       /* 0x0C8 */
+    reg32_t TXBAR;       /* 0x0CC Tx buffer add request */
+} fdcan_t;
+#define FDCAN1 ((fdcan_t *)0x40006400u)
+#define FDCAN_CKDIV (*(reg32_t *)0x40006500u)   /* PDIV[3:0]: 0 = kernel clock / 1 */
+#define FDCAN1_RAM 0x4000A400u
+#define FDCAN_RAM_TXFQ 0x278u        /* Tx FIFO/queue elements, 18 words each */
+#define FDCAN_RAM_ELEM_WORDS 18u
+#define FDCAN_TXFQ_N 3u
+#define FDCAN_CCCR_INIT (1u << 0)
+#define FDCAN_CCCR_CCE  (1u << 1)    /* configuration change enable (with INIT) */
+#define FDCAN_CCCR_DAR  (1u << 6)    /* no automatic retransmission */
+#define FDCAN_CCCR_FDOE (1u << 8)    /* 0: classic CAN only */
+#define FDCAN_CCCR_BRSE (1u << 9)
+#define FDCAN_NBTP_NTSEG2_Pos 0u     /* NTSEG2[6:0]: phase 2, tq - 1 */
+#define FDCAN_NBTP_NTSEG1_Pos 8u     /* NTSEG1[7:0]: prop + phase 1, tq - 1 */
+#define FDCAN_NBTP_NBRP_Pos 16u      /* NBRP[8:0]: prescaler - 1 */
+#define FDCAN_NBTP_NSJW_Pos 25u      /* NSJW[6:0]: resynchronisation jump width - 1 */
+#define FDCAN_RXGFC_ANFE_Pos 2u      /* ANFE[1:0]: non-matching extended frames, 1x = reject */
+#define FDCAN_RXGFC_ANFS_Pos 4u      /* ANFS[1:0]: non-matching standard frames, 1x = reject */
+#define FDCAN_RXGFC_RRFE (1u << 0)   /* reject remote extended frames */
+#define FDCAN_RXGFC_RRFS (1u << 1)   /* reject remote standard frames */
+#define FDCAN_TXBC_TFQM (1u << 24)   /* 0: Tx FIFO mode (in order), 1: queue (by identifier) */
+#define FDCAN_TXFQS_TFQPI_Pos 16u    /* TFQPI[1:0]: put index */
+#define FDCAN_TXFQS_TFQF (1u << 21)  /* Tx FIFO/queue full */
+#define FDCAN_PSR_BO (1u << 7)       /* bus off */
+#define FDCAN_T0_ID_Pos 18u          /* Tx element word 0: standard identifier ID[28:18] */
+#define FDCAN_T1_DLC_Pos 16u         /* Tx element word 1: DLC[3:0]; FDF, BRS = 0: classic */
+
 /* --- Interrupts, RM0440 "Nested vectored interrupt controller (NVIC)", vector table
  * (position = NVIC IRQ number): ADC1_2 is position 18, 102 positions in all. */
 #define ADC1_2_IRQN 18u
@@ -208,7 +272,9 @@ void ADC1_2_IRQHandler(void);
 typedef char rm0440_offsets_match[(offsetof(rcc_t, CCIPR) == 0x88u && offsetof(rcc_t, APB2ENR) == 0x60u &&
                                    offsetof(tim_t, BDTR) == 0x44u && offsetof(tim_t, ECR) == 0x58u &&
                                    offsetof(adc_t, JSQR) == 0x4Cu && offsetof(adc_t, JDR) == 0x80u &&
-                                   offsetof(usart_t, TDR) == 0x28u && offsetof(gpio_t, AFR) == 0x20u)
+                                   offsetof(usart_t, TDR) == 0x28u && offsetof(gpio_t, AFR) == 0x20u &&
+                                   offsetof(fdcan_t, CCCR) == 0x18u && offsetof(fdcan_t, PSR) == 0x44u &&
+                                   offsetof(fdcan_t, RXGFC) == 0x80u && offsetof(fdcan_t, TXBAR) == 0xCCu)
                                   ? 1 : -1];
 
 #endif

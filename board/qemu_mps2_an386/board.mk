@@ -15,8 +15,8 @@ $(eval $(call FW_IMAGE,$(QEMU_B),hello,$(QEMU_COMMON) board/qemu_mps2_an386/hell
 
 # The replay image. On the interrupt's path: the HAL (TIMER0 handler, converter reads) and
 # main.c's hook and measuring task.
-QEMU_ISR := board/qemu_mps2_an386/hal_mps2.c board/qemu_mps2_an386/main.c board/common/can_msg.c
-QEMU_SRCS := $(QEMU_COMMON) $(QEMU_ISR) board/common/frame.c board/common/telemetry.c \
+QEMU_ISR := board/qemu_mps2_an386/hal_mps2.c board/qemu_mps2_an386/main.c
+QEMU_SRCS := $(QEMU_COMMON) $(QEMU_ISR) board/common/frame.c board/common/telemetry.c board/common/can_msg.c \
              $(FW_SRCS) $(FW_TASK_SRCS)
 $(eval $(call FW_IMAGE,$(QEMU_B),$(QEMU_B),$(QEMU_SRCS),$(QEMU_LD),$(QEMU_ISR)))
 
@@ -25,4 +25,4 @@ qemu_mps2_an386_FLASH_ORIGIN := 0x00000000
 qemu_mps2_an386_FLASH_BYTES := 4194304
 qemu_mps2_an386_IMAGE_BUDGET := 0
 qemu_mps2_an386_ISR := TIMER0_IRQHandler
-qemu_mps2_an386_ISR_EDGES := TIMER0_IRQHandler>pwm_task_run,TIMER0_IRQHandler>bench_task,pwm_task_run>on_published
+qemu_mps2_an386_ISR_EDGES := TIMER0_IRQHandler>pwm_task_run,TIMER0_IRQHandler>bench_task,pwm_task_run>on_published,can_tx_poll>can_send_slcan

@@ -1,0 +1,100 @@
+/* FDCAN1, classic CAN, transmit only (see fdcan.h). Register level, RM0440 "FD controller area
+ * network (FDCAN)"; the register and bit names are RM0440's (board/nucleo_g474re/stm32g474.h).
+ *
+ * Bit timing: kernel clock PCLK1 = 170 MHz (RCC_CCIPR.FDCANSEL = 10, FDCAN_CKDIV = /1), nominal
+ * prescaler 17: tq = 100 ns, 20 tq per bit = 500 kbit/s; sync 1 + TSEG1 15 + TSEG2 4: sample
+ * point at 80 % (CiA 601-3's recommendation for 500 kbit/s is 87.5 % at most); SJW 4.
+ * Tx: the 3-element Tx FIFO of the fixed message RAM (at 0x278), in order (TXBC.TFQM = 0),
+ * fed from a software queue of 8 frames: one cycle (6 frames) fits while the bus takes about
+ * 230 us per frame. Rx: nothing is accepted (RXGFC rejects every frame; the bus still gets our
+ * ACKs from the protocol engine). */
+#include "fdcan.h"
+
+#include "clock.h"
+#include "stm32g474.h"
+
+#define CAN_NBRP 17u
+#define CAN_TSEG1 15u
+#define CAN_TSEG2 4u
+#define CAN_SJW 4u
+typedef char can_bit_timing_is_500k[(SYSCLK_HZ / CAN_NBRP / (1u + CAN_TSEG1 + CAN_TSEG2) ==
+                                     CAN_BITRATE) ? 1 : -1];
+
+#define QUEUE 8u   /* power of two */
+static can_frame_t queue[QUEUE];
+static uint32_t q_head, q_tail;
+fdcan_stats_t fdcan_stats;
+
+static void pin_af9(uint32_t pin)
+{
+    GPIOA->MODER = (GPIOA->MODER & ~(3u << (2u * pin))) | (2u << (2u * pin));
+    GPIOA->OSPEEDR |= 2u << (2u * pin);
+    GPIOA->AFR[pin / 8u] = (GPIOA->AFR[pin / 8u] & ~(0xFu << (4u * (pin % 8u)))) |
+                           (9u << (4u * (pin % 8u)));
+}
+
+void fdcan_init(void)
+{
+    uint32_t i;
+    RCC->CCIPR = (RCC->CCIPR & ~(3u << RCC_CCIPR_FDCANSEL_Pos)) |
+                 (RCC_CCIPR_FDCANSEL_PCLK1 << RCC_CCIPR_FDCANSEL_Pos);
+    RCC->AHB2ENR |= RCC_AHB2ENR_GPIOAEN;
+    RCC->APB1ENR1 |= RCC_APB1ENR1_FDCANEN;
+    (void)RCC->APB1ENR1;
+    pin_af9(11u);   /* FDCAN1_RX */
+    pin_af9(12u);   /* FDCAN1_TX */
+
+    /* "Software initialization": INIT, wait for it to read back, then CCE opens the
+     * configuration registers. */
+    FDCAN1->CCCR = FDCAN_CCCR_INIT;
+    while ((FDCAN1->CCCR & FDCAN_CCCR_INIT) == 0u) {
+    }
+    FDCAN1->CCCR = FDCAN_CCCR_INIT | FDCAN_CCCR_CCE;   /* FDOE = BRSE = 0: classic CAN */
+    FDCAN_CKDIV = 0;
+    FDCAN1->NBTP = ((CAN_SJW - 1u) << FDCAN_NBTP_NSJW_Pos) | ((CAN_NBRP - 1u) << FDCAN_NBTP_NBRP_Pos) |
+                   ((CAN_TSEG1 - 1u) << FDCAN_NBTP_NTSEG1_Pos) | ((CAN_TSEG2 - 1u) << FDCAN_NBTP_NTSEG2_Pos);
+    FDCAN1->RXGFC = (2u << FDCAN_RXGFC_ANFS_Pos) | (2u << FDCAN_RXGFC_ANFE_Pos) |
+                    FDCAN_RXGFC_RRFS | FDCAN_RXGFC_RRFE;   /* no filters (LSS = LSE = 0) */
+    FDCAN1->TXBC = 0;   /* Tx FIFO mode */
+    FDCAN1->IE = 0;
+    /* The message RAM is not cleared by reset: clear the Tx elements once. */
+    for (i = 0; i < FDCAN_TXFQ_N * FDCAN_RAM_ELEM_WORDS; i++) {
+        ((reg32_t *)(FDCAN1_RAM + FDCAN_RAM_TXFQ))[i] = 0;
+    }
+    /* Leave INIT: the controller joins the bus after 11 recessive bits. */
+    FDCAN1->CCCR = 0;
+    while ((FDCAN1->CCCR & FDCAN_CCCR_INIT) != 0u) {
+    }
+}
+
+void fdcan_send(const can_frame_t *f, uint32_t sample, void *ctx)
+{
+    (void)sample;
+    (void)ctx;
+    if (q_head - q_tail >= QUEUE) {
+        fdcan_stats.dropped++;
+        return;
+    }
+    queue[q_head & (QUEUE - 1u)] = *f;
+    q_head++;
+    fdcan_stats.queued++;
+    fdcan_pump();
+}
+
+void fdcan_pump(void)
+{
+    while (q_tail != q_head && (FDCAN1->TXFQS & FDCAN_TXFQS_TFQF) == 0u) {
+        const can_frame_t *f = &queue[q_tail & (QUEUE - 1u)];
+        uint32_t put = (FDCAN1->TXFQS >> FDCAN_TXFQS_TFQPI_Pos) & 3u;
+        reg32_t *e = (reg32_t *)(FDCAN1_RAM + FDCAN_RAM_TXFQ) + put * FDCAN_RAM_ELEM_WORDS;
+        e[0] = f->id << FDCAN_T0_ID_Pos;                    /* standard ID, data frame */
+        e[1] = (uint32_t)CAN_DLC << FDCAN_T1_DLC_Pos;        /* classic, no Tx event */
+        e[2] = (uint32_t)f->data[0] | ((uint32_t)f->data[1] << 8) | ((uint32_t)f->data[2] << 16) |
+               ((uint32_t)f->data[3] << 24);
+        e[3] = (uint32_t)f->data[4] | ((uint32_t)f->data[5] << 8) | ((uint32_t)f->data[6] << 16) |
+               ((uint32_t)f->data[7] << 24);
+        FDCAN1->TXBAR = 1u << put;
+        q_tail++;
+        fdcan_stats.sent++;
+    }
+}
