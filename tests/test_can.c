@@ -191,3 +191,38 @@ TEST(can_calib_refuses)
     CHECK(calibgen_build(&p, &c, &fs, err, sizeof err) != 0);
     CHECK(strstr(err, "id_A") != NULL);
 }
+
+/* The G474 board's TIM1 and ADC set-up (board/nucleo_g474re/g474_timing.h), by hand: at
+ * 170 MHz a centre-aligned period is 2 ARR ticks, ARR = 85e6 / pwm_hz / (PSC + 1) <= 65535. */
+#include "../board/nucleo_g474re/g474_timing.h"
+
+TEST(g474_tim1_prescaler_keeps_arr_16_bit)
+{
+    static const struct {
+        uint32_t hz, psc, arr;
+    } cases[] = {
+        { 20000u, 0u, 4250u },    /* the default */
+        { 1298u, 0u, 65485u },    /* 85e6 / 1298 = 65485.4 */
+        { 1297u, 0u, 65535u },    /* 85e6 / 1297 = 65535.8: the last that fits */
+        { 1296u, 1u, 32793u },    /* 85e6 / 1296 = 65586.4 would not: PSC 1, 32793.2 */
+        { 1000u, 1u, 42500u },    /* the params' lowest rate */
+        { 100000u, 0u, 850u },
+    };
+    size_t i;
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        uint32_t psc = g474_tim1_psc(170000000u, cases[i].hz);
+        CHECK_EQ_INT(psc, cases[i].psc);
+        CHECK_EQ_INT(g474_tim1_arr(170000000u, cases[i].hz, psc), cases[i].arr);
+    }
+}
+
+TEST(g474_adc_res_from_bits)
+{
+    uint32_t res = 99u;
+    CHECK(g474_adc_res(12u, &res) == 0 && res == 0u);
+    CHECK(g474_adc_res(10u, &res) == 0 && res == 1u);
+    CHECK(g474_adc_res(8u, &res) == 0 && res == 2u);
+    CHECK(g474_adc_res(14u, &res) != 0);
+    CHECK(g474_adc_res(16u, &res) != 0);
+    CHECK(g474_adc_res(11u, &res) != 0);
+}

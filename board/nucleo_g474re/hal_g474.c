@@ -3,7 +3,7 @@
  * PWM: TIM1, centre-aligned mode 1 at pwm_hz: the counter runs 0 -> ARR -> 0 once per PWM
  * period, ARR = f_TIM1 / (PSC + 1) / (2 pwm_hz) (4250 at 20 kHz). TIM1's counter is 16-bit:
  * below 1297 Hz ARR would not fit, so PSC is the smallest prescaler that makes it fit (0 from
- * 1298 Hz up; the params allow 1000 Hz at the least, PSC = 1). CH1..CH3 in PWM mode 1 with their
+ * 1297 Hz up; the params allow 1000 Hz at the least, PSC = 1). CH1..CH3 in PWM mode 1 with their
  * complementary outputs and DEAD_TIME_NS of dead time (TIMx_BDTR.DTG); all three high sides
  * are off around the top of the count, where the low sides conduct and the low-side shunts
  * carry the phase currents.
@@ -23,6 +23,7 @@
 #include "cortex_m.h"
 #include "fdcan.h"
 #include "g474_status.h"
+#include "g474_timing.h"
 #include "stm32g474.h"
 
 #define DEAD_TIME_NS 500u      /* power-stage dependent: set for the gate driver in use */
@@ -66,17 +67,10 @@ static uint32_t dead_time_dtg(uint32_t ns)
     return 0xE0u | ((ticks > 63u ? 63u : ticks) - 32u);
 }
 
-/* TIM1 ticks per half PWM period at prescaler psc + 1. */
-static uint32_t pwm_half_ticks(uint32_t pwm_hz, uint32_t psc)
-{
-    return SYSCLK_HZ / (psc + 1u) / (2u * pwm_hz);
-}
-
 static void pwm_init(uint32_t pwm_hz)
 {
-    /* The smallest prescaler with ARR <= 0xFFFF (16-bit counter, RM0440 "TIM1/TIM8/TIM20"). */
-    uint32_t psc = (SYSCLK_HZ / (2u * pwm_hz) - 1u) / 0xFFFFu;
-    uint32_t arr = pwm_half_ticks(pwm_hz, psc);
+    uint32_t psc = g474_tim1_psc(SYSCLK_HZ, pwm_hz);   /* ARR within 16 bits */
+    uint32_t arr = g474_tim1_arr(SYSCLK_HZ, pwm_hz, psc);
     uint32_t lead = ADC_LEAD / (psc + 1u);
     RCC->APB2ENR |= RCC_APB2ENR_TIM1EN;
     (void)RCC->APB2ENR;
@@ -107,17 +101,6 @@ static void pwm_init(uint32_t pwm_hz)
      * break input here: a power stage's fault line goes to BKIN and TIMx_BDTR.BKE. */
     TIM1->BDTR = dead_time_dtg(DEAD_TIME_NS) | TIM_BDTR_OSSR | TIM_BDTR_MOE;
     TIM1->EGR = TIM_EGR_UG;   /* load the preloaded ARR and CCRx */
-}
-
-/* ADC_CFGR.RES for a resolution: the G474's ADC converts 12, 10, 8 or 6 bits (more only by
- * oversampling, which this board does not set up). */
-static int adc_res(uint32_t bits, uint32_t *res)
-{
-    if (bits > 12u || bits < 6u || bits % 2u != 0u) {
-        return -1;
-    }
-    *res = (12u - bits) / 2u;
-    return 0;
 }
 
 static void adc_init(uint32_t res)
@@ -194,7 +177,7 @@ void hal_init(const obs_calib_t *calib)
     DWT_CTRL |= DWT_CTRL_CYCCNTENA;
     usart_init();
     fdcan_init();
-    if (adc_res(calib->adc_bits, &res) != 0) {
+    if (g474_adc_res(calib->adc_bits, &res) != 0) {
         refuse(G474_INIT_ADC_BITS);
         return;
     }
