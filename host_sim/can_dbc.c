@@ -2,7 +2,6 @@
 #include "can_dbc.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <string.h>
 
 #include "diag.h"
@@ -45,13 +44,15 @@ static const struct {
     { OBS_ST_FAULT_INDEX, "FAULT_INDEX" },   { OBS_ST_INVALID, "INVALID" },
 };
 
-static int fail(char *err, size_t errlen, const char *fmt, ...)
+/* The estimates-CSV column and unit of a CAN signal (its SIGNALS name). */
+static size_t sig_index(size_t can_sig)
 {
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-    return -1;
+    static const size_t map[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, factor, comment) SIG_##name,
+        CAN_SIGNALS(X)
+#undef X
+    };
+    return map[can_sig];
 }
 
 int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, char *err,
@@ -66,17 +67,19 @@ int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, 
     size_t i;
     memset(cc, 0, sizeof *cc);
     if (fabs(per - floor(per + 0.5)) > 1e-9 * per || per < 1.0) {
-        return fail(err, errlen, "can.rate_hz: sensing.pwm_hz / can.rate_hz = %.6g must be a whole "
-                    "number (the frames are scheduled by sample count)", per);
+        (void)snprintf(err, errlen, "can.rate_hz: sensing.pwm_hz / can.rate_hz = %.6g must be a "
+                       "whole number (the frames are scheduled by sample count)", per);
+        return -1;
     }
     cc->base_id = (uint32_t)p->can_base_id;
     cc->period_samples = (uint32_t)floor(per + 0.5);
     for (i = 0; i < CAN_N_SIGNALS; i++) {
         double k = ldexp(fsv[i] / can_factor[i], (int)CAN_K_SHIFT);
         if (!(k < 2147483647.0)) {
-            return fail(err, errlen, "can: the full scale of %s (%.6g) is beyond %.6g, the most its "
-                        "CAN scaling can carry", sig_col[i], fsv[i],
-                        ldexp(can_factor[i], 31 - (int)CAN_K_SHIFT));
+            (void)snprintf(err, errlen, "can: the full scale of %s (%.6g) is beyond %.6g, the most "
+                           "its CAN scaling can carry", sig_col[sig_index(i)], fsv[i],
+                           ldexp(can_factor[i], 31 - (int)CAN_K_SHIFT));
+            return -1;
         }
         cc->k[i] = (int32_t)llround(k);
     }
@@ -95,17 +98,6 @@ int can_calib_write_c(FILE *f, const can_calib_t *cc)
     }
     fputs(" },\n};\n", f);
     return ferror(f) ? -1 : 0;
-}
-
-/* The estimates-CSV column and unit of a CAN signal (its SIGNALS name). */
-static size_t sig_index(size_t can_sig)
-{
-    static const size_t map[CAN_N_SIGNALS] = {
-#define X(name, field, q, msg, byte, factor, comment) SIG_##name,
-        CAN_SIGNALS(X)
-#undef X
-    };
-    return map[can_sig];
 }
 
 int can_dbc_write(FILE *f, uint32_t base_id, double rate_hz)

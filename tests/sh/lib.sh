@@ -18,11 +18,15 @@ skip() { _s=$((_s + 1)); echo "SKIP $1: $2"; }
 # which it is a failure, so that CI cannot pass on a machine that ran nothing.
 have() {
     command -v "$2" >/dev/null 2>&1 && return 0
+    missing "$1" "$2 not installed (apt-get install $3)"
+}
+# missing NAME WHY: skip NAME, or fail it under REQUIRE_ALL=1; returns 1.
+missing() {
     if [ "${REQUIRE_ALL:-0}" = 1 ]; then
         _f=$((_f + 1))
-        echo "FAIL $1: $2 not installed (apt-get install $3), REQUIRE_ALL=1"
+        echo "FAIL $1: $2, REQUIRE_ALL=1"
     else
-        skip "$1" "$2 not installed (apt-get install $3)"
+        skip "$1" "$2"
     fi
     return 1
 }
@@ -36,11 +40,5 @@ have_py() {
         for _m in $2; do "$PY" -c "import $_m" >/dev/null 2>&1 || _ok=0; done
         [ "$_ok" = 1 ] && return 0
     done
-    if [ "${REQUIRE_ALL:-0}" = 1 ]; then
-        _f=$((_f + 1))
-        echo "FAIL $1: python3 modules $2 missing (apt-get install $3), REQUIRE_ALL=1"
-    else
-        skip "$1" "python3 modules $2 missing (apt-get install $3)"
-    fi
-    return 1
+    missing "$1" "python3 modules $2 missing (apt-get install $3)"
 }
