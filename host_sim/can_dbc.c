@@ -66,22 +66,26 @@ int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, 
     };
     size_t i;
     memset(cc, 0, sizeof *cc);
-    if (fabs(per - floor(per + 0.5)) > 1e-9 * per || per < 1.0) {
-        (void)snprintf(err, errlen, "can.rate_hz: sensing.pwm_hz / can.rate_hz = %.6g must be a "
-                       "whole number (the frames are scheduled by sample count)", per);
+    if (per < 2.0) {
+        (void)snprintf(err, errlen, "can.rate_hz: at most sensing.pwm_hz / 2 (a cycle needs two "
+                       "PWM periods)");
         return -1;
     }
     cc->base_id = (uint32_t)p->can_base_id;
     cc->period_samples = (uint32_t)floor(per + 0.5);
     for (i = 0; i < CAN_N_SIGNALS; i++) {
-        double k = ldexp(fsv[i] / can_factor[i], (int)CAN_K_SHIFT);
-        if (!(k < 2147483647.0)) {
-            (void)snprintf(err, errlen, "can: the full scale of %s (%.6g) is beyond %.6g, the most "
-                           "its CAN scaling can carry", sig_col[sig_index(i)], fsv[i],
-                           ldexp(can_factor[i], 31 - (int)CAN_K_SHIFT));
+        int shift = (int)CAN_K_SHIFT_MAX;
+        double steps = fsv[i] / can_factor[i];   /* raw steps in the full scale */
+        while (shift > 0 && !(ldexp(steps, shift) < 2147483647.0)) {
+            shift--;
+        }
+        if (!(ldexp(steps, shift) < 2147483647.0)) {
+            (void)snprintf(err, errlen, "can: the full scale of %s (%.6g) is 2^31 of its CAN steps "
+                           "or more", sig_col[sig_index(i)], fsv[i]);
             return -1;
         }
-        cc->k[i] = (int32_t)llround(k);
+        cc->k[i] = (int32_t)llround(ldexp(steps, shift));
+        cc->shift[i] = (uint32_t)shift;
     }
     return 0;
 }
@@ -95,6 +99,10 @@ int can_calib_write_c(FILE *f, const can_calib_t *cc)
             (unsigned long)cc->base_id, (unsigned long)cc->period_samples);
     for (i = 0; i < CAN_N_SIGNALS; i++) {
         fprintf(f, "%s%ld", i == 0 ? " " : ", ", (long)cc->k[i]);
+    }
+    fputs(" },\n    .shift = {", f);
+    for (i = 0; i < CAN_N_SIGNALS; i++) {
+        fprintf(f, "%s%luu", i == 0 ? " " : ", ", (unsigned long)cc->shift[i]);
     }
     fputs(" },\n};\n", f);
     return ferror(f) ? -1 : 0;

@@ -4,8 +4,8 @@
  *
  * Time: a candump line carries its own. An SLCAN line carries ms modulo 60000; the reader
  * unwraps it and puts it on the transmit grid (cycle n at sample n * period_samples): that
- * is exact because a cycle lasts at least 2 ms (can.rate_hz <= 500) and the stamp is the
- * sample time rounded down to a ms. */
+ * is exact because a cycle lasts more than 1 ms (can.rate_hz <= 500 and pwm_hz >= 1000: at
+ * least 1.5 ms) and the stamp is the sample time rounded down to a ms. */
 #ifndef CAN_LOG_H
 #define CAN_LOG_H
 

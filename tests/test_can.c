@@ -176,20 +176,38 @@ TEST(can_slcan_text)
     CHECK(strcmp(buf, "t3A580E031027F0D810271234\r") == 0);
 }
 
-TEST(can_calib_refuses)
+/* The calibration for other params: the period rounds (20000 / 300 = 66.7 -> 67), and a full
+ * scale of 2e6 raw steps (100 kA at 0.05 A) takes shift 10: 2e6 * 2^10 < 2^31 <= 2e6 * 2^11. */
+TEST(can_calib_other_params)
 {
     params_t p;
     obs_scales_t fs;
     obs_calib_t c;
+    can_calib_t cc;
+    obs_output_t o;
+    can_frame_t f;
     char err[256];
     params_defaults(&p);
-    p.can_rate_hz = 300.0;   /* 20000 / 300 is not whole */
-    CHECK(calibgen_build(&p, &c, &fs, err, sizeof err) != 0);
-    CHECK(strstr(err, "can.rate_hz") != NULL);
+    p.can_rate_hz = 300.0;
+    p.sensing_current_full_scale_a = 1e5;
+    p.plant_current_max_a = 1e5;
+    CHECK(calibgen_build(&p, &c, &fs, err, sizeof err) == 0);
+    CHECK(can_calib_build(&p, &fs, &cc, err, sizeof err) == 0);
+    CHECK_EQ_INT(cc.period_samples, 67);
+    CHECK_NEAR(fs.id, 1e5, 0.0);
+    CHECK_EQ_INT(cc.shift[CAN_SIG_id], 10);
+    CHECK_EQ_INT(cc.k[CAN_SIG_id], 2048000000);
+    CHECK_EQ_INT(cc.shift[CAN_SIG_vx], 14);   /* a full scale the current does not change */
+    memset(&o, 0, sizeof o);
+    o.id_q15 = 328;   /* 328 / 32768 of 100 kA = 1000.98 A: raw 20019.5 -> 20020 */
+    can_pack(&f, 0u, 0u, &o, &cc);
+    CHECK_EQ_INT(can_raw16(&f, 2u), 20020);
     params_defaults(&p);
-    p.sensing_current_full_scale_a = 1e5;   /* 100 kA / 0.05 A per step: beyond 2^17 steps */
-    CHECK(calibgen_build(&p, &c, &fs, err, sizeof err) != 0);
-    CHECK(strstr(err, "id_A") != NULL);
+    p.can_rate_hz = 500.0;
+    p.sensing_pwm_hz = 1000.0;   /* two periods a cycle: the least */
+    p.observer_speed_bandwidth_hz = 10.0;   /* what 1 kHz sampling allows */
+    CHECK(calibgen_build(&p, &c, &fs, err, sizeof err) == 0);
+    CHECK(can_calib_build(&p, &fs, &cc, err, sizeof err) == 0 && cc.period_samples == 2u);
 }
 
 /* The G474 board's TIM1 and ADC set-up (board/nucleo_g474re/g474_timing.h), by hand: at

@@ -32,9 +32,9 @@ static void put16(uint8_t *p, uint32_t v)
 }
 
 /* A Q31 value in raw steps of its signal, rounded, saturated to the 16-bit range. */
-static int32_t to_raw(q31_t v, int32_t k)
+static int32_t to_raw(q31_t v, int32_t k, uint32_t shift)
 {
-    int32_t r = (int32_t)fx_rshr64((int64_t)v * k, 31u + CAN_K_SHIFT);
+    int32_t r = (int32_t)fx_rshr64((int64_t)v * k, 31u + shift);
     return r > CAN_RAW_MAX ? CAN_RAW_MAX : (r < -CAN_RAW_MAX ? -CAN_RAW_MAX : r);
 }
 
@@ -51,7 +51,7 @@ void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *
 #define X(name, field, q, msg, byte, factor, comment)                                        \
     if (m == (msg)) {                                                                         \
         put16(&f->data[byte], (uint32_t)to_raw((q31_t)o->field * (int32_t)(1u << (31 - (q))), \
-                                               c->k[CAN_SIG_##name]));                        \
+                                               c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name])); \
     }
     CAN_SIGNALS(X)
 #undef X

@@ -64,17 +64,19 @@ enum {
 #define CAN_STATUS_MSG 5u
 #define CAN_STATUS_BYTE 2u
 
-/* raw = round(q31 * k / 2^(31 + CAN_K_SHIFT)), k = FS / factor * 2^CAN_K_SHIFT: FS / factor
- * must stay below 2^(31 - CAN_K_SHIFT) for k to fit (calibgen refuses more). */
-#define CAN_K_SHIFT 14u
+/* raw = round(q31 * k / 2^(31 + shift)), k = FS / factor * 2^shift, shift the largest of
+ * 0..CAN_K_SHIFT_MAX that keeps k below 2^31 (14 for every signal at the default params: k
+ * then has at least 2^30 / 2^17 ... 2^31 steps, far below a raw step of error). */
+#define CAN_K_SHIFT_MAX 14u
 #define CAN_RAW_MAX 32767
 
 /* What the params decide, written by the calibration compiler next to obs_calib
  * (`calib --out-c`). */
 typedef struct {
     uint32_t base_id;          /* identifier of message 0, 11 bits */
-    uint32_t period_samples;   /* PWM periods per transmit cycle: pwm_hz / can.rate_hz */
-    int32_t k[CAN_N_SIGNALS];  /* per signal, see CAN_K_SHIFT */
+    uint32_t period_samples;   /* PWM periods per transmit cycle: round(pwm_hz / can.rate_hz) */
+    int32_t k[CAN_N_SIGNALS];  /* per signal, see CAN_K_SHIFT_MAX */
+    uint32_t shift[CAN_N_SIGNALS];
 } can_calib_t;
 
 extern const can_calib_t can_calib;

@@ -22,11 +22,11 @@ base_id_follows_params() {
 ok "calib --dbc: identifiers from can.base_id, cycle time from can.rate_hz" base_id_follows_params
 
 refuses_rate() {
-    printf '[can]\nrate_hz = 300\n' >"$T/r.ini"
-    "$H/calib" --params "$T/r.ini" >/dev/null 2>"$T/err" && { echo "accepted 20000 / 300"; return 1; }
-    [ $? -eq 2 ] && grep -q "r.ini:2: can.rate_hz: .* must be a whole number" "$T/err" || { cat "$T/err"; return 1; }
+    printf '[sensing]\npwm_hz = 1000\n[can]\nrate_hz = 600\n' >"$T/r.ini"
+    "$H/calib" --params "$T/r.ini" >/dev/null 2>"$T/err" && { echo "accepted 600 Hz"; return 1; }
+    [ $? -eq 2 ] && grep -q "r.ini:4: rate_hz: " "$T/err" || { cat "$T/err"; return 1; }
 }
-ok "calib refuses a CAN rate that does not divide pwm_hz (FILE:LINE: key: why, exit 2)" refuses_rate
+ok "calib refuses a CAN rate above its range (FILE:LINE: key: why, exit 2)" refuses_rate
 
 # Two seconds from rest, 20 kHz, every sample in the CSV.
 printf 'time_s,speed_mps\n0,0\n2,5\n' >"$T/cycle.csv"

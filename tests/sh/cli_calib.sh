@@ -49,10 +49,10 @@ out_c_written() {
 }
 
 host_compiles() {
-    gcc -std=c99 -Wall -Wextra -Werror -Ifirmware -c "$T/calib_out.c" -o "$T/calib_host.o"
+    gcc -std=c99 -Wall -Wextra -Werror -Ifirmware -Iboard/common -c "$T/calib_out.c" -o "$T/calib_host.o"
 }
 arm_compiles() {
-    arm-none-eabi-gcc -std=c99 -mcpu=cortex-m4 -mthumb -Wall -Wextra -Werror -Ifirmware \
+    arm-none-eabi-gcc -std=c99 -mcpu=cortex-m4 -mthumb -Wall -Wextra -Werror -Ifirmware -Iboard/common \
         -c "$T/calib_out.c" -o "$T/calib_arm.o"
 }
 
