@@ -4,7 +4,7 @@
 set -e
 B=${BUILD:-build}/host
 C=tests/fuzz/corpus
-mkdir -p $C/params $C/rec_csv $C/rec_bin $C/frame $C/observer
+mkdir -p $C/params $C/rec_csv $C/rec_bin $C/frame $C/observer $C/can_log
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
@@ -32,6 +32,13 @@ f1 = frame(7, 1000, [100, -200] + list(range(11)), 0x80000010)
 f2 = frame(8, 1001, [-32768, 32767] + [2**31 - 1, -2**31] + [0] * 9, 0)
 open(sys.argv[1] + '/two_frames', 'wb').write(b'\x00\xa5' + f1 + b'\x5a\x13' + f2)
 PY
+
+# CAN captures: two cycles as a candump log and as SLCAN text (replay --can-log, decode)
+$B/scenario --cycle "$tmp/tiny.csv" --out "$tmp/tiny.bin"
+printf '[can]\nrate_hz = 500\n' > "$tmp/can.ini"
+$B/replay --params "$tmp/can.ini" --in "$tmp/tiny.bin" --out /dev/null --can-log "$tmp/can.log"
+head -n 12 "$tmp/can.log" > $C/can_log/candump
+awk '{ split($3, a, "#"); printf "t%s8%s%04X\r", a[1], a[2], int(substr($1, 13, 3)) }' "$tmp/can.log" | head -c 312 > $C/can_log/slcan
 
 # observer: sensing choice, state bytes, samples (random, with a fixed seed)
 python3 - "$C/observer" <<'PY'
