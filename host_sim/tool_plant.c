@@ -217,8 +217,9 @@ static void summary_print(FILE *f, const summary_t *s, const plant_t *pl, uint64
     fprintf(f, "plant: losses (kWh) battery R %.4f, boost %.4f, copper %.4f, friction %.4f, gear %.4f, aux %.4f\n",
             e->battery_r / kwh, e->boost / kwh, e->copper / kwh, e->friction / kwh, e->gear / kwh,
             e->aux / kwh);
-    fprintf(f, "plant: work (kWh) rolling %.4f, air %.4f, grade %.4f; stored now %.4f; balance residual %.3g J (%.2g %%)\n",
-            e->rolling / kwh, e->air / kwh, e->grade / kwh,
+    fprintf(f, "plant: work (kWh) rolling %.4f, air %.4f, grade %.4f, friction brakes %.4f, tyre slip %.4f; "
+               "stored now %.4f; balance residual %.3g J (%.2g %%)\n",
+            e->rolling / kwh, e->air / kwh, e->grade / kwh, e->brake / kwh, e->slip / kwh,
             (plant_stored_energy(pl) - pl->stored0_j) / kwh, res,
             e->battery != 0.0 ? 100.0 * res / fabs(e->battery) : 0.0);
     fprintf(f, "plant: samples torque-limited %llu, voltage-limited %llu, flux-weakening %llu, battery-limited %llu\n",

@@ -2,6 +2,9 @@
  * HAL stub and the fixed-point observer (as replay does), compares every estimate with the
  * plant's truth columns, prints max and RMS errors in % of full scale, and writes an HTML page
  * with Figs. 9-11 as inline SVG (plus an HTML fragment such as sweep's, if given).
+ * With --est (the estimates CSV that replay wrote from the same recording) it also plots the
+ * real-drive estimates that the CSV and the recording both have, by column name: vehicle mass
+ * (mass_kg), road grade (grade_rad) and friction-brake force (Fbrake_N); the others are skipped.
  * Bad input: message, exit 2. */
 #include <math.h>
 #include <stdio.h>
@@ -12,6 +15,7 @@
 #include "calibgen.h"
 #include "cli.h"
 #include "estcsv.h"
+#include "estread.h"
 #include "hal_host.h"
 #include "params.h"
 #include "plant.h"
@@ -24,9 +28,11 @@
 #define N_BUCKETS 1500      /* plot resolution: min and max of each trace per bucket */
 
 static const char usage_text[] =
-    "usage: report [--params FILE] --rec REC [--include FRAG.html] --out REPORT.html\n"
-    "              [--title TEXT]\n"
+    "usage: report [--params FILE] --rec REC [--est EST.csv] [--include FRAG.html]\n"
+    "              --out REPORT.html [--title TEXT]\n"
     "  --rec REC          a plant recording (plant --out), CSV or binary\n"
+    "  --est EST.csv      the estimates replay wrote from REC (any --every): its mass_kg,\n"
+    "                     grade_rad and Fbrake_N columns, where present, against the truth\n"
     "  --include FILE     an HTML fragment appended to the page (e.g. sweep --html)\n"
     "  --out FILE         the HTML report (- = stdout)\n"
     "Prints the observer-vs-plant error table (max and RMS in % of full scale) on stdout.\n";
@@ -44,9 +50,21 @@ static const struct {
     { SIG_ax,  "(f)", "vehicle acceleration ax" },
 };
 
+/* The real-drive estimates, by their estimates-CSV column (= the recording's truth column). */
+#define N_DRV 3
+static const struct {
+    const char *col, *name, *unit;
+    double scale;   /* plotted and tabled in unit = scale * SI */
+} drv[N_DRV] = {
+    { "mass_kg",   "vehicle mass m",         "kg",  1.0 },
+    { "grade_rad", "road grade",             "deg", 57.295779513082320876798 },
+    { "Fbrake_N",  "friction-brake force",   "N",   1.0 },
+};
+#define DRV_SETTLE_S 120.0   /* "after 120 s of driving" (issue 9's targets) */
+
 /* Traces kept for the plots, as min/max per time bucket. */
 enum { TR_VCMD, TR_VX, TR_SOC, TR_VBAT, TR_IBAT, TR_PBAT, TR_PLANT, TR_OBS = TR_PLANT + 6,
-       TR_ERR = TR_OBS + 6, N_TR = TR_ERR + 6 };
+       TR_ERR = TR_OBS + 6, TR_DRV = TR_ERR + 6, N_TR = TR_DRV + 3 * N_DRV };
 
 typedef struct {
     double max, at_t_s;
@@ -81,6 +99,13 @@ static struct {
     double track_max_mps, track_at_s, soc_first, soc_last, e_out_j, e_in_j, ts_s;
     double vbat_min, vbat_max, ibat_min, ibat_max;
     uint64_t n_rest;
+    /* --est: the estimates CSV, its row for the current sample, and the pairs it has */
+    estread_t est;
+    int have_est, est_pending, est_failed;
+    char est_err[ERR_MAX];
+    int drv_est[N_DRV], drv_truth[N_DRV];      /* columns, -1 if absent */
+    errstat_t drv_all[N_DRV], drv_settled[N_DRV], drv_braking[N_DRV];
+    double drv_last_err[N_DRV], drv_last_truth[N_DRV], drv_peak[N_DRV];
     size_t n_buckets, cap_buckets;
     double *lo, *hi;     /* [bucket * N_TR + trace] */
     int oom, progress;
@@ -130,6 +155,50 @@ static size_t bucket_of(double t_s)
         run.n_buckets = b + 1;
     }
     return b;
+}
+
+static void est_advance(void)
+{
+    int rc = estread_next(&run.est, run.est_err, sizeof run.est_err);
+    run.est_pending = rc == 1;
+    run.est_failed |= rc < 0;
+}
+
+/* The estimates row of this sample, if the CSV has one (rows at other samples: --every). */
+static void drv_sample(double t, int at_rest, size_t b)
+{
+    int i, col_fb = run.drv_truth[2];
+    int braking = col_fb >= 0 && extra(col_fb) > 0.0;
+    while (run.est_pending && run.est.val[0] < t - 0.5 * run.ts_s) {
+        est_advance();
+    }
+    if (!run.est_pending || run.est.val[0] > t + 0.5 * run.ts_s) {
+        return;
+    }
+    for (i = 0; i < N_DRV; i++) {
+        double e, tv;
+        if (run.drv_est[i] < 0 || run.drv_truth[i] < 0) {
+            continue;
+        }
+        tv = extra(run.drv_truth[i]) * drv[i].scale;
+        e = run.est.val[run.drv_est[i]] * drv[i].scale - tv;
+        errstat_add(&run.drv_all[i], e, t);
+        if (!at_rest && t - run.t0_s >= DRV_SETTLE_S) {
+            errstat_add(&run.drv_settled[i], e, t);
+        }
+        if (braking) {
+            errstat_add(&run.drv_braking[i], e, t);
+        }
+        run.drv_last_err[i] = e;
+        run.drv_last_truth[i] = tv;
+        run.drv_peak[i] = fmax(run.drv_peak[i], fabs(tv));
+        if (b != SIZE_MAX) {
+            trace_add(b, TR_DRV + 3 * i, tv);
+            trace_add(b, TR_DRV + 3 * i + 1, tv + e);
+            trace_add(b, TR_DRV + 3 * i + 2, e);
+        }
+    }
+    est_advance();
 }
 
 static void on_sample(void)
@@ -193,6 +262,9 @@ static void on_sample(void)
             trace_add(b, TR_ERR + (int)i, vo[s] - vt[s]);
         }
     }
+    if (run.have_est) {
+        drv_sample(t, at_rest, b);
+    }
     if (run.progress && (k & 0x3ffffu) == 0) {
         fprintf(stderr, "\rreport: %.1f s", t - run.t0_s);
     }
@@ -206,6 +278,43 @@ static double fs_of(int sig)
     double v[N_SIG];
     est_values(&run.fs, v);
     return v[sig];
+}
+
+/* The real-drive estimates' table: text (html 0) or HTML rows (html 1). */
+static void drv_table(FILE *f, int html)
+{
+    int i;
+    if (html) {
+        fputs("<table><tr><th>estimate</th><th>unit</th><th>max |error|</th><th>at t (s)</th>"
+              "<th>RMS</th><th>RMS moving after 120 s</th><th>RMS while braking (% of peak)</th>"
+              "<th>error at the end</th><th>(% of the truth)</th></tr>\n", f);
+    } else {
+        fprintf(f, "real drive: estimates CSV vs plant (%s)\n", run.est.path);
+        fprintf(f, "  %-10s %-4s %10s %9s %10s %10s %12s %10s %9s\n", "estimate", "unit", "max |err|",
+                "at t (s)", "RMS", "RMS>120s", "brake %peak", "end err", "end %");
+    }
+    for (i = 0; i < N_DRV; i++) {
+        const errstat_t *a = &run.drv_all[i];
+        double peak = run.drv_peak[i];
+        double brk = peak > 0.0 ? 100.0 * errstat_rms(&run.drv_braking[i]) / peak : 0.0;
+        double end_pct = run.drv_last_truth[i] != 0.0
+                       ? 100.0 * run.drv_last_err[i] / fabs(run.drv_last_truth[i]) : 0.0;
+        if (run.drv_est[i] < 0 || run.drv_truth[i] < 0) {
+            if (!html) {
+                fprintf(f, "  %-10s skipped: no column %s in %s\n", drv[i].col, drv[i].col,
+                        run.drv_est[i] < 0 ? "the estimates" : "the recording");
+            }
+            continue;
+        }
+        fprintf(f, html ? "<tr><td>%s</td><td>%s</td><td>%.4g</td><td>%.3f</td><td>%.4g</td>"
+                          "<td>%.4g</td><td>%.3g</td><td>%.4g</td><td>%.3g</td></tr>\n"
+                        : "  %-10s %-4s %10.4g %9.3f %10.4g %10.4g %12.3g %10.4g %9.3g\n",
+                drv[i].col, drv[i].unit, a->max, a->at_t_s - run.t0_s, errstat_rms(a),
+                errstat_rms(&run.drv_settled[i]), brk, run.drv_last_err[i], end_pct);
+    }
+    if (html) {
+        fputs("</table>\n", f);
+    }
 }
 
 static void print_table(FILE *f, uint64_t n)
@@ -230,6 +339,9 @@ static void print_table(FILE *f, uint64_t n)
             run.track_max_mps, run.track_max_mps / MPS_PER_MPH, run.track_at_s - run.t0_s,
             100.0 * run.soc_first, 100.0 * run.soc_last, 100.0 * (run.soc_first - run.soc_last),
             100.0 * (run.soc_first - run.soc_last) / run.soc_first);
+    if (run.have_est) {
+        drv_table(f, 0);
+    }
 }
 
 /* One min/max trace as a polyline: at each bucket centre the min then the max. */
@@ -395,6 +507,39 @@ static int write_html(FILE *f, const char *title, const char *rec_path, const ch
     }
     fputs("<h2>Every estimate against the plant</h2>\n", f);
     html_table(f, 0);
+    if (run.have_est) {
+        int any = 0;
+        fputs("<h2>Real drive: mass, grade and brake force against the plant</h2>\n<p>From the "
+              "estimates CSV <code>", f);
+        svg_write_text(f, run.est.path);
+        fputs("</code>, its rows paired with the recording's samples by time. ", f);
+        for (i = 0; i < N_DRV; i++) {
+            if (run.drv_est[i] < 0 || run.drv_truth[i] < 0) {
+                fprintf(f, "No <code>%s</code> in the %s: not plotted. ", drv[i].col,
+                        run.drv_est[i] < 0 ? "estimates" : "recording");
+            } else {
+                any = 1;
+            }
+        }
+        fputs("</p>\n", f);
+        if (any) {
+            drv_table(f, 1);
+        }
+        for (i = 0; i < N_DRV; i++) {
+            line_t l[2] = { { TR_DRV + 3 * (int)i, "plant", plant_col, 3.0, 0 },
+                            { TR_DRV + 3 * (int)i + 1, "estimate", obs_col, 1.0, 0 } };
+            line_t e = { TR_DRV + 3 * (int)i + 2, "estimate - plant", "#333333", 1.0, 0 };
+            if (run.drv_est[i] < 0 || run.drv_truth[i] < 0) {
+                continue;
+            }
+            snprintf(t, sizeof t, "%s", drv[i].name);
+            snprintf(yl, sizeof yl, "%s (%s)", drv[i].col, drv[i].unit);
+            rc |= plot(f, t, yl, l, 2, xb, yb, 280, 1);
+            snprintf(t, sizeof t, "error of the %s", drv[i].name);
+            snprintf(yl, sizeof yl, "error (%s)", drv[i].unit);
+            rc |= plot(f, t, yl, &e, 1, xb, yb, 180, 0);
+        }
+    }
     if (include != NULL) {
         if (copy_file(f, include) != 0) {
             fprintf(stderr, "report: %s: cannot include\n", include);
@@ -410,6 +555,7 @@ static int write_html(FILE *f, const char *title, const char *rec_path, const ch
 int main(int argc, char **argv)
 {
     const char *params_path = NULL, *rec_path = NULL, *out_path = NULL, *include = NULL;
+    const char *est_path = NULL;
     const char *title = "EV powertrain observer: the paper's FTP-75 experiment (section 3.3)";
     params_t p;
     obs_calib_t calib;
@@ -428,6 +574,8 @@ int main(int argc, char **argv)
             params_path = argv[++a];
         } else if (has_val && strcmp(argv[a], "--rec") == 0) {
             rec_path = argv[++a];
+        } else if (has_val && strcmp(argv[a], "--est") == 0) {
+            est_path = argv[++a];
         } else if (has_val && strcmp(argv[a], "--include") == 0) {
             include = argv[++a];
         } else if (has_val && strcmp(argv[a], "--out") == 0) {
@@ -464,6 +612,19 @@ int main(int argc, char **argv)
     run.col_vbat = rec_extra_find(run.rec, "vbat_V");
     run.col_ibat = rec_extra_find(run.rec, "ibat_A");
     run.col_flags = rec_extra_find(run.rec, "plant_flags");
+    if (est_path != NULL) {
+        if (estread_open(&run.est, est_path, err, sizeof err) != 0) {
+            fprintf(stderr, "%s\n", err);
+            rec_close(run.rec);
+            return 2;
+        }
+        run.have_est = 1;
+        for (i = 0; i < N_DRV; i++) {
+            run.drv_est[i] = estread_col(&run.est, drv[i].col);
+            run.drv_truth[i] = rec_extra_find(run.rec, drv[i].col);
+        }
+        est_advance();
+    }
     run.ts_s = 1.0 / rec_rate_hz(run.rec);
     run.bucket_s = rec_frames_hint(run.rec) > 0
                  ? (double)rec_frames_hint(run.rec) * run.ts_s / N_BUCKETS : 0.25;
@@ -477,6 +638,15 @@ int main(int argc, char **argv)
         fputc('\n', stderr);
     }
     rec_close(run.rec);
+    if (run.have_est) {
+        estread_close(&run.est);
+        if (run.est_failed && rc == 0) {
+            fprintf(stderr, "%s\n", run.est_err);
+            free(run.lo);
+            free(run.hi);
+            return 2;
+        }
+    }
     if (rc != 0 || run.oom || n == 0) {
         fprintf(stderr, "%s\n", rc != 0 ? err : run.oom ? "report: out of memory" : "report: empty recording");
         free(run.lo);

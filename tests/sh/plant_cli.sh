@@ -48,6 +48,22 @@ report_run() {
 }
 ok "report: error table for the six signals and an HTML page with 17 plots" report_run
 
+# --est: the estimators' columns (here made up: constant 1500 kg, 0.01 rad, 0 N) against the
+# truth, by name; an estimates CSV without them skips their plots.
+est_run() {
+    awk -F, -v OFS=, '/^#/ { print; next } !h { print $0, "mass_kg", "grade_rad", "Fbrake_N"; h = 1; next }
+                      { print $0, 1500, 0.01, 0 }' "$T/est.csv" >"$T/est3.csv"
+    "$H/report" --rec "$T/short.bin" --est "$T/est3.csv" --out "$T/r3.html" >"$T/t3" || return 1
+    # the paper's car is 1450 kg and the road flat: errors +50 kg and 0.573 deg at every row
+    grep -q '^  mass_kg    kg   *50 ' "$T/t3" || { cat "$T/t3"; return 1; }
+    grep -q '^  grade_rad  deg  *0.573 ' "$T/t3" || { cat "$T/t3"; return 1; }
+    [ "$(grep -c '<svg' "$T/r3.html")" -eq 23 ] || { echo "svg count $(grep -c '<svg' "$T/r3.html")"; return 1; }
+    "$H/report" --rec "$T/short.bin" --est "$T/est.csv" --out "$T/r4.html" >"$T/t4" || return 1
+    grep -q 'mass_kg    skipped: no column mass_kg in the estimates' "$T/t4" || { cat "$T/t4"; return 1; }
+    [ "$(grep -c '<svg' "$T/r4.html")" -eq 17 ]
+}
+ok "report --est: mass, grade, brake force against the truth by name; absent columns skipped" est_run
+
 csv_run() {
     "$P" --cycle "$FTP" --duration 0.01 --out "$T/tiny.csv" 2>/dev/null || return 1
     head -n 3 "$T/tiny.csv" | grep -q 'ia_cnt' || return 1
@@ -102,5 +118,23 @@ ok "plant: a bad cycle -> FILE:LINE" \
 ok "plant: no cycle -> usage, exit 2" expect2 "--cycle" "$T/o5.bin" "$P" --out "$T/o5.bin"
 ok "report: a missing recording -> exit 2" \
     expect2 "short.bin" "$T/o6.html" "$H/report" --rec "$T/short.bin.missing" --out "$T/o6.html"
+sed '5s/,[^,]*$/,x/' "$T/est3.csv" >"$T/est_bad.csv"
+ok "report: a bad estimates CSV -> FILE:LINE: column" \
+    expect2 "est_bad.csv:5: Fbrake_N: 'x' is not a finite number" "$T/o7.html" \
+    "$H/report" --rec "$T/short.bin" --est "$T/est_bad.csv" --out "$T/o7.html"
+
+# The grade file: a good one drives, a bad one is FILE:LINE: field: why
+printf 'distance_m,grade_pct\n0,0\n20,4\n' >"$T/g.csv"
+grade_run() {
+    "$P" --cycle "$FTP" --duration 30 --grade "$T/g.csv" --out "$T/g.bin" 2>"$T/g.err" || { cat "$T/g.err"; return 1; }
+    grep -q 'work (kWh).* grade 0.0[0-9]*[1-9]' "$T/g.err" || { cat "$T/g.err"; return 1; }
+}
+ok "plant --grade FILE: the car climbs the file's grade" grade_run
+printf 'distance_m,grade_pct\n0,0\n20,x\n' >"$T/gbad.csv"
+ok "plant: a bad grade file -> FILE:LINE: field" \
+    expect2 "gbad.csv:3: grade_pct: 'x' is not a number" "$T/o8.bin" "$P" --cycle "$FTP" --grade "$T/gbad.csv" --out "$T/o8.bin"
+printf '[road]\ngrade_amplitude_pct = 5\n' >"$T/hills.ini"
+ok "plant: a grade file and the built-in hills -> FILE:LINE: key" \
+    expect2 "hills.ini:2: road.grade_amplitude_pct" "$T/o9.bin" "$P" --params "$T/hills.ini" --cycle "$FTP" --grade "$T/g.csv" --out "$T/o9.bin"
 
 finish
