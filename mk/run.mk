@@ -16,6 +16,11 @@
 # model (build/host/scenario), so that the observer is checked against its own equations.
 # make bench: replay --bench on the FTP-75 cold start (10.1 M samples at 20 kHz), synthesised
 # once into build/bench/ftp75.bin. PARAMS=FILE applies to run-scenario and bench.
+# The recording run, run-slip and run-scenario replay is big (about 370 MB for the 299 s
+# built-in profile with the real drive's truth) and nobody reads it: it is deleted once replay
+# and report have read it, unless KEEP=1. It cannot go through a pipe: the binary writer
+# patches its frame count at the end, and the CSV on stdout would carry the truth unquantised,
+# so the error tables would change.
 RUN_DIR   := $(BUILD)/run
 SLIP_DIR  := $(BUILD)/run-slip
 CYC_DIR   := $(BUILD)/cycles
@@ -28,6 +33,8 @@ SLIP      ?= host_sim/sim/slip_launch.params
 SLIP_CYCLE ?= host_sim/sim/launch_cycle.csv
 EVERY     ?= 100
 KEEP      ?= 0
+# $(call run_drop,RECORDING): the last step of run, run-slip and run-scenario.
+run_drop   = $(if $(filter 1,$(KEEP)),,$(Q)rm -f $(1))
 RUN_PARAMS   = $(if $(PARAMS),--params $(PARAMS))
 DRIVE_PARAMS = $(if $(or $(PARAMS),$(DRIVE)),--params $(or $(PARAMS),$(DRIVE)))
 RUN_CYCLE  = $(if $(CYCLE),--cycle $(CYCLE),--builtin)
@@ -49,6 +56,7 @@ define run_drive
 	@$(if $(Q),echo "  REPORT  $(3)/plant.bin -> $(3)/report.html")
 	$(Q)$(BUILD)/host/report $(1) --rec $(3)/plant.bin --est $(3)/estimates.csv \
 		--title "$(4)" --out $(3)/report.html
+	$(call run_drop,$(3)/plant.bin)
 endef
 
 .PHONY: run run-slip run-cycles run-scenario bench
@@ -79,6 +87,7 @@ run-scenario: $(BUILD)/host/scenario $(BUILD)/host/replay
 	@$(if $(Q),echo "  SCEN    $(RUN_FROM) -> $(RUN_DIR)/profile.bin")
 	$(Q)$(BUILD)/host/scenario $(RUN_PARAMS) $(RUN_CYCLE) --out $(RUN_DIR)/profile.bin
 	$(call run_replay,$(RUN_PARAMS),$(RUN_DIR)/profile.bin,$(RUN_DIR))
+	$(call run_drop,$(RUN_DIR)/profile.bin)
 
 $(BENCH_DIR)/ftp75.bin: $(FTP75) $(BUILD)/host/scenario
 	@mkdir -p $(@D)

@@ -9,8 +9,9 @@
  * theta_cnt) and the binary format carry counts. Every other column is an "extra" (e.g. the
  * truth of a plant simulation), readable by name. The optional column/channel `brake` (the
  * brake-light switch, 0 or 1; binary: unsigned, scale 1, offset 0) is an input, not an extra:
- * rec_brake() gives it, HAL_BRAKE_UNKNOWN when the recording has none. Truth columns are named like the estimates
- * CSV columns (host_sim/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can pair them.
+ * rec_brake() gives it, HAL_BRAKE_UNKNOWN when the recording has none. Truth columns are named
+ * like the estimates CSV columns (host_sim/io/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can
+ * pair them.
  *
  * Writing: rec_writer_open() chooses by name: "*.bin" binary, "-" CSV on stdout, anything
  * else CSV (counts, lossless). The file appears under its name only when rec_writer_close()
