@@ -9,9 +9,10 @@
 # them) in build/run/report.html. PARAMS=FILE replaces DRIVE.
 # make run-slip: the same on a slip event, a launch on a low-mu patch (host_sim/sim/slip_launch
 # params and launch_cycle.csv) -> build/run-slip/.
-# make run-cycles: every cycle of $(SHARED)/cycles (*_mps.csv) under DRIVE's conditions, each
-# into build/cycles/NAME/ (estimates.csv, report.html, replay.txt, report.txt; the recording is
-# deleted unless KEEP=1), and the observer-vs-plant tables one after the other on stdout.
+# make run-cycles: every cycle of $(SHARED)/cycles (*_mps.csv) under DRIVE's conditions, and
+# the slip event, each into build/cycles/NAME/ (estimates.csv, report.html, plant.txt,
+# replay.txt, report.txt; the recording is deleted unless KEEP=1), and the observer-vs-plant
+# tables one after the other on stdout, each line prefixed with the drive's name.
 # make run-scenario: the same replay on a recording synthesised by inverting the observer's own
 # model (build/host/scenario), so that the observer is checked against its own equations.
 # make bench: replay --bench on the FTP-75 cold start (10.1 M samples at 20 kHz), synthesised
@@ -66,21 +67,24 @@ run: $(RUN_TOOLS)
 run-slip: $(RUN_TOOLS)
 	$(call run_drive,--params $(SLIP),--cycle $(SLIP_CYCLE),$(SLIP_DIR),EV powertrain observer vs plant: a launch on a low-mu patch ($(notdir $(SLIP))))
 
-# One cycle after the other, so that one 2-core machine is not oversubscribed; a failing cycle
-# stops the run with its name.
+# One cycle after the other, so that one 2-core machine is not oversubscribed, then the slip
+# event; a failing drive stops the run with its name.
 run-cycles: $(RUN_TOOLS)
-	$(Q)for c in $(sort $(wildcard $(SHARED)/cycles/*_mps.csv)); do \
-		n=$$(basename $$c .csv); d=$(CYC_DIR)/$$n; mkdir -p $$d; \
-		echo "  CYCLE   $$c -> $$d"; \
-		$(BUILD)/host/plant $(DRIVE_PARAMS) --cycle $$c --out $$d/plant.bin 2>$$d/plant.txt && \
-		$(BUILD)/host/replay $(DRIVE_PARAMS) --in $$d/plant.bin --out $$d/estimates.csv \
+	$(Q)one() { \
+		n=$$1; d=$(CYC_DIR)/$$1; mkdir -p $$d; echo "  CYCLE   $$3 ($$2) -> $$d"; \
+		$(BUILD)/host/plant $$2 --cycle $$3 --out $$d/plant.bin 2>$$d/plant.txt && \
+		$(BUILD)/host/replay $$2 --in $$d/plant.bin --out $$d/estimates.csv \
 			--every $(EVERY) --compare >$$d/replay.txt && \
-		$(BUILD)/host/report $(DRIVE_PARAMS) --rec $$d/plant.bin --est $$d/estimates.csv \
+		$(BUILD)/host/report $$2 --rec $$d/plant.bin --est $$d/estimates.csv \
 			--title "EV powertrain observer vs plant: $$n" --out $$d/report.html >$$d/report.txt || \
-			{ echo "run-cycles: $$n failed (see $$d)"; exit 1; }; \
+			{ echo "run-cycles: $$n failed (see $$d)"; return 1; }; \
 		[ "$(KEEP)" = 1 ] || rm -f $$d/plant.bin; \
 		sed "s|^|$$n: |" $$d/report.txt; \
-	done
+	}; \
+	for c in $(sort $(wildcard $(SHARED)/cycles/*_mps.csv)); do \
+		one $$(basename $$c .csv) "$(DRIVE_PARAMS)" $$c || exit 1; \
+	done; \
+	one slip_launch "--params $(SLIP)" $(SLIP_CYCLE)
 
 run-scenario: $(BUILD)/host/scenario $(BUILD)/host/replay
 	@mkdir -p $(RUN_DIR)
