@@ -4,6 +4,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "bg_task.h"
 #include "can_msg.h"
 #include "cortex_m.h"
 #include "fdcan.h"
@@ -42,7 +43,8 @@ int main(void)
     pwm_task_set_hook(publish);
     hal_pwm_task_register(pwm_task_run);
     for (;;) {
-        int busy = can_tx_poll(&can_tx, fdcan_send, NULL);
+        int busy = bg_task_poll() != 0u;
+        busy |= can_tx_poll(&can_tx, fdcan_send, NULL);
         fdcan_pump();
         busy |= telemetry_poll(&t, &snap);
         if (busy == 0) {

@@ -2,8 +2,8 @@
  * streamed from a file on the host and its outputs streamed back, both by semihosting; the
  * UART carries the telemetry frames. Arguments (qemu -semihosting-config ...,arg=...):
  *
- *   in=FILE     samples: obs_sample_t records as the target lays them out (10 bytes each,
- *               little-endian), made from a recording by `build/host/target pack`
+ *   in=FILE     samples: replay_sample_t records (replay.h: obs_sample_t and the brake
+ *               switch, 12 bytes each, little-endian), made by `build/host/target pack`
  *   out=FILE    optional: every output, obs_output_t records (52 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
@@ -16,6 +16,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "bg_task.h"
 #include "can_msg.h"
 #include "cortex_m.h"
 #include "hal.h"
@@ -136,11 +137,11 @@ static int refill(int32_t fd)
             return 0;
         }
         n = n < IN_CHUNK ? n : IN_CHUNK;
-        got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(obs_sample_t));
-        if (got < 0 || (uint32_t)got % sizeof(obs_sample_t) != 0u) {
+        got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(replay_sample_t));
+        if (got < 0 || (uint32_t)got % sizeof(replay_sample_t) != 0u) {
             fail(2, "input is not whole samples: ", "in=");
         }
-        replay.in_head = head + (uint32_t)got / (uint32_t)sizeof(obs_sample_t);
+        replay.in_head = head + (uint32_t)got / (uint32_t)sizeof(replay_sample_t);
         if (got == 0) {
             return 1;
         }
@@ -243,13 +244,13 @@ int main(void)
     hal_pwm_task_register(bench ? bench_task : pwm_task_run);
 
     for (;;) {
-        int busy = 0;
+        int busy = bg_task_poll() != 0u;
         if (!eof) {
             eof = refill(in_fd);
         }
         drain(out_fd);
-        if (tel) {
-            busy = telemetry_poll(&t, &snap);
+        if (tel && telemetry_poll(&t, &snap) != 0) {
+            busy = 1;
         }
         if (can) {
             busy |= can_tx_poll(&can_tx, can_send_slcan, NULL);
@@ -262,6 +263,7 @@ int main(void)
         }
     }
     TIMER0->CTRL = 0;
+    (void)bg_task_poll();
     drain(out_fd);
     if (tel) {
         (void)telemetry_poll(&t, &snap);
@@ -279,6 +281,10 @@ int main(void)
     sh_put_u32(replay.starved);
     sh_write0(" frames=");
     sh_put_u32(t.frames);
+    sh_write0(" bg_blocks=");
+    sh_put_u32(bg_task_done());
+    sh_write0(" bg_overruns=");
+    sh_put_u32(bg_task_overruns());
     sh_write0(" can_cycles=");
     sh_put_u32(can_tx.sent);
     sh_write0(" can_overrun=");
@@ -291,6 +297,8 @@ int main(void)
     sh_put_u32(pair_insns);
     sh_write0(" nops64=");
     sh_put_u32(nops_insns);
+    sh_write0(" brake_pressed=");
+    sh_put_u32(brake_pressed);
     sh_write0(" | ");
     print_hist("task_insns", &task_insns);
     if (bench) {

@@ -7,7 +7,7 @@
 #include <stddef.h>
 #include "estimates.h"
 #include "params.h"
-#include "../board/common/can_msg.h"
+#include "can_msg.h"
 
 /* The SI value of one raw step of each CAN signal, in CAN_SIGNALS order. */
 extern const double can_factor[CAN_N_SIGNALS];

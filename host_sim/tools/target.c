@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../board/common/frame.h"
+#include "frame.h"
 #include "calibgen.h"
 #include "cli.h"
 #include "estcsv.h"
@@ -99,7 +99,7 @@ static int cmd_pack(cfg_t *c)
         return 2;
     }
     while ((r = rec_read(rec, &t_s, &s)) == 1) {
-        if (target_write_sample(o.f, &s) != 0) {
+        if (target_write_sample(o.f, &s, rec_brake(rec)) != 0) {
             fprintf(stderr, "%s: write error\n", c->out);
             rc = 1;
             break;

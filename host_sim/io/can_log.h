@@ -12,7 +12,7 @@
 #include <stdio.h>
 #include <stddef.h>
 #include "estimates.h"
-#include "../board/common/can_msg.h"
+#include "can_msg.h"
 
 /* The time of sample `sample` of a pwm_hz run in microseconds, floored. */
 unsigned long long can_sample_us(unsigned long long sample, uint32_t pwm_hz);
