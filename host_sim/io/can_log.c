@@ -321,7 +321,12 @@ int can_reader_next(can_reader_t *r, est_t *e, unsigned long long *t_us, can_fra
         *e = r->e;
         *t_us = r->t_us;
         memcpy(frames, r->fr, sizeof r->fr);
-        if (r->have_counter && ctr != (r->last_counter + 1u) % CAN_COUNTER_MOD) {
+        if (r->have_counter && r->t_us <= r->last_t_us) {
+            r->bad_time++;
+            report(why, whylen, r, "time: cycle at %.6f s, not after the one before (%.6f s): "
+                   "does --params give the capture's pwm_hz and can.rate_hz?", (double)r->t_us * 1e-6,
+                   (double)r->last_t_us * 1e-6);
+        } else if (r->have_counter && ctr != (r->last_counter + 1u) % CAN_COUNTER_MOD) {
             unsigned long gap = (unsigned long)((ctr + CAN_COUNTER_MOD - r->last_counter - 1u) %
                                                 CAN_COUNTER_MOD);
             r->lost += gap;
@@ -330,6 +335,7 @@ int can_reader_next(can_reader_t *r, est_t *e, unsigned long long *t_us, can_fra
         }
         r->have_counter = 1;
         r->last_counter = ctr;
+        r->last_t_us = r->t_us;
         return 1;
     }
 }

@@ -38,7 +38,8 @@ typedef struct {
     can_frame_t fr[CAN_N_MSGS];
     int have_counter;              /* a previous whole cycle's counter is known */
     uint32_t last_counter;
-    unsigned long long cycles, frames, other_ids, bad_crc, lost, incomplete;
+    unsigned long long last_t_us;  /* the previous whole cycle's time */
+    unsigned long long cycles, frames, other_ids, bad_crc, lost, incomplete, bad_time;
 } can_reader_t;
 
 void can_reader_open(can_reader_t *r, FILE *f, const char *path, const can_calib_t *c,
@@ -51,7 +52,9 @@ int can_capture_kind(FILE *f);   /* 1 CAN capture, 0 something else */
 /* The next whole cycle: 1 with its estimates, time and CAN_N_MSGS frames, 0 at the end. A line that is neither
  * format is an error (-1, "LINE: why" in why). A CRC failure, a counter jump (cycles lost) or
  * an incomplete cycle is counted and reported in why with return 2 (the caller prints it and
- * goes on, or stops if strict); the frame or cycle is dropped. */
+ * goes on, or stops if strict); the frame or cycle is dropped. A whole cycle that is not later
+ * than the one before (e.g. an SLCAN capture read with another rate than it was sent at) is
+ * returned with a report in why. */
 int can_reader_next(can_reader_t *r, est_t *e, unsigned long long *t_us, can_frame_t *frames,
                     char *why, size_t whylen);
 

@@ -73,9 +73,9 @@ static int decode_can(FILE *in, const char *in_path, FILE *csv, FILE *log, const
         }
     }
     fprintf(stderr, "decode: %llu cycles (%s), %llu frames, %llu cycles lost, %llu bad CRC or "
-            "counter, %llu incomplete, %llu frames of other identifiers\n", r.cycles,
-            r.slcan == 1 ? "SLCAN" : "candump", r.frames, r.lost, r.bad_crc, r.incomplete,
-            r.other_ids);
+            "counter, %llu incomplete, %llu out of time order, %llu frames of other identifiers\n",
+            r.cycles, r.slcan == 1 ? "SLCAN" : "candump", r.frames, r.lost, r.bad_crc, r.incomplete,
+            r.bad_time, r.other_ids);
     if (status == 0 && r.cycles == 0) {
         fprintf(stderr, "%s:0: cycle: no whole cycle in the capture\n", in_path);
         status = 2;

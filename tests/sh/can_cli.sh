@@ -90,6 +90,18 @@ decode_reports() {
 }
 ok "decode: bad CRC, lost cycle, incomplete cycle, bad line: FILE:LINE: why (exit 2 where fatal)" decode_reports
 
+# SLCAN text made from the log (ms stamps as the QEMU board sends them): decode puts it back on
+# the transmit grid, so its candump log is the original; read with another rate, it says so.
+slcan_roundtrip() {
+    awk '{ split($3, a, "#"); ms = substr($1, 2, 10) * 1000 + int(substr($1, 13, 3)); printf "t%s8%s%04X\r", a[1], a[2], ms % 60000 }' "$T/can.log" >"$T/can.slcan"
+    "$H/decode" --in "$T/can.slcan" --out "$T/s.csv" --can-log "$T/s.log" --strict 2>"$T/err" || { cat "$T/err"; return 1; }
+    cmp "$T/s.log" "$T/can.log" && cmp "$T/s.csv" "$T/can.csv" || return 1
+    printf '[can]\nrate_hz = 40\n' >"$T/r40.ini"
+    "$H/decode" --params "$T/r40.ini" --in "$T/can.slcan" --out "$T/s.csv" --strict 2>"$T/err" && return 1
+    grep -q "can.slcan:12: time: cycle at 0.000000 s, not after the one before" "$T/err" || { cat "$T/err"; return 1; }
+}
+ok "decode of SLCAN text: the same log and CSV as the candump log; a wrong rate is reported" slcan_roundtrip
+
 # can-utils reads the log as a candump log.
 if have "can-utils log2asc reads replay --can-log" log2asc can-utils; then
     asc() {
