@@ -83,6 +83,12 @@ void fdcan_send(const can_frame_t *f, uint32_t sample, void *ctx)
 
 void fdcan_pump(void)
 {
+    /* Bus off sets INIT (RM0440 "Bus-off recovery"): clearing it rejoins the bus after 129
+     * times 11 recessive bits; until then the Tx FIFO waits and the queue fills. */
+    if ((FDCAN1->CCCR & FDCAN_CCCR_INIT) != 0u) {
+        FDCAN1->CCCR = 0;
+        fdcan_stats.bus_off++;
+    }
     while (q_tail != q_head && (FDCAN1->TXFQS & FDCAN_TXFQS_TFQF) == 0u) {
         const can_frame_t *f = &queue[q_tail & (QUEUE - 1u)];
         uint32_t put = (FDCAN1->TXFQS >> FDCAN_TXFQS_TFQPI_Pos) & 3u;

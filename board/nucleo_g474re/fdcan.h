@@ -20,6 +20,7 @@ void fdcan_pump(void);
 
 typedef struct {
     uint32_t queued, sent, dropped;   /* frames */
+    uint32_t bus_off;                 /* recoveries from bus off */
 } fdcan_stats_t;
 extern fdcan_stats_t fdcan_stats;
 
