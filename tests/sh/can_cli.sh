@@ -121,5 +121,13 @@ if have_py "python-can + canmatrix on the DBC and the log" "can canmatrix" "pyth
     ok "python-can reads replay --can-log, canmatrix decodes it: within one DBC step of the replay" \
         "$PY" tests/can_check.py compare "$DBC" "$T/can.log" "$T/replay.csv" 20000 100
     [ -f "$T/out" ] && sed -n 's/^  \(id_A .*\)/  can steps (host log): \1/p' "$T/out"
+    # The comparison can fail: a DBC whose Fx_N step is 2 N decodes every Fx twice too large.
+    wrong_dbc() {
+        sed 's/^ SG_ Fx_N : 48|16@1- (1,0)/ SG_ Fx_N : 48|16@1- (2,0)/' "$DBC" >"$T/wrong.dbc"
+        ! cmp -s "$T/wrong.dbc" "$DBC" || return 1
+        "$PY" tests/can_check.py compare "$T/wrong.dbc" "$T/can.log" "$T/replay.csv" 20000 100 >"$T/py" && return 1
+        grep -q "more than one DBC step" "$T/py" || { cat "$T/py"; return 1; }
+    }
+    ok "python check: a DBC with a wrong Fx_N factor is caught" wrong_dbc
 fi
 finish
