@@ -215,6 +215,59 @@ TEST(rec_writer_abort_leaves_nothing)
     CHECK(strstr(err, "must end in .csv or .bin") != NULL);
 }
 
+/* An announced frame count is in the header from the start (what a reader of a stream sees:
+ * rec_frames_hint), stays there at close, and a different number of frames written fails the
+ * close and leaves no file; announcing after the first frame, twice or 0 is refused. */
+TEST(rec_writer_expect_frame_count)
+{
+    char err[REC_ERR_MAX];
+    const char *path = test_tmp_path("expect.bin");
+    params_t p;
+    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    rec_writer_t *w;
+    rec_reader_t *r;
+    int k;
+    params_defaults(&p);
+    (void)remove(path);
+    w = rec_writer_open(path, &p, 0, 0.0, NULL, 0, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        return;
+    }
+    CHECK_EQ_INT(rec_writer_expect(w, 0), -1);
+    CHECK_EQ_INT(rec_writer_expect(w, 3), 0);
+    CHECK_EQ_INT(rec_writer_expect(w, 3), -1);
+    for (k = 0; k < 3; k++) {
+        CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
+    }
+    CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
+    r = rec_open(path, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r != NULL) {
+        CHECK_EQ_INT((int)rec_frames_hint(r), 3);
+        rec_close(r);
+    }
+    (void)remove(path);
+    w = rec_writer_open(path, &p, 0, 0.0, NULL, 0, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        return;
+    }
+    CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
+    CHECK_EQ_INT(rec_writer_expect(w, 2), -1);   /* too late: a frame is written */
+    rec_writer_abort(w, "test");
+    w = rec_writer_open(path, &p, 0, 0.0, NULL, 0, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        return;
+    }
+    CHECK_EQ_INT(rec_writer_expect(w, 2), 0);
+    CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
+    CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), -1);
+    CHECK(strstr(err, "frame count: 1 frames written, 2 announced") != NULL);
+    CHECK(!file_exists(path));
+}
+
 /* A binary extra that does not fit int16 at its scale is an error naming it and the record. */
 TEST(rec_writer_extra_out_of_range)
 {

@@ -24,7 +24,8 @@ static const unsigned char BIN_MAGIC[8] = { 'E', 'V', 'R', 'E', 'C', '\r', '\n',
 #define BIN_FIXED_SIZE  40u    /* magic .. frame_count */
 #define BIN_CHAN_SIZE   56u    /* one channel-table entry */
 #define BIN_NAME_SIZE   32u
-#define BIN_OFF_FRAMES  32L    /* where frame_count lives, patched at close */
+#define BIN_OFF_FRAMES  32u    /* where frame_count lives, patched at close */
+#define BIN_STDOUT      "-.bin" /* writer: the binary format on stdout (recording.h) */
 
 enum { FMT_CSV, FMT_BIN };
 enum { IN_IA, IN_IB, IN_IC, IN_TH, IN_N };   /* the observer inputs, in a fixed order */
@@ -867,7 +868,7 @@ struct rec_writer {
     outfile_t out;
     int bin, three_phase;
     double rate_hz, t0_s;
-    uint64_t count;
+    uint64_t count, expect;   /* frames written; announced by rec_writer_expect (0: none) */
     size_t nextra;
     int brake_i;   /* the extra that is the brake switch, -1 if none */
     char name[REC_MAX_COLS][REC_NAME_LEN];
@@ -885,9 +886,11 @@ static void bin_chan(unsigned char *e, const char *name, int is_signed, double s
     put_f64(e + 48, offset);
 }
 
-static int bin_write_header(rec_writer_t *w, const params_t *p, char *err, size_t errlen)
+/* The header goes into the write buffer (it is smaller than WBUF), so that rec_writer_expect
+ * can still fill in the frame count before the first flush. */
+static void bin_write_header(rec_writer_t *w, const params_t *p)
 {
-    unsigned char h[BIN_FIXED_SIZE + BIN_CHAN_SIZE * REC_MAX_COLS];
+    unsigned char *h = w->wbuf;
     size_t nch = 0, i, size;
     double half = ldexp(1.0, (int)p->sensing_adc_bits - 1);
     double i_lsb = p->sensing_current_full_scale_a / half;
@@ -910,12 +913,8 @@ static int bin_write_header(rec_writer_t *w, const params_t *p, char *err, size_
     put_u16(h + 14, 0);
     put_f64(h + 16, w->rate_hz);
     put_f64(h + 24, w->t0_s);
-    put_u64(h + 32, 0);   /* patched by rec_writer_close */
-    if (fwrite(h, 1, size, w->out.f) != size) {
-        say(err, errlen, "%s: write error: %s", w->out.path, strerror(errno));
-        return -1;
-    }
-    return 0;
+    put_u64(h + BIN_OFF_FRAMES, 0);   /* rec_writer_expect, or patched by rec_writer_close */
+    w->wlen = size;
 }
 
 static void csv_write_header(rec_writer_t *w, const params_t *p)
@@ -938,9 +937,10 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
 {
     rec_writer_t *w;
     size_t i, j;
-    int bin = ends_with(path, ".bin");
-    if (!bin && strcmp(path, "-") != 0 && !ends_with(path, ".csv")) {
-        say(err, errlen, "%s: recording name must end in .csv or .bin (or be - for stdout)", path);
+    int bin = ends_with(path, ".bin"), to_stdout = strcmp(path, "-") == 0 || strcmp(path, BIN_STDOUT) == 0;
+    if (!bin && !to_stdout && !ends_with(path, ".csv")) {
+        say(err, errlen, "%s: recording name must end in .csv or .bin (or be - or -.bin for stdout)",
+            path);
         return NULL;
     }
     if (n_extras > REC_MAX_COLS - 4u) {
@@ -986,20 +986,28 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
             w->scale[i] = 1.0;
         }
     }
-    if (outfile_open(&w->out, path, bin ? "wb" : "w", err, errlen) != 0) {
+    if (outfile_open(&w->out, to_stdout ? "-" : path, bin ? "wb" : "w", err, errlen) != 0) {
         free(w);
         return NULL;
     }
     if (bin) {
-        if (bin_write_header(w, p, err, errlen) != 0) {
-            outfile_abort(&w->out, err);
-            free(w);
-            return NULL;
-        }
+        bin_write_header(w, p);
     } else {
         csv_write_header(w, p);
     }
     return w;
+}
+
+int rec_writer_expect(rec_writer_t *w, uint64_t frames)
+{
+    if (w->count != 0 || w->expect != 0 || frames == 0) {
+        return -1;
+    }
+    w->expect = frames;
+    if (w->bin) {
+        put_u64(w->wbuf + BIN_OFF_FRAMES, frames);
+    }
+    return 0;
 }
 
 static int flush_wbuf(rec_writer_t *w, char *err, size_t errlen)
@@ -1068,27 +1076,40 @@ int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char 
 int rec_writer_close(rec_writer_t *w, char *err, size_t errlen)
 {
     int rc = 0;
-    if (w->bin) {
+    if (w->expect != 0 && w->count != w->expect) {
+        say(err, errlen, "%s: frame count: %llu frames written, %llu announced", w->out.path,
+            (unsigned long long)w->count, (unsigned long long)w->expect);
+        rc = -1;
+    } else if (w->bin) {
         unsigned char n[8];
         put_u64(n, w->count);
         if (flush_wbuf(w, err, errlen) != 0) {
             rc = -1;
-        } else if (fseek(w->out.f, BIN_OFF_FRAMES, SEEK_SET) != 0 || fwrite(n, 1, 8, w->out.f) != 8) {
+        } else if (w->out.is_stdout) {
+            /* a stream cannot be patched: the count is in the header if it was announced,
+             * else the header says 0 = until end of file */
+        } else if (fseek(w->out.f, (long)BIN_OFF_FRAMES, SEEK_SET) != 0 || fwrite(n, 1, 8, w->out.f) != 8) {
             say(err, errlen, "%s: cannot write the frame count: %s", w->out.path, strerror(errno));
             rc = -1;
         }
     }
     if (rc != 0) {
-        outfile_abort(&w->out, err);
-    } else {
-        rc = outfile_commit(&w->out, err, errlen);
+        rec_writer_abort(w, err);
+        return rc;
     }
+    rc = outfile_commit(&w->out, err, errlen);
     free(w);
     return rc;
 }
 
 void rec_writer_abort(rec_writer_t *w, const char *why)
 {
-    outfile_abort(&w->out, why);
+    if (w->bin && w->out.is_stdout) {
+        /* no "# ERROR" text inside binary frames: the stream just ends, short of the
+         * announced frame count, which the reader reports */
+        (void)fflush(stdout);
+    } else {
+        outfile_abort(&w->out, why);
+    }
     free(w);
 }

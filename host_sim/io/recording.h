@@ -13,9 +13,11 @@
  * like the estimates CSV columns (host_sim/io/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can
  * pair them.
  *
- * Writing: rec_writer_open() chooses by name: "*.bin" binary, "-" CSV on stdout, anything
- * else CSV (counts, lossless). The file appears under its name only when rec_writer_close()
- * succeeds; until then it is a temp file beside it.
+ * Writing: rec_writer_open() chooses by name: "*.bin" binary, "-" CSV on stdout, "-.bin"
+ * binary on stdout (a pipe: nothing is seeked), anything else CSV (counts, lossless). The file
+ * appears under its name only when rec_writer_close() succeeds; until then it is a temp file
+ * beside it. A binary stream cannot have its frame count patched at the end: a writer that
+ * knows it announces it (rec_writer_expect), else the header says 0 = until end of file.
  *
  * Errors: every function that can fail fills `err` with "FILE:LINE: field: why" (CSV) or
  * "FILE: record N: field: why" (binary; N counts frames from 1, "header" for the header). */
@@ -95,13 +97,19 @@ typedef struct rec_writer rec_writer_t;
 rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_phase, double t0_s,
                               const rec_channel_t *extras, size_t n_extras,
                               char *err, size_t errlen);
+/* Announce the number of frames (> 0) before the first rec_write: the binary header carries it
+ * from the start, so a reader of a stream knows it (rec_frames_hint) and can tell a stream cut
+ * short; rec_writer_close fails unless exactly that many were written. 0, or -1 if called
+ * late, twice or with 0. */
+int rec_writer_expect(rec_writer_t *w, uint64_t frames);
 /* One sample: counts from `s` (ic_cnt only if three_phase), `extra` the n_extras values in
  * physical units (may be NULL if n_extras is 0). 0, or -1 with `err` filled. */
 int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char *err, size_t errlen);
 /* Flush, fill in the frame count, rename into place; frees `w`. 0, or -1 with `err` filled
  * (the temp file is removed). */
 int rec_writer_close(rec_writer_t *w, char *err, size_t errlen);
-/* Give up: remove the temp file (on stdout: end with a line "# ERROR: why"); frees `w`. */
+/* Give up: remove the temp file (CSV on stdout: end with a line "# ERROR: why"; binary on
+ * stdout: just stop, short of the announced count); frees `w`. */
 void rec_writer_abort(rec_writer_t *w, const char *why);
 
 /* --- an output file that appears only when complete ----------------------------------------- */

@@ -26,7 +26,7 @@ static void usage(FILE *f)
           "             [--duration S] [--grade FILE]\n"
           "  --cycle FILE   drive cycle: time_s,speed_mps CSV or EPA *col.txt\n"
           "  --builtin      the built-in drive profile instead\n"
-          "  --out REC      recording: *.bin binary, else CSV (- = stdout)\n"
+          "  --out REC      recording: *.bin binary, else CSV (- = CSV, -.bin = binary on stdout)\n"
           "  --bench        simulate only, write nothing (times the plant alone)\n"
           "  --duration S   stop after S seconds of the cycle\n"
           "  --grade FILE   road grade profile: distance_m,grade_pct CSV (replaces the\n"
@@ -325,6 +325,7 @@ int main(int argc, char **argv)
             cycle_free(&cyc);
             return 2;
         }
+        (void)rec_writer_expect(w, n);   /* in the header up front: a stream can carry it */
     }
 
     memset(&sum, 0, sizeof sum);

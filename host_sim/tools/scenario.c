@@ -6,9 +6,9 @@
  *
  * REC: *.csv has physical columns t_s, ia_A, ib_A[, ic_A], theta_m_rad (the recording reader
  * quantises them as the converters would), or with --raw the counts ia_cnt, ... made here by
- * the same converters; *.bin is the binary format (counts); "-" is CSV on stdout. The truth
- * columns vx_mps, ax_mps2, id_A, iq_A, Tm_Nm, wm_radps follow. The file appears only when
- * complete. Exit 0, 1 on a write error, 2 on bad options or bad input. */
+ * the same converters; *.bin is the binary format (counts); "-" is CSV and "-.bin" binary on
+ * stdout. The truth columns vx_mps, ax_mps2, id_A, iq_A, Tm_Nm, wm_radps follow. The file
+ * appears only when complete. Exit 0, 1 on a write error, 2 on bad options or bad input. */
 #include "cycle.h"
 #include "params.h"
 #include "recording.h"
@@ -93,7 +93,7 @@ static const option_t options[] = {
     STRING("--params", "FILE", params_path, "params file (default: the built-in defaults)"),
     STRING("--cycle", "FILE", cycle_path, "speed trace: time_s,speed_mps CSV or EPA *col.txt"),
     FLAG("--builtin", builtin, "the built-in 5-minute city + highway profile"),
-    STRING("--out", "REC", out_path, "output recording: *.csv, *.bin (counts, ~1/30 the size) or -"),
+    STRING("--out", "REC", out_path, "output recording: *.csv, *.bin (counts, ~1/30 the size), - or -.bin (stdout)"),
     FLAG("--mtpa", o.mtpa, "MTPA currents (default id = 0)"),
     SETTER("--noise-a", "A", set_noise, "Gaussian noise on each phase current, A RMS (0)"),
     SETTER("--seed", "N", set_seed, "noise generator seed (0)"),
@@ -365,6 +365,9 @@ int main(int argc, char **argv)
         return 2;
     }
     n = scen_count(&sc);
+    if (sink.rec != NULL) {
+        (void)rec_writer_expect(sink.rec, n);   /* in the header up front: a stream can carry it */
+    }
     while (scen_next(&sc, &x)) {
         unsigned fresh = x.flags & ~warned;
         if (sink_write(&sink, &x, err, sizeof err) != 0) {
