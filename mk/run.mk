@@ -47,11 +47,11 @@ run_drive = BUILD=$(BUILD) EVERY=$(EVERY) KEEP=$(KEEP) sh mk/drive.sh $(1) "$(2)
 
 .PHONY: run run-slip run-cycles run-scenario bench
 run: $(RUN_TOOLS)
-	@$(if $(Q),echo "  DRIVE   $(RUN_FROM) -> $(RUN_DIR)/estimates.csv, report.html (every $(EVERY) samples)")
+	@$(if $(Q),echo "  DRIVE   $(RUN_FROM) -> $(RUN_DIR)/estimates.csv and report.html (every $(EVERY) samples)")
 	$(Q)$(call run_drive,$(RUN_DIR)/plant.bin,$(RUN_TITLE) $(if $(CYCLE),$(notdir $(CYCLE)),built-in profile)$(if $(or $(PARAMS),$(DRIVE)), ($(notdir $(or $(PARAMS),$(DRIVE))))),$(DRIVE_PARAMS),plant $(RUN_CYCLE))
 
 run-slip: $(RUN_TOOLS)
-	@$(if $(Q),echo "  DRIVE   $(SLIP_CYCLE) -> $(SLIP_DIR)/estimates.csv, report.html (every $(EVERY) samples)")
+	@$(if $(Q),echo "  DRIVE   $(SLIP_CYCLE) -> $(SLIP_DIR)/estimates.csv and report.html (every $(EVERY) samples)")
 	$(Q)$(call run_drive,$(SLIP_DIR)/plant.bin,$(RUN_TITLE) a launch on a low-mu patch ($(notdir $(SLIP))),--params $(SLIP),plant --cycle $(SLIP_CYCLE))
 
 # One cycle after the other, so that one 2-core machine is not oversubscribed, then the slip

@@ -456,7 +456,7 @@ static int write_html(FILE *f, const char *title, const char *rec_path, const ch
           "</style></head><body>\n<h1>", f);
     svg_write_text(f, title);
     fputs("</h1>\n<p>Recording <code>", f);
-    svg_write_text(f, rec_path);
+    svg_write_text(f, strcmp(rec_path, "-") == 0 ? "<stdin>" : rec_path);   /* as rec_open says */
     fprintf(f, "</code>: %llu samples, %.3f s at %.0f Hz. The observer is the fixed-point core "
                "(firmware/) run through the HAL stub; the plant is host_sim/sim/plant.c "
                "(docs/paper.md). Errors are observer minus plant, in %% of each signal's full "

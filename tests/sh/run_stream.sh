@@ -40,7 +40,7 @@ readers_on_stdin() {   # cat: through a pipe, which cannot be seeked
     cat "$T/file.bin" | "$H/report" --rec - --est "$T/e_file.csv" --out "$T/r_pipe.html" >"$T/t_pipe" || return 1
     cmp "$T/t_file" "$T/t_pipe" || return 1
     # the page names its source; everything else (plot buckets from the frame count) is equal
-    sed "s|$T/file.bin|-|" "$T/r_file.html" | cmp - "$T/r_pipe.html"
+    sed "s|$T/file.bin|\&lt;stdin\&gt;|" "$T/r_file.html" | cmp - "$T/r_pipe.html"
 }
 ok "replay and report read a pipe (--in -, --rec -) with the file's results" readers_on_stdin
 
@@ -71,7 +71,7 @@ drives_agree() {
     cmp "$T/s/estimates.csv" "$T/k/estimates.csv" || return 1
     sed "s|$T/k/|$T/s/|" "$T/k.out" | cmp - "$T/s.out" || return 1
     cmp "$T/s/estimates.csv" "$T/e_file.csv" || return 1
-    sed "s|$T/k/plant.bin|-|; s|$T/k/|$T/s/|" "$T/k/report.html" | cmp - "$T/s/report.html" || return 1
+    sed "s|$T/k/plant.bin|\&lt;stdin\&gt;|; s|$T/k/|$T/s/|" "$T/k/report.html" | cmp - "$T/s/report.html" || return 1
     # what it printed: the replay tables, then the report's
     cat "$T/c_file" "$T/s/report.txt" | cmp - "$T/s.out" || return 1
     grep -q '^plant: 240001 samples' "$T/s.err"
