@@ -10,12 +10,12 @@
 # runs once for each reader: replay, then report. One run feeding both at once cannot work:
 # report reads the estimates CSV in step with the recording, so it would have to wait for
 # replay's output while replay waits for the same stream. The producers are deterministic, so
-# both runs give the same bytes (tests/sh/plant_cli.sh checks a pipe against a file).
+# both runs give the same bytes (tests/sh/run_stream.sh checks a pipe against a file).
 #
-# Each step's output goes to a log in DIR: plant.txt (the producer's summary or error, stderr),
-# replay.txt and report.txt (the tables, stdout); unless QUIET=1 each is shown when its step
-# ends, on the stream it was written to, so that the output does not interleave. The readers'
-# errors go to stderr directly. A failing producer or reader fails the drive with its status:
+# Each step's output goes to a log in DIR: PRODUCER.txt (plant.txt or scenario.txt: its summary
+# or error, stderr), replay.txt and report.txt (the tables, stdout); unless QUIET=1 each is
+# shown when its step ends, on the stream it was written to, so that the output does not
+# interleave. The readers' errors go to stderr directly. A failing producer or reader fails the drive with its status:
 # the reader's first, as a producer that fails makes its reader fail too (a stream short of its
 # frame count), and a reader that fails stops the producer (SIGPIPE).
 # $popt and $pargs are split into words on purpose (options, and paths without spaces):
@@ -28,14 +28,15 @@ host=${BUILD:-build}/host
 dir=$(dirname "$rec")
 keep=${KEEP:-0}
 quiet=${QUIET:-0}
+plog=$dir/$prod.txt
 mkdir -p "$dir" || exit 1
 
 # show LOG: a step's log, unless QUIET=1.
 show() { [ "$quiet" = 1 ] || cat "$1"; }
 
-# produce OUT: the producer writes the recording to OUT; its summary to plant.txt.
+# produce OUT: the producer writes the recording to OUT; its summary to $plog.
 produce() {
-    "$host/$prod" $popt $pargs --out "$1" 2>"$dir/plant.txt" 3>&-
+    "$host/$prod" $popt $pargs --out "$1" 2>"$plog" 3>&-
 }
 
 # read_rec LOG READER...: the reader (its recording option given as $src) with its stdout in
@@ -52,13 +53,13 @@ read_rec() {
     ps=$( { { produce -.bin; echo $? >&3; } | "$@" >"$log" 3>&-; } 3>&1 )
     rs=$?
     [ "$rs" = 0 ] || return "$rs"
-    [ "$ps" = 0 ] || echo "$prod: exit status $ps (see $dir/plant.txt)" >&2
+    [ "$ps" = 0 ] || echo "$prod: exit status $ps (see $plog)" >&2
     return "$ps"
 }
 
 if [ "$keep" = 1 ]; then
     src=$rec
-    produce "$rec" || { st=$?; show "$dir/plant.txt" >&2; exit "$st"; }
+    produce "$rec" || { st=$?; show "$plog" >&2; exit "$st"; }
 else
     src=-
     rm -f "$rec"
@@ -66,14 +67,14 @@ fi
 read_rec "$dir/replay.txt" "$host/replay" $popt --in "$src" --out "$dir/estimates.csv" \
     --every "${EVERY:-100}" --compare
 st=$?
-show "$dir/plant.txt" >&2
+show "$plog" >&2
 show "$dir/replay.txt"
 [ "$st" = 0 ] || exit "$st"
 if [ -n "$title" ]; then
     read_rec "$dir/report.txt" "$host/report" $popt --rec "$src" --est "$dir/estimates.csv" \
         --title "$title" --out "$dir/report.html"
     st=$?
-    [ "$ps" = 0 ] || show "$dir/plant.txt" >&2
+    [ "$ps" = 0 ] || show "$plog" >&2
     show "$dir/report.txt"
     [ "$st" = 0 ] || exit "$st"
 fi

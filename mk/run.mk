@@ -22,7 +22,7 @@
 # the plant (or scenario) streams it through a pipe to replay and, run again, to report
 # (mk/drive.sh says why twice; the plant is deterministic). KEEP=1 writes it once to DIR/plant.bin
 # (run-scenario: profile.bin), which replay and report then read. Each drive also leaves the logs
-# plant.txt, replay.txt and report.txt (what it printed) in its folder.
+# plant.txt (run-scenario: scenario.txt), replay.txt and report.txt, what it printed, in its folder.
 RUN_DIR   := $(BUILD)/run
 SLIP_DIR  := $(BUILD)/run-slip
 CYC_DIR   := $(BUILD)/cycles
