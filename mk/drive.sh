@@ -15,9 +15,9 @@
 # Each step's output goes to a log in DIR: PRODUCER.txt (plant.txt or scenario.txt: its summary
 # or error, stderr), replay.txt and report.txt (the tables, stdout); unless QUIET=1 each is
 # shown when its step ends, on the stream it was written to, so that the output does not
-# interleave. The readers' errors go to stderr directly. A failing producer or reader fails the drive with its status:
-# the reader's first, as a producer that fails makes its reader fail too (a stream short of its
-# frame count), and a reader that fails stops the producer (SIGPIPE).
+# interleave. The readers' errors go to stderr directly. A failing producer or reader fails
+# the drive with its status: the reader's first, as a producer that fails makes its reader fail
+# too (a stream short of its frame count), and a reader that fails stops the producer (SIGPIPE).
 # $popt and $pargs are split into words on purpose (options, and paths without spaces):
 # shellcheck disable=SC2086
 set -u
