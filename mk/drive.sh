@@ -4,7 +4,7 @@
 #
 #   BUILD=build EVERY=100 KEEP=0 QUIET=0 sh mk/drive.sh REC TITLE PARAMS_OPTION PRODUCER [OPTION...]
 #
-# The recording (REC, e.g. build/run/plant.bin; 370 MB for the 299 s built-in profile) is written
+# The recording (REC, e.g. build/run/plant.bin; 310 MB for the 299 s built-in profile) is written
 # only with KEEP=1; then replay and report read it. Otherwise it never reaches the disk: the
 # producer writes the binary format to a pipe (--out -.bin, its frame count in the header) and
 # runs once for each reader: replay, then report. One run feeding both at once cannot work:

@@ -17,7 +17,7 @@
 # model (build/host/scenario), so that the observer is checked against its own equations.
 # make bench: replay --bench on the FTP-75 cold start (10.1 M samples at 20 kHz), synthesised
 # once into build/bench/ftp75.bin. PARAMS=FILE applies to run-scenario and bench.
-# The recording run, run-slip, run-cycles and run-scenario replay is big (about 370 MB for the
+# The recording run, run-slip, run-cycles and run-scenario replay is big (about 310 MB for the
 # 299 s built-in profile with the real drive's truth) and nobody reads it, so it is not written:
 # the plant (or scenario) streams it through a pipe to replay and, run again, to report
 # (mk/drive.sh says why twice; the plant is deterministic). KEEP=1 writes it once to DIR/plant.bin
