@@ -51,7 +51,10 @@
     X(fzf, fzf_q31, 31, 3, 2, 1.0,   "front axle normal load, ISO 8855 z up: positive pressing the road") \
     X(fzr, fzr_q31, 31, 3, 4, 1.0,   "rear axle normal load, ISO 8855 z up: positive pressing the road") \
     X(ax,  ax_q31,  31, 3, 6, 0.001, "longitudinal acceleration, ISO 8855 x forward")         \
-    X(vx,  vx_q31,  31, 4, 2, 0.01,  "longitudinal vehicle speed, ISO 8855 x forward")
+    X(vx,  vx_q31,  31, 4, 2, 0.01,  "longitudinal vehicle speed, ISO 8855 x forward")       \
+    X(mass,   mass_q31,   31, 4, 4, 0.1,    "vehicle mass estimate")                              \
+    X(grade,  grade_q31,  31, 4, 6, 0.0001, "road grade estimate, positive uphill")               \
+    X(fbrake, fbrake_q31, 31, 5, 6, 2.0,    "friction-brake force estimate, positive braking")
 
 enum {
 #define X(name, field, q, msg, byte, factor, comment) CAN_SIG_##name,

@@ -57,7 +57,7 @@ decode_matches_replay() {
                 if (e > worst[i]) worst[i] = e
                 if (e > 1) { print "row " FNR ": column " i " is " e " steps from the replay"; bad = 1 }
             }
-            if ($NF != r[n + 2]) { print "row " FNR ": flags " $NF " vs " r[n + 2]; bad = 1 }
+            if ($(n + 2) != r[n + 2]) { print "row " FNR ": flags " $(n + 2) " vs " r[n + 2]; bad = 1 }
             rows++
         }
         END { if (rows != 201) { print rows " rows"; bad = 1 }

@@ -51,14 +51,16 @@ ok "report: error table for the six signals and an HTML page with 17 plots" repo
 # --est: the estimators' columns (here made up: constant 1500 kg, 0.01 rad, 0 N) against the
 # truth, by name; an estimates CSV without them skips their plots.
 est_run() {
-    awk -F, -v OFS=, '/^#/ { print; next } !h { print $0, "mass_kg", "grade_rad", "Fbrake_N"; h = 1; next }
-                      { print $0, 1500, 0.01, 0 }' "$T/est.csv" >"$T/est3.csv"
+    # the replay's last three columns are mass_kg, grade_rad, Fbrake_N: made up here
+    awk -F, -v OFS=, '/^#/ || !h { print; h = 1; next } { $(NF - 2) = 1500; $(NF - 1) = 0.01; $NF = 0; print }' \
+        "$T/est.csv" >"$T/est3.csv"
     "$H/report" --rec "$T/short.bin" --est "$T/est3.csv" --out "$T/r3.html" >"$T/t3" || return 1
     # the paper's car is 1450 kg and the road flat: errors +50 kg and 0.573 deg at every row
     grep -q '^  mass_kg    kg   *50 ' "$T/t3" || { cat "$T/t3"; return 1; }
     grep -q '^  grade_rad  deg  *0.573 ' "$T/t3" || { cat "$T/t3"; return 1; }
     [ "$(grep -c '<svg' "$T/r3.html")" -eq 23 ] || { echo "svg count $(grep -c '<svg' "$T/r3.html")"; return 1; }
-    "$H/report" --rec "$T/short.bin" --est "$T/est.csv" --out "$T/r4.html" >"$T/t4" || return 1
+    cut -d, -f1-15 "$T/est.csv" >"$T/est0.csv"   # t_s, the 13 observer signals, flags
+    "$H/report" --rec "$T/short.bin" --est "$T/est0.csv" --out "$T/r4.html" >"$T/t4" || return 1
     grep -q 'mass_kg    skipped: no column mass_kg in the estimates' "$T/t4" || { cat "$T/t4"; return 1; }
     [ "$(grep -c '<svg' "$T/r4.html")" -eq 17 ]
 }
