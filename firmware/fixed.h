@@ -96,10 +96,11 @@ static inline q31_t q31_sat(int64_t x)
     return (q31_t)y;
 }
 
-/* Sticky saturation: fx_sat_clear() once, then any number of fx_ssat16() (to [-2^15, 2^15),
+/* Sticky saturation: x = fx_sat_clear(&f, x) once, on a value every saturation below is
+ * computed from, then any number of fx_ssat16() (to [-2^15, 2^15),
  * the Q15 range) and fx_ssat18() (to [-2^17, 2^17)), then fx_sat_occurred() is 1 if any of
  * them saturated, else 0. The state lives in *f on the portable path and in the core's Q flag
- * (APSR.Q) with the ACLE intrinsics, where *f is unused: clear is MRS/BFI/MSR, each saturation
+ * (APSR.Q) with the ACLE intrinsics, where *f is unused: clear is one MSR, each saturation
  * one SSAT, occurred MRS/UBFX. The Q flag is part of the xPSR an exception stacks and restores,
  * so an interrupt of higher priority cannot disturb it; clear comes first because a handler
  * starts with whatever the interrupted code left in it. Between clear and occurred nothing else
@@ -109,10 +110,16 @@ typedef struct {
 } fx_sat_t;
 
 #if FX_ACLE_SAT
-static inline void fx_sat_clear(fx_sat_t *f)
+/* Clear: one MSR of 0 to APSR_nzcvq (the condition flags are dead at a clear; ACLE's
+ * __set_saturation_occurred(0) is MRS/BFI/MSR, to keep them). gcc does not know that the asm
+ * writes Q, so the order comes from the data: `dep` passes through the asm, and every
+ * saturation computed from the returned value follows the clear. */
+static inline uint32_t fx_sat_clear(fx_sat_t *f, uint32_t dep)
 {
+    uint32_t x = dep;
     (void)f;
-    __set_saturation_occurred(0);
+    __asm__ volatile("msr APSR_nzcvq, %1" : "+r"(x) : "r"(0u) : "cc");
+    return x;
 }
 /* gcc 12's arm_acle.h expands __ssat into an int32_t initialised from its unsigned builtin, a
  * -Wsign-conversion warning inside the macro; the value is the saturated int32 either way. */
@@ -160,7 +167,11 @@ static inline int32_t fx_mls_hi32(int32_t a, int32_t n, int32_t m)
     return r;
 }
 #else
-static inline void fx_sat_clear(fx_sat_t *f) { f->any = 0u; }
+static inline uint32_t fx_sat_clear(fx_sat_t *f, uint32_t dep)
+{
+    f->any = 0u;
+    return dep;
+}
 static inline int32_t fx_ssat_bits(int32_t x, int32_t lo, fx_sat_t *f)
 {
     int32_t y = (x < lo) ? lo : ((x > ((-lo) - 1)) ? ((-lo) - 1) : x);

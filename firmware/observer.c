@@ -57,18 +57,18 @@ static inline int32_t limit_sym(int32_t x, uint32_t lim, uint32_t bit, uint32_t 
     return y;
 }
 
-/* An ADC count at a rail or beyond: INPUT_SAT, and a count above the converter's range is read
- * as the top rail. */
-static inline uint32_t adc_rail(const obs_calib_t *c, uint32_t cnt, uint32_t *st)
+/* An ADC count on the rare path of a rail: a count above the converter's range is read as the
+ * top rail (0 stays 0). The caller has already found a count at a rail and set INPUT_SAT. */
+static inline uint32_t adc_clamp(const obs_calib_t *c, uint32_t cnt)
 {
-    uint32_t k = cnt;
-    if ((k - 1u) >= c->adc_rail) {
-        *st |= OBS_ST_INPUT_SAT;
-        if (k != 0u) {
-            k = c->adc_rail + 1u;
-        }
-    }
-    return k;
+    uint32_t top = c->adc_rail + 1u;
+    return (cnt > top) ? top : cnt;
+}
+
+/* An ADC count at a rail (0 or 2^adc_bits - 1) or beyond. */
+static inline bool adc_at_rail(const obs_calib_t *c, uint32_t cnt)
+{
+    return (cnt - 1u) >= c->adc_rail;
 }
 
 /* An ADC count as a Q17 current (4 i_q15), exact: cnt 2^(18 - adc_bits) + off, off = adc_off. */
@@ -107,11 +107,12 @@ static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e,
     return w;
 }
 
-/* The PLL's rare path (docs/observer.md step 2): one of the two samples of the start, a jump,
- * or the sample after one. After a jump and while starting, e_lim is 0 and the prediction odd
- * (theta_m never is), so that the next sample comes here too, whatever its innovation; the
- * common path never touches jumps or seed. Returns w, the speed of this sample; xi and
- * theta_hat are left as the next sample needs them. */
+/* The PLL's rare path (docs/observer.md step 2): one of the two samples of the start, or a
+ * jump. While starting, e_lim is 0 and the prediction odd (theta_m never is), so that the next
+ * sample comes here too, whatever its innovation. A jump leaves e_lim as it is: the next sample
+ * within it tracks on the common path, which also ends the run of jumps (jumps = 0 there, in
+ * the same STRD as theta_hat). Returns w, the speed of this sample; xi and theta_hat are left
+ * as the next sample needs them. */
 static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t theta_m, int32_t e,
                                uint32_t *st)
 {
@@ -132,17 +133,13 @@ static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t th
         w = 0;
         s->theta_hat = theta_m + 1u;
         s->seed = SEED_SECOND;
-    } else if (!fx_outside(e, c->e_jump)) {   /* the sample after a jump tracks again */
-        w = pll_track(s, c, e, st);
-        s->e_lim = c->e_jump;   /* after the update: gcc would merge the two updates' tails */
-        s->jumps = 0u;
     } else {   /* a jump: coast (xi is within its limits); the 8th in a row re-locks */
         *st |= OBS_ST_ANGLE_JUMP;
         w = fx_hi32(s->xi);
-        s->e_lim = 0u;
         s->jumps++;
         if (s->jumps >= PLL_RELOCK_JUMPS) {   /* this sample is the first of a start */
             s->jumps = 0u;
+            s->e_lim = 0u;
             s->theta_hat = theta_m + 1u;
             s->seed = SEED_SECOND;
         } else {
@@ -226,22 +223,27 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     q31_t sin_e, cos_e, id, iq, tm, wm, w2, acf, fx, fzf;
     int64_t vx, vx_next;
 
-    fx_sat_clear(&sat);
-
     /* 1. Currents as Q17 (4 i_q15), exact. Clarke (1), amplitude-invariant, in Q17: i_beta =
      * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i0 likewise;
      * i_alpha and i_beta limited to [-2^17, 2^17). Two currents: i_alpha = ia is in range. */
-    ca = in->ia_cnt;
+    ca = fx_sat_clear(&sat, in->ia_cnt);
     cb = in->ib_cnt;
-    if (RARE(((ca - 1u) >= c->adc_rail) || ((cb - 1u) >= c->adc_rail))) {
-        ca = adc_rail(c, ca, &st);
-        cb = adc_rail(c, cb, &st);
+    if (RARE(adc_at_rail(c, ca) || adc_at_rail(c, cb))) {
+        st = OBS_ST_INPUT_SAT;
+        ca = adc_clamp(c, ca);
+        cb = adc_clamp(c, cb);
     }
     adc_off = c->adc_off;
     a4 = adc_q17(c, ca, adc_off);
     b4 = fx_opaque(adc_q17(c, cb, adc_off));
     if (in->three_phase != 0u) {   /* i_alpha = (2 ia - ib - ic)/3 = ia - i0 */
-        int32_t c4 = adc_q17(c, adc_rail(c, in->ic_cnt, &st), adc_off);
+        uint32_t cc = in->ic_cnt;
+        int32_t c4;
+        if (RARE(adc_at_rail(c, cc))) {
+            st |= OBS_ST_INPUT_SAT;
+            cc = adc_clamp(c, cc);
+        }
+        c4 = adc_q17(c, cc, adc_off);
         int32_t sum = a4 + b4 + c4;
         int32_t i0_4 = fx_hi32((int64_t)sum * INV_3_Q32);
         i_alpha4 = fx_ssat18(a4 - i0_4, &sat);
@@ -275,6 +277,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     e = fx_wrap_diff(theta_m, s->theta_hat);
     if (!RARE(fx_outside(e, s->e_lim))) {
         w = pll_track(s, c, fx_opaque(e), &st);   /* fx_opaque: see fixed.h */
+        s->jumps = 0u;
     } else {
         w = pll_rare(s, c, theta_m, e, &st);
     }

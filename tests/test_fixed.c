@@ -240,22 +240,22 @@ TEST(fixed_sticky_saturation)
         int32_t x = edges32[i];
         int32_t w16 = x < -32768 ? -32768 : (x > 32767 ? 32767 : x);
         int32_t w18 = x < -131072 ? -131072 : (x > 131071 ? 131071 : x);
-        fx_sat_clear(&f);
+        (void)fx_sat_clear(&f, 0u);
         CHECK_EQ_INT(fx_ssat16(x, &f), w16);
         CHECK_EQ_INT(fx_sat_occurred(&f), w16 != x);
-        fx_sat_clear(&f);
+        (void)fx_sat_clear(&f, 0u);
         CHECK_EQ_INT(fx_ssat18(x, &f), w18);
         CHECK_EQ_INT(fx_sat_occurred(&f), w18 != x);
     }
     /* sticky: one saturation among many in-range values stays seen */
-    fx_sat_clear(&f);
+    (void)fx_sat_clear(&f, 0u);
     (void)fx_ssat16(40000, &f);
     for (k = -1000; k <= 1000; k++) {
         (void)fx_ssat16(k, &f);
         (void)fx_ssat18(k * 100, &f);
     }
     CHECK_EQ_INT(fx_sat_occurred(&f), 1);
-    fx_sat_clear(&f);
+    (void)fx_sat_clear(&f, 0u);
     CHECK_EQ_INT(fx_sat_occurred(&f), 0);
 }
 
