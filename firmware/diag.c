@@ -8,6 +8,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <string.h>
 #include "crc32.h"
 #include "trig.h"
 
@@ -84,7 +85,7 @@ static uint32_t check_ranges(const obs_calib_t *c)
     if (c->i0_lim_q15 < 0) { bad = true; }
     /* a speed step of less than a quarter turn per sample, so angle differences are unique */
     if (((int64_t)c->w_max <= 0) || ((int64_t)c->w_max > 0x40000000)) { bad = true; }
-    if ((c->e_jump == 0u) || (c->e_jump > 0x80000000u)) { bad = true; }
+    if ((c->e_jump == 0u) || (c->e_jump >= 0x80000000u)) { bad = true; }
     if ((c->pll_kp <= 0) || (c->pll_ki <= 0) || (c->wm_shift > 30u)) { bad = true; }
     if ((int64_t)c->vx_lim <= 0) { bad = true; }
     /* the products of the closed forms need every coefficient above Q31_MIN */
@@ -123,6 +124,8 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
     s->jump_lim = 0u;
     s->rev_max = 0u;
     s->stuck_mode = 2u;
+    s->oc_sq_lim = 0;
+    s->imin2 = 0;
     if (s->calib_st == 0u) {
         const uint32_t floor_u = ADC_FLOOR_LSB << c->adc_shift;   /* <= 3 * 2^8 */
         const int32_t floor_q15 = (int32_t)floor_u;
@@ -135,6 +138,8 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
         s->cnt_lim = (uint32_t)1u << c->angle_bits;
         s->jump_lim = u32_max(JUMP_COUNTS << c->angle_shift, JUMP_MIN);
         s->rev_max = c->pwm_hz / REV_DIV;
+        s->oc_sq_lim = ((int64_t)3 * OC_FRAC_Q15 * OC_FRAC_Q15) / 2;
+        s->imin2 = (int64_t)IMIN_Q15 * IMIN_Q15;
         /* While a count stands the rotor moves less than one count: the current vector may
          * turn that much against the sensor angle, so the threshold must be well above it. */
         if (count_e < 0x04000000u) {          /* < 1/64 turn (5.6 degrees): test at 45 */
@@ -164,18 +169,19 @@ void diag_reset(diag_state_t *s)
     s->stuck_d = 0;
     s->stuck_q = 0;
     s->sector = 0u;
-    s->dir_fwd = true;
-    s->n = 0u;
-    s->railed = false;
-    s->sum_over = false;
+    s->phase = 0u;
+    s->nrec = 0u;
+    s->blocks = 0u;
+    s->res[0] = 0u;
+    s->res[1] = 0u;
+    s->bg_done = 0u;
     s->valid = 0u;
     s->offset_run = 0u;
-    s->eval_part = 0u;
     s->open_sig = false;
+    (void)memset(s->acc, 0, sizeof s->acc);
+    (void)memset(&s->visit, 0, sizeof s->visit);
+    s->cur = &s->acc[0].rec[0];
     for (x = 0u; x < 3u; x++) {
-        s->sum[x] = 0;
-        s->sabs[x] = 0;
-        s->dqsum[x] = 0;
         s->open_run[x] = 0u;
         s->offset_q15[x] = 0;
     }
@@ -209,164 +215,152 @@ void diag_offsets(const diag_state_t *s, int32_t off_q15[3])
     off_q15[2] = s->offset_q15[2];
 }
 
-/* --- per-sample detectors ------------------------------------------------------------------ */
+/* --- per-sample detectors (the interrupt) ------------------------------------------------ */
+/* Written for the interrupt's instruction budget (docs/faults.md, "Cost"): every test of the
+ * common path is one compare, and each rare event (a rail, a latch, the first samples of the
+ * angle) is a detour. */
 
-/* A count beyond the converter's range reads as its top rail, as in the observer (and is a
- * rail for CLIP), so |i| <= 2^15 for a measured phase. */
-static int32_t current_q15(const obs_calib_t *c, uint16_t cnt)
+#if defined(__GNUC__)
+#define RARE(cond) (__builtin_expect((long)(cond), 0L) != 0L)
+#else
+#define RARE(cond) (cond)
+#endif
+
+/* A count at a rail (0 or 2^adc_bits - 1) or beyond: 1, else 0. */
+static inline uint32_t at_rail(const obs_calib_t *c, uint32_t cnt)
+{
+    return ((cnt - 1u) >= c->adc_rail) ? 1u : 0u;
+}
+
+/* A count beyond the converter's range reads as its top rail, as in the observer. */
+static inline uint32_t clamp_cnt(const obs_calib_t *c, uint32_t cnt)
 {
     const uint32_t top = c->adc_rail + 1u;
-    const uint32_t k = ((uint32_t)cnt > top) ? top : (uint32_t)cnt;
-    const uint32_t scaled = k << c->adc_shift;   /* <= 2^16 */
+    return (cnt > top) ? top : cnt;
+}
+
+/* i = cnt 2^adc_shift - 2^15, Q15, so |i| <= 2^15 for a measured phase. */
+static inline int32_t current_q15(const obs_calib_t *c, uint32_t cnt)
+{
+    const uint32_t scaled = cnt << c->adc_shift;   /* <= 2^16 */
     return (int32_t)scaled - 32768;
 }
 
-static bool at_rail(const obs_calib_t *c, uint16_t cnt)
+/* A persistence count: +1 while `cause` stands (latching `bit` at `run`), else 0. */
+static inline void persist(diag_state_t *s, uint32_t *count, bool cause, uint32_t run,
+                           uint32_t bit)
 {
-    return ((uint32_t)cnt - 1u) >= c->adc_rail;
+    uint32_t n = 0u;
+    if (RARE(cause)) {
+        n = *count + 1u;
+        if (n >= run) {
+            n = run;
+            s->latched |= bit;
+        }
+    }
+    *count = n;
 }
 
-/* ADC rails, overcurrent and the three-current sum; returns true if this sample is no good
- * measurement of the phase currents (a count at a rail, or three far from summing to 0). */
-static bool check_currents(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
-                           const int32_t i[3])
+/* Overcurrent on an unrailed sample: the Park's-vector modulus (2/3 (ia^2 + ib^2 + ic^2) >
+ * lim^2, the limit being on |is| as the params' current limit is: sum of squares >
+ * 3 lim^2 / 2, < 2^36) or any one phase over. */
+static inline bool over_current(const diag_state_t *s, const int32_t i[3])
 {
-    const bool three = in->three_phase != 0u;
-    const bool rail_a = at_rail(c, in->ia_cnt);
-    const bool rail_b = at_rail(c, in->ib_cnt);
-    const bool rail_c = three ? at_rail(c, in->ic_cnt) : (rail_a || rail_b);
-    bool over = false;
-    bool sum_off = false;
+    const uint32_t lim = (uint32_t)s->oc_lim_q15;
+    const int64_t sq = ((int64_t)i[0] * i[0]) + ((int64_t)i[1] * i[1]) + ((int64_t)i[2] * i[2]);
+    return fx_outside(i[0], lim) || fx_outside(i[1], lim) || fx_outside(i[2], lim) ||
+           (sq > s->oc_sq_lim);
+}
 
-    s->clip_run = (rail_a || rail_b || rail_c) ? (s->clip_run + 1u) : 0u;
-    if (s->clip_run >= CLIP_RUN) {
-        s->clip_run = CLIP_RUN;
-        s->latched |= OBS_ST_FAULT_CLIP;
-    }
-
-    /* The Park's-vector modulus (2/3 (ia^2 + ib^2 + ic^2) > lim^2, the limit being on |is|
-     * as the params' current limit is) or any one phase over. A railed phase is not a
-     * measurement of the current: that sample is CLIP's, not this test's. */
-    if (!(rail_a || rail_b || rail_c)) {
-        const int64_t sq = ((int64_t)i[0] * i[0]) + ((int64_t)i[1] * i[1]) + ((int64_t)i[2] * i[2]);
-        const int64_t lim2 = (int64_t)s->oc_lim_q15 * s->oc_lim_q15;
-        if ((2 * sq) > (3 * lim2)) { over = true; }   /* < 2^36 */
-        if (i32_abs(i[0]) > s->oc_lim_q15) { over = true; }
-        if (i32_abs(i[1]) > s->oc_lim_q15) { over = true; }
-        if (i32_abs(i[2]) > s->oc_lim_q15) { over = true; }
-    }
-    s->oc_run = over ? (s->oc_run + 1u) : 0u;
-    if (s->oc_run >= OC_RUN) {
-        s->oc_run = OC_RUN;
-        s->latched |= OBS_ST_FAULT_OVERCURRENT;
-    }
-
-    /* Leaky: a wrong sensor gain gives a sum that crosses zero twice a period. */
-    if (three) {
-        const int32_t sum = i32_abs(i[0] + i[1] + i[2]);
-        /* far off (twice the limit: a dead sensor, not an offset near the limit, which the
-         * offset test is to measure) spoils the sample for the averages */
-        sum_off = sum > (2 * s->isum_lim_q15);
-        if (sum > s->isum_lim_q15) {
-            s->sum_over = true;   /* for the sector being visited */
-            s->isum_score++;
-        } else if (s->isum_score > 0u) {
-            s->isum_score--;
-        } else {
-            /* already 0 */
-        }
+/* Three sensors: the leaky count of large current sums (a wrong sensor gain gives a sum that
+ * crosses zero twice a period). Returns true if the sum is far off (twice the limit: a dead
+ * sensor, not an offset near the limit, which the offset test is to measure): that spoils the
+ * sample for the averages. */
+static inline bool current_sum(diag_state_t *s, const int32_t i[3])
+{
+    const int32_t sum = i32_abs(i[0] + i[1] + i[2]);
+    if (RARE(sum > s->isum_lim_q15)) {
+        s->cur->flags |= DIAG_REC_SUM_OVER;   /* for the sector being visited */
+        s->isum_score++;
         if (s->isum_score >= ISUM_SCORE) {
             s->isum_score = ISUM_SCORE;
             s->latched |= OBS_ST_FAULT_ISUM;
         }
+    } else if (RARE(s->isum_score > 0u)) {
+        s->isum_score--;
+    } else {
+        /* already 0 */
     }
-    return rail_a || rail_b || rail_c || sum_off;
+    return sum > (2 * s->isum_lim_q15);
 }
 
 /* Index and jump tests on the angle; returns the angle in turn32 and the step in *d. */
-static uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
-                            int32_t *d)
+static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count,
+                                   int32_t *d)
 {
-    uint32_t cnt = in->theta_cnt;
+    uint32_t cnt = count;
     uint32_t theta;
+    int32_t step = 0;
 
     /* The index resets the encoder count once a turn; a count of a whole turn or more means
      * the reset did not come. The angle goes on modulo one turn. */
-    if (cnt >= s->cnt_lim) {
+    if (RARE(cnt >= s->cnt_lim)) {
         s->latched |= OBS_ST_FAULT_INDEX;
         cnt &= s->cnt_lim - 1u;
     }
     theta = cnt << c->angle_shift;
-    *d = 0;
-    if (s->angle_n > 0u) {
-        *d = fx_wrap_diff(theta, s->theta_prev);
-        /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump. */
-        if ((uint32_t)i32_abs(i32_max(*d, -Q31_MAX)) > c->e_jump) {
+    if (!RARE(s->angle_n < 2u)) {
+        /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump
+         * (< half a turn). Acceleration envelope: the step may change by quantisation and
+         * jitter only (any drivable acceleration changes it by far less than a count per
+         * sample); the change is 33 bits wide. */
+        const int64_t lim = (int64_t)s->jump_lim;
+        int64_t d2;
+        step = fx_wrap_diff(theta, s->theta_prev);
+        d2 = (int64_t)step - s->dtheta_prev;
+        if (RARE(fx_outside(step, c->e_jump) || ((uint64_t)(d2 + lim) > (uint64_t)(2 * lim)))) {
             s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
         }
-        /* Acceleration envelope: the step may change by quantisation and jitter only (any
-         * drivable acceleration changes it by far less than a count per sample). */
-        if (s->angle_n > 1u) {
-            const int64_t d2 = (int64_t)*d - s->dtheta_prev;
-            if ((d2 > (int64_t)s->jump_lim) || (d2 < -(int64_t)s->jump_lim)) {
-                s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
-            }
+        s->dtheta_prev = step;
+    } else if (s->angle_n == 1u) {   /* the second sample: a step, no change of it yet */
+        step = fx_wrap_diff(theta, s->theta_prev);
+        if (fx_outside(step, c->e_jump)) {
+            s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
         }
-        s->dtheta_prev = *d;
-        if (s->angle_n < 2u) {
-            s->angle_n++;
-        }
+        s->dtheta_prev = step;
+        s->angle_n = 2u;
     } else {
         s->angle_n = 1u;
     }
     s->theta_prev = theta;
+    *d = step;
     return theta;
-}
-
-/* Clarke and Park at the sensor's electrical angle: dq0 = { id, iq, i0 }, Q15. */
-static void park(uint32_t theta_e, const int32_t i[3], int32_t dq0[3])
-{
-    q31_t sn;
-    q31_t cs;
-    /* x / 3 = hi32(2x * (2^31 / 3)): |2 (2 ia - ib - ic)| < 2^19, |2 (ib - ic)| < 2^18, so
-     * every factor fits 32 bits and each product is one 32 x 32 -> 64 multiply */
-    const int32_t al2 = 2 * ((2 * i[0]) - i[1] - i[2]);
-    const int32_t be2 = 2 * (i[1] - i[2]);
-    const int32_t z2 = 2 * (i[0] + i[1] + i[2]);
-    const int32_t ial = fx_hi32((int64_t)al2 * K_THIRD);
-    const int32_t ibe = fx_hi32((int64_t)be2 * K_RSQRT3);
-    /* 2 ial, 2 ibe < 2^18 fit 32 bits, so each product is one 32 x 32 -> 64 multiply */
-    const int32_t ial2 = 2 * ial;
-    const int32_t ibe2 = 2 * ibe;
-    trig_sincos_q31(theta_e, &sn, &cs);
-    dq0[0] = fx_hi32(((int64_t)ial2 * cs) + ((int64_t)ibe2 * sn));
-    dq0[1] = fx_hi32(((int64_t)ibe2 * cs) - ((int64_t)ial2 * sn));
-    dq0[2] = fx_hi32((int64_t)z2 * K_THIRD);
 }
 
 /* Stuck: while the count stands, the rotor moves less than a count, and so does the current
  * vector against the sensor's angle (it is locked to the rotor: torque needs it there). If it
- * turns further, the rotor is turning and the sensor is not. Needs current to see a vector. */
-static void check_stuck(diag_state_t *s, int32_t d, bool rail, const int32_t dq0[3])
+ * turns further, the rotor is turning and the sensor is not. Needs current to see a vector;
+ * a bad sample is no measurement of it (CLIP's or ISUM's). */
+static inline void check_stuck(diag_state_t *s, int32_t d, bool bad, int32_t id, int32_t iq)
 {
-    const int64_t imin2 = (int64_t)s->imin_q15 * s->imin_q15;
-    const int64_t mag2 = ((int64_t)dq0[0] * dq0[0]) + ((int64_t)dq0[1] * dq0[1]);
-    /* a bad sample is no measurement of the current vector (CLIP's or ISUM's) */
-    if ((d != 0) || rail || (mag2 < imin2) || (s->stuck_mode > 1u)) {
-        s->stuck_ref = false;
-    } else if (!s->stuck_ref) {
-        s->stuck_ref = true;
-        s->stuck_d = dq0[0];
-        s->stuck_q = dq0[1];
-    } else {
-        /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since (< 2^35) */
-        const int64_t cross = ((int64_t)s->stuck_d * dq0[1]) - ((int64_t)s->stuck_q * dq0[0]);
-        const int64_t dot = ((int64_t)s->stuck_d * dq0[0]) + ((int64_t)s->stuck_q * dq0[1]);
-        const int64_t across = (cross < 0) ? -cross : cross;
-        if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
-            s->latched |= OBS_ST_FAULT_ANGLE_STUCK;
+    bool ref = false;
+    if ((d == 0) && !bad && (s->stuck_mode <= 1u) &&
+        ((((int64_t)id * id) + ((int64_t)iq * iq)) >= s->imin2)) {
+        ref = true;
+        if (!s->stuck_ref) {
+            s->stuck_d = id;
+            s->stuck_q = iq;
+        } else {
+            /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since (< 2^35) */
+            const int64_t cross = ((int64_t)s->stuck_d * iq) - ((int64_t)s->stuck_q * id);
+            const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
+            const int64_t across = (cross < 0) ? -cross : cross;
+            if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
+                s->latched |= OBS_ST_FAULT_ANGLE_STUCK;
+            }
         }
     }
+    s->stuck_ref = ref;
 }
 
 /* --- sector averages: open phase, open switch, offset ------------------------------------- */
@@ -462,7 +456,7 @@ static bool offsets(diag_state_t *s)
  * least (an open phase leaves the modulus near 0 in a few), and clean sums: with three
  * sensors a dead one reads exactly like an open phase, so a turn with any sample summing
  * beyond the ISUM limit, or ISUM standing, gives no open verdict. */
-static bool open_tests_apply(const diag_state_t *s)
+static bool open_tests_apply(const diag_state_t *s, bool isum)
 {
     const int64_t lim = (int64_t)DIAG_SECTORS * s->imin_q15;
     int32_t sd = 0;
@@ -481,7 +475,7 @@ static bool open_tests_apply(const diag_state_t *s)
         }
     }
     return ((((int64_t)sd * sd) + ((int64_t)sq * sq)) >= (lim * lim)) && (n >= 12u) &&
-           (!sum_over) && ((s->latched & OBS_ST_FAULT_ISUM) == 0u);
+           (!sum_over) && (!isum);
 }
 
 /* Phase x over the turn, the normalised average phase currents (Park's-vector method). Per
@@ -522,11 +516,11 @@ static bool open_signature(const diag_state_t *s, uint32_t x)
     return open;
 }
 
-/* Over the last electrical turn (every sector fresh), in two parts on consecutive samples so
- * that no PWM period carries the whole cost: first the open tests ... */
-static void evaluate_open(diag_state_t *s)
+/* Over the last electrical turn (every sector fresh), in the background: first the open
+ * tests ... (bits latched go to *lat) */
+static void evaluate_open(diag_state_t *s, bool isum, uint32_t *lat)
 {
-    const bool apply = open_tests_apply(s);
+    const bool apply = open_tests_apply(s, isum);
     uint32_t x;
     s->open_sig = false;
     for (x = 0u; x < 3u; x++) {
@@ -535,7 +529,7 @@ static void evaluate_open(diag_state_t *s)
             s->open_run[x]++;
             if (s->open_run[x] >= EVAL_RUN) {
                 s->open_run[x] = EVAL_RUN;
-                s->latched |= (OBS_ST_FAULT_OPEN_A << x);
+                *lat |= (OBS_ST_FAULT_OPEN_A << x);
             }
         } else {
             s->open_run[x] = 0u;
@@ -545,7 +539,7 @@ static void evaluate_open(diag_state_t *s)
 
 /* ... then the offsets. (A turn summing beyond the ISUM limit still gets an offset verdict:
  * with three sensors a single-sensor offset is a sum fault too, and both bits are right.) */
-static void evaluate_offsets(diag_state_t *s)
+static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
 {
     const bool verdict = offsets(s);
     bool offset_over = false;
@@ -564,7 +558,7 @@ static void evaluate_offsets(diag_state_t *s)
             s->offset_run++;
             if (s->offset_run >= EVAL_RUN) {
                 s->offset_run = EVAL_RUN;
-                s->latched |= OBS_ST_FAULT_OFFSET;
+                *lat |= OBS_ST_FAULT_OFFSET;
             }
         } else {
             s->offset_run = 0u;
@@ -574,29 +568,17 @@ static void evaluate_offsets(diag_state_t *s)
     }
 }
 
-static void clear_sums(diag_state_t *s)
+/* End the visit of s->visit.sector: store its averages. 32-bit divisions only (one
+ * instruction on Cortex-M4; a 64-bit one is a libgcc call of ~100 cycles). */
+static void close_sector(diag_state_t *s, uint32_t stamp)
 {
-    uint32_t x;
-    for (x = 0u; x < 3u; x++) {
-        s->sum[x] = 0;
-        s->sabs[x] = 0;
-        s->dqsum[x] = 0;
-    }
-    s->n = 0u;
-    s->railed = false;
-    s->sum_over = false;
-}
-
-/* End the visit of s->sector: store its averages. 32-bit divisions only (one instruction
- * on Cortex-M4; a 64-bit one is a libgcc call of ~100 cycles). */
-static void close_sector(diag_state_t *s)
-{
-    diag_sector_t *e = &s->sec[s->sector];
-    const int32_t n = (int32_t)s->n;   /* 1 .. rev_max <= 25000 */
+    const diag_rec_t *v = &s->visit;
+    diag_sector_t *e = &s->sec[v->sector];
+    const int32_t n = (int32_t)v->n;   /* 1 .. rev_max + DIAG_BLOCK <= 25020 */
     uint32_t x;
     int32_t mod;
     for (x = 0u; x < 3u; x++) {
-        e->dq0[x] = s->dqsum[x] / n;   /* divisions truncate: < 1 LSB of Q15 */
+        e->dq0[x] = v->dqsum[x] / n;   /* divisions truncate: < 1 LSB of Q15 */
     }
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
@@ -612,105 +594,189 @@ static void close_sector(diag_state_t *s)
     e->strong = mod >= s->imin_q15;
     for (x = 0u; x < 3u; x++) {
         /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; ratios in Q14 */
-        const int32_t mean = s->sum[x] / n;
-        const int32_t mabs = s->sabs[x] / n;
+        const int32_t mean = v->sum[x] / n;
+        const int32_t mabs = v->sabs[x] / n;
         e->rmean[x] = e->strong ? ((mean * 16384) / mod) : 0;
         e->rabs[x] = e->strong ? ((mabs * 16384) / mod) : 0;
     }
-    e->sum_over = s->sum_over;
-    e->stamp = s->now;
-    s->valid |= (uint32_t)1u << s->sector;
-    clear_sums(s);
+    e->sum_over = (v->flags & DIAG_REC_SUM_OVER) != 0u;
+    e->stamp = stamp;
+    s->valid |= (uint32_t)1u << v->sector;
 }
 
-/* A sector with a bad sample (check_currents) stays invalid until visited clean. */
-static void track_sectors(diag_state_t *s, uint32_t theta_e, bool rail, const int32_t i[3],
-                          const int32_t dq0[3])
+/* One record of the interrupt (in order): add it to the visit; at a sector change close the
+ * visit (a sector with a bad sample stays invalid until visited clean), keep the turn's
+ * sectors fresh and evaluate the turn. Returns the fault bits the evaluation latched. */
+static uint32_t bg_record(diag_state_t *s, const diag_rec_t *r)
+{
+    diag_rec_t *v = &s->visit;
+    uint32_t lat = 0u;
+    uint32_t x;
+    for (x = 0u; x < 3u; x++) {
+        /* n <= rev_max + DIAG_BLOCK <= 25020 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
+        v->sum[x] += r->sum[x];
+        v->sabs[x] += r->sabs[x];
+        v->dqsum[x] += r->dqsum[x];
+    }
+    v->n += r->n;
+    v->flags |= r->flags & (DIAG_REC_RAILED | DIAG_REC_SUM_OVER);
+    v->sector = r->sector;
+    if (v->n > s->rev_max) {
+        /* Too slow for a turn within rev_max: forget everything (also keeps the sums in
+         * range and the stamps unambiguous). */
+        s->valid = 0u;
+        (void)memset(v, 0, sizeof *v);
+        v->sector = r->sector;
+    }
+    if ((r->flags & DIAG_REC_CHANGE) != 0u) {
+        const uint32_t old = v->sector;
+        const uint32_t next = (r + 1)->sector;   /* the record after a change is its sector's */
+        const uint32_t step = (next - old) & SECTOR_MASK;
+        uint32_t k;
+        if (v->n > 0u) {
+            close_sector(s, r->stamp);
+            if ((v->flags & DIAG_REC_RAILED) != 0u) {
+                s->valid &= ~((uint32_t)1u << old);
+            }
+            /* Sectors jumped over hold an older turn: not part of this one. */
+            if (step < (DIAG_SECTORS / 2u)) {
+                for (k = 1u; k < step; k++) {
+                    s->valid &= ~((uint32_t)1u << ((old + k) & SECTOR_MASK));
+                }
+            } else {
+                for (k = 1u; k < (DIAG_SECTORS - step); k++) {
+                    s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
+                }
+            }
+            for (k = 0u; k < DIAG_SECTORS; k++) {
+                if ((r->stamp - s->sec[k].stamp) > s->rev_max) {
+                    s->valid &= ~((uint32_t)1u << k);
+                }
+            }
+            if (s->valid == ALL_SECTORS) {
+                evaluate_open(s, (r->flags & DIAG_REC_ISUM) != 0u, &lat);
+                evaluate_offsets(s, &lat);
+            }
+        }
+        (void)memset(v, 0, sizeof *v);
+    }
+    return lat;
+}
+
+void diag_bg_run(diag_state_t *s)
+{
+    while (s->bg_done != s->blocks) {
+        diag_acc_t *a = &s->acc[s->bg_done & 1u];
+        uint32_t lat = 0u;
+        uint32_t i;
+        for (i = 0u; i < a->nrec; i++) {
+            lat |= bg_record(s, &a->rec[i]);
+        }
+        (void)memset(a, 0, sizeof *a);
+        s->res[s->bg_done & 1u] = lat;
+        s->bg_done++;
+    }
+}
+
+/* The zero-sequence current i0 = (ia + ib + ic) / 3, Q15: hi32(2 (ia + ib + ic) * 2^31 / 3),
+ * |2 sum| < 2^19 (id and iq are the observer's, of the same sample and angle). */
+static inline int32_t zero_seq(const int32_t i[3])
+{
+    const int32_t z2 = 2 * (i[0] + i[1] + i[2]);
+    return fx_hi32((int64_t)z2 * K_THIRD);
+}
+
+/* The sample into the sector sums: a sector change ends the record (the next one, already
+ * zeroed by the background, is the new sector's), and so does the block's end. Written out
+ * per sum, so that the values stay in registers. */
+static inline void track_sectors(diag_state_t *s, uint32_t theta_e, bool bad, const int32_t i[3],
+                                 const int32_t dq0[3])
 {
     const uint32_t sector = theta_e >> SECTOR_SHIFT;
-    uint32_t x;
-
-    if ((sector != s->sector) && (s->n > 0u)) {
-        const uint32_t old = s->sector;
-        const uint32_t step = (sector - old) & SECTOR_MASK;
-        const bool railed = s->railed;
-        uint32_t k;
-        close_sector(s);
-        if (railed) {
-            s->valid &= ~((uint32_t)1u << old);
-        }
-        s->dir_fwd = step < (DIAG_SECTORS / 2u);
-        /* Sectors jumped over hold an older turn: not part of this one. */
-        if (s->dir_fwd) {
-            for (k = 1u; k < step; k++) {
-                s->valid &= ~((uint32_t)1u << ((old + k) & SECTOR_MASK));
-            }
-        } else {
-            for (k = 1u; k < (DIAG_SECTORS - step); k++) {
-                s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
-            }
-        }
-        for (k = 0u; k < DIAG_SECTORS; k++) {
-            if ((s->now - s->sec[k].stamp) > s->rev_max) {
-                s->valid &= ~((uint32_t)1u << k);
-            }
-        }
-        if ((s->valid == ALL_SECTORS) && (s->eval_part == 0u)) {
-            s->eval_part = 1u;   /* the next two samples evaluate this turn */
-        }
+    diag_rec_t *r = s->cur;
+    if (RARE(sector != s->sector)) {
+        r->flags |= DIAG_REC_CHANGE | (((s->latched & OBS_ST_FAULT_ISUM) != 0u) ? DIAG_REC_ISUM : 0u);
+        r->stamp = s->now;
+        r++;
+        s->nrec++;
+        r->sector = sector;
+        s->sector = sector;
     }
-    s->sector = sector;
-    if (rail) {
-        s->railed = true;
+    if (RARE(bad)) {
+        r->flags |= DIAG_REC_RAILED;
     }
-    for (x = 0u; x < 3u; x++) {
-        /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: the sums stay < 2^31 */
-        s->sum[x] += i[x];
-        s->sabs[x] += i32_abs(i[x]);
-        s->dqsum[x] += dq0[x];
+    r->sum[0] += i[0];
+    r->sum[1] += i[1];
+    r->sum[2] += i[2];
+    r->sabs[0] += i32_abs(i[0]);
+    r->sabs[1] += i32_abs(i[1]);
+    r->sabs[2] += i32_abs(i[2]);
+    r->dqsum[0] += dq0[0];
+    r->dqsum[1] += dq0[1];
+    r->dqsum[2] += dq0[2];
+    r->n++;
+    s->phase++;
+    if (RARE(s->phase == DIAG_BLOCK)) {   /* the block's end: hand it over */
+        const uint32_t b = s->blocks + 1u;
+        s->acc[s->blocks & 1u].nrec = s->nrec + 1u;
+        s->phase = 0u;
+        s->nrec = 0u;
+        s->blocks = b;
+        r = &s->acc[b & 1u].rec[0];
+        r->sector = sector;
     }
-    s->n++;
-    /* Too slow for a turn within rev_max: forget everything (also keeps the sums in range
-     * and the stamps unambiguous). */
-    if (s->n > s->rev_max) {
-        s->valid = 0u;
-        clear_sums(s);
-    }
+    s->cur = r;
 }
 
 void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
 {
-    if ((s->calib_st != 0u) || (c != s->calib)) {
+    if (RARE((s->calib_st != 0u) || (c != s->calib))) {
         const uint32_t other = (c != s->calib) ? OBS_ST_CALIB_RANGE : 0u;
         out->status |= (s->calib_st | other) | OBS_ST_INVALID;
     } else {
+        const bool three = in->three_phase != 0u;
+        uint32_t ca = in->ia_cnt;
+        uint32_t cb = in->ib_cnt;
+        uint32_t cc = in->ic_cnt;
+        uint32_t rail = at_rail(c, ca) | at_rail(c, cb);
         int32_t i[3];
         int32_t dq0[3];
         int32_t d;
         uint32_t theta_e;
-        bool rail;
-        s->now++;
-        i[0] = current_q15(c, in->ia_cnt);
-        i[1] = current_q15(c, in->ib_cnt);
-        i[2] = (in->three_phase != 0u) ? current_q15(c, in->ic_cnt) : (-i[0] - i[1]);
-        rail = check_currents(s, c, in, i);
-        theta_e = check_angle(s, c, in, &d) * c->pole_pairs;   /* wraps: electrical turn32 */
-        park(theta_e, i, dq0);
-        check_stuck(s, d, rail, dq0);
-        track_sectors(s, theta_e, rail, i, dq0);
-        if (s->valid != ALL_SECTORS) {
-            s->eval_part = 0u;   /* the turn is gone */
-        } else if (s->eval_part == 1u) {
-            evaluate_open(s);
-            s->eval_part = 2u;
-        } else if (s->eval_part == 2u) {
-            evaluate_offsets(s);
-            s->eval_part = 0u;
-        } else {
-            /* nothing due */
+        bool bad;
+        if (RARE(s->phase == 0u)) {   /* a block starts: the verdicts of two blocks ago */
+            s->latched |= s->res[s->blocks & 1u];
         }
+        s->now++;
+        if (three) {
+            rail |= at_rail(c, cc);
+        }
+        if (RARE(rail != 0u)) {
+            ca = clamp_cnt(c, ca);
+            cb = clamp_cnt(c, cb);
+            cc = clamp_cnt(c, cc);
+        }
+        i[0] = current_q15(c, ca);
+        i[1] = current_q15(c, cb);
+        i[2] = three ? current_q15(c, cc) : (-i[0] - i[1]);
+        /* ADC clipping: two samples in a row with a count at a rail. Overcurrent: two unrailed
+         * samples in a row over the limit (a railed phase is not a measurement: CLIP's). */
+        persist(s, &s->clip_run, rail != 0u, CLIP_RUN, OBS_ST_FAULT_CLIP);
+        persist(s, &s->oc_run, (rail == 0u) && over_current(s, i), OC_RUN,
+                OBS_ST_FAULT_OVERCURRENT);
+        bad = rail != 0u;
+        dq0[2] = 0;
+        if (three) {
+            bad = current_sum(s, i) || bad;
+            dq0[2] = zero_seq(i);
+        }
+        theta_e = check_angle(s, c, in->theta_cnt, &d) * c->pole_pairs;   /* electrical turn32 */
+        dq0[0] = out->id_q15;
+        dq0[1] = out->iq_q15;
+        check_stuck(s, d, bad, dq0[0], dq0[1]);
+        track_sectors(s, theta_e, bad, i, dq0);
         out->status |= s->latched;
-        if (s->latched != 0u) {
+        if (RARE(s->latched != 0u)) {
             out->status |= OBS_ST_INVALID;
         }
     }

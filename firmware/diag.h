@@ -6,7 +6,8 @@
  *
  * Usage: diag_init() once with the calibration (checks its version, CRC and ranges),
  * diag_step() in the PWM task right after observer_step() on the same sample and output
- * (kept separate so the estimation step keeps its own instruction budget), diag_clear() to
+ * (kept separate so the estimation step keeps its own instruction budget; it takes id and iq
+ * from that output), diag_bg_run() in the background, diag_clear() to
  * acknowledge faults, diag_reset() to restart the detectors (with observer_reset()).
  *
  * diag_step ORs into out->status: the latched fault bits below (bits 16..31; 0..15 are the
@@ -60,7 +61,40 @@ typedef struct {
     uint32_t stamp;    /* sample counter when the visit ended */
 } diag_sector_t;
 
-/* The caller-owned state (fields private to diag.c). */
+/* The interrupt-to-background hand-off of the sector sums (bg_task.h's block convention,
+ * with the diagnosis' own sample count: block b = samples [b N, (b + 1) N) since diag_reset,
+ * N = DIAG_BLOCK). During block b diag_step adds each sample into the record of the visit it
+ * belongs to in acc[b & 1]; a sector change ends that record and starts the next, and the
+ * block's end ends its last one (that visit goes on in the next block's first record). The
+ * background (diag_bg_run) reads the records of block b, adds them up per visit, closes each
+ * visit's sector, evaluates the turn after every sector change, zeroes acc[b & 1] and writes the
+ * fault bits the evaluations latched into res[b & 1], which diag_step ORs into the latched
+ * bits at the first sample of block b + 2. */
+#define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
+#define DIAG_RECS (DIAG_BLOCK + 1u)        /* the first record, and one per sector change */
+
+#define DIAG_REC_RAILED   1u   /* a sample of it was bad (a rail, or a sum far off 0) */
+#define DIAG_REC_SUM_OVER 2u   /* a sample of it summed beyond the ISUM limit */
+#define DIAG_REC_CHANGE   4u   /* it ended by a sector change (else by the block's end) */
+#define DIAG_REC_ISUM     8u   /* ISUM stood when it ended (no open verdict then) */
+
+typedef struct {
+    int32_t sum[3];    /* ia, ib, ic, Q15 */
+    int32_t sabs[3];   /* |ia|, |ib|, |ic| */
+    int32_t dqsum[3];  /* id, iq, i0 */
+    uint32_t n;        /* samples */
+    uint32_t sector;   /* the sector they were in */
+    uint32_t flags;    /* DIAG_REC_* */
+    uint32_t stamp;    /* the sample count when it ended by a sector change */
+} diag_rec_t;
+
+typedef struct {
+    uint32_t nrec;               /* records of the block (its last one ends with it) */
+    diag_rec_t rec[DIAG_RECS];
+} diag_acc_t;
+
+/* The caller-owned state (fields private to diag.c). Interrupt side: up to `cur`; background
+ * side: from `bg_done` on; acc and res are the hand-off. */
 typedef struct {
     const obs_calib_t *calib;   /* the calibration diag_init checked */
     uint32_t calib_st;      /* OBS_ST_CALIB_* found by diag_init */
@@ -75,6 +109,8 @@ typedef struct {
     uint32_t jump_lim;
     uint32_t rev_max;
     uint32_t stuck_mode;    /* stuck rotation threshold: 0 = 45 degrees, 1 = 90, 2 = test off */
+    int64_t oc_sq_lim;      /* floor(3 oc_lim^2 / 2): the overcurrent limit on ia^2 + ib^2 + ic^2 */
+    int64_t imin2;          /* imin^2: the stuck test's least current vector, squared */
     /* per-sample detectors */
     uint32_t clip_run;
     uint32_t oc_run;
@@ -85,20 +121,21 @@ typedef struct {
     bool stuck_ref;         /* stuck_d, stuck_q hold the current vector when the count froze */
     int32_t stuck_d;
     int32_t stuck_q;
-    /* sector averages */
-    uint32_t sector;                 /* sector being visited */
-    bool dir_fwd;                    /* the last sector change was forward */
-    uint32_t n;                      /* samples in it so far */
-    bool railed;                     /* one of them was bad (a rail, or a sum far off 0) */
-    bool sum_over;                   /* one of them summed beyond the ISUM limit */
-    int32_t sum[3];
-    int32_t sabs[3];
-    int32_t dqsum[3];
+    /* interrupt side of the sector sums */
+    uint32_t sector;                 /* sector of the latest sample */
+    uint32_t phase;                  /* samples into the block */
+    uint32_t nrec;                   /* records of the block ended so far (cur is rec[nrec]) */
+    volatile uint32_t blocks;        /* blocks closed */
+    diag_rec_t *cur;                 /* the record being filled, in acc[blocks & 1] */
+    diag_acc_t acc[2];
+    volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
+    /* background side */
+    uint32_t bg_done;                /* blocks processed */
+    diag_rec_t visit;                /* the visit so far (its records added up) */
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
     diag_sector_t sec[DIAG_SECTORS];
     uint32_t open_run[3];
     uint32_t offset_run;
-    uint32_t eval_part;              /* 0: none due, 1: open tests next sample, 2: offsets */
     bool open_sig;                   /* the open tests of this turn saw a signature */
     int32_t offset_q15[3];           /* latest offset estimate per phase (diag_offsets) */
 } diag_state_t;
@@ -111,6 +148,11 @@ void diag_init(diag_state_t *s, const obs_calib_t *c);
 void diag_reset(diag_state_t *s);
 void diag_clear(diag_state_t *s);
 void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
+
+/* The background half: process every block diag_step has closed since the last call, in order
+ * (bg_task_run on a board; a host loop may call it after every sample). Its verdicts (open
+ * phase, offset) reach the status word two blocks later, whatever its actual timing. */
+void diag_bg_run(diag_state_t *s);
 
 /* The latched OBS_ST_FAULT_* and OBS_ST_CALIB_* bits. */
 uint32_t diag_status(const diag_state_t *s);

@@ -44,12 +44,16 @@ void snapshot_publish(snapshot_t *s, const obs_output_t *out)
     uint32_t i;
     const uint32_t seq = s->seq;
 
-    for (i = 0u; i < SNAPSHOT_WORDS; i++) {
-        w.word[i] = 0u;   /* defined tail bytes, should the struct not fill the last word */
+    if ((sizeof w.out) != (sizeof w.word)) {   /* (constant: no code when the struct fills them) */
+        w.word[SNAPSHOT_WORDS - 1u] = 0u;   /* defined tail bytes */
     }
     w.out = *out;
     s->seq = seq + 1u;
     snapshot_barrier();
+    /* Unrolled: it runs in the PWM interrupt, where the loop's counting would double it. */
+#if defined(__GNUC__)
+#pragma GCC unroll 16
+#endif
     for (i = 0u; i < SNAPSHOT_WORDS; i++) {
         s->word[i] = w.word[i];
     }

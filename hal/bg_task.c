@@ -18,7 +18,7 @@ void bg_task_init(const obs_calib_t *c)
 static void bg_task_run(uint32_t k)
 {
     (void)bg_calib;
-    (void)k;
+    pwm_task_bg_run(k);
 }
 
 uint32_t bg_task_poll(void)

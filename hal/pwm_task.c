@@ -17,6 +17,10 @@ static obs_output_t out;
 static uint32_t block_phase;
 static volatile uint32_t blocks;
 
+/* The diagnosis hands its sector sums over by blocks of its own sample count, which starts
+ * with this task's (both reset in pwm_task_init): the same blocks. */
+typedef char diag_block_is_bg_block[(DIAG_BLOCK == BG_TASK_DECIM) ? 1 : -1];
+
 void pwm_task_init(const obs_calib_t *c)
 {
     calib = c;
@@ -46,6 +50,12 @@ void pwm_task_run(void)
 uint32_t pwm_task_blocks(void)
 {
     return blocks;
+}
+
+void pwm_task_bg_run(uint32_t k)
+{
+    (void)k;   /* the diagnosis counts its own blocks (the same ones) */
+    diag_bg_run(&diag);
 }
 
 const obs_output_t *pwm_task_output(void)

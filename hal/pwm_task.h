@@ -20,6 +20,10 @@ void pwm_task_run(void);
  * closes after the hook of its last period. */
 uint32_t pwm_task_blocks(void);
 
+/* The background work of the task's own modules (the diagnosis' turn evaluations) for block
+ * k; bg_task_run() calls it. */
+void pwm_task_bg_run(uint32_t k);
+
 /* This period's output. Read it only from the task's own context (the hook): the next period
  * overwrites it. The background loop reads the snapshot the hook publishes. */
 const obs_output_t *pwm_task_output(void);

@@ -49,7 +49,7 @@ static uint16_t angle_of(double theta_m)
 /* A test bench: rotor at wm (mechanical rad/s), currents of amplitude amp_a (A) at angle
  * phase_rad from the d axis, plus what a test changes. */
 typedef struct {
-    double t, theta_m, wm, amp_a, damp_a, phase_rad, v_mps, noise_a;
+    double t, theta_m, wm, amp_a, damp_a, phase_rad, noise_a;
     double off_a[3];
     int open;          /* -1, or the phase (0..2) that carries no current */
     int open_switch;   /* 1: phase a cannot carry positive current */
@@ -57,6 +57,7 @@ typedef struct {
     int stuck, jump_counts, index_loss;
     uint16_t theta_hold;
     uint64_t rng;
+    obs_state_t o;     /* diag takes id and iq from the observer's output */
     diag_state_t d;
 } bench_t;
 
@@ -68,8 +69,7 @@ static void bench_init(bench_t *b, double wm, double amp_a)
     b->phase_rad = two_pi / 4.0;   /* q axis: torque */
     b->open = -1;
     b->rng = 7u;
-    /* the model speed that goes with wm (diag's stuck test compares the two) */
-    b->v_mps = wm * P.vehicle_wheel_radius_m / P.vehicle_gear_ratio;
+    observer_init(&b->o, &C);
     diag_init(&b->d, &C);
 }
 
@@ -83,7 +83,8 @@ static double gauss(bench_t *b)
     return sqrt(-2.0 * log(u1)) * cos(two_pi * u2);
 }
 
-/* One PWM period; returns the status word diag_step left. */
+/* One PWM period (observer, diag_step, diag_bg_run as the host stub runs them); returns the
+ * diagnosis' bits of the status word. */
 static uint32_t bench_step(bench_t *b)
 {
     const double ts = 1.0 / P.sensing_pwm_hz, pp = P.motor_poles / 2.0;
@@ -126,16 +127,16 @@ static uint32_t bench_step(bench_t *b)
     if (b->index_loss) {
         in.theta_cnt = (uint16_t)(in.theta_cnt + (1u << C.angle_bits));
     }
-    memset(&out, 0, sizeof out);
-    out.vx_q31 = (q31_t)(b->v_mps / FS.vx * 2147483648.0);
+    observer_step(&b->o, &C, &in, &out);
     diag_step(&b->d, &C, &in, &out);
+    diag_bg_run(&b->d);
     b->t += ts;
     b->theta_m = fmod(b->theta_m + b->wm * ts, two_pi);
     if (b->theta_m < 0.0) {
         b->theta_m += two_pi;
     }
     b->amp_a += b->damp_a * ts;
-    return out.status;
+    return out.status & 0xFFFF0000u;   /* the diagnosis' bits (16..31) */
 }
 
 /* Run for t_s seconds; returns the time from the start to the first status with `bit`
@@ -502,6 +503,7 @@ TEST(diag_soak_1e6_random_and_extreme_inputs)
         props_sample(&g, &C, NULL, &in);
         observer_step(&os, &C, &in, &out);
         diag_step(&ds, &C, &in, &out);
+        diag_bg_run(&ds);
         seen |= out.status;
         if (props_check(&C, &FS, P.sensing_max_speed_radps, &in, &out, why, sizeof why) != 0 &&
             bad++ < 5u) {

@@ -64,6 +64,7 @@ int fr_run(const params_t *p, const obs_calib_t *c, const cycle_t *cyc, const sc
         in.three_phase = (uint16_t)(three_phase != 0);
         observer_step(&os, c, &in, &out);
         diag_step(&ds, c, &in, &out);
+        diag_bg_run(&ds);
         r->samples++;
         if (!seen && sc.o.fault.kind != FI_NONE && sc.o.fault.t_visible_s >= 0.0) {
             seen = 1;

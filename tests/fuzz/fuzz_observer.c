@@ -78,6 +78,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         props_sample(&g, &c, data, &in);
         observer_step(&os, &c, &in, &out);
         diag_step(&ds, &c, &in, &out);
+        diag_bg_run(&ds);
         FUZZ_ASSERT(props_check(&c, &fs, p.sensing_max_speed_radps, &in, &out, why, sizeof why) == 0,
                     "%s", why);
         data += 8;

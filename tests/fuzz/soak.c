@@ -36,6 +36,7 @@ int main(int argc, char **argv)
         props_sample(&g, &c, NULL, &in);
         observer_step(&os, &c, &in, &out);
         diag_step(&ds, &c, &in, &out);
+        diag_bg_run(&ds);
         if (props_check(&c, &fs, p.sensing_max_speed_radps, &in, &out, why, sizeof why) != 0) {
             fprintf(stderr, "soak: step %llu: %s\n", i, why);
             return 1;
