@@ -347,8 +347,20 @@ void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
 {
     if (c == s->calib) {
         step(s, c, in, out);
-    } else {
-        static const obs_output_t refused = { .status = OBS_ST_CALIB_INVALID };
-        *out = refused;
+    } else {   /* field by field: a struct copy would be a memset call, a loop (make wcet) */
+        out->id_q15 = 0;
+        out->iq_q15 = 0;
+        out->tm_q31 = 0;
+        out->wm_q31 = 0;
+        out->ww_q31 = 0;
+        out->dwm_q31 = 0;
+        out->tw_q31 = 0;
+        out->tas_q31 = 0;
+        out->fx_q31 = 0;
+        out->fzf_q31 = 0;
+        out->fzr_q31 = 0;
+        out->ax_q31 = 0;
+        out->vx_q31 = 0;
+        out->status = OBS_ST_CALIB_INVALID;
     }
 }

@@ -14,8 +14,12 @@ void bg_task_init(const obs_calib_t *c)
     overruns = 0u;
 }
 
-/* The background work for block k (its accumulators are acc[k & 1], its results res[k & 1]). */
-static void bg_task_run(uint32_t k)
+/* The background work for block k (its accumulators are acc[k & 1], its results res[k & 1]).
+ * Kept out of line, so that `make bench-target` can count its instructions per call. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+void bg_task_run(uint32_t k)
 {
     (void)bg_calib;
     pwm_task_bg_run(k);

@@ -30,6 +30,9 @@ void bg_task_init(const obs_calib_t *calib);
  * blocks run (0: nothing was due, the loop may sleep). Main-loop context only. */
 uint32_t bg_task_poll(void);
 
+/* The background work of block k, in order; bg_task_poll() calls it once per closed block. */
+void bg_task_run(uint32_t k);
+
 /* Blocks run so far, and runs that started too late (see above). */
 uint32_t bg_task_done(void);
 uint32_t bg_task_overruns(void);

@@ -8,6 +8,10 @@
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
+ *   sync        no interrupt: the main loop calls the PWM period's handler itself, then
+ *               bg_task_poll(), sample by sample, so that nothing preempts anything (for
+ *               counting instructions per call with a plugin, `make bench-target`); the
+ *               results are the same as with the interrupt
  *
  * At the end it prints one line of statistics on the semihosting console and exits 0; a bad
  * argument or file exits 2, a failed write 1. See board/README.md. */
@@ -165,7 +169,7 @@ int main(void)
 {
     static char cmd[512];
     const char *in_path = NULL, *out_path = NULL, *v;
-    int bench = 0, tel = 0, eof = 0;
+    int bench = 0, tel = 0, sync = 0, eof = 0;
     int32_t in_fd, out_fd = -1;
     telemetry_t t;
     char *p;
@@ -189,13 +193,15 @@ int main(void)
             bench = 1;
         } else if (word_is(w, "tel", NULL)) {
             tel = 1;
+        } else if (word_is(w, "sync", NULL)) {
+            sync = 1;
         } else if (word_is(w, "shift", &v)) {
             icount_shift = (uint32_t)(*v - '0');
             if (icount_shift < 1u || icount_shift > 9u || v[1] != '\0') {
                 fail(2, "shift=N: N must be 1..9", "");
             }
         } else if (*w != '\0') {
-            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [shift=N]): ", w);
+            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [sync] [shift=N]): ", w);
         }
     }
     if (in_path == NULL) {
@@ -223,9 +229,16 @@ int main(void)
     pwm_task_init(&obs_calib);
     pwm_task_set_hook(on_published);
     hal_pwm_task_register(bench ? bench_task : pwm_task_run);
+    if (sync) {
+        TIMER0->CTRL = 0;   /* the loop below is the "interrupt" */
+    }
 
     for (;;) {
-        int busy = bg_task_poll() != 0u;
+        int busy;
+        if (sync && replay.in_tail != replay.in_head) {
+            TIMER0_IRQHandler();
+        }
+        busy = bg_task_poll() != 0u;
         if (!eof) {
             eof = refill(in_fd);
         }
@@ -236,7 +249,7 @@ int main(void)
         if (eof && replay.in_tail == replay.in_head) {
             break;
         }
-        if (!busy) {
+        if (!busy && !sync) {
             cpu_wfi();
         }
     }

@@ -5,8 +5,11 @@
 #                           record, the telemetry frames on the UART, the CSV of
 #                           build/host/replay; exit 0 only if all agree
 #   run.sh bench REC DIR    instructions per observer step (shift 7), printed as a report
+#   run.sh count REC DIR    instructions per call of observer_step, pwm_task_run and
+#                           bg_task_run, counted by the m4count plugin of $SHARED/qemu (built
+#                           here with gcc; without it this prints one line and exits 0)
 #
-# Environment: BUILD (build), PARAMS (params file or empty: the one the image was built with),
+# Environment: BUILD (build), SHARED (../shared), PARAMS (params file or empty: the one the image was built with),
 # QEMU (qemu-system-arm), QEMU_TIMEOUT (seconds, 3600), SHIFT (icount shift for replay: 4,
 # which leaves the background loop time for telemetry; bench always counts at shift 7).
 set -u
@@ -101,7 +104,40 @@ bench)
     }'
     rm -f "$dir/samples"   # 10 bytes a sample: 100 MB for the FTP-75 cold start
     ;;
+count)
+    # The image in sync mode (no interrupt: the main loop calls the period's handler, then
+    # bg_task_poll, so no call is ever preempted) under the plugin, once per function; every
+    # call's count ("window") is printed and summed up here: min, median, max.
+    : >"$dir/counts"
+    so=$BUILD/qemu_mps2_an386/m4count.so
+    src=${SHARED:-../shared}/qemu/m4count.c
+    if [ ! -f "$so" ] || [ "$src" -nt "$so" ]; then
+        if ! ${HOST_CC:-gcc} -O2 -shared -fPIC -o "$so" "$src" 2>"$dir/plugin.err"; then
+            echo "count: skipped: the m4count plugin ($src) does not build with ${HOST_CC:-gcc}: $(head -n 1 "$dir/plugin.err")"
+            exit 0
+        fi
+    fi
+    for fn in observer_step pwm_task_run bg_task_run; do
+        addr=$(${NM:-arm-none-eabi-nm} "$ELF" | awk -v f="$fn" '$3 == f { print "0x" $1 }')
+        [ -n "$addr" ] || die "$fn: not in $ELF"
+        timeout "$QEMU_TIMEOUT" "$QEMU" -M mps2-an386 -nographic -monitor none -serial null \
+            -icount "shift=4,align=off,sleep=off" \
+            -semihosting-config "enable=on,target=native,arg=in=$dir/samples,arg=sync,arg=shift=4" \
+            -kernel "$ELF" -d plugin -plugin "$so,fn=$addr,show=2000000000" 2>"$dir/count.$fn" ||
+            die "qemu exited $? ($fn)"
+        grep -q '^qemu_mps2_an386: samples=' "$dir/count.$fn" || die "$fn: no statistics line from the image"
+        grep -q 'bg_overruns=0 ' "$dir/count.$fn" || die "$fn: background overruns in sync mode"
+        sed -n 's/^m4count: window [0-9]*: \([0-9]*\) insns$/\1/p' "$dir/count.$fn" | sort -n |
+            awk -v fn="$fn" '{ v[NR] = $1 } END {
+                if (NR == 0) { print fn ": no calls counted"; exit 1 }
+                printf "%s %d %d %d %d\n", fn, NR, v[1], v[int((NR + 1) / 2)], v[NR] }' >>"$dir/counts" ||
+            die "$fn: no calls counted"
+        grep -q 'preempted=0' "$dir/count.$fn" || die "$fn: a call was preempted in sync mode"
+        rm -f "$dir/count.$fn"
+    done
+    rm -f "$dir/samples"
+    ;;
 *)
-    die "usage: run.sh replay|bench REC DIR"
+    die "usage: run.sh replay|bench|count REC DIR"
     ;;
 esac
