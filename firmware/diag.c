@@ -220,12 +220,6 @@ void diag_offsets(const diag_state_t *s, int32_t off_q15[3])
  * common path is one compare, and each rare event (a rail, a latch, the first samples of the
  * angle) is a detour. */
 
-#if defined(__GNUC__)
-#define RARE(cond) (__builtin_expect((long)(cond), 0L) != 0L)
-#else
-#define RARE(cond) (cond)
-#endif
-
 /* A count at a rail (0 or 2^adc_bits - 1) or beyond: 1, else 0. */
 static inline uint32_t at_rail(const obs_calib_t *c, uint32_t cnt)
 {

@@ -61,6 +61,16 @@ static inline int32_t fx_opaque(int32_t x)
 static inline int32_t fx_opaque(int32_t x) { return x; }
 #endif
 
+/* RARE(cond): the condition of a rare event (a rail, a limit, a jump), so that gcc lays the
+ * common path out straight and the event's work aside (the interrupt's budget counts its
+ * worst path). gcc 12 drops the hint when it is given as `(cond) ? 1L : 0L`: the conversion
+ * must be a cast (docs/misra-deviations.md). Other compilers get the plain condition. */
+#if defined(__GNUC__)
+#define RARE(cond) (__builtin_expect((long)(cond), 0L) != 0L)
+#else
+#define RARE(cond) (cond)
+#endif
+
 /* The high word of a 64-bit value: floor(x / 2^32). With x = a*b this is the Cortex-M
  * SMULL/SMLAL high register, so an accumulator in units of 2^-32 costs no shift at all. */
 static inline int32_t fx_hi32(int64_t x) { return (int32_t)(x >> 32); }

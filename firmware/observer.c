@@ -1,6 +1,6 @@
 /* The observer core: docs/observer.md in fixed point. observer_step is one function with no
- * loop and no division, and no call on its common paths (the helpers of fixed.h and trig.h are
- * inline; the one call, vx_backward, serves a car moving backwards), so that it stays within
+ * loop, no division and no call (the helpers of fixed.h and trig.h are inline: a call would
+ * also make gcc keep a stack frame on every path), so that it stays within
  * its budget of instructions on a Cortex-M4 (docs/signals.md, "Cost"). The common path is the
  * straight line; every rare event (a rail, a jump, the PLL's start, a speed limit, the car not
  * moving forward) is one test on it and a detour aside, and the detours that occur in a drive
@@ -18,24 +18,6 @@
 typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
                                    2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 28u * 4u &&
                                    sizeof(obs_lin_t) == 8u) ? 1 : -1];
-
-/* RARE(cond): the condition of a rare event (a rail, a limit, a jump), so that gcc lays the
- * common path out straight and the event's work aside. (gcc 12 drops the hint when it is given
- * as `(cond) ? 1L : 0L`: the conversion must be a cast, docs/misra-deviations.md.)
- * NOINLINE: a function kept out of line and out of gcc's interprocedural passes (noipa), so
- * that its caller keeps nothing for it in registers. */
-#if defined(__GNUC__)
-#define RARE(cond) (__builtin_expect((long)(cond), 0L) != 0L)
-#else
-#define RARE(cond) (cond)
-#endif
-#if defined(__clang__)
-#define NOINLINE __attribute__((noinline))
-#elif defined(__GNUC__)
-#define NOINLINE __attribute__((noinline, noipa))
-#else
-#define NOINLINE
-#endif
 
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
@@ -80,7 +62,8 @@ static inline int32_t adc_q17(const obs_calib_t *c, uint32_t cnt, int32_t off)
 /* A closed form without a constant, (k1 tm + k2 x) / 2^30 (calib.h). */
 static inline q31_t lin_eval(const obs_lin_t *l, q31_t tm, q31_t x)
 {
-    return q31_from_acc61(((int64_t)l->k1 * tm) + ((int64_t)l->k2 * x));
+    const obs_lin_t k = *l;   /* the two factors in one LDRD */
+    return q31_from_acc61(((int64_t)k.k1 * tm) + ((int64_t)k.k2 * x));
 }
 
 /* One ordinary PLL update with innovation e (|e| <= e_jump): xi += Ki e, w = xi + Kp e, both
@@ -152,7 +135,7 @@ static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t th
 /* vx by the standstill rule (docs/observer.md step 4) for a car moving backwards: s->vx < 0 is
  * the speed before the sample and becomes the one after it; returns the status bits. The other
  * cases are step()'s. Out of line (NOINLINE): a drive forwards never comes here. */
-NOINLINE static uint32_t vx_backward(obs_state_t *s, const obs_calib_t *c, q31_t acf)
+static inline uint32_t vx_backward(obs_state_t *s, const obs_calib_t *c, q31_t acf)
 {
     int64_t vx_next = s->vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));   /* rolling reversed */
     uint32_t st = 0u;
