@@ -8,7 +8,6 @@
 
 #include <stdbool.h>
 #include <stddef.h>
-#include <string.h>
 #include "crc32.h"
 #include "trig.h"
 
@@ -34,9 +33,8 @@
 #define SECTOR_MASK   (DIAG_SECTORS - 1u)
 #define ALL_SECTORS   0xFFFFu       /* one bit per sector */
 
-/* Clarke and its inverse, Q31: 1/3, 1/sqrt(3), sqrt(3)/2. */
+/* Q31: 1/3 (the zero sequence), sqrt(3)/2 (the inverse Clarke of the offsets). */
 #define K_THIRD       715827883
-#define K_RSQRT3      1239850262
 #define K_SQRT3_2     1859775393
 
 
@@ -63,6 +61,31 @@ static uint32_t isqrt32(uint32_t x)
         bit >>= 2;
     }
     return root;
+}
+
+/* An empty record (sums, count, flags). */
+static void rec_clear(diag_rec_t *r)
+{
+    uint32_t x;
+    for (x = 0u; x < 3u; x++) {
+        r->sum[x] = 0;
+        r->sabs[x] = 0;
+        r->dqsum[x] = 0;
+    }
+    r->n = 0u;
+    r->sector = 0u;
+    r->flags = 0u;
+    r->stamp = 0u;
+}
+
+/* An empty block of records. */
+static void acc_clear(diag_acc_t *a)
+{
+    uint32_t k;
+    a->nrec = 0u;
+    for (k = 0u; k < DIAG_RECS; k++) {
+        rec_clear(&a->rec[k]);
+    }
 }
 
 /* --- calibration --------------------------------------------------------------------------- */
@@ -178,8 +201,9 @@ void diag_reset(diag_state_t *s)
     s->valid = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
-    (void)memset(s->acc, 0, sizeof s->acc);
-    (void)memset(&s->visit, 0, sizeof s->visit);
+    acc_clear(&s->acc[0]);
+    acc_clear(&s->acc[1]);
+    rec_clear(&s->visit);
     s->cur = &s->acc[0].rec[0];
     for (x = 0u; x < 3u; x++) {
         s->open_run[x] = 0u;
@@ -312,7 +336,7 @@ static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32
         int64_t d2;
         step = fx_wrap_diff(theta, s->theta_prev);
         d2 = (int64_t)step - s->dtheta_prev;
-        if (RARE(fx_outside(step, c->e_jump) || ((uint64_t)(d2 + lim) > (uint64_t)(2 * lim)))) {
+        if (RARE(fx_outside(step, c->e_jump) || (d2 > lim) || (d2 < -lim))) {
             s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
         }
         s->dtheta_prev = step;
@@ -601,8 +625,9 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 /* One record of the interrupt (in order): add it to the visit; at a sector change close the
  * visit (a sector with a bad sample stays invalid until visited clean), keep the turn's
  * sectors fresh and evaluate the turn. Returns the fault bits the evaluation latched. */
-static uint32_t bg_record(diag_state_t *s, const diag_rec_t *r)
+static uint32_t bg_record(diag_state_t *s, const diag_acc_t *a, uint32_t i)
 {
+    const diag_rec_t *r = &a->rec[i];
     diag_rec_t *v = &s->visit;
     uint32_t lat = 0u;
     uint32_t x;
@@ -619,15 +644,15 @@ static uint32_t bg_record(diag_state_t *s, const diag_rec_t *r)
         /* Too slow for a turn within rev_max: forget everything (also keeps the sums in
          * range and the stamps unambiguous). */
         s->valid = 0u;
-        (void)memset(v, 0, sizeof *v);
+        rec_clear(v);
         v->sector = r->sector;
     }
     if ((r->flags & DIAG_REC_CHANGE) != 0u) {
         const uint32_t old = v->sector;
-        const uint32_t next = (r + 1)->sector;   /* the record after a change is its sector's */
+        const uint32_t next = a->rec[i + 1u].sector;   /* a change starts the next record */
         const uint32_t step = (next - old) & SECTOR_MASK;
-        uint32_t k;
         if (v->n > 0u) {
+            uint32_t k;
             close_sector(s, r->stamp);
             if ((v->flags & DIAG_REC_RAILED) != 0u) {
                 s->valid &= ~((uint32_t)1u << old);
@@ -652,7 +677,7 @@ static uint32_t bg_record(diag_state_t *s, const diag_rec_t *r)
                 evaluate_offsets(s, &lat);
             }
         }
-        (void)memset(v, 0, sizeof *v);
+        rec_clear(v);
     }
     return lat;
 }
@@ -664,9 +689,9 @@ void diag_bg_run(diag_state_t *s)
         uint32_t lat = 0u;
         uint32_t i;
         for (i = 0u; i < a->nrec; i++) {
-            lat |= bg_record(s, &a->rec[i]);
+            lat |= bg_record(s, a, i);
         }
-        (void)memset(a, 0, sizeof *a);
+        acc_clear(a);
         s->res[s->bg_done & 1u] = lat;
         s->bg_done++;
     }
@@ -691,8 +716,8 @@ static inline void track_sectors(diag_state_t *s, uint32_t theta_e, bool bad, co
     if (RARE(sector != s->sector)) {
         r->flags |= DIAG_REC_CHANGE | (((s->latched & OBS_ST_FAULT_ISUM) != 0u) ? DIAG_REC_ISUM : 0u);
         r->stamp = s->now;
-        r++;
         s->nrec++;
+        r = &s->acc[s->blocks & 1u].rec[s->nrec];
         r->sector = sector;
         s->sector = sector;
     }

@@ -47,29 +47,29 @@ qemu-replay: $(QEMU_TOOLS)
 # speed envelope and back) with two and with three currents, and the first 60 s of US06 (hard
 # real driving) with three. Beside the counts, make wcet's static bound of observer_step.
 # BENCH_RECS=files for others.
-BENCH_DIR := $(QEMU_DIR)/bench
+TGT_BENCH_DIR := $(QEMU_DIR)/bench
 BENCH_NOISE := --noise-a 0.5 --seed 3
-BENCH_RECS ?= $(BENCH_DIR)/stress_2cur.bin $(BENCH_DIR)/stress_3cur.bin $(BENCH_DIR)/us06_60s_3cur.bin
-$(BENCH_DIR)/stress_cycle.csv:
+BENCH_RECS ?= $(TGT_BENCH_DIR)/stress_2cur.bin $(TGT_BENCH_DIR)/stress_3cur.bin $(TGT_BENCH_DIR)/us06_60s_3cur.bin
+$(TGT_BENCH_DIR)/stress_cycle.csv:
 	@mkdir -p $(@D)
 	$(Q)printf 'time_s,speed_mps\n0,0\n1,0\n3,14\n4,14\n6,0\n7,0\n17,50\n19,55\n20,55\n28,0\n29,0\n' >$@
-$(BENCH_DIR)/us06_60s.csv: $(SHARED)/cycles/us06_mps.csv
+$(TGT_BENCH_DIR)/us06_60s.csv: $(SHARED)/cycles/us06_mps.csv
 	@mkdir -p $(@D)
 	$(Q)awk -F, 'NR == 1 || $$1 + 0 <= 60' $< >$@
-$(BENCH_DIR)/stress_2cur.bin: $(BENCH_DIR)/stress_cycle.csv $(BUILD)/host/scenario
+$(TGT_BENCH_DIR)/stress_2cur.bin: $(TGT_BENCH_DIR)/stress_cycle.csv $(BUILD)/host/scenario
 	$(Q)$(BUILD)/host/scenario $(if $(PARAMS),--params $(PARAMS)) --cycle $< $(BENCH_NOISE) --out $@ 2>/dev/null
-$(BENCH_DIR)/stress_3cur.bin: $(BENCH_DIR)/stress_cycle.csv $(BUILD)/host/scenario
+$(TGT_BENCH_DIR)/stress_3cur.bin: $(TGT_BENCH_DIR)/stress_cycle.csv $(BUILD)/host/scenario
 	$(Q)$(BUILD)/host/scenario $(if $(PARAMS),--params $(PARAMS)) --cycle $< $(BENCH_NOISE) --three-phase --out $@ 2>/dev/null
-$(BENCH_DIR)/us06_60s_3cur.bin: $(BENCH_DIR)/us06_60s.csv $(BUILD)/host/scenario
+$(TGT_BENCH_DIR)/us06_60s_3cur.bin: $(TGT_BENCH_DIR)/us06_60s.csv $(BUILD)/host/scenario
 	$(Q)$(BUILD)/host/scenario $(if $(PARAMS),--params $(PARAMS)) --cycle $< $(BENCH_NOISE) --three-phase --out $@ 2>/dev/null
 bench-target: $(QEMU_TOOLS) $(BENCH_RECS)
 	$(Q)for r in $(BENCH_RECS); do \
-	    d=$(BENCH_DIR)/$$(basename $$r .bin); \
+	    d=$(TGT_BENCH_DIR)/$$(basename $$r .bin); \
 	    $(QEMU_ENV) SHARED=$(SHARED) NM=$(TGT_NM) sh board/qemu_mps2_an386/run.sh count $$r $$d >$$d.log 2>&1 || { cat $$d.log; exit 1; }; \
 	    if grep -q '^count: skipped' $$d.log; then cat $$d.log; exit 0; fi; \
 	done; \
-	$(TGT_OBJDUMP) -d --no-show-raw-insn $(QEMU_DIR)/qemu_mps2_an386.elf >$(BENCH_DIR)/image.dis; \
-	bound=$$(python3 board/common/wcet.py $(BENCH_DIR)/image.dis observer_step | awk '{ print $$2 }'); \
+	$(TGT_OBJDUMP) -d --no-show-raw-insn $(QEMU_DIR)/qemu_mps2_an386.elf >$(TGT_BENCH_DIR)/image.dis; \
+	bound=$$(python3 board/common/wcet.py $(TGT_BENCH_DIR)/image.dis observer_step | awk '{ print $$2 }'); \
 	echo "bench-target: instructions per call (QEMU m4count plugin, every call counted; sync mode, nothing preempted)"; \
 	printf '  %-16s %-14s %9s %6s %6s %6s  %s\n' recording function calls min median max "budget"; \
 	for r in $(BENCH_RECS); do \
@@ -77,18 +77,18 @@ bench-target: $(QEMU_TOOLS) $(BENCH_RECS)
 	    awk -v n=$$n '{ b = ""; \
 	        if ($$1 == "observer_step") b = sprintf("+7 for the call: %d; <= 162 %s (goal 150)", $$5 + 7, $$5 + 7 <= 162 ? "met" : "NOT met"); \
 	        if ($$1 == "pwm_task_run") b = sprintf("<= 400 %s", $$5 <= 400 ? "met" : "NOT met"); \
-	        printf "  %-16s %-14s %9d %6d %6d %6d  %s\n", n, $$1, $$2, $$3, $$4, $$5, b }' $(BENCH_DIR)/$$n/counts; \
+	        printf "  %-16s %-14s %9d %6d %6d %6d  %s\n", n, $$1, $$2, $$3, $$4, $$5, b }' $(TGT_BENCH_DIR)/$$n/counts; \
 	done; \
 	echo "  observer_step static bound (make wcet, longest path through the disassembly): $$bound, $$((bound + 7)) with the call"
 
 # make wcet: the static bound of observer_step (board/common/wcet.py over the disassembly),
 # beside the largest count make bench-target measured (if it ran).
 wcet: $(QEMU_DIR)/qemu_mps2_an386.elf
-	@mkdir -p $(BENCH_DIR)
-	$(Q)$(TGT_OBJDUMP) -d --no-show-raw-insn $< >$(BENCH_DIR)/image.dis
-	$(Q)python3 board/common/wcet.py $(BENCH_DIR)/image.dis observer_step
-	$(Q)m=$$(cat $(BENCH_DIR)/*/counts 2>/dev/null | awk '$$1 == "observer_step" && $$5 > m { m = $$5 } END { print m + 0 }'); \
-	if [ "$$m" -gt 0 ]; then echo "observer_step: $$m instructions measured at most (make bench-target, $(BENCH_DIR)/*/counts)"; \
+	@mkdir -p $(TGT_BENCH_DIR)
+	$(Q)$(TGT_OBJDUMP) -d --no-show-raw-insn $< >$(TGT_BENCH_DIR)/image.dis
+	$(Q)python3 board/common/wcet.py $(TGT_BENCH_DIR)/image.dis observer_step
+	$(Q)m=$$(cat $(TGT_BENCH_DIR)/*/counts 2>/dev/null | awk '$$1 == "observer_step" && $$5 > m { m = $$5 } END { print m + 0 }'); \
+	if [ "$$m" -gt 0 ]; then echo "observer_step: $$m instructions measured at most (make bench-target, $(TGT_BENCH_DIR)/*/counts)"; \
 	else echo "observer_step: no measurement yet (make bench-target)"; fi
 
 # --- a real board: OpenOCD and gdb (board/README.md, "Flashing and debugging") ---------------
