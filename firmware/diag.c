@@ -108,7 +108,8 @@ static uint32_t check_ranges(const obs_calib_t *c)
     if (c->i0_lim_q15 < 0) { bad = true; }
     /* a speed step of less than a quarter turn per sample, so angle differences are unique */
     if (((int64_t)c->w_max <= 0) || ((int64_t)c->w_max > 0x40000000)) { bad = true; }
-    if ((c->e_jump == 0u) || (c->e_jump >= 0x80000000u)) { bad = true; }
+    /* e_jump below half a turn, with room for the jump test's wrapped difference */
+    if ((c->e_jump == 0u) || (c->e_jump >= 0x78000000u)) { bad = true; }
     if ((c->pll_kp <= 0) || (c->pll_ki <= 0) || (c->wm_shift > 30u)) { bad = true; }
     if ((int64_t)c->vx_lim <= 0) { bad = true; }
     /* the products of the closed forms need every coefficient above Q31_MIN */
@@ -181,7 +182,6 @@ void diag_reset(diag_state_t *s)
     uint32_t k;
     uint32_t x;
     s->latched = 0u;
-    s->now = 0u;
     s->clip_run = 0u;
     s->oc_run = 0u;
     s->isum_score = 0u;
@@ -328,15 +328,16 @@ static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32
     }
     theta = cnt << c->angle_shift;
     if (!RARE(s->angle_n < 2u)) {
-        /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump
-         * (< half a turn). Acceleration envelope: the step may change by quantisation and
-         * jitter only (any drivable acceleration changes it by far less than a count per
-         * sample); the change is 33 bits wide. */
-        const int64_t lim = (int64_t)s->jump_lim;
-        int64_t d2;
+        /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump.
+         * Acceleration envelope: the step may change by quantisation and jitter only (any
+         * drivable acceleration changes it by far less than a count per sample). The change
+         * is taken modulo 2^32: where that wraps, one of the two steps is beyond e_jump or
+         * the wrapped change still beyond 2^31 - e_jump - |step| > jump_lim (e_jump <
+         * 2^31 - 2^27, checked at init; jump_lim <= 2^27), so the verdict is the same. */
+        int32_t d2;
         step = fx_wrap_diff(theta, s->theta_prev);
-        d2 = (int64_t)step - s->dtheta_prev;
-        if (RARE(fx_outside(step, c->e_jump) || (d2 > lim) || (d2 < -lim))) {
+        d2 = fx_wrap_diff((uint32_t)step, (uint32_t)s->dtheta_prev);
+        if (RARE(fx_outside(step, c->e_jump) || fx_outside(d2, s->jump_lim))) {
             s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
         }
         s->dtheta_prev = step;
@@ -715,7 +716,7 @@ static inline void track_sectors(diag_state_t *s, uint32_t theta_e, bool bad, co
     diag_rec_t *r = s->cur;
     if (RARE(sector != s->sector)) {
         r->flags |= DIAG_REC_CHANGE | (((s->latched & OBS_ST_FAULT_ISUM) != 0u) ? DIAG_REC_ISUM : 0u);
-        r->stamp = s->now;
+        r->stamp = (s->blocks * DIAG_BLOCK) + s->phase + 1u;   /* samples since reset */
         s->nrec++;
         r = &s->acc[s->blocks & 1u].rec[s->nrec];
         r->sector = sector;
@@ -766,7 +767,6 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         if (RARE(s->phase == 0u)) {   /* a block starts: the verdicts of two blocks ago */
             s->latched |= s->res[s->blocks & 1u];
         }
-        s->now++;
         if (three) {
             rail |= at_rail(c, cc);
         }

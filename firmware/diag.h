@@ -85,7 +85,7 @@ typedef struct {
     uint32_t n;        /* samples */
     uint32_t sector;   /* the sector they were in */
     uint32_t flags;    /* DIAG_REC_* */
-    uint32_t stamp;    /* the sample count when it ended by a sector change */
+    uint32_t stamp;    /* samples since reset when it ended by a sector change (wraps) */
 } diag_rec_t;
 
 typedef struct {
@@ -99,7 +99,6 @@ typedef struct {
     const obs_calib_t *calib;   /* the calibration diag_init checked */
     uint32_t calib_st;      /* OBS_ST_CALIB_* found by diag_init */
     uint32_t latched;       /* OBS_ST_FAULT_* */
-    uint32_t now;           /* samples since reset (wraps; only differences are used) */
     /* thresholds derived by diag_init */
     int32_t oc_lim_q15;
     int32_t isum_lim_q15;
