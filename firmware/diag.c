@@ -78,12 +78,12 @@ static void rec_clear(diag_rec_t *r)
     r->stamp = 0u;
 }
 
-/* An empty block of records. */
-static void acc_clear(diag_acc_t *a)
+/* A block of records emptied: the first `used` of them (the interrupt writes no other). */
+static void acc_clear(diag_acc_t *a, uint32_t used)
 {
     uint32_t k;
     a->nrec = 0u;
-    for (k = 0u; k < DIAG_RECS; k++) {
+    for (k = 0u; k < used; k++) {
         rec_clear(&a->rec[k]);
     }
 }
@@ -198,11 +198,12 @@ void diag_reset(diag_state_t *s)
     s->res[0] = 0u;
     s->res[1] = 0u;
     s->bg_done = 0u;
+    s->last_stamp = 0u;
     s->valid = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
-    acc_clear(&s->acc[0]);
-    acc_clear(&s->acc[1]);
+    acc_clear(&s->acc[0], DIAG_RECS);
+    acc_clear(&s->acc[1], DIAG_RECS);
     rec_clear(&s->visit);
     s->cur = &s->acc[0].rec[0];
     for (x = 0u; x < 3u; x++) {
@@ -587,17 +588,30 @@ static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
     }
 }
 
-/* End the visit of s->visit.sector: store its averages. 32-bit divisions only (one
- * instruction on Cortex-M4; a 64-bit one is a libgcc call of ~100 cycles). */
+/* x / d by one product with r = floor(2^32 / d) (r <= 2^32, |x r| < 2^63): floor(x r / 2^32),
+ * which is floor(x / d) or one below it. The background's means and ratios take one division
+ * each per visit this way, not fifteen. */
+static int64_t recip(int32_t d)
+{
+    return (int64_t)0x100000000LL / d;
+}
+static int32_t div_r(int32_t x, int64_t r)
+{
+    return fx_hi32((int64_t)x * r);
+}
+
+/* End the visit of s->visit.sector: store its averages (each within 1 LSB below the exact
+ * quotient: close enough for tests with thresholds of tens of LSB). */
 static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
-    const int32_t n = (int32_t)v->n;   /* 1 .. rev_max + DIAG_BLOCK <= 25020 */
+    /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, so |sum| < n 2^16 and |sum r_n| < 2^48 */
+    const int64_t rn = recip((int32_t)v->n);
     uint32_t x;
     int32_t mod;
     for (x = 0u; x < 3u; x++) {
-        e->dq0[x] = v->dqsum[x] / n;   /* divisions truncate: < 1 LSB of Q15 */
+        e->dq0[x] = div_r(v->dqsum[x], rn);
     }
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
@@ -612,11 +626,16 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
     }
     e->strong = mod >= s->imin_q15;
     for (x = 0u; x < 3u; x++) {
-        /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; ratios in Q14 */
-        const int32_t mean = v->sum[x] / n;
-        const int32_t mabs = v->sabs[x] / n;
-        e->rmean[x] = e->strong ? ((mean * 16384) / mod) : 0;
-        e->rabs[x] = e->strong ? ((mabs * 16384) / mod) : 0;
+        e->rmean[x] = 0;
+        e->rabs[x] = 0;
+    }
+    if (e->strong) {
+        /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; mod >= imin > 0: ratios in Q14 */
+        const int64_t rm = recip(mod);
+        for (x = 0u; x < 3u; x++) {
+            e->rmean[x] = div_r(div_r(v->sum[x], rn) * 16384, rm);
+            e->rabs[x] = div_r(div_r(v->sabs[x], rn) * 16384, rm);
+        }
     }
     e->sum_over = (v->flags & DIAG_REC_SUM_OVER) != 0u;
     e->stamp = stamp;
@@ -624,13 +643,13 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 }
 
 /* One record of the interrupt (in order): add it to the visit; at a sector change close the
- * visit (a sector with a bad sample stays invalid until visited clean), keep the turn's
- * sectors fresh and evaluate the turn. Returns the fault bits the evaluation latched. */
-static uint32_t bg_record(diag_state_t *s, const diag_acc_t *a, uint32_t i)
+ * visit (a sector with a bad sample stays invalid until visited clean) and keep the turn's
+ * sectors fresh. Returns true if a sector closed (the turn is due for an evaluation). */
+static bool bg_record(diag_state_t *s, const diag_acc_t *a, uint32_t i)
 {
     const diag_rec_t *r = &a->rec[i];
     diag_rec_t *v = &s->visit;
-    uint32_t lat = 0u;
+    bool due = false;
     uint32_t x;
     for (x = 0u; x < 3u; x++) {
         /* n <= rev_max + DIAG_BLOCK <= 25020 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
@@ -668,19 +687,12 @@ static uint32_t bg_record(diag_state_t *s, const diag_acc_t *a, uint32_t i)
                     s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
                 }
             }
-            for (k = 0u; k < DIAG_SECTORS; k++) {
-                if ((r->stamp - s->sec[k].stamp) > s->rev_max) {
-                    s->valid &= ~((uint32_t)1u << k);
-                }
-            }
-            if (s->valid == ALL_SECTORS) {
-                evaluate_open(s, (r->flags & DIAG_REC_ISUM) != 0u, &lat);
-                evaluate_offsets(s, &lat);
-            }
+            s->last_stamp = r->stamp;
+            due = true;
         }
         rec_clear(v);
     }
-    return lat;
+    return due;
 }
 
 void diag_bg_run(diag_state_t *s)
@@ -688,11 +700,33 @@ void diag_bg_run(diag_state_t *s)
     while (s->bg_done != s->blocks) {
         diag_acc_t *a = &s->acc[s->bg_done & 1u];
         uint32_t lat = 0u;
+        bool due = false;
+        bool isum = false;
         uint32_t i;
         for (i = 0u; i < a->nrec; i++) {
-            lat |= bg_record(s, a, i);
+            if (bg_record(s, a, i)) {
+                due = true;
+                isum = (a->rec[i].flags & DIAG_REC_ISUM) != 0u;
+            }
         }
-        acc_clear(a);
+        /* The turn, once per block in which a sector closed, if every sector is fresh: at
+         * speed several sectors close in a block, and one evaluation of the latest turn
+         * stands for them (the verdicts need two in a row either way). */
+        if (due) {
+            /* Sectors visited longer than rev_max before the latest change hold an older
+             * turn (checked here, once: a stale sector stays stale until visited again). */
+            uint32_t k;
+            for (k = 0u; k < DIAG_SECTORS; k++) {
+                if ((s->last_stamp - s->sec[k].stamp) > s->rev_max) {
+                    s->valid &= ~((uint32_t)1u << k);
+                }
+            }
+        }
+        if (due && (s->valid == ALL_SECTORS)) {
+            evaluate_open(s, isum, &lat);
+            evaluate_offsets(s, &lat);
+        }
+        acc_clear(a, a->nrec);
         s->res[s->bg_done & 1u] = lat;
         s->bg_done++;
     }
