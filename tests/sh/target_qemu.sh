@@ -99,6 +99,22 @@ bench() {
         awk '{ exit !($1 > 0 && $1 <= $2 && $2 <= $3) }'
 }
 ok "bench: 64 NOPs count as 64 instructions; step min <= median <= max" bench
+# Per-call counts by the m4count plugin (run.sh count, the image in sync mode) against the
+# image's own timer count of the same recording: observer_step's largest call, plus the 7
+# instructions of the call itself, is the timer's largest step.
+count() {
+    QEMU_TIMEOUT=300 sh board/qemu_mps2_an386/run.sh count "$T/full.bin" "$T/c" >"$T/count" || { cat "$T/count"; return 1; }
+    if grep -q '^count: skipped' "$T/count"; then cat "$T/count"; return 0; fi
+    cat "$T/c/counts"
+    [ "$(awk '$1 == "observer_step" || $1 == "pwm_task_run" || $1 == "bg_task_run"' "$T/c/counts" | wc -l)" -eq 3 ] || return 1
+    awk '{ if (!($3 > 0 && $3 <= $4 && $4 <= $5)) exit 1 }' "$T/c/counts" || return 1
+    hi=$(sed -n 's/.*step_insns min=[0-9]* median=[0-9]* max=\([0-9]*\).*/\1/p' "$T/b/stats.step")
+    pair=$(sed -n 's/.* pair=\([0-9]*\).*/\1/p' "$T/b/stats.step")
+    pmax=$(awk '$1 == "observer_step" { print $5 }' "$T/c/counts")
+    [ "$((pmax + 7))" -eq "$((hi - pair))" ] || { echo "plugin max $pmax + 7 vs timer max $hi - $pair"; return 1; }
+}
+ok "count: per-call counts (plugin) min <= median <= max; observer_step max + 7 = the timer's max" count
+
 # The bench numbers, indented so that tests/run.sh shows them.
 [ -f "$T/bench" ] && sed -n 's/^  observer_step: /  qemu observer_step: /p' "$T/bench"
 finish
