@@ -163,7 +163,7 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
         s->jump_lim = u32_max(JUMP_COUNTS << c->angle_shift, JUMP_MIN);
         s->rev_max = c->pwm_hz / REV_DIV;
         s->oc_sq_lim = ((int64_t)3 * OC_FRAC_Q15 * OC_FRAC_Q15) / 2;
-        s->imin2 = (int64_t)IMIN_Q15 * IMIN_Q15;
+        s->imin2 = (uint32_t)IMIN_Q15 * (uint32_t)IMIN_Q15;
         /* While a count stands the rotor moves less than one count: the current vector may
          * turn that much against the sensor angle, so the threshold must be well above it. */
         if (count_e < 0x04000000u) {          /* < 1/64 turn (5.6 degrees): test at 45 */
@@ -205,6 +205,8 @@ void diag_reset(diag_state_t *s)
     acc_clear(&s->acc[0], DIAG_RECS);
     acc_clear(&s->acc[1], DIAG_RECS);
     rec_clear(&s->visit);
+    s->acc_cur = &s->acc[0];
+    s->acc_next = &s->acc[1];
     s->cur = &s->acc[0].rec[0];
     for (x = 0u; x < 3u; x++) {
         s->open_run[x] = 0u;
@@ -364,17 +366,20 @@ static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32
 static inline void check_stuck(diag_state_t *s, int32_t d, bool bad, int32_t id, int32_t iq)
 {
     bool ref = false;
+    /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product is
+     * at most 2^30, the squared modulus fits 32 bits unsigned, the cross product signed. */
     if ((d == 0) && !bad && (s->stuck_mode <= 1u) &&
-        ((((int64_t)id * id) + ((int64_t)iq * iq)) >= s->imin2)) {
+        (((uint32_t)(id * id) + (uint32_t)(iq * iq)) >= s->imin2)) {
         ref = true;
         if (!s->stuck_ref) {
             s->stuck_d = id;
             s->stuck_q = iq;
         } else {
-            /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since (< 2^35) */
-            const int64_t cross = ((int64_t)s->stuck_d * iq) - ((int64_t)s->stuck_q * id);
+            /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since (dot may
+             * reach 2^31: 64 bits) */
+            const int32_t cross = (s->stuck_d * iq) - (s->stuck_q * id);
             const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
-            const int64_t across = (cross < 0) ? -cross : cross;
+            const int64_t across = (cross < 0) ? -(int64_t)cross : (int64_t)cross;
             if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
                 s->latched |= OBS_ST_FAULT_ANGLE_STUCK;
             }
@@ -752,7 +757,7 @@ static inline void track_sectors(diag_state_t *s, uint32_t theta_e, bool bad, co
         r->flags |= DIAG_REC_CHANGE | (((s->latched & OBS_ST_FAULT_ISUM) != 0u) ? DIAG_REC_ISUM : 0u);
         r->stamp = (s->blocks * DIAG_BLOCK) + s->phase + 1u;   /* samples since reset */
         s->nrec++;
-        r = &s->acc[s->blocks & 1u].rec[s->nrec];
+        r = &s->acc_cur->rec[s->nrec];
         r->sector = sector;
         s->sector = sector;
     }
@@ -771,12 +776,15 @@ static inline void track_sectors(diag_state_t *s, uint32_t theta_e, bool bad, co
     r->n++;
     s->phase++;
     if (RARE(s->phase == DIAG_BLOCK)) {   /* the block's end: hand it over */
-        const uint32_t b = s->blocks + 1u;
-        s->acc[s->blocks & 1u].nrec = s->nrec + 1u;
+        diag_acc_t *a = s->acc_cur;
+        a->nrec = s->nrec + 1u;
+        a = s->acc_next;
+        s->acc_next = s->acc_cur;
+        s->acc_cur = a;
         s->phase = 0u;
         s->nrec = 0u;
-        s->blocks = b;
-        r = &s->acc[b & 1u].rec[0];
+        s->blocks = s->blocks + 1u;
+        r = &a->rec[0];
         r->sector = sector;
     }
     s->cur = r;

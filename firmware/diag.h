@@ -109,7 +109,7 @@ typedef struct {
     uint32_t rev_max;
     uint32_t stuck_mode;    /* stuck rotation threshold: 0 = 45 degrees, 1 = 90, 2 = test off */
     int64_t oc_sq_lim;      /* floor(3 oc_lim^2 / 2): the overcurrent limit on ia^2 + ib^2 + ic^2 */
-    int64_t imin2;          /* imin^2: the stuck test's least current vector, squared */
+    uint32_t imin2;         /* imin^2: the stuck test's least current vector, squared */
     /* per-sample detectors */
     uint32_t clip_run;
     uint32_t oc_run;
@@ -125,7 +125,9 @@ typedef struct {
     uint32_t phase;                  /* samples into the block */
     uint32_t nrec;                   /* records of the block ended so far (cur is rec[nrec]) */
     volatile uint32_t blocks;        /* blocks closed */
-    diag_rec_t *cur;                 /* the record being filled, in acc[blocks & 1] */
+    diag_acc_t *acc_cur;             /* acc[blocks & 1], being filled */
+    diag_acc_t *acc_next;            /* the other one */
+    diag_rec_t *cur;                 /* the record being filled, in acc_cur */
     diag_acc_t acc[2];
     volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
     /* background side */
