@@ -198,7 +198,6 @@ void diag_reset(diag_state_t *s)
     s->res[0] = 0u;
     s->res[1] = 0u;
     s->bg_done = 0u;
-    s->last_stamp = 0u;
     s->valid = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
@@ -647,14 +646,30 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
     s->valid |= (uint32_t)1u << v->sector;
 }
 
+/* The turn after a sector change, if every sector is fresh: sectors visited longer than
+ * rev_max before this change hold an older turn (a stale sector stays stale until visited
+ * again). Then the open tests and the offsets; bits latched go to *lat. */
+static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
+{
+    uint32_t k;
+    for (k = 0u; k < DIAG_SECTORS; k++) {
+        if ((stamp - s->sec[k].stamp) > s->rev_max) {
+            s->valid &= ~((uint32_t)1u << k);
+        }
+    }
+    if (s->valid == ALL_SECTORS) {
+        evaluate_open(s, isum, lat);
+        evaluate_offsets(s, lat);
+    }
+}
+
 /* One record of the interrupt (in order): add it to the visit; at a sector change close the
- * visit (a sector with a bad sample stays invalid until visited clean) and keep the turn's
- * sectors fresh. Returns true if a sector closed (the turn is due for an evaluation). */
-static bool bg_record(diag_state_t *s, const diag_acc_t *a, uint32_t i)
+ * visit (a sector with a bad sample stays invalid until visited clean), keep the turn's
+ * sectors fresh and evaluate the turn (bits latched go to *lat). */
+static void bg_record(diag_state_t *s, const diag_acc_t *a, uint32_t i, uint32_t *lat)
 {
     const diag_rec_t *r = &a->rec[i];
     diag_rec_t *v = &s->visit;
-    bool due = false;
     uint32_t x;
     for (x = 0u; x < 3u; x++) {
         /* n <= rev_max + DIAG_BLOCK <= 25020 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
@@ -692,12 +707,10 @@ static bool bg_record(diag_state_t *s, const diag_acc_t *a, uint32_t i)
                     s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
                 }
             }
-            s->last_stamp = r->stamp;
-            due = true;
+            diag_eval(s, r->stamp, (r->flags & DIAG_REC_ISUM) != 0u, lat);
         }
         rec_clear(v);
     }
-    return due;
 }
 
 void diag_bg_run(diag_state_t *s)
@@ -705,31 +718,9 @@ void diag_bg_run(diag_state_t *s)
     while (s->bg_done != s->blocks) {
         diag_acc_t *a = &s->acc[s->bg_done & 1u];
         uint32_t lat = 0u;
-        bool due = false;
-        bool isum = false;
         uint32_t i;
         for (i = 0u; i < a->nrec; i++) {
-            if (bg_record(s, a, i)) {
-                due = true;
-                isum = (a->rec[i].flags & DIAG_REC_ISUM) != 0u;
-            }
-        }
-        /* The turn, once per block in which a sector closed, if every sector is fresh: at
-         * speed several sectors close in a block, and one evaluation of the latest turn
-         * stands for them (the verdicts need two in a row either way). */
-        if (due) {
-            /* Sectors visited longer than rev_max before the latest change hold an older
-             * turn (checked here, once: a stale sector stays stale until visited again). */
-            uint32_t k;
-            for (k = 0u; k < DIAG_SECTORS; k++) {
-                if ((s->last_stamp - s->sec[k].stamp) > s->rev_max) {
-                    s->valid &= ~((uint32_t)1u << k);
-                }
-            }
-        }
-        if (due && (s->valid == ALL_SECTORS)) {
-            evaluate_open(s, isum, &lat);
-            evaluate_offsets(s, &lat);
+            bg_record(s, a, i, &lat);
         }
         acc_clear(a, a->nrec);
         s->res[s->bg_done & 1u] = lat;

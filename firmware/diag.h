@@ -134,7 +134,6 @@ typedef struct {
     uint32_t bg_done;                /* blocks processed */
     diag_rec_t visit;                /* the visit so far (its records added up) */
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
-    uint32_t last_stamp;             /* the stamp of the latest sector change */
     diag_sector_t sec[DIAG_SECTORS];
     uint32_t open_run[3];
     uint32_t offset_run;
