@@ -365,22 +365,25 @@ static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32
 static inline void check_stuck(diag_state_t *s, int32_t d, bool bad, int32_t id, int32_t iq)
 {
     bool ref = false;
-    /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product is
-     * at most 2^30, the squared modulus fits 32 bits unsigned, the cross product signed. */
-    if ((d == 0) && !bad && (s->stuck_mode <= 1u) &&
-        (((uint32_t)(id * id) + (uint32_t)(iq * iq)) >= s->imin2)) {
-        ref = true;
-        if (!s->stuck_ref) {
-            s->stuck_d = id;
-            s->stuck_q = iq;
-        } else {
-            /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since (dot may
-             * reach 2^31: 64 bits) */
-            const int32_t cross = (s->stuck_d * iq) - (s->stuck_q * id);
-            const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
-            const int64_t across = (cross < 0) ? -(int64_t)cross : (int64_t)cross;
-            if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
-                s->latched |= OBS_ST_FAULT_ANGLE_STUCK;
+    if ((d == 0) && !bad && (s->stuck_mode <= 1u)) {
+        /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product
+         * is at most 2^30, the squared modulus fits 32 bits unsigned, the cross product
+         * signed; the dot product may reach 2^31 (64 bits). */
+        const int32_t id2 = id * id;
+        const int32_t iq2 = iq * iq;
+        if (((uint32_t)id2 + (uint32_t)iq2) >= s->imin2) {
+            ref = true;
+            if (!s->stuck_ref) {
+                s->stuck_d = id;
+                s->stuck_q = iq;
+            } else {
+                /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since */
+                const int32_t cross = (s->stuck_d * iq) - (s->stuck_q * id);
+                const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
+                const int64_t across = (cross < 0) ? -(int64_t)cross : (int64_t)cross;
+                if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
+                    s->latched |= OBS_ST_FAULT_ANGLE_STUCK;
+                }
             }
         }
     }
