@@ -2,11 +2,13 @@
  * streamed from a file on the host and its outputs streamed back, both by semihosting; the
  * UART carries the telemetry frames. Arguments (qemu -semihosting-config ...,arg=...):
  *
- *   in=FILE     samples: obs_sample_t records as the target lays them out (10 bytes each,
- *               little-endian), made from a recording by `build/host/target pack`
+ *   in=FILE     samples: replay_sample_t records (replay.h: obs_sample_t and the brake
+ *               switch, 12 bytes each, little-endian), made by `build/host/target pack`
  *   out=FILE    optional: every output, obs_output_t records (52 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
+ *   can         send the CAN frames (board/common/can_msg.h) as SLCAN text on UART1 from the
+ *               background loop, time stamp = the sample's time in ms modulo 60000
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
  *   sync        no interrupt: the main loop calls the PWM period's handler itself, then
  *               bg_task_poll(), sample by sample, so that nothing preempts anything (for
@@ -19,6 +21,7 @@
 #include <stdint.h>
 
 #include "bg_task.h"
+#include "can_msg.h"
 #include "cortex_m.h"
 #include "hal.h"
 #include "mps2.h"
@@ -33,6 +36,7 @@ extern const obs_calib_t obs_calib;
 #define IN_CHUNK 512u    /* samples per SYS_READ */
 
 static snapshot_t snap;          /* what telemetry reads: the PWM task's outputs */
+static can_tx_t can_tx;          /* the CAN schedule: latched here, sent by the background */
 static obs_state_t bench_state;  /* the measuring task's own observer */
 static hist_t step_insns;
 static uint32_t pair_insns;      /* instructions of an empty pair of timer reads */
@@ -42,7 +46,19 @@ static void on_published(void)
 {
     const obs_output_t *out = pwm_task_output();
     snapshot_publish(&snap, out);
+    /* The sample being processed: the interrupt advances in_tail after the task. */
+    can_tx_latch(&can_tx, replay.in_tail, out);
     replay_sink(out);
+}
+
+/* One frame as SLCAN text on UART1, stamped with its sample's time in ms. */
+static void can_send_slcan(const can_frame_t *f, uint32_t sample, void *ctx)
+{
+    char buf[CAN_SLCAN_MAX];
+    uint32_t ms = (uint32_t)(((uint64_t)sample * 1000u / obs_calib.pwm_hz) % 60000u);
+    uint32_t n = can_slcan_format(buf, f, ms);
+    (void)ctx;
+    mps2_uart_write(UART1, (const uint8_t *)buf, n);
 }
 
 /* The measuring task: what pwm_task_run does, with the timer read right before and right
@@ -125,11 +141,11 @@ static int refill(int32_t fd)
             return 0;
         }
         n = n < IN_CHUNK ? n : IN_CHUNK;
-        got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(obs_sample_t));
-        if (got < 0 || (uint32_t)got % sizeof(obs_sample_t) != 0u) {
+        got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(replay_sample_t));
+        if (got < 0 || (uint32_t)got % sizeof(replay_sample_t) != 0u) {
             fail(2, "input is not whole samples: ", "in=");
         }
-        replay.in_head = head + (uint32_t)got / (uint32_t)sizeof(obs_sample_t);
+        replay.in_head = head + (uint32_t)got / (uint32_t)sizeof(replay_sample_t);
         if (got == 0) {
             return 1;
         }
@@ -169,7 +185,7 @@ int main(void)
 {
     static char cmd[512];
     const char *in_path = NULL, *out_path = NULL, *v;
-    int bench = 0, tel = 0, sync = 0, eof = 0;
+    int bench = 0, tel = 0, can = 0, sync = 0, eof = 0;
     int32_t in_fd, out_fd = -1;
     telemetry_t t;
     char *p;
@@ -193,6 +209,8 @@ int main(void)
             bench = 1;
         } else if (word_is(w, "tel", NULL)) {
             tel = 1;
+        } else if (word_is(w, "can", NULL)) {
+            can = 1;
         } else if (word_is(w, "sync", NULL)) {
             sync = 1;
         } else if (word_is(w, "shift", &v)) {
@@ -201,7 +219,7 @@ int main(void)
                 fail(2, "shift=N: N must be 1..9", "");
             }
         } else if (*w != '\0') {
-            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [sync] [shift=N]): ", w);
+            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [sync] [shift=N]): ", w);
         }
     }
     if (in_path == NULL) {
@@ -220,6 +238,7 @@ int main(void)
     replay.keep_outputs = out_path != NULL ? 1u : 0u;
     snapshot_init(&snap);
     telemetry_init(&t);
+    can_tx_init(&can_tx, &can_calib);
     eof = refill(in_fd);
 
     hal_init(&obs_calib);
@@ -246,6 +265,9 @@ int main(void)
         if (tel && telemetry_poll(&t, &snap) != 0) {
             busy = 1;
         }
+        if (can) {
+            busy |= can_tx_poll(&can_tx, can_send_slcan, NULL);
+        }
         if (eof && replay.in_tail == replay.in_head) {
             break;
         }
@@ -258,6 +280,9 @@ int main(void)
     drain(out_fd);
     if (tel) {
         (void)telemetry_poll(&t, &snap);
+    }
+    if (can) {
+        (void)can_tx_poll(&can_tx, can_send_slcan, NULL);
     }
     if (out_fd >= 0 && sh_close(out_fd) != 0) {
         fail(1, "close failed: ", out_path);
@@ -273,6 +298,10 @@ int main(void)
     sh_put_u32(bg_task_done());
     sh_write0(" bg_overruns=");
     sh_put_u32(bg_task_overruns());
+    sh_write0(" can_cycles=");
+    sh_put_u32(can_tx.sent);
+    sh_write0(" can_overrun=");
+    sh_put_u32(can_tx.overrun);
     sh_write0(" icount_shift=");
     sh_put_u32(icount_shift);
     sh_write0(" calib_crc=");
@@ -281,6 +310,8 @@ int main(void)
     sh_put_u32(pair_insns);
     sh_write0(" nops64=");
     sh_put_u32(nops_insns);
+    sh_write0(" brake_pressed=");
+    sh_put_u32(brake_pressed);
     sh_write0(" | ");
     print_hist("task_insns", &task_insns);
     if (bench) {

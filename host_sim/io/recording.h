@@ -7,12 +7,17 @@
  * (t_s, ia_A, ib_A, [ic_A], theta_m_rad) is converted to counts exactly as the converters
  * would (rec_current_to_cnt, rec_angle_to_cnt); a raw CSV (t_s, ia_cnt, ib_cnt, [ic_cnt],
  * theta_cnt) and the binary format carry counts. Every other column is an "extra" (e.g. the
- * truth of a plant simulation), readable by name. Truth columns are named like the estimates
- * CSV columns (host_sim/io/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can pair them.
+ * truth of a plant simulation), readable by name. The optional column/channel `brake` (the
+ * brake-light switch, 0 or 1; binary: unsigned, scale 1, offset 0) is an input, not an extra:
+ * rec_brake() gives it, HAL_BRAKE_UNKNOWN when the recording has none. Truth columns are named
+ * like the estimates CSV columns (host_sim/io/estimates.h: "vx_mps", "Tm_Nm", ...) so tools can
+ * pair them.
  *
- * Writing: rec_writer_open() chooses by name: "*.bin" binary, "-" CSV on stdout, anything
- * else CSV (counts, lossless). The file appears under its name only when rec_writer_close()
- * succeeds; until then it is a temp file beside it.
+ * Writing: rec_writer_open() chooses by name: "*.bin" binary, "-" CSV on stdout, "-.bin"
+ * binary on stdout (a pipe: nothing is seeked), anything else CSV (counts, lossless). The file
+ * appears under its name only when rec_writer_close() succeeds; until then it is a temp file
+ * beside it. A binary stream cannot have its frame count patched at the end: a writer that
+ * knows it announces it (rec_writer_expect), else the header says 0 = until end of file.
  *
  * Errors: every function that can fail fills `err` with "FILE:LINE: field: why" (CSV) or
  * "FILE: record N: field: why" (binary; N counts frames from 1, "header" for the header). */
@@ -22,6 +27,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include "hal.h"
 #include "observer.h"
 #include "params.h"
 
@@ -61,6 +67,10 @@ double rec_rate_hz(const rec_reader_t *r);
 /* Frames in the file if known up front (binary with a frame count), else 0. */
 uint64_t rec_frames_hint(const rec_reader_t *r);
 
+/* The brake-light switch in the sample rec_read() returned last: HAL_BRAKE_RELEASED (0),
+ * HAL_BRAKE_PRESSED (1), or HAL_BRAKE_UNKNOWN if the recording has no `brake` column. */
+unsigned rec_brake(const rec_reader_t *r);
+
 /* Extra columns/channels: index by name (-1 if absent), name by index, and the physical value
  * in the sample rec_read() returned last. */
 size_t rec_extra_count(const rec_reader_t *r);
@@ -73,7 +83,9 @@ void rec_close(rec_reader_t *r);
 /* --- writer ---------------------------------------------------------------------------------- */
 
 /* An extra channel: its name and, for the binary format, the physical value of one int16 LSB
- * (raw = round(value / scale), which must fit in -32768 .. 32767). CSV writes values as %.9g. */
+ * (raw = round(value / scale), which must fit in -32768 .. 32767). CSV writes values as %.9g.
+ * An extra named "brake" is the brake-light switch input instead: its value must be 0 or 1
+ * (rec_write fails otherwise) and the binary channel is unsigned, scale 1 (`scale` ignored). */
 typedef struct {
     const char *name;
     double scale;
@@ -85,13 +97,19 @@ typedef struct rec_writer rec_writer_t;
 rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_phase, double t0_s,
                               const rec_channel_t *extras, size_t n_extras,
                               char *err, size_t errlen);
+/* Announce the number of frames (> 0) before the first rec_write: the binary header carries it
+ * from the start, so a reader of a stream knows it (rec_frames_hint) and can tell a stream cut
+ * short; rec_writer_close fails unless exactly that many were written. 0, or -1 if called
+ * late, twice or with 0. */
+int rec_writer_expect(rec_writer_t *w, uint64_t frames);
 /* One sample: counts from `s` (ic_cnt only if three_phase), `extra` the n_extras values in
  * physical units (may be NULL if n_extras is 0). 0, or -1 with `err` filled. */
 int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char *err, size_t errlen);
 /* Flush, fill in the frame count, rename into place; frees `w`. 0, or -1 with `err` filled
  * (the temp file is removed). */
 int rec_writer_close(rec_writer_t *w, char *err, size_t errlen);
-/* Give up: remove the temp file (on stdout: end with a line "# ERROR: why"); frees `w`. */
+/* Give up: remove the temp file (CSV on stdout: end with a line "# ERROR: why"; binary on
+ * stdout: just stop, short of the announced count); frees `w`. */
 void rec_writer_abort(rec_writer_t *w, const char *why);
 
 /* --- an output file that appears only when complete ----------------------------------------- */

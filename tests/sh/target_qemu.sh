@@ -59,7 +59,45 @@ printf 'time_s,speed_mps\n0,0\n1,2\n' >"$T/cycle.csv"
 replay() {
     QEMU_TIMEOUT=300 sh board/qemu_mps2_an386/run.sh replay "$T/full.bin" "$T/r"
 }
-ok "qemu-replay: image outputs and telemetry frames bit-identical to the host replay" replay
+ok "qemu-replay: image outputs, telemetry frames and CAN frames bit-identical to the host replay" replay
+
+# The image's CAN capture (SLCAN text on UART1) read by python-can's slcan interface and the
+# candump log made of it by can.io, both decoded with the DBC by canmatrix: every signal within
+# one DBC step of build/host/replay's estimate of the same sample.
+if have_py "the QEMU image's CAN capture decoded by python-can + canmatrix" "can canmatrix" "python3-can python3-canmatrix"; then
+    for cap in can.slcan can.log; do
+        ok "python-can reads the image's $cap, canmatrix decodes it: within one DBC step of the host replay" \
+            "$PY" tests/can_check.py compare board/common/ev_observer.dbc "$T/r/$cap" "$T/r/replay.csv" 20000 100
+        [ -f "$T/out" ] && sed -n "s/^  \(id_A .*\)/  can steps (QEMU $cap): \1/p" "$T/out"
+    done
+fi
+
+slcan_damage() {
+    [ -f "$T/r/can.slcan" ] || return 1
+    # The 8th frame (EVO_Speed of cycle 1), byte 5 of its text: one data nibble.
+    tr '\r' '\n' <"$T/r/can.slcan" | awk 'NR == 8 { $0 = substr($0, 1, 8) (substr($0, 9, 1) == "0" ? "1" : "0") substr($0, 10) } { printf "%s\r", $0 }' >"$T/bad.slcan"
+    "$H/decode" --in "$T/bad.slcan" --out "$T/bad.csv" --strict 2>"$T/dec" && { echo "--strict passed a damaged frame"; return 1; }
+    grep -q "bad.slcan:8: crc: EVO_Speed (0x3A1)" "$T/dec" || { cat "$T/dec"; return 1; }
+}
+ok "decode: a damaged SLCAN frame is named by line and fails --strict" slcan_damage
+
+# The brake-light switch through the samples file to the image's hal_brake_read(): 4000
+# samples, pressed in 1600 of them (k mod 5 >= 3); the replay stays bit-identical.
+awk 'BEGIN {
+    print "t_s,ia_A,ib_A,theta_m_rad,brake"
+    for (k = 0; k < 4000; k++) {
+        t = k / 20000; e = 40 * t
+        printf "%.9f,%.6f,%.6f,%.9f,%d\n", t, -50 * sin(e), -50 * sin(e - 2.0943951), 10 * t, (k % 5 >= 3)
+    }
+}' >"$T/brake.csv"
+brake_replay() {
+    QEMU_TIMEOUT=120 sh board/qemu_mps2_an386/run.sh replay "$T/brake.csv" "$T/rb" >"$T/rb.log" 2>&1 ||
+        { tail -n 5 "$T/rb.log"; return 1; }
+    [ "$(od -An -tu2 -j $((12 * 3 + 10)) -N2 "$T/rb/samples" | tr -d ' ')" = 1 ] ||
+        { echo "record 4's brake word is not 1"; return 1; }
+    grep -q ' brake_pressed=1600 ' "$T/rb/stats" || { cat "$T/rb/stats"; echo "want brake_pressed=1600"; return 1; }
+}
+ok "brake switch: packed as the 6th word, read by the image's HAL (1600 of 4000 pressed)" brake_replay
 
 # The comparators must see a change: one byte of record 101's vx, one byte inside a frame.
 flip() {   # flip FILE OFFSET: change one byte
