@@ -778,8 +778,7 @@ static inline void track_sectors(diag_state_t *s, uint32_t theta_e, bool bad, co
         s->phase = 0u;
         s->nrec = 0u;
         s->blocks = s->blocks + 1u;
-        r = &a->rec[0];
-        r->sector = sector;
+        r = &a->rec[0];   /* its sector is written by the block's first sample (diag_step) */
     }
     s->cur = r;
 }
@@ -800,8 +799,12 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         int32_t d;
         uint32_t theta_e;
         bool bad;
-        if (RARE(s->phase == 0u)) {   /* a block starts: the verdicts of two blocks ago */
+        if (RARE(s->phase == 0u)) {
+            /* A block starts: the verdicts of two blocks ago, and the first record's sector.
+             * Both only now: until this block starts the background may still be working on
+             * the block two before it, which these buffers belong to. */
             s->latched |= s->res[s->blocks & 1u];
+            s->cur->sector = s->sector;
         }
         if (three) {
             rail |= at_rail(c, cc);
