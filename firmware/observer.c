@@ -352,5 +352,8 @@ void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
         out->ax_q31 = 0;
         out->vx_q31 = 0;
         out->status = OBS_ST_CALIB_INVALID;
+        out->mass_q31 = 0;      /* the estimators' fields too: nothing of a refused */
+        out->grade_q31 = 0;     /* calibration is published */
+        out->fbrake_q31 = 0;
     }
 }

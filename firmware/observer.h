@@ -73,7 +73,8 @@ typedef struct {
  * every later step output zeros with OBS_ST_CALIB_INVALID, as does a step called with any other
  * calibration pointer than the one init accepted.
  * reset: forget every estimate (PLL re-locks on the next angle, vx = 0); keeps the calibration.
- * step: one sample in, every estimate out; `out` is fully written on every call. */
+ * step: one sample in, every estimate out; `out` is fully written on every call, but for the
+ * estimators' fields, which the PWM task writes (a refused calibration zeroes those too). */
 
 void observer_init(obs_state_t *s, const obs_calib_t *c);
 /* 1 if `c` is a calibration init accepts (not NULL, version, size and CRC match), else 0. */
