@@ -58,6 +58,11 @@ SECTIONS
         LONG(ADDR(.ccm_bss)) LONG(ADDR(.ccm_bss) + SIZEOF(.ccm_bss))
         LONG(ADDR(.bss)) LONG(ADDR(.bss) + SIZEOF(.bss))
         __zero_table_end = .;
+        /* One address in each SRAM block, read once before anything is written to any of
+         * them (startup.c; ES0430, the SRAM write-error workaround): SRAM1, SRAM2, CCM SRAM. */
+        __sram_touch_start = .;
+        LONG(0x20000000) LONG(0x20014000) LONG(0x10000000)
+        __sram_touch_end = .;
     } > FLASH
 
     .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > FLASH

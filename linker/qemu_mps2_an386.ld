@@ -37,6 +37,8 @@ SECTIONS
         __zero_table_start = .;
         LONG(ADDR(.bss)) LONG(ADDR(.bss) + SIZEOF(.bss))
         __zero_table_end = .;
+        __sram_touch_start = .;   /* none: the SRAM erratum is the G474's */
+        __sram_touch_end = .;
     } > FLASH
 
     .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > FLASH

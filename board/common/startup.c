@@ -5,11 +5,14 @@
 #include <stdint.h>
 #include "cortex_m.h"
 
-/* From the linker script: {load address, start, end} triples and {start, end} pairs. */
+/* From the linker script: {load address, start, end} triples and {start, end} pairs, and the
+ * addresses to read once before the first write (Reset_Handler, below). */
 extern const uint32_t __copy_table_start[], __copy_table_end[];
 extern const uint32_t __zero_table_start[], __zero_table_end[];
 
-void Reset_Handler(void)
+/* The reset's C part: runs on the stack the vector table set. */
+__attribute__((noreturn, used)) void startup_c(void);
+void startup_c(void)
 {
     const uint32_t *t;
 
@@ -38,6 +41,24 @@ void Reset_Handler(void)
     for (;;) {
         cpu_wfi();
     }
+}
+
+/* The STM32G474's SRAM write-error erratum (ES0430, as the G474 board's issue cites it): a dummy
+ * read of each SRAM block after reset, before the first write to any of them. In assembly,
+ * because a C function may save registers on the stack (a write to CCM SRAM) before its first
+ * statement; the addresses come from the linker script (none on a board without the erratum). */
+__attribute__((naked)) void Reset_Handler(void)
+{
+    __asm__ volatile(
+        "    ldr r0, =__sram_touch_start\n"
+        "    ldr r1, =__sram_touch_end\n"
+        "1:  cmp r0, r1\n"
+        "    bhs 2f\n"
+        "    ldr r2, [r0], #4\n"
+        "    ldr r2, [r2]\n"
+        "    b 1b\n"
+        "2:  b startup_c\n"
+        "    .ltorg\n");
 }
 
 void Default_Handler(void)

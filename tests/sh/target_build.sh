@@ -30,5 +30,21 @@ if have "the NUCLEO-G474RE image" arm-none-eabi-gcc gcc-arm-none-eabi; then
         ! grep -E 'bl.*<(can_|memcpy|__.*veneer)' "$T/publish.s"
     }
     ok "the NUCLEO-G474RE image builds with FDCAN1; the CAN latch runs inline in CCM SRAM" g474
+    # ES0430 workaround: before its branch to the C part, the reset handler only loads (no
+    # push, no store), and it loads one word of each SRAM block (RM0440 memory map: SRAM1
+    # 0x20000000, SRAM2 0x20014000, CCM SRAM 0x10000000), from the table the linker placed.
+    sram_touch() {
+        elf=$BUILD/nucleo_g474re/nucleo_g474re.elf
+        arm-none-eabi-objdump -d "$elf" | awk '/<Reset_Handler>:/,/<startup_c>/' >"$T/reset.s"
+        grep -q 'b.w*[[:space:]].*<startup_c>' "$T/reset.s" || { echo "no branch to startup_c"; return 1; }
+        if grep -E '[[:space:]](push|str|stm)' "$T/reset.s"; then echo "a store before the dummy reads"; return 1; fi
+        start=$(arm-none-eabi-nm "$elf" | awk '$3 == "__sram_touch_start" { print $1 }')
+        end=$(arm-none-eabi-nm "$elf" | awk '$3 == "__sram_touch_end" { print $1 }')
+        [ $((0x$end - 0x$start)) -eq 12 ] || { echo "the table is not 3 addresses"; return 1; }
+        words=$(arm-none-eabi-objdump -s --start-address=0x$start --stop-address=0x$end "$elf" |
+                awk '/^ [0-9a-f]+ / { print $2, $3, $4 }')
+        [ "$words" = "00000020 00400120 00000010" ] || { echo "table: $words"; return 1; }
+    }
+    ok "the G474 reset handler reads each SRAM block before any write (ES0430 workaround)" sram_touch
 fi
 finish
