@@ -72,7 +72,16 @@ static struct {
     can_calib_t can_calib;
     can_tx_t can_tx;
     uint32_t pwm_hz;
+    int rebased;                 /* [estimator] enable: Fx, Fzf, Fzr, ax, vx are re-based */
 } run;
+
+/* The signals the estimators re-base ([estimator] enable = 1) or add: the double reference
+ * is the paper's open closed forms, so for these it is no oracle (the truth table is). */
+static int sig_rebased(size_t i)
+{
+    return (i == SIG_fx) || (i == SIG_fzf) || (i == SIG_fzr) || (i == SIG_ax) || (i == SIG_vx) ||
+           (i >= SIG_mass);
+}
 
 static void can_frame_out(const can_frame_t *f, uint32_t sample, void *ctx)
 {
@@ -151,18 +160,24 @@ static void print_report(FILE *f, uint64_t n)
             "at sample", "at t_s");
     for (i = 0; i < N_SIG; i++) {
         const maxerr_t *m = &run.vs_ref[i];
-        fprintf(f, "  %-11s %12.6g %-7s %12.3e %11llu %12.6f\n", sig_col[i], fs[i], sig_unit[i],
-                100.0 * m->max / fs[i], (unsigned long long)m->at, m->at_t_s);
+        if (run.rebased && sig_rebased(i)) {
+            fprintf(f, "  %-11s %12.6g %-7s %12s   (estimator: against the truth below)\n",
+                    sig_col[i], fs[i], sig_unit[i], "-");
+        } else {
+            fprintf(f, "  %-11s %12.6g %-7s %12.3e %11llu %12.6f\n", sig_col[i], fs[i],
+                    sig_unit[i], 100.0 * m->max / fs[i], (unsigned long long)m->at, m->at_t_s);
+        }
         any_truth |= run.truth[i] >= 0;
     }
     fprintf(f, "  status bits 0..15 differ in %llu samples (e.g. STANDSTILL where the two vx reach 0 "
             "a few samples apart)\n", (unsigned long long)run.flags_differ);
     fprintf(f, "  fixed-point diagnostics (status bits 16..31): 0x%08x in %llu samples\n",
             (unsigned)run.diag_bits, (unsigned long long)run.diag_samples);
-    fprintf(f, "vx at end (t = %.6f s): fixed %.6f m/s, reference %.6f m/s, difference %.3e m/s\n",
-            run.t_end_s, vf[SIG_vx], vr[SIG_vx], vf[SIG_vx] - vr[SIG_vx]);
-    fprintf(f, "distance (sum of vx Ts): fixed %.3f m, reference %.3f m", run.dist_fix_m,
-            run.dist_ref_m);
+    fprintf(f, "vx at end (t = %.6f s): fixed %.6f m/s, reference%s %.6f m/s, difference %.3e m/s\n",
+            run.t_end_s, vf[SIG_vx], run.rebased ? " (the paper's open integral)" : "",
+            vr[SIG_vx], vf[SIG_vx] - vr[SIG_vx]);
+    fprintf(f, "distance (sum of vx Ts): fixed %.3f m, reference%s %.3f m", run.dist_fix_m,
+            run.rebased ? " (open integral)" : "", run.dist_ref_m);
     if (run.truth[SIG_vx] >= 0) {
         fprintf(f, ", recording truth %.3f m (fixed %+.3f %%)", run.dist_truth_m,
                 run.dist_truth_m > 0.0 ? 100.0 * (run.dist_fix_m - run.dist_truth_m) / run.dist_truth_m
@@ -196,6 +211,7 @@ static int replay(const char *in, const char *out_path, const char *can_path, co
     size_t i;
     uint64_t n;
     int rc;
+    run.rebased = p->estimator_enable != 0.0;
     run.rec = rec_open(in, p, err, sizeof err);
     if (run.rec == NULL) {
         fprintf(stderr, "%s\n", err);

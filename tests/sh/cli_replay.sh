@@ -58,6 +58,20 @@ compare_run() {
 }
 ok "--compare reports every signal, vx at the end and the truth distance" compare_run
 
+# The double reference is the paper's open closed forms: with the estimators on (the default)
+# the signals they re-base have no number against it; with enable = 0 every signal has one.
+compare_rebased() {
+    grep -q '^  Fx_N .* -   (estimator' "$T/report" || { echo "Fx_N compared with the paper"; return 1; }
+    grep -q '^  Tm_Nm .*e-' "$T/report" || { echo "Tm_Nm not compared"; return 1; }
+    printf '[estimator]\nenable = 0\n' >"$T/paper.params"
+    "$R" --params "$T/paper.params" --in "$T/good.csv" --out "$T/cmp0.csv" --compare >"$T/report0" || return 1
+    ! grep -q 'estimator' "$T/report0" || { echo "enable = 0 still marks rows"; return 1; }
+    for s in Fx_N Fzf_N Fzr_N ax_mps2 vx_mps; do
+        grep -q "^  $s .*[0-9]e[-+]" "$T/report0" || { echo "no number for $s"; cat "$T/report0"; return 1; }
+    done
+}
+ok "--compare: re-based signals against the truth only, all against the reference with enable = 0" compare_rebased
+
 # expect_bad NAME INPUT_FILE WANT: exit 2, stderr has WANT, no est file, no temp file left.
 expect_bad() {
     rm -f "$T/bad_out.csv"
