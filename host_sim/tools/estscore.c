@@ -2,7 +2,7 @@
  * and the estimates CSV that replay wrote from it (any --every: the recording is read in step
  * and only the samples that have an estimates row count). Prints one line per metric:
  *
- *     NAME  VALUE UNIT  (target TARGET)  PASS|FAIL|n/a
+ *     NAME  VALUE UNIT  (target TARGET)  PASS|FAIL|n/a  [at T s: a maximum's time]
  *
  * and a last line "estscore: N pass, N fail". The definitions (README "Measured", the
  * estimators' table): moving = truth vx > 0.5 m/s; spin or lock = truth |slip| > 0.05; forces in
@@ -37,13 +37,18 @@ static const char *const col_name[N_COL] = {
 };
 
 typedef struct {
-    double max, sum_sq;
+    double max, at_s, sum_sq;   /* at_s: the time of the max, from the first sample */
     unsigned long n;
 } stat_t;
 
+static double t_now_s;   /* the row's time, from the first sample */
+
 static void stat_add(stat_t *s, double e)
 {
-    s->max = fmax(s->max, fabs(e));
+    if (fabs(e) > s->max || s->n == 0) {
+        s->max = fabs(e);
+        s->at_s = t_now_s;
+    }
     s->sum_sq += e * e;
     s->n++;
 }
@@ -55,15 +60,21 @@ static double stat_rms(const stat_t *s)
 
 static int n_pass, n_fail;
 
-/* One metric line; n = 0: no sample qualified (n/a, neither pass nor fail). */
-static void verdict(const char *name, double v, const char *unit, double target, unsigned long n)
+/* One metric line; n = 0: no sample qualified (n/a, neither pass nor fail); at_s >= 0: a
+ * maximum, at that time. */
+static void verdict(const char *name, double v, const char *unit, double target, unsigned long n,
+                    double at_s)
 {
     const char *res = n == 0 ? "n/a" : fabs(v) <= target ? "PASS" : "FAIL";
+    char at[32] = "";
     if (n > 0) {
         n_pass += fabs(v) <= target;
         n_fail += fabs(v) > target;
     }
-    printf("%-26s %10.4f %-6s (target %g)  %s\n", name, n > 0 ? v : 0.0, unit, target, res);
+    if (n > 0 && at_s >= 0.0) {
+        snprintf(at, sizeof at, "  at %.2f s", at_s);
+    }
+    printf("%-26s %10.4f %-6s (target %g)  %s%s\n", name, n > 0 ? v : 0.0, unit, target, res, at);
 }
 
 int main(int argc, char **argv)
@@ -162,6 +173,7 @@ int main(int argc, char **argv)
             t0_s = t_prev = t_rec;
         }
         rows++;
+        t_now_s = t_rec - t0_s;
         /* distance: both speeds integrated over the same rows */
         dist_true += tv[C_VX] * (t_rec - t_prev);
         dist_est += ev[C_VX] * (t_rec - t_prev);
@@ -198,20 +210,20 @@ int main(int argc, char **argv)
         return 2;
     }
     printf("estscore: %lu rows, %.1f s, %.0f m driven\n", rows, t_prev - t0_s, dist_true);
-    verdict("vx_max_err", vx.max, "m/s", 0.15, vx.n);
+    verdict("vx_max_err", vx.max, "m/s", 0.15, vx.n, vx.at_s);
     verdict("distance_err", dist_true > 0.0 ? 100.0 * (dist_est - dist_true) / dist_true : 0.0,
-            "%", 0.3, dist_true > 0.0);
-    verdict("mass_max_err_after_120s", mass.max, "%", 3.0, mass.n);
-    verdict("mass_err_end", mass_end, "%", 1.5, rows);
-    verdict("grade_rms_after_120s", stat_rms(&grade), "deg", 0.3, grade.n);
+            "%", 0.3, dist_true > 0.0, -1.0);
+    verdict("mass_max_err_after_120s", mass.max, "%", 3.0, mass.n, mass.at_s);
+    verdict("mass_err_end", mass_end, "%", 1.5, rows, -1.0);
+    verdict("grade_rms_after_120s", stat_rms(&grade), "deg", 0.3, grade.n, -1.0);
     verdict("fbrake_rms_of_peak", fb_peak > 0.0 ? 100.0 * stat_rms(&fb) / fb_peak : 0.0, "%", 8.0,
-            fb.n);
-    verdict("fzf_max_err", fzf.max, "% mg", 1.5, fzf.n);
-    verdict("fzf_rms_err", stat_rms(&fzf), "% mg", 0.5, fzf.n);
-    verdict("fzr_max_err", fzr.max, "% mg", 1.5, fzr.n);
-    verdict("fzr_rms_err", stat_rms(&fzr), "% mg", 0.5, fzr.n);
-    verdict("fx_rms_err", stat_rms(&fx), "% mg", 1.0, fx.n);
-    verdict("ax_rms_err", stat_rms(&ax), "m/s^2", 0.05, ax.n);
+            fb.n, -1.0);
+    verdict("fzf_max_err", fzf.max, "% mg", 1.5, fzf.n, fzf.at_s);
+    verdict("fzf_rms_err", stat_rms(&fzf), "% mg", 0.5, fzf.n, -1.0);
+    verdict("fzr_max_err", fzr.max, "% mg", 1.5, fzr.n, fzr.at_s);
+    verdict("fzr_rms_err", stat_rms(&fzr), "% mg", 0.5, fzr.n, -1.0);
+    verdict("fx_rms_err", stat_rms(&fx), "% mg", 1.0, fx.n, -1.0);
+    verdict("ax_rms_err", stat_rms(&ax), "m/s^2", 0.05, ax.n, -1.0);
     printf("estscore: %d pass, %d fail\n", n_pass, n_fail);
     return 0;
 }

@@ -26,7 +26,7 @@ awk 'BEGIN {
 
 # metric NAME VALUE VERDICT: the line of NAME has VALUE (to 4 decimals) and VERDICT
 metric() {
-    awk -v n="$1" -v v="$2" -v r="$3" '$1 == n { f = 1; if ($2 + 0 != v + 0 || $NF != r) bad = 1 }
+    awk -v n="$1" -v v="$2" -v r="$3" '$1 == n { f = 1; if ($2 + 0 != v + 0 || !index($0, ")  " r)) bad = 1 }
         END { if (!f || bad) { print "want " n " " v " " r; exit 1 } }' "$T/out.txt"
 }
 hand_run() {
