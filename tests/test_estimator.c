@@ -379,3 +379,38 @@ TEST(estimator_refused_calibration)
     est_publish(&r, 0u, &o);
     CHECK(memcmp(&o, &want, offsetof(obs_output_t, mass_q31)) == 0);
 }
+
+/* A highway drive (HWFET-like): no ripple, the speed weaving gently (+-3 m/s over 20 s), a
+ * 15 % payload. The drive force per m0 then differs from its 0.4 s mean by about 0.1-0.15
+ * m/s^2 (above rls_excitation_mps2, below the 0.3 of before): that reaches the mass, within
+ * 3 % after 300 s. Then a steady cruise up a slow ramp: the torque hardly changes, so the mass
+ * holds bit for bit (forgetting only when excited) while the grade follows the ramp. */
+static double highway_torque(const bench_t *b, double v_ref)
+{
+    double ff = (b->m * 9.81 * (sin(b->grade) + 0.013)) * 0.43 / 8.75;
+    double tm = ff + 150.0 * (v_ref - b->v);
+    return tm > 300.0 ? 300.0 : (tm < -300.0 ? -300.0 : tm);
+}
+
+TEST(estimator_gentle_excitation)
+{
+    static bench_t b;
+    int32_t held = 0;
+    unsigned k;
+    bench_init(&b, 1667.5, NULL);
+    for (k = 0; k < 300000u; k++) {
+        double v_ref = fmin(22.0, 1.0 * b.t) +   /* a launch at 1 m/s^2, then the weave */
+                       (b.t > 30.0 ? 3.0 * sin(2.0 * 3.14159265 * b.t / 20.0) : 0.0);
+        bench_block(&b, highway_torque(&b, v_ref));
+    }
+    CHECK_NEAR(b.out.mass / 1667.5, 1.0, 0.03);
+    for (k = 0; k < 80000u; k++) {   /* 20 s to settle at 22 m/s, then 60 s with 0 -> 1 % */
+        if (k == 20000u) {
+            held = b.r.mass_q31;
+        }
+        b.grade = k < 20000u ? 0.0 : 0.01 * (double)(k - 20000u) / 60000.0;
+        bench_block(&b, highway_torque(&b, 22.0));
+    }
+    CHECK_EQ_INT(b.r.mass_q31, held);
+    CHECK_NEAR(b.out.grade, 0.01, 0.003);
+}
