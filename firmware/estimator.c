@@ -4,6 +4,13 @@
  * none per block; four per RLS update (the two gains, the mass and its inverse), 64 by 32 bits. */
 #include "estimator.h"
 
+/* While braking the disturbance is the brake force, which rises and falls within a second:
+ * the filter's loop runs twice as fast there (K1 x 2, K2 x 4: natural frequency x 2, the same
+ * damping), so that the brake force lags less. Measured with make score: the brake force's
+ * RMS 0.3-2.3 points of its peak lower on every cycle, ax RMS +0.002-0.005 m/s^2. */
+#define EST_BRAKE_K1_GAIN 2
+#define EST_BRAKE_K2_GAIN 4
+
 /* y = floor(x k / 2^sh), saturated to int32 (calib.h est_k_t). */
 static int32_t mulk(int32_t x, est_k_t f)
 {
@@ -316,8 +323,13 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         } else {
             s->slip = 0u;
             s->coast = 0u;
-            vp += (int64_t)innov * c->k1_q32;
-            s->d += (int64_t)innov * c->k2_q24 * 65536;
+            int64_t k1 = c->k1_q32, k2 = c->k2_q24;
+            if (s->braking != 0u) {
+                k1 *= EST_BRAKE_K1_GAIN;
+                k2 *= EST_BRAKE_K2_GAIN;
+            }
+            vp += (int64_t)innov * k1;
+            s->d += (int64_t)innov * k2 * 65536;
         }
         s->v = (vp < 0) ? 0 : vp;
         ax = amod + fx_hi32(s->d);
