@@ -352,5 +352,9 @@ void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
         out->ax_q31 = 0;
         out->vx_q31 = 0;
         out->status = OBS_ST_CALIB_INVALID;
+        /* and the estimators' (which a valid step leaves): all zero but the status */
+        out->mass_q31 = 0;
+        out->grade_q31 = 0;
+        out->fbrake_q31 = 0;
     }
 }

@@ -1,6 +1,20 @@
 /* The estimators' hand-off and background run (see est_task.h). */
 #include "est_task.h"
 
+#include <stddef.h>
+
+/* est_task_publish copies est_result_t as a run of words into obs_output_t from fx_q31 on:
+ * the same fields in the same places. */
+#define SAME_AT(f) (offsetof(est_result_t, f) == (offsetof(obs_output_t, f) - \
+                                                 offsetof(obs_output_t, fx_q31)))
+typedef char res_laid_out_as_output[(SAME_AT(fx_q31) && SAME_AT(fzf_q31) && SAME_AT(fzr_q31) &&
+                                     SAME_AT(ax_q31) && SAME_AT(vx_q31) && SAME_AT(status) &&
+                                     SAME_AT(mass_q31) && SAME_AT(grade_q31) &&
+                                     SAME_AT(fbrake_q31) &&
+                                     (sizeof(est_result_t) ==
+                                      (sizeof(obs_output_t) - offsetof(obs_output_t, fx_q31))))
+                                    ? 1 : -1];
+
 est_acc_t est_task_acc[2];
 est_result_t est_task_res[2];
 uint32_t est_task_enabled;

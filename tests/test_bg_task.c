@@ -2,7 +2,10 @@
  * order, and an overrun for every run that starts after its block's results are due. */
 #include "check.h"
 #include "bg_task.h"
+#include <stddef.h>
+#include <string.h>
 #include "calibgen.h"
+#include "est_task.h"
 #include "params.h"
 #include "pwm_task.h"
 
@@ -47,4 +50,44 @@ TEST(bg_task_blocks)
     CHECK_EQ_INT(pwm_task_blocks(), 0);
     CHECK_EQ_INT(bg_task_done(), 0);
     CHECK_EQ_INT(bg_task_overruns(), 0);
+}
+
+/* The PWM task's publish (est_task_publish, block copies) against the field-by-field rule of
+ * est_publish: enabled, Fx..vx and the estimator's status bits from the result and the other
+ * status bits kept; either way mass, grade, brake force from the result; nothing else moves. */
+TEST(bg_task_publish_fields)
+{
+    uint32_t enable;
+    for (enable = 0u; enable < 2u; enable++) {
+        /* static: no pattern left on the stack for a later test's uninitialised output (the
+         * observer leaves mass, grade, brake, and test_observer.c compares whole outputs) */
+        static est_result_t r;
+        static obs_output_t o, ref;
+        uint32_t i;
+        int32_t *w = (int32_t *)(void *)&o;
+        r.fx_q31 = 101; r.fzf_q31 = -102; r.fzr_q31 = 103; r.ax_q31 = -104; r.vx_q31 = 105;
+        r.status = OBS_ST_STANDSTILL | OBS_ST_BRAKING;
+        r.mass_q31 = 106; r.grade_q31 = -107; r.fbrake_q31 = 108;
+        for (i = 0u; i < (sizeof o / sizeof(int32_t)); i++) {
+            w[i] = (int32_t)(0x5a5a0000u + i);
+        }
+        o.status = 0xffffffffu & ~OBS_ST_BRAKING;
+        ref = o;
+        est_publish(&r, enable, &ref);
+        est_task_publish(&r, enable, &o);
+        CHECK(memcmp(&o, &ref, sizeof o) == 0);
+        CHECK_EQ_INT(o.mass_q31, 106);
+        CHECK_EQ_INT(o.grade_q31, -107);
+        CHECK_EQ_INT(o.fbrake_q31, 108);
+        CHECK_EQ_INT(o.tm_q31, (int32_t)(0x5a5a0000u + 1u));
+        if (enable != 0u) {
+            CHECK_EQ_INT(o.fx_q31, 101);
+            CHECK_EQ_INT(o.vx_q31, 105);
+            CHECK_EQ_INT(o.status, (0xffffffffu & ~EST_ST_MASK) | OBS_ST_STANDSTILL |
+                                   OBS_ST_BRAKING);
+        } else {
+            CHECK_EQ_INT(o.fx_q31, (int32_t)(0x5a5a0000u + (offsetof(obs_output_t, fx_q31) / 4u)));
+            CHECK_EQ_INT(o.status, 0xffffffffu & ~OBS_ST_BRAKING);
+        }
+    }
 }
