@@ -833,9 +833,8 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         dq0[1] = out->iq_q15;
         check_stuck(s, d, bad, dq0[0], dq0[1]);
         track_sectors(s, theta_e, bad, i, dq0);
-        out->status |= s->latched;
-        if (RARE(s->latched != 0u)) {
-            out->status |= OBS_ST_INVALID;
+        if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
+            out->status |= s->latched | OBS_ST_INVALID;
         }
     }
 }
