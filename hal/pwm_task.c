@@ -11,9 +11,9 @@ static obs_state_t state;
 static diag_state_t diag;   /* fault diagnosis, run right after each observer step */
 static const obs_calib_t *calib;
 static pwm_task_hook_fn hook;
-/* This period's estimates. Static, like the sample below, to keep them off the interrupt
- * stack (its budget is 128 B, board/README.md). */
-static obs_output_t out;
+/* This period's estimates (pwm_task.h). Static storage, like the sample below, to keep them
+ * off the interrupt stack (its budget is 128 B, board/README.md). */
+obs_output_t pwm_task_out;
 /* Samples into the current block, and blocks closed (bg_task.h). */
 static uint32_t block_phase;
 static volatile uint32_t blocks;
@@ -38,14 +38,14 @@ void pwm_task_run(void)
     static obs_sample_t in;
     hal_currents_read(&in);
     in.theta_cnt = hal_angle_read();
-    observer_step(&state, calib, &in, &out);
-    diag_step(&diag, calib, &in, &out);
-    est_task_sample(blocks, &out);
+    observer_step(&state, calib, &in, &pwm_task_out);
+    diag_step(&diag, calib, &in, &pwm_task_out);
+    est_task_sample(blocks, &pwm_task_out);
     if (hook != NULL) {
         hook();
     }
     if (++block_phase == BG_TASK_DECIM) {
-        est_task_close(blocks, hal_brake_read(), &out);
+        est_task_close(blocks, hal_brake_read(), &pwm_task_out);
         block_phase = 0u;
         blocks++;
     }
@@ -60,11 +60,6 @@ void pwm_task_bg_run(uint32_t k)
 {
     (void)k;   /* the diagnosis counts its own blocks (the same ones) */
     diag_bg_run(&diag);
-}
-
-const obs_output_t *pwm_task_output(void)
-{
-    return &out;
 }
 
 void pwm_task_set_hook(pwm_task_hook_fn h)

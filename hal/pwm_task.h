@@ -25,8 +25,14 @@ uint32_t pwm_task_blocks(void);
 void pwm_task_bg_run(uint32_t k);
 
 /* This period's output. Read it only from the task's own context (the hook): the next period
- * overwrites it. The background loop reads the snapshot the hook publishes. */
-const obs_output_t *pwm_task_output(void);
+ * overwrites it. The background loop reads the snapshot the hook publishes. Inline, so that
+ * the hook has its address as a constant rather than by a call (pwm_task_out is the task's:
+ * nothing else writes it). */
+extern obs_output_t pwm_task_out;
+static inline const obs_output_t *pwm_task_output(void)
+{
+    return &pwm_task_out;
+}
 
 /* Called at the end of each period, from the task's context (NULL = none). The host replay
  * writes its CSV rows from it; a board publishes its snapshot from it. */
