@@ -78,3 +78,24 @@ int cli_replay(rec_reader_t *r, const obs_calib_t *c, pwm_task_hook_fn hook, cha
     hal_host_attach(r);
     return hal_host_run(0, err, errlen);
 }
+
+int cli_args(const char *tool, const char *usage, int argc, char **argv, const cli_opt_t *opts)
+{
+    int a;
+    for (a = 1; a < argc; a++) {
+        const cli_opt_t *o = opts;
+        if (strcmp(argv[a], "-h") == 0 || strcmp(argv[a], "--help") == 0) {
+            fputs(usage, stdout);
+            return 1;
+        }
+        while (o->name != NULL && (a + 1 >= argc || strcmp(argv[a], o->name) != 0)) {
+            o++;
+        }
+        if (o->name == NULL) {
+            fprintf(stderr, "%s: unknown or incomplete argument: %s\n%s", tool, argv[a], usage);
+            return 2;
+        }
+        *o->value = argv[++a];
+    }
+    return 0;
+}

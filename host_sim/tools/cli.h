@@ -14,6 +14,17 @@
 #include "pwm_task.h"
 #include "recording.h"
 
+/* One "--name VALUE" option of a tool: VALUE is stored in *value (left as it is if absent). */
+typedef struct {
+    const char *name;
+    const char **value;
+} cli_opt_t;
+
+/* argv[1..] against `opts` (ended by a NULL name): -h or --help prints `usage` on stdout and
+ * returns 1 (the tool exits 0); an unknown option, or one without its value, prints
+ * "TOOL: unknown or incomplete argument: ARG" and `usage` on stderr and returns 2; else 0. */
+int cli_args(const char *tool, const char *usage, int argc, char **argv, const cli_opt_t *opts);
+
 /* The params of `path`, or the defaults when path is NULL; `src` then names "<defaults>", every
  * line 0, so that later errors can be located either way. 0, or 2 with the error printed. */
 int cli_load_params(const char *path, params_t *p, params_src_t *src);

@@ -85,27 +85,23 @@ int main(int argc, char **argv)
     rec_reader_t *rec;
     estread_t est;
     char err[ERR_MAX];
-    int truth[N_COL], ecol[N_COL], slip_col, a, i, rc = 0;
+    int truth[N_COL], ecol[N_COL], slip_col, i, rc = 0;
     double ts_s, t0_s = 0.0, t_prev = 0.0, g, dist_true = 0.0, dist_est = 0.0;
     double mass_end = 0.0, fb_peak = 0.0;
     stat_t vx = { 0 }, mass = { 0 }, grade = { 0 }, fb = { 0 }, fzf = { 0 }, fzr = { 0 };
     stat_t fx = { 0 }, ax = { 0 };
     unsigned long rows = 0;
 
-    for (a = 1; a < argc; a++) {
-        int has_val = a + 1 < argc;
-        if (strcmp(argv[a], "-h") == 0 || strcmp(argv[a], "--help") == 0) {
-            fputs(usage_text, stdout);
-            return 0;
-        } else if (has_val && strcmp(argv[a], "--params") == 0) {
-            params_path = argv[++a];
-        } else if (has_val && strcmp(argv[a], "--rec") == 0) {
-            rec_path = argv[++a];
-        } else if (has_val && strcmp(argv[a], "--est") == 0) {
-            est_path = argv[++a];
-        } else {
-            fprintf(stderr, "estscore: unknown or incomplete argument: %s\n%s", argv[a], usage_text);
-            return 2;
+    {
+        const cli_opt_t opts[] = {
+            { "--params", &params_path },
+            { "--rec", &rec_path },
+            { "--est", &est_path },
+            { NULL, NULL }
+        };
+        int args = cli_args("estscore", usage_text, argc, argv, opts);
+        if (args != 0) {
+            return args == 1 ? 0 : args;
         }
     }
     if (rec_path == NULL || est_path == NULL) {

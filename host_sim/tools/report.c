@@ -563,28 +563,21 @@ int main(int argc, char **argv)
     char err[ERR_MAX];
     uint64_t n;
     size_t i;
-    int a, rc;
+    int rc;
 
-    for (a = 1; a < argc; a++) {
-        int has_val = a + 1 < argc;
-        if (strcmp(argv[a], "-h") == 0 || strcmp(argv[a], "--help") == 0) {
-            fputs(usage_text, stdout);
-            return 0;
-        } else if (has_val && strcmp(argv[a], "--params") == 0) {
-            params_path = argv[++a];
-        } else if (has_val && strcmp(argv[a], "--rec") == 0) {
-            rec_path = argv[++a];
-        } else if (has_val && strcmp(argv[a], "--est") == 0) {
-            est_path = argv[++a];
-        } else if (has_val && strcmp(argv[a], "--include") == 0) {
-            include = argv[++a];
-        } else if (has_val && strcmp(argv[a], "--out") == 0) {
-            out_path = argv[++a];
-        } else if (has_val && strcmp(argv[a], "--title") == 0) {
-            title = argv[++a];
-        } else {
-            fprintf(stderr, "report: unknown or incomplete argument: %s\n%s", argv[a], usage_text);
-            return 2;
+    {
+        const cli_opt_t opts[] = {
+            { "--params", &params_path },
+            { "--rec", &rec_path },
+            { "--est", &est_path },
+            { "--include", &include },
+            { "--out", &out_path },
+            { "--title", &title },
+            { NULL, NULL }
+        };
+        int args = cli_args("report", usage_text, argc, argv, opts);
+        if (args != 0) {
+            return args == 1 ? 0 : args;
         }
     }
     if (rec_path == NULL || out_path == NULL) {

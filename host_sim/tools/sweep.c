@@ -260,20 +260,17 @@ int main(int argc, char **argv)
     char err[ERR_MAX], path[4096];
     double iq_max, wm_max;
     size_t r, k;
-    int a, rc = 0;
+    int rc = 0;
 
-    for (a = 1; a < argc; a++) {
-        int has_val = a + 1 < argc;
-        if (strcmp(argv[a], "-h") == 0 || strcmp(argv[a], "--help") == 0) {
-            fputs(usage_text, stdout);
-            return 0;
-        } else if (has_val && strcmp(argv[a], "--params") == 0) {
-            params_path = argv[++a];
-        } else if (has_val && strcmp(argv[a], "--out-dir") == 0) {
-            dir = argv[++a];
-        } else {
-            fprintf(stderr, "sweep: unknown or incomplete argument: %s\n%s", argv[a], usage_text);
-            return 2;
+    {
+        const cli_opt_t opts[] = {
+            { "--params", &params_path },
+            { "--out-dir", &dir },
+            { NULL, NULL }
+        };
+        int args = cli_args("sweep", usage_text, argc, argv, opts);
+        if (args != 0) {
+            return args == 1 ? 0 : args;
         }
     }
     if (dir == NULL) {
