@@ -1,5 +1,6 @@
 /* The estimates CSV by column name (estread.h). */
 #include "estread.h"
+#include "errmsg.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -8,15 +9,6 @@
 
 #define LINE_CHARS 8192
 
-static int say(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    (void)vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-    return -1;
-}
-
 /* The next line that carries data, without its end of line; 1, 0 at the end, -1 error. */
 static int data_line(estread_t *r, char *buf, size_t n, char *err, size_t errlen)
 {
@@ -24,20 +16,20 @@ static int data_line(estread_t *r, char *buf, size_t n, char *err, size_t errlen
         size_t len = strlen(buf);
         r->line++;
         if (len > 0 && buf[len - 1] != '\n' && !feof(r->f)) {
-            return say(err, errlen, "%s:%lu: row: longer than %d characters", r->path, r->line,
+            return err_say(err, errlen, "%s:%lu: row: longer than %d characters", r->path, r->line,
                        LINE_CHARS - 2);
         }
         while (len > 0 && (buf[len - 1] == '\n' || buf[len - 1] == '\r')) {
             buf[--len] = '\0';
         }
         if (strncmp(buf, "# ERROR", 7) == 0) {
-            return say(err, errlen, "%s:%lu: input: its producer failed (%s)", r->path, r->line, buf);
+            return err_say(err, errlen, "%s:%lu: input: its producer failed (%s)", r->path, r->line, buf);
         }
         if (len > 0 && buf[0] != '#') {
             return 1;
         }
     }
-    return ferror(r->f) ? say(err, errlen, "%s:%lu: file: read error", r->path, r->line) : 0;
+    return ferror(r->f) ? err_say(err, errlen, "%s:%lu: file: read error", r->path, r->line) : 0;
 }
 
 int estread_open(estread_t *r, const char *path, char *err, size_t errlen)
@@ -48,12 +40,12 @@ int estread_open(estread_t *r, const char *path, char *err, size_t errlen)
     snprintf(r->path, sizeof r->path, "%s", path);
     r->f = fopen(path, "r");
     if (r->f == NULL) {
-        return say(err, errlen, "%s:0: file: cannot open", path);
+        return err_say(err, errlen, "%s:0: file: cannot open", path);
     }
     rc = data_line(r, buf, sizeof buf, err, errlen);
     if (rc <= 0) {
         if (rc == 0) {
-            say(err, errlen, "%s:%lu: header: no header line (empty input)", path, r->line);
+            err_say(err, errlen, "%s:%lu: header: no header line (empty input)", path, r->line);
         }
         estread_close(r);
         return -1;
@@ -65,7 +57,7 @@ int estread_open(estread_t *r, const char *path, char *err, size_t errlen)
         }
         if (r->ncols == ESTREAD_MAX_COLS || s[0] == '\0' || strlen(s) >= sizeof r->name[0]
             || estread_col(r, s) >= 0) {
-            say(err, errlen, "%s:%lu: header: column %zu '%s': empty, too long, named twice or "
+            err_say(err, errlen, "%s:%lu: header: column %zu '%s': empty, too long, named twice or "
                 "more than %d columns", path, r->line, r->ncols + 1, s, ESTREAD_MAX_COLS);
             estread_close(r);
             return -1;
@@ -76,7 +68,7 @@ int estread_open(estread_t *r, const char *path, char *err, size_t errlen)
         }
     }
     if (estread_col(r, "t_s") != 0) {
-        say(err, errlen, "%s:%lu: t_s: the first column must be t_s (an estimates CSV)", path, r->line);
+        err_say(err, errlen, "%s:%lu: t_s: the first column must be t_s (an estimates CSV)", path, r->line);
         estread_close(r);
         return -1;
     }
@@ -110,7 +102,7 @@ int estread_next(estread_t *r, char *err, size_t errlen)
         if (n < r->ncols) {
             double v = strtod(s, &end);
             if (s[0] == '\0' || *end != '\0' || !isfinite(v)) {
-                return say(err, errlen, "%s:%lu: %s: '%s' is not a finite number", r->path, r->line,
+                return err_say(err, errlen, "%s:%lu: %s: '%s' is not a finite number", r->path, r->line,
                            r->name[n], s);
             }
             r->val[n] = v;
@@ -121,7 +113,7 @@ int estread_next(estread_t *r, char *err, size_t errlen)
         }
     }
     if (n != r->ncols) {
-        return say(err, errlen, "%s:%lu: row: %zu fields, the header has %zu", r->path, r->line, n,
+        return err_say(err, errlen, "%s:%lu: row: %zu fields, the header has %zu", r->path, r->line, n,
                    r->ncols);
     }
     return 1;

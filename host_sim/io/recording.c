@@ -2,6 +2,7 @@
  * Both formats go through one buffer of REC_BUF bytes filled by large freads, so a
  * sample costs no system call and memory stays constant however long the recording is. */
 #include "recording.h"
+#include "errmsg.h"
 
 #include <errno.h>
 #include <math.h>
@@ -31,17 +32,6 @@ enum { FMT_CSV, FMT_BIN };
 enum { IN_IA, IN_IB, IN_IC, IN_TH, IN_N };   /* the observer inputs, in a fixed order */
 static const char *const RAW_NAME[IN_N] = { "ia_cnt", "ib_cnt", "ic_cnt", "theta_cnt" };
 static const char *const PHYS_NAME[IN_N] = { "ia_A", "ib_A", "ic_A", "theta_m_rad" };
-
-static void say(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-    if (err == NULL || errlen == 0) {
-        return;
-    }
-    va_start(ap, fmt);
-    (void)vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
 
 static int ends_with(const char *s, const char *suffix)
 {
@@ -666,7 +656,7 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
     rec_reader_t *r = calloc(1, sizeof *r);
     int rc;
     if (r == NULL || (r->buf = malloc(REC_BUF + 1u)) == NULL) {
-        say(err, errlen, "%s: out of memory", path);
+        err_say(err, errlen, "%s: out of memory", path);
         free(r);
         return NULL;
     }
@@ -686,7 +676,7 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
         r->f = fopen(path, "rb");
         r->own_f = 1;
         if (r->f == NULL) {
-            say(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+            err_say(err, errlen, "%s: cannot open: %s", path, strerror(errno));
             free(r->buf);
             free(r);
             return NULL;
@@ -700,7 +690,7 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
         rc = r->fmt == FMT_BIN ? bin_header(r) : csv_header(r);
     }
     if (rc != 0) {
-        say(err, errlen, "%s", r->err);
+        err_say(err, errlen, "%s", r->err);
         rec_close(r);
         return NULL;
     }
@@ -812,14 +802,14 @@ int outfile_open(outfile_t *o, const char *path, const char *mode, char *err, si
         return 0;
     }
     if (strlen(path) >= sizeof o->path) {
-        say(err, errlen, "%s: path too long", path);
+        err_say(err, errlen, "%s: path too long", path);
         return -1;
     }
     snprintf(o->path, sizeof o->path, "%s", path);
     snprintf(o->tmp, sizeof o->tmp, "%s.tmp.%ld", path, (long)getpid());
     o->f = fopen(o->tmp, mode);
     if (o->f == NULL) {
-        say(err, errlen, "%s: cannot create: %s", o->tmp, strerror(errno));
+        err_say(err, errlen, "%s: cannot create: %s", o->tmp, strerror(errno));
         return -1;
     }
     return 0;
@@ -830,19 +820,19 @@ int outfile_commit(outfile_t *o, char *err, size_t errlen)
     int bad;
     if (o->is_stdout) {
         if (fflush(stdout) != 0 || ferror(stdout)) {
-            say(err, errlen, "%s: write error: %s", o->path, strerror(errno));
+            err_say(err, errlen, "%s: write error: %s", o->path, strerror(errno));
             return -1;
         }
         return 0;
     }
     bad = ferror(o->f);
     if (fclose(o->f) != 0 || bad) {
-        say(err, errlen, "%s: write error: %s", o->tmp, strerror(errno));
+        err_say(err, errlen, "%s: write error: %s", o->tmp, strerror(errno));
         (void)remove(o->tmp);
         return -1;
     }
     if (rename(o->tmp, o->path) != 0) {
-        say(err, errlen, "%s: cannot rename from %s: %s", o->path, o->tmp, strerror(errno));
+        err_say(err, errlen, "%s: cannot rename from %s: %s", o->path, o->tmp, strerror(errno));
         (void)remove(o->tmp);
         return -1;
     }
@@ -939,12 +929,12 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
     size_t i, j;
     int bin = ends_with(path, ".bin"), to_stdout = strcmp(path, "-") == 0 || strcmp(path, BIN_STDOUT) == 0;
     if (!bin && !to_stdout && !ends_with(path, ".csv")) {
-        say(err, errlen, "%s: recording name must end in .csv or .bin (or be - or -.bin for stdout)",
+        err_say(err, errlen, "%s: recording name must end in .csv or .bin (or be - or -.bin for stdout)",
             path);
         return NULL;
     }
     if (n_extras > REC_MAX_COLS - 4u) {
-        say(err, errlen, "%s: %zu extra channels, at most %d", path, n_extras, REC_MAX_COLS - 4);
+        err_say(err, errlen, "%s: %zu extra channels, at most %d", path, n_extras, REC_MAX_COLS - 4);
         return NULL;
     }
     for (i = 0; i < n_extras; i++) {
@@ -958,18 +948,18 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
             clash = strcmp(n, extras[j].name) == 0;
         }
         if (clash) {
-            say(err, errlen, "%s: extra channel %zu: name '%s' empty, too long, with a comma, "
+            err_say(err, errlen, "%s: extra channel %zu: name '%s' empty, too long, with a comma, "
                 "or taken", path, i + 1, n != NULL ? n : "");
             return NULL;
         }
         if (bin && !(extras[i].scale > 0.0 && isfinite(extras[i].scale))) {
-            say(err, errlen, "%s: %s: scale must be a positive number", path, n);
+            err_say(err, errlen, "%s: %s: scale must be a positive number", path, n);
             return NULL;
         }
     }
     w = calloc(1, sizeof *w);
     if (w == NULL) {
-        say(err, errlen, "%s: out of memory", path);
+        err_say(err, errlen, "%s: out of memory", path);
         return NULL;
     }
     w->bin = bin;
@@ -1013,7 +1003,7 @@ int rec_writer_expect(rec_writer_t *w, uint64_t frames)
 static int flush_wbuf(rec_writer_t *w, char *err, size_t errlen)
 {
     if (w->wlen > 0 && fwrite(w->wbuf, 1, w->wlen, w->out.f) != w->wlen) {
-        say(err, errlen, "%s: write error: %s", w->out.path, strerror(errno));
+        err_say(err, errlen, "%s: write error: %s", w->out.path, strerror(errno));
         return -1;
     }
     w->wlen = 0;
@@ -1024,7 +1014,7 @@ int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char 
 {
     size_t i;
     if (w->brake_i >= 0 && extra[w->brake_i] != 0.0 && extra[w->brake_i] != 1.0) {
-        say(err, errlen, "%s: record %llu: " BRAKE_NAME ": %.9g is not 0 or 1", w->out.path,
+        err_say(err, errlen, "%s: record %llu: " BRAKE_NAME ": %.9g is not 0 or 1", w->out.path,
             (unsigned long long)w->count + 1u, extra[w->brake_i]);
         return -1;
     }
@@ -1039,7 +1029,7 @@ int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char 
             fprintf(f, ",%.9g", extra[i]);
         }
         if (fputc('\n', f) == EOF) {
-            say(err, errlen, "%s: write error: %s", w->out.path, strerror(errno));
+            err_say(err, errlen, "%s: write error: %s", w->out.path, strerror(errno));
             return -1;
         }
     } else {
@@ -1060,7 +1050,7 @@ int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char 
         for (i = 0; i < w->nextra; i++) {
             double raw = floor(extra[i] / w->scale[i] + 0.5);
             if (!(raw >= -32768.0 && raw <= 32767.0)) {
-                say(err, errlen, "%s: record %llu: %s: %.9g does not fit int16 at scale %.9g",
+                err_say(err, errlen, "%s: record %llu: %s: %.9g does not fit int16 at scale %.9g",
                     w->out.path, (unsigned long long)w->count + 1u, w->name[i], extra[i], w->scale[i]);
                 return -1;
             }
@@ -1077,7 +1067,7 @@ int rec_writer_close(rec_writer_t *w, char *err, size_t errlen)
 {
     int rc = 0;
     if (w->expect != 0 && w->count != w->expect) {
-        say(err, errlen, "%s: frame count: %llu frames written, %llu announced", w->out.path,
+        err_say(err, errlen, "%s: frame count: %llu frames written, %llu announced", w->out.path,
             (unsigned long long)w->count, (unsigned long long)w->expect);
         rc = -1;
     } else if (w->bin) {
@@ -1089,7 +1079,7 @@ int rec_writer_close(rec_writer_t *w, char *err, size_t errlen)
             /* a stream cannot be patched: the count is in the header if it was announced,
              * else the header says 0 = until end of file */
         } else if (fseek(w->out.f, (long)BIN_OFF_FRAMES, SEEK_SET) != 0 || fwrite(n, 1, 8, w->out.f) != 8) {
-            say(err, errlen, "%s: cannot write the frame count: %s", w->out.path, strerror(errno));
+            err_say(err, errlen, "%s: cannot write the frame count: %s", w->out.path, strerror(errno));
             rc = -1;
         }
     }

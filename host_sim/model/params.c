@@ -2,6 +2,7 @@
  * meaning) comes from params_keys.def, so a new row is a new key with no code change here;
  * only the cross-key rules below name keys. */
 #include "params.h"
+#include "errmsg.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -38,23 +39,11 @@ void params_defaults(params_t *p)
     }
 }
 
-/* snprintf that cannot be misused with a NULL or empty buffer. */
-static void say(char *buf, size_t len, const char *fmt, ...)
-{
-    va_list ap;
-    if (buf == NULL || len == 0) {
-        return;
-    }
-    va_start(ap, fmt);
-    (void)vsnprintf(buf, len, fmt, ap);
-    va_end(ap);
-}
-
 /* ---- one key's own range ------------------------------------------------------------------ */
 
 static void format_range(const param_key_t *k, char *buf, size_t len)
 {
-    say(buf, len, "%c%.10g, %.10g%c%s", (k->flags & PK_MIN_OPEN) ? '(' : '[', k->lo, k->hi,
+    err_say(buf, len, "%c%.10g, %.10g%c%s", (k->flags & PK_MIN_OPEN) ? '(' : '[', k->lo, k->hi,
         (k->flags & PK_MAX_OPEN) ? ')' : ']',
         (k->flags & PK_EVEN) ? ", even" : (k->flags & PK_INT) ? ", whole" : "");
 }
@@ -68,19 +57,19 @@ static int check_range(size_t i, double v, char *why, size_t len)
     int above = (k->flags & PK_MAX_OPEN) ? !(v < k->hi) : !(v <= k->hi);
     format_range(k, range, sizeof range);
     if (!isfinite(v)) {
-        say(why, len, "NaN or inf is not a value");
+        err_say(why, len, "NaN or inf is not a value");
         return -1;
     }
     if ((k->flags & (PK_INT | PK_EVEN)) && v != floor(v)) {
-        say(why, len, "%.9g is not a whole number", v);
+        err_say(why, len, "%.9g is not a whole number", v);
         return -1;
     }
     if ((k->flags & PK_EVEN) && fmod(v, 2.0) != 0.0) {
-        say(why, len, "%.9g is odd, must be even", v);
+        err_say(why, len, "%.9g is odd, must be even", v);
         return -1;
     }
     if (below || above) {
-        say(why, len, "%.9g is out of range %s", v, range);
+        err_say(why, len, "%.9g is out of range %s", v, range);
         return -1;
     }
     return 0;
@@ -179,9 +168,9 @@ static int check_all(const params_t *p, const unsigned *line, const char *file, 
     for (i = 0; i < param_key_count; i++) {
         if (check_range(i, value_of(p, i), why, sizeof why) != 0) {
             if (file != NULL) {
-                say(err, errlen, "%s:%u: %s: %s", file, line[i], param_keys[i].key, why);
+                err_say(err, errlen, "%s:%u: %s: %s", file, line[i], param_keys[i].key, why);
             } else {
-                say(err, errlen, "%s: %s", param_keys[i].key, why);
+                err_say(err, errlen, "%s: %s", param_keys[i].key, why);
             }
             return -1;
         }
@@ -191,7 +180,7 @@ static int check_all(const params_t *p, const unsigned *line, const char *file, 
     }
     blame = f.key[0];
     if (file == NULL) {
-        say(err, errlen, "%s: %s", param_keys[blame].key, f.why);
+        err_say(err, errlen, "%s: %s", param_keys[blame].key, f.why);
         return -1;
     }
     for (j = 1; j < f.nkeys; j++) {
@@ -199,7 +188,7 @@ static int check_all(const params_t *p, const unsigned *line, const char *file, 
             blame = f.key[j];
         }
     }
-    say(err, errlen, "%s:%u: %s: %s", file, line[blame], param_keys[blame].key, f.why);
+    err_say(err, errlen, "%s:%u: %s: %s", file, line[blame], param_keys[blame].key, f.why);
     return -1;
 }
 
@@ -314,61 +303,61 @@ static int parse_line(char *s, const char *file, unsigned lineno, char *section,
     if (s[0] == '[') {
         char *close = strchr(s, ']');
         if (close == NULL || *trim(close + 1) != '\0') {
-            say(err, errlen, "%s:%u: %s: a section line is [name] alone", file, lineno, s);
+            err_say(err, errlen, "%s:%u: %s: a section line is [name] alone", file, lineno, s);
             return -1;
         }
         *close = '\0';
         key = trim(s + 1);
         if (!section_exists(key)) {
-            say(err, errlen, "%s:%u: [%s]: unknown section", file, lineno, key);
+            err_say(err, errlen, "%s:%u: [%s]: unknown section", file, lineno, key);
             return -1;
         }
-        say(section, seclen, "%s", key);
+        err_say(section, seclen, "%s", key);
         return 0;
     }
     eq = strchr(s, '=');
     if (eq == NULL) {
-        say(err, errlen, "%s:%u: %s: missing '=' (want key = value)", file, lineno, s);
+        err_say(err, errlen, "%s:%u: %s: missing '=' (want key = value)", file, lineno, s);
         return -1;
     }
     *eq = '\0';
     key = trim(s);
     val = trim(eq + 1);
     if (key[0] == '\0') {
-        say(err, errlen, "%s:%u: =: missing key before '='", file, lineno);
+        err_say(err, errlen, "%s:%u: =: missing key before '='", file, lineno);
         return -1;
     }
     if (section[0] == '\0') {
-        say(err, errlen, "%s:%u: %s: key outside any section (put it under [section])", file,
+        err_say(err, errlen, "%s:%u: %s: key outside any section (put it under [section])", file,
             lineno, key);
         return -1;
     }
     i = key_index(section, key);
     if (i < 0) {
-        say(err, errlen, "%s:%u: %s: unknown key in [%s]", file, lineno, key, section);
+        err_say(err, errlen, "%s:%u: %s: unknown key in [%s]", file, lineno, key, section);
         return -1;
     }
     if (line[i] != 0) {
-        say(err, errlen, "%s:%u: %s: duplicate key (first set on line %u)", file, lineno, key,
+        err_say(err, errlen, "%s:%u: %s: duplicate key (first set on line %u)", file, lineno, key,
             line[i]);
         return -1;
     }
     if (is_nan_or_inf(val)) {
-        say(err, errlen, "%s:%u: %s: \"%s\": NaN or inf is not a value", file, lineno, key, val);
+        err_say(err, errlen, "%s:%u: %s: \"%s\": NaN or inf is not a value", file, lineno, key, val);
         return -1;
     }
     if (!is_decimal(val)) {
-        say(err, errlen, "%s:%u: %s: \"%s\" is not a number", file, lineno, key, val);
+        err_say(err, errlen, "%s:%u: %s: \"%s\" is not a number", file, lineno, key, val);
         return -1;
     }
     errno = 0;
     v = strtod(val, &end);
     if (errno == ERANGE && fabs(v) > 1.0) {
-        say(err, errlen, "%s:%u: %s: \"%s\" overflows a double", file, lineno, key, val);
+        err_say(err, errlen, "%s:%u: %s: \"%s\" overflows a double", file, lineno, key, val);
         return -1;
     }
     if (check_range((size_t)i, v, why, sizeof why) != 0) {
-        say(err, errlen, "%s:%u: %s: %s", file, lineno, key, why);
+        err_say(err, errlen, "%s:%u: %s: %s", file, lineno, key, why);
         return -1;
     }
     *field(p, (size_t)i) = v;
@@ -392,14 +381,14 @@ int params_load_src(const char *path, params_t *p, params_src_t *src, char *err,
     params_defaults(p);
     f = strcmp(path, "-") == 0 ? stdin : fopen(path, "r");
     if (f == NULL) {
-        say(err, errlen, "%s:0: cannot open: %s", file, strerror(errno));
+        err_say(err, errlen, "%s:0: cannot open: %s", file, strerror(errno));
         return -1;
     }
     while (rc == 0 && fgets(buf, sizeof buf, f) != NULL) {
         char *hash, *s;
         lineno++;
         if (strchr(buf, '\n') == NULL && !feof(f)) {
-            say(err, errlen, "%s:%u: line longer than %d characters", file, lineno,
+            err_say(err, errlen, "%s:%u: line longer than %d characters", file, lineno,
                 LINE_MAX_CHARS - 2);
             rc = -1;
             break;
@@ -414,7 +403,7 @@ int params_load_src(const char *path, params_t *p, params_src_t *src, char *err,
         }
     }
     if (rc == 0 && ferror(f)) {
-        say(err, errlen, "%s:0: read error", file);
+        err_say(err, errlen, "%s:0: read error", file);
         rc = -1;
     }
     if (f != stdin) {
@@ -458,7 +447,7 @@ void params_locate(const params_src_t *src, const char *key_why, char *out, size
             }
         }
     }
-    say(out, outlen, "%s:%u: %s", src->file, line, key_why);
+    err_say(out, outlen, "%s:%u: %s", src->file, line, key_why);
 }
 
 /* A table cell: '|' would end the cell early. */
@@ -482,7 +471,7 @@ void params_print_markdown(FILE *f)
     fputs("|---|---|---|---|---|---|\n", f);
     for (i = 0; i < param_key_count; i++) {
         const param_key_t *k = &param_keys[i];
-        say(num, sizeof num, "%.10g", k->def);
+        err_say(num, sizeof num, "%.10g", k->def);
         format_range(k, range, sizeof range);
         cell(f, k->section);
         cell(f, k->key);

@@ -1,5 +1,6 @@
 /* The grade profile reader (grade.h). */
 #include "grade.h"
+#include "errmsg.h"
 
 #include <errno.h>
 #include <math.h>
@@ -10,15 +11,6 @@
 
 #define LINE_MAX_CHARS 1024
 #define GRADE_MAX_PCT 100.0
-
-static int say(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    (void)vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-    return -1;
-}
 
 static char *trim(char *s)
 {
@@ -40,10 +32,10 @@ static int number(const char *path, unsigned long line, const char *col, char *f
     char *end, *f = trim(field);
     *v = strtod(f, &end);
     if (f[0] == '\0' || *end != '\0') {
-        return say(err, errlen, "%s:%lu: %s: '%s' is not a number", path, line, col, f);
+        return err_say(err, errlen, "%s:%lu: %s: '%s' is not a number", path, line, col, f);
     }
     if (!isfinite(*v)) {
-        return say(err, errlen, "%s:%lu: %s: '%s' is not a finite number", path, line, col, f);
+        return err_say(err, errlen, "%s:%lu: %s: '%s' is not a finite number", path, line, col, f);
     }
     return 0;
 }
@@ -59,7 +51,7 @@ static int parse(FILE *f, const char *path, grade_t *g, char *err, size_t errlen
         double x, pct;
         line++;
         if (strchr(buf, '\n') == NULL && !feof(f)) {
-            return say(err, errlen, "%s:%lu: row: longer than %d characters", path, line,
+            return err_say(err, errlen, "%s:%lu: row: longer than %d characters", path, line,
                        LINE_MAX_CHARS - 2);
         }
         s = trim(buf);
@@ -68,7 +60,7 @@ static int parse(FILE *f, const char *path, grade_t *g, char *err, size_t errlen
         }
         if (!have_header) {
             if (strcmp(s, "distance_m,grade_pct") != 0) {
-                return say(err, errlen, "%s:%lu: header: '%s', want 'distance_m,grade_pct'", path,
+                return err_say(err, errlen, "%s:%lu: header: '%s', want 'distance_m,grade_pct'", path,
                            line, s);
             }
             have_header = 1;
@@ -76,7 +68,7 @@ static int parse(FILE *f, const char *path, grade_t *g, char *err, size_t errlen
         }
         comma = strchr(s, ',');
         if (comma == NULL || strchr(comma + 1, ',') != NULL) {
-            return say(err, errlen, "%s:%lu: row: want 2 fields (distance_m,grade_pct)", path, line);
+            return err_say(err, errlen, "%s:%lu: row: want 2 fields (distance_m,grade_pct)", path, line);
         }
         *comma = '\0';
         if (number(path, line, "distance_m", s, &x, err, errlen) != 0
@@ -84,23 +76,23 @@ static int parse(FILE *f, const char *path, grade_t *g, char *err, size_t errlen
             return -1;
         }
         if (g->n > 0 && !(x > g->x_m[g->n - 1])) {
-            return say(err, errlen, "%s:%lu: distance_m: %.9g is not after the previous row's %.9g",
+            return err_say(err, errlen, "%s:%lu: distance_m: %.9g is not after the previous row's %.9g",
                        path, line, x, g->x_m[g->n - 1]);
         }
         if (fabs(pct) > GRADE_MAX_PCT) {
-            return say(err, errlen, "%s:%lu: grade_pct: %.9g is outside -%g..%g", path, line, pct,
+            return err_say(err, errlen, "%s:%lu: grade_pct: %.9g is outside -%g..%g", path, line, pct,
                        GRADE_MAX_PCT, GRADE_MAX_PCT);
         }
         if (g->n == cap) {
             size_t nc = cap ? 2 * cap : 64;
             double *nx = realloc(g->x_m, nc * sizeof *nx), *np;
             if (nx == NULL) {
-                return say(err, errlen, "%s:%lu: row: out of memory", path, line);
+                return err_say(err, errlen, "%s:%lu: row: out of memory", path, line);
             }
             g->x_m = nx;
             np = realloc(g->pct, nc * sizeof *np);
             if (np == NULL) {
-                return say(err, errlen, "%s:%lu: row: out of memory", path, line);
+                return err_say(err, errlen, "%s:%lu: row: out of memory", path, line);
             }
             g->pct = np;
             cap = nc;
@@ -110,10 +102,10 @@ static int parse(FILE *f, const char *path, grade_t *g, char *err, size_t errlen
         g->n++;
     }
     if (ferror(f)) {
-        return say(err, errlen, "%s:%lu: file: read error", path, line);
+        return err_say(err, errlen, "%s:%lu: file: read error", path, line);
     }
     if (g->n == 0) {
-        return say(err, errlen, "%s:0: file: no rows (want a distance_m,grade_pct header and rows)",
+        return err_say(err, errlen, "%s:0: file: no rows (want a distance_m,grade_pct header and rows)",
                    path);
     }
     return 0;
@@ -125,7 +117,7 @@ int grade_load(const char *path, grade_t *g, char *err, size_t errlen)
     int rc;
     memset(g, 0, sizeof *g);
     if (f == NULL) {
-        return say(err, errlen, "%s:0: file: cannot open: %s", path, strerror(errno));
+        return err_say(err, errlen, "%s:0: file: cannot open: %s", path, strerror(errno));
     }
     rc = parse(f, path, g, err, errlen);
     fclose(f);
