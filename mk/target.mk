@@ -42,7 +42,8 @@ qemu-replay: $(QEMU_TOOLS)
 	@test -n "$(REC)" || { echo "usage: make qemu-replay REC=recording.{csv,bin} [PARAMS=file]"; exit 2; }
 	$(Q)$(QEMU_ENV) sh board/qemu_mps2_an386/run.sh replay $(REC) $(QEMU_DIR)/replay
 
-# make bench-target: instructions per call of observer_step, pwm_task_run and bg_task_run
+# make bench-target: instructions per call of observer_step, pwm_task_run and bg_task_run, and
+# of diag_step and the QEMU board's hook (on_published), the two other large parts of pwm_task_run
 # (run.sh count: the m4count plugin of $(SHARED)/qemu, every call counted) on recordings made to
 # hold the worst paths, each with 0.5 A RMS of current-sensor noise: a stress cycle (the PLL's
 # start, standstill, launches and stops hard enough to reach the ADC rails, a run past the
@@ -79,6 +80,7 @@ bench-target: $(QEMU_TOOLS) $(BENCH_RECS)
 	    awk -v n=$$n '{ b = ""; \
 	        if ($$1 == "observer_step") b = sprintf("+7 for the call: %d; <= 162 %s (goal 150)", $$5 + 7, $$5 + 7 <= 162 ? "met" : "NOT met"); \
 	        if ($$1 == "pwm_task_run") b = sprintf("<= 400 %s", $$5 <= 400 ? "met" : "NOT met"); \
+	        if ($$1 == "diag_step" || $$1 == "on_published") b = "(part of pwm_task_run)"; \
 	        printf "  %-16s %-14s %9d %6d %6d %6d  %s\n", n, $$1, $$2, $$3, $$4, $$5, b }' $(TGT_BENCH_DIR)/$$n/counts; \
 	done; \
 	echo "  observer_step static bound (make wcet, longest path through the disassembly): $$bound, $$((bound + 7)) with the call"

@@ -8,8 +8,10 @@
 #                           exit 0 only if all agree
 #   run.sh bench REC DIR    instructions per observer step (shift 7), printed as a report
 #   run.sh count REC DIR    instructions per call of observer_step, pwm_task_run and
-#                           bg_task_run, counted by the m4count plugin of $SHARED/qemu (built
-#                           here with gcc; without it this prints one line and exits 0)
+#                           bg_task_run, and of the two other large parts of the task,
+#                           diag_step and the board's hook (on_published), counted by the
+#                           m4count plugin of $SHARED/qemu (built here with gcc; without it
+#                           this prints one line and exits 0); COUNT_FNS="f g" for others
 #
 # Environment: BUILD (build), SHARED (../shared), PARAMS (params file or empty: the one the image was built with),
 # QEMU (qemu-system-arm), QEMU_TIMEOUT (seconds, 3600), SHIFT (icount shift for replay: 4,
@@ -130,7 +132,7 @@ count)
             exit 0
         fi
     fi
-    for fn in observer_step pwm_task_run bg_task_run; do
+    for fn in ${COUNT_FNS:-observer_step pwm_task_run bg_task_run diag_step on_published}; do
         addr=$(${NM:-arm-none-eabi-nm} "$ELF" | awk -v f="$fn" '$3 == f { print "0x" $1 }')
         [ -n "$addr" ] || die "$fn: not in $ELF"
         timeout "$QEMU_TIMEOUT" "$QEMU" -M mps2-an386 -nographic -monitor none -serial null \
