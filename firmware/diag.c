@@ -75,17 +75,6 @@ static void rec_clear(diag_rec_t *r)
     r->n = 0u;
     r->sector = 0u;
     r->flags = 0u;
-    r->stamp = 0u;
-}
-
-/* A block of records emptied: the first `used` of them (the interrupt writes no other). */
-static void acc_clear(diag_acc_t *a, uint32_t used)
-{
-    uint32_t k;
-    a->nrec = 0u;
-    for (k = 0u; k < used; k++) {
-        rec_clear(&a->rec[k]);
-    }
 }
 
 /* --- calibration --------------------------------------------------------------------------- */
@@ -162,7 +151,7 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
         s->cnt_lim = (uint32_t)1u << c->angle_bits;
         s->jump_lim = u32_max(JUMP_COUNTS << c->angle_shift, JUMP_MIN);
         s->rev_max = c->pwm_hz / REV_DIV;
-        s->oc_sq_lim = ((int64_t)3 * OC_FRAC_Q15 * OC_FRAC_Q15) / 2;
+        s->oc_sq_lim = (uint32_t)OC_FRAC_Q15 * (uint32_t)OC_FRAC_Q15;
         s->imin2 = (uint32_t)IMIN_Q15 * (uint32_t)IMIN_Q15;
         /* While a count stands the rotor moves less than one count: the current vector may
          * turn that much against the sensor angle, so the threshold must be well above it. */
@@ -191,26 +180,29 @@ void diag_reset(diag_state_t *s)
     s->stuck_ref = false;
     s->stuck_d = 0;
     s->stuck_q = 0;
-    s->sector = 0u;
     s->phase = 0u;
-    s->nrec = 0u;
     s->blocks = 0u;
+    s->wp = s->log[0];
     s->res[0] = 0u;
     s->res[1] = 0u;
     s->bg_done = 0u;
+    s->sector = 0u;
     s->valid = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
-    acc_clear(&s->acc[0], DIAG_RECS);
-    acc_clear(&s->acc[1], DIAG_RECS);
     rec_clear(&s->visit);
-    s->acc_cur = &s->acc[0];
-    s->acc_next = &s->acc[1];
-    s->cur = &s->acc[0].rec[0];
     for (x = 0u; x < 3u; x++) {
         s->open_run[x] = 0u;
         s->offset_q15[x] = 0;
+        s->turn.dq0[x] = 0;
+        s->turn.rmean[x] = 0;
+        s->turn.rabs[x] = 0;
+        s->turn.zero[x] = 0u;
     }
+    s->turn.rot[0] = 0;
+    s->turn.rot[1] = 0;
+    s->turn.strong = 0u;
+    s->turn.sum_over = 0u;
     for (k = 0u; k < DIAG_SECTORS; k++) {
         diag_sector_t *e = &s->sec[k];
         for (x = 0u; x < 3u; x++) {
@@ -218,6 +210,8 @@ void diag_reset(diag_state_t *s)
             e->rabs[x] = 0;
             e->dq0[x] = 0;
         }
+        e->rot[0] = 0;
+        e->rot[1] = 0;
         e->strong = false;
         e->sum_over = false;
         e->stamp = 0u;
@@ -281,26 +275,41 @@ static inline void persist(diag_state_t *s, uint32_t *count, bool cause, uint32_
     *count = n;
 }
 
-/* Overcurrent on an unrailed sample: the Park's-vector modulus (2/3 (ia^2 + ib^2 + ic^2) >
- * lim^2, the limit being on |is| as the params' current limit is: sum of squares >
- * 3 lim^2 / 2, < 2^36) or any one phase over. */
-static inline bool over_current(const diag_state_t *s, const int32_t i[3])
+/* Overcurrent on an unrailed sample: the Park's-vector modulus |is|, that of the observer's
+ * id and iq of the same sample (m2 = id^2 + iq^2), over the limit, which is on |is| as the
+ * params' current limit is. No separate test of each phase is needed: a phase current is the
+ * projection of the vector on its axis, |ix| <= |is|, plus the zero sequence, which cannot
+ * flow in the machine's isolated neutral (a sum that large is the sum test's sensor fault). */
+static inline bool over_current(const diag_state_t *s, uint32_t m2)
 {
-    const uint32_t lim = (uint32_t)s->oc_lim_q15;
-    const int64_t sq = ((int64_t)i[0] * i[0]) + ((int64_t)i[1] * i[1]) + ((int64_t)i[2] * i[2]);
-    return fx_outside(i[0], lim) || fx_outside(i[1], lim) || fx_outside(i[2], lim) ||
-           (sq > s->oc_sq_lim);
+    return m2 > s->oc_sq_lim;
 }
 
 /* Three sensors: the leaky count of large current sums (a wrong sensor gain gives a sum that
  * crosses zero twice a period). Returns true if the sum is far off (twice the limit: a dead
  * sensor, not an offset near the limit, which the offset test is to measure): that spoils the
- * sample for the averages. */
-static inline bool current_sum(diag_state_t *s, const int32_t i[3])
+ * sample for the averages (the background tells it again from the log, sum_far). */
+static inline bool sum_far(const diag_state_t *s, int32_t sum)
 {
-    const int32_t sum = i32_abs(i[0] + i[1] + i[2]);
+    return sum > (2 * s->isum_lim_q15);
+}
+static inline bool current_sum(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
+                               uint32_t rail)
+{
+    /* ia + ib + ic = (ca + cb + cc) 2^adc_shift - 3 * 2^15 (current_q15), |sum| < 2^17 */
+    uint32_t ca = in->ia_cnt;
+    uint32_t cb = in->ib_cnt;
+    uint32_t cc = in->ic_cnt;
+    uint32_t n;
+    int32_t sum;
+    if (RARE(rail != 0u)) {
+        ca = clamp_cnt(c, ca);
+        cb = clamp_cnt(c, cb);
+        cc = clamp_cnt(c, cc);
+    }
+    n = (ca + cb + cc) << c->adc_shift;
+    sum = i32_abs((int32_t)n - (3 * 32768));
     if (RARE(sum > s->isum_lim_q15)) {
-        s->cur->flags |= DIAG_REC_SUM_OVER;   /* for the sector being visited */
         s->isum_score++;
         if (s->isum_score >= ISUM_SCORE) {
             s->isum_score = ISUM_SCORE;
@@ -311,7 +320,7 @@ static inline bool current_sum(diag_state_t *s, const int32_t i[3])
     } else {
         /* already 0 */
     }
-    return sum > (2 * s->isum_lim_q15);
+    return sum_far(s, sum);
 }
 
 /* Index and jump tests on the angle; returns the angle in turn32 and the step in *d. */
@@ -362,16 +371,15 @@ static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32
  * vector against the sensor's angle (it is locked to the rotor: torque needs it there). If it
  * turns further, the rotor is turning and the sensor is not. Needs current to see a vector;
  * a bad sample is no measurement of it (CLIP's or ISUM's). */
-static inline void check_stuck(diag_state_t *s, int32_t d, bool bad, int32_t id, int32_t iq)
+static inline void check_stuck(diag_state_t *s, int32_t d, bool bad, int32_t id, int32_t iq,
+                               uint32_t m2)
 {
     bool ref = false;
     if ((d == 0) && !bad && (s->stuck_mode <= 1u)) {
         /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product
-         * is at most 2^30, the squared modulus fits 32 bits unsigned, the cross product
+         * is at most 2^30, the squared modulus m2 fits 32 bits unsigned, the cross product
          * signed; the dot product may reach 2^31 (64 bits). */
-        const int32_t id2 = id * id;
-        const int32_t iq2 = iq * iq;
-        if (((uint32_t)id2 + (uint32_t)iq2) >= s->imin2) {
+        if (m2 >= s->imin2) {
             ref = true;
             if (!s->stuck_ref) {
                 s->stuck_d = id;
@@ -437,28 +445,14 @@ static void rotate(uint32_t k, bool inv, int32_t v0, int32_t v1, int32_t *r0, in
 static bool offsets(diag_state_t *s)
 {
     const int32_t lim = STEADY_X * s->offset_lim_q15;
-    int32_t fd = 0;
-    int32_t fq = 0;
-    int32_t oa = 0;
-    int32_t ob = 0;
-    int32_t z = 0;
+    /* the turn's sums: 16 sectors of < 2^17, < 2^21; means (divisions truncate: < 1 LSB) */
+    const int32_t fd = s->turn.dq0[0] / (int32_t)DIAG_SECTORS;
+    const int32_t fq = s->turn.dq0[1] / (int32_t)DIAG_SECTORS;
+    const int32_t oa = s->turn.rot[0] / (int32_t)DIAG_SECTORS;
+    const int32_t ob = s->turn.rot[1] / (int32_t)DIAG_SECTORS;
+    const int32_t z = s->turn.dq0[2] / (int32_t)DIAG_SECTORS;
     uint32_t k;
     bool steady = true;
-    for (k = 0u; k < DIAG_SECTORS; k++) {
-        int32_t ra;
-        int32_t rb;
-        rotate(k, false, s->sec[k].dq0[0], s->sec[k].dq0[1], &ra, &rb);
-        fd += s->sec[k].dq0[0];   /* 16 sectors of < 2^17: < 2^21 */
-        fq += s->sec[k].dq0[1];
-        oa += ra;
-        ob += rb;
-        z += s->sec[k].dq0[2];
-    }
-    fd /= (int32_t)DIAG_SECTORS;   /* means (divisions truncate: < 1 LSB) */
-    fq /= (int32_t)DIAG_SECTORS;
-    oa /= (int32_t)DIAG_SECTORS;
-    ob /= (int32_t)DIAG_SECTORS;
-    z /= (int32_t)DIAG_SECTORS;
     for (k = 0u; k < DIAG_SECTORS; k++) {
         int32_t rd;
         int32_t rq;
@@ -486,23 +480,10 @@ static bool offsets(diag_state_t *s)
 static bool open_tests_apply(const diag_state_t *s, bool isum)
 {
     const int64_t lim = (int64_t)DIAG_SECTORS * s->imin_q15;
-    int32_t sd = 0;
-    int32_t sq = 0;
-    uint32_t n = 0u;
-    uint32_t k;
-    bool sum_over = false;
-    for (k = 0u; k < DIAG_SECTORS; k++) {
-        sd += s->sec[k].dq0[0];
-        sq += s->sec[k].dq0[1];
-        if (s->sec[k].sum_over) {
-            sum_over = true;
-        }
-        if (s->sec[k].strong) {
-            n++;
-        }
-    }
-    return ((((int64_t)sd * sd) + ((int64_t)sq * sq)) >= (lim * lim)) && (n >= 12u) &&
-           (!sum_over) && (!isum);
+    const int32_t sd = s->turn.dq0[0];
+    const int32_t sq = s->turn.dq0[1];
+    return ((((int64_t)sd * sd) + ((int64_t)sq * sq)) >= (lim * lim)) &&
+           (s->turn.strong >= 12u) && (s->turn.sum_over == 0u) && (!isum);
 }
 
 /* Phase x over the turn, the normalised average phase currents (Park's-vector method). Per
@@ -516,31 +497,14 @@ static bool open_tests_apply(const diag_state_t *s, bool isum)
  * large offset from reading as an open switch. */
 static bool open_signature(const diag_state_t *s, uint32_t x)
 {
-    int32_t rm = 0;   /* Q14 sums: 16 sectors of < 2^16 (|ix| <= 2 |is| for an inferred ic) */
-    int32_t ra = 0;
-    int32_t n = 0;
-    uint32_t zero = 0u;
-    uint32_t k;
-    bool open = false;
-    for (k = 0u; k < DIAG_SECTORS; k++) {
-        const diag_sector_t *e = &s->sec[k];
-        if (e->strong) {
-            n++;
-            rm += e->rmean[x];
-            ra += e->rabs[x];
-            if (e->rabs[x] < ZERO_Q14) {
-                zero++;
-            }
-        }
-    }
-    {
-        const int32_t one = n * 16384;   /* n sectors of ratio 1.0 (Q14) */
-        const int32_t am = i32_abs(rm);
-        const bool open_phase = (4 * ra) < one;
-        const bool open_switch = ((4 * am) > one) && ((8 * (ra - am)) < one);
-        open = (open_phase || open_switch) && (zero >= ZERO_SECTORS);
-    }
-    return open;
+    /* Q14 sums over the strong sectors: 16 of < 2^16 (|ix| <= 2 |is| for an inferred ic) */
+    const int32_t rm = s->turn.rmean[x];
+    const int32_t ra = s->turn.rabs[x];
+    const int32_t one = (int32_t)s->turn.strong * 16384;   /* n sectors of ratio 1.0 (Q14) */
+    const int32_t am = i32_abs(rm);
+    const bool open_phase = (4 * ra) < one;
+    const bool open_switch = ((4 * am) > one) && ((8 * (ra - am)) < one);
+    return (open_phase || open_switch) && (s->turn.zero[x] >= ZERO_SECTORS);
 }
 
 /* Over the last electrical turn (every sector fresh), in the background: first the open
@@ -607,16 +571,42 @@ static int32_t div_r(int32_t x, int64_t r)
     return fx_hi32((int64_t)x * r);
 }
 
+
+/* Add a sector's share to the turn's sums (sgn 1) or take it out (sgn -1). */
+static void turn_account(diag_turn_t *t, const diag_sector_t *e, int32_t sgn)
+{
+    const uint32_t n = (uint32_t)sgn;   /* 1 or 2^32 - 1: counts go up or down by one */
+    uint32_t x;
+    for (x = 0u; x < 3u; x++) {
+        t->dq0[x] += sgn * e->dq0[x];
+        t->rmean[x] += sgn * e->rmean[x];
+        t->rabs[x] += sgn * e->rabs[x];
+        if (e->strong && (e->rabs[x] < ZERO_Q14)) {
+            t->zero[x] += n;
+        }
+    }
+    t->rot[0] += sgn * e->rot[0];
+    t->rot[1] += sgn * e->rot[1];
+    if (e->strong) {
+        t->strong += n;
+    }
+    if (e->sum_over) {
+        t->sum_over += n;
+    }
+}
+
 /* End the visit of s->visit.sector: store its averages (each within 1 LSB below the exact
- * quotient: close enough for tests with thresholds of tens of LSB). */
+ * quotient: close enough for tests with thresholds of tens of LSB), in place of the sector's
+ * previous visit in the turn's sums. */
 static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
-    /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, so |sum| < n 2^16 and |sum r_n| < 2^48 */
+    /* n: 1 .. rev_max <= 25000, so |sum| < n 2^16 and |sum r_n| < 2^48 */
     const int64_t rn = recip((int32_t)v->n);
     uint32_t x;
     int32_t mod;
+    turn_account(&s->turn, e, -1);
     for (x = 0u; x < 3u; x++) {
         e->dq0[x] = div_r(v->dqsum[x], rn);
     }
@@ -644,144 +634,155 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
             e->rabs[x] = div_r(div_r(v->sabs[x], rn) * 16384, rm);
         }
     }
+    rotate(v->sector, false, e->dq0[0], e->dq0[1], &e->rot[0], &e->rot[1]);
     e->sum_over = (v->flags & DIAG_REC_SUM_OVER) != 0u;
     e->stamp = stamp;
+    turn_account(&s->turn, e, 1);
     s->valid |= (uint32_t)1u << v->sector;
 }
 
 /* The turn after a sector change, if every sector is fresh: sectors visited longer than
  * rev_max before this change hold an older turn (a stale sector stays stale until visited
- * again). Then the open tests and the offsets; bits latched go to *lat. */
+ * again, so it is enough to look when every bit stands). Then the open tests and the offsets;
+ * bits latched go to *lat. */
 static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
 {
     uint32_t k;
-    for (k = 0u; k < DIAG_SECTORS; k++) {
-        if ((stamp - s->sec[k].stamp) > s->rev_max) {
-            s->valid &= ~((uint32_t)1u << k);
-        }
-    }
     if (s->valid == ALL_SECTORS) {
-        evaluate_open(s, isum, lat);
-        evaluate_offsets(s, lat);
+        for (k = 0u; k < DIAG_SECTORS; k++) {
+            if ((stamp - s->sec[k].stamp) > s->rev_max) {
+                s->valid &= ~((uint32_t)1u << k);
+            }
+        }
+        if (s->valid == ALL_SECTORS) {
+            evaluate_open(s, isum, lat);
+            evaluate_offsets(s, lat);
+        }
     }
 }
 
-/* One record of the interrupt (in order): add it to the visit; at a sector change close the
- * visit (a sector with a bad sample stays invalid until visited clean), keep the turn's
- * sectors fresh and evaluate the turn (bits latched go to *lat). */
-static void bg_record(diag_state_t *s, const diag_acc_t *a, uint32_t i, uint32_t *lat)
+/* A sample in sector `next` after the visit of another: close the visit (a sector with a bad
+ * sample stays invalid until visited clean), keep the turn's sectors fresh and evaluate the
+ * turn (isum: ISUM stood at this sample; bits latched go to *lat); start the next visit. */
+static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool isum,
+                          uint32_t *lat)
 {
-    const diag_rec_t *r = &a->rec[i];
     diag_rec_t *v = &s->visit;
-    uint32_t x;
-    for (x = 0u; x < 3u; x++) {
-        /* n <= rev_max + DIAG_BLOCK <= 25020 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
-        v->sum[x] += r->sum[x];
-        v->sabs[x] += r->sabs[x];
-        v->dqsum[x] += r->dqsum[x];
+    if (v->n > 0u) {
+        const uint32_t old = v->sector;
+        const uint32_t step = (next - old) & SECTOR_MASK;
+        uint32_t k;
+        close_sector(s, stamp);
+        if ((v->flags & DIAG_REC_RAILED) != 0u) {
+            s->valid &= ~((uint32_t)1u << old);
+        }
+        /* Sectors jumped over hold an older turn: not part of this one. */
+        if (step < (DIAG_SECTORS / 2u)) {
+            for (k = 1u; k < step; k++) {
+                s->valid &= ~((uint32_t)1u << ((old + k) & SECTOR_MASK));
+            }
+        } else {
+            for (k = 1u; k < (DIAG_SECTORS - step); k++) {
+                s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
+            }
+        }
+        diag_eval(s, stamp, isum, lat);
     }
-    v->n += r->n;
-    v->flags |= r->flags & (DIAG_REC_RAILED | DIAG_REC_SUM_OVER);
-    v->sector = r->sector;
+    rec_clear(v);
+    v->sector = next;
+    s->sector = next;
+}
+
+/* The zero-sequence current i0 = (ia + ib + ic) / 3, Q15: hi32(2 (ia + ib + ic) * 2^31 / 3),
+ * |2 sum| < 2^19 (id and iq are the observer's, of the same sample and angle). */
+static inline int32_t zero_seq(int32_t sum)
+{
+    const int32_t z2 = 2 * sum;
+    return fx_hi32((int64_t)z2 * K_THIRD);
+}
+
+/* One logged sample (stamp: samples since reset up to and including it), as the interrupt
+ * read it: its currents, whether it is bad (a rail, or with three sensors a sum far off 0)
+ * and its sector; a sector change first ends the visit; then the sample into the visit. */
+static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint32_t *lat)
+{
+    const obs_calib_t *c = s->calib;
+    diag_rec_t *v = &s->visit;
+    uint32_t ca = e->cnt[0];
+    uint32_t cb = e->cnt[1];
+    uint32_t cc = e->cnt[2];
+    uint32_t flags = 0u;
+    int32_t i[3];
+    int32_t i0 = 0;
+    uint32_t theta_e;
+    uint32_t sector;
+    uint32_t x;
+    if (RARE((e->flags & DIAG_LOG_RAIL) != 0u)) {
+        ca = clamp_cnt(c, ca);
+        cb = clamp_cnt(c, cb);
+        cc = clamp_cnt(c, cc);
+        flags = DIAG_REC_RAILED;
+    }
+    i[0] = current_q15(c, ca);
+    i[1] = current_q15(c, cb);
+    if ((e->flags & DIAG_LOG_THREE) != 0u) {
+        int32_t sum;
+        int32_t asum;
+        i[2] = current_q15(c, cc);
+        sum = i[0] + i[1] + i[2];
+        asum = i32_abs(sum);
+        if (RARE(asum > s->isum_lim_q15)) {
+            flags |= DIAG_REC_SUM_OVER | (sum_far(s, asum) ? DIAG_REC_RAILED : 0u);
+        }
+        i0 = zero_seq(sum);
+    } else {
+        i[2] = -i[0] - i[1];
+    }
+    /* the angle as check_angle read it: modulo one turn, electrical */
+    theta_e = ((e->cnt[3] & (s->cnt_lim - 1u)) << c->angle_shift) * c->pole_pairs;
+    sector = theta_e >> SECTOR_SHIFT;
+    if (RARE(sector != s->sector)) {
+        sector_change(s, sector, stamp, (e->flags & OBS_ST_FAULT_ISUM) != 0u, lat);
+    }
+    for (x = 0u; x < 3u; x++) {
+        /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
+        v->sum[x] += i[x];
+        v->sabs[x] += i32_abs(i[x]);
+    }
+    v->dqsum[0] += e->dq[0];
+    v->dqsum[1] += e->dq[1];
+    v->dqsum[2] += i0;
+    v->n++;
+    v->flags |= flags;
     if (v->n > s->rev_max) {
         /* Too slow for a turn within rev_max: forget everything (also keeps the sums in
          * range and the stamps unambiguous). */
         s->valid = 0u;
         rec_clear(v);
-        v->sector = r->sector;
-    }
-    if ((r->flags & DIAG_REC_CHANGE) != 0u) {
-        const uint32_t old = v->sector;
-        const uint32_t next = a->rec[i + 1u].sector;   /* a change starts the next record */
-        const uint32_t step = (next - old) & SECTOR_MASK;
-        if (v->n > 0u) {
-            uint32_t k;
-            close_sector(s, r->stamp);
-            if ((v->flags & DIAG_REC_RAILED) != 0u) {
-                s->valid &= ~((uint32_t)1u << old);
-            }
-            /* Sectors jumped over hold an older turn: not part of this one. */
-            if (step < (DIAG_SECTORS / 2u)) {
-                for (k = 1u; k < step; k++) {
-                    s->valid &= ~((uint32_t)1u << ((old + k) & SECTOR_MASK));
-                }
-            } else {
-                for (k = 1u; k < (DIAG_SECTORS - step); k++) {
-                    s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
-                }
-            }
-            diag_eval(s, r->stamp, (r->flags & DIAG_REC_ISUM) != 0u, lat);
-        }
-        rec_clear(v);
+        v->sector = sector;
     }
 }
 
 void diag_bg_run(diag_state_t *s)
 {
     while (s->bg_done != s->blocks) {
-        diag_acc_t *a = &s->acc[s->bg_done & 1u];
+        const diag_log_t *l = s->log[s->bg_done & 1u];
+        const uint32_t stamp0 = s->bg_done * DIAG_BLOCK;
         uint32_t lat = 0u;
-        uint32_t i;
-        for (i = 0u; i < a->nrec; i++) {
-            bg_record(s, a, i, &lat);
+        uint32_t j;
+        for (j = 0u; j < DIAG_BLOCK; j++) {
+            bg_sample(s, &l[j], stamp0 + j + 1u, &lat);
         }
-        acc_clear(a, a->nrec);
         s->res[s->bg_done & 1u] = lat;
         s->bg_done++;
     }
 }
 
-/* The zero-sequence current i0 = (ia + ib + ic) / 3, Q15: hi32(2 (ia + ib + ic) * 2^31 / 3),
- * |2 sum| < 2^19 (id and iq are the observer's, of the same sample and angle). */
-static inline int32_t zero_seq(const int32_t i[3])
-{
-    const int32_t z2 = 2 * (i[0] + i[1] + i[2]);
-    return fx_hi32((int64_t)z2 * K_THIRD);
-}
-
-/* The sample into the sector sums: a sector change ends the record (the next one, already
- * zeroed by the background, is the new sector's), and so does the block's end. Written out
- * per sum, so that the values stay in registers. */
-static inline void track_sectors(diag_state_t *s, uint32_t theta_e, bool bad, const int32_t i[3],
-                                 const int32_t dq0[3])
-{
-    const uint32_t sector = theta_e >> SECTOR_SHIFT;
-    diag_rec_t *r = s->cur;
-    if (RARE(sector != s->sector)) {
-        r->flags |= DIAG_REC_CHANGE | (((s->latched & OBS_ST_FAULT_ISUM) != 0u) ? DIAG_REC_ISUM : 0u);
-        r->stamp = (s->blocks * DIAG_BLOCK) + s->phase + 1u;   /* samples since reset */
-        s->nrec++;
-        r = &s->acc_cur->rec[s->nrec];
-        r->sector = sector;
-        s->sector = sector;
-    }
-    if (RARE(bad)) {
-        r->flags |= DIAG_REC_RAILED;
-    }
-    r->sum[0] += i[0];
-    r->sum[1] += i[1];
-    r->sum[2] += i[2];
-    r->sabs[0] += i32_abs(i[0]);
-    r->sabs[1] += i32_abs(i[1]);
-    r->sabs[2] += i32_abs(i[2]);
-    r->dqsum[0] += dq0[0];
-    r->dqsum[1] += dq0[1];
-    r->dqsum[2] += dq0[2];
-    r->n++;
-    s->phase++;
-    if (RARE(s->phase == DIAG_BLOCK)) {   /* the block's end: hand it over */
-        diag_acc_t *a = s->acc_cur;
-        a->nrec = s->nrec + 1u;
-        a = s->acc_next;
-        s->acc_next = s->acc_cur;
-        s->acc_cur = a;
-        s->phase = 0u;
-        s->nrec = 0u;
-        s->blocks = s->blocks + 1u;
-        r = &a->rec[0];   /* its sector is written by the block's first sample (diag_step) */
-    }
-    s->cur = r;
-}
+/* The log entry copies the sample's four counts and the output's id, iq as they lie. */
+typedef char diag_log_counts_first[((offsetof(obs_sample_t, ia_cnt) == 0u) &&
+                                    (offsetof(obs_sample_t, theta_cnt) == 6u)) ? 1 : -1];
+typedef char diag_log_dq_first[((offsetof(obs_output_t, id_q15) == 0u) &&
+                                (offsetof(obs_output_t, iq_q15) == 2u)) ? 1 : -1];
 
 void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
 {
@@ -790,49 +791,44 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         out->status |= (s->calib_st | other) | OBS_ST_INVALID;
     } else {
         const bool three = in->three_phase != 0u;
-        uint32_t ca = in->ia_cnt;
-        uint32_t cb = in->ib_cnt;
-        uint32_t cc = in->ic_cnt;
-        uint32_t rail = at_rail(c, ca) | at_rail(c, cb);
-        int32_t i[3];
-        int32_t dq0[3];
+        const int32_t id = out->id_q15;
+        const int32_t iq = out->iq_q15;
+        /* |id|, |iq| <= 2^15: each square <= 2^30, their sum <= 2^31 */
+        const uint32_t m2 = (uint32_t)(id * id) + (uint32_t)(iq * iq);
+        uint32_t rail = at_rail(c, in->ia_cnt) | at_rail(c, in->ib_cnt);
         int32_t d;
-        uint32_t theta_e;
         bool bad;
+        diag_log_t *e = s->wp;
         if (RARE(s->phase == 0u)) {
-            /* A block starts: the verdicts of two blocks ago, and the first record's sector.
-             * Both only now: until this block starts the background may still be working on
-             * the block two before it, which these buffers belong to. */
+            /* A block starts: the verdicts of two blocks ago. Only now: until this block
+             * starts the background may still be working on the block two before it. */
             s->latched |= s->res[s->blocks & 1u];
-            s->cur->sector = s->sector;
         }
         if (three) {
-            rail |= at_rail(c, cc);
+            rail |= at_rail(c, in->ic_cnt);
         }
-        if (RARE(rail != 0u)) {
-            ca = clamp_cnt(c, ca);
-            cb = clamp_cnt(c, cb);
-            cc = clamp_cnt(c, cc);
-        }
-        i[0] = current_q15(c, ca);
-        i[1] = current_q15(c, cb);
-        i[2] = three ? current_q15(c, cc) : (-i[0] - i[1]);
         /* ADC clipping: two samples in a row with a count at a rail. Overcurrent: two unrailed
          * samples in a row over the limit (a railed phase is not a measurement: CLIP's). */
         persist(s, &s->clip_run, rail != 0u, CLIP_RUN, OBS_ST_FAULT_CLIP);
-        persist(s, &s->oc_run, (rail == 0u) && over_current(s, i), OC_RUN,
+        persist(s, &s->oc_run, (rail == 0u) && over_current(s, m2), OC_RUN,
                 OBS_ST_FAULT_OVERCURRENT);
         bad = rail != 0u;
-        dq0[2] = 0;
         if (three) {
-            bad = current_sum(s, i) || bad;
-            dq0[2] = zero_seq(i);
+            bad = current_sum(s, c, in, rail) || bad;
         }
-        theta_e = check_angle(s, c, in->theta_cnt, &d) * c->pole_pairs;   /* electrical turn32 */
-        dq0[0] = out->id_q15;
-        dq0[1] = out->iq_q15;
-        check_stuck(s, d, bad, dq0[0], dq0[1]);
-        track_sectors(s, theta_e, bad, i, dq0);
+        (void)check_angle(s, c, in->theta_cnt, &d);
+        check_stuck(s, d, bad, id, iq, m2);
+        /* The sample for the background's sector sums, as it came (bg_sample). */
+        __builtin_memcpy(e->cnt, in, sizeof e->cnt);
+        __builtin_memcpy(e->dq, out, sizeof e->dq);
+        e->flags = s->latched | rail | (three ? DIAG_LOG_THREE : 0u);   /* rail: DIAG_LOG_RAIL or 0 */
+        s->wp = e + 1;
+        s->phase++;
+        if (RARE(s->phase == DIAG_BLOCK)) {   /* the block's end: hand it over */
+            s->phase = 0u;
+            s->blocks = s->blocks + 1u;
+            s->wp = s->log[s->blocks & 1u];
+        }
         if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
             out->status |= s->latched | OBS_ST_INVALID;
         }

@@ -58,43 +58,57 @@ typedef struct {
     bool strong;       /* the modulus was >= imin, so the ratios mean something */
     bool sum_over;     /* three sensors: a sample whose currents summed beyond the ISUM limit */
     int32_t dq0[3];    /* mean id, iq (at each sample's angle) and i0, Q15: the offsets */
+    int32_t rot[2];    /* (id, iq) mean turned by the sector centre's angle (the offset's sum) */
     uint32_t stamp;    /* sample counter when the visit ended */
 } diag_sector_t;
 
-/* The interrupt-to-background hand-off of the sector sums (bg_task.h's block convention,
- * with the diagnosis' own sample count: block b = samples [b N, (b + 1) N) since diag_reset,
- * N = DIAG_BLOCK). During block b diag_step adds each sample into the record of the visit it
- * belongs to in acc[b & 1]; a sector change ends that record and starts the next, and the
- * block's end ends its last one (that visit goes on in the next block's first record). The
- * background (diag_bg_run) reads the records of block b, adds them up per visit, closes each
- * visit's sector, evaluates the turn after every sector change, zeroes acc[b & 1] and writes the
- * fault bits the evaluations latched into res[b & 1], which diag_step ORs into the latched
- * bits at the first sample of block b + 2. */
-#define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
-#define DIAG_RECS (DIAG_BLOCK + 1u)        /* the first record, and one per sector change */
+/* The sums over the 16 sectors that the turn evaluation reads, kept up to date as each
+ * sector's visit is replaced (subtract the old one, add the new one): an evaluation after a
+ * sector change costs O(1) for these instead of a pass over every sector. */
+typedef struct {
+    int32_t dq0[3];    /* sum of the sectors' dq0 */
+    int32_t rot[2];    /* sum of their rot */
+    int32_t rmean[3];  /* sum of rmean and rabs (0 for a weak sector) */
+    int32_t rabs[3];
+    uint32_t zero[3];  /* strong sectors with phase x "at 0" (rabs < 0.1) */
+    uint32_t strong;   /* strong sectors */
+    uint32_t sum_over; /* sectors with sum_over */
+} diag_turn_t;
 
+/* The interrupt-to-background hand-off (bg_task.h's block convention, with the diagnosis' own
+ * sample count: block b = samples [b N, (b + 1) N) since diag_reset, N = DIAG_BLOCK). During
+ * block b diag_step appends each sample's raw inputs (the counts, the observer's id and iq,
+ * and a few flags) to log[b & 1]: a few word copies. The background (diag_bg_run) reads the
+ * block's 20 entries, recomputes each sample's currents and sector, adds them into the
+ * sector visits, closes a visit at each sector change, evaluates the turn, and writes the fault
+ * bits the evaluations latched into res[b & 1], which diag_step ORs into the latched bits at
+ * the first sample of block b + 2. */
+#define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
+
+#define DIAG_LOG_RAIL  1u   /* a count at a rail (the background clamps as the interrupt did) */
+#define DIAG_LOG_THREE 2u   /* three currents (ic_cnt valid) */
+
+typedef struct {
+    uint16_t cnt[4];   /* ia, ib, ic, theta counts as obs_sample_t holds them (unclamped) */
+    int16_t dq[2];     /* the observer's id, iq of the sample (q15_t) */
+    uint32_t flags;    /* DIAG_LOG_* | the latched fault bits after the sample (ISUM is read) */
+} diag_log_t;
+
+/* The visit of a sector so far (background side). */
 #define DIAG_REC_RAILED   1u   /* a sample of it was bad (a rail, or a sum far off 0) */
 #define DIAG_REC_SUM_OVER 2u   /* a sample of it summed beyond the ISUM limit */
-#define DIAG_REC_CHANGE   4u   /* it ended by a sector change (else by the block's end) */
-#define DIAG_REC_ISUM     8u   /* ISUM stood when it ended (no open verdict then) */
 
 typedef struct {
     int32_t sum[3];    /* ia, ib, ic, Q15 */
     int32_t sabs[3];   /* |ia|, |ib|, |ic| */
     int32_t dqsum[3];  /* id, iq, i0 */
     uint32_t n;        /* samples */
-    uint32_t sector;   /* the sector they were in */
+    uint32_t sector;   /* the sector they are in */
     uint32_t flags;    /* DIAG_REC_* */
-    uint32_t stamp;    /* samples since reset when it ended by a sector change (wraps) */
 } diag_rec_t;
 
-typedef struct {
-    uint32_t nrec;               /* records of the block (its last one ends with it) */
-    diag_rec_t rec[DIAG_RECS];
-} diag_acc_t;
-
-/* The caller-owned state (fields private to diag.c). Interrupt side: up to `cur`; background
- * side: from `bg_done` on; acc and res are the hand-off. */
+/* The caller-owned state (fields private to diag.c). Interrupt side: up to `res`; background
+ * side: from `bg_done` on; log and res are the hand-off. */
 typedef struct {
     const obs_calib_t *calib;   /* the calibration diag_init checked */
     uint32_t calib_st;      /* OBS_ST_CALIB_* found by diag_init */
@@ -108,7 +122,7 @@ typedef struct {
     uint32_t jump_lim;
     uint32_t rev_max;
     uint32_t stuck_mode;    /* stuck rotation threshold: 0 = 45 degrees, 1 = 90, 2 = test off */
-    int64_t oc_sq_lim;      /* floor(3 oc_lim^2 / 2): the overcurrent limit on ia^2 + ib^2 + ic^2 */
+    uint32_t oc_sq_lim;     /* oc_lim^2: the overcurrent limit on id^2 + iq^2 */
     uint32_t imin2;         /* imin^2: the stuck test's least current vector, squared */
     /* per-sample detectors */
     uint32_t clip_run;
@@ -120,21 +134,19 @@ typedef struct {
     bool stuck_ref;         /* stuck_d, stuck_q hold the current vector when the count froze */
     int32_t stuck_d;
     int32_t stuck_q;
-    /* interrupt side of the sector sums */
-    uint32_t sector;                 /* sector of the latest sample */
+    /* interrupt side of the hand-off */
     uint32_t phase;                  /* samples into the block */
-    uint32_t nrec;                   /* records of the block ended so far (cur is rec[nrec]) */
     volatile uint32_t blocks;        /* blocks closed */
-    diag_acc_t *acc_cur;             /* acc[blocks & 1], being filled */
-    diag_acc_t *acc_next;            /* the other one */
-    diag_rec_t *cur;                 /* the record being filled, in acc_cur */
-    diag_acc_t acc[2];
+    diag_log_t *wp;                  /* the next entry to write: log[blocks & 1][phase] */
+    diag_log_t log[2][DIAG_BLOCK];
     volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
     /* background side */
     uint32_t bg_done;                /* blocks processed */
-    diag_rec_t visit;                /* the visit so far (its records added up) */
+    uint32_t sector;                 /* sector of the latest sample processed */
+    diag_rec_t visit;                /* the current sector visit so far */
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
     diag_sector_t sec[DIAG_SECTORS];
+    diag_turn_t turn;                /* sums over sec[] */
     uint32_t open_run[3];
     uint32_t offset_run;
     bool open_sig;                   /* the open tests of this turn saw a signature */
