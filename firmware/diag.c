@@ -187,6 +187,7 @@ void diag_reset(diag_state_t *s)
     s->res[1] = 0u;
     s->bg_done = 0u;
     s->sector = 0u;
+    s->cnt_prev = UINT32_MAX;   /* no previous sample: no count is still */
     s->valid = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
@@ -285,51 +286,12 @@ static inline bool over_current(const diag_state_t *s, uint32_t m2)
     return m2 > s->oc_sq_lim;
 }
 
-/* Three sensors: the leaky count of large current sums (a wrong sensor gain gives a sum that
- * crosses zero twice a period). Returns true if the sum is far off (twice the limit: a dead
- * sensor, not an offset near the limit, which the offset test is to measure): that spoils the
- * sample for the averages (the background tells it again from the log, sum_far). */
-static inline bool sum_far(const diag_state_t *s, int32_t sum)
-{
-    return sum > (2 * s->isum_lim_q15);
-}
-static inline bool current_sum(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
-                               uint32_t rail)
-{
-    /* ia + ib + ic = (ca + cb + cc) 2^adc_shift - 3 * 2^15 (current_q15), |sum| < 2^17 */
-    uint32_t ca = in->ia_cnt;
-    uint32_t cb = in->ib_cnt;
-    uint32_t cc = in->ic_cnt;
-    uint32_t n;
-    int32_t sum;
-    if (RARE(rail != 0u)) {
-        ca = clamp_cnt(c, ca);
-        cb = clamp_cnt(c, cb);
-        cc = clamp_cnt(c, cc);
-    }
-    n = (ca + cb + cc) << c->adc_shift;
-    sum = i32_abs((int32_t)n - (3 * 32768));
-    if (RARE(sum > s->isum_lim_q15)) {
-        s->isum_score++;
-        if (s->isum_score >= ISUM_SCORE) {
-            s->isum_score = ISUM_SCORE;
-            s->latched |= OBS_ST_FAULT_ISUM;
-        }
-    } else if (RARE(s->isum_score > 0u)) {
-        s->isum_score--;
-    } else {
-        /* already 0 */
-    }
-    return sum_far(s, sum);
-}
-
 /* Index and jump tests on the angle; returns the angle in turn32 and the step in *d. */
-static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count,
-                                   int32_t *d)
+static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count)
 {
     uint32_t cnt = count;
     uint32_t theta;
-    int32_t step = 0;
+    int32_t step;
 
     /* The index resets the encoder count once a turn; a count of a whole turn or more means
      * the reset did not come. The angle goes on modulo one turn. */
@@ -348,7 +310,7 @@ static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32
         int32_t d2;
         step = fx_wrap_diff(theta, s->theta_prev);
         d2 = fx_wrap_diff((uint32_t)step, (uint32_t)s->dtheta_prev);
-        if (RARE(fx_outside(step, c->e_jump) || fx_outside(d2, s->jump_lim))) {
+        if (RARE(fx_outside(step, c->e_jump) | fx_outside(d2, s->jump_lim))) {
             s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
         }
         s->dtheta_prev = step;
@@ -363,40 +325,8 @@ static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32
         s->angle_n = 1u;
     }
     s->theta_prev = theta;
-    *d = step;
-    return theta;
 }
 
-/* Stuck: while the count stands, the rotor moves less than a count, and so does the current
- * vector against the sensor's angle (it is locked to the rotor: torque needs it there). If it
- * turns further, the rotor is turning and the sensor is not. Needs current to see a vector;
- * a bad sample is no measurement of it (CLIP's or ISUM's). */
-static inline void check_stuck(diag_state_t *s, int32_t d, bool bad, int32_t id, int32_t iq,
-                               uint32_t m2)
-{
-    bool ref = false;
-    if ((d == 0) && !bad && (s->stuck_mode <= 1u)) {
-        /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product
-         * is at most 2^30, the squared modulus m2 fits 32 bits unsigned, the cross product
-         * signed; the dot product may reach 2^31 (64 bits). */
-        if (m2 >= s->imin2) {
-            ref = true;
-            if (!s->stuck_ref) {
-                s->stuck_d = id;
-                s->stuck_q = iq;
-            } else {
-                /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since */
-                const int32_t cross = (s->stuck_d * iq) - (s->stuck_q * id);
-                const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
-                const int64_t across = (cross < 0) ? -(int64_t)cross : (int64_t)cross;
-                if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
-                    s->latched |= OBS_ST_FAULT_ANGLE_STUCK;
-                }
-            }
-        }
-    }
-    s->stuck_ref = ref;
-}
 
 /* --- sector averages: open phase, open switch, offset ------------------------------------- */
 
@@ -664,6 +594,9 @@ static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
 /* A sample in sector `next` after the visit of another: close the visit (a sector with a bad
  * sample stays invalid until visited clean), keep the turn's sectors fresh and evaluate the
  * turn (isum: ISUM stood at this sample; bits latched go to *lat); start the next visit. */
+#if defined(__GNUC__)
+__attribute__((noinline))   /* its frame apart from the per-sample loop's (each <= 128 B) */
+#endif
 static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool isum,
                           uint32_t *lat)
 {
@@ -701,6 +634,57 @@ static inline int32_t zero_seq(int32_t sum)
     return fx_hi32((int64_t)z2 * K_THIRD);
 }
 
+/* Stuck: while the count stands, the rotor moves less than a count, and so does the current
+ * vector against the sensor's angle (it is locked to the rotor: torque needs it there). If it
+ * turns further, the rotor is turning and the sensor is not. Needs current to see a vector;
+ * a bad sample is no measurement of it (CLIP's or ISUM's). In the background, on the log
+ * (still: the sample's count is the previous one's); bits latched go to *lat. */
+static void check_stuck(diag_state_t *s, bool still, bool bad, int32_t id, int32_t iq,
+                        uint32_t *lat)
+{
+    bool ref = false;
+    if (still && !bad && (s->stuck_mode <= 1u)) {
+        const uint32_t m2 = (uint32_t)(id * id) + (uint32_t)(iq * iq);
+        /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product
+         * is at most 2^30, the squared modulus m2 fits 32 bits unsigned, the cross product
+         * signed; the dot product may reach 2^31 (64 bits). */
+        if (m2 >= s->imin2) {
+            ref = true;
+            if (!s->stuck_ref) {
+                s->stuck_d = id;
+                s->stuck_q = iq;
+            } else {
+                /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since */
+                const int32_t cross = (s->stuck_d * iq) - (s->stuck_q * id);
+                const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
+                const int64_t across = (cross < 0) ? -(int64_t)cross : (int64_t)cross;
+                if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
+                    *lat |= OBS_ST_FAULT_ANGLE_STUCK;
+                }
+            }
+        }
+    }
+    s->stuck_ref = ref;
+}
+
+/* Three sensors, an unrailed sample (a railed phase is not a measurement: CLIP's), |sum| of
+ * its currents: the leaky count of large current sums (a wrong sensor gain gives a sum that
+ * crosses zero twice a period); bits latched go to *lat. */
+static void current_sum(diag_state_t *s, int32_t asum, uint32_t *lat)
+{
+    if (RARE(asum > s->isum_lim_q15)) {
+        s->isum_score++;
+        if (s->isum_score >= ISUM_SCORE) {
+            s->isum_score = ISUM_SCORE;
+            *lat |= OBS_ST_FAULT_ISUM;
+        }
+    } else if (RARE(s->isum_score > 0u)) {
+        s->isum_score--;
+    } else {
+        /* already 0 */
+    }
+}
+
 /* One logged sample (stamp: samples since reset up to and including it), as the interrupt
  * read it: its currents, whether it is bad (a rail, or with three sensors a sum far off 0)
  * and its sector; a sector change first ends the visit; then the sample into the visit. */
@@ -714,6 +698,7 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
     uint32_t flags = 0u;
     int32_t i[3];
     int32_t i0 = 0;
+    uint32_t cnt;
     uint32_t theta_e;
     uint32_t sector;
     uint32_t x;
@@ -731,18 +716,30 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
         i[2] = current_q15(c, cc);
         sum = i[0] + i[1] + i[2];
         asum = i32_abs(sum);
-        if (RARE(asum > s->isum_lim_q15)) {
-            flags |= DIAG_REC_SUM_OVER | (sum_far(s, asum) ? DIAG_REC_RAILED : 0u);
+        if (flags == 0u) {   /* unrailed */
+            current_sum(s, asum, lat);
+            if (RARE(asum > s->isum_lim_q15)) {
+                /* beyond the ISUM limit; twice beyond it, a dead sensor (not an offset near
+                 * the limit, which the offset test is to measure): a bad sample */
+                flags = DIAG_REC_SUM_OVER | ((asum > (2 * s->isum_lim_q15)) ? DIAG_REC_RAILED : 0u);
+            }
         }
         i0 = zero_seq(sum);
     } else {
         i[2] = -i[0] - i[1];
     }
     /* the angle as check_angle read it: modulo one turn, electrical */
-    theta_e = ((e->cnt[3] & (s->cnt_lim - 1u)) << c->angle_shift) * c->pole_pairs;
+    cnt = e->cnt[3] & (s->cnt_lim - 1u);
+    check_stuck(s, cnt == s->cnt_prev, flags != 0u, e->dq[0], e->dq[1], lat);
+    s->cnt_prev = cnt;
+    theta_e = (cnt << c->angle_shift) * c->pole_pairs;
     sector = theta_e >> SECTOR_SHIFT;
     if (RARE(sector != s->sector)) {
-        sector_change(s, sector, stamp, (e->flags & OBS_ST_FAULT_ISUM) != 0u, lat);
+        /* ISUM stands: latched as the interrupt saw it at this sample, or latched here and
+         * not handed over yet (this block's bits, and the previous block's, which the
+         * interrupt takes in at the start of the next block) */
+        const uint32_t isum = e->flags | *lat | s->res[(s->bg_done - 1u) & 1u];
+        sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u, lat);
     }
     for (x = 0u; x < 3u; x++) {
         /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
@@ -791,13 +788,8 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         out->status |= (s->calib_st | other) | OBS_ST_INVALID;
     } else {
         const bool three = in->three_phase != 0u;
-        const int32_t id = out->id_q15;
-        const int32_t iq = out->iq_q15;
-        /* |id|, |iq| <= 2^15: each square <= 2^30, their sum <= 2^31 */
-        const uint32_t m2 = (uint32_t)(id * id) + (uint32_t)(iq * iq);
         uint32_t rail = at_rail(c, in->ia_cnt) | at_rail(c, in->ib_cnt);
-        int32_t d;
-        bool bad;
+        bool over;
         diag_log_t *e = s->wp;
         if (RARE(s->phase == 0u)) {
             /* A block starts: the verdicts of two blocks ago. Only now: until this block
@@ -809,15 +801,20 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         }
         /* ADC clipping: two samples in a row with a count at a rail. Overcurrent: two unrailed
          * samples in a row over the limit (a railed phase is not a measurement: CLIP's). */
-        persist(s, &s->clip_run, rail != 0u, CLIP_RUN, OBS_ST_FAULT_CLIP);
-        persist(s, &s->oc_run, (rail == 0u) && over_current(s, m2), OC_RUN,
-                OBS_ST_FAULT_OVERCURRENT);
-        bad = rail != 0u;
-        if (three) {
-            bad = current_sum(s, c, in, rail) || bad;
+        {
+            /* |id|, |iq| <= 2^15: each square <= 2^30, their sum <= 2^31 */
+            const int32_t id = out->id_q15;
+            const int32_t iq = out->iq_q15;
+            over = (rail == 0u) && over_current(s, (uint32_t)(id * id) + (uint32_t)(iq * iq));
         }
-        (void)check_angle(s, c, in->theta_cnt, &d);
-        check_stuck(s, d, bad, id, iq, m2);
+        if (RARE((rail != 0u) || over)) {
+            persist(s, &s->clip_run, rail != 0u, CLIP_RUN, OBS_ST_FAULT_CLIP);
+            persist(s, &s->oc_run, over, OC_RUN, OBS_ST_FAULT_OVERCURRENT);
+        } else {
+            s->clip_run = 0u;
+            s->oc_run = 0u;
+        }
+        check_angle(s, c, in->theta_cnt);
         /* The sample for the background's sector sums, as it came (bg_sample). */
         __builtin_memcpy(e->cnt, in, sizeof e->cnt);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
@@ -825,9 +822,10 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         s->wp = e + 1;
         s->phase++;
         if (RARE(s->phase == DIAG_BLOCK)) {   /* the block's end: hand it over */
+            const uint32_t b = s->blocks + 1u;
             s->phase = 0u;
-            s->blocks = s->blocks + 1u;
-            s->wp = s->log[s->blocks & 1u];
+            s->blocks = b;
+            s->wp = s->log[b & 1u];
         }
         if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
             out->status |= s->latched | OBS_ST_INVALID;

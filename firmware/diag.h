@@ -91,7 +91,7 @@ typedef struct {
 typedef struct {
     uint16_t cnt[4];   /* ia, ib, ic, theta counts as obs_sample_t holds them (unclamped) */
     int16_t dq[2];     /* the observer's id, iq of the sample (q15_t) */
-    uint32_t flags;    /* DIAG_LOG_* | the latched fault bits after the sample (ISUM is read) */
+    uint32_t flags;    /* DIAG_LOG_* | the latched fault bits at the sample (ISUM is read) */
 } diag_log_t;
 
 /* The visit of a sector so far (background side). */
@@ -127,13 +127,9 @@ typedef struct {
     /* per-sample detectors */
     uint32_t clip_run;
     uint32_t oc_run;
-    uint32_t isum_score;
     uint32_t angle_n;       /* angle history: 0, 1, 2 = samples seen (saturates at 2) */
     uint32_t theta_prev;    /* turn32 */
     int32_t dtheta_prev;    /* turn32 per sample */
-    bool stuck_ref;         /* stuck_d, stuck_q hold the current vector when the count froze */
-    int32_t stuck_d;
-    int32_t stuck_q;
     /* interrupt side of the hand-off */
     uint32_t phase;                  /* samples into the block */
     volatile uint32_t blocks;        /* blocks closed */
@@ -143,6 +139,11 @@ typedef struct {
     /* background side */
     uint32_t bg_done;                /* blocks processed */
     uint32_t sector;                 /* sector of the latest sample processed */
+    uint32_t cnt_prev;               /* its angle count (modulo one turn) */
+    uint32_t isum_score;             /* the current sum's leaky count */
+    bool stuck_ref;                  /* stuck_d, stuck_q hold the current vector when the count froze */
+    int32_t stuck_d;
+    int32_t stuck_q;
     diag_rec_t visit;                /* the current sector visit so far */
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
     diag_sector_t sec[DIAG_SECTORS];

@@ -383,33 +383,46 @@ TEST(diag_overcurrent)
     CHECK(lat >= 0.0 && lat <= 2.5 / P.sensing_pwm_hz);
 }
 
+/* n samples of in, each with the background's run after it (as the host stub runs them). */
+static void diag_steps(diag_state_t *d, const obs_sample_t *in, obs_output_t *out, int n)
+{
+    int k;
+    for (k = 0; k < n; k++) {
+        diag_step(d, &C, in, out);
+        diag_bg_run(d);
+    }
+}
+
 TEST(diag_current_sum)
 {
     diag_state_t d;
     obs_output_t out;
-    obs_sample_t in;
-    int k;
+    obs_sample_t in, zero;
+    /* the background's verdict reaches the status at the start of the second block after
+     * its own: within 3 blocks */
+    const int handoff = 3 * (int)DIAG_BLOCK;
     setup();
     diag_init(&d, &C);
     memset(&out, 0, sizeof out);
-    /* ia + ib + ic = 70 A, just above 3 x 20 A: latches after 8 samples */
+    /* ia + ib + ic = 70 A, just above 3 x 20 A: the leaky count latches at 8 samples */
     in.ia_cnt = cnt_of(300.0);
     in.ib_cnt = cnt_of(-200.0);
     in.ic_cnt = cnt_of(-30.0);
     in.three_phase = 1;
     in.theta_cnt = 100;
-    for (k = 0; k < 7; k++) {
-        diag_step(&d, &C, &in, &out);
-    }
+    zero = in;
+    zero.ic_cnt = cnt_of(-100.0);   /* a sum of 0 */
+    diag_steps(&d, &in, &out, 7);
+    diag_steps(&d, &zero, &out, 2 * handoff);   /* 7 and down again: never 8 */
     CHECK_EQ_INT(diag_status(&d), 0);
-    diag_step(&d, &C, &in, &out);
+    diag_init(&d, &C);
+    diag_steps(&d, &in, &out, 8);
+    diag_steps(&d, &zero, &out, handoff);
     CHECK_EQ_INT(diag_status(&d), OBS_ST_FAULT_ISUM);
     /* 50 A is within the threshold */
     diag_init(&d, &C);
     in.ic_cnt = cnt_of(-50.0);
-    for (k = 0; k < 100; k++) {
-        diag_step(&d, &C, &in, &out);
-    }
+    diag_steps(&d, &in, &out, 100 + handoff);
     CHECK_EQ_INT(diag_status(&d), 0);
 }
 
@@ -439,13 +452,16 @@ TEST(diag_angle_jump_index_stuck)
     CHECK_EQ_INT(seen & OBS_ST_FAULT_ANGLE_JUMP, 0);
 
     /* frozen at 50 rad/s with 100 A: the current vector turns against the frozen angle at
-     * we = 200 rad/s electrical, and 45 degrees take (pi/4) / 200 = 3.9 ms */
+     * we = 200 rad/s electrical, and 45 degrees take (pi/4) / 200 = 3.9 ms; the test runs in
+     * the background, whose verdict reaches the status word at the start of the second block
+     * after the one it came in (bg_task.h): up to 3 blocks later */
     bench_init(&b, 50.0, 100.0);
     seen = 0;
     bench_run(&b, 0.2, 0u, &seen);
     b.stuck = 1;
     lat = bench_run(&b, 0.05, OBS_ST_FAULT_ANGLE_STUCK, &seen);
-    CHECK(lat >= 0.0 && lat <= (two_pi / 8.0) / 200.0 + 2.0 / P.sensing_pwm_hz);
+    CHECK(lat >= 0.0 && lat <= (two_pi / 8.0) / 200.0 + (2.0 + 3.0 * DIAG_BLOCK) / P.sensing_pwm_hz);
+    CHECK(lat > (two_pi / 8.0) / 200.0);   /* not before the vector has turned by 45 degrees */
     /* at rest a still angle with current (hill hold) is just a car standing */
     bench_init(&b, 0.0, 100.0);
     seen = 0;
