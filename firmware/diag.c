@@ -182,7 +182,8 @@ void diag_reset(diag_state_t *s)
     s->stuck_q = 0;
     s->phase = 0u;
     s->blocks = 0u;
-    s->wp = s->log[0];
+    s->blk = s->log[0];
+    s->blk_next = s->log[1];
     s->res[0] = 0u;
     s->res[1] = 0u;
     s->bg_done = 0u;
@@ -692,9 +693,9 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
 {
     const obs_calib_t *c = s->calib;
     diag_rec_t *v = &s->visit;
-    uint32_t ca = e->cnt[0];
-    uint32_t cb = e->cnt[1];
-    uint32_t cc = e->cnt[2];
+    uint32_t ca = e->in[0];
+    uint32_t cb = e->in[1];
+    uint32_t cc = e->in[2];
     uint32_t flags = 0u;
     int32_t i[3];
     int32_t i0 = 0;
@@ -710,7 +711,7 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
     }
     i[0] = current_q15(c, ca);
     i[1] = current_q15(c, cb);
-    if ((e->flags & DIAG_LOG_THREE) != 0u) {
+    if (e->in[4] != 0u) {   /* three_phase */
         int32_t sum;
         int32_t asum;
         i[2] = current_q15(c, cc);
@@ -729,7 +730,7 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
         i[2] = -i[0] - i[1];
     }
     /* the angle as check_angle read it: modulo one turn, electrical */
-    cnt = e->cnt[3] & (s->cnt_lim - 1u);
+    cnt = e->in[3] & (s->cnt_lim - 1u);
     check_stuck(s, cnt == s->cnt_prev, flags != 0u, e->dq[0], e->dq[1], lat);
     s->cnt_prev = cnt;
     theta_e = (cnt << c->angle_shift) * c->pole_pairs;
@@ -738,7 +739,7 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
         /* ISUM stands: latched as the interrupt saw it at this sample, or latched here and
          * not handed over yet (this block's bits, and the previous block's, which the
          * interrupt takes in at the start of the next block) */
-        const uint32_t isum = e->flags | *lat | s->res[(s->bg_done - 1u) & 1u];
+        const uint32_t isum = ((uint32_t)e->flags << 16) | *lat | s->res[(s->bg_done - 1u) & 1u];
         sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u, lat);
     }
     for (x = 0u; x < 3u; x++) {
@@ -775,9 +776,11 @@ void diag_bg_run(diag_state_t *s)
     }
 }
 
-/* The log entry copies the sample's four counts and the output's id, iq as they lie. */
+/* The log entry copies the sample's five halfwords and the output's id, iq as they lie. */
 typedef char diag_log_counts_first[((offsetof(obs_sample_t, ia_cnt) == 0u) &&
-                                    (offsetof(obs_sample_t, theta_cnt) == 6u)) ? 1 : -1];
+                                    (offsetof(obs_sample_t, theta_cnt) == 6u) &&
+                                    (offsetof(obs_sample_t, three_phase) == 8u) &&
+                                    (sizeof(obs_sample_t) == 10u)) ? 1 : -1];
 typedef char diag_log_dq_first[((offsetof(obs_output_t, id_q15) == 0u) &&
                                 (offsetof(obs_output_t, iq_q15) == 2u)) ? 1 : -1];
 
@@ -790,7 +793,7 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         const bool three = in->three_phase != 0u;
         uint32_t rail = at_rail(c, in->ia_cnt) | at_rail(c, in->ib_cnt);
         bool over;
-        diag_log_t *e = s->wp;
+        diag_log_t *const e = &s->blk[s->phase];
         if (RARE(s->phase == 0u)) {
             /* A block starts: the verdicts of two blocks ago. Only now: until this block
              * starts the background may still be working on the block two before it. */
@@ -815,17 +818,17 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
             s->oc_run = 0u;
         }
         check_angle(s, c, in->theta_cnt);
-        /* The sample for the background's sector sums, as it came (bg_sample). */
-        __builtin_memcpy(e->cnt, in, sizeof e->cnt);
+        /* The sample for the background (bg_sample), as it came. */
+        __builtin_memcpy(e->in, in, sizeof e->in);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
-        e->flags = s->latched | rail | (three ? DIAG_LOG_THREE : 0u);   /* rail: DIAG_LOG_RAIL or 0 */
-        s->wp = e + 1;
+        e->flags = (uint16_t)((s->latched >> 16) | rail);   /* rail: DIAG_LOG_RAIL or 0 */
         s->phase++;
         if (RARE(s->phase == DIAG_BLOCK)) {   /* the block's end: hand it over */
-            const uint32_t b = s->blocks + 1u;
+            diag_log_t *const done = s->blk;
             s->phase = 0u;
-            s->blocks = b;
-            s->wp = s->log[b & 1u];
+            s->blocks = s->blocks + 1u;
+            s->blk = s->blk_next;
+            s->blk_next = done;
         }
         if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
             out->status |= s->latched | OBS_ST_INVALID;

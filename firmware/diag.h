@@ -86,12 +86,12 @@ typedef struct {
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
 
 #define DIAG_LOG_RAIL  1u   /* a count at a rail (the background clamps as the interrupt did) */
-#define DIAG_LOG_THREE 2u   /* three currents (ic_cnt valid) */
 
-typedef struct {
-    uint16_t cnt[4];   /* ia, ib, ic, theta counts as obs_sample_t holds them (unclamped) */
+typedef struct {       /* 16 bytes */
+    uint16_t in[5];    /* the obs_sample_t as it came: ia, ib, ic, theta counts, three_phase */
+    uint16_t flags;    /* DIAG_LOG_RAIL | the latched fault bits at the sample >> 16 (bits 16..18,
+                          the calibration's, are never latched; ISUM is read) */
     int16_t dq[2];     /* the observer's id, iq of the sample (q15_t) */
-    uint32_t flags;    /* DIAG_LOG_* | the latched fault bits at the sample (ISUM is read) */
 } diag_log_t;
 
 /* The visit of a sector so far (background side). */
@@ -133,7 +133,8 @@ typedef struct {
     /* interrupt side of the hand-off */
     uint32_t phase;                  /* samples into the block */
     volatile uint32_t blocks;        /* blocks closed */
-    diag_log_t *wp;                  /* the next entry to write: log[blocks & 1][phase] */
+    diag_log_t *blk;                 /* log[blocks & 1], being written */
+    diag_log_t *blk_next;            /* the other one */
     diag_log_t log[2][DIAG_BLOCK];
     volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
     /* background side */
