@@ -42,7 +42,8 @@ static uint32_t u32_max(uint32_t a, uint32_t b) { return (a > b) ? a : b; }
 static int32_t i32_max(int32_t a, int32_t b) { return (a > b) ? a : b; }
 static int32_t i32_abs(int32_t x) { return (x < 0) ? -x : x; }   /* |x| < 2^31 here */
 
-/* floor(sqrt(x)), bitwise (16 rounds). */
+/* floor(sqrt(x)), bitwise (a round per 2 bits of x), without branches in the rounds (their
+ * outcome is the root's bits: no predictor guesses them). */
 static uint32_t isqrt32(uint32_t x)
 {
     uint32_t rem = x;
@@ -52,12 +53,10 @@ static uint32_t isqrt32(uint32_t x)
         bit >>= 2;
     }
     while (bit != 0u) {
-        if (rem >= (root + bit)) {
-            rem -= root + bit;
-            root = (root >> 1) + bit;
-        } else {
-            root >>= 1;
-        }
+        const uint32_t t = root + bit;
+        const uint32_t take = 0u - (uint32_t)(rem >= t);   /* all ones if the bit is set */
+        rem -= t & take;
+        root = (root >> 1) + (bit & take);
         bit >>= 2;
     }
     return root;
@@ -190,6 +189,7 @@ void diag_reset(diag_state_t *s)
     s->sector = 0u;
     s->cnt_prev = UINT32_MAX;   /* no previous sample: no count is still */
     s->valid = 0u;
+    s->oldest = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
     rec_clear(&s->visit);
@@ -384,12 +384,19 @@ static bool offsets(diag_state_t *s)
     const int32_t z = s->turn.dq0[2] / (int32_t)DIAG_SECTORS;
     uint32_t k;
     bool steady = true;
-    for (k = 0u; k < DIAG_SECTORS; k++) {
-        int32_t rd;
-        int32_t rq;
-        rotate(k, true, oa, ob, &rd, &rq);
-        if ((i32_abs(s->sec[k].dq0[0] - fd - rd) > lim) || (i32_abs(s->sec[k].dq0[1] - fq - rq) > lim)) {
-            steady = false;
+    /* R(-theta_k) o at the 16 sector centres from the first quarter's: a quarter turn on it is
+     * (x, y) -> (y, -x) (one LSB from rotating by the table's centre there, which is the
+     * quarter's exactly); the first sector off the model ends the test */
+    for (k = 0u; (k < (DIAG_SECTORS / 4u)) && steady; k++) {
+        int32_t r[2];
+        uint32_t q;
+        rotate(k, true, oa, ob, &r[0], &r[1]);
+        for (q = 0u; (q < 4u) && steady; q++) {
+            const diag_sector_t *e = &s->sec[k + ((DIAG_SECTORS / 4u) * q)];
+            const int32_t x = r[0];
+            steady = (i32_abs(e->dq0[0] - fd - r[0]) <= lim) && (i32_abs(e->dq0[1] - fq - r[1]) <= lim);
+            r[0] = r[1];
+            r[1] = -x;   /* |x| < 2^17 */
         }
     }
     if (steady) {
@@ -579,16 +586,26 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
 {
     uint32_t k;
-    if (s->valid == ALL_SECTORS) {
+    /* oldest: no valid sector's stamp is older (a stamp only grows, and a sector is valid
+     * again only by a visit, which stamps it now), so while every sector is valid and oldest
+     * within rev_max, each is fresh without a look at it */
+    if ((s->valid == ALL_SECTORS) && ((stamp - s->oldest) > s->rev_max)) {
+        uint32_t age = 0u;
         for (k = 0u; k < DIAG_SECTORS; k++) {
-            if ((stamp - s->sec[k].stamp) > s->rev_max) {
-                s->valid &= ~((uint32_t)1u << k);
+            const uint32_t a = stamp - s->sec[k].stamp;
+            if (a > s->rev_max) {
+                s->valid &= ~((uint32_t)1u << k);   /* fresh again only at its next visit */
+            } else if (a > age) {
+                age = a;
+            } else {
+                /* younger */
             }
         }
-        if (s->valid == ALL_SECTORS) {
-            evaluate_open(s, isum, lat);
-            evaluate_offsets(s, lat);
-        }
+        s->oldest = stamp - age;
+    }
+    if (s->valid == ALL_SECTORS) {
+        evaluate_open(s, isum, lat);
+        evaluate_offsets(s, lat);
     }
 }
 

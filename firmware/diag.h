@@ -147,6 +147,7 @@ typedef struct {
     int32_t stuck_q;
     diag_rec_t visit;                /* the current sector visit so far */
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
+    uint32_t oldest;                 /* no valid sector's stamp is older (diag_eval) */
     diag_sector_t sec[DIAG_SECTORS];
     diag_turn_t turn;                /* sums over sec[] */
     uint32_t open_run[3];
