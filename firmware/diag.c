@@ -311,7 +311,7 @@ static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t c
         int32_t d2;
         step = fx_wrap_diff(theta, s->theta_prev);
         d2 = fx_wrap_diff((uint32_t)step, (uint32_t)s->dtheta_prev);
-        if (RARE(fx_outside(step, c->e_jump) | fx_outside(d2, s->jump_lim))) {
+        if (RARE(fx_outside(step, c->e_jump) || fx_outside(d2, s->jump_lim))) {
             s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
         }
         s->dtheta_prev = step;
@@ -585,12 +585,12 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
  * bits latched go to *lat. */
 static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
 {
-    uint32_t k;
     /* oldest: no valid sector's stamp is older (a stamp only grows, and a sector is valid
      * again only by a visit, which stamps it now), so while every sector is valid and oldest
      * within rev_max, each is fresh without a look at it */
     if ((s->valid == ALL_SECTORS) && ((stamp - s->oldest) > s->rev_max)) {
         uint32_t age = 0u;
+        uint32_t k;
         for (k = 0u; k < DIAG_SECTORS; k++) {
             const uint32_t a = stamp - s->sec[k].stamp;
             if (a > s->rev_max) {
@@ -662,7 +662,9 @@ static void check_stuck(diag_state_t *s, bool still, bool bad, int32_t id, int32
 {
     bool ref = false;
     if (still && !bad && (s->stuck_mode <= 1u)) {
-        const uint32_t m2 = (uint32_t)(id * id) + (uint32_t)(iq * iq);
+        const int32_t id2 = id * id;
+        const int32_t iq2 = iq * iq;
+        const uint32_t m2 = (uint32_t)id2 + (uint32_t)iq2;
         /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product
          * is at most 2^30, the squared modulus m2 fits 32 bits unsigned, the cross product
          * signed; the dot product may reach 2^31 (64 bits). */
@@ -739,7 +741,10 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
             if (RARE(asum > s->isum_lim_q15)) {
                 /* beyond the ISUM limit; twice beyond it, a dead sensor (not an offset near
                  * the limit, which the offset test is to measure): a bad sample */
-                flags = DIAG_REC_SUM_OVER | ((asum > (2 * s->isum_lim_q15)) ? DIAG_REC_RAILED : 0u);
+                flags = DIAG_REC_SUM_OVER;
+                if (asum > (2 * s->isum_lim_q15)) {
+                    flags |= DIAG_REC_RAILED;
+                }
             }
         }
         i0 = zero_seq(sum);
@@ -825,7 +830,9 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
             /* |id|, |iq| <= 2^15: each square <= 2^30, their sum <= 2^31 */
             const int32_t id = out->id_q15;
             const int32_t iq = out->iq_q15;
-            over = (rail == 0u) && over_current(s, (uint32_t)(id * id) + (uint32_t)(iq * iq));
+            const int32_t id2 = id * id;
+            const int32_t iq2 = iq * iq;
+            over = (rail == 0u) && over_current(s, (uint32_t)id2 + (uint32_t)iq2);
         }
         if (RARE((rail != 0u) || over)) {
             persist(s, &s->clip_run, rail != 0u, CLIP_RUN, OBS_ST_FAULT_CLIP);
