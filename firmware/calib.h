@@ -87,6 +87,10 @@ typedef struct {
     int32_t exc_min;         /* A: the regressor must differ from its mean by this for mass */
     uint32_t conv_updates;   /* informative mass updates until "converged" */
     int32_t brake_det;       /* A: switch unknown: an unexplained deceleration beyond this */
+    uint32_t blend;          /* [estimator] brake_blending: friction only at the regen limits */
+    est_k_t regen_m;         /* F per M: the regeneration's force limit per mass, brake.regen_decel
+                                (1 - margin) (0: none) */
+    int32_t regen_w;         /* W: its power limit, brake.regen_power (1 - margin) (0: none) */
     est_k_t z_dv;            /* A per V over the window: 2^8 / Tw */
     est_k_t u_mean;          /* F per F: 1 / rls_decim (sub-period mean) */
     est_k_t u_win;           /* F per F: 1 / rls_window (window mean) */

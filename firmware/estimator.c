@@ -272,6 +272,20 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
     }
 }
 
+/* Series brake blending (brake_blending = 1): the friction brakes act only while the
+ * regeneration brakes at a limit, the force m regen_decel (at the estimated mass) or the power
+ * regen_power, each less the margin. fd is the block's drive force (F), v the fused speed (V);
+ * the power compares as -fd v (F V = Q24 W), without a division. */
+static int regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_t fd, int32_t v)
+{
+    int32_t f_lim = mulk(s->m, c->regen_m);
+    int32_t fb = -fd;
+    if ((f_lim > 0) && (fb >= f_lim)) {
+        return 1;
+    }
+    return (c->regen_w > 0) && (fx_asr64((int64_t)fb * v, 24u) >= c->regen_w);
+}
+
 /* estimator_block's work, for an accepted and enabled calibration. */
 static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
                       uint32_t brake, est_result_t *r)
@@ -339,7 +353,12 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     /* The friction brake: what the deceleration needs beyond the model, from the disturbance.
      * With the switch, the disturbance before the press is the model's own error, kept aside
      * and restored at the release. Without it, an unexplained deceleration beyond brake_det
-     * reads as braking (less than that reads as grade). */
+     * reads as braking (less than that reads as grade). With series blending, below the
+     * regeneration's limits the friction brakes are off whatever the switch says: the model is
+     * then complete, and mass and grade go on updating through the regenerative braking. */
+    if ((c->blend != 0u) && (regen_at_limit(s, c, fd, v) == 0)) {
+        brake = EST_BRAKE_RELEASED;
+    }
     if (brake != EST_BRAKE_UNKNOWN) {
         if ((brake == EST_BRAKE_PRESSED) && (s->braking == 0u)) {
             s->d_ref = d;

@@ -4,6 +4,7 @@
  * know. The blocks' sums are made from that truth as the PWM task makes them (est_accumulate on
  * 20 samples of Q31 Tm and wm), so the test shares only the formats with the code under test. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "check.h"
@@ -287,6 +288,75 @@ static void braking_case(unsigned brake_known, double tol)
 
 TEST(estimator_brake_force) { braking_case(1u, 0.08); }
 TEST(estimator_brake_force_no_switch) { braking_case(0u, 0.15); }
+
+/* Series brake blending (brake_blending = 1, limits 1.5 m/s^2 and 60 kW as the real drive's):
+ * the pedal pressed while the motor regenerates below its limit is regeneration alone, so the
+ * grade goes on following the road (a ramp of 3 % in 8 s) and no brake force is reported;
+ * without blending the same drive freezes the grade and reads its change as a brake. At the
+ * limit (the motor brakes with 1.5 m g, the friction brakes add 2 kN) the brake is seen. */
+static void blend(params_t *p)
+{
+    p->estimator_brake_blending = 1.0;
+    p->brake_regen_decel_mps2 = 1.5;
+    p->brake_regen_power_w = 60000.0;
+}
+
+static void blending_case(void (*tweak)(params_t *), double *grade_err, double *fb_max)
+{
+    static bench_t b;
+    double t0;
+    unsigned k;
+    bench_init(&b, 1450.0, tweak);
+    drive_to(&b, 25.0, 90.0);
+    b.brake = EST_BRAKE_PRESSED;
+    t0 = b.t;
+    *fb_max = 0.0;
+    for (k = 0; k < 8000u; k++) {   /* regeneration alone, 60 N m, on a growing uphill */
+        b.grade = atan(0.03 * (b.t - t0) / 8.0);
+        bench_block(&b, -60.0);
+        *fb_max = fmax(*fb_max, b.out.fbrake);
+    }
+    *grade_err = fabs(b.out.grade - b.grade);
+    CHECK(b.v > 5.0);
+}
+
+TEST(estimator_brake_blending)
+{
+    static bench_t b;
+    double grade_err, fb_max, sq = 0.0, fb_lim, t0;
+    unsigned n = 0;
+    blending_case(NULL, &grade_err, &fb_max);   /* no blending: frozen, read as a brake */
+    printf("note: regeneration alone, no blending: grade %.2f deg off, brake up to %.0f N\n",
+           grade_err / DEG, fb_max);
+    CHECK(grade_err > 0.025);
+    CHECK(fb_max > 300.0);
+    blending_case(blend, &grade_err, &fb_max);
+    printf("note: the same with blending: grade %.3f deg off, brake up to %.0f N\n",
+           grade_err / DEG, fb_max);
+    CHECK(grade_err < 0.3 * DEG);
+    CHECK(fb_max == 0.0);
+    /* at the regeneration's force limit, the friction brakes on top */
+    bench_init(&b, 1450.0, blend);
+    drive_to(&b, 25.0, 90.0);
+    b.brake = EST_BRAKE_PRESSED;
+    b.fbrake = 2000.0;
+    fb_lim = 1.5 * b.m;
+    t0 = b.t;
+    while (b.v > 8.0) {
+        double tm = -fb_lim * b.p.vehicle_wheel_radius_m / b.p.vehicle_gear_ratio +
+                    b.p.motor_viscous_friction_nms * b.v * b.p.vehicle_gear_ratio /
+                    b.p.vehicle_wheel_radius_m;
+        bench_block(&b, tm);
+        if (b.t - t0 > 0.3) {
+            sq += (b.out.fbrake - b.fbrake) * (b.out.fbrake - b.fbrake);
+            n++;
+        }
+    }
+    printf("note: at the limit: brake %.1f %% RMS of %.0f N\n", 100.0 * sqrt(sq / n) / b.fbrake,
+           b.fbrake);
+    CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
+    CHECK(n > 1000u && sqrt(sq / n) < 0.08 * b.fbrake);
+}
 
 /* Spin: the wheel runs 2 m/s ahead of the car for 1 s (low mu launch). vx coasts on the model
  * and stays with the car; the bit says so; grip back, the bit clears. */

@@ -38,6 +38,7 @@ static void real_drive(params_t *p)
     p->brake_regen_power_w = 60000.0;
     p->brake_liftoff_decel_mps2 = 0.2;
     p->plant_current_noise_a = 0.5;
+    p->estimator_brake_blending = 1.0;   /* as host_sim/sim/real_drive.params */
 }
 
 static double si(q31_t x, double fs) { return x / 2147483648.0 * fs; }
@@ -144,7 +145,7 @@ TEST(estimator_real_drive)
     CHECK_NEAR(r.dist_e / r.dist_t, 1.0, 0.003);
     CHECK(r.m_max_120 < 0.03);
     CHECK(fabs(r.m_end) < 0.015);
-    CHECK(sqrt(r.gr_sq / r.n_gr) < 0.45 * deg);          /* target 0.3: not met on these hills */
+    CHECK(sqrt(r.gr_sq / r.n_gr) < 0.3 * deg);
     CHECK(sqrt(r.fz_sq / r.n_mov) < 0.015);                /* target 0.5 %: the first seconds carry the params' mass */
     CHECK(r.fz_max_120 < 0.015);
     CHECK(sqrt(r.fx_sq / r.n_mov) < 0.01);

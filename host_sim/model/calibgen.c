@@ -156,6 +156,11 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
           p->estimator_grade_cov_init <= p->estimator_grade_cov_max)) {
         return fail(err, errlen, "estimator.grade_cov_init: must be within [grade_cov_min, grade_cov_max]");
     }
+    if (p->estimator_brake_blending != 0.0 && p->brake_regen_decel_mps2 == 0.0 &&
+        p->brake_regen_power_w == 0.0) {
+        return fail(err, errlen, "estimator.brake_blending: needs a regeneration limit "
+                    "(brake.regen_decel_mps2 or brake.regen_power_w > 0)");
+    }
     tw = window * decim * tb;
     kalman_gain(tb, p->estimator_vx_meas_noise_mps, p->estimator_vx_accel_noise_mps2,
                 p->estimator_vx_disturbance_rate_mps3, &k1, &k2);
@@ -208,6 +213,9 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->exc_min = (int32_t)llround(p->estimator_rls_excitation_mps2 * 16777216.0);
     c->conv_updates = (uint32_t)llround(p->estimator_converged_s / (decim * tb));
     c->brake_det = (int32_t)llround(p->estimator_brake_detect_mps2 * 16777216.0);
+    c->blend = (uint32_t)p->estimator_brake_blending;
+    c->regen_m = est_k(p->brake_regen_decel_mps2 * (1.0 - p->estimator_brake_blend_margin));
+    c->regen_w = (int32_t)llround(p->brake_regen_power_w * (1.0 - p->estimator_brake_blend_margin));
     c->z_dv = est_k(256.0 / tw);
     c->u_mean = est_k(1.0 / decim);
     c->u_win = est_k(1.0 / window);
