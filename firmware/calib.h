@@ -87,6 +87,7 @@ typedef struct {
     int32_t exc_min;         /* A: the regressor must differ from its mean by this for mass */
     uint32_t conv_updates;   /* informative mass updates until "converged" */
     int32_t brake_det;       /* A: switch unknown: an unexplained deceleration beyond this */
+    uint32_t rest_blocks;    /* blocks at rest before the holding force is reported */
     uint32_t blend;          /* [estimator] brake_blending: friction only at the regen limits */
     est_k_t regen_m;         /* F per M: the regeneration's force limit per mass, brake.regen_decel
                                 (1 - margin) (0: none) */

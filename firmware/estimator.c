@@ -91,6 +91,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->hold = 0u;
     s->coast = 0u;
     s->updates = 0u;
+    s->rest = 0u;
     s->braking = 0u;
     s->slip = 0u;
     if (s->ok != 0u) {
@@ -290,8 +291,8 @@ static int regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_
 static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
                       uint32_t brake, est_result_t *r)
 {
-    uint32_t st = 0u, informative;
-    int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fx, s_q30, mgc, fzf;
+    uint32_t st = 0u, informative, brake_sw;
+    int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
 
     /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
      * speed, drag at the fused speed; the model's acceleration with the estimated mass, and
@@ -308,8 +309,12 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         s->v = 0;
         s->slip = 0u;
         s->coast = 0u;
+        if (s->rest < c->rest_blocks) {
+            s->rest++;
+        }
         ax = 0;
     } else if (s->v == 0) {
+        s->rest = 0u;
         /* Setting off (the rotor speed has left the PLL's standstill gate): start at the wheel
          * speed. No update of d: around the gate the speed flickers between 0 and the gate's
          * value, and each innovation would wind d up while vx is reset at rest. */
@@ -356,6 +361,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
      * reads as braking (less than that reads as grade). With series blending, below the
      * regeneration's limits the friction brakes are off whatever the switch says: the model is
      * then complete, and mass and grade go on updating through the regenerative braking. */
+    brake_sw = brake;
     if ((c->blend != 0u) && (regen_at_limit(s, c, fd, v) == 0)) {
         brake = EST_BRAKE_RELEASED;
     }
@@ -387,6 +393,28 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         s->hold = c->hold_blocks;
         st |= OBS_ST_BRAKING;
     }
+    fb_out = fb;
+    if (s->v == 0) {
+        /* At rest the brakes hold the car against what the static rolling friction leaves of
+         * the drive and grade forces (EQUATIONS.md "Standstill"), at the last moving mass and
+         * grade: backwards always (the driver's or a hill-hold brake), forwards while the pedal
+         * is pressed (else the car sets off). Only once the car has been at rest for
+         * rest_blocks: the crawl into a stop reads as rest in the speed gate. The tyre force
+         * Fx stays the drive's there, as the closed forms'. */
+        int32_t f_free = fd - mul_sh(s->m, s->gs, 24u), f_static = mul_sh(s->m, c->gmu, 24u);
+        fb_out = 0;
+        if (s->rest >= c->rest_blocks) {
+            if (f_free < -f_static) {
+                fb_out = -f_free - f_static;
+            } else if ((brake_sw == EST_BRAKE_PRESSED) && (f_free > f_static)) {
+                fb_out = f_free - f_static;
+            } else {
+                /* static rolling friction holds it */
+            }
+        }
+        fb = 0;
+        st = (fb_out > 0) ? OBS_ST_BRAKING : 0u;
+    }
 
     /* The sub-rate: mass and grade. */
     informative = 0u;
@@ -416,7 +444,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     r->vx_q31 = mulk(v, c->o_vx);
     r->mass_q31 = mulk(s->m, c->o_m);
     r->grade_q31 = mulk(s_q30, c->o_grade);
-    r->fbrake_q31 = mulk(fb, c->o_fb);
+    r->fbrake_q31 = mulk(fb_out, c->o_fb);
     if (s->v == 0) {
         st |= OBS_ST_STANDSTILL;
     }

@@ -73,7 +73,7 @@ typedef struct {
     int32_t snap_d[2], snap_a[2];
     uint32_t snap_n[2];
     uint32_t ring_at, u_at, run, fresh, sub_ok, blk;
-    uint32_t hold, coast, updates;
+    uint32_t hold, coast, updates, rest;
     uint32_t braking, slip, ok;
 } est_state_t;
 

@@ -685,20 +685,38 @@ static void resistance_powers(const plant_t *pl, double v, double out[3])
     out[2] = pl->m * pl->grav * pl->sin_phi * v;
 }
 
+/* At rest: the drive force less the grade's, and the static rolling friction that holds
+ * against it (EQUATIONS.md "Standstill and direction"). */
+static double free_force(const plant_t *pl)
+{
+    return pl->g * pl->eta * motor_torque(pl, pl->id_a, pl->iq_a) * pl->inv_rw - pl->m * pl->grav * pl->sin_phi;
+}
+
+static double static_friction(const plant_t *pl)
+{
+    return pl->mu * pl->m * pl->grav * pl->cos_phi;
+}
+
 /* Held at rest: stopped, and the drive force does not beat grade plus static rolling friction
- * forwards (EQUATIONS.md "Standstill and direction"). Backwards a hill-hold brake holds the
- * car, and the driver's brake holds it when told to stay. */
+ * forwards. Backwards a hill-hold brake holds the car, and the driver's brake holds it when
+ * told to stay. */
 static int held_at_rest(const plant_t *pl)
 {
-    double f_free;
     if (!pl->stuck || pl->lock_speed) {
         return 0;
     }
     if (slipping(pl)) {   /* the car at rest; a positive torque turns the wheels first */
         return pl->hold || motor_torque(pl, pl->id_a, pl->iq_a) <= 0.0;
     }
-    f_free = pl->g * pl->eta * motor_torque(pl, pl->id_a, pl->iq_a) * pl->inv_rw - pl->m * pl->grav * pl->sin_phi;
-    return pl->hold || f_free <= pl->mu * pl->m * pl->grav * pl->cos_phi;
+    return pl->hold || free_force(pl) <= static_friction(pl);
+}
+
+/* The friction brakes' force on a car held at rest: what the static rolling friction leaves of
+ * the drive and grade forces (the brakes hold the rest; 0 on the flat without torque). */
+static double holding_force(const plant_t *pl)
+{
+    double f = fabs(free_force(pl)) - static_friction(pl);
+    return f > 0.0 ? f : 0.0;
 }
 
 /* Advance one period from the state at its start; `rest` from held_at_rest(). Returns
@@ -963,7 +981,7 @@ void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *
         tr->tm_cmd_nm = tm_cmd;
         tr->mass_kg = pl->m;
         tr->grade_rad = plant_grade_rad(pl, pl->x_m);
-        tr->fbrake_n = rest ? 0.0 : pl->fb_n;
+        tr->fbrake_n = rest ? holding_force(pl) : pl->fb_n;
         tr->slip = slipping(pl) ? slip_ratio(pl, pl->wm_radps, pl->vx_mps) : 0.0;
         tr->distance_m = pl->x_m;
         tr->brake = (double)pl->brake_sw;

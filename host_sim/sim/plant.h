@@ -30,7 +30,8 @@ typedef struct {
     /* a real drive (docs/paper.md "A real drive"): */
     double mass_kg;       /* the car's true mass: vehicle.mass_kg + load.payload_kg */
     double grade_rad;     /* road angle at the car's position (vehicle.road_angle_rad + profile) */
-    double fbrake_n;      /* friction-brake force at the wheels, >= 0 (opposes the motion) */
+    double fbrake_n;      /* friction-brake force at the wheels, >= 0 (opposes the motion); held
+                             at rest, what static rolling friction leaves of |drive - grade| */
     double slip;          /* driven wheels' slip ratio (ww Rw - vx) / max(|vx|, |ww Rw|, v_min) */
     double distance_m;    /* distance travelled */
     double brake;         /* the brake-light switch: 1 while the driver presses the pedal */

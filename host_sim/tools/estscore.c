@@ -6,7 +6,9 @@
  *
  * and a last line "estscore: N pass, N fail". The definitions (README "Measured", the
  * estimators' table): moving = truth vx > 0.5 m/s; spin or lock = truth |slip| > 0.05; forces in
- * % of the true m g; "after 120 s" counts from the first sample; braking = truth Fbrake > 0.
+ * % of the true m g; "after 120 s" counts from the first sample; braking = truth Fbrake > 0 (the
+ * friction brakes act, moving or holding the car at rest) or estimated Fbrake > 0 (a brake force
+ * reported where none acts is an error too).
  * The exit status is 0 whatever the verdicts (it measures), 2 on bad input. */
 #include <math.h>
 #include <stdio.h>
@@ -179,7 +181,7 @@ int main(int argc, char **argv)
         if (slip_col < 0 || fabs(rec_extra_value(rec, (size_t)slip_col)) <= SPIN_SLIP) {
             stat_add(&vx, ev[C_VX] - tv[C_VX]);
         }
-        if (tv[C_FB] > 0.0) {
+        if (tv[C_FB] > 0.0 || ev[C_FB] > 0.0) {
             stat_add(&fb, ev[C_FB] - tv[C_FB]);
             fb_peak = fmax(fb_peak, tv[C_FB]);
         }

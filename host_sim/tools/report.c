@@ -164,17 +164,19 @@ static void est_advance(void)
     run.est_failed |= rc < 0;
 }
 
-/* The estimates row of this sample, if the CSV has one (rows at other samples: --every). */
+/* The estimates row of this sample, if the CSV has one (rows at other samples: --every).
+ * Braking, as estscore counts it: the friction brakes act (truth Fbrake > 0, moving or holding
+ * the car at rest) or the estimate says they do (a brake force where none acts is an error). */
 static void drv_sample(double t, int at_rest, size_t b)
 {
-    int i, col_fb = run.drv_truth[2];
-    int braking = col_fb >= 0 && extra(col_fb) > 0.0;
+    int i, braking, col_fb = run.drv_truth[2], est_fb = run.drv_est[2];
     while (run.est_pending && run.est.val[0] < t - 0.5 * run.ts_s) {
         est_advance();
     }
     if (!run.est_pending || run.est.val[0] > t + 0.5 * run.ts_s) {
         return;
     }
+    braking = (col_fb >= 0 && extra(col_fb) > 0.0) || (est_fb >= 0 && run.est.val[est_fb] > 0.0);
     for (i = 0; i < N_DRV; i++) {
         double e, tv;
         if (run.drv_est[i] < 0 || run.drv_truth[i] < 0) {
