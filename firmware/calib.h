@@ -87,6 +87,8 @@ typedef struct {
     int32_t exc_min;         /* A: the regressor must differ from its mean by this for mass */
     uint32_t conv_updates;   /* informative mass updates until "converged" */
     int32_t brake_det;       /* A: switch unknown: an unexplained deceleration beyond this */
+    int32_t carry_inv;       /* Q16 of 1 / grade_carry_m (per m; 0: the grade frozen under a brake) */
+    int32_t carry_max;       /* Q16 m: grade_carry_max_m */
     uint32_t rest_blocks;    /* blocks at rest before the holding force is reported */
     uint32_t blend;          /* [estimator] brake_blending: friction only at the regen limits */
     est_k_t regen_m;         /* F per M: the regeneration's force limit per mass, brake.regen_decel

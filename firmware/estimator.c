@@ -92,6 +92,10 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->coast = 0u;
     s->updates = 0u;
     s->rest = 0u;
+    s->x2_lp = 0;
+    s->x2_0 = 0;
+    s->x2_k = 0;
+    s->bx = 0;
     s->braking = 0u;
     s->slip = 0u;
     if (s->ok != 0u) {
@@ -102,6 +106,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->p2 = c->p2_init;
         set_mass(s, c);
         s->gs = c->gs_init;   /* as the reset results say, not x2 M / m - g mu rounded */
+        s->x2_lp = (int64_t)s->x2 * 0x100000000LL;
     } else {   /* a refused or disabled calibration (or NULL) is not read */
         s->x1 = 0;
         s->x2 = 0;
@@ -287,11 +292,40 @@ static int regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_
     return (c->regen_w > 0) && (fx_asr64((int64_t)fb * v, 24u) >= c->regen_w);
 }
 
+/* The grade under the brake (mass and grade are frozen there): carried on along its slope over
+ * distance. x2_lp follows x2 over grade_carry_m of road (a first-order lag in distance: on a
+ * ramp of slope k it lags by k X0), so at the brake x2 - x2_lp = k X0 is the slope per X0; the
+ * brake carries x2 on with it for at most grade_carry_max_m. Distances in Q16 m, no division. */
+static void grade_carry(est_state_t *s, const obs_est_calib_t *c, int32_t v, uint32_t was_braking)
+{
+    int32_t dx = mul_sh(v, c->kv_tb, 24u);   /* this block's distance */
+    if ((s->braking != 0u) && (was_braking == 0u)) {
+        s->x2_0 = s->x2;
+        s->x2_k = s->x2 - fx_hi32(s->x2_lp);
+        s->bx = 0;
+    }
+    if (v <= c->v_move) {
+        return;   /* crawling, stopped: the grade is not followed (the RLS is gated too) */
+    }
+    if (s->braking != 0u) {
+        int32_t r;
+        s->bx = (s->bx > (c->carry_max - dx)) ? c->carry_max : (s->bx + dx);
+        r = q31_sat(fx_asr64((int64_t)s->bx * c->carry_inv, 16u));   /* distance / X0, Q16 */
+        s->x2 = clamp32(q31_sat((int64_t)s->x2_0 + fx_asr64((int64_t)s->x2_k * r, 16u)),
+                        -c->x2_max, c->x2_max);
+        set_grade(s, c);
+    }
+    {
+        int32_t step = clamp32(q31_sat(fx_asr64((int64_t)dx * c->carry_inv, 16u)), 0, 65536);
+        s->x2_lp += (int64_t)(s->x2 - fx_hi32(s->x2_lp)) * step * 65536;
+    }
+}
+
 /* estimator_block's work, for an accepted and enabled calibration. */
 static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
                       uint32_t brake, est_result_t *r)
 {
-    uint32_t st = 0u, informative, brake_sw;
+    uint32_t st = 0u, informative, brake_sw, was_braking;
     int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
 
     /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
@@ -362,6 +396,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
      * regeneration's limits the friction brakes are off whatever the switch says: the model is
      * then complete, and mass and grade go on updating through the regenerative braking. */
     brake_sw = brake;
+    was_braking = s->braking;
     if ((c->blend != 0u) && (regen_at_limit(s, c, fd, v) == 0)) {
         brake = EST_BRAKE_RELEASED;
     }
@@ -415,6 +450,8 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         fb = 0;
         st = (fb_out > 0) ? OBS_ST_BRAKING : 0u;
     }
+
+    grade_carry(s, c, v, was_braking);
 
     /* The sub-rate: mass and grade. */
     informative = 0u;

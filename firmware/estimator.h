@@ -73,6 +73,8 @@ typedef struct {
     int32_t snap_d[2], snap_a[2];
     uint32_t snap_n[2];
     uint32_t ring_at, u_at, run, fresh, sub_ok, blk;
+    int64_t x2_lp;               /* x2 low-passed over distance, Q56 */
+    int32_t x2_0, x2_k, bx;      /* A: x2 and its slope per X0 at the brake; Q16 m since */
     uint32_t hold, coast, updates, rest;
     uint32_t braking, slip, ok;
 } est_state_t;

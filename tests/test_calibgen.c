@@ -197,6 +197,9 @@ TEST(calibgen_rejects_unrepresentable)
     p.sensing_angle_bits = 8.0;        /* 4 counts = 1/64 turn: Kp Ts e_jump = 3.1e-2 * 1.6e-2 turn */
     p.sensing_max_speed_radps = 20.0;  /* is 3 times max_speed Ts = 1.6e-4 turn: no free band */
     check_rejects(&p, "sensing.max_speed_radps");
+    params_defaults(&p);
+    p.estimator_brake_blending = 1.0;   /* series blending, but no regeneration limit to blend at */
+    check_rejects(&p, "estimator.brake_blending");
 }
 
 /* The PLL's one test for both speed limits (firmware/observer.c pll_track): with |hi32(xi)| <=

@@ -26,6 +26,7 @@ typedef struct {
     double tm_bias;     /* N m added to the torque the estimator sees (a model error) */
     double wheel_extra; /* m/s added to the wheel speed it sees (spin) */
     unsigned brake;     /* EST_BRAKE_* given to the estimator */
+    int held;           /* the brakes hold the car where it is (it does not move) */
 } bench_t;
 
 static void bench_init(bench_t *b, double m_true, void (*tweak)(params_t *))
@@ -67,7 +68,7 @@ static void bench_block(bench_t *b, double tm)
                      kair * b->v * b->v + (b->v > 0.0 ? b->fbrake : 0.0);
         b->a = (fd - res) / (b->m + dm);
         b->v += b->a * ts;
-        if (b->v < 0.0) {
+        if (b->v < 0.0 || b->held) {
             b->v = 0.0;
             b->a = 0.0;
         }
@@ -206,13 +207,16 @@ TEST(estimator_mass_bounds)
 }
 
 /* The gating: below rls_min_speed_mps, and while braking plus brake_hold_s after it, mass and
- * grade do not move (bit for bit), however wrong they are. */
+ * grade do not move (bit for bit), however wrong they are (the grade not carried under the
+ * brake: grade_carry_m = 0). */
+static void no_carry(params_t *p) { p->estimator_grade_carry_m = 0.0; }
+
 TEST(estimator_gating)
 {
     static bench_t b;
     est_result_t before, reset;
     unsigned k;
-    bench_init(&b, 1800.0, NULL);
+    bench_init(&b, 1800.0, no_carry);
     reset = b.r;
     b.v = 2.0;   /* below 3 m/s: crawl with changing torque */
     for (k = 0; k < 20000u; k++) {
@@ -356,6 +360,95 @@ TEST(estimator_brake_blending)
            b.fbrake);
     CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
     CHECK(n > 1000u && sqrt(sq / n) < 0.08 * b.fbrake);
+}
+
+/* The grade under the brake, carried on along its slope: a ramp from 0 to 6 % over 400 m (the
+ * built-in hills' steepest change), the pedal pressed halfway up with 2 kN of friction for 30 m.
+ * Carried, the grade at the end of the brake and the brake force are far closer to the truth
+ * than frozen (grade_carry_m = 0); the carry is bounded by grade_carry_max_m (40 m). */
+static void carry_case(void (*tweak)(params_t *), double *grade_err, double *fb_rms)
+{
+    static bench_t b;
+    double x = 0.0, x_brake = 0.0, sq = 0.0;
+    unsigned n = 0;
+    bench_init(&b, 1450.0, tweak);
+    drive_to(&b, 15.0, 90.0);
+    while (x < 230.0) {   /* up the ramp to 3.45 % */
+        b.grade = atan(0.06 * x / 400.0);
+        bench_block(&b, drive_torque(&b));
+        x += b.v * 1e-3;
+    }
+    b.brake = EST_BRAKE_PRESSED;
+    b.fbrake = 2000.0;
+    x_brake = x;
+    while (x < x_brake + 30.0) {
+        b.grade = atan(0.06 * x / 400.0);
+        bench_block(&b, -40.0);
+        x += b.v * 1e-3;
+        if (x > x_brake + 3.0) {
+            sq += (b.out.fbrake - b.fbrake) * (b.out.fbrake - b.fbrake);
+            n++;
+        }
+    }
+    *grade_err = fabs(b.out.grade - b.grade);
+    *fb_rms = sqrt(sq / (n > 0 ? n : 1u));
+    CHECK(b.v > 3.0 && n > 500u);
+}
+
+TEST(estimator_grade_carried_under_the_brake)
+{
+    double g_frozen, fb_frozen, g_carried, fb_carried;
+    carry_case(no_carry, &g_frozen, &fb_frozen);
+    carry_case(NULL, &g_carried, &fb_carried);
+    printf("note: 30 m of braking up a growing ramp: grade off %.3f deg frozen, %.3f carried; "
+           "brake %.0f / %.0f N RMS\n", g_frozen / DEG, g_carried / DEG, fb_frozen, fb_carried);
+    CHECK(g_frozen > 0.2 * DEG);             /* 30 m of 0.015 %/m: 0.26 deg */
+    CHECK(g_carried < 0.3 * g_frozen);
+    CHECK(fb_carried < 0.5 * fb_frozen);
+}
+
+/* At rest the brakes hold the car: stopped on a 4 % uphill with the pedal pressed and no torque,
+ * the holding force is m g (sin - mu cos) of the true car (from rest_hold_s on, 0 before); a
+ * forward drive force within static rolling friction needs no brake; the pedal pressed against
+ * a forward drive beyond it holds that excess. */
+TEST(estimator_holding_force_at_rest)
+{
+    static bench_t b;
+    const double grade = atan(0.04), g = 9.81, mu = 0.013, rw = 0.43, gr = 8.75;
+    double hold, creep, push;
+    unsigned k;
+    bench_init(&b, 1450.0, NULL);
+    b.grade = grade;
+    drive_to(&b, 15.0, 90.0);
+    b.brake = EST_BRAKE_PRESSED;
+    while (b.v > 0.0) {
+        bench_block(&b, -120.0);
+    }
+    for (k = 0; k < 200u; k++) {   /* within rest_hold_s (0.25 s): not yet */
+        bench_block(&b, 0.0);
+        CHECK(b.out.fbrake == 0.0);
+    }
+    for (k = 0; k < 1000u; k++) {
+        bench_block(&b, 0.0);
+    }
+    hold = b.m * g * (sin(grade) - mu * cos(grade));
+    CHECK_NEAR(b.out.fbrake, hold, 0.05 * hold);
+    CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
+    b.brake = EST_BRAKE_RELEASED;   /* a creep torque: grade less half the static friction */
+    creep = b.m * g * (sin(grade) - 0.5 * mu) * rw / gr;
+    for (k = 0; k < 500u; k++) {
+        bench_block(&b, creep);
+    }
+    CHECK(b.v == 0.0);
+    CHECK_NEAR(b.out.fbrake, 0.0, 0.05 * hold);
+    b.brake = EST_BRAKE_PRESSED;    /* pushing against the pedal: 500 N beyond the grade and mu */
+    push = (b.m * g * (sin(grade) + mu * cos(grade)) + 500.0) * rw / gr;
+    b.held = 1;
+    for (k = 0; k < 500u; k++) {
+        bench_block(&b, push);
+    }
+    CHECK(b.v == 0.0);
+    CHECK_NEAR(b.out.fbrake, 500.0, 0.05 * hold + 0.05 * 500.0);
 }
 
 /* Spin: the wheel runs 2 m/s ahead of the car for 1 s (low mu launch). vx coasts on the model

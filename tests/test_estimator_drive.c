@@ -150,5 +150,5 @@ TEST(estimator_real_drive)
     CHECK(r.fz_max_120 < 0.015);
     CHECK(sqrt(r.fx_sq / r.n_mov) < 0.01);
     CHECK(sqrt(r.ax_sq / r.n_mov) < 0.05);
-    CHECK(r.n_fb > 0.0 && sqrt(r.fb_sq / r.n_fb) < 0.15 * r.fb_peak);   /* target 8 % */
+    CHECK(r.n_fb > 0.0 && sqrt(r.fb_sq / r.n_fb) < 0.12 * r.fb_peak);   /* target 8 % (make score: 6.5) */
 }

@@ -213,6 +213,9 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->exc_min = (int32_t)llround(p->estimator_rls_excitation_mps2 * 16777216.0);
     c->conv_updates = (uint32_t)llround(p->estimator_converged_s / (decim * tb));
     c->brake_det = (int32_t)llround(p->estimator_brake_detect_mps2 * 16777216.0);
+    c->carry_inv = p->estimator_grade_carry_m > 0.0
+                   ? (int32_t)llround(fmin(65536.0 / p->estimator_grade_carry_m, 1073741824.0)) : 0;
+    c->carry_max = (int32_t)llround(p->estimator_grade_carry_max_m * 65536.0);
     c->rest_blocks = (uint32_t)llround(p->estimator_rest_hold_s / tb);
     c->blend = (uint32_t)p->estimator_brake_blending;
     c->regen_m = est_k(p->brake_regen_decel_mps2 * (1.0 - p->estimator_brake_blend_margin));
