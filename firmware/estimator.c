@@ -282,14 +282,19 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
  * regeneration brakes at a limit, the force m regen_decel (at the estimated mass) or the power
  * regen_power, each less the margin. fd is the block's drive force (F), v the fused speed (V);
  * the power compares as -fd v (F V = Q24 W), without a division. */
-static int regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_t fd, int32_t v)
+static uint32_t regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_t fd,
+                               int32_t v)
 {
     int32_t f_lim = mulk(s->m, c->regen_m);
-    int32_t fb = -fd;
+    int32_t fb = q31_sat(-(int64_t)fd);
+    uint32_t at = 0u;
     if ((f_lim > 0) && (fb >= f_lim)) {
-        return 1;
+        at = 1u;
     }
-    return (c->regen_w > 0) && (fx_asr64((int64_t)fb * v, 24u) >= c->regen_w);
+    if ((c->regen_w > 0) && (fx_asr64((int64_t)fb * v, 24u) >= c->regen_w)) {
+        at = 1u;
+    }
+    return at;
 }
 
 /* The grade under the brake (mass and grade are frozen there): carried on along its slope over
@@ -304,10 +309,8 @@ static void grade_carry(est_state_t *s, const obs_est_calib_t *c, int32_t v, uin
         s->x2_k = s->x2 - fx_hi32(s->x2_lp);
         s->bx = 0;
     }
-    if (v <= c->v_move) {
-        return;   /* crawling, stopped: the grade is not followed (the RLS is gated too) */
-    }
-    if (s->braking != 0u) {
+    /* crawling or stopped (v <= v_move), the grade is not followed (the RLS is gated too) */
+    if ((v > c->v_move) && (s->braking != 0u)) {
         int32_t r;
         s->bx = (s->bx > (c->carry_max - dx)) ? c->carry_max : (s->bx + dx);
         r = q31_sat(fx_asr64((int64_t)s->bx * c->carry_inv, 16u));   /* distance / X0, Q16 */
@@ -315,7 +318,7 @@ static void grade_carry(est_state_t *s, const obs_est_calib_t *c, int32_t v, uin
                         -c->x2_max, c->x2_max);
         set_grade(s, c);
     }
-    {
+    if (v > c->v_move) {
         int32_t step = clamp32(q31_sat(fx_asr64((int64_t)dx * c->carry_inv, 16u)), 0, 65536);
         s->x2_lp += (int64_t)(s->x2 - fx_hi32(s->x2_lp)) * step * 65536;
     }
@@ -325,7 +328,7 @@ static void grade_carry(est_state_t *s, const obs_est_calib_t *c, int32_t v, uin
 static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
                       uint32_t brake, est_result_t *r)
 {
-    uint32_t st = 0u, informative, brake_sw, was_braking;
+    uint32_t st = 0u, informative, sw, was_braking;
     int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
 
     /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
@@ -395,16 +398,16 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
      * reads as braking (less than that reads as grade). With series blending, below the
      * regeneration's limits the friction brakes are off whatever the switch says: the model is
      * then complete, and mass and grade go on updating through the regenerative braking. */
-    brake_sw = brake;
+    sw = brake;
     was_braking = s->braking;
-    if ((c->blend != 0u) && (regen_at_limit(s, c, fd, v) == 0)) {
-        brake = EST_BRAKE_RELEASED;
+    if ((c->blend != 0u) && (regen_at_limit(s, c, fd, v) == 0u)) {
+        sw = EST_BRAKE_RELEASED;
     }
-    if (brake != EST_BRAKE_UNKNOWN) {
-        if ((brake == EST_BRAKE_PRESSED) && (s->braking == 0u)) {
+    if (sw != EST_BRAKE_UNKNOWN) {
+        if ((sw == EST_BRAKE_PRESSED) && (s->braking == 0u)) {
             s->d_ref = d;
             s->braking = 1u;
-        } else if ((brake != EST_BRAKE_PRESSED) && (s->braking != 0u)) {
+        } else if ((sw != EST_BRAKE_PRESSED) && (s->braking != 0u)) {
             s->d = (int64_t)s->d_ref * 0x100000000LL;
             s->braking = 0u;
             ax = amod + s->d_ref;
@@ -441,14 +444,17 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         if (s->rest >= c->rest_blocks) {
             if (f_free < -f_static) {
                 fb_out = -f_free - f_static;
-            } else if ((brake_sw == EST_BRAKE_PRESSED) && (f_free > f_static)) {
+            } else if ((brake == EST_BRAKE_PRESSED) && (f_free > f_static)) {
                 fb_out = f_free - f_static;
             } else {
                 /* static rolling friction holds it */
             }
         }
         fb = 0;
-        st = (fb_out > 0) ? OBS_ST_BRAKING : 0u;
+        st = 0u;
+        if (fb_out > 0) {
+            st = OBS_ST_BRAKING;
+        }
     }
 
     grade_carry(s, c, v, was_braking);
