@@ -297,7 +297,7 @@ static uint32_t regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, i
     return at;
 }
 
-/* The grade under the brake (mass and grade are frozen there): carried on along its slope over
+/* The grade under the brake (the RLS is frozen there): carried on along its slope over
  * distance. x2_lp follows x2 over grade_carry_m of road (a first-order lag in distance: on a
  * ramp of slope k it lags by k X0), so at the brake x2 - x2_lp = k X0 is the slope per X0; the
  * brake carries x2 on with it for at most grade_carry_max_m. Distances in Q16 m, no division. */
@@ -451,9 +451,9 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
             }
         }
         fb = 0;
-        st = 0u;
+        st &= ~OBS_ST_BRAKING;
         if (fb_out > 0) {
-            st = OBS_ST_BRAKING;
+            st |= OBS_ST_BRAKING;
         }
     }
 
