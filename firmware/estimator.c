@@ -91,6 +91,11 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->hold = 0u;
     s->coast = 0u;
     s->updates = 0u;
+    s->rest = 0u;
+    s->x2_lp = 0;
+    s->x2_0 = 0;
+    s->x2_k = 0;
+    s->bx = 0;
     s->braking = 0u;
     s->slip = 0u;
     if (s->ok != 0u) {
@@ -101,6 +106,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->p2 = c->p2_init;
         set_mass(s, c);
         s->gs = c->gs_init;   /* as the reset results say, not x2 M / m - g mu rounded */
+        s->x2_lp = (int64_t)s->x2 * 0x100000000LL;
     } else {   /* a refused or disabled calibration (or NULL) is not read */
         s->x1 = 0;
         s->x2 = 0;
@@ -272,12 +278,58 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
     }
 }
 
+/* Series brake blending (brake_blending = 1): the friction brakes act only while the
+ * regeneration brakes at a limit, the force m regen_decel (at the estimated mass) or the power
+ * regen_power, each less the margin. fd is the block's drive force (F), v the fused speed (V);
+ * the power compares as -fd v (F V = Q24 W), without a division. */
+static uint32_t regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_t fd,
+                               int32_t v)
+{
+    int32_t f_lim = mulk(s->m, c->regen_m);
+    int32_t fb = q31_sat(-(int64_t)fd);
+    uint32_t at = 0u;
+    if ((f_lim > 0) && (fb >= f_lim)) {
+        at = 1u;
+    }
+    if ((c->regen_w > 0) && (fx_asr64((int64_t)fb * v, 24u) >= c->regen_w)) {
+        at = 1u;
+    }
+    return at;
+}
+
+/* The grade under the brake (the RLS is frozen there): carried on along its slope over
+ * distance. x2_lp follows x2 over grade_carry_m of road (a first-order lag in distance: on a
+ * ramp of slope k it lags by k X0), so at the brake x2 - x2_lp = k X0 is the slope per X0; the
+ * brake carries x2 on with it for at most grade_carry_max_m. Distances in Q16 m, no division. */
+static void grade_carry(est_state_t *s, const obs_est_calib_t *c, int32_t v, uint32_t was_braking)
+{
+    int32_t dx = mul_sh(v, c->kv_tb, 24u);   /* this block's distance */
+    if ((s->braking != 0u) && (was_braking == 0u)) {
+        s->x2_0 = s->x2;
+        s->x2_k = s->x2 - fx_hi32(s->x2_lp);
+        s->bx = 0;
+    }
+    /* crawling or stopped (v <= v_move), the grade is not followed (the RLS is gated too) */
+    if ((v > c->v_move) && (s->braking != 0u)) {
+        int32_t r;
+        s->bx = (s->bx > (c->carry_max - dx)) ? c->carry_max : (s->bx + dx);
+        r = q31_sat(fx_asr64((int64_t)s->bx * c->carry_inv, 16u));   /* distance / X0, Q16 */
+        s->x2 = clamp32(q31_sat((int64_t)s->x2_0 + fx_asr64((int64_t)s->x2_k * r, 16u)),
+                        -c->x2_max, c->x2_max);
+        set_grade(s, c);
+    }
+    if (v > c->v_move) {
+        int32_t step = clamp32(q31_sat(fx_asr64((int64_t)dx * c->carry_inv, 16u)), 0, 65536);
+        s->x2_lp += (int64_t)(s->x2 - fx_hi32(s->x2_lp)) * step * 65536;
+    }
+}
+
 /* estimator_block's work, for an accepted and enabled calibration. */
 static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
                       uint32_t brake, est_result_t *r)
 {
-    uint32_t st = 0u, informative;
-    int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fx, s_q30, mgc, fzf;
+    uint32_t st = 0u, informative, sw, was_braking;
+    int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
 
     /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
      * speed, drag at the fused speed; the model's acceleration with the estimated mass, and
@@ -294,8 +346,12 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         s->v = 0;
         s->slip = 0u;
         s->coast = 0u;
+        if (s->rest < c->rest_blocks) {
+            s->rest++;
+        }
         ax = 0;
     } else if (s->v == 0) {
+        s->rest = 0u;
         /* Setting off (the rotor speed has left the PLL's standstill gate): start at the wheel
          * speed. No update of d: around the gate the speed flickers between 0 and the gate's
          * value, and each innovation would wind d up while vx is reset at rest. */
@@ -339,12 +395,19 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     /* The friction brake: what the deceleration needs beyond the model, from the disturbance.
      * With the switch, the disturbance before the press is the model's own error, kept aside
      * and restored at the release. Without it, an unexplained deceleration beyond brake_det
-     * reads as braking (less than that reads as grade). */
-    if (brake != EST_BRAKE_UNKNOWN) {
-        if ((brake == EST_BRAKE_PRESSED) && (s->braking == 0u)) {
+     * reads as braking (less than that reads as grade). With series blending, below the
+     * regeneration's limits the friction brakes are off whatever the switch says: the model is
+     * then complete, and mass and grade go on updating through the regenerative braking. */
+    sw = brake;
+    was_braking = s->braking;
+    if ((c->blend != 0u) && (regen_at_limit(s, c, fd, v) == 0u)) {
+        sw = EST_BRAKE_RELEASED;
+    }
+    if (sw != EST_BRAKE_UNKNOWN) {
+        if ((sw == EST_BRAKE_PRESSED) && (s->braking == 0u)) {
             s->d_ref = d;
             s->braking = 1u;
-        } else if ((brake != EST_BRAKE_PRESSED) && (s->braking != 0u)) {
+        } else if ((sw != EST_BRAKE_PRESSED) && (s->braking != 0u)) {
             s->d = (int64_t)s->d_ref * 0x100000000LL;
             s->braking = 0u;
             ax = amod + s->d_ref;
@@ -368,6 +431,33 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         s->hold = c->hold_blocks;
         st |= OBS_ST_BRAKING;
     }
+    fb_out = fb;
+    if (s->v == 0) {
+        /* At rest the brakes hold the car against what the static rolling friction leaves of
+         * the drive and grade forces (EQUATIONS.md "Standstill"), at the last moving mass and
+         * grade: backwards always (the driver's or a hill-hold brake), forwards while the pedal
+         * is pressed (else the car sets off). Only once the car has been at rest for
+         * rest_blocks: the crawl into a stop reads as rest in the speed gate. The tyre force
+         * Fx stays the drive's there, as the closed forms'. */
+        int32_t f_free = fd - mul_sh(s->m, s->gs, 24u), f_static = mul_sh(s->m, c->gmu, 24u);
+        fb_out = 0;
+        if (s->rest >= c->rest_blocks) {
+            if (f_free < -f_static) {
+                fb_out = -f_free - f_static;
+            } else if ((brake == EST_BRAKE_PRESSED) && (f_free > f_static)) {
+                fb_out = f_free - f_static;
+            } else {
+                /* static rolling friction holds it */
+            }
+        }
+        fb = 0;
+        st &= ~OBS_ST_BRAKING;
+        if (fb_out > 0) {
+            st |= OBS_ST_BRAKING;
+        }
+    }
+
+    grade_carry(s, c, v, was_braking);
 
     /* The sub-rate: mass and grade. */
     informative = 0u;
@@ -397,7 +487,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     r->vx_q31 = mulk(v, c->o_vx);
     r->mass_q31 = mulk(s->m, c->o_m);
     r->grade_q31 = mulk(s_q30, c->o_grade);
-    r->fbrake_q31 = mulk(fb, c->o_fb);
+    r->fbrake_q31 = mulk(fb_out, c->o_fb);
     if (s->v == 0) {
         st |= OBS_ST_STANDSTILL;
     }

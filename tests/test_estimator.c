@@ -4,6 +4,7 @@
  * know. The blocks' sums are made from that truth as the PWM task makes them (est_accumulate on
  * 20 samples of Q31 Tm and wm), so the test shares only the formats with the code under test. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "check.h"
@@ -25,6 +26,7 @@ typedef struct {
     double tm_bias;     /* N m added to the torque the estimator sees (a model error) */
     double wheel_extra; /* m/s added to the wheel speed it sees (spin) */
     unsigned brake;     /* EST_BRAKE_* given to the estimator */
+    int held;           /* the brakes hold the car where it is (it does not move) */
 } bench_t;
 
 static void bench_init(bench_t *b, double m_true, void (*tweak)(params_t *))
@@ -66,7 +68,7 @@ static void bench_block(bench_t *b, double tm)
                      kair * b->v * b->v + (b->v > 0.0 ? b->fbrake : 0.0);
         b->a = (fd - res) / (b->m + dm);
         b->v += b->a * ts;
-        if (b->v < 0.0) {
+        if (b->v < 0.0 || b->held) {
             b->v = 0.0;
             b->a = 0.0;
         }
@@ -205,13 +207,16 @@ TEST(estimator_mass_bounds)
 }
 
 /* The gating: below rls_min_speed_mps, and while braking plus brake_hold_s after it, mass and
- * grade do not move (bit for bit), however wrong they are. */
+ * grade do not move (bit for bit), however wrong they are (the grade not carried under the
+ * brake: grade_carry_m = 0). */
+static void no_carry(params_t *p) { p->estimator_grade_carry_m = 0.0; }
+
 TEST(estimator_gating)
 {
     static bench_t b;
     est_result_t before, reset;
     unsigned k;
-    bench_init(&b, 1800.0, NULL);
+    bench_init(&b, 1800.0, no_carry);
     reset = b.r;
     b.v = 2.0;   /* below 3 m/s: crawl with changing torque */
     for (k = 0; k < 20000u; k++) {
@@ -287,6 +292,164 @@ static void braking_case(unsigned brake_known, double tol)
 
 TEST(estimator_brake_force) { braking_case(1u, 0.08); }
 TEST(estimator_brake_force_no_switch) { braking_case(0u, 0.15); }
+
+/* Series brake blending (brake_blending = 1, limits 1.5 m/s^2 and 60 kW as the real drive's):
+ * the pedal pressed while the motor regenerates below its limit is regeneration alone, so the
+ * grade goes on following the road (a ramp of 3 % in 8 s) and no brake force is reported;
+ * without blending the same drive freezes the grade and reads its change as a brake. At the
+ * limit (the motor brakes with 1.5 m g, the friction brakes add 2 kN) the brake is seen. */
+static void blend(params_t *p)
+{
+    p->estimator_brake_blending = 1.0;
+    p->brake_regen_decel_mps2 = 1.5;
+    p->brake_regen_power_w = 60000.0;
+}
+
+static void blending_case(void (*tweak)(params_t *), double *grade_err, double *fb_max)
+{
+    static bench_t b;
+    double t0;
+    unsigned k;
+    bench_init(&b, 1450.0, tweak);
+    drive_to(&b, 25.0, 90.0);
+    b.brake = EST_BRAKE_PRESSED;
+    t0 = b.t;
+    *fb_max = 0.0;
+    for (k = 0; k < 8000u; k++) {   /* regeneration alone, 60 N m, on a growing uphill */
+        b.grade = atan(0.03 * (b.t - t0) / 8.0);
+        bench_block(&b, -60.0);
+        *fb_max = fmax(*fb_max, b.out.fbrake);
+    }
+    *grade_err = fabs(b.out.grade - b.grade);
+    CHECK(b.v > 5.0);
+}
+
+TEST(estimator_brake_blending)
+{
+    static bench_t b;
+    double grade_err, fb_max, sq = 0.0, fb_lim, t0;
+    unsigned n = 0;
+    blending_case(NULL, &grade_err, &fb_max);   /* no blending: frozen, read as a brake */
+    printf("note: regeneration alone, no blending: grade %.2f deg off, brake up to %.0f N\n",
+           grade_err / DEG, fb_max);
+    CHECK(grade_err > 0.025);
+    CHECK(fb_max > 300.0);
+    blending_case(blend, &grade_err, &fb_max);
+    printf("note: the same with blending: grade %.3f deg off, brake up to %.0f N\n",
+           grade_err / DEG, fb_max);
+    CHECK(grade_err < 0.3 * DEG);
+    CHECK(fb_max == 0.0);
+    /* at the regeneration's force limit, the friction brakes on top */
+    bench_init(&b, 1450.0, blend);
+    drive_to(&b, 25.0, 90.0);
+    b.brake = EST_BRAKE_PRESSED;
+    b.fbrake = 2000.0;
+    fb_lim = 1.5 * b.m;
+    t0 = b.t;
+    while (b.v > 8.0) {
+        double tm = -fb_lim * b.p.vehicle_wheel_radius_m / b.p.vehicle_gear_ratio +
+                    b.p.motor_viscous_friction_nms * b.v * b.p.vehicle_gear_ratio /
+                    b.p.vehicle_wheel_radius_m;
+        bench_block(&b, tm);
+        if (b.t - t0 > 0.3) {
+            sq += (b.out.fbrake - b.fbrake) * (b.out.fbrake - b.fbrake);
+            n++;
+        }
+    }
+    printf("note: at the limit: brake %.1f %% RMS of %.0f N\n", 100.0 * sqrt(sq / n) / b.fbrake,
+           b.fbrake);
+    CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
+    CHECK(n > 1000u && sqrt(sq / n) < 0.08 * b.fbrake);
+}
+
+/* The grade under the brake, carried on along its slope: a ramp from 0 to 6 % over 400 m (the
+ * built-in hills' steepest change), the pedal pressed halfway up with 2 kN of friction for 30 m.
+ * Carried, the grade at the end of the brake and the brake force are far closer to the truth
+ * than frozen (grade_carry_m = 0); the carry is bounded by grade_carry_max_m (40 m). */
+static void carry_case(void (*tweak)(params_t *), double *grade_err, double *fb_rms)
+{
+    static bench_t b;
+    double x = 0.0, x_brake = 0.0, sq = 0.0;
+    unsigned n = 0;
+    bench_init(&b, 1450.0, tweak);
+    drive_to(&b, 15.0, 90.0);
+    while (x < 230.0) {   /* up the ramp to 3.45 % */
+        b.grade = atan(0.06 * x / 400.0);
+        bench_block(&b, drive_torque(&b));
+        x += b.v * 1e-3;
+    }
+    b.brake = EST_BRAKE_PRESSED;
+    b.fbrake = 2000.0;
+    x_brake = x;
+    while (x < x_brake + 30.0) {
+        b.grade = atan(0.06 * x / 400.0);
+        bench_block(&b, -40.0);
+        x += b.v * 1e-3;
+        if (x > x_brake + 3.0) {
+            sq += (b.out.fbrake - b.fbrake) * (b.out.fbrake - b.fbrake);
+            n++;
+        }
+    }
+    *grade_err = fabs(b.out.grade - b.grade);
+    *fb_rms = sqrt(sq / (n > 0 ? n : 1u));
+    CHECK(b.v > 3.0 && n > 500u);
+}
+
+TEST(estimator_grade_carried_under_the_brake)
+{
+    double g_frozen, fb_frozen, g_carried, fb_carried;
+    carry_case(no_carry, &g_frozen, &fb_frozen);
+    carry_case(NULL, &g_carried, &fb_carried);
+    printf("note: 30 m of braking up a growing ramp: grade off %.3f deg frozen, %.3f carried; "
+           "brake %.0f / %.0f N RMS\n", g_frozen / DEG, g_carried / DEG, fb_frozen, fb_carried);
+    CHECK(g_frozen > 0.2 * DEG);             /* 30 m of 0.015 %/m: 0.26 deg */
+    CHECK(g_carried < 0.3 * g_frozen);
+    CHECK(fb_carried < 0.5 * fb_frozen);
+}
+
+/* At rest the brakes hold the car: stopped on a 4 % uphill with the pedal pressed and no torque,
+ * the holding force is m g (sin - mu cos) of the true car (from rest_hold_s on, 0 before); a
+ * forward drive force within static rolling friction needs no brake; the pedal pressed against
+ * a forward drive beyond it holds that excess. */
+TEST(estimator_holding_force_at_rest)
+{
+    static bench_t b;
+    const double grade = atan(0.04), g = 9.81, mu = 0.013, rw = 0.43, gr = 8.75;
+    double hold, creep, push;
+    unsigned k;
+    bench_init(&b, 1450.0, NULL);
+    b.grade = grade;
+    drive_to(&b, 15.0, 90.0);
+    b.brake = EST_BRAKE_PRESSED;
+    while (b.v > 0.0) {
+        bench_block(&b, -120.0);
+    }
+    for (k = 0; k < 200u; k++) {   /* within rest_hold_s (0.25 s): not yet */
+        bench_block(&b, 0.0);
+        CHECK(b.out.fbrake == 0.0);
+    }
+    for (k = 0; k < 1000u; k++) {
+        bench_block(&b, 0.0);
+    }
+    hold = b.m * g * (sin(grade) - mu * cos(grade));
+    CHECK_NEAR(b.out.fbrake, hold, 0.05 * hold);
+    CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
+    b.brake = EST_BRAKE_RELEASED;   /* a creep torque: grade less half the static friction */
+    creep = b.m * g * (sin(grade) - 0.5 * mu) * rw / gr;
+    for (k = 0; k < 500u; k++) {
+        bench_block(&b, creep);
+    }
+    CHECK(b.v == 0.0);
+    CHECK_NEAR(b.out.fbrake, 0.0, 0.05 * hold);
+    b.brake = EST_BRAKE_PRESSED;    /* pushing against the pedal: 500 N beyond the grade and mu */
+    push = (b.m * g * (sin(grade) + mu * cos(grade)) + 500.0) * rw / gr;
+    b.held = 1;
+    for (k = 0; k < 500u; k++) {
+        bench_block(&b, push);
+    }
+    CHECK(b.v == 0.0);
+    CHECK_NEAR(b.out.fbrake, 500.0, 0.05 * hold + 0.05 * 500.0);
+}
 
 /* Spin: the wheel runs 2 m/s ahead of the car for 1 s (low mu launch). vx coasts on the model
  * and stays with the car; the bit says so; grip back, the bit clears. */
