@@ -30,26 +30,22 @@ typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
 #define SEED_SECOND 1u               /* the next sample gives the speed, theta_m2 - theta_m1 */
 #define SEED_FIRST 2u                /* the next sample is the first: theta_hat = theta_m */
 
-/* x limited to [-lim, lim]; a limited value sets `bit`. */
+/* x limited to [-lim, lim]; a limited value sets `bit`. The limit is lim with x's sign, without
+ * a branch (EOR and SUB of the sign mask). */
 static inline int32_t limit_sym(int32_t x, uint32_t lim, uint32_t bit, uint32_t *st)
 {
     int32_t y = x;
     if (RARE(fx_outside(x, lim))) {
         *st |= bit;
-        y = (x < 0) ? -(int32_t)lim : (int32_t)lim;
+        y = fx_negate_if((int32_t)lim, fx_sign_mask(x));
     }
     return y;
 }
 
-/* An ADC count on the rare path of a rail: a count above the converter's range is read as the
- * top rail (0 stays 0). The caller has already found a count at a rail and set INPUT_SAT. */
-static inline uint32_t adc_clamp(const obs_calib_t *c, uint32_t cnt)
-{
-    uint32_t top = c->adc_rail + 1u;
-    return (cnt > top) ? top : cnt;
-}
-
-/* An ADC count at a rail (0 or 2^adc_bits - 1) or beyond. */
+/* An ADC count at a rail (0 or 2^adc_bits - 1) or beyond. A count beyond (a broken HAL: neither
+ * the converter nor a recording can give one) is read as it is, a current beyond full scale
+ * that the Q17 limits of i_alpha and i_beta then hold, so that a rail costs the flag and no
+ * other work (docs/observer.md step 1). */
 static inline bool adc_at_rail(const obs_calib_t *c, uint32_t cnt)
 {
     return (cnt - 1u) >= c->adc_rail;
@@ -215,13 +211,12 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
 
     /* 1. Currents as Q17 (4 i_q15), exact. Clarke (1), amplitude-invariant, in Q17: i_beta =
      * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i0 likewise;
-     * i_alpha and i_beta limited to [-2^17, 2^17). Two currents: i_alpha = ia is in range. */
+     * i_alpha and i_beta limited to [-2^17, 2^17). A count beyond the range is |i| < 2^26:
+     * no sum or product below can overflow. */
     ca = fx_sat_clear(&sat, in->ia_cnt);
     cb = in->ib_cnt;
     if (RARE(adc_at_rail(c, ca) || adc_at_rail(c, cb))) {
-        st = OBS_ST_INPUT_SAT;
-        ca = adc_clamp(c, ca);
-        cb = adc_clamp(c, cb);
+        st = (uint32_t)fx_opaque((int32_t)OBS_ST_INPUT_SAT);   /* a branch, not an IT block */
     }
     adc_off = c->adc_off;
     a4 = adc_q17(c, ca, adc_off);
@@ -230,8 +225,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
         uint32_t cc = in->ic_cnt;
         int32_t c4;
         if (RARE(adc_at_rail(c, cc))) {
-            st |= OBS_ST_INPUT_SAT;
-            cc = adc_clamp(c, cc);
+            st = OBS_ST_INPUT_SAT;   /* the only bit st can hold yet */
         }
         c4 = adc_q17(c, cc, adc_off);
         int32_t sum = a4 + b4 + c4;
@@ -241,8 +235,8 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
         if (RARE(fx_outside(i0_4, 4u * (uint32_t)c->i0_lim_q15))) {
             st |= OBS_ST_I0_NONZERO;
         }
-    } else {
-        i_alpha4 = a4;
+    } else {   /* i_alpha = ia: limited only for a count beyond the converter's range */
+        i_alpha4 = fx_ssat18(a4, &sat);
         t2 = (2 * a4) + (4 * b4);
     }
     i_beta4 = fx_ssat18(fx_hi32((int64_t)t2 * INV_SQRT3_Q31), &sat);

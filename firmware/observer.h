@@ -63,9 +63,10 @@ typedef struct {
 typedef struct {
     int64_t xi;                 /* PLL speed integrator, turn32 per sample * 2^32 */
     int64_t vx;                 /* vx accumulator: its high word is vx_q31 */
-    uint32_t e_lim;             /* jump threshold in use: e_jump when locked, 0 while seeding */
     uint32_t theta_hat;         /* PLL predicted mechanical angle, turn32 */
-    uint32_t jumps;             /* consecutive ANGLE_JUMP samples */
+    uint32_t jumps;             /* consecutive ANGLE_JUMP samples (beside theta_hat, 8-byte
+                                   aligned: the common path stores both in one STRD) */
+    uint32_t e_lim;             /* jump threshold in use: e_jump when locked, 0 while seeding */
     uint32_t seed;              /* OBS_SEED_*: where the two-sample start of the PLL is */
     const obs_calib_t *calib;   /* the calibration observer_init accepted (else a dummy) */
 } obs_state_t;

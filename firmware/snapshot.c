@@ -2,9 +2,11 @@
  *
  * Ordering. Three orders matter: seq odd before the words, the words before seq even (writer),
  * and seq0 before the words before the second seq read (reader).
- * - The compiler: seq and the words are volatile, so their accesses stay in program order;
- *   the barrier below also stops the compiler moving the reader's plain copy (r->word) or the
- *   writer's source reads across the sequence accesses.
+ * - The compiler: seq is volatile, and the reader reads each word through a volatile access,
+ *   so the reader's accesses stay in program order; the writer copies the (plain) words in
+ *   one block between two barriers (snapshot.h), whose memory clobber keeps the copy, and its
+ *   source reads, between the two sequence stores, and also stops the compiler moving the
+ *   reader's plain copy (r->word) across the sequence reads.
  * - The processor: a Cortex-M core observes its own accesses in program order, and an
  *   interrupt taken between two of them sees the earlier one complete, so for a reader and an
  *   interrupt on the same core no hardware barrier is needed (Arm AN321, "Memory barriers",
@@ -19,16 +21,6 @@
 
 #include <stddef.h>
 
-
-static inline void snapshot_barrier(void)
-{
-#if defined(__arm__)
-    __asm__ volatile("dmb" ::: "memory");
-#else
-    __asm__ volatile("" ::: "memory");
-#endif
-}
-
 void snapshot_init(snapshot_t *s)
 {
     uint32_t i;
@@ -36,29 +28,6 @@ void snapshot_init(snapshot_t *s)
     for (i = 0u; i < SNAPSHOT_WORDS; i++) {
         s->word[i] = 0u;
     }
-}
-
-void snapshot_publish(snapshot_t *s, const obs_output_t *out)
-{
-    snapshot_words_t w;
-    uint32_t i;
-    const uint32_t seq = s->seq;
-
-    if ((sizeof w.out) != (sizeof w.word)) {   /* (constant: no code when the struct fills them) */
-        w.word[SNAPSHOT_WORDS - 1u] = 0u;   /* defined tail bytes */
-    }
-    w.out = *out;
-    s->seq = seq + 1u;
-    snapshot_barrier();
-    /* Unrolled: it runs in the PWM interrupt, where the loop's counting would double it. */
-#if defined(__GNUC__)
-#pragma GCC unroll 16
-#endif
-    for (i = 0u; i < SNAPSHOT_WORDS; i++) {
-        s->word[i] = w.word[i];
-    }
-    snapshot_barrier();
-    s->seq = seq + 2u;   /* wraps after 2^31 publications; only equality is ever tested */
 }
 
 void snapshot_reader_start(snapshot_reader_t *r)
@@ -86,7 +55,7 @@ snapshot_step_t snapshot_read_step(snapshot_reader_t *r, const snapshot_t *s)
             }
         }
     } else if (r->next <= SNAPSHOT_WORDS) {
-        r->copy.word[r->next - 1u] = s->word[r->next - 1u];
+        r->copy.word[r->next - 1u] = ((const volatile uint32_t *)s->word)[r->next - 1u];
         r->next++;
     } else {
         snapshot_barrier();

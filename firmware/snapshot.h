@@ -37,7 +37,9 @@ typedef union {
 
 typedef struct {
     volatile uint32_t seq;   /* odd while the writer copies; +2 per publication */
-    volatile uint32_t word[SNAPSHOT_WORDS];
+    /* Not volatile, so that the writer copies them as runs of words (LDM/STM); the barriers
+     * order them against seq, and the reader reads each one through a volatile access. */
+    uint32_t word[SNAPSHOT_WORDS];
 } snapshot_t;
 
 /* Reader state for snapshot_read_step(); start it with snapshot_reader_start(). */
@@ -57,8 +59,29 @@ typedef enum {
 /* Empty snapshot: sequence 0, all words 0 (a reader gets zeros before the first publication). */
 void snapshot_init(snapshot_t *s);
 
-/* Writer (the PWM interrupt; never preempted by the reader). */
-void snapshot_publish(snapshot_t *s, const obs_output_t *out);
+/* The ordering of seq and the words (snapshot.c says why): DMB on Arm, else the compiler's. */
+static inline void snapshot_barrier(void)
+{
+#if defined(__arm__)
+    __asm__ volatile("dmb" ::: "memory");
+#else
+    __asm__ volatile("" ::: "memory");
+#endif
+}
+
+/* Writer (the PWM interrupt; never preempted by the reader). Inline, and the words in one
+ * block copy (__builtin_memcpy: -ffreestanding makes memcpy a call), since it runs in the
+ * interrupt on every sample: about 20 instructions instead of 47. A tail of the last word
+ * beyond the struct keeps snapshot_init's zeros. */
+static inline void snapshot_publish(snapshot_t *s, const obs_output_t *out)
+{
+    const uint32_t seq = s->seq;
+    s->seq = seq + 1u;
+    snapshot_barrier();
+    __builtin_memcpy(s->word, out, sizeof *out);
+    snapshot_barrier();
+    s->seq = seq + 2u;   /* wraps after 2^31 publications; only equality is ever tested */
+}
 
 /* Reader (background loop). Returns 0 with `out` set to one whole publication and `count` (if
  * not NULL) to the number of publications before it, or -1 with `out` untouched when every

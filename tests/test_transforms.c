@@ -274,8 +274,10 @@ TEST(transforms_zero_sequence)
     CHECK((o.status & OBS_ST_I0_NONZERO) == 0);
 }
 
-/* A count at a rail, or above the converter's range, sets INPUT_SAT (the latter read as the
- * rail); 12-bit ADC as in the defaults. */
+/* A count at a rail, or above the converter's range, sets INPUT_SAT; one above the range is
+ * read as it is (docs/observer.md step 1): id and iq are the double Clarke + Park of its
+ * current, beyond full scale, with the limits of i_alpha, i_beta, id and iq. 12-bit ADC as in
+ * the defaults. */
 TEST(transforms_adc_rails)
 {
     rig_t r;
@@ -291,9 +293,26 @@ TEST(transforms_adc_rails)
     CHECK((o1.status & OBS_ST_INPUT_SAT) != 0);
     step(&r, 2048, 2048, 4095, 0, 0, &o1);    /* ic unused with two currents */
     CHECK((o1.status & OBS_ST_INPUT_SAT) == 0);
-    step(&r, 3000, 4095, 2048, 0, 0, &o1);
-    step(&r, 3000, 65535, 2048, 0, 0, &o2);   /* beyond the 12-bit range: the rail */
-    CHECK((o2.status & OBS_ST_INPUT_SAT) != 0);
-    CHECK_EQ_INT(o2.id_q15, o1.id_q15);
-    CHECK_EQ_INT(o2.iq_q15, o1.iq_q15);
+    {
+        static const uint16_t beyond[][3] = { { 3000, 65535, 2048 }, { 5000, 2048, 2048 },
+                                              { 2048, 2048, 4096 }, { 65535, 65535, 65535 },
+                                              { 4096, 1, 4094 } };
+        size_t k;
+        uint16_t th;
+        for (k = 0; k < sizeof beyond / sizeof beyond[0]; k++) {
+            for (th = 0; th < 4096u; th += 61u) {
+                int three, sat;
+                for (three = 0; three < 2; three++) {
+                    double id, iq;
+                    const uint16_t *n = beyond[k];
+                    step(&r, n[0], n[1], n[2], three, th, &o2);
+                    park_double(&r, n[0], n[1], n[2], three, th, &id, &iq, &sat);
+                    /* ic only counts with three currents */
+                    CHECK(((o2.status & OBS_ST_INPUT_SAT) != 0) == (three || n[0] > 4095u || n[1] > 4095u));
+                    CHECK_NEAR(o2.id_q15 * lsb_of(&r), id, PARK_TOL_LSB * lsb_of(&r));
+                    CHECK_NEAR(o2.iq_q15 * lsb_of(&r), iq, PARK_TOL_LSB * lsb_of(&r));
+                }
+            }
+        }
+    }
 }

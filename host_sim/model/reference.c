@@ -162,15 +162,13 @@ static double limit(double x, double lo, double hi, uint32_t bit, uint32_t *flag
     return x;
 }
 
-/* An ADC count in amperes (docs/observer.md "Inputs"). A count at a rail sets INPUT_SAT;
- * one above the top rail is outside the converter's range and is read as the rail. */
+/* An ADC count in amperes (docs/observer.md "Inputs"). A count at a rail sets INPUT_SAT; so
+ * does one above the top rail, outside the converter's range, which is read as it is (the
+ * limits of step 1 hold its current). */
 static double adc_to_a(const ref_derived_t *d, uint16_t cnt, uint32_t *flags)
 {
     uint32_t c = cnt;
-    if (c >= d->adc_max_cnt) {
-        c = d->adc_max_cnt;
-        *flags |= OBS_ST_INPUT_SAT;
-    } else if (c == 0u) {
+    if (c >= d->adc_max_cnt || c == 0u) {
         *flags |= OBS_ST_INPUT_SAT;
     }
     return ((double)c - d->adc_mid_cnt) * d->i_fs_a / d->adc_mid_cnt;
