@@ -60,26 +60,32 @@ static inline int32_t adc_q17(const obs_calib_t *c, uint32_t cnt, int32_t off)
 /* A closed form without a constant, (k1 tm + k2 x) / 2^30 (calib.h). */
 static inline q31_t lin_eval(const obs_lin_t *l, q31_t tm, q31_t x)
 {
-    const obs_lin_t k = *l;   /* the two factors in one LDRD */
-    return q31_from_acc61(((int64_t)k.k1 * tm) + ((int64_t)k.k2 * x));
+    const obs_lin_t k = *l;
+    return q31_from_acc61(((int64_t)k.k2 * x) + ((int64_t)k.k1 * tm));
 }
 
 /* One ordinary PLL update with innovation e (|e| <= e_jump): xi += Ki e, w = xi + Kp e, both
  * limited to +-w_max, theta_hat += w. While |hi32(xi)| <= w_free neither limit can act
  * (|hi32(xi + Kp e) - hi32(xi)| <= hi32(pll_kp e_jump) + 1, calib.h), so one test stands for
- * both. Returns w. */
+ * both. An xi beyond a limit makes w that limit with no product: hi32(xi) is within +-w_max
+ * before the update (reset, the seed and a jump's coast keep it so), so Ki e took it beyond,
+ * e has the sign of the limit, and so has Kp e >= 0 (Kp >= 0): w = limit + hi32(Kp e) is at or
+ * beyond it, and is limited to it. Returns w. */
 static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e, uint32_t *st)
 {
     int32_t w;
     int64_t xi = s->xi + ((int64_t)c->pll_ki * e);
     if (RARE(fx_outside(fx_hi32(xi), (uint32_t)c->w_free))) {
-        if (fx_outside(fx_hi32(xi), (uint32_t)c->w_max)) {
-            xi = (int64_t)limit_sym(fx_hi32(xi), (uint32_t)c->w_max, OBS_ST_SPEED_LIMIT, st) *
-                 0x100000000LL;
+        int32_t xh = fx_hi32(xi);
+        if (fx_outside(xh, (uint32_t)c->w_max)) {   /* both at the limit */
+            *st |= OBS_ST_SPEED_LIMIT;
+            w = fx_negate_if(c->w_max, fx_sign_mask(xh));
+            s->xi = (int64_t)w * 0x100000000LL;
+        } else {
+            s->xi = xi;
+            w = limit_sym(fx_hi32(xi + ((int64_t)c->pll_kp * e)), (uint32_t)c->w_max,
+                          OBS_ST_SPEED_LIMIT, st);
         }
-        s->xi = xi;
-        w = limit_sym(fx_hi32(xi + ((int64_t)c->pll_kp * e)), (uint32_t)c->w_max,
-                      OBS_ST_SPEED_LIMIT, st);
     } else {
         s->xi = xi;
         w = fx_hi32(xi + ((int64_t)c->pll_kp * e));
@@ -156,12 +162,12 @@ static inline int64_t vx_forward(const obs_calib_t *c, int64_t vx, q31_t acf, ui
     int64_t vx_next = vx + ((int64_t)c->vx_k * acf);
     int32_t hi = fx_hi32(vx_next);
     if (RARE(((uint32_t)hi - 1u) >= (uint32_t)c->vx_lim)) {   /* not in [1, lim] */
-        if (hi < 0) {
-            vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
-            *st |= OBS_ST_STANDSTILL;
-        } else if (hi > 0) {
+        if (hi > 0) {   /* first: beyond the envelope it is every sample */
             vx_next = (int64_t)c->vx_lim * 0x100000000LL;
             *st |= OBS_ST_VX_LIMIT;
+        } else if (hi < 0) {
+            vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
+            *st |= OBS_ST_STANDSTILL;
         } else if (vx_next == 0) {
             *st |= OBS_ST_STANDSTILL;
         } else {

@@ -22,6 +22,10 @@ TGT_CFLAGS := $(STD) -O2 -g $(WARN) $(INC) -Iboard/common $(M4_FLAGS) -MMD -MP \
 ISR_STACK_MAX := 128
 ISR_FRAME_MAX ?= $(ISR_STACK_MAX)
 ISR_CFLAGS    := -Wstack-usage=$(ISR_FRAME_MAX)
+# observer_step's budget is in instructions: gcc's scheduling before register allocation only
+# adds register copies to its straight path (3 to 4 per call, docs/signals.md "Cost"), and an
+# in-order Cortex-M4 has little to gain from it.
+OBS_CFLAGS    := -fno-schedule-insns
 # No libc: the few routines gcc may call are board/common/libc_min.c (kept from being turned
 # back into calls to themselves); libgcc for the rest.
 $(BUILD)/%/obj/board/common/libc_min.o: TGT_EXTRA := -fno-tree-loop-distribute-patterns
@@ -44,7 +48,7 @@ define FW_BOARD
 $(BUILD)/$(1)/obj/%.o: %.c
 	@mkdir -p $$(@D)
 	@$$(if $$(Q),echo "  CC $(1)  $$<")
-	$$(Q)$$(TGT_CC) $$(TGT_CFLAGS) $$($(1)_CFLAGS) $$(TGT_EXTRA) -c $$< -o $$@
+	$$(Q)$$(TGT_CC) $$(TGT_CFLAGS) $$($(1)_CFLAGS) $$(TGT_EXTRA) $$(if $$(filter firmware/observer.c,$$<),$$(OBS_CFLAGS)) -c $$< -o $$@
 
 # Rebuild the calibration when PARAMS names another file (calib.args holds the name).
 $(BUILD)/$(1)/gen/calib.args: FORCE
