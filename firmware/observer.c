@@ -216,9 +216,11 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     int64_t vx, vx_next;
 
     /* 1. Currents as Q17 (4 i_q15), exact. Clarke (1), amplitude-invariant, in Q17: i_beta =
-     * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i0 likewise;
-     * i_alpha and i_beta limited to [-2^17, 2^17). A count beyond the range is |i| < 2^26:
-     * no sum or product below can overflow. */
+     * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i_alpha of
+     * three currents likewise, by INV_3_Q32; i_alpha and i_beta limited to [-2^17, 2^17). A
+     * count beyond the range is |i| < 2^26: no sum or product below can overflow. The
+     * zero-sequence current is not the observer's: the diagnosis checks the same sum
+     * (OBS_ST_FAULT_ISUM, docs/faults.md). */
     ca = fx_sat_clear(&sat, in->ia_cnt);
     cb = in->ib_cnt;
     if (RARE(adc_at_rail(c, ca) || adc_at_rail(c, cb))) {
@@ -227,20 +229,15 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     adc_off = c->adc_off;
     a4 = adc_q17(c, ca, adc_off);
     b4 = fx_opaque(adc_q17(c, cb, adc_off));
-    if (in->three_phase != 0u) {   /* i_alpha = (2 ia - ib - ic)/3 = ia - i0 */
+    if (in->three_phase != 0u) {   /* i_alpha = (2 ia - ib - ic)/3 */
         uint32_t cc = in->ic_cnt;
         int32_t c4;
         if (RARE(adc_at_rail(c, cc))) {
             st = OBS_ST_INPUT_SAT;   /* the only bit st can hold yet */
         }
         c4 = adc_q17(c, cc, adc_off);
-        int32_t sum = a4 + b4 + c4;
-        int32_t i0_4 = fx_hi32((int64_t)sum * INV_3_Q32);
-        i_alpha4 = fx_ssat18(a4 - i0_4, &sat);
+        i_alpha4 = fx_ssat18(fx_hi32((int64_t)((2 * a4) - (b4 + c4)) * INV_3_Q32), &sat);
         t2 = 2 * (b4 - c4);
-        if (RARE(fx_outside(i0_4, 4u * (uint32_t)c->i0_lim_q15))) {
-            st |= OBS_ST_I0_NONZERO;
-        }
     } else {   /* i_alpha = ia: limited only for a count beyond the converter's range */
         i_alpha4 = fx_ssat18(a4, &sat);
         t2 = (2 * a4) + (4 * b4);

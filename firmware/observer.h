@@ -25,7 +25,8 @@ typedef struct {
 #define OBS_ST_CALIB_INVALID  (1u << 1)  /* bad version or CRC: nothing is estimated, outputs 0 */
 #define OBS_ST_STANDSTILL     (1u << 2)  /* vehicle held at rest (vx == 0 by the standstill rule) */
 #define OBS_ST_ANGLE_JUMP     (1u << 3)  /* angle innovation beyond the speed envelope */
-#define OBS_ST_I0_NONZERO     (1u << 4)  /* three currents: |i0| > i0 threshold */
+/* Bit 4 is free: it was I0_NONZERO, |i0| beyond its threshold, which the diagnosis' current sum
+ * (OBS_ST_FAULT_ISUM) tests on the same sum (docs/signals.md). */
 #define OBS_ST_SPEED_LIMIT    (1u << 5)  /* speed estimate clamped to +-max_speed */
 /* Bits 13-15: the estimators' (firmware/estimator.h, [estimator] enable = 1). */
 #define OBS_ST_EST_CONVERGED  0x00002000u /* the mass has had enough informative updates */

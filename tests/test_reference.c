@@ -741,7 +741,7 @@ TEST(ref_dq_constant_in_rotor_frame_at_speed)
             obs_sample_t s = sample_dq(&p, -180.0, 420.0, th, three);
             ref_step(&r, &s, &o);
             max_err = fmax(max_err, fmax(fabs(o.id + 180.0), fabs(o.iq - 420.0)));
-            CHECK(!(o.flags & (OBS_ST_INPUT_SAT | OBS_ST_I0_NONZERO)));
+            CHECK(!(o.flags & OBS_ST_INPUT_SAT));
         }
     }
     CHECK(max_err < 1.5 * adc_lsb_a(&p));
@@ -797,7 +797,7 @@ TEST(ref_input_saturation)
     CHECK_NEAR(o.iq, -ia * sin(th) - ifs * cos(th), 1e-9);
 }
 
-TEST(ref_zero_sequence_flag)
+TEST(ref_zero_sequence_dropped)
 {
     params_t p;
     ref_t r;
@@ -807,8 +807,8 @@ TEST(ref_zero_sequence_flag)
     CHECK(ref_init(&r, &p) == 0);
     s = sample_dq(&p, 0.0, 300.0, 500, 1);
     ref_step(&r, &s, &o);
-    CHECK(!(o.flags & OBS_ST_I0_NONZERO));
-    /* +30 A on every phase: i0 = 30 A > 20 A; id, iq unchanged (Clarke drops i0) */
+    /* +30 A on every phase (i0 = 30 A): id, iq unchanged (Clarke drops i0), no status bit
+     * (the diagnosis' current sum is what checks i0) */
     {
         double iq_before = o.iq, id_before = o.id;
         uint16_t add = (uint16_t)floor(30.0 / adc_lsb_a(&p) + 0.5);
@@ -816,12 +816,8 @@ TEST(ref_zero_sequence_flag)
         s.ib_cnt = (uint16_t)(s.ib_cnt + add);
         s.ic_cnt = (uint16_t)(s.ic_cnt + add);
         ref_step(&r, &s, &o);
-        CHECK(o.flags & OBS_ST_I0_NONZERO);
+        CHECK(!(o.flags & (OBS_ST_INPUT_SAT | 0x10u)));   /* bit 4: once I0_NONZERO */
         CHECK_NEAR(o.iq, iq_before, 1e-9);
         CHECK_NEAR(o.id, id_before, 1e-9);
-        /* two currents: no zero-sequence check */
-        s.three_phase = 0;
-        ref_step(&r, &s, &o);
-        CHECK(!(o.flags & OBS_ST_I0_NONZERO));
     }
 }

@@ -251,27 +251,31 @@ TEST(transforms_constant_rotor_current_any_speed)
     }
 }
 
-/* Three currents: i0 = (ia + ib + ic)/3 beyond its threshold sets I0_NONZERO, balanced ones
- * do not; Clarke matches the double form (checked in transforms_park_matches_double too). */
+/* Three currents: Clarke drops i0 = (ia + ib + ic)/3 (EQUATIONS.md (1)): a common current on
+ * every phase, inside the range, leaves id and iq as they were to the Park bound, and sets no
+ * status bit (the zero-sequence current is the diagnosis' current sum, docs/faults.md, not the
+ * observer's); id and iq match the double form (transforms_park_matches_double too). */
 TEST(transforms_zero_sequence)
 {
     rig_t r;
-    obs_output_t o;
-    double i_fs, thr;
+    obs_output_t o0, o;
+    static const double common_a[] = { 30.0, -30.0, 150.0, -150.0 };
+    size_t k;
     rig_init(&r, 16.0, 8.0);
-    i_fs = r.p.sensing_current_full_scale_a;
-    thr = r.p.observer_i0_threshold_a;
-    step(&r, count_of(&r, 400.0), count_of(&r, -150.0), count_of(&r, -250.0), 1, 100, &o);
-    CHECK((o.status & OBS_ST_I0_NONZERO) == 0);
-    step(&r, count_of(&r, 400.0 + 1.2 * thr), count_of(&r, -150.0 + 1.2 * thr), count_of(&r, -250.0 + 1.2 * thr), 1, 100, &o);
-    CHECK((o.status & OBS_ST_I0_NONZERO) != 0);
-    step(&r, count_of(&r, 400.0 - 0.8 * thr), count_of(&r, -150.0 - 0.8 * thr), count_of(&r, -250.0 - 0.8 * thr), 1, 100, &o);
-    CHECK((o.status & OBS_ST_I0_NONZERO) == 0);
-    step(&r, count_of(&r, 400.0 - 1.2 * thr), count_of(&r, -150.0 - 1.2 * thr), count_of(&r, -250.0 - 1.2 * thr), 1, 100, &o);
-    CHECK((o.status & OBS_ST_I0_NONZERO) != 0);
-    /* two currents never check i0 */
-    step(&r, count_of(&r, 0.9 * i_fs), count_of(&r, 0.0), count_of(&r, 0.9 * i_fs), 0, 100, &o);
-    CHECK((o.status & OBS_ST_I0_NONZERO) == 0);
+    step(&r, count_of(&r, 400.0), count_of(&r, -150.0), count_of(&r, -250.0), 1, 100, &o0);
+    CHECK((o0.status & (OBS_ST_INPUT_SAT | 0x10u)) == 0);
+    for (k = 0; k < sizeof common_a / sizeof common_a[0]; k++) {
+        double id, iq, i0 = common_a[k];
+        int sat;
+        uint16_t a = count_of(&r, 400.0 + i0), b = count_of(&r, -150.0 + i0), cc = count_of(&r, -250.0 + i0);
+        step(&r, a, b, cc, 1, 100, &o);
+        park_double(&r, a, b, cc, 1, 100, &id, &iq, &sat);
+        CHECK((o.status & (OBS_ST_INPUT_SAT | 0x10u)) == 0);   /* bit 4: once I0_NONZERO */
+        CHECK_NEAR(o.id_q15, o0.id_q15, 2.0);
+        CHECK_NEAR(o.iq_q15, o0.iq_q15, 2.0);
+        CHECK_NEAR(o.id_q15 * lsb_of(&r), id, PARK_TOL_LSB * lsb_of(&r));
+        CHECK_NEAR(o.iq_q15 * lsb_of(&r), iq, PARK_TOL_LSB * lsb_of(&r));
+    }
 }
 
 /* A count at a rail, or above the converter's range, sets INPUT_SAT; one above the range is

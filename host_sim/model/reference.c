@@ -247,12 +247,8 @@ void ref_step(ref_t *r, const obs_sample_t *in, est_t *out)
     ib = adc_to_a(d, in->ib_cnt, &flags);
     if (in->three_phase) {
         double ic = adc_to_a(d, in->ic_cnt, &flags);
-        double i0 = (ia + ib + ic) / 3.0;
-        i_alpha = (2.0 * ia - ib - ic) / 3.0;
+        i_alpha = (2.0 * ia - ib - ic) / 3.0;   /* i0 drops out (the diagnosis checks it) */
         i_beta = (ib - ic) / sqrt(3.0);
-        if (fabs(i0) > r->p.observer_i0_threshold_a) {
-            flags |= OBS_ST_I0_NONZERO;
-        }
     } else {
         i_alpha = ia;
         i_beta = (ia + 2.0 * ib) / sqrt(3.0);
