@@ -136,24 +136,22 @@ static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t th
     return w;
 }
 
-/* vx by the standstill rule (docs/observer.md step 4) for a car moving backwards: s->vx < 0 is
- * the speed before the sample and becomes the one after it; returns the status bits. The other
- * cases are step()'s. Out of line (NOINLINE): a drive forwards never comes here. */
-static inline uint32_t vx_backward(obs_state_t *s, const obs_calib_t *c, q31_t acf)
+/* vx after a sample moving backwards (vx < 0 before it; docs/observer.md step 4): rolling
+ * resistance reversed, the stop and the limit, tested as one: hi32 not in [-lim, -1]. */
+static inline int64_t vx_backward(const obs_calib_t *c, int64_t vx, q31_t acf, uint32_t *st)
 {
-    int64_t vx_next = s->vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));   /* rolling reversed */
-    uint32_t st = 0u;
-    if (fx_hi32(vx_next) >= 0) {
-        vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
-        st = OBS_ST_STANDSTILL;
-    } else if (fx_outside(fx_hi32(vx_next), (uint32_t)c->vx_lim)) {
-        vx_next = -(int64_t)c->vx_lim * 0x100000000LL;
-        st = OBS_ST_VX_LIMIT;
-    } else {
-        /* still moving backwards */
+    int64_t vx_next = vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));
+    int32_t hi = fx_hi32(vx_next);
+    if (RARE((uint32_t)(-1 - hi) >= (uint32_t)c->vx_lim)) {   /* not in [-lim, -1] */
+        if (hi >= 0) {
+            vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
+            *st |= OBS_ST_STANDSTILL;
+        } else {
+            vx_next = -(int64_t)c->vx_lim * 0x100000000LL;
+            *st |= OBS_ST_VX_LIMIT;
+        }
     }
-    s->vx = vx_next;
-    return st;
+    return vx_next;
 }
 
 /* vx after a sample moving forward (vx > 0 before it): the stop, and the limit. */
@@ -310,15 +308,14 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
             int32_t a_free = acf + c->ax_r1;
             vx_next = 0;
             if (RARE(fx_outside(a_free, (uint32_t)c->ax_r0))) {
-                vx_next = (int64_t)c->vx_k * (a_free - ((a_free < 0) ? -c->ax_r0 : c->ax_r0));
+                vx_next = (int64_t)c->vx_k * (a_free - fx_negate_if(c->ax_r0, fx_sign_mask(a_free)));
             } else {
                 st |= OBS_ST_STANDSTILL;
             }
         } else if (vx > 0) {   /* below one LSB of vx_q31 */
             vx_next = vx_forward(c, vx, acf, &st);
         } else {
-            st |= vx_backward(s, c, acf);
-            vx_next = s->vx;
+            vx_next = vx_backward(c, vx, acf, &st);
         }
     } else {
         vx_next = vx_forward(c, vx, acf, &st);
