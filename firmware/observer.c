@@ -83,7 +83,9 @@ static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e,
             s->xi = (int64_t)w * 0x100000000LL;
         } else {
             s->xi = xi;
-            w = limit_sym(fx_hi32(xi + ((int64_t)c->pll_kp * e)), (uint32_t)c->w_max,
+            /* w_max opaque here: else gcc computes 2 w_max for this test ahead of the one
+             * above, an instruction on the path where both are at the limit */
+            w = limit_sym(fx_hi32(xi + ((int64_t)c->pll_kp * e)), (uint32_t)fx_opaque(c->w_max),
                           OBS_ST_SPEED_LIMIT, st);
         }
     } else {
