@@ -1,18 +1,33 @@
 /* The estimators' place in the two-rate design (firmware/estimator.h, hal/bg_task.h): the
  * double-buffered hand-off by block parity, the interrupt's side (est_task_sample, every PWM
- * period, after the observer step) and the background's (est_task_run, once per closed block).
- * During block j the interrupt adds into est_task_acc[j & 1] and publishes est_task_res[j & 1]
- * (the results of block j - 2); the run for block k reads est_task_acc[k & 1] and writes
- * est_task_res[k & 1]. */
+ * period, after the observer step; est_task_close at a block's last sample) and the
+ * background's (est_task_run, once per closed block). During block j the interrupt adds into
+ * est_task_slot[j & 1].acc and publishes est_task_slot[j & 1].res (the results of block j - 2);
+ * the run for block k reads est_task_slot[k & 1].acc and writes est_task_slot[k & 1].res. */
 #ifndef EST_TASK_H
 #define EST_TASK_H
 
 #include "estimator.h"
 
-extern est_acc_t est_task_acc[2];
-extern est_result_t est_task_res[2];
-/* 1 when the calibration was accepted and has [estimator] enable = 1 (est_task_init). */
-extern uint32_t est_task_enabled;
+/* One parity's results and accumulator, side by side. The slots are 8-byte aligned (est_task.c)
+ * and est_task_sample tells gcc so: from a pointer of 4-byte alignment it copies the results in
+ * a loop, from an 8-byte aligned one as an unrolled LDM/STM run. */
+typedef struct {
+    est_result_t res;
+    est_acc_t acc;
+} est_task_slot_t;
+#define EST_TASK_SLOT_ALIGN 8
+extern est_task_slot_t est_task_slot[2];
+
+/* The interrupt's side in one place, so that a sample's hand-off costs one base address and one
+ * LDRD: the slot of the current block (est_task_close moves it on, est_task_init resets it to
+ * block 0's) and whether the results replace the observer's (est_task_init: the calibration
+ * was accepted and has [estimator] enable = 1). */
+typedef struct {
+    est_task_slot_t *cur;
+    uint32_t enabled;
+} est_task_isr_t;
+extern est_task_isr_t est_task_isr;
 
 /* estimator_init and both results at their reset values; called by pwm_task_init(). */
 void est_task_init(const obs_calib_t *calib);
@@ -36,19 +51,21 @@ static inline void est_task_publish(const est_result_t *r, uint32_t enable, obs_
     }
 }
 
-/* The interrupt's part for a sample of block `block`: accumulate, then publish into *o. */
-static inline void est_task_sample(uint32_t block, obs_output_t *o)
+/* The interrupt's part for a sample of the current block: accumulate, then publish into *o. */
+static inline void est_task_sample(obs_output_t *o)
 {
-    uint32_t j = block & 1u;
-    est_accumulate(&est_task_acc[j], o);
-    est_task_publish(&est_task_res[j], est_task_enabled, o);
+    const est_task_isr_t isr = est_task_isr;
+    est_task_slot_t *slot = __builtin_assume_aligned(isr.cur, EST_TASK_SLOT_ALIGN);
+    est_accumulate(&slot->acc, o);
+    est_task_publish(&slot->res, isr.enabled, o);
 }
 
 /* The interrupt's part at the last sample of block `block` (after est_task_sample): the rotor
- * speed and the brake-light switch (HAL_BRAKE_*) it closes with. */
+ * speed and the brake-light switch (HAL_BRAKE_*) it closes with; the next block's slot. */
 static inline void est_task_close(uint32_t block, uint32_t brake, const obs_output_t *o)
 {
-    est_close(&est_task_acc[block & 1u], o, brake);
+    est_close(&est_task_isr.cur->acc, o, brake);
+    est_task_isr.cur = &est_task_slot[(block + 1u) & 1u];
 }
 
 #endif

@@ -40,7 +40,7 @@ void pwm_task_run(void)
     in.theta_cnt = hal_angle_read();
     observer_step(&state, calib, &in, &pwm_task_out);
     diag_step(&diag, calib, &in, &pwm_task_out);
-    est_task_sample(blocks, &pwm_task_out);
+    est_task_sample(&pwm_task_out);
     if (hook != NULL) {
         hook();
     }

@@ -78,7 +78,7 @@ static int drive(const params_t *p, drive_stats_t *r)
         }
         plant_step(&pl, v, a, &s, &tr);
         observer_step(&os, &c, &s, &o);
-        est_task_sample(block, &o);
+        est_task_sample(&o);
         if (++phase == BG_TASK_DECIM) {   /* the block closes; its background run */
             est_task_close(block, tr.brake > 0.5 ? EST_BRAKE_PRESSED : EST_BRAKE_RELEASED, &o);
             phase = 0u;
