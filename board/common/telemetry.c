@@ -26,8 +26,8 @@ int telemetry_poll(telemetry_t *t, const snapshot_t *s)
         t->gave_up++;
         return 0;
     }
-    /* Publication n (from 1) holds the outputs of PWM period n - 1. */
-    (void)frame_encode(buf, (uint16_t)t->frames, count - 1u, &out);
+    /* Publication n (from 1) holds the outputs of PWM period (n - 1) DECIM + PHASE. */
+    (void)frame_encode(buf, (uint16_t)t->frames, ((count - 1u) * TELEMETRY_DECIM) + TELEMETRY_PHASE, &out);
     hal_telemetry_write(buf, FRAME_BYTES);
     t->frames++;
     t->sent = count;

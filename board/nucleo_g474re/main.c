@@ -20,13 +20,16 @@ __attribute__((section(".ccm_bss"))) static snapshot_t snap;
 /* The CAN schedule: the hook latches each due sample, the loop packs and sends it. */
 __attribute__((section(".ccm_bss"))) static can_tx_t can_tx;
 __attribute__((section(".ccm_bss"))) static uint32_t samples;   /* PWM periods since start */
+__attribute__((section(".ccm_bss"))) static uint32_t snap_due;  /* telemetry_due's countdown */
 
-/* The PWM task's hook: hand each output to the background loop through the snapshot, and
- * the CAN cycle's sample to the CAN schedule. */
+/* The PWM task's hook: hand one output in TELEMETRY_DECIM to the background loop through the
+ * snapshot (telemetry.h), and the CAN cycle's sample to the CAN schedule. */
 __attribute__((section(".ccm_text"))) static void publish(void)
 {
     const obs_output_t *out = pwm_task_output();
-    snapshot_publish(&snap, out);
+    if (telemetry_due(&snap_due) != 0) {
+        snapshot_publish(&snap, out);
+    }
     can_tx_latch(&can_tx, samples, out);
     samples++;
 }
@@ -37,6 +40,7 @@ int main(void)
     SCB_VTOR = (uint32_t)(uintptr_t)vector_table;
     snapshot_init(&snap);
     telemetry_init(&t);
+    snap_due = telemetry_init_due();
     can_tx_init(&can_tx, &can_calib);
     hal_init(&obs_calib);
     pwm_task_init(&obs_calib);

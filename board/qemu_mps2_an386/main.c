@@ -36,6 +36,7 @@ extern const obs_calib_t obs_calib;
 #define IN_CHUNK 512u    /* samples per SYS_READ */
 
 static snapshot_t snap;          /* what telemetry reads: the PWM task's outputs */
+static uint32_t snap_due;        /* telemetry_due's countdown */
 static can_tx_t can_tx;          /* the CAN schedule: latched here, sent by the background */
 static obs_state_t bench_state;  /* the measuring task's own observer */
 static hist_t step_insns;
@@ -45,7 +46,9 @@ static uint32_t nops_insns;      /* the same pair around 64 NOPs */
 static void on_published(void)
 {
     const obs_output_t *out = pwm_task_output();
-    snapshot_publish(&snap, out);
+    if (telemetry_due(&snap_due) != 0) {
+        snapshot_publish(&snap, out);
+    }
     /* The sample being processed: the interrupt advances in_tail after the task. */
     can_tx_latch(&can_tx, replay.in_tail, out);
     replay_sink(out);
@@ -74,7 +77,9 @@ static void bench_task(void)
     observer_step(&bench_state, &obs_calib, &in, &out);
     t1 = replay_ticks();
     hist_add(&step_insns, ticks_to_insns(t1 - t0));
-    snapshot_publish(&snap, &out);
+    if (telemetry_due(&snap_due) != 0) {
+        snapshot_publish(&snap, &out);
+    }
     replay_sink(&out);
 }
 
@@ -238,6 +243,7 @@ int main(void)
     replay.keep_outputs = out_path != NULL ? 1u : 0u;
     snapshot_init(&snap);
     telemetry_init(&t);
+    snap_due = telemetry_init_due();
     can_tx_init(&can_tx, &can_calib);
     eof = refill(in_fd);
 
