@@ -144,7 +144,8 @@ static inline int64_t vx_backward(const obs_calib_t *c, int64_t vx, q31_t acf, u
 {
     int64_t vx_next = vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));
     int32_t hi = fx_hi32(vx_next);
-    if (RARE((uint32_t)(-1 - hi) >= (uint32_t)c->vx_lim)) {   /* not in [-lim, -1] */
+    int32_t back = -1 - hi;   /* in [0, lim) while still moving backwards within the limit */
+    if (RARE((uint32_t)back >= (uint32_t)c->vx_lim)) {   /* not in [-lim, -1] */
         if (hi >= 0) {
             vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
             *st |= OBS_ST_STANDSTILL;
@@ -231,12 +232,13 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     b4 = fx_opaque(adc_q17(c, cb, adc_off));
     if (in->three_phase != 0u) {   /* i_alpha = (2 ia - ib - ic)/3 */
         uint32_t cc = in->ic_cnt;
-        int32_t c4;
+        int32_t c4, alpha3;
         if (RARE(adc_at_rail(c, cc))) {
             st = OBS_ST_INPUT_SAT;   /* the only bit st can hold yet */
         }
         c4 = adc_q17(c, cc, adc_off);
-        i_alpha4 = fx_ssat18(fx_hi32((int64_t)((2 * a4) - (b4 + c4)) * INV_3_Q32), &sat);
+        alpha3 = (2 * a4) - (b4 + c4);   /* 3 i_alpha */
+        i_alpha4 = fx_ssat18(fx_hi32((int64_t)alpha3 * INV_3_Q32), &sat);
         t2 = 2 * (b4 - c4);
     } else {   /* i_alpha = ia: limited only for a count beyond the converter's range */
         i_alpha4 = fx_ssat18(a4, &sat);
