@@ -30,26 +30,22 @@ typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
 #define SEED_SECOND 1u               /* the next sample gives the speed, theta_m2 - theta_m1 */
 #define SEED_FIRST 2u                /* the next sample is the first: theta_hat = theta_m */
 
-/* x limited to [-lim, lim]; a limited value sets `bit`. */
+/* x limited to [-lim, lim]; a limited value sets `bit`. The limit is lim with x's sign, without
+ * a branch (EOR and SUB of the sign mask). */
 static inline int32_t limit_sym(int32_t x, uint32_t lim, uint32_t bit, uint32_t *st)
 {
     int32_t y = x;
     if (RARE(fx_outside(x, lim))) {
         *st |= bit;
-        y = (x < 0) ? -(int32_t)lim : (int32_t)lim;
+        y = fx_negate_if((int32_t)lim, fx_sign_mask(x));
     }
     return y;
 }
 
-/* An ADC count on the rare path of a rail: a count above the converter's range is read as the
- * top rail (0 stays 0). The caller has already found a count at a rail and set INPUT_SAT. */
-static inline uint32_t adc_clamp(const obs_calib_t *c, uint32_t cnt)
-{
-    uint32_t top = c->adc_rail + 1u;
-    return (cnt > top) ? top : cnt;
-}
-
-/* An ADC count at a rail (0 or 2^adc_bits - 1) or beyond. */
+/* An ADC count at a rail (0 or 2^adc_bits - 1) or beyond. A count beyond (a broken HAL: neither
+ * the converter nor a recording can give one) is read as it is, a current beyond full scale
+ * that the Q17 limits of i_alpha and i_beta then hold, so that a rail costs the flag and no
+ * other work (docs/observer.md step 1). */
 static inline bool adc_at_rail(const obs_calib_t *c, uint32_t cnt)
 {
     return (cnt - 1u) >= c->adc_rail;
@@ -64,26 +60,34 @@ static inline int32_t adc_q17(const obs_calib_t *c, uint32_t cnt, int32_t off)
 /* A closed form without a constant, (k1 tm + k2 x) / 2^30 (calib.h). */
 static inline q31_t lin_eval(const obs_lin_t *l, q31_t tm, q31_t x)
 {
-    const obs_lin_t k = *l;   /* the two factors in one LDRD */
-    return q31_from_acc61(((int64_t)k.k1 * tm) + ((int64_t)k.k2 * x));
+    const obs_lin_t k = *l;
+    return q31_from_acc61(((int64_t)k.k2 * x) + ((int64_t)k.k1 * tm));
 }
 
 /* One ordinary PLL update with innovation e (|e| <= e_jump): xi += Ki e, w = xi + Kp e, both
  * limited to +-w_max, theta_hat += w. While |hi32(xi)| <= w_free neither limit can act
  * (|hi32(xi + Kp e) - hi32(xi)| <= hi32(pll_kp e_jump) + 1, calib.h), so one test stands for
- * both. Returns w. */
+ * both. An xi beyond a limit makes w that limit with no product: hi32(xi) is within +-w_max
+ * before the update (reset, the seed and a jump's coast keep it so), so Ki e took it beyond,
+ * e has the sign of the limit, and so has Kp e >= 0 (Kp >= 0): w = limit + hi32(Kp e) is at or
+ * beyond it, and is limited to it. Returns w. */
 static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e, uint32_t *st)
 {
     int32_t w;
     int64_t xi = s->xi + ((int64_t)c->pll_ki * e);
     if (RARE(fx_outside(fx_hi32(xi), (uint32_t)c->w_free))) {
-        if (fx_outside(fx_hi32(xi), (uint32_t)c->w_max)) {
-            xi = (int64_t)limit_sym(fx_hi32(xi), (uint32_t)c->w_max, OBS_ST_SPEED_LIMIT, st) *
-                 0x100000000LL;
+        int32_t xh = fx_hi32(xi);
+        if (fx_outside(xh, (uint32_t)c->w_max)) {   /* both at the limit */
+            *st |= OBS_ST_SPEED_LIMIT;
+            w = fx_negate_if(c->w_max, fx_sign_mask(xh));
+            s->xi = (int64_t)w * 0x100000000LL;
+        } else {
+            s->xi = xi;
+            /* w_max opaque here: else gcc computes 2 w_max for this test ahead of the one
+             * above, an instruction on the path where both are at the limit */
+            w = limit_sym(fx_hi32(xi + ((int64_t)c->pll_kp * e)), (uint32_t)fx_opaque(c->w_max),
+                          OBS_ST_SPEED_LIMIT, st);
         }
-        s->xi = xi;
-        w = limit_sym(fx_hi32(xi + ((int64_t)c->pll_kp * e)), (uint32_t)c->w_max,
-                      OBS_ST_SPEED_LIMIT, st);
     } else {
         s->xi = xi;
         w = fx_hi32(xi + ((int64_t)c->pll_kp * e));
@@ -134,24 +138,23 @@ static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t th
     return w;
 }
 
-/* vx by the standstill rule (docs/observer.md step 4) for a car moving backwards: s->vx < 0 is
- * the speed before the sample and becomes the one after it; returns the status bits. The other
- * cases are step()'s. Out of line (NOINLINE): a drive forwards never comes here. */
-static inline uint32_t vx_backward(obs_state_t *s, const obs_calib_t *c, q31_t acf)
+/* vx after a sample moving backwards (vx < 0 before it; docs/observer.md step 4): rolling
+ * resistance reversed, the stop and the limit, tested as one: hi32 not in [-lim, -1]. */
+static inline int64_t vx_backward(const obs_calib_t *c, int64_t vx, q31_t acf, uint32_t *st)
 {
-    int64_t vx_next = s->vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));   /* rolling reversed */
-    uint32_t st = 0u;
-    if (fx_hi32(vx_next) >= 0) {
-        vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
-        st = OBS_ST_STANDSTILL;
-    } else if (fx_outside(fx_hi32(vx_next), (uint32_t)c->vx_lim)) {
-        vx_next = -(int64_t)c->vx_lim * 0x100000000LL;
-        st = OBS_ST_VX_LIMIT;
-    } else {
-        /* still moving backwards */
+    int64_t vx_next = vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));
+    int32_t hi = fx_hi32(vx_next);
+    int32_t back = -1 - hi;   /* in [0, lim) while still moving backwards within the limit */
+    if (RARE((uint32_t)back >= (uint32_t)c->vx_lim)) {   /* not in [-lim, -1] */
+        if (hi >= 0) {
+            vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
+            *st |= OBS_ST_STANDSTILL;
+        } else {
+            vx_next = -(int64_t)c->vx_lim * 0x100000000LL;
+            *st |= OBS_ST_VX_LIMIT;
+        }
     }
-    s->vx = vx_next;
-    return st;
+    return vx_next;
 }
 
 /* vx after a sample moving forward (vx > 0 before it): the stop, and the limit. */
@@ -160,12 +163,12 @@ static inline int64_t vx_forward(const obs_calib_t *c, int64_t vx, q31_t acf, ui
     int64_t vx_next = vx + ((int64_t)c->vx_k * acf);
     int32_t hi = fx_hi32(vx_next);
     if (RARE(((uint32_t)hi - 1u) >= (uint32_t)c->vx_lim)) {   /* not in [1, lim] */
-        if (hi < 0) {
-            vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
-            *st |= OBS_ST_STANDSTILL;
-        } else if (hi > 0) {
+        if (hi > 0) {   /* first: beyond the envelope it is every sample */
             vx_next = (int64_t)c->vx_lim * 0x100000000LL;
             *st |= OBS_ST_VX_LIMIT;
+        } else if (hi < 0) {
+            vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
+            *st |= OBS_ST_STANDSTILL;
         } else if (vx_next == 0) {
             *st |= OBS_ST_STANDSTILL;
         } else {
@@ -214,35 +217,31 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     int64_t vx, vx_next;
 
     /* 1. Currents as Q17 (4 i_q15), exact. Clarke (1), amplitude-invariant, in Q17: i_beta =
-     * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i0 likewise;
-     * i_alpha and i_beta limited to [-2^17, 2^17). Two currents: i_alpha = ia is in range. */
+     * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i_alpha of
+     * three currents likewise, by INV_3_Q32; i_alpha and i_beta limited to [-2^17, 2^17). A
+     * count beyond the range is |i| < 2^26: no sum or product below can overflow. The
+     * zero-sequence current is not the observer's: the diagnosis checks the same sum
+     * (OBS_ST_FAULT_ISUM, docs/faults.md). */
     ca = fx_sat_clear(&sat, in->ia_cnt);
     cb = in->ib_cnt;
     if (RARE(adc_at_rail(c, ca) || adc_at_rail(c, cb))) {
-        st = OBS_ST_INPUT_SAT;
-        ca = adc_clamp(c, ca);
-        cb = adc_clamp(c, cb);
+        st = (uint32_t)fx_opaque((int32_t)OBS_ST_INPUT_SAT);   /* a branch, not an IT block */
     }
     adc_off = c->adc_off;
     a4 = adc_q17(c, ca, adc_off);
     b4 = fx_opaque(adc_q17(c, cb, adc_off));
-    if (in->three_phase != 0u) {   /* i_alpha = (2 ia - ib - ic)/3 = ia - i0 */
+    if (in->three_phase != 0u) {   /* i_alpha = (2 ia - ib - ic)/3 */
         uint32_t cc = in->ic_cnt;
-        int32_t c4;
+        int32_t c4, alpha3;
         if (RARE(adc_at_rail(c, cc))) {
-            st |= OBS_ST_INPUT_SAT;
-            cc = adc_clamp(c, cc);
+            st = OBS_ST_INPUT_SAT;   /* the only bit st can hold yet */
         }
         c4 = adc_q17(c, cc, adc_off);
-        int32_t sum = a4 + b4 + c4;
-        int32_t i0_4 = fx_hi32((int64_t)sum * INV_3_Q32);
-        i_alpha4 = fx_ssat18(a4 - i0_4, &sat);
+        alpha3 = (2 * a4) - (b4 + c4);   /* 3 i_alpha */
+        i_alpha4 = fx_ssat18(fx_hi32((int64_t)alpha3 * INV_3_Q32), &sat);
         t2 = 2 * (b4 - c4);
-        if (RARE(fx_outside(i0_4, 4u * (uint32_t)c->i0_lim_q15))) {
-            st |= OBS_ST_I0_NONZERO;
-        }
-    } else {
-        i_alpha4 = a4;
+    } else {   /* i_alpha = ia: limited only for a count beyond the converter's range */
+        i_alpha4 = fx_ssat18(a4, &sat);
         t2 = (2 * a4) + (4 * b4);
     }
     i_beta4 = fx_ssat18(fx_hi32((int64_t)t2 * INV_SQRT3_Q31), &sat);
@@ -313,15 +312,14 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
             int32_t a_free = acf + c->ax_r1;
             vx_next = 0;
             if (RARE(fx_outside(a_free, (uint32_t)c->ax_r0))) {
-                vx_next = (int64_t)c->vx_k * (a_free - ((a_free < 0) ? -c->ax_r0 : c->ax_r0));
+                vx_next = (int64_t)c->vx_k * (a_free - fx_negate_if(c->ax_r0, fx_sign_mask(a_free)));
             } else {
                 st |= OBS_ST_STANDSTILL;
             }
         } else if (vx > 0) {   /* below one LSB of vx_q31 */
             vx_next = vx_forward(c, vx, acf, &st);
         } else {
-            st |= vx_backward(s, c, acf);
-            vx_next = s->vx;
+            vx_next = vx_backward(c, vx, acf, &st);
         }
     } else {
         vx_next = vx_forward(c, vx, acf, &st);

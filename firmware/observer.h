@@ -25,7 +25,8 @@ typedef struct {
 #define OBS_ST_CALIB_INVALID  (1u << 1)  /* bad version or CRC: nothing is estimated, outputs 0 */
 #define OBS_ST_STANDSTILL     (1u << 2)  /* vehicle held at rest (vx == 0 by the standstill rule) */
 #define OBS_ST_ANGLE_JUMP     (1u << 3)  /* angle innovation beyond the speed envelope */
-#define OBS_ST_I0_NONZERO     (1u << 4)  /* three currents: |i0| > i0 threshold */
+/* Bit 4 is free: it was I0_NONZERO, |i0| beyond its threshold, which the diagnosis' current sum
+ * (OBS_ST_FAULT_ISUM) tests on the same sum (docs/signals.md). */
 #define OBS_ST_SPEED_LIMIT    (1u << 5)  /* speed estimate clamped to +-max_speed */
 /* Bits 13-15: the estimators' (firmware/estimator.h, [estimator] enable = 1). */
 #define OBS_ST_EST_CONVERGED  0x00002000u /* the mass has had enough informative updates */
@@ -63,9 +64,10 @@ typedef struct {
 typedef struct {
     int64_t xi;                 /* PLL speed integrator, turn32 per sample * 2^32 */
     int64_t vx;                 /* vx accumulator: its high word is vx_q31 */
-    uint32_t e_lim;             /* jump threshold in use: e_jump when locked, 0 while seeding */
     uint32_t theta_hat;         /* PLL predicted mechanical angle, turn32 */
-    uint32_t jumps;             /* consecutive ANGLE_JUMP samples */
+    uint32_t jumps;             /* consecutive ANGLE_JUMP samples (beside theta_hat, 8-byte
+                                   aligned: the common path stores both in one STRD) */
+    uint32_t e_lim;             /* jump threshold in use: e_jump when locked, 0 while seeding */
     uint32_t seed;              /* OBS_SEED_*: where the two-sample start of the PLL is */
     const obs_calib_t *calib;   /* the calibration observer_init accepted (else a dummy) */
 } obs_state_t;
