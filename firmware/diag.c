@@ -11,11 +11,11 @@
 #include "crc32.h"
 #include "trig.h"
 
-/* Persistence, in samples or in evaluations (one per sector change). */
+/* Persistence, in samples or in evaluations (at most one per block, at its end). */
 #define CLIP_RUN      2u    /* consecutive samples with a count at a rail */
 #define OC_RUN        2u    /* consecutive samples over the overcurrent limit */
 #define ISUM_SCORE    8u    /* leaky count of samples with a large current sum */
-#define EVAL_RUN      2u    /* consecutive sector evaluations (open phase, offset) */
+#define EVAL_RUN      2u    /* consecutive turn evaluations (open phase, offset) */
 
 /* Thresholds without a calibration field yet (docs/faults.md, "Proposed calibration
  * fields"): each is derived here from fields that exist. */
@@ -48,9 +48,11 @@ static uint32_t isqrt32(uint32_t x)
 {
     uint32_t rem = x;
     uint32_t root = 0u;
-    uint32_t bit = 0x40000000u;
-    while (bit > rem) {
-        bit >>= 2;
+    uint32_t bit = 0u;
+    if (x != 0u) {
+        /* the highest power of 4 <= x: bit 2 floor(log4 x) */
+        const uint32_t top = 31u - (uint32_t)__builtin_clz(x);
+        bit = (uint32_t)1u << (top & ~1u);
     }
     while (bit != 0u) {
         const uint32_t t = root + bit;
@@ -138,6 +140,7 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
     s->stuck_mode = 2u;
     s->oc_sq_lim = 0;
     s->imin2 = 0;
+    s->strong_q = 0u;
     if (s->calib_st == 0u) {
         const uint32_t floor_u = ADC_FLOOR_LSB << c->adc_shift;   /* <= 3 * 2^8 */
         const int32_t floor_q15 = (int32_t)floor_u;
@@ -152,6 +155,7 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
         s->rev_max = c->pwm_hz / REV_DIV;
         s->oc_sq_lim = (uint32_t)OC_FRAC_Q15 * (uint32_t)OC_FRAC_Q15;
         s->imin2 = (uint32_t)IMIN_Q15 * (uint32_t)IMIN_Q15;
+        s->strong_q = ((IMIN_Q15 + 1u) / 2u) * ((IMIN_Q15 + 1u) / 2u);   /* close_sector */
         /* While a count stands the rotor moves less than one count: the current vector may
          * turn that much against the sensor angle, so the threshold must be well above it. */
         if (count_e < 0x04000000u) {          /* < 1/64 turn (5.6 degrees): test at 45 */
@@ -190,6 +194,8 @@ void diag_reset(diag_state_t *s)
     s->cnt_prev = UINT32_MAX;   /* no previous sample: no count is still */
     s->valid = 0u;
     s->oldest = 0u;
+    s->eval_due = false;
+    s->eval_stamp = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
     rec_clear(&s->visit);
@@ -499,10 +505,13 @@ static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
 
 /* x / d by one product with r = floor(2^32 / d) (r <= 2^32, |x r| < 2^63): floor(x r / 2^32),
  * which is floor(x / d) or one below it. The background's means and ratios take one division
- * each per visit this way, not fifteen. */
+ * each per visit this way, not fifteen. d >= 1; the division is a 32-bit one (the Cortex-M4's
+ * udiv, not a 64-bit library call): floor((2^32 - 1) / d), one more where d divides 2^32. */
 static int64_t recip(int32_t d)
 {
-    return (int64_t)0x100000000LL / d;
+    const uint32_t ud = (uint32_t)d;
+    const uint32_t q = 0xFFFFFFFFu / ud;
+    return (int64_t)q + (int64_t)(((q + 1u) * ud) == 0u);
 }
 static int32_t div_r(int32_t x, int64_t r)
 {
@@ -543,29 +552,30 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
     /* n: 1 .. rev_max <= 25000, so |sum| < n 2^16 and |sum r_n| < 2^48 */
     const int64_t rn = recip((int32_t)v->n);
     uint32_t x;
-    int32_t mod;
+    uint32_t quarter;
     turn_account(&s->turn, e, -1);
     for (x = 0u; x < 3u; x++) {
         e->dq0[x] = div_r(v->dqsum[x], rn);
     }
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
-     * a quarter of it fits isqrt32, and twice its root is the modulus (+-1 LSB). */
+     * a quarter of it fits isqrt32, and twice its root is the modulus (+-1 LSB). Strong (the
+     * modulus >= imin) is the same test on the quarter, 2 floor(sqrt(quarter)) >= imin
+     * <=> quarter >= ceil(imin / 2)^2: the root only for a strong sector, which needs it. */
     {
         const int64_t m2 = ((int64_t)e->dq0[0] * e->dq0[0]) + ((int64_t)e->dq0[1] * e->dq0[1]);
         const uint64_t m2u = (uint64_t)m2;   /* >= 0 */
-        const uint64_t quarter = m2u >> 2;   /* < 2^31 */
-        const uint32_t root = isqrt32((uint32_t)quarter);
-        const uint32_t twice = 2u * root;     /* < 2^17 */
-        mod = (int32_t)twice;
+        quarter = (uint32_t)(m2u >> 2);      /* < 2^31 */
     }
-    e->strong = mod >= s->imin_q15;
+    e->strong = quarter >= s->strong_q;
     for (x = 0u; x < 3u; x++) {
         e->rmean[x] = 0;
         e->rabs[x] = 0;
     }
     if (e->strong) {
         /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; mod >= imin > 0: ratios in Q14 */
+        const uint32_t twice = 2u * isqrt32(quarter);   /* < 2^17 */
+        const int32_t mod = (int32_t)twice;
         const int64_t rm = recip(mod);
         for (x = 0u; x < 3u; x++) {
             e->rmean[x] = div_r(div_r(v->sum[x], rn) * 16384, rm);
@@ -610,13 +620,12 @@ static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
 }
 
 /* A sample in sector `next` after the visit of another: close the visit (a sector with a bad
- * sample stays invalid until visited clean), keep the turn's sectors fresh and evaluate the
- * turn (isum: ISUM stood at this sample; bits latched go to *lat); start the next visit. */
+ * sample stays invalid until visited clean), mark the turn for an evaluation at the block's
+ * end (diag_bg_run) as of this change; start the next visit. */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from the per-sample loop's (each <= 128 B) */
 #endif
-static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool isum,
-                          uint32_t *lat)
+static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp)
 {
     diag_rec_t *v = &s->visit;
     if (v->n > 0u) {
@@ -637,7 +646,8 @@ static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool i
                 s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
             }
         }
-        diag_eval(s, stamp, isum, lat);
+        s->eval_due = true;
+        s->eval_stamp = stamp;
     }
     rec_clear(v);
     v->sector = next;
@@ -705,10 +715,26 @@ static void current_sum(diag_state_t *s, int32_t asum, uint32_t *lat)
     }
 }
 
+/* Add the sums of r into the visit v (not its sector). */
+static inline void rec_add(diag_rec_t *v, const diag_rec_t *r)
+{
+    uint32_t x;
+    for (x = 0u; x < 3u; x++) {
+        v->sum[x] += r->sum[x];
+        v->sabs[x] += r->sabs[x];
+        v->dqsum[x] += r->dqsum[x];
+    }
+    v->n += r->n;
+    v->flags |= r->flags;
+}
+
 /* One logged sample (stamp: samples since reset up to and including it), as the interrupt
  * read it: its currents, whether it is bad (a rail, or with three sensors a sum far off 0)
- * and its sector; a sector change first ends the visit; then the sample into the visit. */
-static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint32_t *lat)
+ * and its sector; a sector change first ends the visit; then the sample into the visit's
+ * samples of this block, `acc` (a local of diag_bg_run, so that its sums stay in registers:
+ * added into s->visit at a sector change and at the block's end). */
+static inline void bg_sample(diag_state_t *s, diag_rec_t *acc, const diag_log_t *e,
+                             uint32_t stamp, uint32_t *lat)
 {
     const obs_calib_t *c = s->calib;
     diag_rec_t *v = &s->visit;
@@ -758,27 +784,26 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
     theta_e = (cnt << c->angle_shift) * c->pole_pairs;
     sector = theta_e >> SECTOR_SHIFT;
     if (RARE(sector != s->sector)) {
-        /* ISUM stands: latched as the interrupt saw it at this sample, or latched here and
-         * not handed over yet (this block's bits, and the previous block's, which the
-         * interrupt takes in at the start of the next block) */
-        const uint32_t isum = ((uint32_t)e->flags << 16) | *lat | s->res[(s->bg_done - 1u) & 1u];
-        sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u, lat);
+        rec_add(v, acc);
+        rec_clear(acc);
+        sector_change(s, sector, stamp);
     }
     for (x = 0u; x < 3u; x++) {
         /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
-        v->sum[x] += i[x];
-        v->sabs[x] += i32_abs(i[x]);
+        acc->sum[x] += i[x];
+        acc->sabs[x] += i32_abs(i[x]);
     }
-    v->dqsum[0] += e->dq[0];
-    v->dqsum[1] += e->dq[1];
-    v->dqsum[2] += i0;
-    v->n++;
-    v->flags |= flags;
-    if (v->n > s->rev_max) {
+    acc->dqsum[0] += e->dq[0];
+    acc->dqsum[1] += e->dq[1];
+    acc->dqsum[2] += i0;
+    acc->n++;
+    acc->flags |= flags;
+    if (RARE((v->n + acc->n) > s->rev_max)) {
         /* Too slow for a turn within rev_max: forget everything (also keeps the sums in
          * range and the stamps unambiguous). */
         s->valid = 0u;
         rec_clear(v);
+        rec_clear(acc);
         v->sector = sector;
     }
 }
@@ -790,8 +815,22 @@ void diag_bg_run(diag_state_t *s)
         const uint32_t stamp0 = s->bg_done * DIAG_BLOCK;
         uint32_t lat = 0u;
         uint32_t j;
+        diag_rec_t acc;
+        rec_clear(&acc);
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &l[j], stamp0 + j + 1u, &lat);
+            bg_sample(s, &acc, &l[j], stamp0 + j + 1u, &lat);
+        }
+        rec_add(&s->visit, &acc);
+        if (s->eval_due) {
+            /* The turn as of the block's last sector change, once per block (not after every
+             * change: up to 16 a block at speed, for at most a block more latency). ISUM
+             * stands: latched as the interrupt saw it at the block's last sample, or latched
+             * here and not handed over yet (this block's bits, and the previous block's,
+             * which the interrupt takes in at the start of the next block). */
+            const uint32_t isum = ((uint32_t)l[DIAG_BLOCK - 1u].flags << 16) | lat |
+                                  s->res[(s->bg_done - 1u) & 1u];
+            s->eval_due = false;
+            diag_eval(s, s->eval_stamp, (isum & OBS_ST_FAULT_ISUM) != 0u, &lat);
         }
         s->res[s->bg_done & 1u] = lat;
         s->bg_done++;

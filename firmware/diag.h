@@ -80,7 +80,8 @@ typedef struct {
  * block b diag_step appends each sample's raw inputs (the counts, the observer's id and iq,
  * and a few flags) to log[b & 1]: a few word copies. The background (diag_bg_run) reads the
  * block's 20 entries, recomputes each sample's currents and sector, adds them into the
- * sector visits, closes a visit at each sector change, evaluates the turn, and writes the fault
+ * sector visits, closes a visit at each sector change, evaluates the turn once at the block's
+ * end (as of its last sector change), and writes the fault
  * bits the evaluations latched into res[b & 1], which diag_step ORs into the latched bits at
  * the first sample of block b + 2. */
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
@@ -124,6 +125,7 @@ typedef struct {
     uint32_t stuck_mode;    /* stuck rotation threshold: 0 = 45 degrees, 1 = 90, 2 = test off */
     uint32_t oc_sq_lim;     /* oc_lim^2: the overcurrent limit on id^2 + iq^2 */
     uint32_t imin2;         /* imin^2: the stuck test's least current vector, squared */
+    uint32_t strong_q;      /* ceil(imin / 2)^2: a sector is strong if |mean dq|^2 / 4 >= it */
     /* per-sample detectors */
     uint32_t clip_run;
     uint32_t oc_run;
@@ -148,6 +150,8 @@ typedef struct {
     diag_rec_t visit;                /* the current sector visit so far */
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
     uint32_t oldest;                 /* no valid sector's stamp is older (diag_eval) */
+    bool eval_due;                   /* a sector closed in this block: evaluate at its end */
+    uint32_t eval_stamp;             /* the stamp of the block's last sector change */
     diag_sector_t sec[DIAG_SECTORS];
     diag_turn_t turn;                /* sums over sec[] */
     uint32_t open_run[3];
