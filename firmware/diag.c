@@ -26,6 +26,7 @@
 #define JUMP_MIN      0x400000u   /* ... but never below 1/1024 turn (4 counts of 12 bits) */
 #define REV_DIV       4u      /* one electrical turn within 1/4 s to evaluate the sectors */
 #define STEADY_X      2       /* offset verdict: what the model leaves, <= 2 x the threshold */
+#define STRONG_Q      (((IMIN_Q15 + 1u) / 2u) * ((IMIN_Q15 + 1u) / 2u))   /* close_sector */
 #define ZERO_Q14      1638    /* a phase "at 0" in a sector: mean |ix| < 0.1 of the modulus */
 #define ZERO_SECTORS  5u      /* open phase or switch: the phase at 0 in 5 sectors or more */
 
@@ -42,26 +43,43 @@ static uint32_t u32_max(uint32_t a, uint32_t b) { return (a > b) ? a : b; }
 static int32_t i32_max(int32_t a, int32_t b) { return (a > b) ? a : b; }
 static int32_t i32_abs(int32_t x) { return (x < 0) ? -x : x; }   /* |x| < 2^31 here */
 
-/* floor(sqrt(x)), bitwise (a round per 2 bits of x), without branches in the rounds (their
- * outcome is the root's bits: no predictor guesses them). */
-static uint32_t isqrt32(uint32_t x)
+/* One Newton step of y ~ Y = 2^47 / sqrt(qn), qn in [2^30, 2^32): y (3 - qn y^2 / 2^94) / 2,
+ * with qn y^2 / 2^94 in Q30 (y < 2^32, so y^2 fits 64 bits and (y^2 / 2^32) qn as well). The
+ * relative error e becomes about 1.5 e^2 (from below). */
+static uint32_t rsqrt_step(uint32_t y, uint32_t qn)
 {
-    uint32_t rem = x;
-    uint32_t root = 0u;
-    uint32_t bit = 0u;
-    if (x != 0u) {
-        /* the highest power of 4 <= x: bit 2 floor(log4 x) */
-        const uint32_t top = 31u - (uint32_t)__builtin_clz(x);
-        bit = (uint32_t)1u << (top & ~1u);
-    }
-    while (bit != 0u) {
-        const uint32_t t = root + bit;
-        const uint32_t take = 0u - (uint32_t)(rem >= t);   /* all ones if the bit is set */
-        rem -= t & take;
-        root = (root >> 1) + (bit & take);
-        bit >>= 2;
-    }
-    return root;
+    const uint64_t y2 = (uint64_t)y * y;
+    const uint32_t e30 = (uint32_t)(((y2 >> 32) * qn) >> 32);   /* ~ 2^30 */
+    return (uint32_t)(((uint64_t)y * (0xC0000000u - e30)) >> 31);
+}
+
+/* 2^32 / (2 sqrt(q)) for q in [2^16, 2^31): the reciprocal of the modulus 2 sqrt(q) that
+ * close_sector's ratios divide by, without a square root or a division: q normalised by an
+ * even shift to qn = q 4^k in [2^30, 2^32), 2^47 / sqrt(qn) from a table on qn's top 6 bits
+ * (2^34 / sqrt(16.5 + i), within 1.6 %) and two Newton steps (within 2e-5 of the exact value,
+ * at every q). Then 2^32 / (2 sqrt(q)) = (2^47 / sqrt(qn)) 2^k / 2^16. */
+static int64_t recip_mod(uint32_t q)
+{
+    static const uint32_t rsqrt_q34[48] = {
+        4229391425u, 4106774231u, 3994238453u, 3890474265u,
+        3794398344u, 3705105875u, 3621834435u, 3543936417u,
+        3470857714u, 3402121052u, 3337312811u, 3276072511u,
+        3218084345u, 3163070302u, 3110784547u, 3061008783u,
+        3013548408u, 2968229309u, 2924895168u, 2883405191u,
+        2843632180u, 2805460890u, 2768786621u, 2733514014u,
+        2699556000u, 2666832900u, 2635271635u, 2604805043u,
+        2575371273u, 2546913259u, 2519378252u, 2492717415u,
+        2466885449u, 2441840278u, 2417542755u, 2393956408u,
+        2371047208u, 2348783360u, 2327135126u, 2306074646u,
+        2285575798u, 2265614055u, 2246166364u, 2227211035u,
+        2208727636u, 2190696905u, 2173100661u, 2155921730u,
+    };
+    const uint32_t sh = (uint32_t)__builtin_clz(q) & ~1u;   /* 2k: q >= 2^16, so k <= 7 */
+    const uint32_t qn = q << sh;
+    uint32_t y = rsqrt_q34[(qn >> 26) - 16u];
+    y = rsqrt_step(y, qn);
+    y = rsqrt_step(y, qn);
+    return (int64_t)(y >> (16u - (sh / 2u)));
 }
 
 /* An empty record (sums, count, flags). */
@@ -140,7 +158,6 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
     s->stuck_mode = 2u;
     s->oc_sq_lim = 0;
     s->imin2 = 0;
-    s->strong_q = 0u;
     if (s->calib_st == 0u) {
         const uint32_t floor_u = ADC_FLOOR_LSB << c->adc_shift;   /* <= 3 * 2^8 */
         const int32_t floor_q15 = (int32_t)floor_u;
@@ -155,7 +172,6 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
         s->rev_max = c->pwm_hz / REV_DIV;
         s->oc_sq_lim = (uint32_t)OC_FRAC_Q15 * (uint32_t)OC_FRAC_Q15;
         s->imin2 = (uint32_t)IMIN_Q15 * (uint32_t)IMIN_Q15;
-        s->strong_q = ((IMIN_Q15 + 1u) / 2u) * ((IMIN_Q15 + 1u) / 2u);   /* close_sector */
         /* While a count stands the rotor moves less than one count: the current vector may
          * turn that much against the sensor angle, so the threshold must be well above it. */
         if (count_e < 0x04000000u) {          /* < 1/64 turn (5.6 degrees): test at 45 */
@@ -559,24 +575,23 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
     }
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
-     * a quarter of it fits isqrt32, and twice its root is the modulus (+-1 LSB). Strong (the
-     * modulus >= imin) is the same test on the quarter, 2 floor(sqrt(quarter)) >= imin
-     * <=> quarter >= ceil(imin / 2)^2: the root only for a strong sector, which needs it. */
+     * a quarter of it fits 31 bits, and the modulus is twice its root. Strong (the modulus >=
+     * imin) is tested on the quarter, quarter >= ceil(imin / 2)^2; the ratios of a strong
+     * sector divide by the modulus through its reciprocal, recip_mod (no root taken). */
     {
         const int64_t m2 = ((int64_t)e->dq0[0] * e->dq0[0]) + ((int64_t)e->dq0[1] * e->dq0[1]);
         const uint64_t m2u = (uint64_t)m2;   /* >= 0 */
         quarter = (uint32_t)(m2u >> 2);      /* < 2^31 */
     }
-    e->strong = quarter >= s->strong_q;
+    e->strong = quarter >= STRONG_Q;
     for (x = 0u; x < 3u; x++) {
         e->rmean[x] = 0;
         e->rabs[x] = 0;
     }
     if (e->strong) {
-        /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; mod >= imin > 0: ratios in Q14 */
-        const uint32_t twice = 2u * isqrt32(quarter);   /* < 2^17 */
-        const int32_t mod = (int32_t)twice;
-        const int64_t rm = recip(mod);
+        /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; quarter >= 2^17 (imin >= 2^9 LSB),
+         * rm <= 2^32 / imin: ratios in Q14 */
+        const int64_t rm = recip_mod(quarter);
         for (x = 0u; x < 3u; x++) {
             e->rmean[x] = div_r(div_r(v->sum[x], rn) * 16384, rm);
             e->rabs[x] = div_r(div_r(v->sabs[x], rn) * 16384, rm);
@@ -715,15 +730,43 @@ static void current_sum(diag_state_t *s, int32_t asum, uint32_t *lat)
     }
 }
 
-/* Add the sums of r into the visit v (not its sector). */
-static inline void rec_add(diag_rec_t *v, const diag_rec_t *r)
+/* The visit's samples of one block: diag_rec_t's sums as scalars, so that they stay in
+ * registers through the block's loop (an array indexed in a loop stays in memory). */
+typedef struct {
+    int32_t sum_a, sum_b, sum_c;
+    int32_t abs_a, abs_b, abs_c;
+    int32_t sum_d, sum_q, sum_0;
+    uint32_t n;
+    uint32_t flags;
+} bg_acc_t;
+
+static inline void acc_clear(bg_acc_t *r)
 {
-    uint32_t x;
-    for (x = 0u; x < 3u; x++) {
-        v->sum[x] += r->sum[x];
-        v->sabs[x] += r->sabs[x];
-        v->dqsum[x] += r->dqsum[x];
-    }
+    r->sum_a = 0;
+    r->sum_b = 0;
+    r->sum_c = 0;
+    r->abs_a = 0;
+    r->abs_b = 0;
+    r->abs_c = 0;
+    r->sum_d = 0;
+    r->sum_q = 0;
+    r->sum_0 = 0;
+    r->n = 0u;
+    r->flags = 0u;
+}
+
+/* Add them into the visit v (not its sector). */
+static inline void rec_add(diag_rec_t *v, const bg_acc_t *r)
+{
+    v->sum[0] += r->sum_a;
+    v->sum[1] += r->sum_b;
+    v->sum[2] += r->sum_c;
+    v->sabs[0] += r->abs_a;
+    v->sabs[1] += r->abs_b;
+    v->sabs[2] += r->abs_c;
+    v->dqsum[0] += r->sum_d;
+    v->dqsum[1] += r->sum_q;
+    v->dqsum[2] += r->sum_0;
     v->n += r->n;
     v->flags |= r->flags;
 }
@@ -733,7 +776,7 @@ static inline void rec_add(diag_rec_t *v, const diag_rec_t *r)
  * and its sector; a sector change first ends the visit; then the sample into the visit's
  * samples of this block, `acc` (a local of diag_bg_run, so that its sums stay in registers:
  * added into s->visit at a sector change and at the block's end). */
-static inline void bg_sample(diag_state_t *s, diag_rec_t *acc, const diag_log_t *e,
+static inline void bg_sample(diag_state_t *s, bg_acc_t *acc, const diag_log_t *e,
                              uint32_t stamp, uint32_t *lat)
 {
     const obs_calib_t *c = s->calib;
@@ -742,25 +785,26 @@ static inline void bg_sample(diag_state_t *s, diag_rec_t *acc, const diag_log_t 
     uint32_t cb = e->in[1];
     uint32_t cc = e->in[2];
     uint32_t flags = 0u;
-    int32_t i[3];
+    int32_t ia;
+    int32_t ib;
+    int32_t ic;
     int32_t i0 = 0;
     uint32_t cnt;
     uint32_t theta_e;
     uint32_t sector;
-    uint32_t x;
     if (RARE((e->flags & DIAG_LOG_RAIL) != 0u)) {
         ca = clamp_cnt(c, ca);
         cb = clamp_cnt(c, cb);
         cc = clamp_cnt(c, cc);
         flags = DIAG_REC_RAILED;
     }
-    i[0] = current_q15(c, ca);
-    i[1] = current_q15(c, cb);
+    ia = current_q15(c, ca);
+    ib = current_q15(c, cb);
     if (e->in[4] != 0u) {   /* three_phase */
         int32_t sum;
         int32_t asum;
-        i[2] = current_q15(c, cc);
-        sum = i[0] + i[1] + i[2];
+        ic = current_q15(c, cc);
+        sum = ia + ib + ic;
         asum = i32_abs(sum);
         if (flags == 0u) {   /* unrailed */
             current_sum(s, asum, lat);
@@ -775,7 +819,7 @@ static inline void bg_sample(diag_state_t *s, diag_rec_t *acc, const diag_log_t 
         }
         i0 = zero_seq(sum);
     } else {
-        i[2] = -i[0] - i[1];
+        ic = -ia - ib;
     }
     /* the angle as check_angle read it: modulo one turn, electrical */
     cnt = e->in[3] & (s->cnt_lim - 1u);
@@ -785,17 +829,19 @@ static inline void bg_sample(diag_state_t *s, diag_rec_t *acc, const diag_log_t 
     sector = theta_e >> SECTOR_SHIFT;
     if (RARE(sector != s->sector)) {
         rec_add(v, acc);
-        rec_clear(acc);
+        acc_clear(acc);
         sector_change(s, sector, stamp);
     }
-    for (x = 0u; x < 3u; x++) {
-        /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
-        acc->sum[x] += i[x];
-        acc->sabs[x] += i32_abs(i[x]);
-    }
-    acc->dqsum[0] += e->dq[0];
-    acc->dqsum[1] += e->dq[1];
-    acc->dqsum[2] += i0;
+    /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
+    acc->sum_a += ia;
+    acc->sum_b += ib;
+    acc->sum_c += ic;
+    acc->abs_a += i32_abs(ia);
+    acc->abs_b += i32_abs(ib);
+    acc->abs_c += i32_abs(ic);
+    acc->sum_d += e->dq[0];
+    acc->sum_q += e->dq[1];
+    acc->sum_0 += i0;
     acc->n++;
     acc->flags |= flags;
     if (RARE((v->n + acc->n) > s->rev_max)) {
@@ -803,7 +849,7 @@ static inline void bg_sample(diag_state_t *s, diag_rec_t *acc, const diag_log_t 
          * range and the stamps unambiguous). */
         s->valid = 0u;
         rec_clear(v);
-        rec_clear(acc);
+        acc_clear(acc);
         v->sector = sector;
     }
 }
@@ -815,8 +861,8 @@ void diag_bg_run(diag_state_t *s)
         const uint32_t stamp0 = s->bg_done * DIAG_BLOCK;
         uint32_t lat = 0u;
         uint32_t j;
-        diag_rec_t acc;
-        rec_clear(&acc);
+        bg_acc_t acc;
+        acc_clear(&acc);
         for (j = 0u; j < DIAG_BLOCK; j++) {
             bg_sample(s, &acc, &l[j], stamp0 + j + 1u, &lat);
         }

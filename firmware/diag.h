@@ -125,7 +125,6 @@ typedef struct {
     uint32_t stuck_mode;    /* stuck rotation threshold: 0 = 45 degrees, 1 = 90, 2 = test off */
     uint32_t oc_sq_lim;     /* oc_lim^2: the overcurrent limit on id^2 + iq^2 */
     uint32_t imin2;         /* imin^2: the stuck test's least current vector, squared */
-    uint32_t strong_q;      /* ceil(imin / 2)^2: a sector is strong if |mean dq|^2 / 4 >= it */
     /* per-sample detectors */
     uint32_t clip_run;
     uint32_t oc_run;
