@@ -389,21 +389,40 @@ static void rotate(uint32_t k, bool inv, int32_t v0, int32_t v1, int32_t *r0, in
  * mean current is dq_k = F + R(-theta_k) o + t_k: the fundamental F, a stator-frame constant
  * o (the offset) seen from the rotor, and whatever else changed during the turn (a torque
  * transient). F is the mean of dq_k, o the mean of R(theta_k) dq_k (exact however few samples
- * a sector holds, as the dq means vary slowly). When t_k = dq_k - F - R(-theta_k) o stays
- * within STEADY_X times the offset threshold everywhere, the currents "averaged out over the
- * turn" and o is trusted (a ramp that passes this leaks at most ~1/pi of it into o); else
- * there is no verdict this time. Twice the threshold lets a turn that is half before and half
- * after a new offset of up to 3.5 thresholds (in the dq magnitude) pass, so detection takes
- * about half a turn. Returns true with s->offset_q15 set (inverse Clarke of o, plus i0). */
-static bool offsets(diag_state_t *s)
+ * a sector holds, as the dq means vary slowly); the phase offsets are the inverse Clarke of o,
+ * plus the mean i0 z. */
+typedef struct {
+    int32_t fd, fq;   /* F */
+    int32_t oa, ob;   /* o */
+} turn_model_t;
+
+static void turn_model(const diag_state_t *s, turn_model_t *m, int32_t off[3])
+{
+    /* the turn's sums: 16 sectors of < 2^17, < 2^21; means (divisions truncate: < 1 LSB) */
+    const int32_t z = s->turn.dq0[2] / (int32_t)DIAG_SECTORS;
+    int32_t half_al;
+    int32_t ob2;
+    int32_t obe_s;
+    m->fd = s->turn.dq0[0] / (int32_t)DIAG_SECTORS;
+    m->fq = s->turn.dq0[1] / (int32_t)DIAG_SECTORS;
+    m->oa = s->turn.rot[0] / (int32_t)DIAG_SECTORS;
+    m->ob = s->turn.rot[1] / (int32_t)DIAG_SECTORS;
+    half_al = m->oa / 2;
+    ob2 = 2 * m->ob;
+    obe_s = fx_hi32((int64_t)ob2 * K_SQRT3_2);
+    off[0] = m->oa + z;
+    off[1] = (obe_s - half_al) + z;
+    off[2] = (-half_al - obe_s) + z;
+}
+
+/* The turn is steady when t_k = dq_k - F - R(-theta_k) o stays within STEADY_X times the
+ * offset threshold everywhere: the currents "averaged out over the turn" and o is trusted (a
+ * ramp that passes this leaks at most ~1/pi of it into o); else there is no verdict this
+ * time. Twice the threshold lets a turn that is half before and half after a new offset of
+ * up to 3.5 thresholds (in the dq magnitude) pass, so detection takes about half a turn. */
+static bool turn_steady(const diag_state_t *s, const turn_model_t *m)
 {
     const int32_t lim = STEADY_X * s->offset_lim_q15;
-    /* the turn's sums: 16 sectors of < 2^17, < 2^21; means (divisions truncate: < 1 LSB) */
-    const int32_t fd = s->turn.dq0[0] / (int32_t)DIAG_SECTORS;
-    const int32_t fq = s->turn.dq0[1] / (int32_t)DIAG_SECTORS;
-    const int32_t oa = s->turn.rot[0] / (int32_t)DIAG_SECTORS;
-    const int32_t ob = s->turn.rot[1] / (int32_t)DIAG_SECTORS;
-    const int32_t z = s->turn.dq0[2] / (int32_t)DIAG_SECTORS;
     uint32_t k;
     bool steady = true;
     /* R(-theta_k) o at the 16 sector centres from the first quarter's: a quarter turn on it is
@@ -412,22 +431,15 @@ static bool offsets(diag_state_t *s)
     for (k = 0u; (k < (DIAG_SECTORS / 4u)) && steady; k++) {
         int32_t r[2];
         uint32_t q;
-        rotate(k, true, oa, ob, &r[0], &r[1]);
+        rotate(k, true, m->oa, m->ob, &r[0], &r[1]);
         for (q = 0u; (q < 4u) && steady; q++) {
             const diag_sector_t *e = &s->sec[k + ((DIAG_SECTORS / 4u) * q)];
             const int32_t x = r[0];
-            steady = (i32_abs(e->dq0[0] - fd - r[0]) <= lim) && (i32_abs(e->dq0[1] - fq - r[1]) <= lim);
+            steady = (i32_abs(e->dq0[0] - m->fd - r[0]) <= lim) &&
+                     (i32_abs(e->dq0[1] - m->fq - r[1]) <= lim);
             r[0] = r[1];
             r[1] = -x;   /* |x| < 2^17 */
         }
-    }
-    if (steady) {
-        const int32_t half_al = oa / 2;
-        const int32_t ob2 = 2 * ob;
-        const int32_t obe_s = fx_hi32((int64_t)ob2 * K_SQRT3_2);
-        s->offset_q15[0] = oa + z;
-        s->offset_q15[1] = (obe_s - half_al) + z;
-        s->offset_q15[2] = (-half_al - obe_s) + z;
     }
     return steady;
 }
@@ -489,14 +501,20 @@ static void evaluate_open(diag_state_t *s, bool isum, uint32_t *lat)
 }
 
 /* ... then the offsets. (A turn summing beyond the ISUM limit still gets an offset verdict:
- * with three sensors a single-sensor offset is a sum fault too, and both bits are right.) */
+ * with three sensors a single-sensor offset is a sum fault too, and both bits are right.)
+ * The steady test (turn_steady, a pass over the 16 sectors) only where its answer can change
+ * the count: for an estimate within the threshold with no count standing, a steady turn and
+ * an unsteady one both leave the count at 0, and the estimate is kept either way. So
+ * s->offset_q15 holds the latest estimate that was steady or within the threshold. */
 static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
 {
-    const bool verdict = offsets(s);
+    turn_model_t m;
+    int32_t off[3];
     bool offset_over = false;
     uint32_t x;
+    turn_model(s, &m, off);
     for (x = 0u; x < 3u; x++) {
-        if (i32_abs(s->offset_q15[x]) > s->offset_lim_q15) {
+        if (i32_abs(off[x]) > s->offset_lim_q15) {
             offset_over = true;
         }
     }
@@ -504,7 +522,10 @@ static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
      * without a verdict (not steady) leaves the count as it was. */
     if (s->open_sig) {
         s->offset_run = 0u;
-    } else if (verdict) {
+    } else if ((!offset_over && (s->offset_run == 0u)) || turn_steady(s, &m)) {
+        for (x = 0u; x < 3u; x++) {
+            s->offset_q15[x] = off[x];
+        }
         if (offset_over) {
             s->offset_run++;
             if (s->offset_run >= EVAL_RUN) {
@@ -535,27 +556,26 @@ static int32_t div_r(int32_t x, int64_t r)
 }
 
 
-/* Add a sector's share to the turn's sums (sgn 1) or take it out (sgn -1). */
-static void turn_account(diag_turn_t *t, const diag_sector_t *e, int32_t sgn)
+/* 1 if the sector counts as "phase x at 0" (a strong sector with rabs < 0.1), else 0. */
+static uint32_t at_zero(const diag_sector_t *e, uint32_t x)
 {
-    const uint32_t n = (uint32_t)sgn;   /* 1 or 2^32 - 1: counts go up or down by one */
+    return (e->strong && (e->rabs[x] < ZERO_Q14)) ? 1u : 0u;
+}
+
+/* The turn's sums with sector visit `old` replaced by `e`: one pass over the differences. */
+static void turn_replace(diag_turn_t *t, const diag_sector_t *old, const diag_sector_t *e)
+{
     uint32_t x;
     for (x = 0u; x < 3u; x++) {
-        t->dq0[x] += sgn * e->dq0[x];
-        t->rmean[x] += sgn * e->rmean[x];
-        t->rabs[x] += sgn * e->rabs[x];
-        if (e->strong && (e->rabs[x] < ZERO_Q14)) {
-            t->zero[x] += n;
-        }
+        t->dq0[x] += e->dq0[x] - old->dq0[x];
+        t->rmean[x] += e->rmean[x] - old->rmean[x];
+        t->rabs[x] += e->rabs[x] - old->rabs[x];
+        t->zero[x] = (t->zero[x] + at_zero(e, x)) - at_zero(old, x);
     }
-    t->rot[0] += sgn * e->rot[0];
-    t->rot[1] += sgn * e->rot[1];
-    if (e->strong) {
-        t->strong += n;
-    }
-    if (e->sum_over) {
-        t->sum_over += n;
-    }
+    t->rot[0] += e->rot[0] - old->rot[0];
+    t->rot[1] += e->rot[1] - old->rot[1];
+    t->strong = (t->strong + (e->strong ? 1u : 0u)) - (old->strong ? 1u : 0u);
+    t->sum_over = (t->sum_over + (e->sum_over ? 1u : 0u)) - (old->sum_over ? 1u : 0u);
 }
 
 /* End the visit of s->visit.sector: store its averages (each within 1 LSB below the exact
@@ -565,11 +585,11 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
-    /* n: 1 .. rev_max <= 25000, so |sum| < n 2^16 and |sum r_n| < 2^48 */
+    /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, so |sum| < n 2^16 and |sum r_n| < 2^48 */
     const int64_t rn = recip((int32_t)v->n);
+    const diag_sector_t old = *e;
     uint32_t x;
     uint32_t quarter;
-    turn_account(&s->turn, e, -1);
     for (x = 0u; x < 3u; x++) {
         e->dq0[x] = div_r(v->dqsum[x], rn);
     }
@@ -600,7 +620,7 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
     rotate(v->sector, false, e->dq0[0], e->dq0[1], &e->rot[0], &e->rot[1]);
     e->sum_over = (v->flags & DIAG_REC_SUM_OVER) != 0u;
     e->stamp = stamp;
-    turn_account(&s->turn, e, 1);
+    turn_replace(&s->turn, &old, e);
     s->valid |= (uint32_t)1u << v->sector;
 }
 
@@ -771,16 +791,27 @@ static inline void rec_add(diag_rec_t *v, const bg_acc_t *r)
     v->flags |= r->flags;
 }
 
+/* What diag_bg_run's loop over a block reads or carries from sample to sample, as locals (in
+ * registers, not reloaded from the state and the calibration at every sample). */
+typedef struct {
+    uint32_t adc_shift;   /* the calibration's */
+    uint32_t angle_shift;
+    uint32_t pole_pairs;
+    uint32_t cnt_mask;    /* cnt_lim - 1 */
+    uint32_t sector;      /* s->sector */
+    uint32_t cnt_prev;    /* s->cnt_prev */
+    bg_acc_t acc;         /* the visit's samples of this block (added into s->visit at a sector
+                             change and at the block's end) */
+} bg_loop_t;
+
 /* One logged sample (stamp: samples since reset up to and including it), as the interrupt
  * read it: its currents, whether it is bad (a rail, or with three sensors a sum far off 0)
- * and its sector; a sector change first ends the visit; then the sample into the visit's
- * samples of this block, `acc` (a local of diag_bg_run, so that its sums stay in registers:
- * added into s->visit at a sector change and at the block's end). */
-static inline void bg_sample(diag_state_t *s, bg_acc_t *acc, const diag_log_t *e,
+ * and its sector; a sector change first ends the visit; then the sample into the visit. */
+static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *e,
                              uint32_t stamp, uint32_t *lat)
 {
     const obs_calib_t *c = s->calib;
-    diag_rec_t *v = &s->visit;
+    bg_acc_t *acc = &b->acc;
     uint32_t ca = e->in[0];
     uint32_t cb = e->in[1];
     uint32_t cc = e->in[2];
@@ -798,12 +829,13 @@ static inline void bg_sample(diag_state_t *s, bg_acc_t *acc, const diag_log_t *e
         cc = clamp_cnt(c, cc);
         flags = DIAG_REC_RAILED;
     }
-    ia = current_q15(c, ca);
-    ib = current_q15(c, cb);
+    /* i = cnt 2^adc_shift - 2^15 (current_q15) */
+    ia = (int32_t)(ca << b->adc_shift) - 32768;
+    ib = (int32_t)(cb << b->adc_shift) - 32768;
     if (e->in[4] != 0u) {   /* three_phase */
         int32_t sum;
         int32_t asum;
-        ic = current_q15(c, cc);
+        ic = (int32_t)(cc << b->adc_shift) - 32768;
         sum = ia + ib + ic;
         asum = i32_abs(sum);
         if (flags == 0u) {   /* unrailed */
@@ -822,17 +854,21 @@ static inline void bg_sample(diag_state_t *s, bg_acc_t *acc, const diag_log_t *e
         ic = -ia - ib;
     }
     /* the angle as check_angle read it: modulo one turn, electrical */
-    cnt = e->in[3] & (s->cnt_lim - 1u);
-    check_stuck(s, cnt == s->cnt_prev, flags != 0u, e->dq[0], e->dq[1], lat);
-    s->cnt_prev = cnt;
-    theta_e = (cnt << c->angle_shift) * c->pole_pairs;
+    cnt = e->in[3] & b->cnt_mask;
+    if (RARE((cnt == b->cnt_prev) || s->stuck_ref)) {   /* else it only says not still */
+        check_stuck(s, cnt == b->cnt_prev, flags != 0u, e->dq[0], e->dq[1], lat);
+    }
+    b->cnt_prev = cnt;
+    theta_e = (cnt << b->angle_shift) * b->pole_pairs;
     sector = theta_e >> SECTOR_SHIFT;
-    if (RARE(sector != s->sector)) {
-        rec_add(v, acc);
+    if (RARE(sector != b->sector)) {
+        rec_add(&s->visit, acc);
         acc_clear(acc);
         sector_change(s, sector, stamp);
+        b->sector = sector;
     }
-    /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
+    /* n <= rev_max + DIAG_BLOCK <= 25020 samples (diag_bg_run) of |i|, |d|, |q| <= 2^16:
+     * < 2^31 */
     acc->sum_a += ia;
     acc->sum_b += ib;
     acc->sum_c += ic;
@@ -844,14 +880,6 @@ static inline void bg_sample(diag_state_t *s, bg_acc_t *acc, const diag_log_t *e
     acc->sum_0 += i0;
     acc->n++;
     acc->flags |= flags;
-    if (RARE((v->n + acc->n) > s->rev_max)) {
-        /* Too slow for a turn within rev_max: forget everything (also keeps the sums in
-         * range and the stamps unambiguous). */
-        s->valid = 0u;
-        rec_clear(v);
-        acc_clear(acc);
-        v->sector = sector;
-    }
 }
 
 void diag_bg_run(diag_state_t *s)
@@ -861,12 +889,19 @@ void diag_bg_run(diag_state_t *s)
         const uint32_t stamp0 = s->bg_done * DIAG_BLOCK;
         uint32_t lat = 0u;
         uint32_t j;
-        bg_acc_t acc;
-        acc_clear(&acc);
+        bg_loop_t b;
+        b.adc_shift = s->calib->adc_shift;
+        b.angle_shift = s->calib->angle_shift;
+        b.pole_pairs = s->calib->pole_pairs;
+        b.cnt_mask = s->cnt_lim - 1u;
+        b.sector = s->sector;
+        b.cnt_prev = s->cnt_prev;
+        acc_clear(&b.acc);
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &acc, &l[j], stamp0 + j + 1u, &lat);
+            bg_sample(s, &b, &l[j], stamp0 + j + 1u, &lat);
         }
-        rec_add(&s->visit, &acc);
+        s->cnt_prev = b.cnt_prev;
+        rec_add(&s->visit, &b.acc);
         if (s->eval_due) {
             /* The turn as of the block's last sector change, once per block (not after every
              * change: up to 16 a block at speed, for at most a block more latency). ISUM
@@ -877,6 +912,14 @@ void diag_bg_run(diag_state_t *s)
                                   s->res[(s->bg_done - 1u) & 1u];
             s->eval_due = false;
             diag_eval(s, s->eval_stamp, (isum & OBS_ST_FAULT_ISUM) != 0u, &lat);
+        }
+        if (RARE(s->visit.n > s->rev_max)) {
+            /* Too slow for a turn within rev_max: forget everything. Checked once a block,
+             * so a visit holds at most rev_max + DIAG_BLOCK samples: the sums stay in range
+             * and the stamps unambiguous. */
+            s->valid = 0u;
+            rec_clear(&s->visit);
+            s->visit.sector = s->sector;
         }
         s->res[s->bg_done & 1u] = lat;
         s->bg_done++;
