@@ -26,7 +26,8 @@
 #define JUMP_MIN      0x400000u   /* ... but never below 1/1024 turn (4 counts of 12 bits) */
 #define REV_DIV       4u      /* one electrical turn within 1/4 s to evaluate the sectors */
 #define STEADY_X      2       /* offset verdict: what the model leaves, <= 2 x the threshold */
-#define STRONG_Q      (((IMIN_Q15 + 1u) / 2u) * ((IMIN_Q15 + 1u) / 2u))   /* close_sector */
+#define IMIN_HALF     ((((uint32_t)IMIN_Q15) + 1u) / 2u)
+#define STRONG_Q      (IMIN_HALF * IMIN_HALF)   /* close_sector: ceil(imin / 2)^2 */
 #define ZERO_Q14      1638    /* a phase "at 0" in a sector: mean |ix| < 0.1 of the modulus */
 #define ZERO_SECTORS  5u      /* open phase or switch: the phase at 0 in 5 sectors or more */
 
@@ -50,7 +51,8 @@ static uint32_t rsqrt_step(uint32_t y, uint32_t qn)
 {
     const uint64_t y2 = (uint64_t)y * y;
     const uint32_t e30 = (uint32_t)(((y2 >> 32) * qn) >> 32);   /* ~ 2^30 */
-    return (uint32_t)(((uint64_t)y * (0xC0000000u - e30)) >> 31);
+    const uint32_t f = 0xC0000000u - e30;                        /* 3 - e, Q30 */
+    return (uint32_t)(((uint64_t)y * f) >> 31);
 }
 
 /* 2^32 / (2 sqrt(q)) for q in [2^16, 2^31): the reciprocal of the modulus 2 sqrt(q) that
@@ -79,7 +81,8 @@ static int64_t recip_mod(uint32_t q)
     uint32_t y = rsqrt_q34[(qn >> 26) - 16u];
     y = rsqrt_step(y, qn);
     y = rsqrt_step(y, qn);
-    return (int64_t)(y >> (16u - (sh / 2u)));
+    y >>= 16u - (sh / 2u);
+    return (int64_t)y;
 }
 
 /* An empty record (sums, count, flags). */
@@ -278,9 +281,9 @@ static inline uint32_t clamp_cnt(const obs_calib_t *c, uint32_t cnt)
 }
 
 /* i = cnt 2^adc_shift - 2^15, Q15, so |i| <= 2^15 for a measured phase. */
-static inline int32_t current_q15(const obs_calib_t *c, uint32_t cnt)
+static inline int32_t current_q15(uint32_t adc_shift, uint32_t cnt)
 {
-    const uint32_t scaled = cnt << c->adc_shift;   /* <= 2^16 */
+    const uint32_t scaled = cnt << adc_shift;   /* <= 2^16 */
     return (int32_t)scaled - 32768;
 }
 
@@ -556,26 +559,27 @@ static int32_t div_r(int32_t x, int64_t r)
 }
 
 
-/* 1 if the sector counts as "phase x at 0" (a strong sector with rabs < 0.1), else 0. */
-static uint32_t at_zero(const diag_sector_t *e, uint32_t x)
+/* Add a sector's share to the turn's sums (sgn 1) or take it out (sgn -1). */
+static void turn_account(diag_turn_t *t, const diag_sector_t *e, int32_t sgn)
 {
-    return (e->strong && (e->rabs[x] < ZERO_Q14)) ? 1u : 0u;
-}
-
-/* The turn's sums with sector visit `old` replaced by `e`: one pass over the differences. */
-static void turn_replace(diag_turn_t *t, const diag_sector_t *old, const diag_sector_t *e)
-{
+    const uint32_t n = (uint32_t)sgn;   /* 1 or 2^32 - 1: counts go up or down by one */
     uint32_t x;
     for (x = 0u; x < 3u; x++) {
-        t->dq0[x] += e->dq0[x] - old->dq0[x];
-        t->rmean[x] += e->rmean[x] - old->rmean[x];
-        t->rabs[x] += e->rabs[x] - old->rabs[x];
-        t->zero[x] = (t->zero[x] + at_zero(e, x)) - at_zero(old, x);
+        t->dq0[x] += sgn * e->dq0[x];
+        t->rmean[x] += sgn * e->rmean[x];
+        t->rabs[x] += sgn * e->rabs[x];
+        if (e->strong && (e->rabs[x] < ZERO_Q14)) {
+            t->zero[x] += n;
+        }
     }
-    t->rot[0] += e->rot[0] - old->rot[0];
-    t->rot[1] += e->rot[1] - old->rot[1];
-    t->strong = (t->strong + (e->strong ? 1u : 0u)) - (old->strong ? 1u : 0u);
-    t->sum_over = (t->sum_over + (e->sum_over ? 1u : 0u)) - (old->sum_over ? 1u : 0u);
+    t->rot[0] += sgn * e->rot[0];
+    t->rot[1] += sgn * e->rot[1];
+    if (e->strong) {
+        t->strong += n;
+    }
+    if (e->sum_over) {
+        t->sum_over += n;
+    }
 }
 
 /* End the visit of s->visit.sector: store its averages (each within 1 LSB below the exact
@@ -587,9 +591,9 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
     diag_sector_t *e = &s->sec[v->sector];
     /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, so |sum| < n 2^16 and |sum r_n| < 2^48 */
     const int64_t rn = recip((int32_t)v->n);
-    const diag_sector_t old = *e;
     uint32_t x;
     uint32_t quarter;
+    turn_account(&s->turn, e, -1);
     for (x = 0u; x < 3u; x++) {
         e->dq0[x] = div_r(v->dqsum[x], rn);
     }
@@ -620,7 +624,7 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
     rotate(v->sector, false, e->dq0[0], e->dq0[1], &e->rot[0], &e->rot[1]);
     e->sum_over = (v->flags & DIAG_REC_SUM_OVER) != 0u;
     e->stamp = stamp;
-    turn_replace(&s->turn, &old, e);
+    turn_account(&s->turn, e, 1);
     s->valid |= (uint32_t)1u << v->sector;
 }
 
@@ -791,13 +795,9 @@ static inline void rec_add(diag_rec_t *v, const bg_acc_t *r)
     v->flags |= r->flags;
 }
 
-/* What diag_bg_run's loop over a block reads or carries from sample to sample, as locals (in
- * registers, not reloaded from the state and the calibration at every sample). */
+/* What diag_bg_run's loop over a block carries from sample to sample, as locals (in
+ * registers, not stored into the state at every sample). */
 typedef struct {
-    uint32_t adc_shift;   /* the calibration's */
-    uint32_t angle_shift;
-    uint32_t pole_pairs;
-    uint32_t cnt_mask;    /* cnt_lim - 1 */
     uint32_t sector;      /* s->sector */
     uint32_t cnt_prev;    /* s->cnt_prev */
     bg_acc_t acc;         /* the visit's samples of this block (added into s->visit at a sector
@@ -829,13 +829,12 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *e,
         cc = clamp_cnt(c, cc);
         flags = DIAG_REC_RAILED;
     }
-    /* i = cnt 2^adc_shift - 2^15 (current_q15) */
-    ia = (int32_t)(ca << b->adc_shift) - 32768;
-    ib = (int32_t)(cb << b->adc_shift) - 32768;
+    ia = current_q15(c->adc_shift, ca);
+    ib = current_q15(c->adc_shift, cb);
     if (e->in[4] != 0u) {   /* three_phase */
         int32_t sum;
         int32_t asum;
-        ic = (int32_t)(cc << b->adc_shift) - 32768;
+        ic = current_q15(c->adc_shift, cc);
         sum = ia + ib + ic;
         asum = i32_abs(sum);
         if (flags == 0u) {   /* unrailed */
@@ -854,12 +853,12 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *e,
         ic = -ia - ib;
     }
     /* the angle as check_angle read it: modulo one turn, electrical */
-    cnt = e->in[3] & b->cnt_mask;
+    cnt = e->in[3] & (s->cnt_lim - 1u);
     if (RARE((cnt == b->cnt_prev) || s->stuck_ref)) {   /* else it only says not still */
         check_stuck(s, cnt == b->cnt_prev, flags != 0u, e->dq[0], e->dq[1], lat);
     }
     b->cnt_prev = cnt;
-    theta_e = (cnt << b->angle_shift) * b->pole_pairs;
+    theta_e = (cnt << c->angle_shift) * c->pole_pairs;
     sector = theta_e >> SECTOR_SHIFT;
     if (RARE(sector != b->sector)) {
         rec_add(&s->visit, acc);
@@ -890,10 +889,6 @@ void diag_bg_run(diag_state_t *s)
         uint32_t lat = 0u;
         uint32_t j;
         bg_loop_t b;
-        b.adc_shift = s->calib->adc_shift;
-        b.angle_shift = s->calib->angle_shift;
-        b.pole_pairs = s->calib->pole_pairs;
-        b.cnt_mask = s->cnt_lim - 1u;
         b.sector = s->sector;
         b.cnt_prev = s->cnt_prev;
         acc_clear(&b.acc);
