@@ -11,7 +11,7 @@
 #include "crc32.h"
 #include "trig.h"
 
-/* Persistence, in samples or in evaluations (at most one per block, at its end). */
+/* Persistence, in samples or in evaluations (at most two a block: sector_change, diag_bg_run). */
 #define CLIP_RUN      2u    /* consecutive samples with a count at a rail */
 #define OC_RUN        2u    /* consecutive samples over the overcurrent limit */
 #define ISUM_SCORE    8u    /* leaky count of samples with a large current sum */
@@ -215,6 +215,7 @@ void diag_reset(diag_state_t *s)
     s->oldest = 0u;
     s->eval_due = false;
     s->eval_stamp = 0u;
+    s->block_evals = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
     rec_clear(&s->visit);
@@ -631,9 +632,10 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 /* The turn after a sector change, if every sector is fresh: sectors visited longer than
  * rev_max before this change hold an older turn (a stale sector stays stale until visited
  * again, so it is enough to look when every bit stands). Then the open tests and the offsets;
- * bits latched go to *lat. */
-static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
+ * returns the bits latched. */
+static uint32_t diag_eval(diag_state_t *s, uint32_t stamp, bool isum)
 {
+    uint32_t lat = 0u;
     /* oldest: no valid sector's stamp is older (a stamp only grows, and a sector is valid
      * again only by a visit, which stamps it now), so while every sector is valid and oldest
      * within rev_max, each is fresh without a look at it */
@@ -653,20 +655,24 @@ static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
         s->oldest = stamp - age;
     }
     if (s->valid == ALL_SECTORS) {
-        evaluate_open(s, isum, lat);
-        evaluate_offsets(s, lat);
+        evaluate_open(s, isum, &lat);
+        evaluate_offsets(s, &lat);
     }
+    return lat;
 }
 
 /* A sample in sector `next` after the visit of another: close the visit (a sector with a bad
- * sample stays invalid until visited clean), mark the turn for an evaluation at the block's
- * end (diag_bg_run) as of this change; start the next visit. */
+ * sample stays invalid until visited clean); evaluate the turn if it is the block's first
+ * change (isum: ISUM stood at this sample), else mark it for an evaluation at the block's end
+ * (diag_bg_run) as of this change; start the next visit. Returns the bits latched (returned,
+ * not stored through a pointer, so that the caller's locals stay off the stack). */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from the per-sample loop's (each <= 128 B) */
 #endif
-static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp)
+static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool isum)
 {
     diag_rec_t *v = &s->visit;
+    uint32_t lat = 0u;
     if (v->n > 0u) {
         const uint32_t old = v->sector;
         const uint32_t step = (next - old) & SECTOR_MASK;
@@ -685,12 +691,18 @@ static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp)
                 s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
             }
         }
-        s->eval_due = true;
-        s->eval_stamp = stamp;
+        if (s->block_evals == 0u) {
+            s->block_evals = 1u;
+            lat = diag_eval(s, stamp, isum);
+        } else {
+            s->eval_due = true;
+            s->eval_stamp = stamp;
+        }
     }
     rec_clear(v);
     v->sector = next;
     s->sector = next;
+    return lat;
 }
 
 /* The zero-sequence current i0 = (ia + ib + ic) / 3, Q15: hi32(2 (ia + ib + ic) * 2^31 / 3),
@@ -755,13 +767,13 @@ static void current_sum(diag_state_t *s, int32_t asum, uint32_t *lat)
 }
 
 /* The visit's samples of one block: diag_rec_t's sums as scalars, so that they stay in
- * registers through the block's loop (an array indexed in a loop stays in memory). */
+ * registers through the block's loop (an array indexed in a loop stays in memory). The
+ * flags, rarely set, go into the visit directly. */
 typedef struct {
     int32_t sum_a, sum_b, sum_c;
     int32_t abs_a, abs_b, abs_c;
     int32_t sum_d, sum_q, sum_0;
     uint32_t n;
-    uint32_t flags;
 } bg_acc_t;
 
 static inline void acc_clear(bg_acc_t *r)
@@ -776,7 +788,6 @@ static inline void acc_clear(bg_acc_t *r)
     r->sum_q = 0;
     r->sum_0 = 0;
     r->n = 0u;
-    r->flags = 0u;
 }
 
 /* Add them into the visit v (not its sector). */
@@ -792,13 +803,11 @@ static inline void rec_add(diag_rec_t *v, const bg_acc_t *r)
     v->dqsum[1] += r->sum_q;
     v->dqsum[2] += r->sum_0;
     v->n += r->n;
-    v->flags |= r->flags;
 }
 
 /* What diag_bg_run's loop over a block carries from sample to sample, as locals (in
  * registers, not stored into the state at every sample). */
 typedef struct {
-    uint32_t sector;      /* s->sector */
     uint32_t cnt_prev;    /* s->cnt_prev */
     bg_acc_t acc;         /* the visit's samples of this block (added into s->visit at a sector
                              change and at the block's end) */
@@ -860,11 +869,14 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *e,
     b->cnt_prev = cnt;
     theta_e = (cnt << c->angle_shift) * c->pole_pairs;
     sector = theta_e >> SECTOR_SHIFT;
-    if (RARE(sector != b->sector)) {
+    if (RARE(sector != s->sector)) {
+        /* ISUM stands: latched as the interrupt saw it at this sample, or latched here and
+         * not handed over yet (this block's bits, and the previous block's, which the
+         * interrupt takes in at the start of the next block) */
+        const uint32_t isum = ((uint32_t)e->flags << 16) | *lat | s->res[(s->bg_done - 1u) & 1u];
         rec_add(&s->visit, acc);
         acc_clear(acc);
-        sector_change(s, sector, stamp);
-        b->sector = sector;
+        *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
     }
     /* n <= rev_max + DIAG_BLOCK <= 25020 samples (diag_bg_run) of |i|, |d|, |q| <= 2^16:
      * < 2^31 */
@@ -878,7 +890,9 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *e,
     acc->sum_q += e->dq[1];
     acc->sum_0 += i0;
     acc->n++;
-    acc->flags |= flags;
+    if (RARE(flags != 0u)) {
+        s->visit.flags |= flags;
+    }
 }
 
 void diag_bg_run(diag_state_t *s)
@@ -889,7 +903,7 @@ void diag_bg_run(diag_state_t *s)
         uint32_t lat = 0u;
         uint32_t j;
         bg_loop_t b;
-        b.sector = s->sector;
+        s->block_evals = 0u;
         b.cnt_prev = s->cnt_prev;
         acc_clear(&b.acc);
         for (j = 0u; j < DIAG_BLOCK; j++) {
@@ -898,15 +912,15 @@ void diag_bg_run(diag_state_t *s)
         s->cnt_prev = b.cnt_prev;
         rec_add(&s->visit, &b.acc);
         if (s->eval_due) {
-            /* The turn as of the block's last sector change, once per block (not after every
-             * change: up to 16 a block at speed, for at most a block more latency). ISUM
-             * stands: latched as the interrupt saw it at the block's last sample, or latched
-             * here and not handed over yet (this block's bits, and the previous block's,
-             * which the interrupt takes in at the start of the next block). */
+            /* The turn as of the block's last sector change, when it had more than one: at
+             * most two evaluations a block (the first change's and this one), not one after
+             * every change (up to 16 a block at speed), for less than a block more latency at
+             * speed and none below one change a block. ISUM as at a change, at the block's
+             * last sample. */
             const uint32_t isum = ((uint32_t)l[DIAG_BLOCK - 1u].flags << 16) | lat |
                                   s->res[(s->bg_done - 1u) & 1u];
             s->eval_due = false;
-            diag_eval(s, s->eval_stamp, (isum & OBS_ST_FAULT_ISUM) != 0u, &lat);
+            lat |= diag_eval(s, s->eval_stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
         }
         if (RARE(s->visit.n > s->rev_max)) {
             /* Too slow for a turn within rev_max: forget everything. Checked once a block,

@@ -80,8 +80,8 @@ typedef struct {
  * block b diag_step appends each sample's raw inputs (the counts, the observer's id and iq,
  * and a few flags) to log[b & 1]: a few word copies. The background (diag_bg_run) reads the
  * block's 20 entries, recomputes each sample's currents and sector, adds them into the
- * sector visits, closes a visit at each sector change, evaluates the turn once at the block's
- * end (as of its last sector change), and writes the fault
+ * sector visits, closes a visit at each sector change, evaluates the turn at the block's first
+ * sector change and, if it had more, once more at its end (as of the last), and writes the fault
  * bits the evaluations latched into res[b & 1], which diag_step ORs into the latched bits at
  * the first sample of block b + 2. */
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
@@ -149,7 +149,8 @@ typedef struct {
     diag_rec_t visit;                /* the current sector visit so far */
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
     uint32_t oldest;                 /* no valid sector's stamp is older (diag_eval) */
-    bool eval_due;                   /* a sector closed in this block: evaluate at its end */
+    uint32_t block_evals;            /* turn evaluations in this block so far (0 or 1) */
+    bool eval_due;                   /* a later sector change in this block: evaluate at its end */
     uint32_t eval_stamp;             /* the stamp of the block's last sector change */
     diag_sector_t sec[DIAG_SECTORS];
     diag_turn_t turn;                /* sums over sec[] */
