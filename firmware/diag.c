@@ -11,11 +11,11 @@
 #include "crc32.h"
 #include "trig.h"
 
-/* Persistence, in samples or in evaluations (one per sector change). */
+/* Persistence, in samples or in evaluations (at most two a block: sector_change, diag_bg_run). */
 #define CLIP_RUN      2u    /* consecutive samples with a count at a rail */
 #define OC_RUN        2u    /* consecutive samples over the overcurrent limit */
 #define ISUM_SCORE    8u    /* leaky count of samples with a large current sum */
-#define EVAL_RUN      2u    /* consecutive sector evaluations (open phase, offset) */
+#define EVAL_RUN      2u    /* consecutive turn evaluations (open phase, offset) */
 
 /* Thresholds without a calibration field yet (docs/faults.md, "Proposed calibration
  * fields"): each is derived here from fields that exist. */
@@ -26,6 +26,8 @@
 #define JUMP_MIN      0x400000u   /* ... but never below 1/1024 turn (4 counts of 12 bits) */
 #define REV_DIV       4u      /* one electrical turn within 1/4 s to evaluate the sectors */
 #define STEADY_X      2       /* offset verdict: what the model leaves, <= 2 x the threshold */
+#define IMIN_HALF     ((((uint32_t)IMIN_Q15) + 1u) / 2u)
+#define STRONG_Q      (IMIN_HALF * IMIN_HALF)   /* close_sector: ceil(imin / 2)^2 */
 #define ZERO_Q14      1638    /* a phase "at 0" in a sector: mean |ix| < 0.1 of the modulus */
 #define ZERO_SECTORS  5u      /* open phase or switch: the phase at 0 in 5 sectors or more */
 
@@ -42,24 +44,45 @@ static uint32_t u32_max(uint32_t a, uint32_t b) { return (a > b) ? a : b; }
 static int32_t i32_max(int32_t a, int32_t b) { return (a > b) ? a : b; }
 static int32_t i32_abs(int32_t x) { return (x < 0) ? -x : x; }   /* |x| < 2^31 here */
 
-/* floor(sqrt(x)), bitwise (a round per 2 bits of x), without branches in the rounds (their
- * outcome is the root's bits: no predictor guesses them). */
-static uint32_t isqrt32(uint32_t x)
+/* One Newton step of y ~ Y = 2^47 / sqrt(qn), qn in [2^30, 2^32): y (3 - qn y^2 / 2^94) / 2,
+ * with qn y^2 / 2^94 in Q30 (y < 2^32, so y^2 fits 64 bits and (y^2 / 2^32) qn as well). The
+ * relative error e becomes about 1.5 e^2 (from below). */
+static uint32_t rsqrt_step(uint32_t y, uint32_t qn)
 {
-    uint32_t rem = x;
-    uint32_t root = 0u;
-    uint32_t bit = 0x40000000u;
-    while (bit > rem) {
-        bit >>= 2;
-    }
-    while (bit != 0u) {
-        const uint32_t t = root + bit;
-        const uint32_t take = 0u - (uint32_t)(rem >= t);   /* all ones if the bit is set */
-        rem -= t & take;
-        root = (root >> 1) + (bit & take);
-        bit >>= 2;
-    }
-    return root;
+    const uint64_t y2 = (uint64_t)y * y;
+    const uint32_t e30 = (uint32_t)(((y2 >> 32) * qn) >> 32);   /* ~ 2^30 */
+    const uint32_t f = 0xC0000000u - e30;                        /* 3 - e, Q30 */
+    return (uint32_t)(((uint64_t)y * f) >> 31);
+}
+
+/* 2^32 / (2 sqrt(q)) for q in [2^16, 2^31): the reciprocal of the modulus 2 sqrt(q) that
+ * close_sector's ratios divide by, without a square root or a division: q normalised by an
+ * even shift to qn = q 4^k in [2^30, 2^32), 2^47 / sqrt(qn) from a table on qn's top 6 bits
+ * (2^34 / sqrt(16.5 + i), within 1.6 %) and two Newton steps (within 2e-5 of the exact value,
+ * at every q). Then 2^32 / (2 sqrt(q)) = (2^47 / sqrt(qn)) 2^k / 2^16. */
+static int64_t recip_mod(uint32_t q)
+{
+    static const uint32_t rsqrt_q34[48] = {
+        4229391425u, 4106774231u, 3994238453u, 3890474265u,
+        3794398344u, 3705105875u, 3621834435u, 3543936417u,
+        3470857714u, 3402121052u, 3337312811u, 3276072511u,
+        3218084345u, 3163070302u, 3110784547u, 3061008783u,
+        3013548408u, 2968229309u, 2924895168u, 2883405191u,
+        2843632180u, 2805460890u, 2768786621u, 2733514014u,
+        2699556000u, 2666832900u, 2635271635u, 2604805043u,
+        2575371273u, 2546913259u, 2519378252u, 2492717415u,
+        2466885449u, 2441840278u, 2417542755u, 2393956408u,
+        2371047208u, 2348783360u, 2327135126u, 2306074646u,
+        2285575798u, 2265614055u, 2246166364u, 2227211035u,
+        2208727636u, 2190696905u, 2173100661u, 2155921730u,
+    };
+    const uint32_t sh = (uint32_t)__builtin_clz(q) & ~1u;   /* 2k: q >= 2^16, so k <= 7 */
+    const uint32_t qn = q << sh;
+    uint32_t y = rsqrt_q34[(qn >> 26) - 16u];
+    y = rsqrt_step(y, qn);
+    y = rsqrt_step(y, qn);
+    y >>= 16u - (sh / 2u);
+    return (int64_t)y;
 }
 
 /* An empty record (sums, count, flags). */
@@ -190,6 +213,9 @@ void diag_reset(diag_state_t *s)
     s->cnt_prev = UINT32_MAX;   /* no previous sample: no count is still */
     s->valid = 0u;
     s->oldest = 0u;
+    s->eval_due = false;
+    s->eval_stamp = 0u;
+    s->block_evals = 0u;
     s->offset_run = 0u;
     s->open_sig = false;
     rec_clear(&s->visit);
@@ -256,9 +282,9 @@ static inline uint32_t clamp_cnt(const obs_calib_t *c, uint32_t cnt)
 }
 
 /* i = cnt 2^adc_shift - 2^15, Q15, so |i| <= 2^15 for a measured phase. */
-static inline int32_t current_q15(const obs_calib_t *c, uint32_t cnt)
+static inline int32_t current_q15(uint32_t adc_shift, uint32_t cnt)
 {
-    const uint32_t scaled = cnt << c->adc_shift;   /* <= 2^16 */
+    const uint32_t scaled = cnt << adc_shift;   /* <= 2^16 */
     return (int32_t)scaled - 32768;
 }
 
@@ -367,21 +393,40 @@ static void rotate(uint32_t k, bool inv, int32_t v0, int32_t v1, int32_t *r0, in
  * mean current is dq_k = F + R(-theta_k) o + t_k: the fundamental F, a stator-frame constant
  * o (the offset) seen from the rotor, and whatever else changed during the turn (a torque
  * transient). F is the mean of dq_k, o the mean of R(theta_k) dq_k (exact however few samples
- * a sector holds, as the dq means vary slowly). When t_k = dq_k - F - R(-theta_k) o stays
- * within STEADY_X times the offset threshold everywhere, the currents "averaged out over the
- * turn" and o is trusted (a ramp that passes this leaks at most ~1/pi of it into o); else
- * there is no verdict this time. Twice the threshold lets a turn that is half before and half
- * after a new offset of up to 3.5 thresholds (in the dq magnitude) pass, so detection takes
- * about half a turn. Returns true with s->offset_q15 set (inverse Clarke of o, plus i0). */
-static bool offsets(diag_state_t *s)
+ * a sector holds, as the dq means vary slowly); the phase offsets are the inverse Clarke of o,
+ * plus the mean i0 z. */
+typedef struct {
+    int32_t fd, fq;   /* F */
+    int32_t oa, ob;   /* o */
+} turn_model_t;
+
+static void turn_model(const diag_state_t *s, turn_model_t *m, int32_t off[3])
+{
+    /* the turn's sums: 16 sectors of < 2^17, < 2^21; means (divisions truncate: < 1 LSB) */
+    const int32_t z = s->turn.dq0[2] / (int32_t)DIAG_SECTORS;
+    int32_t half_al;
+    int32_t ob2;
+    int32_t obe_s;
+    m->fd = s->turn.dq0[0] / (int32_t)DIAG_SECTORS;
+    m->fq = s->turn.dq0[1] / (int32_t)DIAG_SECTORS;
+    m->oa = s->turn.rot[0] / (int32_t)DIAG_SECTORS;
+    m->ob = s->turn.rot[1] / (int32_t)DIAG_SECTORS;
+    half_al = m->oa / 2;
+    ob2 = 2 * m->ob;
+    obe_s = fx_hi32((int64_t)ob2 * K_SQRT3_2);
+    off[0] = m->oa + z;
+    off[1] = (obe_s - half_al) + z;
+    off[2] = (-half_al - obe_s) + z;
+}
+
+/* The turn is steady when t_k = dq_k - F - R(-theta_k) o stays within STEADY_X times the
+ * offset threshold everywhere: the currents "averaged out over the turn" and o is trusted (a
+ * ramp that passes this leaks at most ~1/pi of it into o); else there is no verdict this
+ * time. Twice the threshold lets a turn that is half before and half after a new offset of
+ * up to 3.5 thresholds (in the dq magnitude) pass, so detection takes about half a turn. */
+static bool turn_steady(const diag_state_t *s, const turn_model_t *m)
 {
     const int32_t lim = STEADY_X * s->offset_lim_q15;
-    /* the turn's sums: 16 sectors of < 2^17, < 2^21; means (divisions truncate: < 1 LSB) */
-    const int32_t fd = s->turn.dq0[0] / (int32_t)DIAG_SECTORS;
-    const int32_t fq = s->turn.dq0[1] / (int32_t)DIAG_SECTORS;
-    const int32_t oa = s->turn.rot[0] / (int32_t)DIAG_SECTORS;
-    const int32_t ob = s->turn.rot[1] / (int32_t)DIAG_SECTORS;
-    const int32_t z = s->turn.dq0[2] / (int32_t)DIAG_SECTORS;
     uint32_t k;
     bool steady = true;
     /* R(-theta_k) o at the 16 sector centres from the first quarter's: a quarter turn on it is
@@ -390,22 +435,15 @@ static bool offsets(diag_state_t *s)
     for (k = 0u; (k < (DIAG_SECTORS / 4u)) && steady; k++) {
         int32_t r[2];
         uint32_t q;
-        rotate(k, true, oa, ob, &r[0], &r[1]);
+        rotate(k, true, m->oa, m->ob, &r[0], &r[1]);
         for (q = 0u; (q < 4u) && steady; q++) {
             const diag_sector_t *e = &s->sec[k + ((DIAG_SECTORS / 4u) * q)];
             const int32_t x = r[0];
-            steady = (i32_abs(e->dq0[0] - fd - r[0]) <= lim) && (i32_abs(e->dq0[1] - fq - r[1]) <= lim);
+            steady = (i32_abs(e->dq0[0] - m->fd - r[0]) <= lim) &&
+                     (i32_abs(e->dq0[1] - m->fq - r[1]) <= lim);
             r[0] = r[1];
             r[1] = -x;   /* |x| < 2^17 */
         }
-    }
-    if (steady) {
-        const int32_t half_al = oa / 2;
-        const int32_t ob2 = 2 * ob;
-        const int32_t obe_s = fx_hi32((int64_t)ob2 * K_SQRT3_2);
-        s->offset_q15[0] = oa + z;
-        s->offset_q15[1] = (obe_s - half_al) + z;
-        s->offset_q15[2] = (-half_al - obe_s) + z;
     }
     return steady;
 }
@@ -467,14 +505,20 @@ static void evaluate_open(diag_state_t *s, bool isum, uint32_t *lat)
 }
 
 /* ... then the offsets. (A turn summing beyond the ISUM limit still gets an offset verdict:
- * with three sensors a single-sensor offset is a sum fault too, and both bits are right.) */
+ * with three sensors a single-sensor offset is a sum fault too, and both bits are right.)
+ * The steady test (turn_steady, a pass over the 16 sectors) only where its answer can change
+ * the count: for an estimate within the threshold with no count standing, a steady turn and
+ * an unsteady one both leave the count at 0, and the estimate is kept either way. So
+ * s->offset_q15 holds the latest estimate that was steady or within the threshold. */
 static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
 {
-    const bool verdict = offsets(s);
+    turn_model_t m;
+    int32_t off[3];
     bool offset_over = false;
     uint32_t x;
+    turn_model(s, &m, off);
     for (x = 0u; x < 3u; x++) {
-        if (i32_abs(s->offset_q15[x]) > s->offset_lim_q15) {
+        if (i32_abs(off[x]) > s->offset_lim_q15) {
             offset_over = true;
         }
     }
@@ -482,7 +526,10 @@ static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
      * without a verdict (not steady) leaves the count as it was. */
     if (s->open_sig) {
         s->offset_run = 0u;
-    } else if (verdict) {
+    } else if ((!offset_over && (s->offset_run == 0u)) || turn_steady(s, &m)) {
+        for (x = 0u; x < 3u; x++) {
+            s->offset_q15[x] = off[x];
+        }
         if (offset_over) {
             s->offset_run++;
             if (s->offset_run >= EVAL_RUN) {
@@ -499,10 +546,13 @@ static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
 
 /* x / d by one product with r = floor(2^32 / d) (r <= 2^32, |x r| < 2^63): floor(x r / 2^32),
  * which is floor(x / d) or one below it. The background's means and ratios take one division
- * each per visit this way, not fifteen. */
+ * each per visit this way, not fifteen. d >= 1; the division is a 32-bit one (the Cortex-M4's
+ * udiv, not a 64-bit library call): floor((2^32 - 1) / d), one more where d divides 2^32. */
 static int64_t recip(int32_t d)
 {
-    return (int64_t)0x100000000LL / d;
+    const uint32_t ud = (uint32_t)d;
+    const uint32_t q = 0xFFFFFFFFu / ud;
+    return (int64_t)q + (int64_t)(((q + 1u) * ud) == 0u);
 }
 static int32_t div_r(int32_t x, int64_t r)
 {
@@ -540,33 +590,33 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
-    /* n: 1 .. rev_max <= 25000, so |sum| < n 2^16 and |sum r_n| < 2^48 */
+    /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, so |sum| < n 2^16 and |sum r_n| < 2^48 */
     const int64_t rn = recip((int32_t)v->n);
     uint32_t x;
-    int32_t mod;
+    uint32_t quarter;
     turn_account(&s->turn, e, -1);
     for (x = 0u; x < 3u; x++) {
         e->dq0[x] = div_r(v->dqsum[x], rn);
     }
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
-     * a quarter of it fits isqrt32, and twice its root is the modulus (+-1 LSB). */
+     * a quarter of it fits 31 bits, and the modulus is twice its root. Strong (the modulus >=
+     * imin) is tested on the quarter, quarter >= ceil(imin / 2)^2; the ratios of a strong
+     * sector divide by the modulus through its reciprocal, recip_mod (no root taken). */
     {
         const int64_t m2 = ((int64_t)e->dq0[0] * e->dq0[0]) + ((int64_t)e->dq0[1] * e->dq0[1]);
         const uint64_t m2u = (uint64_t)m2;   /* >= 0 */
-        const uint64_t quarter = m2u >> 2;   /* < 2^31 */
-        const uint32_t root = isqrt32((uint32_t)quarter);
-        const uint32_t twice = 2u * root;     /* < 2^17 */
-        mod = (int32_t)twice;
+        quarter = (uint32_t)(m2u >> 2);      /* < 2^31 */
     }
-    e->strong = mod >= s->imin_q15;
+    e->strong = quarter >= STRONG_Q;
     for (x = 0u; x < 3u; x++) {
         e->rmean[x] = 0;
         e->rabs[x] = 0;
     }
     if (e->strong) {
-        /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; mod >= imin > 0: ratios in Q14 */
-        const int64_t rm = recip(mod);
+        /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; quarter >= 2^17 (imin >= 2^9 LSB),
+         * rm <= 2^32 / imin: ratios in Q14 */
+        const int64_t rm = recip_mod(quarter);
         for (x = 0u; x < 3u; x++) {
             e->rmean[x] = div_r(div_r(v->sum[x], rn) * 16384, rm);
             e->rabs[x] = div_r(div_r(v->sabs[x], rn) * 16384, rm);
@@ -582,9 +632,10 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 /* The turn after a sector change, if every sector is fresh: sectors visited longer than
  * rev_max before this change hold an older turn (a stale sector stays stale until visited
  * again, so it is enough to look when every bit stands). Then the open tests and the offsets;
- * bits latched go to *lat. */
-static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
+ * returns the bits latched. */
+static uint32_t diag_eval(diag_state_t *s, uint32_t stamp, bool isum)
 {
+    uint32_t lat = 0u;
     /* oldest: no valid sector's stamp is older (a stamp only grows, and a sector is valid
      * again only by a visit, which stamps it now), so while every sector is valid and oldest
      * within rev_max, each is fresh without a look at it */
@@ -604,21 +655,24 @@ static void diag_eval(diag_state_t *s, uint32_t stamp, bool isum, uint32_t *lat)
         s->oldest = stamp - age;
     }
     if (s->valid == ALL_SECTORS) {
-        evaluate_open(s, isum, lat);
-        evaluate_offsets(s, lat);
+        evaluate_open(s, isum, &lat);
+        evaluate_offsets(s, &lat);
     }
+    return lat;
 }
 
 /* A sample in sector `next` after the visit of another: close the visit (a sector with a bad
- * sample stays invalid until visited clean), keep the turn's sectors fresh and evaluate the
- * turn (isum: ISUM stood at this sample; bits latched go to *lat); start the next visit. */
+ * sample stays invalid until visited clean); evaluate the turn if it is the block's first
+ * change (isum: ISUM stood at this sample), else mark it for an evaluation at the block's end
+ * (diag_bg_run) as of this change; start the next visit. Returns the bits latched (returned,
+ * not stored through a pointer, so that the caller's locals stay off the stack). */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from the per-sample loop's (each <= 128 B) */
 #endif
-static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool isum,
-                          uint32_t *lat)
+static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool isum)
 {
     diag_rec_t *v = &s->visit;
+    uint32_t lat = 0u;
     if (v->n > 0u) {
         const uint32_t old = v->sector;
         const uint32_t step = (next - old) & SECTOR_MASK;
@@ -637,11 +691,18 @@ static void sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool i
                 s->valid &= ~((uint32_t)1u << ((old - k) & SECTOR_MASK));
             }
         }
-        diag_eval(s, stamp, isum, lat);
+        if (s->block_evals == 0u) {
+            s->block_evals = 1u;
+            lat = diag_eval(s, stamp, isum);
+        } else {
+            s->eval_due = true;
+            s->eval_stamp = stamp;
+        }
     }
     rec_clear(v);
     v->sector = next;
     s->sector = next;
+    return lat;
 }
 
 /* The zero-sequence current i0 = (ia + ib + ic) / 3, Q15: hi32(2 (ia + ib + ic) * 2^31 / 3),
@@ -705,36 +766,85 @@ static void current_sum(diag_state_t *s, int32_t asum, uint32_t *lat)
     }
 }
 
+/* The visit's samples of one block: diag_rec_t's sums as scalars, so that they stay in
+ * registers through the block's loop (an array indexed in a loop stays in memory). The
+ * flags, rarely set, go into the visit directly. */
+typedef struct {
+    int32_t sum_a, sum_b, sum_c;
+    int32_t abs_a, abs_b, abs_c;
+    int32_t sum_d, sum_q, sum_0;
+    uint32_t n;
+} bg_acc_t;
+
+static inline void acc_clear(bg_acc_t *r)
+{
+    r->sum_a = 0;
+    r->sum_b = 0;
+    r->sum_c = 0;
+    r->abs_a = 0;
+    r->abs_b = 0;
+    r->abs_c = 0;
+    r->sum_d = 0;
+    r->sum_q = 0;
+    r->sum_0 = 0;
+    r->n = 0u;
+}
+
+/* Add them into the visit v (not its sector). */
+static inline void rec_add(diag_rec_t *v, const bg_acc_t *r)
+{
+    v->sum[0] += r->sum_a;
+    v->sum[1] += r->sum_b;
+    v->sum[2] += r->sum_c;
+    v->sabs[0] += r->abs_a;
+    v->sabs[1] += r->abs_b;
+    v->sabs[2] += r->abs_c;
+    v->dqsum[0] += r->sum_d;
+    v->dqsum[1] += r->sum_q;
+    v->dqsum[2] += r->sum_0;
+    v->n += r->n;
+}
+
+/* What diag_bg_run's loop over a block carries from sample to sample, as locals (in
+ * registers, not stored into the state at every sample). */
+typedef struct {
+    uint32_t cnt_prev;    /* s->cnt_prev */
+    bg_acc_t acc;         /* the visit's samples of this block (added into s->visit at a sector
+                             change and at the block's end) */
+} bg_loop_t;
+
 /* One logged sample (stamp: samples since reset up to and including it), as the interrupt
  * read it: its currents, whether it is bad (a rail, or with three sensors a sum far off 0)
  * and its sector; a sector change first ends the visit; then the sample into the visit. */
-static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint32_t *lat)
+static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *e,
+                             uint32_t stamp, uint32_t *lat)
 {
     const obs_calib_t *c = s->calib;
-    diag_rec_t *v = &s->visit;
+    bg_acc_t *acc = &b->acc;
     uint32_t ca = e->in[0];
     uint32_t cb = e->in[1];
     uint32_t cc = e->in[2];
     uint32_t flags = 0u;
-    int32_t i[3];
+    int32_t ia;
+    int32_t ib;
+    int32_t ic;
     int32_t i0 = 0;
     uint32_t cnt;
     uint32_t theta_e;
     uint32_t sector;
-    uint32_t x;
     if (RARE((e->flags & DIAG_LOG_RAIL) != 0u)) {
         ca = clamp_cnt(c, ca);
         cb = clamp_cnt(c, cb);
         cc = clamp_cnt(c, cc);
         flags = DIAG_REC_RAILED;
     }
-    i[0] = current_q15(c, ca);
-    i[1] = current_q15(c, cb);
+    ia = current_q15(c->adc_shift, ca);
+    ib = current_q15(c->adc_shift, cb);
     if (e->in[4] != 0u) {   /* three_phase */
         int32_t sum;
         int32_t asum;
-        i[2] = current_q15(c, cc);
-        sum = i[0] + i[1] + i[2];
+        ic = current_q15(c->adc_shift, cc);
+        sum = ia + ib + ic;
         asum = i32_abs(sum);
         if (flags == 0u) {   /* unrailed */
             current_sum(s, asum, lat);
@@ -749,12 +859,14 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
         }
         i0 = zero_seq(sum);
     } else {
-        i[2] = -i[0] - i[1];
+        ic = -ia - ib;
     }
     /* the angle as check_angle read it: modulo one turn, electrical */
     cnt = e->in[3] & (s->cnt_lim - 1u);
-    check_stuck(s, cnt == s->cnt_prev, flags != 0u, e->dq[0], e->dq[1], lat);
-    s->cnt_prev = cnt;
+    if (RARE((cnt == b->cnt_prev) || s->stuck_ref)) {   /* else it only says not still */
+        check_stuck(s, cnt == b->cnt_prev, flags != 0u, e->dq[0], e->dq[1], lat);
+    }
+    b->cnt_prev = cnt;
     theta_e = (cnt << c->angle_shift) * c->pole_pairs;
     sector = theta_e >> SECTOR_SHIFT;
     if (RARE(sector != s->sector)) {
@@ -762,24 +874,24 @@ static void bg_sample(diag_state_t *s, const diag_log_t *e, uint32_t stamp, uint
          * not handed over yet (this block's bits, and the previous block's, which the
          * interrupt takes in at the start of the next block) */
         const uint32_t isum = ((uint32_t)e->flags << 16) | *lat | s->res[(s->bg_done - 1u) & 1u];
-        sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u, lat);
+        rec_add(&s->visit, acc);
+        acc_clear(acc);
+        *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
     }
-    for (x = 0u; x < 3u; x++) {
-        /* n <= rev_max <= 25000 samples of |i|, |d|, |q| <= 2^16: < 2^31 */
-        v->sum[x] += i[x];
-        v->sabs[x] += i32_abs(i[x]);
-    }
-    v->dqsum[0] += e->dq[0];
-    v->dqsum[1] += e->dq[1];
-    v->dqsum[2] += i0;
-    v->n++;
-    v->flags |= flags;
-    if (v->n > s->rev_max) {
-        /* Too slow for a turn within rev_max: forget everything (also keeps the sums in
-         * range and the stamps unambiguous). */
-        s->valid = 0u;
-        rec_clear(v);
-        v->sector = sector;
+    /* n <= rev_max + DIAG_BLOCK <= 25020 samples (diag_bg_run) of |i|, |d|, |q| <= 2^16:
+     * < 2^31 */
+    acc->sum_a += ia;
+    acc->sum_b += ib;
+    acc->sum_c += ic;
+    acc->abs_a += i32_abs(ia);
+    acc->abs_b += i32_abs(ib);
+    acc->abs_c += i32_abs(ic);
+    acc->sum_d += e->dq[0];
+    acc->sum_q += e->dq[1];
+    acc->sum_0 += i0;
+    acc->n++;
+    if (RARE(flags != 0u)) {
+        s->visit.flags |= flags;
     }
 }
 
@@ -790,8 +902,33 @@ void diag_bg_run(diag_state_t *s)
         const uint32_t stamp0 = s->bg_done * DIAG_BLOCK;
         uint32_t lat = 0u;
         uint32_t j;
+        bg_loop_t b;
+        s->block_evals = 0u;
+        b.cnt_prev = s->cnt_prev;
+        acc_clear(&b.acc);
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &l[j], stamp0 + j + 1u, &lat);
+            bg_sample(s, &b, &l[j], stamp0 + j + 1u, &lat);
+        }
+        s->cnt_prev = b.cnt_prev;
+        rec_add(&s->visit, &b.acc);
+        if (s->eval_due) {
+            /* The turn as of the block's last sector change, when it had more than one: at
+             * most two evaluations a block (the first change's and this one), not one after
+             * every change (up to 16 a block at speed), for less than a block more latency at
+             * speed and none below one change a block. ISUM as at a change, at the block's
+             * last sample. */
+            const uint32_t isum = ((uint32_t)l[DIAG_BLOCK - 1u].flags << 16) | lat |
+                                  s->res[(s->bg_done - 1u) & 1u];
+            s->eval_due = false;
+            lat |= diag_eval(s, s->eval_stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
+        }
+        if (RARE(s->visit.n > s->rev_max)) {
+            /* Too slow for a turn within rev_max: forget everything. Checked once a block,
+             * so a visit holds at most rev_max + DIAG_BLOCK samples: the sums stay in range
+             * and the stamps unambiguous. */
+            s->valid = 0u;
+            rec_clear(&s->visit);
+            s->visit.sector = s->sector;
         }
         s->res[s->bg_done & 1u] = lat;
         s->bg_done++;
