@@ -176,7 +176,23 @@ static inline int32_t fx_mls_hi32(int32_t a, int32_t n, int32_t m)
     (void)m;
     return r;
 }
+/* *p and *q, two words that are adjacent (q is the word after p: the caller checks it at
+ * compile time), in one LDRD: gcc 12 pairs adjacent loads only now and then. Both words are
+ * the asm's memory operands, so that gcc knows what it reads; an address LDRD cannot encode
+ * (register offset, beyond +-1020) fails to assemble rather than run wrong. */
+static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int32_t *hi)
+{
+    int32_t a, b;
+    __asm__("ldrd %0, %1, %2" : "=r"(a), "=r"(b) : "m"(*p), "m"(*q));
+    *lo = a;
+    *hi = b;
+}
 #else
+static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int32_t *hi)
+{
+    *lo = *p;
+    *hi = *q;
+}
 static inline uint32_t fx_sat_clear(fx_sat_t *f, uint32_t dep)
 {
     f->any = 0u;

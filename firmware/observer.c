@@ -21,6 +21,13 @@ typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
                                    sizeof(obs_lin_t) == 8u &&
                                    (sizeof(obs_est_calib_t) % 4u) == 0u) ? 1 : -1];
 
+/* The pairs fx_load2() reads as one LDRD: the second field is the word after the first. */
+#define WORD_AFTER(t, a, b) (offsetof(t, b) == (offsetof(t, a) + 4u))
+typedef char calib_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
+                                   WORD_AFTER(obs_calib_t, tm_k_iq, tm_k_idiq) &&
+                                   WORD_AFTER(obs_calib_t, wm_shift, wm_gain) &&
+                                   WORD_AFTER(obs_calib_t, fzf_k, fz_sum)) ? 1 : -1];
+
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
 #define INV_3_Q32 1431655765         /* 1/3 * 2^32 */
@@ -60,8 +67,9 @@ static inline int32_t adc_q17(const obs_calib_t *c, uint32_t cnt, int32_t off)
 /* A closed form without a constant, (k1 tm + k2 x) / 2^30 (calib.h). */
 static inline q31_t lin_eval(const obs_lin_t *l, q31_t tm, q31_t x)
 {
-    const obs_lin_t k = *l;
-    return q31_from_acc61(((int64_t)k.k2 * x) + ((int64_t)k.k1 * tm));
+    int32_t k1, k2;
+    fx_load2(&l->k1, &l->k2, &k1, &k2);
+    return q31_from_acc61(((int64_t)k2 * x) + ((int64_t)k1 * tm));
 }
 
 /* One ordinary PLL update with innovation e (|e| <= e_jump): xi += Ki e, w = xi + Kp e, both
@@ -213,7 +221,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     fx_sat_t sat;
     uint32_t st = 0u, ca, cb, theta_m;
     int32_t a4, b4, t2, i_alpha4, i_beta4, neg_alpha4, iq_q30, idiq_q30, e, w, adc_off, vx_hi;
-    q31_t sin_e, cos_e, id, iq, tm, wm, w2, acf, fx, fzf;
+    q31_t sin_e, cos_e, id, iq, tm, wm, w2, acf, fx, fzf, k1, k2;
     int64_t vx, vx_next;
 
     /* 1. Currents as Q17 (4 i_q15), exact. Clarke (1), amplitude-invariant, in Q17: i_beta =
@@ -260,7 +268,8 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     /* Tm (6) from the exact Q30 products iq 2^15 and id iq, Q31 factors. */
     iq_q30 = iq * 32768;
     idiq_q30 = id * iq;
-    tm = q31_from_acc61(((int64_t)c->tm_k_iq * iq_q30) + ((int64_t)c->tm_k_idiq * idiq_q30));
+    fx_load2(&c->tm_k_iq, &c->tm_k_idiq, &k1, &k2);
+    tm = q31_from_acc61(((int64_t)k1 * iq_q30) + ((int64_t)k2 * idiq_q30));
 
     /* 2. Speed: the type-2 PLL on theta_m, in turn32 (angle) and turn32 per sample (speed). */
     e = fx_wrap_diff(theta_m, s->theta_hat);
@@ -277,9 +286,10 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     wm = 0;
     w2 = 0;
     if (fx_outside(w, (uint32_t)c->w_still)) {
-        uint32_t pre = (uint32_t)1u << c->wm_shift;
-        int32_t w_scaled = w * (int32_t)pre;
-        wm = fx_opaque(q31_from_acc61((int64_t)w_scaled * c->wm_gain));
+        int32_t sh, gain, w_scaled;
+        fx_load2((const int32_t *)&c->wm_shift, &c->wm_gain, &sh, &gain);
+        w_scaled = w * (int32_t)((uint32_t)1u << (uint32_t)sh);
+        wm = fx_opaque(q31_from_acc61((int64_t)w_scaled * gain));
         w2 = fx_hi32((int64_t)wm * fx_negate_if(wm, fx_sign_mask(w)));
     }
     w2 = fx_opaque(w2);
@@ -289,17 +299,18 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     /* 3. Closed forms: a_cf (24), dwm (18) = (G/Rw) a_cf, whose Q31 value is a_cf's (FS(dwm) =
      * (G/Rw) FS(ax)), Tw (12), Tas (19), Fx (20) from Tm and a_cf, Fzf (21) from Fx, Fzr (22) =
      * m g cos(phi) - Fzf. */
-    acf = fx_opaque(q31_from_acc61(c->acf_k0 + ((int64_t)c->lin[OBS_LIN_AX].k1 * tm) +
-                                   ((int64_t)c->lin[OBS_LIN_AX].k2 * w2)));
+    fx_load2(&c->lin[OBS_LIN_AX].k1, &c->lin[OBS_LIN_AX].k2, &k1, &k2);
+    acf = fx_opaque(q31_from_acc61(c->acf_k0 + ((int64_t)k1 * tm) + ((int64_t)k2 * w2)));
     out->ww_q31 = wm;
     out->dwm_q31 = acf;
     out->tw_q31 = lin_eval(&c->lin[OBS_LIN_TW], tm, acf);
     out->tas_q31 = lin_eval(&c->lin[OBS_LIN_TAS], tm, acf);
     fx = lin_eval(&c->lin[OBS_LIN_FX], tm, acf);
-    fzf = q31_from_acc61(c->fzf_k0 + ((int64_t)c->fzf_k * fx));
+    fx_load2(&c->fzf_k, (const int32_t *)&c->fz_sum, &k1, &k2);
+    fzf = q31_from_acc61(c->fzf_k0 + ((int64_t)k1 * fx));
     out->fx_q31 = fx;
     out->fzf_q31 = fzf;
-    out->fzr_q31 = fx_wrap_diff(c->fz_sum, (uint32_t)fzf);
+    out->fzr_q31 = fx_wrap_diff((uint32_t)k2, (uint32_t)fzf);
     out->ax_q31 = acf;
 
     /* 4. vx = sum of ax Ts, exact in 64 bits, where ax is a_cf shaped by the standstill rule
