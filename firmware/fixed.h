@@ -187,11 +187,21 @@ static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int
     *lo = a;
     *hi = b;
 }
+/* *p = lo and *q = hi, two adjacent words as for fx_load2(), in one STRD. */
+static inline void fx_store2(int32_t *p, int32_t *q, int32_t lo, int32_t hi)
+{
+    __asm__("strd %2, %3, %0" : "=m"(*p), "=m"(*q) : "r"(lo), "r"(hi));
+}
 #else
 static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int32_t *hi)
 {
     *lo = *p;
     *hi = *q;
+}
+static inline void fx_store2(int32_t *p, int32_t *q, int32_t lo, int32_t hi)
+{
+    *p = lo;
+    *q = hi;
 }
 static inline uint32_t fx_sat_clear(fx_sat_t *f, uint32_t dep)
 {

@@ -100,7 +100,6 @@ static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e,
         s->xi = xi;
         w = fx_hi32(xi + ((int64_t)c->pll_kp * e));
     }
-    s->theta_hat += (uint32_t)w;
     return w;
 }
 
@@ -275,7 +274,8 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     e = fx_wrap_diff(theta_m, s->theta_hat);
     if (!RARE(fx_outside(e, s->e_lim))) {
         w = pll_track(s, c, fx_opaque(e), &st);   /* fx_opaque: see fixed.h */
-        s->jumps = 0u;
+        fx_store2((int32_t *)&s->theta_hat, (int32_t *)&s->jumps,
+                  (int32_t)(s->theta_hat + (uint32_t)w), 0);
     } else {
         w = pll_rare(s, c, theta_m, e, &st);
     }
