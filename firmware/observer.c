@@ -31,6 +31,8 @@ typedef char calib_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
 #define INV_3_Q32 1431655765         /* 1/3 * 2^32 */
+/* 2 INV_SQRT3_Q31 - 2^32: t + hi32(t BETA_K) = hi32(2 t INV_SQRT3_Q31) exactly, one SMMLA */
+#define BETA_K ((int32_t)((2LL * INV_SQRT3_Q31) - 0x100000000LL))
 
 /* obs_state_t.seed: the PLL starts on two samples (docs/observer.md step 2). */
 #define SEED_LOCKED 0u               /* tracking */
@@ -224,7 +226,8 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     int64_t vx, vx_next;
 
     /* 1. Currents as Q17 (4 i_q15), exact. Clarke (1), amplitude-invariant, in Q17: i_beta =
-     * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i_alpha of
+     * hi32(2 t2 * INV_SQRT3_Q31) for t2 = 4 (ia + 2 ib) or 4 (ib - ic), truncated (one SMMLA by
+     * BETA_K, which holds the factor 2); i_alpha of
      * three currents likewise, by INV_3_Q32; i_alpha and i_beta limited to [-2^17, 2^17). A
      * count beyond the range is |i| < 2^26: no sum or product below can overflow. The
      * zero-sequence current is not the observer's: the diagnosis checks the same sum
@@ -246,12 +249,13 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
         c4 = adc_q17(c, cc, adc_off);
         alpha3 = (2 * a4) - (b4 + c4);   /* 3 i_alpha */
         i_alpha4 = fx_ssat18(fx_hi32((int64_t)alpha3 * INV_3_Q32), &sat);
-        t2 = 2 * (b4 - c4);
+        t2 = b4 - c4;
     } else {   /* i_alpha = ia: limited only for a count beyond the converter's range */
         i_alpha4 = fx_ssat18(a4, &sat);
-        t2 = (2 * a4) + (4 * b4);
+        /* opaque: else gcc keeps st apart from the MSR's zero, +2 on every path */
+        t2 = fx_opaque(a4 + (2 * b4));
     }
-    i_beta4 = fx_ssat18(fx_hi32((int64_t)t2 * INV_SQRT3_Q31), &sat);
+    i_beta4 = fx_ssat18(fx_mla_hi32(t2, t2, BETA_K), &sat);
 
     /* Angles in turn32 (2^32 = one turn), a count read as the centre of its cell; theta_e =
      * (P/2) theta_m wraps in the product. Park: Q17 current * Q30 trig = Q47, so the rounded
