@@ -21,12 +21,16 @@ typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
                                    sizeof(obs_lin_t) == 8u &&
                                    (sizeof(obs_est_calib_t) % 4u) == 0u) ? 1 : -1];
 
-/* The pairs fx_load2() reads as one LDRD: the second field is the word after the first. */
+/* The pairs fx_load2() and fx_store2() access as one LDRD / STRD: the second field is the word
+ * after the first. */
 #define WORD_AFTER(t, a, b) (offsetof(t, b) == (offsetof(t, a) + 4u))
-typedef char calib_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
-                                   WORD_AFTER(obs_calib_t, tm_k_iq, tm_k_idiq) &&
-                                   WORD_AFTER(obs_calib_t, wm_shift, wm_gain) &&
-                                   WORD_AFTER(obs_calib_t, fzf_k, fz_sum)) ? 1 : -1];
+typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
+                                 WORD_AFTER(obs_calib_t, tm_k_iq, tm_k_idiq) &&
+                                 WORD_AFTER(obs_calib_t, wm_shift, wm_gain) &&
+                                 WORD_AFTER(obs_calib_t, fzf_k, fz_sum) &&
+                                 WORD_AFTER(obs_output_t, tw_q31, tas_q31) &&
+                                 WORD_AFTER(obs_output_t, vx_q31, status) &&
+                                 WORD_AFTER(obs_state_t, theta_hat, jumps)) ? 1 : -1];
 
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
@@ -307,8 +311,8 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     acf = fx_opaque(q31_from_acc61(c->acf_k0 + ((int64_t)k1 * tm) + ((int64_t)k2 * w2)));
     out->ww_q31 = wm;
     out->dwm_q31 = acf;
-    out->tw_q31 = lin_eval(&c->lin[OBS_LIN_TW], tm, acf);
-    out->tas_q31 = lin_eval(&c->lin[OBS_LIN_TAS], tm, acf);
+    fx_store2(&out->tw_q31, &out->tas_q31, lin_eval(&c->lin[OBS_LIN_TW], tm, acf),
+              lin_eval(&c->lin[OBS_LIN_TAS], tm, acf));
     fx = lin_eval(&c->lin[OBS_LIN_FX], tm, acf);
     fx_load2(&c->fzf_k, (const int32_t *)&c->fz_sum, &k1, &k2);
     fzf = q31_from_acc61(c->fzf_k0 + ((int64_t)k1 * fx));
@@ -342,8 +346,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     s->vx = vx_next;
     vx_hi = fx_hi32(vx_next);
     st |= fx_sat_occurred(&sat);
-    out->vx_q31 = vx_hi;
-    out->status = st;
+    fx_store2(&out->vx_q31, (int32_t *)&out->status, vx_hi, (int32_t)st);
 }
 
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
