@@ -26,6 +26,7 @@ typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
 #define WORD_AFTER(t, a, b) (offsetof(t, b) == (offsetof(t, a) + 4u))
 typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
                                  WORD_AFTER(obs_calib_t, tm_k_iq, tm_k_idiq) &&
+                                 WORD_AFTER(obs_calib_t, w_free, w_still) &&
                                  WORD_AFTER(obs_calib_t, wm_shift, wm_gain) &&
                                  WORD_AFTER(obs_calib_t, fzf_k, fz_sum) &&
                                  WORD_AFTER(obs_output_t, tw_q31, tas_q31) &&
@@ -85,11 +86,12 @@ static inline q31_t lin_eval(const obs_lin_t *l, q31_t tm, q31_t x)
  * before the update (reset, the seed and a jump's coast keep it so), so Ki e took it beyond,
  * e has the sign of the limit, and so has Kp e >= 0 (Kp >= 0): w = limit + hi32(Kp e) is at or
  * beyond it, and is limited to it. Returns w. */
-static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e, uint32_t *st)
+static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e, int32_t w_free,
+                                uint32_t *st)
 {
     int32_t w;
     int64_t xi = s->xi + ((int64_t)c->pll_ki * e);
-    if (RARE(fx_outside(fx_hi32(xi), (uint32_t)c->w_free))) {
+    if (RARE(fx_outside(fx_hi32(xi), (uint32_t)w_free))) {
         int32_t xh = fx_hi32(xi);
         if (fx_outside(xh, (uint32_t)c->w_max)) {   /* both at the limit */
             *st |= OBS_ST_SPEED_LIMIT;
@@ -226,6 +228,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     fx_sat_t sat;
     uint32_t st = 0u, ca, cb, theta_m;
     int32_t a4, b4, t2, i_alpha4, i_beta4, neg_alpha4, iq_q30, idiq_q30, e, w, adc_off, vx_hi;
+    int32_t w_free, w_still;
     q31_t sin_e, cos_e, id, iq, tm, wm, w2, acf, fx, fzf, k1, k2;
     int64_t vx, vx_next;
 
@@ -279,9 +282,10 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     tm = q31_from_acc61(((int64_t)k1 * iq_q30) + ((int64_t)k2 * idiq_q30));
 
     /* 2. Speed: the type-2 PLL on theta_m, in turn32 (angle) and turn32 per sample (speed). */
+    fx_load2(&c->w_free, &c->w_still, &w_free, &w_still);
     e = fx_wrap_diff(theta_m, s->theta_hat);
     if (!RARE(fx_outside(e, s->e_lim))) {
-        w = pll_track(s, c, fx_opaque(e), &st);   /* fx_opaque: see fixed.h */
+        w = pll_track(s, c, fx_opaque(e), w_free, &st);   /* fx_opaque: see fixed.h */
         fx_store2((int32_t *)&s->theta_hat, (int32_t *)&s->jumps,
                   (int32_t)(s->theta_hat + (uint32_t)w), 0);
     } else {
@@ -293,7 +297,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
      * (angle-LSB jitter). ww = wm / G has the same Q31 value: FS(ww) = FS(wm) / G. */
     wm = 0;
     w2 = 0;
-    if (fx_outside(w, (uint32_t)c->w_still)) {
+    if (fx_outside(w, (uint32_t)w_still)) {
         int32_t sh, gain, w_scaled;
         fx_load2((const int32_t *)&c->wm_shift, &c->wm_gain, &sh, &gain);
         w_scaled = w * (int32_t)((uint32_t)1u << (uint32_t)sh);
