@@ -251,7 +251,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
         uint32_t cc = in->ic_cnt;
         int32_t c4, alpha3;
         if (RARE(adc_at_rail(c, cc))) {
-            st = OBS_ST_INPUT_SAT;   /* the only bit st can hold yet */
+            st = (uint32_t)fx_opaque((int32_t)OBS_ST_INPUT_SAT);   /* the only bit st holds yet */
         }
         c4 = adc_q17(c, cc, adc_off);
         alpha3 = (2 * a4) - (b4 + c4);   /* 3 i_alpha */
