@@ -29,6 +29,7 @@ typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
                                  WORD_AFTER(obs_calib_t, w_free, w_still) &&
                                  WORD_AFTER(obs_calib_t, wm_shift, wm_gain) &&
                                  WORD_AFTER(obs_calib_t, fzf_k, fz_sum) &&
+                                 WORD_AFTER(obs_calib_t, vx_k, vx_lim) &&
                                  WORD_AFTER(obs_output_t, tw_q31, tas_q31) &&
                                  WORD_AFTER(obs_output_t, vx_q31, status) &&
                                  WORD_AFTER(obs_state_t, theta_hat, jumps)) ? 1 : -1];
@@ -157,15 +158,18 @@ static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t th
  * resistance reversed, the stop and the limit, tested as one: hi32 not in [-lim, -1]. */
 static inline int64_t vx_backward(const obs_calib_t *c, int64_t vx, q31_t acf, uint32_t *st)
 {
-    int64_t vx_next = vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));
-    int32_t hi = fx_hi32(vx_next);
-    int32_t back = -1 - hi;   /* in [0, lim) while still moving backwards within the limit */
-    if (RARE((uint32_t)back >= (uint32_t)c->vx_lim)) {   /* not in [-lim, -1] */
+    int32_t k, lim, hi, back;
+    int64_t vx_next;
+    fx_load2(&c->vx_k, &c->vx_lim, &k, &lim);
+    vx_next = vx + ((int64_t)k * (acf + (2 * c->ax_r1)));
+    hi = fx_hi32(vx_next);
+    back = -1 - hi;   /* in [0, lim) while still moving backwards within the limit */
+    if (RARE((uint32_t)back >= (uint32_t)lim)) {   /* not in [-lim, -1] */
         if (hi >= 0) {
             vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
             *st |= OBS_ST_STANDSTILL;
         } else {
-            vx_next = -(int64_t)c->vx_lim * 0x100000000LL;
+            vx_next = -(int64_t)lim * 0x100000000LL;
             *st |= OBS_ST_VX_LIMIT;
         }
     }
