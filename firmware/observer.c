@@ -32,7 +32,8 @@ typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
                                  WORD_AFTER(obs_calib_t, vx_k, vx_lim) &&
                                  WORD_AFTER(obs_output_t, tw_q31, tas_q31) &&
                                  WORD_AFTER(obs_output_t, vx_q31, status) &&
-                                 WORD_AFTER(obs_state_t, theta_hat, jumps)) ? 1 : -1];
+                                 WORD_AFTER(obs_state_t, theta_hat, jumps) &&
+                                 WORD_AFTER(obs_state_t, e_lim, seed)) ? 1 : -1];
 
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
@@ -131,9 +132,9 @@ static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t th
             w = 0;   /* one count or none: sensor jitter, not a speed */
         }
         s->xi = (int64_t)w * 0x100000000LL;
-        s->e_lim = c->e_jump;
         s->theta_hat = theta_m + (uint32_t)w;
-        s->seed = SEED_LOCKED;
+        fx_store2((int32_t *)&s->e_lim, (int32_t *)&s->seed, (int32_t)c->e_jump,
+                  (int32_t)SEED_LOCKED);
     } else if (seed == SEED_FIRST) {   /* after a reset (xi = 0): theta_hat = theta_m + 2^-32 turn */
         w = 0;
         s->theta_hat = theta_m + 1u;
