@@ -14,8 +14,9 @@
  *
  * Everything is static inline and plain C, with one exception behind one switch (FX_ACLE_SAT,
  * below): on a core with the DSP extension the sticky saturation of fx_ssat16/18() is SSAT and
- * the Q flag (ACLE intrinsics), and fx_mla_hi32/fx_mls_hi32() are SMMLA/SMMLS; elsewhere (the
- * host, Cortex-M0+, RISC-V) they are plain C with bit for bit the same results and the same
+ * the Q flag (ACLE intrinsics), fx_mla_hi32/fx_mls_hi32() are SMMLA/SMMLS and
+ * fx_load2/fx_store2() LDRD/STRD; elsewhere (the host, Cortex-M0+, RISC-V) they are plain C
+ * with bit for bit the same results and the same
  * "saturated" answer (tests/test_fixed.c; tests/sh/target_qemu.sh compares the two builds).
  * On Cortex-M4 gcc maps the 64-bit products to SMULL/SMLAL. The one other compiler-specific
  * line is the empty asm of fx_opaque(), an optimisation barrier that emits nothing. */
@@ -184,6 +185,8 @@ static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int
 {
     int32_t a, b;
     __asm__("ldrd %0, %1, %2" : "=r"(a), "=r"(b) : "m"(*p), "m"(*q));
+    (void)p;
+    (void)q;
     *lo = a;
     *hi = b;
 }
@@ -191,6 +194,10 @@ static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int
 static inline void fx_store2(int32_t *p, int32_t *q, int32_t lo, int32_t hi)
 {
     __asm__("strd %2, %3, %0" : "=m"(*p), "=m"(*q) : "r"(lo), "r"(hi));
+    (void)p;
+    (void)q;
+    (void)lo;
+    (void)hi;
 }
 #else
 static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int32_t *hi)

@@ -290,9 +290,10 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     fx_load2(&c->w_free, &c->w_still, &w_free, &w_still);
     e = fx_wrap_diff(theta_m, s->theta_hat);
     if (!RARE(fx_outside(e, s->e_lim))) {
+        uint32_t theta_next;
         w = pll_track(s, c, fx_opaque(e), w_free, &st);   /* fx_opaque: see fixed.h */
-        fx_store2((int32_t *)&s->theta_hat, (int32_t *)&s->jumps,
-                  (int32_t)(s->theta_hat + (uint32_t)w), 0);
+        theta_next = s->theta_hat + (uint32_t)w;
+        fx_store2((int32_t *)&s->theta_hat, (int32_t *)&s->jumps, (int32_t)theta_next, 0);
     } else {
         w = pll_rare(s, c, theta_m, e, &st);
     }
@@ -304,8 +305,10 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     w2 = 0;
     if (fx_outside(w, (uint32_t)w_still)) {
         int32_t sh, gain, w_scaled;
+        uint32_t pre;
         fx_load2((const int32_t *)&c->wm_shift, &c->wm_gain, &sh, &gain);
-        w_scaled = w * (int32_t)((uint32_t)1u << (uint32_t)sh);
+        pre = (uint32_t)1u << (uint32_t)sh;
+        w_scaled = w * (int32_t)pre;
         wm = fx_opaque(q31_from_acc61((int64_t)w_scaled * gain));
         w2 = fx_hi32((int64_t)wm * fx_negate_if(wm, fx_sign_mask(w)));
     }

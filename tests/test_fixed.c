@@ -287,3 +287,19 @@ TEST(fixed_mla_mls_hi32)
         }
     }
 }
+
+/* fx_load2 / fx_store2 (LDRD / STRD on the target): each word of the pair read and written in
+ * its place, the words around it untouched. */
+TEST(fixed_load2_store2)
+{
+    int32_t w[4] = {0x11111111, -0x22222222, 0x7FFFFFFF, 0x44444444};
+    int32_t lo = 0, hi = 0;
+    fx_load2(&w[1], &w[2], &lo, &hi);
+    CHECK_EQ_INT(lo, -0x22222222);
+    CHECK_EQ_INT(hi, 0x7FFFFFFF);
+    fx_store2(&w[1], &w[2], Q31_MIN, 5);
+    CHECK_EQ_INT(w[0], 0x11111111);
+    CHECK_EQ_INT(w[1], Q31_MIN);
+    CHECK_EQ_INT(w[2], 5);
+    CHECK_EQ_INT(w[3], 0x44444444);
+}
