@@ -14,8 +14,9 @@
  *
  * Everything is static inline and plain C, with one exception behind one switch (FX_ACLE_SAT,
  * below): on a core with the DSP extension the sticky saturation of fx_ssat16/18() is SSAT and
- * the Q flag (ACLE intrinsics), and fx_mla_hi32/fx_mls_hi32() are SMMLA/SMMLS; elsewhere (the
- * host, Cortex-M0+, RISC-V) they are plain C with bit for bit the same results and the same
+ * the Q flag (ACLE intrinsics), fx_mla_hi32/fx_mls_hi32() are SMMLA/SMMLS and
+ * fx_load2/fx_store2() LDRD/STRD; elsewhere (the host, Cortex-M0+, RISC-V) they are plain C
+ * with bit for bit the same results and the same
  * "saturated" answer (tests/test_fixed.c; tests/sh/target_qemu.sh compares the two builds).
  * On Cortex-M4 gcc maps the 64-bit products to SMULL/SMLAL. The one other compiler-specific
  * line is the empty asm of fx_opaque(), an optimisation barrier that emits nothing. */
@@ -176,7 +177,39 @@ static inline int32_t fx_mls_hi32(int32_t a, int32_t n, int32_t m)
     (void)m;
     return r;
 }
+/* *p and *q, two words that are adjacent (q is the word after p: the caller checks it at
+ * compile time), in one LDRD: gcc 12 pairs adjacent loads only now and then. Both words are
+ * the asm's memory operands, so that gcc knows what it reads; an address LDRD cannot encode
+ * (register offset, beyond +-1020) fails to assemble rather than run wrong. */
+static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int32_t *hi)
+{
+    int32_t a, b;
+    __asm__("ldrd %0, %1, %2" : "=r"(a), "=r"(b) : "m"(*p), "m"(*q));
+    (void)p;
+    (void)q;
+    *lo = a;
+    *hi = b;
+}
+/* *p = lo and *q = hi, two adjacent words as for fx_load2(), in one STRD. */
+static inline void fx_store2(int32_t *p, int32_t *q, int32_t lo, int32_t hi)
+{
+    __asm__("strd %2, %3, %0" : "=m"(*p), "=m"(*q) : "r"(lo), "r"(hi));
+    (void)p;
+    (void)q;
+    (void)lo;
+    (void)hi;
+}
 #else
+static inline void fx_load2(const int32_t *p, const int32_t *q, int32_t *lo, int32_t *hi)
+{
+    *lo = *p;
+    *hi = *q;
+}
+static inline void fx_store2(int32_t *p, int32_t *q, int32_t lo, int32_t hi)
+{
+    *p = lo;
+    *q = hi;
+}
 static inline uint32_t fx_sat_clear(fx_sat_t *f, uint32_t dep)
 {
     f->any = 0u;

@@ -21,9 +21,25 @@ typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
                                    sizeof(obs_lin_t) == 8u &&
                                    (sizeof(obs_est_calib_t) % 4u) == 0u) ? 1 : -1];
 
+/* The pairs fx_load2() and fx_store2() access as one LDRD / STRD: the second field is the word
+ * after the first. */
+#define WORD_AFTER(t, a, b) (offsetof(t, b) == (offsetof(t, a) + 4u))
+typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
+                                 WORD_AFTER(obs_calib_t, tm_k_iq, tm_k_idiq) &&
+                                 WORD_AFTER(obs_calib_t, w_free, w_still) &&
+                                 WORD_AFTER(obs_calib_t, wm_shift, wm_gain) &&
+                                 WORD_AFTER(obs_calib_t, fzf_k, fz_sum) &&
+                                 WORD_AFTER(obs_calib_t, vx_k, vx_lim) &&
+                                 WORD_AFTER(obs_output_t, tw_q31, tas_q31) &&
+                                 WORD_AFTER(obs_output_t, vx_q31, status) &&
+                                 WORD_AFTER(obs_state_t, theta_hat, jumps) &&
+                                 WORD_AFTER(obs_state_t, e_lim, seed)) ? 1 : -1];
+
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
 #define INV_3_Q32 1431655765         /* 1/3 * 2^32 */
+/* 2 INV_SQRT3_Q31 - 2^32: t + hi32(t BETA_K) = hi32(2 t INV_SQRT3_Q31) exactly, one SMMLA */
+#define BETA_K ((int32_t)((2LL * INV_SQRT3_Q31) - 0x100000000LL))
 
 /* obs_state_t.seed: the PLL starts on two samples (docs/observer.md step 2). */
 #define SEED_LOCKED 0u               /* tracking */
@@ -60,8 +76,9 @@ static inline int32_t adc_q17(const obs_calib_t *c, uint32_t cnt, int32_t off)
 /* A closed form without a constant, (k1 tm + k2 x) / 2^30 (calib.h). */
 static inline q31_t lin_eval(const obs_lin_t *l, q31_t tm, q31_t x)
 {
-    const obs_lin_t k = *l;
-    return q31_from_acc61(((int64_t)k.k2 * x) + ((int64_t)k.k1 * tm));
+    int32_t k1, k2;
+    fx_load2(&l->k1, &l->k2, &k1, &k2);
+    return q31_from_acc61(((int64_t)k2 * x) + ((int64_t)k1 * tm));
 }
 
 /* One ordinary PLL update with innovation e (|e| <= e_jump): xi += Ki e, w = xi + Kp e, both
@@ -71,11 +88,12 @@ static inline q31_t lin_eval(const obs_lin_t *l, q31_t tm, q31_t x)
  * before the update (reset, the seed and a jump's coast keep it so), so Ki e took it beyond,
  * e has the sign of the limit, and so has Kp e >= 0 (Kp >= 0): w = limit + hi32(Kp e) is at or
  * beyond it, and is limited to it. Returns w. */
-static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e, uint32_t *st)
+static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e, int32_t w_free,
+                                uint32_t *st)
 {
     int32_t w;
     int64_t xi = s->xi + ((int64_t)c->pll_ki * e);
-    if (RARE(fx_outside(fx_hi32(xi), (uint32_t)c->w_free))) {
+    if (RARE(fx_outside(fx_hi32(xi), (uint32_t)w_free))) {
         int32_t xh = fx_hi32(xi);
         if (fx_outside(xh, (uint32_t)c->w_max)) {   /* both at the limit */
             *st |= OBS_ST_SPEED_LIMIT;
@@ -92,7 +110,6 @@ static inline int32_t pll_track(obs_state_t *s, const obs_calib_t *c, int32_t e,
         s->xi = xi;
         w = fx_hi32(xi + ((int64_t)c->pll_kp * e));
     }
-    s->theta_hat += (uint32_t)w;
     return w;
 }
 
@@ -115,9 +132,9 @@ static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t th
             w = 0;   /* one count or none: sensor jitter, not a speed */
         }
         s->xi = (int64_t)w * 0x100000000LL;
-        s->e_lim = c->e_jump;
         s->theta_hat = theta_m + (uint32_t)w;
-        s->seed = SEED_LOCKED;
+        fx_store2((int32_t *)&s->e_lim, (int32_t *)&s->seed, (int32_t)c->e_jump,
+                  (int32_t)SEED_LOCKED);
     } else if (seed == SEED_FIRST) {   /* after a reset (xi = 0): theta_hat = theta_m + 2^-32 turn */
         w = 0;
         s->theta_hat = theta_m + 1u;
@@ -142,15 +159,18 @@ static inline int32_t pll_rare(obs_state_t *s, const obs_calib_t *c, uint32_t th
  * resistance reversed, the stop and the limit, tested as one: hi32 not in [-lim, -1]. */
 static inline int64_t vx_backward(const obs_calib_t *c, int64_t vx, q31_t acf, uint32_t *st)
 {
-    int64_t vx_next = vx + ((int64_t)c->vx_k * (acf + (2 * c->ax_r1)));
-    int32_t hi = fx_hi32(vx_next);
-    int32_t back = -1 - hi;   /* in [0, lim) while still moving backwards within the limit */
-    if (RARE((uint32_t)back >= (uint32_t)c->vx_lim)) {   /* not in [-lim, -1] */
+    int32_t k, lim, hi, back;
+    int64_t vx_next;
+    fx_load2(&c->vx_k, &c->vx_lim, &k, &lim);
+    vx_next = vx + ((int64_t)k * (acf + (2 * c->ax_r1)));
+    hi = fx_hi32(vx_next);
+    back = -1 - hi;   /* in [0, lim) while still moving backwards within the limit */
+    if (RARE((uint32_t)back >= (uint32_t)lim)) {   /* not in [-lim, -1] */
         if (hi >= 0) {
             vx_next = 0;   /* the car stops; it does not reverse through zero in one step */
             *st |= OBS_ST_STANDSTILL;
         } else {
-            vx_next = -(int64_t)c->vx_lim * 0x100000000LL;
+            vx_next = -(int64_t)lim * 0x100000000LL;
             *st |= OBS_ST_VX_LIMIT;
         }
     }
@@ -213,11 +233,13 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     fx_sat_t sat;
     uint32_t st = 0u, ca, cb, theta_m;
     int32_t a4, b4, t2, i_alpha4, i_beta4, neg_alpha4, iq_q30, idiq_q30, e, w, adc_off, vx_hi;
-    q31_t sin_e, cos_e, id, iq, tm, wm, w2, acf, fx, fzf;
+    int32_t w_free, w_still;
+    q31_t sin_e, cos_e, id, iq, tm, wm, w2, acf, fx, fzf, k1, k2;
     int64_t vx, vx_next;
 
     /* 1. Currents as Q17 (4 i_q15), exact. Clarke (1), amplitude-invariant, in Q17: i_beta =
-     * hi32(t2 * INV_SQRT3_Q31) for t2 = 8 (ia + 2 ib) or 8 (ib - ic), truncated; i_alpha of
+     * hi32(2 t2 * INV_SQRT3_Q31) for t2 = 4 (ia + 2 ib) or 4 (ib - ic), truncated (one SMMLA by
+     * BETA_K, which holds the factor 2); i_alpha of
      * three currents likewise, by INV_3_Q32; i_alpha and i_beta limited to [-2^17, 2^17). A
      * count beyond the range is |i| < 2^26: no sum or product below can overflow. The
      * zero-sequence current is not the observer's: the diagnosis checks the same sum
@@ -234,17 +256,18 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
         uint32_t cc = in->ic_cnt;
         int32_t c4, alpha3;
         if (RARE(adc_at_rail(c, cc))) {
-            st = OBS_ST_INPUT_SAT;   /* the only bit st can hold yet */
+            st = (uint32_t)fx_opaque((int32_t)OBS_ST_INPUT_SAT);   /* the only bit st holds yet */
         }
         c4 = adc_q17(c, cc, adc_off);
         alpha3 = (2 * a4) - (b4 + c4);   /* 3 i_alpha */
         i_alpha4 = fx_ssat18(fx_hi32((int64_t)alpha3 * INV_3_Q32), &sat);
-        t2 = 2 * (b4 - c4);
+        t2 = b4 - c4;
     } else {   /* i_alpha = ia: limited only for a count beyond the converter's range */
         i_alpha4 = fx_ssat18(a4, &sat);
-        t2 = (2 * a4) + (4 * b4);
+        /* opaque: else gcc keeps st apart from the MSR's zero, +2 on every path */
+        t2 = fx_opaque(a4 + (2 * b4));
     }
-    i_beta4 = fx_ssat18(fx_hi32((int64_t)t2 * INV_SQRT3_Q31), &sat);
+    i_beta4 = fx_ssat18(fx_mla_hi32(t2, t2, BETA_K), &sat);
 
     /* Angles in turn32 (2^32 = one turn), a count read as the centre of its cell; theta_e =
      * (P/2) theta_m wraps in the product. Park: Q17 current * Q30 trig = Q47, so the rounded
@@ -260,13 +283,17 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     /* Tm (6) from the exact Q30 products iq 2^15 and id iq, Q31 factors. */
     iq_q30 = iq * 32768;
     idiq_q30 = id * iq;
-    tm = q31_from_acc61(((int64_t)c->tm_k_iq * iq_q30) + ((int64_t)c->tm_k_idiq * idiq_q30));
+    fx_load2(&c->tm_k_iq, &c->tm_k_idiq, &k1, &k2);
+    tm = q31_from_acc61(((int64_t)k1 * iq_q30) + ((int64_t)k2 * idiq_q30));
 
     /* 2. Speed: the type-2 PLL on theta_m, in turn32 (angle) and turn32 per sample (speed). */
+    fx_load2(&c->w_free, &c->w_still, &w_free, &w_still);
     e = fx_wrap_diff(theta_m, s->theta_hat);
     if (!RARE(fx_outside(e, s->e_lim))) {
-        w = pll_track(s, c, fx_opaque(e), &st);   /* fx_opaque: see fixed.h */
-        s->jumps = 0u;
+        uint32_t theta_next;
+        w = pll_track(s, c, fx_opaque(e), w_free, &st);   /* fx_opaque: see fixed.h */
+        theta_next = s->theta_hat + (uint32_t)w;
+        fx_store2((int32_t *)&s->theta_hat, (int32_t *)&s->jumps, (int32_t)theta_next, 0);
     } else {
         w = pll_rare(s, c, theta_m, e, &st);
     }
@@ -276,10 +303,13 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
      * (angle-LSB jitter). ww = wm / G has the same Q31 value: FS(ww) = FS(wm) / G. */
     wm = 0;
     w2 = 0;
-    if (fx_outside(w, (uint32_t)c->w_still)) {
-        uint32_t pre = (uint32_t)1u << c->wm_shift;
-        int32_t w_scaled = w * (int32_t)pre;
-        wm = fx_opaque(q31_from_acc61((int64_t)w_scaled * c->wm_gain));
+    if (fx_outside(w, (uint32_t)w_still)) {
+        int32_t sh, gain, w_scaled;
+        uint32_t pre;
+        fx_load2((const int32_t *)&c->wm_shift, &c->wm_gain, &sh, &gain);
+        pre = (uint32_t)1u << (uint32_t)sh;
+        w_scaled = w * (int32_t)pre;
+        wm = fx_opaque(q31_from_acc61((int64_t)w_scaled * gain));
         w2 = fx_hi32((int64_t)wm * fx_negate_if(wm, fx_sign_mask(w)));
     }
     w2 = fx_opaque(w2);
@@ -289,17 +319,18 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     /* 3. Closed forms: a_cf (24), dwm (18) = (G/Rw) a_cf, whose Q31 value is a_cf's (FS(dwm) =
      * (G/Rw) FS(ax)), Tw (12), Tas (19), Fx (20) from Tm and a_cf, Fzf (21) from Fx, Fzr (22) =
      * m g cos(phi) - Fzf. */
-    acf = fx_opaque(q31_from_acc61(c->acf_k0 + ((int64_t)c->lin[OBS_LIN_AX].k1 * tm) +
-                                   ((int64_t)c->lin[OBS_LIN_AX].k2 * w2)));
+    fx_load2(&c->lin[OBS_LIN_AX].k1, &c->lin[OBS_LIN_AX].k2, &k1, &k2);
+    acf = fx_opaque(q31_from_acc61(c->acf_k0 + ((int64_t)k1 * tm) + ((int64_t)k2 * w2)));
     out->ww_q31 = wm;
     out->dwm_q31 = acf;
-    out->tw_q31 = lin_eval(&c->lin[OBS_LIN_TW], tm, acf);
-    out->tas_q31 = lin_eval(&c->lin[OBS_LIN_TAS], tm, acf);
+    fx_store2(&out->tw_q31, &out->tas_q31, lin_eval(&c->lin[OBS_LIN_TW], tm, acf),
+              lin_eval(&c->lin[OBS_LIN_TAS], tm, acf));
     fx = lin_eval(&c->lin[OBS_LIN_FX], tm, acf);
-    fzf = q31_from_acc61(c->fzf_k0 + ((int64_t)c->fzf_k * fx));
+    fx_load2(&c->fzf_k, (const int32_t *)&c->fz_sum, &k1, &k2);
+    fzf = q31_from_acc61(c->fzf_k0 + ((int64_t)k1 * fx));
     out->fx_q31 = fx;
     out->fzf_q31 = fzf;
-    out->fzr_q31 = fx_wrap_diff(c->fz_sum, (uint32_t)fzf);
+    out->fzr_q31 = fx_wrap_diff((uint32_t)k2, (uint32_t)fzf);
     out->ax_q31 = acf;
 
     /* 4. vx = sum of ax Ts, exact in 64 bits, where ax is a_cf shaped by the standstill rule
@@ -327,8 +358,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     s->vx = vx_next;
     vx_hi = fx_hi32(vx_next);
     st |= fx_sat_occurred(&sat);
-    out->vx_q31 = vx_hi;
-    out->status = st;
+    fx_store2(&out->vx_q31, (int32_t *)&out->status, vx_hi, (int32_t)st);
 }
 
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
