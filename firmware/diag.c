@@ -274,7 +274,8 @@ static inline uint32_t at_rail(const obs_calib_t *c, uint32_t cnt)
     return ((cnt - 1u) >= c->adc_rail) ? 1u : 0u;
 }
 
-/* A count beyond the converter's range reads as its top rail, as in the observer. */
+/* A count beyond the converter's range reads as its top rail (the observer reads it as it is and
+ * limits the current): that keeps |i| <= 2^15 for the bounds of the sector sums. */
 static inline uint32_t clamp_cnt(const obs_calib_t *c, uint32_t cnt)
 {
     const uint32_t top = c->adc_rail + 1u;
