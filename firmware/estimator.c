@@ -71,11 +71,11 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->phi_lp = 0;
     s->z_lp = 0;
     s->u_sub = 0;
-    for (i = 0u; i < EST_WINDOW_MAX; i++) {
+    s->v_sub = 0;
+    for (i = 0u; i <= EST_WINDOW_MAX; i++) {
         s->u_ring[i] = 0;
         s->v_ring[i] = 0;
     }
-    s->v_ring[EST_WINDOW_MAX] = 0;
     for (i = 0u; i < 2u; i++) {
         s->snap_v[i] = 0;
         s->snap_d[i] = 0;
@@ -83,7 +83,6 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->snap_n[i] = 0u;
     }
     s->ring_at = 0u;
-    s->u_at = 0u;
     s->run = 0u;
     s->fresh = 1u;
     s->sub_ok = 1u;
@@ -242,37 +241,46 @@ static void snap_block(est_state_t *s, const obs_est_calib_t *c, int32_t amod)
     }
 }
 
-/* The sub-rate: sums per sub-period, a ring of rls_window of them, the update when the last
- * rls_window sub-periods were all informative (moving, no brake or its hold-off, no slip). */
+/* The sub-rate: sums per sub-period, a ring of rls_window + 1 of them, the update when the last
+ * rls_window + 1 sub-periods were all informative (moving, no brake or its hold-off, no slip).
+ * The speed of a sub-period is the mean of its blocks' wheel speeds, not the last one's: the
+ * PLL's speed noise is nearly white from block to block (14 mm/s rms per block, 2.6 mm/s in
+ * the mean of 20), and the window's acceleration z is a difference of two such speeds. The
+ * difference of two sub-period means n sub-periods apart is the acceleration weighted by a
+ * trapezoid (ramps of one sub-period at both ends): the regressor is the drive force's mean
+ * under the same trapezoid, the n - 1 sub-periods between in full and the two ends in half. */
 static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32_t vm,
                       uint32_t informative)
 {
     s->u_sub = q31_sat((int64_t)s->u_sub + u);
+    s->v_sub = q31_sat((int64_t)s->v_sub + vm);
     if (informative == 0u) {
         s->sub_ok = 0u;
     }
     s->blk++;
     if (s->blk >= c->rls_decim) {
         uint32_t n = c->rls_window, at = s->ring_at, oldest;
-        s->u_ring[s->u_at] = mulk(s->u_sub, c->u_mean);
-        s->u_at = ((s->u_at + 1u) >= n) ? 0u : (s->u_at + 1u);
-        s->v_ring[at] = vm;
+        int32_t v_mean = mulk(s->v_sub, c->u_mean);
+        s->u_ring[at] = mulk(s->u_sub, c->u_mean);
+        s->v_ring[at] = v_mean;
         s->run = (s->sub_ok != 0u) ? (s->run + 1u) : 0u;
         if (s->run == 0u) {
             s->fresh = 1u;
         }
-        s->ring_at = (at >= n) ? 0u : (at + 1u);   /* v_ring holds n + 1 speeds */
+        s->ring_at = (at >= n) ? 0u : (at + 1u);   /* the rings hold n + 1 sub-periods */
         oldest = s->ring_at;                        /* n sub-periods ago */
-        if (s->run >= n) {
+        if (s->run > n) {
             int64_t sum = 0;
             uint32_t i;
-            for (i = 0u; i < n; i++) {
+            for (i = 0u; i <= n; i++) {
                 sum += s->u_ring[i];
             }
-            rls_update(s, c, vm - s->v_ring[oldest], q31_sat(sum));
-            s->run = n;
+            sum -= fx_asr64((int64_t)s->u_ring[oldest] + s->u_ring[at], 1u);
+            rls_update(s, c, v_mean - s->v_ring[oldest], q31_sat(sum));
+            s->run = n + 1u;
         }
         s->u_sub = 0;
+        s->v_sub = 0;
         s->blk = 0u;
         s->sub_ok = 1u;
     }

@@ -65,14 +65,15 @@ typedef struct {
     int32_t d_ref;               /* A: the disturbance before the brake was pressed */
     int32_t phi_lp, z_lp;        /* A: recent means of the regressor and the output */
     int32_t u_sub;               /* F: sum of the drive force less drag over this sub-period */
-    int32_t u_ring[EST_WINDOW_MAX];       /* F: sub-period means */
-    int32_t v_ring[EST_WINDOW_MAX + 1u];  /* V: wheel speed at the sub-period ends */
+    int32_t v_sub;               /* V: sum of the wheel speed over this sub-period */
+    int32_t u_ring[EST_WINDOW_MAX + 1u];  /* F: sub-period means of the drive force less drag */
+    int32_t v_ring[EST_WINDOW_MAX + 1u];  /* V: sub-period means of the wheel speed */
     /* the filter as it was one and two sub-periods ago, and the model's acceleration since
      * (A sums): a spin or lock is seen some blocks late, and the filter goes back to before */
     int64_t snap_v[2];
     int32_t snap_d[2], snap_a[2];
     uint32_t snap_n[2];
-    uint32_t ring_at, u_at, run, fresh, sub_ok, blk;
+    uint32_t ring_at, run, fresh, sub_ok, blk;
     int64_t x2_lp;               /* x2 low-passed over distance, Q56 */
     int32_t x2_0, x2_k, bx;      /* A: x2 and its slope per X0 at the brake; Q16 m since */
     uint32_t hold, coast, updates, rest;

@@ -216,13 +216,16 @@ TEST(estimator_gating)
     static bench_t b;
     est_result_t before, reset;
     unsigned k;
+    double v_lo, v_hi;
     bench_init(&b, 1800.0, no_carry);
     reset = b.r;
-    b.v = 2.0;   /* below 3 m/s: crawl with changing torque */
+    v_hi = 0.95 * b.p.estimator_rls_min_speed_mps;   /* below it: crawl with changing torque */
+    v_lo = 0.6 * b.p.estimator_rls_min_speed_mps;
+    b.v = v_lo;
     for (k = 0; k < 20000u; k++) {
         bench_block(&b, 60.0 + 50.0 * sin(k * 1e-3 * 3.0));
-        if (b.v > 2.8) {
-            b.v = 2.0;
+        if (b.v > v_hi) {
+            b.v = v_lo;
         }
     }
     CHECK_EQ_INT(b.r.mass_q31, reset.mass_q31);
@@ -251,6 +254,56 @@ TEST(estimator_gating)
         bench_block(&b, drive_torque(&b));
     }
     CHECK(b.r.mass_q31 != before.mass_q31);
+}
+
+/* A launch from rest up a 3 % grade, the car 15 % heavier than the params say: the torque of a
+ * driver's launch, up to 190 N m in 0.7 s and back to 150, plus a 1 Hz ripple. The mass is
+ * learned within the launch, before the car reaches 3 m/s (the RLS's speed gate before this
+ * test): measured -3.2 % at 2 s (2.2 m/s) against the params' -13 %. And with the PLL's speed
+ * noise on the wheel speed (white from block to block, 14 mm/s rms: what the 12-bit angle leaves
+ * through the 50 Hz loop on the real drive; a fixed LCG), 8 seeds move that by at most 1.7 %
+ * (the sub-period's mean speed); the last block's speed, as before, moved it by up to 9.3 %. The
+ * double model is the bench's vehicle. */
+static double launch_torque(double t)
+{
+    double ramp = t < 0.7 ? 190.0 * t / 0.7 : (t < 1.5 ? 190.0 - 40.0 * (t - 0.7) / 0.8 : 150.0);
+    return ramp + 25.0 * sin(2.0 * 3.14159265 * 1.0 * t);
+}
+
+static double launch_mass_err(double seconds, double noise, uint32_t seed, double *v_end)
+{
+    static bench_t b;
+    uint32_t lcg = seed;
+    unsigned k, blocks = (unsigned)(seconds * 1000.0);
+    bench_init(&b, 1667.5, NULL);
+    b.grade = atan(0.03);
+    for (k = 0; k < blocks; k++) {
+        double u = 0.0;
+        unsigned j;
+        for (j = 0; j < 12u; j++) {   /* about Gaussian, rms 1 */
+            lcg = lcg * 1664525u + 1013904223u;
+            u += (double)(lcg >> 8) / 16777216.0;
+        }
+        b.wheel_extra = b.v > 0.0 ? noise * (u - 6.0) : 0.0;
+        bench_block(&b, launch_torque(b.t));
+    }
+    *v_end = b.v;
+    return b.out.mass / 1667.5 - 1.0;
+}
+
+TEST(estimator_mass_at_the_launch)
+{
+    double v = 0.0, worst = 0.0, clean = launch_mass_err(2.0, 0.0, 0u, &v);
+    uint32_t seed;
+    for (seed = 1u; seed <= 8u; seed++) {
+        double v_n, e = launch_mass_err(2.0, 0.014, seed, &v_n);
+        worst = fabs(e - clean) > worst ? fabs(e - clean) : worst;
+    }
+    printf("note: launch: mass %+.2f %% at 2 s (%.2f m/s; the params' -13.0 %%), the noise's "
+           "effect at most %.2f %% (8 seeds)\n", 100.0 * clean, v, 100.0 * worst);
+    CHECK(v < 3.0);
+    CHECK(fabs(clean) < 0.04);
+    CHECK(worst < 0.03);
 }
 
 /* The brake force on a synthetic stop: 25 m/s, the pedal pressed, the force ramping to 8 kN
