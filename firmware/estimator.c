@@ -253,14 +253,14 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
                       uint32_t informative)
 {
     s->u_sub = q31_sat((int64_t)s->u_sub + u);
-    s->v_sub = q31_sat((int64_t)s->v_sub + vm);
+    s->v_sub += vm;
     if (informative == 0u) {
         s->sub_ok = 0u;
     }
     s->blk++;
     if (s->blk >= c->rls_decim) {
         uint32_t n = c->rls_window, at = s->ring_at, oldest;
-        int32_t v_mean = mulk(s->v_sub, c->u_mean);
+        int32_t v_mean = q31_sat(fx_asr64(s->v_sub * c->u_mean.k, c->u_mean.sh));
         s->u_ring[at] = mulk(s->u_sub, c->u_mean);
         s->v_ring[at] = v_mean;
         s->run = (s->sub_ok != 0u) ? (s->run + 1u) : 0u;

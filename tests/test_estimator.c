@@ -306,6 +306,32 @@ TEST(estimator_mass_at_the_launch)
     CHECK(worst < 0.03);
 }
 
+/* A slow sub-rate (rls_rate_hz 1: sub-periods of 1000 blocks) at 40 m/s: the sub-period's sum
+ * of wheel speeds (2.6e9 in V) needs more than 32 bits. The car 15 % heavier than the params
+ * (-13 %): measured -4.2 % after 600 s at one update per second; a 32-bit sum, saturated, read
+ * +74 %. */
+static void slow_rls(params_t *p)
+{
+    p->estimator_rls_rate_hz = 1.0;
+    p->estimator_rls_window_s = 4.0;
+}
+
+TEST(estimator_slow_sub_rate_at_speed)
+{
+    static bench_t b;
+    unsigned k;
+    bench_init(&b, 1667.5, slow_rls);
+    drive_to(&b, 40.0, 60.0);
+    for (k = 0; k < 600000u; k++) {   /* 600 s at 38-42 m/s, the torque weaving */
+        double v_ref = 40.0 + 2.0 * sin(2.0 * 3.14159265 * b.t / 30.0);
+        double ff = (b.m * 9.81 * 0.013 + 0.4733 * b.v * b.v) * 0.43 / 8.75;
+        bench_block(&b, ff + 150.0 * (v_ref - b.v) + 60.0 * sin(2.0 * 3.14159265 * b.t / 8.0));
+    }
+    printf("note: 1 Hz sub-rate at %.1f m/s: mass %+.2f %%\n", b.v, 100.0 * (b.out.mass / 1667.5 - 1.0));
+    CHECK(b.v > 35.0);
+    CHECK_NEAR(b.out.mass / 1667.5, 1.0, 0.06);
+}
+
 /* The brake force on a synthetic stop: 25 m/s, the pedal pressed, the force ramping to 8 kN
  * in 0.5 s, held, and released at 5 m/s; regeneration 40 N m meanwhile. With the switch, and
  * without it (detected as an unexplained deceleration, slightly later). */
