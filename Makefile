@@ -32,6 +32,14 @@ HOST_CFLAGS := $(STD) -O2 -g $(WARN) $(INC) -MMD -MP -D_POSIX_C_SOURCE=200809L
 FW_HOST_FLAGS := -mgeneral-regs-only
 SAN_FLAGS   := -O1 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 HOST_LDLIBS := -lm
+# Link-time optimisation of what a replay calls across files per sample (make bench): the HAL
+# stub, the PWM and background tasks (hal/), the recording reader and cli_replay. LTO inlines
+# those calls. Only these objects of the plain host build: the firmware objects stay out, so
+# that -mgeneral-regs-only judges them at compile time and their code is the one tested, and
+# the san variant is built without.
+HOST_LTO      := -flto=auto
+HOST_LTO_SRCS := $(wildcard hal/*.c) host_sim/io/recording.c host_sim/tools/cli.c
+HOST_LDFLAGS   = -O2 -g $(WARN) $(HOST_LTO)
 
 # --- sources, filled in by the module.mk files ------------------------------------------------
 FW_SRCS      :=   # firmware/: the portable observer core
@@ -51,7 +59,7 @@ $(BUILD)/host/obj/firmware/%.o: firmware/%.c
 $(BUILD)/host/obj/%.o: %.c
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC      $<")
-	$(Q)$(HOST_CC) $(HOST_CFLAGS) -c $< -o $@
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(if $(filter $<,$(HOST_LTO_SRCS)),$(HOST_LTO)) -c $< -o $@
 $(BUILD)/san/obj/firmware/%.o: firmware/%.c
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC san  $<")
@@ -62,7 +70,7 @@ $(BUILD)/san/obj/%.o: %.c
 	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(SAN_FLAGS) -c $< -o $@
 
 $(BUILD)/host/libev.a: $(call HOST_OBJ,host)
-	$(Q)rm -f $@ && ar rcs $@ $^
+	$(Q)rm -f $@ && gcc-ar rcs $@ $^
 $(BUILD)/san/libev.a: $(call HOST_OBJ,san)
 	$(Q)rm -f $@ && ar rcs $@ $^
 
@@ -70,7 +78,7 @@ $(BUILD)/san/libev.a: $(call HOST_OBJ,san)
 HOST_TOOLS := $(addprefix $(BUILD)/host/,$(TOOLS))
 $(HOST_TOOLS): $(BUILD)/host/%: $(BUILD)/host/obj/host_sim/tools/%.o $(BUILD)/host/libev.a
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(HOST_CC) $^ -o $@ $(HOST_LDLIBS)
+	$(Q)$(HOST_CC) $(HOST_LDFLAGS) $^ -o $@ $(HOST_LDLIBS)
 
 # The test runner: every TEST(name) in tests/*.c is found by grep, so adding a test is adding it.
 $(BUILD)/gen/test_list.h: $(TEST_SRCS)
@@ -81,7 +89,7 @@ $(BUILD)/host/obj/tests/main.o $(BUILD)/san/obj/tests/main.o: $(BUILD)/gen/test_
 $(BUILD)/host/obj/tests/%.o: HOST_CFLAGS += -I$(BUILD)/gen -Itests
 $(BUILD)/san/obj/tests/%.o: HOST_CFLAGS += -I$(BUILD)/gen -Itests
 $(BUILD)/host/unit_tests: $(call TEST_OBJ,host) $(BUILD)/host/libev.a
-	$(Q)$(HOST_CC) $^ -o $@ $(HOST_LDLIBS)
+	$(Q)$(HOST_CC) $(HOST_LDFLAGS) $^ -o $@ $(HOST_LDLIBS)
 $(BUILD)/san/unit_tests: $(call TEST_OBJ,san) $(BUILD)/san/libev.a
 	$(Q)$(HOST_CC) $(SAN_FLAGS) $^ -o $@ $(HOST_LDLIBS)
 

@@ -7,11 +7,9 @@
 static rec_reader_t *reader;
 static hal_task_fn task;
 static obs_sample_t current;
-static double current_t_s;
-static uint64_t current_index;
+static uint64_t attach_count;   /* rec_count(reader) at hal_host_attach */
 static hal_host_sink_fn telemetry;
 static uint32_t rate_hz;
-static uint16_t current_brake = HAL_BRAKE_UNKNOWN;
 
 void hal_init(const obs_calib_t *c)
 {
@@ -35,9 +33,16 @@ uint16_t hal_angle_read(void)
     return current.theta_cnt;
 }
 
+/* The sample's index, time and brake switch are the reader's (of the sample it returned
+ * last), asked for only when wanted: none of them costs the replay anything per sample. */
+static int have_sample(void)
+{
+    return (reader != NULL) && (rec_count(reader) > attach_count);
+}
+
 uint16_t hal_brake_read(void)
 {
-    return current_brake;
+    return have_sample() ? (uint16_t)rec_brake(reader) : (uint16_t)HAL_BRAKE_UNKNOWN;
 }
 
 void hal_pwm_task_register(hal_task_fn t)
@@ -48,7 +53,7 @@ void hal_pwm_task_register(hal_task_fn t)
 /* On the host the free-running counter counts samples. */
 uint32_t hal_cycles(void)
 {
-    return (uint32_t)current_index;
+    return (uint32_t)hal_host_index();
 }
 
 uint32_t hal_cycles_hz(void)
@@ -71,10 +76,8 @@ void hal_host_telemetry(hal_host_sink_fn sink)
 void hal_host_attach(rec_reader_t *r)
 {
     reader = r;
-    current_index = 0u;
+    attach_count = (r != NULL) ? rec_count(r) : 0u;
     (void)memset(&current, 0, sizeof current);
-    current_t_s = 0.0;
-    current_brake = HAL_BRAKE_UNKNOWN;
     rate_hz = (r != NULL) ? (uint32_t)(rec_rate_hz(r) + 0.5) : 0u;
 }
 
@@ -91,10 +94,12 @@ static void put_msg(char *err, size_t errlen, const char *msg)
     }
 }
 
+/* Per sample: the reader (its fast path), the task, the main loop's poll. */
 int hal_host_run(uint64_t max_samples, char *err, size_t errlen)
 {
     uint64_t n = 0u;
-    uint64_t first;
+    rec_reader_t *const r = reader;
+    const uint64_t end = (max_samples == 0u) ? UINT64_MAX : max_samples;
     int rc = 1;
     if (reader == NULL) {
         put_msg(err, errlen, "hal_host_run: no recording attached");
@@ -103,16 +108,14 @@ int hal_host_run(uint64_t max_samples, char *err, size_t errlen)
         put_msg(err, errlen, "hal_host_run: no PWM task registered");
         rc = -1;
     } else {
-        first = rec_count(reader);
-        while ((rc > 0) && ((max_samples == 0u) || (n < max_samples))) {
-            rc = rec_read(reader, &current_t_s, &current);
-            if (rc > 0) {
-                current_index = first + n;
-                current_brake = (uint16_t)rec_brake(reader);
-                task();
-                (void)bg_task_poll();   /* the board's main loop, between two interrupts */
-                n++;
+        while (n != end) {
+            rc = rec_read(r, NULL, &current);
+            if (rc <= 0) {
+                break;
             }
+            task();
+            (void)bg_task_poll();   /* the board's main loop, between two interrupts */
+            n++;
         }
         if (rc < 0) {
             put_msg(err, errlen, rec_error(reader));
@@ -123,12 +126,12 @@ int hal_host_run(uint64_t max_samples, char *err, size_t errlen)
 
 uint64_t hal_host_index(void)
 {
-    return current_index;
+    return have_sample() ? rec_count(reader) - 1u : 0u;
 }
 
 double hal_host_time_s(void)
 {
-    return current_t_s;
+    return have_sample() ? rec_time_s(reader) : 0.0;
 }
 
 const obs_sample_t *hal_host_sample(void)

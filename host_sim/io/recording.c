@@ -1,6 +1,9 @@
 /* Recording readers and writers (recording.h; the binary layout is README "File formats").
  * Both formats go through one buffer of REC_BUF bytes filled by large freads, so a
- * sample costs no system call and memory stays constant however long the recording is. */
+ * sample costs no system call and memory stays constant however long the recording is.
+ * A binary frame is read by one of two paths that give the same results: the generic one
+ * (bin_read: any channel order, every check at every frame) and, for the layout the writer
+ * writes, a fast one in rec_read (one 8-byte load, its range check a mask; see bin_fast_*). */
 #include "recording.h"
 #include "errmsg.h"
 
@@ -12,6 +15,7 @@
 #include <unistd.h>
 
 #define REC_BUF      (1u << 20)   /* read buffer; also the longest CSV line */
+#define REC_SLACK    8u           /* bytes after it: the CSV's NUL, the fast path's 8-byte load */
 #define REC_MAX_COLS 64
 #define REC_NAME_LEN 64           /* column name incl. NUL (binary names: 32 bytes) */
 #define PERIOD_TOL   0.01         /* sample period vs 1/pwm_hz */
@@ -156,6 +160,14 @@ struct rec_reader {
     double rate_hz, t0_s, period_s;
     uint64_t frames;
     const unsigned char *frame;   /* the frame last returned */
+    size_t brake_off;             /* byte offset of the brake channel in a frame */
+    /* the fast path (rec_read, bin_fast_setup): frames it may still return before the generic
+     * path has to look again (buffer end, frame count; 0 for CSV, other layouts, after an
+     * error), and the masks of the inputs in a frame's first 8 bytes, read as one word */
+    uint64_t fast_left;
+    int fast_layout;
+    uint64_t fast_bad, fast_keep, fast_move;
+    unsigned fast_brake_bad, fast_brake_keep, fast_brake_set;   /* the brake channel's, or none */
 };
 
 static int fail(rec_reader_t *r, const char *fmt, ...)
@@ -165,6 +177,7 @@ static int fail(rec_reader_t *r, const char *fmt, ...)
     (void)vsnprintf(r->err, sizeof r->err, fmt, ap);
     va_end(ap);
     r->failed = 1;
+    r->fast_left = 0u;
     return -1;
 }
 
@@ -452,7 +465,9 @@ static int csv_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
         }
         s->theta_cnt = rec_angle_to_cnt(&r->p, r->val[r->in_col[IN_TH]]);
     }
-    *t_s = t;
+    if (t_s != NULL) {
+        *t_s = t;
+    }
     r->count++;
     return 1;
 }
@@ -471,6 +486,59 @@ static int bin_check_input(rec_reader_t *r, int k, double scale, double offset, 
                     why, scale, offset);
     }
     return 0;
+}
+
+/* The fast path's layout: the inputs first, in the order the writer writes them (ia_cnt,
+ * ib_cnt, [ic_cnt,] theta_cnt: channel k at byte 2 k), on a little-endian host, so that a
+ * frame's first 8 bytes read as one word hold them in obs_sample_t's order of ia_cnt .. theta_cnt
+ * once theta_cnt is moved up over the absent ic_cnt (two currents). Any other layout, or a
+ * big-endian host, takes the generic path at every frame. */
+typedef char sample_laid_out_as_a_word[(offsetof(obs_sample_t, ia_cnt) == 0u &&
+                                        offsetof(obs_sample_t, ib_cnt) == 2u &&
+                                        offsetof(obs_sample_t, ic_cnt) == 4u &&
+                                        offsetof(obs_sample_t, theta_cnt) == 6u) ? 1 : -1];
+static void bin_fast_setup(rec_reader_t *r)
+{
+    static const uint16_t one = 1u;
+    const uint64_t adc_bad = (uint64_t)(0xffffu & ~r->adc_max);
+    const uint64_t angle_bad = (uint64_t)(0xffffu & ~r->angle_max);
+    int k, in_order = 1;
+    for (k = 0; k < IN_N; k++) {
+        int want = (k == IN_TH) ? 2 + r->three_phase : k;
+        if (r->in_col[k] >= 0 && r->in_col[k] != want) {
+            in_order = 0;
+        }
+    }
+    r->fast_layout = in_order && *(const unsigned char *)&one == 1u;
+    if (r->three_phase) {   /* ia ib ic theta: the word is the sample */
+        r->fast_bad = adc_bad | (adc_bad << 16) | (adc_bad << 32) | (angle_bad << 48);
+        r->fast_keep = UINT64_MAX;
+        r->fast_move = 0u;
+    } else {                /* ia ib theta x: theta up 16 bits, ic_cnt = 0 */
+        r->fast_bad = adc_bad | (adc_bad << 16) | (angle_bad << 32);
+        r->fast_keep = 0xffffffffu;
+        r->fast_move = (uint64_t)0xffffu << 32;
+    }
+    /* with a brake channel: 0 or 1, taken as it is; without: brake_off 0 reads ia_cnt, which
+     * the masks ignore for HAL_BRAKE_UNKNOWN */
+    r->fast_brake_bad = r->brake_col >= 0 ? 0xfffeu : 0u;
+    r->fast_brake_keep = r->brake_col >= 0 ? 0xffffu : 0u;
+    r->fast_brake_set = r->brake_col >= 0 ? 0u : HAL_BRAKE_UNKNOWN;
+}
+
+/* How many frames the fast path may return from here: whole frames in the buffer, no further
+ * than the header's frame count (reaching the count, running dry and errors are the generic
+ * path's). */
+static void bin_fast_update(rec_reader_t *r)
+{
+    uint64_t n = 0u;
+    if (r->fast_layout && !r->failed) {
+        n = (uint64_t)((r->len - r->pos) / r->frame_bytes);
+        if (r->frames != 0u && r->frames - r->count < n) {
+            n = r->frames - r->count;
+        }
+    }
+    r->fast_left = n;
 }
 
 static int bin_header(rec_reader_t *r)
@@ -564,10 +632,13 @@ static int bin_header(rec_reader_t *r)
                         "(0 released, 1 pressed)", r->name);
         }
     }
+    r->brake_off = r->brake_col >= 0 ? 2u * (size_t)r->brake_col : 0u;
     r->frame_bytes = 2u * nch;
     r->period_s = 1.0 / r->rate_hz;
     r->pos += hsize;
     list_extras(r);
+    bin_fast_setup(r);
+    bin_fast_update(r);
     return 0;
 }
 
@@ -615,7 +686,7 @@ static int bin_range_error(rec_reader_t *r, const obs_sample_t *s)
     return -1;
 }
 
-/* The per-sample path, kept short: a replay spends a good part of its time here. */
+/* The generic path of a frame: any layout, and the fast path's fallback. */
 static int bin_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
 {
     const unsigned char *p;
@@ -637,7 +708,7 @@ static int bin_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
         return bin_range_error(r, s);
     }
     if (r->brake_col >= 0) {
-        uint16_t b = get_u16(p + 2u * (size_t)r->brake_col);
+        uint16_t b = get_u16(p + r->brake_off);
         if (b > 1u) {
             char where[sizeof r->name + 32];
             snprintf(where, sizeof where, "%s: record %llu", r->name,
@@ -646,7 +717,9 @@ static int bin_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
         }
         r->brake = b;
     }
-    *t_s = r->t0_s + (double)r->count * r->period_s;
+    if (t_s != NULL) {
+        *t_s = r->t0_s + (double)r->count * r->period_s;
+    }
     r->count++;
     return 1;
 }
@@ -655,7 +728,7 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
 {
     rec_reader_t *r = calloc(1, sizeof *r);
     int rc;
-    if (r == NULL || (r->buf = malloc(REC_BUF + 1u)) == NULL) {
+    if (r == NULL || (r->buf = calloc(1, REC_BUF + REC_SLACK)) == NULL) {
         err_say(err, errlen, "%s: out of memory", path);
         free(r);
         return NULL;
@@ -697,12 +770,63 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
     return r;
 }
 
-int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
+/* Every frame the fast path does not take (rec_read); out of line, so that the fast path
+ * needs no stack frame. */
+__attribute__((noinline)) static int read_slow(rec_reader_t *r, double *t_s, obs_sample_t *s)
 {
+    int rc;
     if (r->failed) {
         return -1;
     }
-    return r->fmt == FMT_BIN ? bin_read(r, t_s, s) : csv_read(r, t_s, s);
+    if (r->fmt != FMT_BIN) {
+        return csv_read(r, t_s, s);
+    }
+    rc = bin_read(r, t_s, s);
+    bin_fast_update(r);
+    return rc;
+}
+
+/* The per-sample path: a replay spends a good part of its time here. The fast path takes a
+ * frame the generic one would accept with the same result (the inputs in range, the brake 0 or
+ * 1); any other frame, and every frame it may not take (fast_left), goes the generic way,
+ * which reports the error. */
+inline int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
+{
+    if (r->fast_left != 0u) {
+        const unsigned char *p = r->buf + r->pos;
+        const unsigned brake = get_u16(p + r->brake_off);
+        uint64_t w;
+        memcpy(&w, p, sizeof w);
+        if (((w & r->fast_bad) | (brake & r->fast_brake_bad)) == 0u) {
+            w = (w & r->fast_keep) | ((w & r->fast_move) << 16);
+            memcpy(s, &w, sizeof w);
+            s->three_phase = (uint16_t)r->three_phase;
+            r->brake = (brake & r->fast_brake_keep) | r->fast_brake_set;
+            r->frame = p;
+            r->pos += r->frame_bytes;
+            r->fast_left--;
+            if (t_s != NULL) {
+                *t_s = r->t0_s + (double)r->count * r->period_s;
+            }
+            r->count++;
+            return 1;
+        }
+    }
+    return read_slow(r, t_s, s);
+}
+
+double rec_time_s(const rec_reader_t *r)
+{
+    if (r->count == 0u) {
+        return (double)NAN;
+    }
+    return r->fmt == FMT_BIN ? r->t0_s + (double)(r->count - 1u) * r->period_s : r->t_prev;
+}
+
+void rec_fast_path_off(rec_reader_t *r)
+{
+    r->fast_layout = 0;
+    r->fast_left = 0u;
 }
 
 const char *rec_error(const rec_reader_t *r)

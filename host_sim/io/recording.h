@@ -52,9 +52,16 @@ typedef struct rec_reader rec_reader_t;
  * channel scales must match the params. Returns NULL with `err` filled on failure. */
 rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t errlen);
 
-/* Next sample: 1 = `t_s` and `s` filled, 0 = end of input, -1 = bad input (rec_error()). */
+/* Next sample: 1 = `t_s` and `s` filled, 0 = end of input, -1 = bad input (rec_error()).
+ * `t_s` may be NULL (rec_time_s gives the time when it is wanted). */
 int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s);
 const char *rec_error(const rec_reader_t *r);
+/* The time of the sample rec_read() returned last, as it gave it in `t_s` (NAN before the
+ * first). */
+double rec_time_s(const rec_reader_t *r);
+/* Read every further frame of a binary recording through the generic path, which the fast one
+ * (recording.c) must agree with: for the tests that compare the two. */
+void rec_fast_path_off(rec_reader_t *r);
 
 /* Samples returned so far (the index of the next one). */
 uint64_t rec_count(const rec_reader_t *r);
