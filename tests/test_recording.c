@@ -601,3 +601,208 @@ TEST(rec_brake_bin_errors)
     }
     (void)remove(path);
 }
+
+/* --- the binary reader's fast path against its generic path ---------------------------------- */
+
+/* A binary recording written by hand (not by rec_writer), so that the channels can come in any
+ * order: channel c of frame k holds layout_raw(k, name); `bad_at` (a record number from 1, or
+ * 0) gets `bad_name` = `bad_raw` instead; the header announces `announce` frames. */
+typedef struct {
+    const char *name[8];
+    size_t nch;
+} layout_t;
+
+static unsigned layout_raw(uint64_t k, const char *name)
+{
+    uint32_t x = (uint32_t)(k * 2654435761u);
+    if (strcmp(name, "ia_cnt") == 0) {
+        return x % 4096u;
+    }
+    if (strcmp(name, "ib_cnt") == 0) {
+        return (x >> 12) % 4096u;
+    }
+    if (strcmp(name, "ic_cnt") == 0) {
+        return (unsigned)((k * 7u) % 4096u);
+    }
+    if (strcmp(name, "theta_cnt") == 0) {
+        return (unsigned)((k * 13u) % 4096u);
+    }
+    if (strcmp(name, "brake") == 0) {
+        return (unsigned)brake_of(k);
+    }
+    return (x >> 7) & 0xffffu;   /* an extra: any int16 */
+}
+
+static void put_le(unsigned char *p, uint64_t v, int bytes)
+{
+    int i;
+    for (i = 0; i < bytes; i++) {
+        p[i] = (unsigned char)(v >> (8 * i));
+    }
+}
+
+static void put_le_f64(unsigned char *p, double d)
+{
+    uint64_t bits;
+    memcpy(&bits, &d, sizeof bits);
+    put_le(p, bits, 8);
+}
+
+static void write_layout(const char *path, const layout_t *l, uint64_t n, uint64_t announce,
+                         uint64_t bad_at, const char *bad_name, unsigned bad_raw)
+{
+    unsigned char h[40 + 56 * 8], fr[16];
+    FILE *f = fopen(path, "wb");
+    uint64_t k;
+    size_t c;
+    CHECK(f != NULL);
+    if (f == NULL) {
+        return;
+    }
+    memset(h, 0, sizeof h);
+    memcpy(h, "EVREC\r\n\x1a", 8);
+    put_le(h + 8, 1, 2);
+    put_le(h + 10, 40 + 56 * l->nch, 2);
+    put_le(h + 12, l->nch, 2);
+    put_le_f64(h + 16, 20000.0);
+    put_le_f64(h + 24, 1.5);
+    put_le(h + 32, announce, 8);
+    for (c = 0; c < l->nch; c++) {
+        unsigned char *e = h + 40 + 56 * c;
+        const char *nm = l->name[c];
+        int in = strstr(nm, "_cnt") != NULL, angle = strcmp(nm, "theta_cnt") == 0;
+        int brake = strcmp(nm, "brake") == 0;
+        memcpy(e, nm, strlen(nm));
+        e[32] = (unsigned char)(!in && !brake);
+        put_le_f64(e + 40, angle ? 2.0 * PI / 4096.0 : in ? 1000.0 / 2048.0 : brake ? 1.0 : 0.01);
+        put_le_f64(e + 48, in && !angle ? 2048.0 : 0.0);
+    }
+    CHECK_EQ_INT(fwrite(h, 1, 40 + 56 * l->nch, f), 40 + 56 * l->nch);
+    for (k = 0; k < n; k++) {
+        for (c = 0; c < l->nch; c++) {
+            int bad = k + 1u == bad_at && strcmp(l->name[c], bad_name) == 0;
+            put_le(fr + 2 * c, bad ? bad_raw : layout_raw(k, l->name[c]), 2);
+        }
+        CHECK_EQ_INT(fwrite(fr, 1, 2 * l->nch, f), 2 * l->nch);
+    }
+    fclose(f);
+}
+
+/* Read `path` twice, by the fast path where it applies and by the generic path alone: every
+ * sample, its time, brake switch and extras must agree, and with the values written (up to the
+ * first bad record), and so must the end: the same return code, the same error message, which
+ * must contain `want` (NULL: a clean end). */
+static void fast_vs_generic(const char *path, const layout_t *l, const char *want)
+{
+    char err[REC_ERR_MAX], err_fast[REC_ERR_MAX];
+    params_t p;
+    rec_reader_t *r[2];
+    int rc[2], i, three = 0;
+    size_t c;
+    uint64_t k = 0, bad = 0;
+    params_defaults(&p);
+    for (c = 0; c < l->nch; c++) {
+        three |= strcmp(l->name[c], "ic_cnt") == 0;
+    }
+    for (i = 0; i < 2; i++) {
+        r[i] = rec_open(path, &p, err, sizeof err);
+        CHECK(r[i] != NULL);
+        if (r[i] == NULL) {
+            fprintf(stderr, "  %s\n", err);
+            if (i == 1) {
+                rec_close(r[0]);
+            }
+            return;
+        }
+    }
+    rec_fast_path_off(r[1]);
+    for (;;) {
+        obs_sample_t s[2];
+        double t[2];
+        size_t x;
+        for (i = 0; i < 2; i++) {
+            rc[i] = rec_read(r[i], i == 0 ? &t[0] : NULL, &s[i]);
+            t[1] = rec_time_s(r[1]);
+        }
+        if (rc[0] != 1 || rc[1] != 1) {
+            break;
+        }
+        bad += memcmp(&s[0], &s[1], sizeof s[0]) != 0 || t[0] != t[1]
+               || rec_brake(r[0]) != rec_brake(r[1])
+               || fabs(t[0] - (1.5 + (double)k / 20000.0)) > 1e-9
+               || s[0].ia_cnt != layout_raw(k, "ia_cnt") || s[0].ib_cnt != layout_raw(k, "ib_cnt")
+               || s[0].ic_cnt != (three ? layout_raw(k, "ic_cnt") : 0u)
+               || s[0].theta_cnt != layout_raw(k, "theta_cnt") || s[0].three_phase != three;
+        for (x = 0; x < rec_extra_count(r[0]); x++) {
+            double v = rec_extra_value(r[0], x);
+            bad += v != rec_extra_value(r[1], x)
+                   || v != 0.01 * (double)(int16_t)layout_raw(k, rec_extra_name(r[0], x));
+        }
+        k++;
+    }
+    CHECK_EQ_INT(bad, 0);
+    CHECK_EQ_INT(rc[0], rc[1]);
+    CHECK_EQ_INT(rec_count(r[0]), rec_count(r[1]));
+    snprintf(err_fast, sizeof err_fast, "%s", rc[0] < 0 ? rec_error(r[0]) : "(no error)");
+    snprintf(err, sizeof err, "%s", rc[1] < 0 ? rec_error(r[1]) : "(no error)");
+    if (strcmp(err_fast, err) != 0 || strstr(err, want != NULL ? want : "(no error)") == NULL) {
+        check_fail(__FILE__, __LINE__, "%s: fast \"%s\", generic \"%s\", want \"%s\"", path,
+                   err_fast, err, want != NULL ? want : "(no error)");
+    }
+    for (i = 0; i < 2; i++) {
+        rec_close(r[i]);
+    }
+}
+
+/* The layouts the writer writes (the fast path's), and others (the generic path's alone), over
+ * more than one 1 MiB buffer; errors in the middle of a buffer, at its start, at the end. */
+TEST(rec_bin_fast_path_matches_generic)
+{
+    static const layout_t two = { { "ia_cnt", "ib_cnt", "theta_cnt" }, 3 };
+    static const layout_t two_brake = { { "ia_cnt", "ib_cnt", "theta_cnt", "brake", "vx_mps" }, 5 };
+    static const layout_t three = { { "ia_cnt", "ib_cnt", "ic_cnt", "theta_cnt", "vx_mps", "Fx_N" }, 6 };
+    static const layout_t odd = { { "theta_cnt", "vx_mps", "ib_cnt", "ia_cnt" }, 4 };
+    static const layout_t odd2 = { { "ia_cnt", "ib_cnt", "vx_mps", "theta_cnt", "brake" }, 5 };
+    const char *path = test_tmp_path("fast.bin");
+    char want[1400];
+    write_layout(path, &two, 200000, 200000, 0, "", 0);
+    fast_vs_generic(path, &two, NULL);
+    write_layout(path, &two_brake, 150000, 0, 0, "", 0);   /* count 0: to the end of file */
+    fast_vs_generic(path, &two_brake, NULL);
+    write_layout(path, &three, 100000, 100000, 0, "", 0);
+    fast_vs_generic(path, &three, NULL);
+    write_layout(path, &odd, 150000, 150000, 0, "", 0);
+    fast_vs_generic(path, &odd, NULL);
+    write_layout(path, &odd2, 1000, 1000, 0, "", 0);
+    fast_vs_generic(path, &odd2, NULL);
+
+    write_layout(path, &two_brake, 150000, 150000, 120000, "ia_cnt", 4096);
+    snprintf(want, sizeof want, "%s: record 120000: ia_cnt: 4096 is outside 0..4095", path);
+    fast_vs_generic(path, &two_brake, want);
+    write_layout(path, &three, 1000, 1000, 1, "ic_cnt", 0x8000);
+    snprintf(want, sizeof want, "%s: record 1: ic_cnt: 32768 is outside 0..4095", path);
+    fast_vs_generic(path, &three, want);
+    write_layout(path, &three, 1000, 1000, 1000, "theta_cnt", 4096);
+    snprintf(want, sizeof want, "%s: record 1000: theta_cnt: 4096 is outside 0..4095", path);
+    fast_vs_generic(path, &three, want);
+    write_layout(path, &two, 1000, 1000, 500, "theta_cnt", 0xffff);
+    snprintf(want, sizeof want, "%s: record 500: theta_cnt: 65535 is outside 0..4095", path);
+    fast_vs_generic(path, &two, want);
+    write_layout(path, &two_brake, 1000, 1000, 7, "brake", 2);
+    snprintf(want, sizeof want, "%s: record 7: brake: 2 is not 0 (released) or 1 (pressed)", path);
+    fast_vs_generic(path, &two_brake, want);
+    write_layout(path, &two_brake, 1000, 1000, 8, "brake", 0x100);
+    snprintf(want, sizeof want, "%s: record 8: brake: 256 is not 0 (released) or 1 (pressed)", path);
+    fast_vs_generic(path, &two_brake, want);
+    write_layout(path, &two, 150000, 150001, 0, "", 0);
+    snprintf(want, sizeof want, "%s: record 150001: truncated: the header says 150001 frames", path);
+    fast_vs_generic(path, &two, want);
+    write_layout(path, &two, 150000, 149999, 0, "", 0);
+    snprintf(want, sizeof want, "%s: record 150000: data beyond the header's frame count 149999", path);
+    fast_vs_generic(path, &two, want);
+    write_layout(path, &three, 1000, 1000, 0, "", 0);
+    CHECK_EQ_INT(truncate(path, 40 + 56 * 6 + 12 * 999 + 5), 0);
+    snprintf(want, sizeof want, "%s: record 1000: truncated frame (5 of 12 bytes)", path);
+    fast_vs_generic(path, &three, want);
+    (void)remove(path);
+}
