@@ -16,16 +16,16 @@ void hal_init(const obs_calib_t *c)
     (void)c;   /* the host has no peripherals to set up */
 }
 
-/* Field by field through a volatile view: the reader filled `current` with 16-bit stores, and
- * a merged wider load of them would wait for the stores to retire (no store forwarding), which
- * costs more than the whole copy. */
+/* A plain copy, which gcc merges (with hal_angle_read's, LTO inlines both into pwm_task_run)
+ * into one 8-byte load and store: the reader's fast path writes `current` as one 8-byte word,
+ * so the load is forwarded from that store (the narrower stores of the reader's generic path
+ * and of CSV make it wait for them instead, on the few samples those read). */
 void hal_currents_read(obs_sample_t *s)
 {
-    const volatile obs_sample_t *c = &current;
-    s->ia_cnt = c->ia_cnt;
-    s->ib_cnt = c->ib_cnt;
-    s->ic_cnt = c->ic_cnt;
-    s->three_phase = c->three_phase;
+    s->ia_cnt = current.ia_cnt;
+    s->ib_cnt = current.ib_cnt;
+    s->ic_cnt = current.ic_cnt;
+    s->three_phase = current.three_phase;
 }
 
 uint16_t hal_angle_read(void)
