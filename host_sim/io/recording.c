@@ -161,10 +161,11 @@ struct rec_reader {
     uint64_t frames;
     const unsigned char *frame;   /* the frame last returned */
     size_t brake_off;             /* byte offset of the brake channel in a frame */
-    /* the fast path (rec_read, bin_fast_setup): frames it may still return before the generic
-     * path has to look again (buffer end, frame count; 0 for CSV, other layouts, after an
-     * error), and the masks of the inputs in a frame's first 8 bytes, read as one word */
-    uint64_t fast_left;
+    /* the fast path (rec_read, bin_fast_setup): the frames it may return, [fast_next, fast_end)
+     * of buf, up to where the generic path has to look again (buffer end, frame count; none for
+     * CSV, other layouts, after an error; pos stays behind meanwhile, read_slow catches it
+     * up), and the masks of the inputs in a frame's first 8 bytes, read as one word */
+    const unsigned char *fast_next, *fast_end;
     int fast_layout;
     uint64_t fast_bad, fast_keep, fast_move;
     unsigned fast_brake_bad, fast_brake_keep, fast_brake_set;   /* the brake channel's, or none */
@@ -177,7 +178,6 @@ static int fail(rec_reader_t *r, const char *fmt, ...)
     (void)vsnprintf(r->err, sizeof r->err, fmt, ap);
     va_end(ap);
     r->failed = 1;
-    r->fast_left = 0u;
     return -1;
 }
 
@@ -526,19 +526,20 @@ static void bin_fast_setup(rec_reader_t *r)
     r->fast_brake_set = r->brake_col >= 0 ? 0u : HAL_BRAKE_UNKNOWN;
 }
 
-/* How many frames the fast path may return from here: whole frames in the buffer, no further
+/* The frames the fast path may return from pos on: whole frames in the buffer, no further
  * than the header's frame count (reaching the count, running dry and errors are the generic
  * path's). */
-static void bin_fast_update(rec_reader_t *r)
+static void fast_update(rec_reader_t *r)
 {
     uint64_t n = 0u;
-    if (r->fast_layout && !r->failed) {
+    if (r->fmt == FMT_BIN && r->fast_layout && !r->failed) {
         n = (uint64_t)((r->len - r->pos) / r->frame_bytes);
         if (r->frames != 0u && r->frames - r->count < n) {
             n = r->frames - r->count;
         }
     }
-    r->fast_left = n;
+    r->fast_next = r->buf + r->pos;
+    r->fast_end = r->fast_next + (size_t)n * r->frame_bytes;
 }
 
 static int bin_header(rec_reader_t *r)
@@ -638,7 +639,6 @@ static int bin_header(rec_reader_t *r)
     r->pos += hsize;
     list_extras(r);
     bin_fast_setup(r);
-    bin_fast_update(r);
     return 0;
 }
 
@@ -767,6 +767,7 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
         rec_close(r);
         return NULL;
     }
+    fast_update(r);
     return r;
 }
 
@@ -774,26 +775,23 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
  * needs no stack frame. */
 __attribute__((noinline)) static int read_slow(rec_reader_t *r, double *t_s, obs_sample_t *s)
 {
-    int rc;
-    if (r->failed) {
-        return -1;
+    int rc = -1;
+    r->pos = (size_t)(r->fast_next - r->buf);
+    if (!r->failed) {
+        rc = (r->fmt == FMT_BIN) ? bin_read(r, t_s, s) : csv_read(r, t_s, s);
     }
-    if (r->fmt != FMT_BIN) {
-        return csv_read(r, t_s, s);
-    }
-    rc = bin_read(r, t_s, s);
-    bin_fast_update(r);
+    fast_update(r);
     return rc;
 }
 
 /* The per-sample path: a replay spends a good part of its time here. The fast path takes a
  * frame the generic one would accept with the same result (the inputs in range, the brake 0 or
- * 1); any other frame, and every frame it may not take (fast_left), goes the generic way,
- * which reports the error. */
+ * 1); any other frame, and every frame beyond fast_end, goes the generic way, which reports
+ * the error. `inline`: LTO then inlines it into the HAL stub's loop. */
 inline int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
 {
-    if (r->fast_left != 0u) {
-        const unsigned char *p = r->buf + r->pos;
+    const unsigned char *p = r->fast_next;
+    if (p < r->fast_end) {
         const unsigned brake = get_u16(p + r->brake_off);
         uint64_t w;
         memcpy(&w, p, sizeof w);
@@ -803,8 +801,7 @@ inline int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
             s->three_phase = (uint16_t)r->three_phase;
             r->brake = (brake & r->fast_brake_keep) | r->fast_brake_set;
             r->frame = p;
-            r->pos += r->frame_bytes;
-            r->fast_left--;
+            r->fast_next = p + r->frame_bytes;
             if (t_s != NULL) {
                 *t_s = r->t0_s + (double)r->count * r->period_s;
             }
@@ -826,7 +823,7 @@ double rec_time_s(const rec_reader_t *r)
 void rec_fast_path_off(rec_reader_t *r)
 {
     r->fast_layout = 0;
-    r->fast_left = 0u;
+    r->fast_end = r->fast_next;
 }
 
 const char *rec_error(const rec_reader_t *r)
