@@ -70,7 +70,7 @@ $(BUILD)/san/obj/%.o: %.c
 	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(SAN_FLAGS) -c $< -o $@
 
 $(BUILD)/host/libev.a: $(call HOST_OBJ,host)
-	$(Q)rm -f $@ && gcc-ar rcs $@ $^
+	$(Q)rm -f $@ && ar rcs $@ $^
 $(BUILD)/san/libev.a: $(call HOST_OBJ,san)
 	$(Q)rm -f $@ && ar rcs $@ $^
 

@@ -42,7 +42,7 @@ static int have_sample(void)
 
 uint16_t hal_brake_read(void)
 {
-    return have_sample() ? (uint16_t)rec_brake(reader) : (uint16_t)HAL_BRAKE_UNKNOWN;
+    return (have_sample() != 0) ? (uint16_t)rec_brake(reader) : (uint16_t)HAL_BRAKE_UNKNOWN;
 }
 
 void hal_pwm_task_register(hal_task_fn t)
@@ -126,12 +126,12 @@ int hal_host_run(uint64_t max_samples, char *err, size_t errlen)
 
 uint64_t hal_host_index(void)
 {
-    return have_sample() ? rec_count(reader) - 1u : 0u;
+    return (have_sample() != 0) ? (rec_count(reader) - 1u) : 0u;
 }
 
 double hal_host_time_s(void)
 {
-    return have_sample() ? rec_time_s(reader) : 0.0;
+    return (have_sample() != 0) ? rec_time_s(reader) : 0.0;
 }
 
 const obs_sample_t *hal_host_sample(void)

@@ -384,9 +384,9 @@ static int bench(const char *in, const params_t *p, const obs_calib_t *calib)
                sec[i], rate[i] * (1.0 / p->sensing_pwm_hz));
     }
     printf("bench: %s, %llu samples (%.1f s at %.0f Hz), best of %d runs each; "
-           "observer_step / reference = %.2f\n", in,
+           "observer_step / reference = %.2f, PWM task / observer_step = %.2f\n", in,
            (unsigned long long)n, (double)n / p->sensing_pwm_hz, p->sensing_pwm_hz, BENCH_REPS,
-           rate[PASS_STEP] / rate[PASS_REF]);
+           rate[PASS_STEP] / rate[PASS_REF], rate[PASS_TASK] / rate[PASS_STEP]);
     return 0;
 }
 

@@ -156,7 +156,7 @@ if [ -x "$H/scenario" ]; then
     ok "truncated binary"  bad_bin trunc   'record 51: truncated frame (7 of 18 bytes)'
     ok "bad magic"         bad_bin magic   'header: magic: not an EV recording'
     ok "bad version"       bad_bin version 'header: version: 9 is not supported'
-    bench_ok() { "$R" --in "$T/good.bin" --bench >"$T/bench" && grep -q 'observer_step / reference' "$T/bench"; }
+    bench_ok() { "$R" --in "$T/good.bin" --bench >"$T/bench" && grep -q 'observer_step / reference = .*, PWM task / observer_step = ' "$T/bench"; }
     ok "--bench runs on a binary recording" bench_ok
     ok "--bench refuses CSV" usage_bad --in "$T/good.csv" --bench
 else
