@@ -168,7 +168,6 @@ struct rec_reader {
     const unsigned char *fast_next, *fast_end;
     int fast_layout;
     uint64_t fast_bad, fast_keep, fast_move;
-    unsigned fast_brake_bad, fast_brake_keep, fast_brake_set;   /* the brake channel's, or none */
 };
 
 static int fail(rec_reader_t *r, const char *fmt, ...)
@@ -519,11 +518,6 @@ static void bin_fast_setup(rec_reader_t *r)
         r->fast_keep = 0xffffffffu;
         r->fast_move = (uint64_t)0xffffu << 32;
     }
-    /* with a brake channel: 0 or 1, taken as it is; without: brake_off 0 reads ia_cnt, which
-     * the masks ignore for HAL_BRAKE_UNKNOWN */
-    r->fast_brake_bad = r->brake_col >= 0 ? 0xfffeu : 0u;
-    r->fast_brake_keep = r->brake_col >= 0 ? 0xffffu : 0u;
-    r->fast_brake_set = r->brake_col >= 0 ? 0u : HAL_BRAKE_UNKNOWN;
 }
 
 /* The frames the fast path may return from pos on: whole frames in the buffer, no further
@@ -792,14 +786,19 @@ inline int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
 {
     const unsigned char *p = r->fast_next;
     if (p < r->fast_end) {
-        const unsigned brake = get_u16(p + r->brake_off);
         uint64_t w;
         memcpy(&w, p, sizeof w);
-        if (((w & r->fast_bad) | (brake & r->fast_brake_bad)) == 0u) {
+        if ((w & r->fast_bad) == 0u) {
+            if (r->brake_col >= 0) {
+                const unsigned brake = get_u16(p + r->brake_off);
+                if (brake > HAL_BRAKE_PRESSED) {
+                    return read_slow(r, t_s, s);
+                }
+                r->brake = brake;
+            }
             w = (w & r->fast_keep) | ((w & r->fast_move) << 16);
             memcpy(s, &w, sizeof w);
             s->three_phase = (uint16_t)r->three_phase;
-            r->brake = (brake & r->fast_brake_keep) | r->fast_brake_set;
             r->frame = p;
             r->fast_next = p + r->frame_bytes;
             if (t_s != NULL) {
