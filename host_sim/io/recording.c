@@ -3,7 +3,8 @@
  * sample costs no system call and memory stays constant however long the recording is.
  * A binary frame is read by one of two paths that give the same results: the generic one
  * (bin_read: any channel order, every check at every frame) and, for the layout the writer
- * writes, a fast one in rec_read (one 8-byte load, its range check a mask; see bin_fast_*). */
+ * writes, a fast one in rec_read (one 8-byte load, its range check a mask; bin_fast_setup,
+ * fast_update). */
 #include "recording.h"
 #include "errmsg.h"
 
@@ -161,10 +162,11 @@ struct rec_reader {
     uint64_t frames;
     const unsigned char *frame;   /* the frame last returned */
     size_t brake_off;             /* byte offset of the brake channel in a frame */
-    /* the fast path (rec_read, bin_fast_setup): the frames it may return, [fast_next, fast_end)
-     * of buf, up to where the generic path has to look again (buffer end, frame count; none for
-     * CSV, other layouts, after an error; pos stays behind meanwhile, read_slow catches it
-     * up), and the masks of the inputs in a frame's first 8 bytes, read as one word */
+    /* the fast path (rec_read, bin_fast_setup, fast_update): the frames it may return,
+     * [fast_next, fast_end) of buf, up to where the generic path has to look again (buffer end,
+     * frame count; none for CSV, other layouts, after an error; pos stays behind meanwhile,
+     * read_slow catches it up), and the masks of the inputs in a frame's first 8 bytes, read
+     * as one word */
     const unsigned char *fast_next, *fast_end;
     int fast_layout;
     uint64_t fast_bad, fast_keep, fast_move;
