@@ -19,8 +19,8 @@ void hal_host_attach(rec_reader_t *r);
 int hal_host_run(uint64_t max_samples, char *err, size_t errlen);
 
 /* The sample being processed (valid inside the task and its hooks, and after the run for
- * the last one): its index from 0, its time (asked from the reader: while it is open), its
- * counts. */
+ * the last one while the reader is open: the index and the time are asked from it): its index
+ * from 0, its time, its counts. */
 uint64_t hal_host_index(void);
 double hal_host_time_s(void);
 const obs_sample_t *hal_host_sample(void);
