@@ -85,16 +85,17 @@ static int64_t recip_mod(uint32_t q)
     return (int64_t)y;
 }
 
-/* An empty record (sums, count, flags). */
+/* An empty record (sums, counts, flags). */
 static void rec_clear(diag_rec_t *r)
 {
-    uint32_t x;
-    for (x = 0u; x < 3u; x++) {
-        r->sum[x] = 0;
-        r->sabs[x] = 0;
-        r->dqsum[x] = 0;
-    }
+    r->ca = 0u;
+    r->cb = 0u;
+    r->d = 0;
+    r->q = 0;
     r->n = 0u;
+    r->n3 = 0u;
+    r->cc3 = 0u;
+    r->ab3 = 0u;
     r->sector = 0u;
     r->flags = 0u;
 }
@@ -151,30 +152,44 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
 {
     s->calib = c;
     s->calib_st = diag_calib_check(c);
+    s->calib_ok = s;   /* no calibration lies here: every diag_step refuses */
     s->oc_lim_q15 = 0;
     s->isum_lim_q15 = 0;
     s->imin_q15 = 0;
     s->offset_lim_q15 = 0;
     s->cnt_lim = 0u;
+    s->e_lim = 0u;
+    s->e_span = 0u;
     s->jump_lim = 0u;
     s->rev_max = 0u;
     s->stuck_mode = 2u;
     s->oc_sq_lim = 0;
     s->imin2 = 0;
+    s->mid3 = 0u;
+    s->isum_cnt = 0u;
+    s->dead_cnt = 0u;
     if (s->calib_st == 0u) {
         const uint32_t floor_u = ADC_FLOOR_LSB << c->adc_shift;   /* <= 3 * 2^8 */
         const int32_t floor_q15 = (int32_t)floor_u;
         /* one sensor count in electrical turn32 (< 2^32: angle_bits >= 8, pole pairs <= 32) */
         const uint64_t count_e = ((uint64_t)1u << c->angle_shift) * c->pole_pairs;
+        s->calib_ok = c;
         s->oc_lim_q15 = OC_FRAC_Q15;
         s->isum_lim_q15 = 3 * i32_max(c->i0_lim_q15, floor_q15);
         s->offset_lim_q15 = i32_max(c->i0_lim_q15, floor_q15);
         s->imin_q15 = IMIN_Q15;
         s->cnt_lim = (uint32_t)1u << c->angle_bits;
-        s->jump_lim = u32_max(JUMP_COUNTS << c->angle_shift, JUMP_MIN);
+        s->e_lim = c->e_jump;                   /* < 0x78000000 (checked): the span fits */
+        s->e_span = (2u * c->e_jump) + 1u;
+        s->jump_lim = u32_max(JUMP_COUNTS << c->angle_shift, JUMP_MIN);   /* <= 2^27 */
         s->rev_max = c->pwm_hz / REV_DIV;
         s->oc_sq_lim = (uint32_t)OC_FRAC_Q15 * (uint32_t)OC_FRAC_Q15;
         s->imin2 = (uint32_t)IMIN_Q15 * (uint32_t)IMIN_Q15;
+        /* |ia + ib + ic| = |counts - mid3| 2^adc_shift, so |sum| > lim <=> |counts - mid3| >
+         * floor(lim / 2^adc_shift): the same test on the counts, exactly */
+        s->mid3 = 3u * ((uint32_t)1u << (c->adc_bits - 1u));
+        s->isum_cnt = (uint32_t)s->isum_lim_q15 >> c->adc_shift;
+        s->dead_cnt = (2u * (uint32_t)s->isum_lim_q15) >> c->adc_shift;
         /* While a count stands the rotor moves less than one count: the current vector may
          * turn that much against the sensor angle, so the threshold must be well above it. */
         if (count_e < 0x04000000u) {          /* < 1/64 turn (5.6 degrees): test at 45 */
@@ -197,20 +212,25 @@ void diag_reset(diag_state_t *s)
     s->oc_run = 0u;
     s->isum_score = 0u;
     s->angle_n = 0u;
+    s->jump_span = 0u;   /* every sample a detour until two are seen (check_angle) */
     s->theta_prev = 0u;
     s->dtheta_prev = 0;
     s->stuck_ref = false;
     s->stuck_d = 0;
     s->stuck_q = 0;
     s->phase = 0u;
+    s->rail = 0u;
+    s->three = 0u;
     s->blocks = 0u;
-    s->blk = s->log[0];
-    s->blk_next = s->log[1];
-    s->res[0] = 0u;
-    s->res[1] = 0u;
+    s->blk_log = s->log[0];
+    for (k = 0u; k < 2u; k++) {
+        s->blk[k].rail = 0u;
+        s->blk[k].three = 0u;
+        s->blk[k].isum = 0u;
+        s->res[k] = 0u;
+    }
     s->bg_done = 0u;
-    s->sector = 0u;
-    s->cnt_prev = UINT32_MAX;   /* no previous sample: no count is still */
+    s->bg_theta = 1u;   /* no previous sample: no angle is still (an angle's low bits are 0) */
     s->valid = 0u;
     s->oldest = 0u;
     s->eval_due = false;
@@ -235,7 +255,6 @@ void diag_reset(diag_state_t *s)
         diag_sector_t *e = &s->sec[k];
         for (x = 0u; x < 3u; x++) {
             e->rmean[x] = 0;
-            e->rabs[x] = 0;
             e->dq0[x] = 0;
         }
         e->rot[0] = 0;
@@ -282,13 +301,6 @@ static inline uint32_t clamp_cnt(const obs_calib_t *c, uint32_t cnt)
     return (cnt > top) ? top : cnt;
 }
 
-/* i = cnt 2^adc_shift - 2^15, Q15, so |i| <= 2^15 for a measured phase. */
-static inline int32_t current_q15(uint32_t adc_shift, uint32_t cnt)
-{
-    const uint32_t scaled = cnt << adc_shift;   /* <= 2^16 */
-    return (int32_t)scaled - 32768;
-}
-
 /* A persistence count: +1 while `cause` stands (latching `bit` at `run`), else 0. */
 static inline void persist(diag_state_t *s, uint32_t *count, bool cause, uint32_t run,
                            uint32_t bit)
@@ -314,12 +326,35 @@ static inline bool over_current(const diag_state_t *s, uint32_t m2)
     return m2 > s->oc_sq_lim;
 }
 
-/* Index and jump tests on the angle; returns the angle in turn32 and the step in *d. */
-static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count)
+/* x outside [-lim, lim], span = 2 lim + 1, in one add and one unsigned compare; with span 0
+ * always (check_angle's first samples). */
+static inline bool outside_span(int32_t x, uint32_t lim, uint32_t span)
+{
+    return ((uint32_t)x + lim) >= span;
+}
+
+/* The angle's first two samples (check_angle's detour while jump_span is 0): the first has no
+ * step, the second a step but no change of it yet. */
+static void angle_start(diag_state_t *s, int32_t step)
+{
+    if (s->angle_n == 0u) {
+        s->angle_n = 1u;
+    } else {
+        if (fx_outside(step, s->e_lim)) {
+            s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
+        }
+        s->angle_n = 2u;
+        s->jump_span = (2u * s->jump_lim) + 1u;
+    }
+}
+
+/* Index and jump tests on the angle; returns it in turn32, modulo one turn. */
+static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count)
 {
     uint32_t cnt = count;
     uint32_t theta;
     int32_t step;
+    int32_t d2;
 
     /* The index resets the encoder count once a turn; a count of a whole turn or more means
      * the reset did not come. The angle goes on modulo one turn. */
@@ -328,31 +363,26 @@ static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t c
         cnt &= s->cnt_lim - 1u;
     }
     theta = cnt << c->angle_shift;
-    if (!RARE(s->angle_n < 2u)) {
-        /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump.
-         * Acceleration envelope: the step may change by quantisation and jitter only (any
-         * drivable acceleration changes it by far less than a count per sample). The change
-         * is taken modulo 2^32: where that wraps, one of the two steps is beyond e_jump or
-         * the wrapped change still beyond 2^31 - e_jump - |step| > jump_lim (e_jump <
-         * 2^31 - 2^27, checked at init; jump_lim <= 2^27), so the verdict is the same. */
-        int32_t d2;
-        step = fx_wrap_diff(theta, s->theta_prev);
-        d2 = fx_wrap_diff((uint32_t)step, (uint32_t)s->dtheta_prev);
-        if (RARE(fx_outside(step, c->e_jump) || fx_outside(d2, s->jump_lim))) {
+    /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump.
+     * Acceleration envelope: the step may change by quantisation and jitter only (any
+     * drivable acceleration changes it by far less than a count per sample). The change is
+     * taken modulo 2^32: where that wraps, one of the two steps is beyond e_jump or the
+     * wrapped change still beyond 2^31 - e_jump - |step| > jump_lim (e_jump < 2^31 - 2^27,
+     * checked at init; jump_lim <= 2^27), so the verdict is the same. Until two samples are
+     * seen jump_span is 0: a detour to angle_start at every sample. */
+    step = fx_wrap_diff(theta, s->theta_prev);
+    d2 = fx_wrap_diff((uint32_t)step, (uint32_t)s->dtheta_prev);
+    if (RARE(outside_span(step, s->e_lim, s->e_span) ||
+             outside_span(d2, s->jump_lim, s->jump_span))) {
+        if (RARE(s->angle_n < 2u)) {
+            angle_start(s, step);
+        } else {
             s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
         }
-        s->dtheta_prev = step;
-    } else if (s->angle_n == 1u) {   /* the second sample: a step, no change of it yet */
-        step = fx_wrap_diff(theta, s->theta_prev);
-        if (fx_outside(step, c->e_jump)) {
-            s->latched |= OBS_ST_FAULT_ANGLE_JUMP;
-        }
-        s->dtheta_prev = step;
-        s->angle_n = 2u;
-    } else {
-        s->angle_n = 1u;
     }
+    s->dtheta_prev = step;
     s->theta_prev = theta;
+    return theta;
 }
 
 
@@ -547,7 +577,7 @@ static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
 
 /* x / d by one product with r = floor(2^32 / d) (r <= 2^32, |x r| < 2^63): floor(x r / 2^32),
  * which is floor(x / d) or one below it. The background's means and ratios take one division
- * each per visit this way, not fifteen. d >= 1; the division is a 32-bit one (the Cortex-M4's
+ * each per visit this way, not several. d >= 1; the division is a 32-bit one (the Cortex-M4's
  * udiv, not a 64-bit library call): floor((2^32 - 1) / d), one more where d divides 2^32. */
 static int64_t recip(int32_t d)
 {
@@ -555,78 +585,100 @@ static int64_t recip(int32_t d)
     const uint32_t q = 0xFFFFFFFFu / ud;
     return (int64_t)q + (int64_t)(((q + 1u) * ud) == 0u);
 }
-static int32_t div_r(int32_t x, int64_t r)
+static int32_t div_r(int64_t x, int64_t r)
 {
-    return fx_hi32((int64_t)x * r);
+    return fx_hi32(x * r);
 }
 
-
-/* Add a sector's share to the turn's sums (sgn 1) or take it out (sgn -1). */
-static void turn_account(diag_turn_t *t, const diag_sector_t *e, int32_t sgn)
+/* A strong sector with phase x "at 0": 1, else 0. */
+static uint32_t at_zero(const diag_sector_t *e, uint32_t x)
 {
-    const uint32_t n = (uint32_t)sgn;   /* 1 or 2^32 - 1: counts go up or down by one */
+    return (e->strong && (i32_abs(e->rmean[x]) < ZERO_Q14)) ? 1u : 0u;
+}
+
+/* Replace sector o by n in the turn's sums: add the difference (each field's difference is
+ * within twice its bound; the counts go up or down by one, modulo 2^32). */
+static void turn_replace(diag_turn_t *t, const diag_sector_t *o, const diag_sector_t *n)
+{
     uint32_t x;
     for (x = 0u; x < 3u; x++) {
-        t->dq0[x] += sgn * e->dq0[x];
-        t->rmean[x] += sgn * e->rmean[x];
-        t->rabs[x] += sgn * e->rabs[x];
-        if (e->strong && (e->rabs[x] < ZERO_Q14)) {
-            t->zero[x] += n;
-        }
+        t->dq0[x] += n->dq0[x] - o->dq0[x];
+        t->rmean[x] += n->rmean[x] - o->rmean[x];
+        t->rabs[x] += i32_abs(n->rmean[x]) - i32_abs(o->rmean[x]);
+        t->zero[x] += at_zero(n, x) - at_zero(o, x);
     }
-    t->rot[0] += sgn * e->rot[0];
-    t->rot[1] += sgn * e->rot[1];
-    if (e->strong) {
-        t->strong += n;
-    }
-    if (e->sum_over) {
-        t->sum_over += n;
-    }
+    t->rot[0] += n->rot[0] - o->rot[0];
+    t->rot[1] += n->rot[1] - o->rot[1];
+    t->strong += (uint32_t)n->strong - (uint32_t)o->strong;
+    t->sum_over += (uint32_t)n->sum_over - (uint32_t)o->sum_over;
+}
+
+/* The zero-sequence current i0 = sum / 3, Q15, of a sum of three phase currents (|sum| <= 3
+ * 2^15): hi32(2 sum * 2^31 / 3). */
+static inline int32_t zero_seq(int32_t sum)
+{
+    const int32_t z2 = 2 * sum;
+    return fx_hi32((int64_t)z2 * K_THIRD);
 }
 
 /* End the visit of s->visit.sector: store its averages (each within 1 LSB below the exact
  * quotient: close enough for tests with thresholds of tens of LSB), in place of the sector's
- * previous visit in the turn's sums. */
+ * previous visit in the turn's sums. The visit holds sums of counts: a phase current is
+ * cnt 2^adc_shift - 2^15, so its sum is the counts' sum times 2^adc_shift less n 2^15; an
+ * inferred ic (two sensors) is -ia - ib, and the zero sequence is that of the three-sensor
+ * samples' sums. */
 static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
-    /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, so |sum| < n 2^16 and |sum r_n| < 2^48 */
+    diag_sector_t w;
+    /* n: 1 .. rev_max + DIAG_BLOCK <= 25020: every sum below is at most n 3 2^16 in size,
+     * and its product with rn < 3 2^48 */
     const int64_t rn = recip((int32_t)v->n);
-    uint32_t x;
+    const int64_t k = (int64_t)((uint32_t)1u << s->calib->adc_shift);
+    const int64_t half = (int64_t)v->n * 32768;
+    const int64_t half3 = (int64_t)v->n3 * 32768;
+    const int64_t sa = ((int64_t)v->ca * k) - half;
+    const int64_t sb = ((int64_t)v->cb * k) - half;
+    const int64_t sab3 = ((int64_t)v->ab3 * k) - (2 * half3);   /* ia + ib, three sensors */
+    const int64_t sc3 = ((int64_t)v->cc3 * k) - half3;          /* ic, three sensors */
+    const int64_t sc = sc3 - (sa + sb - sab3);                  /* and -ia - ib for the rest */
+    int64_t sx[3];
     uint32_t quarter;
-    turn_account(&s->turn, e, -1);
-    for (x = 0u; x < 3u; x++) {
-        e->dq0[x] = div_r(v->dqsum[x], rn);
-    }
+    uint32_t x;
+    sx[0] = sa;
+    sx[1] = sb;
+    sx[2] = sc;
+    w.dq0[0] = div_r(v->d, rn);
+    w.dq0[1] = div_r(v->q, rn);
+    w.dq0[2] = zero_seq(div_r(sab3 + sc3, rn));
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
      * a quarter of it fits 31 bits, and the modulus is twice its root. Strong (the modulus >=
      * imin) is tested on the quarter, quarter >= ceil(imin / 2)^2; the ratios of a strong
      * sector divide by the modulus through its reciprocal, recip_mod (no root taken). */
     {
-        const int64_t m2 = ((int64_t)e->dq0[0] * e->dq0[0]) + ((int64_t)e->dq0[1] * e->dq0[1]);
+        const int64_t m2 = ((int64_t)w.dq0[0] * w.dq0[0]) + ((int64_t)w.dq0[1] * w.dq0[1]);
         const uint64_t m2u = (uint64_t)m2;   /* >= 0 */
         quarter = (uint32_t)(m2u >> 2);      /* < 2^31 */
     }
-    e->strong = quarter >= STRONG_Q;
+    w.strong = quarter >= STRONG_Q;
     for (x = 0u; x < 3u; x++) {
-        e->rmean[x] = 0;
-        e->rabs[x] = 0;
+        w.rmean[x] = 0;
     }
-    if (e->strong) {
+    if (w.strong) {
         /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; quarter >= 2^17 (imin >= 2^9 LSB),
          * rm <= 2^32 / imin: ratios in Q14 */
         const int64_t rm = recip_mod(quarter);
         for (x = 0u; x < 3u; x++) {
-            e->rmean[x] = div_r(div_r(v->sum[x], rn) * 16384, rm);
-            e->rabs[x] = div_r(div_r(v->sabs[x], rn) * 16384, rm);
+            w.rmean[x] = div_r((int64_t)div_r(sx[x], rn) * 16384, rm);
         }
     }
-    rotate(v->sector, false, e->dq0[0], e->dq0[1], &e->rot[0], &e->rot[1]);
-    e->sum_over = (v->flags & DIAG_REC_SUM_OVER) != 0u;
-    e->stamp = stamp;
-    turn_account(&s->turn, e, 1);
+    rotate(v->sector, false, w.dq0[0], w.dq0[1], &w.rot[0], &w.rot[1]);
+    w.sum_over = (v->flags & DIAG_REC_SUM_OVER) != 0u;
+    w.stamp = stamp;
+    turn_replace(&s->turn, e, &w);
+    *e = w;
     s->valid |= (uint32_t)1u << v->sector;
 }
 
@@ -662,11 +714,12 @@ static uint32_t diag_eval(diag_state_t *s, uint32_t stamp, bool isum)
     return lat;
 }
 
-/* A sample in sector `next` after the visit of another: close the visit (a sector with a bad
- * sample stays invalid until visited clean); evaluate the turn if it is the block's first
- * change (isum: ISUM stood at this sample), else mark it for an evaluation at the block's end
- * (diag_bg_run) as of this change; start the next visit. Returns the bits latched (returned,
- * not stored through a pointer, so that the caller's locals stay off the stack). */
+/* A sample in sector `next` after the visit of another (whose samples are all in s->visit):
+ * close the visit (a sector with a bad sample stays invalid until visited clean); evaluate the
+ * turn if it is the block's first change (isum: ISUM stands), else mark it for an evaluation
+ * at the block's end (diag_bg_run) as of this change; start the next visit. Returns the bits
+ * latched (returned, not stored through a pointer, so that the caller's locals stay off the
+ * stack). */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from the per-sample loop's (each <= 128 B) */
 #endif
@@ -702,59 +755,44 @@ static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bo
     }
     rec_clear(v);
     v->sector = next;
-    s->sector = next;
     return lat;
-}
-
-/* The zero-sequence current i0 = (ia + ib + ic) / 3, Q15: hi32(2 (ia + ib + ic) * 2^31 / 3),
- * |2 sum| < 2^19 (id and iq are the observer's, of the same sample and angle). */
-static inline int32_t zero_seq(int32_t sum)
-{
-    const int32_t z2 = 2 * sum;
-    return fx_hi32((int64_t)z2 * K_THIRD);
 }
 
 /* Stuck: while the count stands, the rotor moves less than a count, and so does the current
  * vector against the sensor's angle (it is locked to the rotor: torque needs it there). If it
  * turns further, the rotor is turning and the sensor is not. Needs current to see a vector;
- * a bad sample is no measurement of it (CLIP's or ISUM's). In the background, on the log
- * (still: the sample's count is the previous one's); bits latched go to *lat. */
-static void check_stuck(diag_state_t *s, bool still, bool bad, int32_t id, int32_t iq,
-                        uint32_t *lat)
+ * a bad sample is no measurement of it (CLIP's or ISUM's). In the background, on the log, for
+ * a good sample whose count is the previous one's, with a current vector (id, iq) of imin at
+ * least (bg_sample); ref: the previous sample was one too, and its reference (stuck_d, stuck_q)
+ * holds. Bits latched go to *lat; returns whether the reference holds for the next sample. */
+static bool check_stuck(diag_state_t *s, bool ref, int32_t id, int32_t iq, uint32_t *lat)
 {
-    bool ref = false;
-    if (still && !bad && (s->stuck_mode <= 1u)) {
-        const int32_t id2 = id * id;
-        const int32_t iq2 = iq * iq;
-        const uint32_t m2 = (uint32_t)id2 + (uint32_t)iq2;
+    if (s->stuck_mode > 1u) {
+        /* too coarse a sensor for this test */
+    } else if (!ref) {
+        s->stuck_d = id;
+        s->stuck_q = iq;
+    } else {
         /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product
-         * is at most 2^30, the squared modulus m2 fits 32 bits unsigned, the cross product
-         * signed; the dot product may reach 2^31 (64 bits). */
-        if (m2 >= s->imin2) {
-            ref = true;
-            if (!s->stuck_ref) {
-                s->stuck_d = id;
-                s->stuck_q = iq;
-            } else {
-                /* |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since */
-                const int32_t cross = (s->stuck_d * iq) - (s->stuck_q * id);
-                const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
-                const int64_t across = (cross < 0) ? -(int64_t)cross : (int64_t)cross;
-                if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
-                    *lat |= OBS_ST_FAULT_ANGLE_STUCK;
-                }
-            }
+         * is at most 2^30, the cross product fits signed 32 bits; the dot product may reach
+         * 2^31 (64 bits). |cross| = |i0| |i| sin, dot = |i0| |i| cos of the angle turned since */
+        const int32_t cross = (s->stuck_d * iq) - (s->stuck_q * id);
+        const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
+        const int64_t across = (cross < 0) ? -(int64_t)cross : (int64_t)cross;
+        if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
+            *lat |= OBS_ST_FAULT_ANGLE_STUCK;
         }
     }
-    s->stuck_ref = ref;
+    return s->stuck_mode <= 1u;
 }
 
 /* Three sensors, an unrailed sample (a railed phase is not a measurement: CLIP's), |sum| of
- * its currents: the leaky count of large current sums (a wrong sensor gain gives a sum that
- * crosses zero twice a period); bits latched go to *lat. */
-static void current_sum(diag_state_t *s, int32_t asum, uint32_t *lat)
+ * its currents in counts (asum 2^adc_shift = |ia + ib + ic|): the leaky count of large
+ * current sums (a wrong sensor gain gives a sum that crosses zero twice a period); bits
+ * latched go to *lat. */
+static void current_sum(diag_state_t *s, uint32_t asum, uint32_t *lat)
 {
-    if (RARE(asum > s->isum_lim_q15)) {
+    if (RARE(asum > s->isum_cnt)) {
         s->isum_score++;
         if (s->isum_score >= ISUM_SCORE) {
             s->isum_score = ISUM_SCORE;
@@ -767,159 +805,172 @@ static void current_sum(diag_state_t *s, int32_t asum, uint32_t *lat)
     }
 }
 
-/* The visit's samples of one block: diag_rec_t's sums as scalars, so that they stay in
- * registers through the block's loop (an array indexed in a loop stays in memory). The
- * flags, rarely set, go into the visit directly. */
-typedef struct {
-    int32_t sum_a, sum_b, sum_c;
-    int32_t abs_a, abs_b, abs_c;
-    int32_t sum_d, sum_q, sum_0;
-    uint32_t n;
-} bg_acc_t;
-
-static inline void acc_clear(bg_acc_t *r)
+/* A sample off the common path (a count at a rail, or three sensors), after its sector's
+ * visit is the current one (bg_sample adds its counts as they came into the visit): the counts
+ * clamped to the rails, so that the visit's sums keep their bounds (the difference added into
+ * them, modulo 2^32), the current sum, the three-sensor sums. Returns its DIAG_REC_* flags
+ * (also ORed into the visit): nonzero for a bad sample. */
+#if defined(__GNUC__)
+__attribute__((noinline))   /* off the loop: rare on two sensors */
+#endif
+static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, bool railed, bool three,
+                       uint32_t *lat)
 {
-    r->sum_a = 0;
-    r->sum_b = 0;
-    r->sum_c = 0;
-    r->abs_a = 0;
-    r->abs_b = 0;
-    r->abs_c = 0;
-    r->sum_d = 0;
-    r->sum_q = 0;
-    r->sum_0 = 0;
-    r->n = 0u;
-}
-
-/* Add them into the visit v (not its sector). */
-static inline void rec_add(diag_rec_t *v, const bg_acc_t *r)
-{
-    v->sum[0] += r->sum_a;
-    v->sum[1] += r->sum_b;
-    v->sum[2] += r->sum_c;
-    v->sabs[0] += r->abs_a;
-    v->sabs[1] += r->abs_b;
-    v->sabs[2] += r->abs_c;
-    v->dqsum[0] += r->sum_d;
-    v->dqsum[1] += r->sum_q;
-    v->dqsum[2] += r->sum_0;
-    v->n += r->n;
-}
-
-/* What diag_bg_run's loop over a block carries from sample to sample, as locals (in
- * registers, not stored into the state at every sample). */
-typedef struct {
-    uint32_t cnt_prev;    /* s->cnt_prev */
-    bg_acc_t acc;         /* the visit's samples of this block (added into s->visit at a sector
-                             change and at the block's end) */
-} bg_loop_t;
-
-/* One logged sample (stamp: samples since reset up to and including it), as the interrupt
- * read it: its currents, whether it is bad (a rail, or with three sensors a sum far off 0)
- * and its sector; a sector change first ends the visit; then the sample into the visit. */
-static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *e,
-                             uint32_t stamp, uint32_t *lat)
-{
-    const obs_calib_t *c = s->calib;
-    bg_acc_t *acc = &b->acc;
-    uint32_t ca = e->in[0];
-    uint32_t cb = e->in[1];
-    uint32_t cc = e->in[2];
+    diag_rec_t *v = &s->visit;
+    uint32_t ca = e->cnt[0];
+    uint32_t cb = e->cnt[1];
+    uint32_t cc = e->cnt[2];
     uint32_t flags = 0u;
-    int32_t ia;
-    int32_t ib;
-    int32_t ic;
-    int32_t i0 = 0;
-    uint32_t cnt;
-    uint32_t theta_e;
-    uint32_t sector;
-    if (RARE((e->flags & DIAG_LOG_RAIL) != 0u)) {
-        ca = clamp_cnt(c, ca);
-        cb = clamp_cnt(c, cb);
-        cc = clamp_cnt(c, cc);
+    if (railed) {
+        ca = clamp_cnt(s->calib, ca);
+        cb = clamp_cnt(s->calib, cb);
+        cc = clamp_cnt(s->calib, cc);
+        v->ca += ca - e->cnt[0];
+        v->cb += cb - e->cnt[1];
         flags = DIAG_REC_RAILED;
     }
-    ia = current_q15(c->adc_shift, ca);
-    ib = current_q15(c->adc_shift, cb);
-    if (e->in[4] != 0u) {   /* three_phase */
-        int32_t sum;
-        int32_t asum;
-        ic = current_q15(c->adc_shift, cc);
-        sum = ia + ib + ic;
-        asum = i32_abs(sum);
+    if (three) {
+        const uint32_t ab = ca + cb;
+        const uint32_t sum = ab + cc;
+        const uint32_t asum = (sum > s->mid3) ? (sum - s->mid3) : (s->mid3 - sum);
         if (flags == 0u) {   /* unrailed */
             current_sum(s, asum, lat);
-            if (RARE(asum > s->isum_lim_q15)) {
+            if (RARE(asum > s->isum_cnt)) {
                 /* beyond the ISUM limit; twice beyond it, a dead sensor (not an offset near
                  * the limit, which the offset test is to measure): a bad sample */
                 flags = DIAG_REC_SUM_OVER;
-                if (asum > (2 * s->isum_lim_q15)) {
+                if (asum > s->dead_cnt) {
                     flags |= DIAG_REC_RAILED;
                 }
             }
         }
-        i0 = zero_seq(sum);
-    } else {
-        ic = -ia - ib;
+        /* < 2^16 each, n3 <= 25020 samples: < 2^32 */
+        v->n3++;
+        v->cc3 += cc;
+        v->ab3 += ab;
     }
-    /* the angle as check_angle read it: modulo one turn, electrical */
-    cnt = e->in[3] & (s->cnt_lim - 1u);
-    if (RARE((cnt == b->cnt_prev) || s->stuck_ref)) {   /* else it only says not still */
-        check_stuck(s, cnt == b->cnt_prev, flags != 0u, e->dq[0], e->dq[1], lat);
-    }
-    b->cnt_prev = cnt;
-    theta_e = (cnt << c->angle_shift) * c->pole_pairs;
-    sector = theta_e >> SECTOR_SHIFT;
-    if (RARE(sector != s->sector)) {
-        /* ISUM stands: latched as the interrupt saw it at this sample, or latched here and
-         * not handed over yet (this block's bits, and the previous block's, which the
-         * interrupt takes in at the start of the next block) */
-        const uint32_t isum = ((uint32_t)e->flags << 16) | *lat | s->res[(s->bg_done - 1u) & 1u];
-        rec_add(&s->visit, acc);
-        acc_clear(acc);
+    v->flags |= flags;
+    return flags;
+}
+
+/* What diag_bg_run's loop over a block carries from sample to sample, as locals (in
+ * registers, not stored into the state at every sample): the previous angle and sector, the
+ * stuck test's reference, and the visit's sums over this block's part of it (from entry
+ * `start` on; added into s->visit at a sector change and at the block's end). */
+typedef struct {
+    uint32_t theta;
+    uint32_t sector;
+    bool stuck_ref;
+    const diag_log_t *start;
+    uint32_t ca, cb;
+    int32_t d, q;
+} bg_loop_t;
+
+/* Add the block's part of the visit, up to entry e, into the visit, and start a new part. */
+static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e)
+{
+    v->ca += b->ca;   /* modulo 2^32 (bg_odd's corrections), in range once the visit's */
+    v->cb += b->cb;
+    v->d += b->d;
+    v->q += b->q;
+    v->n += (uint32_t)(e - b->start);
+    b->ca = 0u;
+    b->cb = 0u;
+    b->d = 0;
+    b->q = 0;
+    b->start = e;
+}
+
+/* Logged sample e of the block l (stamp0: the samples before the block; pp: the pole pairs;
+ * railed, three: its bits of the block's masks) as the interrupt read it: a sector change
+ * first ends the visit; then the odd cases, the stuck test and the sums. n <= rev_max +
+ * DIAG_BLOCK <= 25020 samples (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every
+ * sum < 2^31. */
+#if defined(__GNUC__)
+__attribute__((always_inline))   /* into both loops of diag_bg_run, so that b stays in registers */
+#endif
+static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
+                             const diag_log_t *e, uint32_t stamp0, uint32_t pp, bool railed,
+                             bool three, uint32_t *lat)
+{
+    const uint32_t theta = e->theta;
+    const uint32_t sector = (theta * pp) >> SECTOR_SHIFT;
+    const int32_t id = e->dq[0];
+    const int32_t iq = e->dq[1];
+    bool bad = false;
+    if (RARE(sector != b->sector)) {
+        /* ISUM stands: latched as the interrupt saw it (at the block's last sample), or
+         * latched here and not handed over yet (this block's bits, and the previous block's,
+         * which the interrupt takes in at the start of the next block) */
+        const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat | s->res[(s->bg_done - 1u) & 1u];
+        const uint32_t stamp = stamp0 + (uint32_t)(e - l) + 1u;
+        bg_flush(&s->visit, b, e);
         *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
+        b->sector = sector;
     }
-    /* n <= rev_max + DIAG_BLOCK <= 25020 samples (diag_bg_run) of |i|, |d|, |q| <= 2^16:
-     * < 2^31 */
-    acc->sum_a += ia;
-    acc->sum_b += ib;
-    acc->sum_c += ic;
-    acc->abs_a += i32_abs(ia);
-    acc->abs_b += i32_abs(ib);
-    acc->abs_c += i32_abs(ic);
-    acc->sum_d += e->dq[0];
-    acc->sum_q += e->dq[1];
-    acc->sum_0 += i0;
-    acc->n++;
-    if (RARE(flags != 0u)) {
-        s->visit.flags |= flags;
+    if (RARE(railed || three)) {
+        bad = bg_odd(s, e, railed, three, lat) != 0u;
     }
+    /* the stuck test: only while the angle stands (else it only says not still), with a
+     * current vector to see (|id|, |iq| <= 2^15: the squares' sum fits 32 bits unsigned) */
+    if (RARE(theta == b->theta)) {
+        const int32_t id2 = id * id;
+        const int32_t iq2 = iq * iq;
+        const uint32_t m2 = (uint32_t)id2 + (uint32_t)iq2;
+        b->stuck_ref = (m2 >= s->imin2) && !bad && check_stuck(s, b->stuck_ref, id, iq, lat);
+    } else {
+        b->stuck_ref = false;
+    }
+    b->theta = theta;
+    b->ca += e->cnt[0];
+    b->cb += e->cnt[1];
+    b->d += id;
+    b->q += iq;
 }
 
 void diag_bg_run(diag_state_t *s)
 {
+    const uint32_t pp = s->calib->pole_pairs;
     while (s->bg_done != s->blocks) {
-        const diag_log_t *l = s->log[s->bg_done & 1u];
+        const uint32_t k = s->bg_done & 1u;
+        const diag_log_t *const l = s->log[k];
+        const diag_log_t *const end = &l[DIAG_BLOCK];
+        const diag_log_t *e;
+        const uint32_t rail = s->blk[k].rail;
+        const uint32_t three = s->blk[k].three;
         const uint32_t stamp0 = s->bg_done * DIAG_BLOCK;
         uint32_t lat = 0u;
-        uint32_t j;
         bg_loop_t b;
         s->block_evals = 0u;
-        b.cnt_prev = s->cnt_prev;
-        acc_clear(&b.acc);
-        for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &b, &l[j], stamp0 + j + 1u, &lat);
+        b.theta = s->bg_theta;
+        b.sector = s->visit.sector;
+        b.stuck_ref = s->stuck_ref;
+        b.start = l;
+        b.ca = 0u;
+        b.cb = 0u;
+        b.d = 0;
+        b.q = 0;
+        /* the same loop; without a railed or three-sensor sample, with that known */
+        if ((rail | three) == 0u) {
+            for (e = l; e != end; e++) {
+                bg_sample(s, &b, l, e, stamp0, pp, false, false, &lat);
+            }
+        } else {
+            for (e = l; e != end; e++) {
+                const uint32_t j = (uint32_t)(e - l);
+                bg_sample(s, &b, l, e, stamp0, pp, ((rail >> j) & 1u) != 0u,
+                          ((three >> j) & 1u) != 0u, &lat);
+            }
         }
-        s->cnt_prev = b.cnt_prev;
-        rec_add(&s->visit, &b.acc);
+        bg_flush(&s->visit, &b, end);
+        s->bg_theta = b.theta;
+        s->stuck_ref = b.stuck_ref;
         if (s->eval_due) {
             /* The turn as of the block's last sector change, when it had more than one: at
              * most two evaluations a block (the first change's and this one), not one after
              * every change (up to 16 a block at speed), for less than a block more latency at
-             * speed and none below one change a block. ISUM as at a change, at the block's
-             * last sample. */
-            const uint32_t isum = ((uint32_t)l[DIAG_BLOCK - 1u].flags << 16) | lat |
-                                  s->res[(s->bg_done - 1u) & 1u];
+             * speed and none below one change a block. ISUM as at a change. */
+            const uint32_t isum = s->blk[k].isum | lat | s->res[(s->bg_done - 1u) & 1u];
             s->eval_due = false;
             lat |= diag_eval(s, s->eval_stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
         }
@@ -927,40 +978,43 @@ void diag_bg_run(diag_state_t *s)
             /* Too slow for a turn within rev_max: forget everything. Checked once a block,
              * so a visit holds at most rev_max + DIAG_BLOCK samples: the sums stay in range
              * and the stamps unambiguous. */
+            const uint32_t sector = s->visit.sector;
             s->valid = 0u;
             rec_clear(&s->visit);
-            s->visit.sector = s->sector;
+            s->visit.sector = sector;
         }
-        s->res[s->bg_done & 1u] = lat;
+        s->res[k] = lat;
         s->bg_done++;
     }
 }
 
-/* The log entry copies the sample's five halfwords and the output's id, iq as they lie. */
+/* The log entry copies the sample's three counts (and the raw angle count into `unused`) and
+ * the output's id, iq as they lie. */
 typedef char diag_log_counts_first[((offsetof(obs_sample_t, ia_cnt) == 0u) &&
                                     (offsetof(obs_sample_t, theta_cnt) == 6u) &&
-                                    (offsetof(obs_sample_t, three_phase) == 8u) &&
-                                    (sizeof(obs_sample_t) == 10u)) ? 1 : -1];
+                                    (offsetof(diag_log_t, unused) == 6u) &&
+                                    (offsetof(diag_log_t, theta) == 8u)) ? 1 : -1];
 typedef char diag_log_dq_first[((offsetof(obs_output_t, id_q15) == 0u) &&
                                 (offsetof(obs_output_t, iq_q15) == 2u)) ? 1 : -1];
 
 void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
 {
-    if (RARE((s->calib_st != 0u) || (c != s->calib))) {
+    if (RARE((const void *)c != s->calib_ok)) {
         const uint32_t other = (c != s->calib) ? OBS_ST_CALIB_RANGE : 0u;
         out->status |= (s->calib_st | other) | OBS_ST_INVALID;
     } else {
-        const bool three = in->three_phase != 0u;
+        const uint32_t phase = s->phase;
+        diag_log_t *const e = &s->blk_log[phase];
         uint32_t rail = at_rail(c, in->ia_cnt) | at_rail(c, in->ib_cnt);
         bool over;
-        diag_log_t *const e = &s->blk[s->phase];
-        if (RARE(s->phase == 0u)) {
+        if (RARE(phase == 0u)) {
             /* A block starts: the verdicts of two blocks ago. Only now: until this block
              * starts the background may still be working on the block two before it. */
             s->latched |= s->res[s->blocks & 1u];
         }
-        if (three) {
+        if (in->three_phase != 0u) {
             rail |= at_rail(c, in->ic_cnt);
+            s->three |= (uint32_t)1u << phase;   /* for the background */
         }
         /* ADC clipping: two samples in a row with a count at a rail. Overcurrent: two unrailed
          * samples in a row over the limit (a railed phase is not a measurement: CLIP's). */
@@ -975,22 +1029,27 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         if (RARE((rail != 0u) || over)) {
             persist(s, &s->clip_run, rail != 0u, CLIP_RUN, OBS_ST_FAULT_CLIP);
             persist(s, &s->oc_run, over, OC_RUN, OBS_ST_FAULT_OVERCURRENT);
+            s->rail |= rail << phase;   /* for the background: a railed sample */
         } else {
             s->clip_run = 0u;
             s->oc_run = 0u;
         }
-        check_angle(s, c, in->theta_cnt);
-        /* The sample for the background (bg_sample), as it came. */
-        __builtin_memcpy(e->in, in, sizeof e->in);
+        /* The sample for the background (bg_sample): the counts as they came, the angle as
+         * check_angle read it, id and iq. */
+        __builtin_memcpy(e, in, 8u);
+        e->theta = check_angle(s, c, in->theta_cnt);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
-        e->flags = (uint16_t)((s->latched >> 16) | rail);   /* rail: DIAG_LOG_RAIL or 0 */
-        s->phase++;
-        if (RARE(s->phase == DIAG_BLOCK)) {   /* the block's end: hand it over */
-            diag_log_t *const done = s->blk;
+        s->phase = phase + 1u;
+        if (RARE(phase == (DIAG_BLOCK - 1u))) {   /* the block's end: hand it over */
+            const uint32_t b = s->blocks;
+            s->blk[b & 1u].rail = s->rail;
+            s->blk[b & 1u].three = s->three;
+            s->blk[b & 1u].isum = s->latched & OBS_ST_FAULT_ISUM;
+            s->rail = 0u;
+            s->three = 0u;
             s->phase = 0u;
-            s->blocks = s->blocks + 1u;
-            s->blk = s->blk_next;
-            s->blk_next = done;
+            s->blk_log = s->log[(b + 1u) & 1u];
+            s->blocks = b + 1u;
         }
         if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
             out->status |= s->latched | OBS_ST_INVALID;

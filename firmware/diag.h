@@ -54,7 +54,6 @@
  * mean dq current over the visit. */
 typedef struct {
     int32_t rmean[3];  /* mean ia, ib, ic over the Park's-vector modulus, Q14 (0 if weak) */
-    int32_t rabs[3];   /* mean |ia|, |ib|, |ic| over the modulus, Q14 (0 if weak) */
     bool strong;       /* the modulus was >= imin, so the ratios mean something */
     bool sum_over;     /* three sensors: a sample whose currents summed beyond the ISUM limit */
     int32_t dq0[3];    /* mean id, iq (at each sample's angle) and i0, Q15: the offsets */
@@ -63,55 +62,63 @@ typedef struct {
 } diag_sector_t;
 
 /* The sums over the 16 sectors that the turn evaluation reads, kept up to date as each
- * sector's visit is replaced (subtract the old one, add the new one): an evaluation after a
- * sector change costs O(1) for these instead of a pass over every sector. */
+ * sector's visit is replaced (the difference of the new one and the old one added): an
+ * evaluation after a sector change costs O(1) for these instead of a pass over every sector. */
 typedef struct {
     int32_t dq0[3];    /* sum of the sectors' dq0 */
     int32_t rot[2];    /* sum of their rot */
-    int32_t rmean[3];  /* sum of rmean and rabs (0 for a weak sector) */
+    int32_t rmean[3];  /* sum of rmean, and of |rmean| (0 for a weak sector) */
     int32_t rabs[3];
-    uint32_t zero[3];  /* strong sectors with phase x "at 0" (rabs < 0.1) */
+    uint32_t zero[3];  /* strong sectors with phase x "at 0" (|rmean| < 0.1) */
     uint32_t strong;   /* strong sectors */
     uint32_t sum_over; /* sectors with sum_over */
 } diag_turn_t;
 
 /* The interrupt-to-background hand-off (bg_task.h's block convention, with the diagnosis' own
  * sample count: block b = samples [b N, (b + 1) N) since diag_reset, N = DIAG_BLOCK). During
- * block b diag_step appends each sample's raw inputs (the counts, the observer's id and iq,
- * and a few flags) to log[b & 1]: a few word copies. The background (diag_bg_run) reads the
- * block's 20 entries, recomputes each sample's currents and sector, adds them into the
- * sector visits, closes a visit at each sector change, evaluates the turn at the block's first
- * sector change and, if it had more, once more at its end (as of the last), and writes the fault
- * bits the evaluations latched into res[b & 1], which diag_step ORs into the latched bits at
- * the first sample of block b + 2. */
+ * block b diag_step appends each sample's inputs (the counts, the angle as it read it, the
+ * observer's id and iq) to log[b & 1], and at the block's end its railed samples and ISUM
+ * standing into blk[b & 1]. The background (diag_bg_run) reads the block's 20 entries, sums
+ * each sector visit's counts and dq currents, closes a visit at each sector change, evaluates
+ * the turn at the block's first sector change and, if it had more, once more at its end (as
+ * of the last), and writes the fault bits its tests latched into res[b & 1], which diag_step
+ * ORs into the latched bits at the first sample of block b + 2. */
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
 
-#define DIAG_LOG_RAIL  1u   /* a count at a rail (the background clamps as the interrupt did) */
-
 typedef struct {       /* 16 bytes */
-    uint16_t in[5];    /* the obs_sample_t as it came: ia, ib, ic, theta counts, three_phase */
-    uint16_t flags;    /* DIAG_LOG_RAIL | the latched fault bits at the sample >> 16 (bits 16..18,
-                          the calibration's, are never latched; ISUM is read) */
+    uint16_t cnt[3];   /* ia, ib, ic counts as they came (ic: three_phase only) */
+    uint16_t unused;   /* (the raw angle count: the copy is one of 8 bytes) */
+    uint32_t theta;    /* the mechanical angle modulo one turn, turn32, as check_angle read it */
     int16_t dq[2];     /* the observer's id, iq of the sample (q15_t) */
 } diag_log_t;
 
-/* The visit of a sector so far (background side). */
+typedef struct {
+    uint32_t rail;     /* bit j: sample j of the block had a count at a rail */
+    uint32_t three;    /* bit j: sample j had three sensors */
+    uint32_t isum;     /* OBS_ST_FAULT_ISUM if it stood at the block's last sample, else 0 */
+} diag_blk_t;
+
+/* The visit of a sector so far (background side), in ADC counts: the means are affine in
+ * them, so the conversion to currents is done once per visit. */
 #define DIAG_REC_RAILED   1u   /* a sample of it was bad (a rail, or a sum far off 0) */
 #define DIAG_REC_SUM_OVER 2u   /* a sample of it summed beyond the ISUM limit */
 
 typedef struct {
-    int32_t sum[3];    /* ia, ib, ic, Q15 */
-    int32_t sabs[3];   /* |ia|, |ib|, |ic| */
-    int32_t dqsum[3];  /* id, iq, i0 */
+    uint32_t ca, cb;   /* sums of the ia, ib counts (each < 2^16: < 2^31 over a visit) */
+    int32_t d, q;      /* sums of id, iq, Q15 */
     uint32_t n;        /* samples */
+    uint32_t n3;       /* of them with three sensors */
+    uint32_t cc3;      /* their ic counts */
+    uint32_t ab3;      /* their ia + ib counts (< 2^32) */
     uint32_t sector;   /* the sector they are in */
     uint32_t flags;    /* DIAG_REC_* */
 } diag_rec_t;
 
 /* The caller-owned state (fields private to diag.c). Interrupt side: up to `res`; background
- * side: from `bg_done` on; log and res are the hand-off. */
+ * side: from `bg_done` on; log, blk and res are the hand-off. */
 typedef struct {
     const obs_calib_t *calib;   /* the calibration diag_init checked */
+    const void *calib_ok;   /* calib if it passed, else this state (no calibration's address) */
     uint32_t calib_st;      /* OBS_ST_CALIB_* found by diag_init */
     uint32_t latched;       /* OBS_ST_FAULT_* */
     /* thresholds derived by diag_init */
@@ -120,11 +127,17 @@ typedef struct {
     int32_t imin_q15;
     int32_t offset_lim_q15;
     uint32_t cnt_lim;
-    uint32_t jump_lim;
+    uint32_t e_lim;         /* the observer's e_jump: angle step limit, turn32 */
+    uint32_t e_span;        /* 2 e_lim + 1 */
+    uint32_t jump_lim;      /* angle second-difference limit, turn32 */
+    uint32_t jump_span;     /* 2 jump_lim + 1, or 0 until two samples are seen (angle_n) */
     uint32_t rev_max;
     uint32_t stuck_mode;    /* stuck rotation threshold: 0 = 45 degrees, 1 = 90, 2 = test off */
     uint32_t oc_sq_lim;     /* oc_lim^2: the overcurrent limit on id^2 + iq^2 */
     uint32_t imin2;         /* imin^2: the stuck test's least current vector, squared */
+    uint32_t mid3;          /* 3 x the count of 0 A: ia + ib + ic = (counts - mid3) 2^adc_shift */
+    uint32_t isum_cnt;      /* the ISUM limit in counts of that sum: floor(isum_lim / 2^adc_shift) */
+    uint32_t dead_cnt;      /* twice the limit, likewise */
     /* per-sample detectors */
     uint32_t clip_run;
     uint32_t oc_run;
@@ -133,15 +146,16 @@ typedef struct {
     int32_t dtheta_prev;    /* turn32 per sample */
     /* interrupt side of the hand-off */
     uint32_t phase;                  /* samples into the block */
+    uint32_t rail;                   /* bit j: sample j of this block at a rail */
+    uint32_t three;                  /* bit j: sample j of this block with three sensors */
     volatile uint32_t blocks;        /* blocks closed */
-    diag_log_t *blk;                 /* log[blocks & 1], being written */
-    diag_log_t *blk_next;            /* the other one */
+    diag_log_t *blk_log;             /* log[blocks & 1], being written */
     diag_log_t log[2][DIAG_BLOCK];
+    diag_blk_t blk[2];
     volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
     /* background side */
     uint32_t bg_done;                /* blocks processed */
-    uint32_t sector;                 /* sector of the latest sample processed */
-    uint32_t cnt_prev;               /* its angle count (modulo one turn) */
+    uint32_t bg_theta;               /* its angle (1, which no angle is, before any) */
     uint32_t isum_score;             /* the current sum's leaky count */
     bool stuck_ref;                  /* stuck_d, stuck_q hold the current vector when the count froze */
     int32_t stuck_d;
