@@ -245,22 +245,20 @@ void diag_reset(diag_state_t *s)
         s->turn.dq0[x] = 0;
         s->turn.rmean[x] = 0;
         s->turn.rabs[x] = 0;
-        s->turn.zero[x] = 0u;
     }
     s->turn.rot[0] = 0;
     s->turn.rot[1] = 0;
-    s->turn.strong = 0u;
-    s->turn.sum_over = 0u;
+    s->turn.counts = 0u;
     for (k = 0u; k < DIAG_SECTORS; k++) {
         diag_sector_t *e = &s->sec[k];
         for (x = 0u; x < 3u; x++) {
             e->rmean[x] = 0;
+            e->rabs[x] = 0;
             e->dq0[x] = 0;
         }
         e->rot[0] = 0;
         e->rot[1] = 0;
-        e->strong = false;
-        e->sum_over = false;
+        e->counts = 0u;
         e->stamp = 0u;
     }
 }
@@ -479,6 +477,12 @@ static bool turn_steady(const diag_state_t *s, const turn_model_t *m)
     return steady;
 }
 
+/* A count over the turn's sectors (DIAG_LANE_*). */
+static uint32_t turn_count(const diag_turn_t *t, uint32_t lane)
+{
+    return (t->counts >> lane) & DIAG_LANE_MASK;
+}
+
 /* The open tests need a turning current vector (a fundamental, the mean dq vector, of imin
  * at least: a DC offset alone has a modulus but no fundamental), the ratios of 12 sectors at
  * least (an open phase leaves the modulus near 0 in a few), and clean sums: with three
@@ -490,7 +494,8 @@ static bool open_tests_apply(const diag_state_t *s, bool isum)
     const int32_t sd = s->turn.dq0[0];
     const int32_t sq = s->turn.dq0[1];
     return ((((int64_t)sd * sd) + ((int64_t)sq * sq)) >= (lim * lim)) &&
-           (s->turn.strong >= 12u) && (s->turn.sum_over == 0u) && (!isum);
+           (turn_count(&s->turn, DIAG_LANE_STRONG) >= 12u) &&
+           (turn_count(&s->turn, DIAG_LANE_SUM_OVER) == 0u) && (!isum);
 }
 
 /* Phase x over the turn, the normalised average phase currents (Park's-vector method). Per
@@ -507,11 +512,13 @@ static bool open_signature(const diag_state_t *s, uint32_t x)
     /* Q14 sums over the strong sectors: 16 of < 2^16 (|ix| <= 2 |is| for an inferred ic) */
     const int32_t rm = s->turn.rmean[x];
     const int32_t ra = s->turn.rabs[x];
-    const int32_t one = (int32_t)s->turn.strong * 16384;   /* n sectors of ratio 1.0 (Q14) */
+    /* n sectors of ratio 1.0 (Q14) */
+    const int32_t one = (int32_t)turn_count(&s->turn, DIAG_LANE_STRONG) * 16384;
     const int32_t am = i32_abs(rm);
     const bool open_phase = (4 * ra) < one;
     const bool open_switch = ((4 * am) > one) && ((8 * (ra - am)) < one);
-    return (open_phase || open_switch) && (s->turn.zero[x] >= ZERO_SECTORS);
+    return (open_phase || open_switch) &&
+           (turn_count(&s->turn, DIAG_LANE_ZERO(x)) >= ZERO_SECTORS);
 }
 
 /* Over the last electrical turn (every sector fresh), in the background: first the open
@@ -590,27 +597,20 @@ static int32_t div_r(int64_t x, int64_t r)
     return fx_hi32(x * r);
 }
 
-/* A strong sector with phase x "at 0": 1, else 0. */
-static uint32_t at_zero(const diag_sector_t *e, uint32_t x)
+/* Add a sector's share to the turn's sums, or take it out (the counts' lanes never borrow:
+ * a share taken out was added before). */
+static inline void turn_account(diag_turn_t *t, const diag_sector_t *e, bool add)
 {
-    return (e->strong && (i32_abs(e->rmean[x]) < ZERO_Q14)) ? 1u : 0u;
-}
-
-/* Replace sector o by n in the turn's sums: add the difference (each field's difference is
- * within twice its bound; the counts go up or down by one, modulo 2^32). */
-static void turn_replace(diag_turn_t *t, const diag_sector_t *o, const diag_sector_t *n)
-{
+    const int32_t m = add ? 0 : -1;
     uint32_t x;
     for (x = 0u; x < 3u; x++) {
-        t->dq0[x] += n->dq0[x] - o->dq0[x];
-        t->rmean[x] += n->rmean[x] - o->rmean[x];
-        t->rabs[x] += i32_abs(n->rmean[x]) - i32_abs(o->rmean[x]);
-        t->zero[x] += at_zero(n, x) - at_zero(o, x);
+        t->dq0[x] += fx_negate_if(e->dq0[x], m);
+        t->rmean[x] += fx_negate_if(e->rmean[x], m);
+        t->rabs[x] += fx_negate_if(e->rabs[x], m);
     }
-    t->rot[0] += n->rot[0] - o->rot[0];
-    t->rot[1] += n->rot[1] - o->rot[1];
-    t->strong += (uint32_t)n->strong - (uint32_t)o->strong;
-    t->sum_over += (uint32_t)n->sum_over - (uint32_t)o->sum_over;
+    t->rot[0] += fx_negate_if(e->rot[0], m);
+    t->rot[1] += fx_negate_if(e->rot[1], m);
+    t->counts = add ? (t->counts + e->counts) : (t->counts - e->counts);
 }
 
 /* The zero-sequence current i0 = sum / 3, Q15, of a sum of three phase currents (|sum| <= 3
@@ -631,7 +631,6 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
-    diag_sector_t w;
     /* n: 1 .. rev_max + DIAG_BLOCK <= 25020: every sum below is at most n 3 2^16 in size,
      * and its product with rn < 3 2^48 */
     const int64_t rn = recip((int32_t)v->n);
@@ -643,42 +642,49 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
     const int64_t sab3 = ((int64_t)v->ab3 * k) - (2 * half3);   /* ia + ib, three sensors */
     const int64_t sc3 = ((int64_t)v->cc3 * k) - half3;          /* ic, three sensors */
     const int64_t sc = sc3 - (sa + sb - sab3);                  /* and -ia - ib for the rest */
-    int64_t sx[3];
+    uint32_t counts = 0u;
     uint32_t quarter;
     uint32_t x;
-    sx[0] = sa;
-    sx[1] = sb;
-    sx[2] = sc;
-    w.dq0[0] = div_r(v->d, rn);
-    w.dq0[1] = div_r(v->q, rn);
-    w.dq0[2] = zero_seq(div_r(sab3 + sc3, rn));
+    turn_account(&s->turn, e, false);
+    e->dq0[0] = div_r(v->d, rn);
+    e->dq0[1] = div_r(v->q, rn);
+    e->dq0[2] = zero_seq(div_r(sab3 + sc3, rn));
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
      * a quarter of it fits 31 bits, and the modulus is twice its root. Strong (the modulus >=
      * imin) is tested on the quarter, quarter >= ceil(imin / 2)^2; the ratios of a strong
      * sector divide by the modulus through its reciprocal, recip_mod (no root taken). */
     {
-        const int64_t m2 = ((int64_t)w.dq0[0] * w.dq0[0]) + ((int64_t)w.dq0[1] * w.dq0[1]);
+        const int64_t m2 = ((int64_t)e->dq0[0] * e->dq0[0]) + ((int64_t)e->dq0[1] * e->dq0[1]);
         const uint64_t m2u = (uint64_t)m2;   /* >= 0 */
         quarter = (uint32_t)(m2u >> 2);      /* < 2^31 */
     }
-    w.strong = quarter >= STRONG_Q;
     for (x = 0u; x < 3u; x++) {
-        w.rmean[x] = 0;
+        e->rmean[x] = 0;
+        e->rabs[x] = 0;
     }
-    if (w.strong) {
+    if (quarter >= STRONG_Q) {
         /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; quarter >= 2^17 (imin >= 2^9 LSB),
          * rm <= 2^32 / imin: ratios in Q14 */
         const int64_t rm = recip_mod(quarter);
+        const int64_t sx[3] = { sa, sb, sc };
+        counts = (uint32_t)1u << DIAG_LANE_STRONG;
         for (x = 0u; x < 3u; x++) {
-            w.rmean[x] = div_r((int64_t)div_r(sx[x], rn) * 16384, rm);
+            const int32_t r = div_r((int64_t)div_r(sx[x], rn) * 16384, rm);
+            e->rmean[x] = r;
+            e->rabs[x] = i32_abs(r);
+            if (e->rabs[x] < ZERO_Q14) {
+                counts += (uint32_t)1u << DIAG_LANE_ZERO(x);
+            }
         }
     }
-    rotate(v->sector, false, w.dq0[0], w.dq0[1], &w.rot[0], &w.rot[1]);
-    w.sum_over = (v->flags & DIAG_REC_SUM_OVER) != 0u;
-    w.stamp = stamp;
-    turn_replace(&s->turn, e, &w);
-    *e = w;
+    if ((v->flags & DIAG_REC_SUM_OVER) != 0u) {
+        counts += (uint32_t)1u << DIAG_LANE_SUM_OVER;
+    }
+    e->counts = counts;
+    rotate(v->sector, false, e->dq0[0], e->dq0[1], &e->rot[0], &e->rot[1]);
+    e->stamp = stamp;
+    turn_account(&s->turn, e, true);
     s->valid |= (uint32_t)1u << v->sector;
 }
 

@@ -50,28 +50,36 @@
 /* Sectors of the electrical turn over which the phase currents are averaged. */
 #define DIAG_SECTORS 16u
 
+/* Counts over the sectors, packed into one word: 6 bits each (at most 16), so that a sector's
+ * share is added or taken out by one add: phase x "at 0" (|rmean| < 0.1 of the modulus, strong
+ * sectors) in bits 6x.., strong sectors from bit 18, sectors with sum_over from bit 24. */
+#define DIAG_LANE_ZERO(x)   (6u * (x))
+#define DIAG_LANE_STRONG    18u
+#define DIAG_LANE_SUM_OVER  24u
+#define DIAG_LANE_MASK      63u
+
 /* One sector's averages over its latest visit; the Park's-vector modulus |is| is that of the
  * mean dq current over the visit. */
 typedef struct {
     int32_t rmean[3];  /* mean ia, ib, ic over the Park's-vector modulus, Q14 (0 if weak) */
-    bool strong;       /* the modulus was >= imin, so the ratios mean something */
-    bool sum_over;     /* three sensors: a sample whose currents summed beyond the ISUM limit */
+    int32_t rabs[3];   /* |rmean| */
     int32_t dq0[3];    /* mean id, iq (at each sample's angle) and i0, Q15: the offsets */
     int32_t rot[2];    /* (id, iq) mean turned by the sector centre's angle (the offset's sum) */
+    uint32_t counts;   /* its share of the turn's counts (DIAG_LANE_*): strong (the modulus
+                          >= imin, so the ratios mean something), phases at 0, and sum_over
+                          (three sensors: a sample summed beyond the ISUM limit) */
     uint32_t stamp;    /* sample counter when the visit ended */
 } diag_sector_t;
 
 /* The sums over the 16 sectors that the turn evaluation reads, kept up to date as each
- * sector's visit is replaced (the difference of the new one and the old one added): an
- * evaluation after a sector change costs O(1) for these instead of a pass over every sector. */
+ * sector's visit is replaced (the old one taken out, the new one added): an evaluation after
+ * a sector change costs O(1) for these instead of a pass over every sector. */
 typedef struct {
     int32_t dq0[3];    /* sum of the sectors' dq0 */
     int32_t rot[2];    /* sum of their rot */
-    int32_t rmean[3];  /* sum of rmean, and of |rmean| (0 for a weak sector) */
+    int32_t rmean[3];  /* sum of rmean, and of rabs (0 for a weak sector) */
     int32_t rabs[3];
-    uint32_t zero[3];  /* strong sectors with phase x "at 0" (|rmean| < 0.1) */
-    uint32_t strong;   /* strong sectors */
-    uint32_t sum_over; /* sectors with sum_over */
+    uint32_t counts;   /* sum of their counts (DIAG_LANE_*) */
 } diag_turn_t;
 
 /* The interrupt-to-background hand-off (bg_task.h's block convention, with the diagnosis' own
