@@ -627,28 +627,31 @@ static inline int32_t zero_seq(int32_t sum)
  * cnt 2^adc_shift - 2^15, so its sum is the counts' sum times 2^adc_shift less n 2^15; an
  * inferred ic (two sensors) is -ia - ib, and the zero sequence is that of the three-sensor
  * samples' sums. */
+#if defined(__GNUC__)
+__attribute__((noinline))   /* its frame apart from sector_change's (each <= 128 B) */
+#endif
 static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
-    /* n: 1 .. rev_max + DIAG_BLOCK <= 25020: every sum below is at most n 3 2^16 in size,
-     * and its product with rn < 3 2^48 */
+    const uint32_t sh = s->calib->adc_shift;
+    /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, each count < 2^16 >> sh: every count sum << sh
+     * (ab3's included, < 2 n 2^16) fits 32 bits unsigned, and every current sum below is a sum
+     * of n currents of |i| <= 2^16 (an inferred ic), < 2^31: as wrapped differences, exact */
     const int64_t rn = recip((int32_t)v->n);
-    const int64_t k = (int64_t)((uint32_t)1u << s->calib->adc_shift);
-    const int64_t half = (int64_t)v->n * 32768;
-    const int64_t half3 = (int64_t)v->n3 * 32768;
-    const int64_t sa = ((int64_t)v->ca * k) - half;
-    const int64_t sb = ((int64_t)v->cb * k) - half;
-    const int64_t sab3 = ((int64_t)v->ab3 * k) - (2 * half3);   /* ia + ib, three sensors */
-    const int64_t sc3 = ((int64_t)v->cc3 * k) - half3;          /* ic, three sensors */
-    const int64_t sc = sc3 - (sa + sb - sab3);                  /* and -ia - ib for the rest */
+    const int32_t sa = fx_wrap_diff(v->ca << sh, v->n << 15);
+    const int32_t sb = fx_wrap_diff(v->cb << sh, v->n << 15);
+    const int32_t sab3 = fx_wrap_diff(v->ab3 << sh, v->n3 << 16);   /* ia + ib, three sensors */
+    const int32_t sc3 = fx_wrap_diff(v->cc3 << sh, v->n3 << 15);    /* ic, three sensors */
+    /* and ic = -ia - ib for the rest: (sa + sb) - sab3 is their ia + ib */
+    const int32_t sc = sc3 - ((sa + sb) - sab3);
     uint32_t counts = 0u;
     uint32_t quarter;
     uint32_t x;
     turn_account(&s->turn, e, false);
     e->dq0[0] = div_r(v->d, rn);
     e->dq0[1] = div_r(v->q, rn);
-    e->dq0[2] = zero_seq(div_r(sab3 + sc3, rn));
+    e->dq0[2] = zero_seq(div_r(sab3, rn) + div_r(sc3, rn));   /* |ia + ib + ic| <= 3 2^15 */
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
      * a quarter of it fits 31 bits, and the modulus is twice its root. Strong (the modulus >=
@@ -667,10 +670,10 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
         /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; quarter >= 2^17 (imin >= 2^9 LSB),
          * rm <= 2^32 / imin: ratios in Q14 */
         const int64_t rm = recip_mod(quarter);
-        const int64_t sx[3] = { sa, sb, sc };
         counts = (uint32_t)1u << DIAG_LANE_STRONG;
         for (x = 0u; x < 3u; x++) {
-            const int32_t r = div_r((int64_t)div_r(sx[x], rn) * 16384, rm);
+            const int32_t sum = (x == 0u) ? sa : ((x == 1u) ? sb : sc);
+            const int32_t r = div_r((int64_t)div_r(sum, rn) * 16384, rm);
             e->rmean[x] = r;
             e->rabs[x] = i32_abs(r);
             if (e->rabs[x] < ZERO_Q14) {
@@ -887,7 +890,7 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e)
     b->start = e;
 }
 
-/* Logged sample e of the block l (stamp0: the samples before the block; pp: the pole pairs;
+/* Logged sample e of the block l (pp: the pole pairs;
  * railed, three: its bits of the block's masks) as the interrupt read it: a sector change
  * first ends the visit; then the odd cases, the stuck test and the sums. n <= rev_max +
  * DIAG_BLOCK <= 25020 samples (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every
@@ -896,7 +899,7 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e)
 __attribute__((always_inline))   /* into both loops of diag_bg_run, so that b stays in registers */
 #endif
 static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
-                             const diag_log_t *e, uint32_t stamp0, uint32_t pp, bool railed,
+                             const diag_log_t *e, uint32_t pp, bool railed,
                              bool three, uint32_t *lat)
 {
     const uint32_t theta = e->theta;
@@ -909,7 +912,7 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
          * latched here and not handed over yet (this block's bits, and the previous block's,
          * which the interrupt takes in at the start of the next block) */
         const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat | s->res[(s->bg_done - 1u) & 1u];
-        const uint32_t stamp = stamp0 + (uint32_t)(e - l) + 1u;
+        const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + (uint32_t)(e - l) + 1u;   /* to it */
         bg_flush(&s->visit, b, e);
         *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
         b->sector = sector;
@@ -934,43 +937,53 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     b->q += iq;
 }
 
+/* The samples of block k (its log l) into the sector visits; returns the bits latched. */
+#if defined(__GNUC__)
+__attribute__((noinline))   /* its frame apart from diag_bg_run's (each <= 128 B) */
+#endif
+static uint32_t bg_block(diag_state_t *s, uint32_t k)
+{
+    const diag_log_t *const l = s->log[k];
+    const diag_log_t *const end = &l[DIAG_BLOCK];
+    const diag_log_t *e;
+    const uint32_t pp = s->calib->pole_pairs;
+    const uint32_t rail = s->blk[k].rail;
+    const uint32_t three = s->blk[k].three;
+    uint32_t lat = 0u;
+    bg_loop_t b;
+    b.theta = s->bg_theta;
+    b.sector = s->visit.sector;
+    b.stuck_ref = s->stuck_ref;
+    b.start = l;
+    b.ca = 0u;
+    b.cb = 0u;
+    b.d = 0;
+    b.q = 0;
+    /* the same loop; without a railed or three-sensor sample, with that known */
+    if ((rail | three) == 0u) {
+        for (e = l; e != end; e++) {
+            bg_sample(s, &b, l, e, pp, false, false, &lat);
+        }
+    } else {
+        for (e = l; e != end; e++) {
+            const uint32_t j = (uint32_t)(e - l);
+            bg_sample(s, &b, l, e, pp, ((rail >> j) & 1u) != 0u, ((three >> j) & 1u) != 0u,
+                      &lat);
+        }
+    }
+    bg_flush(&s->visit, &b, end);
+    s->bg_theta = b.theta;
+    s->stuck_ref = b.stuck_ref;
+    return lat;
+}
+
 void diag_bg_run(diag_state_t *s)
 {
-    const uint32_t pp = s->calib->pole_pairs;
     while (s->bg_done != s->blocks) {
         const uint32_t k = s->bg_done & 1u;
-        const diag_log_t *const l = s->log[k];
-        const diag_log_t *const end = &l[DIAG_BLOCK];
-        const diag_log_t *e;
-        const uint32_t rail = s->blk[k].rail;
-        const uint32_t three = s->blk[k].three;
-        const uint32_t stamp0 = s->bg_done * DIAG_BLOCK;
-        uint32_t lat = 0u;
-        bg_loop_t b;
+        uint32_t lat;
         s->block_evals = 0u;
-        b.theta = s->bg_theta;
-        b.sector = s->visit.sector;
-        b.stuck_ref = s->stuck_ref;
-        b.start = l;
-        b.ca = 0u;
-        b.cb = 0u;
-        b.d = 0;
-        b.q = 0;
-        /* the same loop; without a railed or three-sensor sample, with that known */
-        if ((rail | three) == 0u) {
-            for (e = l; e != end; e++) {
-                bg_sample(s, &b, l, e, stamp0, pp, false, false, &lat);
-            }
-        } else {
-            for (e = l; e != end; e++) {
-                const uint32_t j = (uint32_t)(e - l);
-                bg_sample(s, &b, l, e, stamp0, pp, ((rail >> j) & 1u) != 0u,
-                          ((three >> j) & 1u) != 0u, &lat);
-            }
-        }
-        bg_flush(&s->visit, &b, end);
-        s->bg_theta = b.theta;
-        s->stuck_ref = b.stuck_ref;
+        lat = bg_block(s, k);
         if (s->eval_due) {
             /* The turn as of the block's last sector change, when it had more than one: at
              * most two evaluations a block (the first change's and this one), not one after
