@@ -32,6 +32,8 @@
 #define ZERO_SECTORS  5u      /* open phase or switch: the phase at 0 in 5 sectors or more */
 
 #define SECTOR_SHIFT  28u     /* sector of an electrical turn32 angle: its top 4 bits */
+#define SECTOR_BITS   4u      /* DIAG_SECTORS = 2^4 */
+typedef char diag_sector_bits[(DIAG_SECTORS == (1u << SECTOR_BITS)) ? 1 : -1];
 #define SECTOR_MASK   (DIAG_SECTORS - 1u)
 #define ALL_SECTORS   0xFFFFu       /* one bit per sector */
 
@@ -219,13 +221,10 @@ void diag_reset(diag_state_t *s)
     s->stuck_d = 0;
     s->stuck_q = 0;
     s->phase = 0u;
-    s->rail = 0u;
-    s->three = 0u;
     s->blocks = 0u;
-    s->blk_log = s->log[0];
+    s->blk_cur = &s->blk[0];
+    s->blk_next = &s->blk[1];
     for (k = 0u; k < 2u; k++) {
-        s->blk[k].rail = 0u;
-        s->blk[k].three = 0u;
         s->blk[k].isum = 0u;
         s->res[k] = 0u;
     }
@@ -284,12 +283,6 @@ void diag_offsets(const diag_state_t *s, int32_t off_q15[3])
 /* Written for the interrupt's instruction budget (docs/faults.md, "Cost"): every test of the
  * common path is one compare, and each rare event (a rail, a latch, the first samples of the
  * angle) is a detour. */
-
-/* A count at a rail (0 or 2^adc_bits - 1) or beyond: 1, else 0. */
-static inline uint32_t at_rail(const obs_calib_t *c, uint32_t cnt)
-{
-    return ((cnt - 1u) >= c->adc_rail) ? 1u : 0u;
-}
 
 /* A count beyond the converter's range reads as its top rail (the observer reads it as it is and
  * limits the current): that keeps |i| <= 2^15 for the bounds of the sector sums. */
@@ -431,16 +424,16 @@ typedef struct {
 
 static void turn_model(const diag_state_t *s, turn_model_t *m, int32_t off[3])
 {
-    /* the turn's sums: 16 sectors of < 2^17, < 2^21; means (divisions truncate: < 1 LSB) */
-    const int32_t z = s->turn.dq0[2] / (int32_t)DIAG_SECTORS;
+    /* the turn's sums: 16 sectors of < 2^17, < 2^21; means (floor: < 1 LSB) */
+    const int32_t z = fx_asr32(s->turn.dq0[2], SECTOR_BITS);
     int32_t half_al;
     int32_t ob2;
     int32_t obe_s;
-    m->fd = s->turn.dq0[0] / (int32_t)DIAG_SECTORS;
-    m->fq = s->turn.dq0[1] / (int32_t)DIAG_SECTORS;
-    m->oa = s->turn.rot[0] / (int32_t)DIAG_SECTORS;
-    m->ob = s->turn.rot[1] / (int32_t)DIAG_SECTORS;
-    half_al = m->oa / 2;
+    m->fd = fx_asr32(s->turn.dq0[0], SECTOR_BITS);
+    m->fq = fx_asr32(s->turn.dq0[1], SECTOR_BITS);
+    m->oa = fx_asr32(s->turn.rot[0], SECTOR_BITS);
+    m->ob = fx_asr32(s->turn.rot[1], SECTOR_BITS);
+    half_al = fx_asr32(m->oa, 1u);
     ob2 = 2 * m->ob;
     obe_s = fx_hi32((int64_t)ob2 * K_SQRT3_2);
     off[0] = m->oa + z;
@@ -667,13 +660,16 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
         e->rabs[x] = 0;
     }
     if (quarter >= STRONG_Q) {
-        /* |mean| <= 2^16, so mean * 2^14 fits 32 bits; quarter >= 2^17 (imin >= 2^9 LSB),
-         * rm <= 2^32 / imin: ratios in Q14 */
-        const int64_t rm = recip_mod(quarter);
+        /* quarter >= 2^17 (imin >= 2^9 LSB), rm <= 2^32 / imin: ratios in Q14 */
+        /* sum / n / |is| in Q14 = sum rn rm / 2^50, by one product with rnm = rn rm / 2^18
+         * (rn <= 2^32, rm < 2^23: the product fits 64 bits; |sum| <= n 2^16, so |sum rnm| <
+         * 2^62 / |is|) */
+        const uint64_t rnm64 = ((uint64_t)rn * (uint64_t)recip_mod(quarter)) >> 18;
+        const int64_t rnm = (int64_t)rnm64;
         counts = (uint32_t)1u << DIAG_LANE_STRONG;
         for (x = 0u; x < 3u; x++) {
             const int32_t sum = (x == 0u) ? sa : ((x == 1u) ? sb : sc);
-            const int32_t r = div_r((int64_t)div_r(sum, rn) * 16384, rm);
+            const int32_t r = div_r(sum, rnm);
             e->rmean[x] = r;
             e->rabs[x] = i32_abs(r);
             if (e->rabs[x] < ZERO_Q14) {
@@ -820,11 +816,12 @@ static void current_sum(diag_state_t *s, uint32_t asum, uint32_t *lat)
  * them, modulo 2^32), the current sum, the three-sensor sums. Returns its DIAG_REC_* flags
  * (also ORed into the visit): nonzero for a bad sample. */
 #if defined(__GNUC__)
-__attribute__((noinline))   /* off the loop: rare on two sensors */
+__attribute__((noinline, noipa))   /* off the loop: rare with two sensors */
 #endif
-static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, bool railed, bool three,
-                       uint32_t *lat)
+static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, uint32_t *lat)
 {
+    const bool railed = (e->flags & DIAG_LOG_RAIL) != 0u;
+    const bool three = (e->flags & DIAG_LOG_THREE) != 0u;
     diag_rec_t *v = &s->visit;
     uint32_t ca = e->cnt[0];
     uint32_t cb = e->cnt[1];
@@ -890,22 +887,18 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e)
     b->start = e;
 }
 
-/* Logged sample e of the block l (pp: the pole pairs;
- * railed, three: its bits of the block's masks) as the interrupt read it: a sector change
- * first ends the visit; then the odd cases, the stuck test and the sums. n <= rev_max +
- * DIAG_BLOCK <= 25020 samples (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every
+/* Logged sample e of the block l (pp: the pole pairs) as the interrupt read it: a sector
+ * change first ends the visit; then the odd cases, the stuck test and the sums. n <= rev_max
+ * + DIAG_BLOCK <= 25020 samples (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every
  * sum < 2^31. */
 #if defined(__GNUC__)
-__attribute__((always_inline))   /* into both loops of diag_bg_run, so that b stays in registers */
+__attribute__((always_inline))   /* into bg_block's loop, so that b stays in registers */
 #endif
 static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
-                             const diag_log_t *e, uint32_t pp, bool railed,
-                             bool three, uint32_t *lat)
+                             const diag_log_t *e, uint32_t pp, uint32_t *lat)
 {
     const uint32_t theta = e->theta;
     const uint32_t sector = (theta * pp) >> SECTOR_SHIFT;
-    const int32_t id = e->dq[0];
-    const int32_t iq = e->dq[1];
     bool bad = false;
     if (RARE(sector != b->sector)) {
         /* ISUM stands: latched as the interrupt saw it (at the block's last sample), or
@@ -917,12 +910,19 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
         *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
         b->sector = sector;
     }
-    if (RARE(railed || three)) {
-        bad = bg_odd(s, e, railed, three, lat) != 0u;
+    /* into this visit (first: nothing is live across the rare calls below) */
+    b->ca += e->cnt[0];
+    b->cb += e->cnt[1];
+    b->d += e->dq[0];
+    b->q += e->dq[1];
+    if (RARE(e->flags != 0u)) {
+        bad = bg_odd(s, e, lat) != 0u;
     }
     /* the stuck test: only while the angle stands (else it only says not still), with a
      * current vector to see (|id|, |iq| <= 2^15: the squares' sum fits 32 bits unsigned) */
     if (RARE(theta == b->theta)) {
+        const int32_t id = e->dq[0];
+        const int32_t iq = e->dq[1];
         const int32_t id2 = id * id;
         const int32_t iq2 = iq * iq;
         const uint32_t m2 = (uint32_t)id2 + (uint32_t)iq2;
@@ -931,10 +931,6 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
         b->stuck_ref = false;
     }
     b->theta = theta;
-    b->ca += e->cnt[0];
-    b->cb += e->cnt[1];
-    b->d += id;
-    b->q += iq;
 }
 
 /* The samples of block k (its log l) into the sector visits; returns the bits latched. */
@@ -943,12 +939,10 @@ __attribute__((noinline))   /* its frame apart from diag_bg_run's (each <= 128 B
 #endif
 static uint32_t bg_block(diag_state_t *s, uint32_t k)
 {
-    const diag_log_t *const l = s->log[k];
+    const diag_log_t *const l = s->blk[k].log;
     const diag_log_t *const end = &l[DIAG_BLOCK];
     const diag_log_t *e;
     const uint32_t pp = s->calib->pole_pairs;
-    const uint32_t rail = s->blk[k].rail;
-    const uint32_t three = s->blk[k].three;
     uint32_t lat = 0u;
     bg_loop_t b;
     b.theta = s->bg_theta;
@@ -959,17 +953,8 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     b.cb = 0u;
     b.d = 0;
     b.q = 0;
-    /* the same loop; without a railed or three-sensor sample, with that known */
-    if ((rail | three) == 0u) {
-        for (e = l; e != end; e++) {
-            bg_sample(s, &b, l, e, pp, false, false, &lat);
-        }
-    } else {
-        for (e = l; e != end; e++) {
-            const uint32_t j = (uint32_t)(e - l);
-            bg_sample(s, &b, l, e, pp, ((rail >> j) & 1u) != 0u, ((three >> j) & 1u) != 0u,
-                      &lat);
-        }
+    for (e = l; e != end; e++) {
+        bg_sample(s, &b, l, e, pp, &lat);
     }
     bg_flush(&s->visit, &b, end);
     s->bg_theta = b.theta;
@@ -1007,11 +992,11 @@ void diag_bg_run(diag_state_t *s)
     }
 }
 
-/* The log entry copies the sample's three counts (and the raw angle count into `unused`) and
- * the output's id, iq as they lie. */
+/* The log entry copies the sample's three counts (and its raw angle count over `flags`, which
+ * is written next: one copy of 8 bytes) and the output's id, iq as they lie. */
 typedef char diag_log_counts_first[((offsetof(obs_sample_t, ia_cnt) == 0u) &&
-                                    (offsetof(obs_sample_t, theta_cnt) == 6u) &&
-                                    (offsetof(diag_log_t, unused) == 6u) &&
+                                    (offsetof(obs_sample_t, ic_cnt) == 4u) &&
+                                    (offsetof(diag_log_t, flags) == 6u) &&
                                     (offsetof(diag_log_t, theta) == 8u)) ? 1 : -1];
 typedef char diag_log_dq_first[((offsetof(obs_output_t, id_q15) == 0u) &&
                                 (offsetof(obs_output_t, iq_q15) == 2u)) ? 1 : -1];
@@ -1023,52 +1008,56 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         out->status |= (s->calib_st | other) | OBS_ST_INVALID;
     } else {
         const uint32_t phase = s->phase;
-        diag_log_t *const e = &s->blk_log[phase];
-        uint32_t rail = at_rail(c, in->ia_cnt) | at_rail(c, in->ib_cnt);
-        bool over;
+        diag_blk_t *const blk = s->blk_cur;
+        diag_log_t *const e = &blk->log[phase];
+        /* a count at a rail (0 or 2^adc_bits - 1) or beyond: cnt - 1 >= adc_rail, for the
+         * largest cnt - 1 of the sample (0 wraps to the largest) */
+        uint32_t top = u32_max((uint32_t)in->ia_cnt - 1u, (uint32_t)in->ib_cnt - 1u);
+        uint32_t flags = 0u;
+        uint32_t m2;
         if (RARE(phase == 0u)) {
             /* A block starts: the verdicts of two blocks ago. Only now: until this block
              * starts the background may still be working on the block two before it. */
             s->latched |= s->res[s->blocks & 1u];
         }
         if (in->three_phase != 0u) {
-            rail |= at_rail(c, in->ic_cnt);
-            s->three |= (uint32_t)1u << phase;   /* for the background */
+            top = u32_max(top, (uint32_t)in->ic_cnt - 1u);
+            flags = DIAG_LOG_THREE;
         }
-        /* ADC clipping: two samples in a row with a count at a rail. Overcurrent: two unrailed
-         * samples in a row over the limit (a railed phase is not a measurement: CLIP's). */
         {
             /* |id|, |iq| <= 2^15: each square <= 2^30, their sum <= 2^31 */
             const int32_t id = out->id_q15;
             const int32_t iq = out->iq_q15;
             const int32_t id2 = id * id;
             const int32_t iq2 = iq * iq;
-            over = (rail == 0u) && over_current(s, (uint32_t)id2 + (uint32_t)iq2);
+            m2 = (uint32_t)id2 + (uint32_t)iq2;
         }
-        if (RARE((rail != 0u) || over)) {
-            persist(s, &s->clip_run, rail != 0u, CLIP_RUN, OBS_ST_FAULT_CLIP);
-            persist(s, &s->oc_run, over, OC_RUN, OBS_ST_FAULT_OVERCURRENT);
-            s->rail |= rail << phase;   /* for the background: a railed sample */
+        /* ADC clipping: two samples in a row with a count at a rail. Overcurrent: two unrailed
+         * samples in a row over the limit (a railed phase is not a measurement: CLIP's). */
+        if (RARE((top >= c->adc_rail) || over_current(s, m2))) {
+            const bool rail = top >= c->adc_rail;
+            persist(s, &s->clip_run, rail, CLIP_RUN, OBS_ST_FAULT_CLIP);
+            persist(s, &s->oc_run, !rail, OC_RUN, OBS_ST_FAULT_OVERCURRENT);
+            if (rail) {
+                flags |= DIAG_LOG_RAIL;
+            }
         } else {
             s->clip_run = 0u;
             s->oc_run = 0u;
         }
-        /* The sample for the background (bg_sample): the counts as they came, the angle as
-         * check_angle read it, id and iq. */
-        __builtin_memcpy(e, in, 8u);
+        /* The sample for the background (bg_sample): the counts as they came, the flags, the
+         * angle as check_angle read it, id and iq. */
+        __builtin_memcpy(e, in, 8u);          /* the counts, and the raw angle over flags: */
+        e->flags = (uint16_t)flags;
         e->theta = check_angle(s, c, in->theta_cnt);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
         s->phase = phase + 1u;
         if (RARE(phase == (DIAG_BLOCK - 1u))) {   /* the block's end: hand it over */
-            const uint32_t b = s->blocks;
-            s->blk[b & 1u].rail = s->rail;
-            s->blk[b & 1u].three = s->three;
-            s->blk[b & 1u].isum = s->latched & OBS_ST_FAULT_ISUM;
-            s->rail = 0u;
-            s->three = 0u;
+            blk->isum = s->latched & OBS_ST_FAULT_ISUM;
             s->phase = 0u;
-            s->blk_log = s->log[(b + 1u) & 1u];
-            s->blocks = b + 1u;
+            s->blk_cur = s->blk_next;
+            s->blk_next = blk;
+            s->blocks = s->blocks + 1u;
         }
         if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
             out->status |= s->latched | OBS_ST_INVALID;

@@ -85,24 +85,26 @@ typedef struct {
 /* The interrupt-to-background hand-off (bg_task.h's block convention, with the diagnosis' own
  * sample count: block b = samples [b N, (b + 1) N) since diag_reset, N = DIAG_BLOCK). During
  * block b diag_step appends each sample's inputs (the counts, the angle as it read it, the
- * observer's id and iq) to log[b & 1], and at the block's end its railed samples and ISUM
- * standing into blk[b & 1]. The background (diag_bg_run) reads the block's 20 entries, sums
+ * observer's id and iq, and two flags) to blk[b & 1].log, and at the block's end whether
+ * ISUM stood into blk[b & 1].isum. The background (diag_bg_run) reads the block's 20 entries, sums
  * each sector visit's counts and dq currents, closes a visit at each sector change, evaluates
  * the turn at the block's first sector change and, if it had more, once more at its end (as
  * of the last), and writes the fault bits its tests latched into res[b & 1], which diag_step
  * ORs into the latched bits at the first sample of block b + 2. */
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
 
+#define DIAG_LOG_THREE 1u   /* the sample had three sensors */
+#define DIAG_LOG_RAIL  2u   /* a count at a rail (the background clamps them) */
+
 typedef struct {       /* 16 bytes */
-    uint16_t cnt[3];   /* ia, ib, ic counts as they came (ic: three_phase only) */
-    uint16_t unused;   /* (the raw angle count: the copy is one of 8 bytes) */
+    uint16_t cnt[3];   /* ia, ib, ic counts as they came (ic: three sensors only) */
+    uint16_t flags;    /* DIAG_LOG_*: 0 on the common path */
     uint32_t theta;    /* the mechanical angle modulo one turn, turn32, as check_angle read it */
     int16_t dq[2];     /* the observer's id, iq of the sample (q15_t) */
 } diag_log_t;
 
 typedef struct {
-    uint32_t rail;     /* bit j: sample j of the block had a count at a rail */
-    uint32_t three;    /* bit j: sample j had three sensors */
+    diag_log_t log[DIAG_BLOCK];
     uint32_t isum;     /* OBS_ST_FAULT_ISUM if it stood at the block's last sample, else 0 */
 } diag_blk_t;
 
@@ -123,7 +125,7 @@ typedef struct {
 } diag_rec_t;
 
 /* The caller-owned state (fields private to diag.c). Interrupt side: up to `res`; background
- * side: from `bg_done` on; log, blk and res are the hand-off. */
+ * side: from `bg_done` on; blk and res are the hand-off. */
 typedef struct {
     const obs_calib_t *calib;   /* the calibration diag_init checked */
     const void *calib_ok;   /* calib if it passed, else this state (no calibration's address) */
@@ -154,11 +156,9 @@ typedef struct {
     int32_t dtheta_prev;    /* turn32 per sample */
     /* interrupt side of the hand-off */
     uint32_t phase;                  /* samples into the block */
-    uint32_t rail;                   /* bit j: sample j of this block at a rail */
-    uint32_t three;                  /* bit j: sample j of this block with three sensors */
     volatile uint32_t blocks;        /* blocks closed */
-    diag_log_t *blk_log;             /* log[blocks & 1], being written */
-    diag_log_t log[2][DIAG_BLOCK];
+    diag_blk_t *blk_cur;             /* &blk[blocks & 1], being written */
+    diag_blk_t *blk_next;            /* the other one */
     diag_blk_t blk[2];
     volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
     /* background side */
