@@ -225,11 +225,13 @@ void diag_reset(diag_state_t *s)
     s->blk_cur = &s->blk[0];
     s->blk_next = &s->blk[1];
     for (k = 0u; k < 2u; k++) {
+        s->blk[k].rail = 0u;
+        s->blk[k].three = 0u;
         s->blk[k].isum = 0u;
         s->res[k] = 0u;
     }
     s->bg_done = 0u;
-    s->bg_theta = 1u;   /* no previous sample: no angle is still (an angle's low bits are 0) */
+    s->bg_cnt = UINT32_MAX;   /* no previous sample: no count is still */
     s->valid = 0u;
     s->oldest = 0u;
     s->eval_due = false;
@@ -339,8 +341,8 @@ static void angle_start(diag_state_t *s, int32_t step)
     }
 }
 
-/* Index and jump tests on the angle; returns it in turn32, modulo one turn. */
-static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count)
+/* Index and jump tests on the angle. */
+static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count)
 {
     uint32_t cnt = count;
     uint32_t theta;
@@ -373,7 +375,6 @@ static inline uint32_t check_angle(diag_state_t *s, const obs_calib_t *c, uint32
     }
     s->dtheta_prev = step;
     s->theta_prev = theta;
-    return theta;
 }
 
 
@@ -818,21 +819,20 @@ static void current_sum(diag_state_t *s, uint32_t asum, uint32_t *lat)
 #if defined(__GNUC__)
 __attribute__((noinline, noipa))   /* off the loop: rare with two sensors */
 #endif
-static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, uint32_t *lat)
+static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, bool railed, uint32_t *lat)
 {
-    const bool railed = (e->flags & DIAG_LOG_RAIL) != 0u;
-    const bool three = (e->flags & DIAG_LOG_THREE) != 0u;
+    const bool three = e->in[4] != 0u;
     diag_rec_t *v = &s->visit;
-    uint32_t ca = e->cnt[0];
-    uint32_t cb = e->cnt[1];
-    uint32_t cc = e->cnt[2];
+    uint32_t ca = e->in[0];
+    uint32_t cb = e->in[1];
+    uint32_t cc = e->in[2];
     uint32_t flags = 0u;
     if (railed) {
         ca = clamp_cnt(s->calib, ca);
         cb = clamp_cnt(s->calib, cb);
         cc = clamp_cnt(s->calib, cc);
-        v->ca += ca - e->cnt[0];
-        v->cb += cb - e->cnt[1];
+        v->ca += ca - e->in[0];
+        v->cb += cb - e->in[1];
         flags = DIAG_REC_RAILED;
     }
     if (three) {
@@ -860,11 +860,11 @@ static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, uint32_t *lat)
 }
 
 /* What diag_bg_run's loop over a block carries from sample to sample, as locals (in
- * registers, not stored into the state at every sample): the previous angle and sector, the
+ * registers, not stored into the state at every sample): the previous angle count and sector, the
  * stuck test's reference, and the visit's sums over this block's part of it (from entry
  * `start` on; added into s->visit at a sector change and at the block's end). */
 typedef struct {
-    uint32_t theta;
+    uint32_t cnt;
     uint32_t sector;
     bool stuck_ref;
     const diag_log_t *start;
@@ -887,18 +887,22 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e)
     b->start = e;
 }
 
-/* Logged sample e of the block l (pp: the pole pairs) as the interrupt read it: a sector
- * change first ends the visit; then the odd cases, the stuck test and the sums. n <= rev_max
- * + DIAG_BLOCK <= 25020 samples (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every
- * sum < 2^31. */
+/* Logged sample e of the block l: a sector change first ends the visit; then the sums, the
+ * odd cases (railed: the sample had a count at a rail; odd: it did, or it had three sensors)
+ * and the stuck test. The angle as check_angle read it: the count modulo one turn (mask) and
+ * its electrical turn32 angle, cnt kpp (kpp = pole pairs 2^angle_shift: a whole turn of counts
+ * is a multiple of 2^32, so the count needs no mask there). n <= rev_max + DIAG_BLOCK <= 25020
+ * samples (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every sum < 2^31. */
 #if defined(__GNUC__)
-__attribute__((always_inline))   /* into bg_block's loop, so that b stays in registers */
+__attribute__((always_inline))   /* into bg_block's loops, so that b stays in registers */
 #endif
 static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
-                             const diag_log_t *e, uint32_t pp, uint32_t *lat)
+                             const diag_log_t *e, uint32_t mask, uint32_t kpp, bool railed,
+                             bool odd, uint32_t *lat)
 {
-    const uint32_t theta = e->theta;
-    const uint32_t sector = (theta * pp) >> SECTOR_SHIFT;
+    const uint32_t raw = e->in[3];
+    const uint32_t sector = (raw * kpp) >> SECTOR_SHIFT;
+    const uint32_t cnt = raw & mask;
     bool bad = false;
     if (RARE(sector != b->sector)) {
         /* ISUM stands: latched as the interrupt saw it (at the block's last sample), or
@@ -911,16 +915,16 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
         b->sector = sector;
     }
     /* into this visit (first: nothing is live across the rare calls below) */
-    b->ca += e->cnt[0];
-    b->cb += e->cnt[1];
+    b->ca += e->in[0];
+    b->cb += e->in[1];
     b->d += e->dq[0];
     b->q += e->dq[1];
-    if (RARE(e->flags != 0u)) {
-        bad = bg_odd(s, e, lat) != 0u;
+    if (RARE(odd && (railed || (e->in[4] != 0u)))) {
+        bad = bg_odd(s, e, railed, lat) != 0u;
     }
-    /* the stuck test: only while the angle stands (else it only says not still), with a
+    /* the stuck test: only while the count stands (else it only says not still), with a
      * current vector to see (|id|, |iq| <= 2^15: the squares' sum fits 32 bits unsigned) */
-    if (RARE(theta == b->theta)) {
+    if (RARE(cnt == b->cnt)) {
         const int32_t id = e->dq[0];
         const int32_t iq = e->dq[1];
         const int32_t id2 = id * id;
@@ -930,7 +934,7 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     } else {
         b->stuck_ref = false;
     }
-    b->theta = theta;
+    b->cnt = cnt;
 }
 
 /* The samples of block k (its log l) into the sector visits; returns the bits latched. */
@@ -939,13 +943,16 @@ __attribute__((noinline))   /* its frame apart from diag_bg_run's (each <= 128 B
 #endif
 static uint32_t bg_block(diag_state_t *s, uint32_t k)
 {
-    const diag_log_t *const l = s->blk[k].log;
+    const diag_blk_t *const bk = &s->blk[k];
+    const diag_log_t *const l = bk->log;
     const diag_log_t *const end = &l[DIAG_BLOCK];
     const diag_log_t *e;
-    const uint32_t pp = s->calib->pole_pairs;
+    const obs_calib_t *const c = s->calib;
+    const uint32_t mask = s->cnt_lim - 1u;
+    const uint32_t kpp = c->pole_pairs << c->angle_shift;   /* modulo 2^32 */
     uint32_t lat = 0u;
     bg_loop_t b;
-    b.theta = s->bg_theta;
+    b.cnt = s->bg_cnt;
     b.sector = s->visit.sector;
     b.stuck_ref = s->stuck_ref;
     b.start = l;
@@ -953,11 +960,19 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     b.cb = 0u;
     b.d = 0;
     b.q = 0;
-    for (e = l; e != end; e++) {
-        bg_sample(s, &b, l, e, pp, &lat);
+    /* the same loop; without a railed or three-sensor sample, with that known */
+    if ((bk->rail | bk->three) == 0u) {
+        for (e = l; e != end; e++) {
+            bg_sample(s, &b, l, e, mask, kpp, false, false, &lat);
+        }
+    } else {
+        for (e = l; e != end; e++) {
+            bg_sample(s, &b, l, e, mask, kpp, ((bk->rail >> (uint32_t)(e - l)) & 1u) != 0u, true,
+                      &lat);
+        }
     }
     bg_flush(&s->visit, &b, end);
-    s->bg_theta = b.theta;
+    s->bg_cnt = b.cnt;
     s->stuck_ref = b.stuck_ref;
     return lat;
 }
@@ -992,12 +1007,11 @@ void diag_bg_run(diag_state_t *s)
     }
 }
 
-/* The log entry copies the sample's three counts (and its raw angle count over `flags`, which
- * is written next: one copy of 8 bytes) and the output's id, iq as they lie. */
+/* The log entry copies the sample's five halfwords and the output's id, iq as they lie. */
 typedef char diag_log_counts_first[((offsetof(obs_sample_t, ia_cnt) == 0u) &&
-                                    (offsetof(obs_sample_t, ic_cnt) == 4u) &&
-                                    (offsetof(diag_log_t, flags) == 6u) &&
-                                    (offsetof(diag_log_t, theta) == 8u)) ? 1 : -1];
+                                    (offsetof(obs_sample_t, theta_cnt) == 6u) &&
+                                    (offsetof(obs_sample_t, three_phase) == 8u) &&
+                                    (sizeof(obs_sample_t) == 10u)) ? 1 : -1];
 typedef char diag_log_dq_first[((offsetof(obs_output_t, id_q15) == 0u) &&
                                 (offsetof(obs_output_t, iq_q15) == 2u)) ? 1 : -1];
 
@@ -1013,16 +1027,18 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         /* a count at a rail (0 or 2^adc_bits - 1) or beyond: cnt - 1 >= adc_rail, for the
          * largest cnt - 1 of the sample (0 wraps to the largest) */
         uint32_t top = u32_max((uint32_t)in->ia_cnt - 1u, (uint32_t)in->ib_cnt - 1u);
-        uint32_t flags = 0u;
         uint32_t m2;
         if (RARE(phase == 0u)) {
             /* A block starts: the verdicts of two blocks ago. Only now: until this block
-             * starts the background may still be working on the block two before it. */
+             * starts the background may still be working on the block two before it (and
+             * on this buffer's marks). */
             s->latched |= s->res[s->blocks & 1u];
+            blk->rail = 0u;
+            blk->three = 0u;
         }
         if (in->three_phase != 0u) {
             top = u32_max(top, (uint32_t)in->ic_cnt - 1u);
-            flags = DIAG_LOG_THREE;
+            blk->three++;   /* for the background */
         }
         {
             /* |id|, |iq| <= 2^15: each square <= 2^30, their sum <= 2^31 */
@@ -1039,17 +1055,15 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
             persist(s, &s->clip_run, rail, CLIP_RUN, OBS_ST_FAULT_CLIP);
             persist(s, &s->oc_run, !rail, OC_RUN, OBS_ST_FAULT_OVERCURRENT);
             if (rail) {
-                flags |= DIAG_LOG_RAIL;
+                blk->rail |= (uint32_t)1u << phase;   /* for the background */
             }
         } else {
             s->clip_run = 0u;
             s->oc_run = 0u;
         }
-        /* The sample for the background (bg_sample): the counts as they came, the flags, the
-         * angle as check_angle read it, id and iq. */
-        __builtin_memcpy(e, in, 8u);          /* the counts, and the raw angle over flags: */
-        e->flags = (uint16_t)flags;
-        e->theta = check_angle(s, c, in->theta_cnt);
+        check_angle(s, c, in->theta_cnt);
+        /* The sample for the background (bg_sample), as it came, with id and iq. */
+        __builtin_memcpy(e->in, in, sizeof e->in);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
         s->phase = phase + 1u;
         if (RARE(phase == (DIAG_BLOCK - 1u))) {   /* the block's end: hand it over */

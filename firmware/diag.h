@@ -84,27 +84,25 @@ typedef struct {
 
 /* The interrupt-to-background hand-off (bg_task.h's block convention, with the diagnosis' own
  * sample count: block b = samples [b N, (b + 1) N) since diag_reset, N = DIAG_BLOCK). During
- * block b diag_step appends each sample's inputs (the counts, the angle as it read it, the
- * observer's id and iq, and two flags) to blk[b & 1].log, and at the block's end whether
- * ISUM stood into blk[b & 1].isum. The background (diag_bg_run) reads the block's 20 entries, sums
+ * block b diag_step appends each sample as it came and the observer's id and iq to
+ * blk[b & 1].log, marks its railed samples and counts its three-sensor ones there, and at the
+ * block's end writes whether ISUM stood. The background (diag_bg_run) reads the block's 20 entries, sums
  * each sector visit's counts and dq currents, closes a visit at each sector change, evaluates
  * the turn at the block's first sector change and, if it had more, once more at its end (as
  * of the last), and writes the fault bits its tests latched into res[b & 1], which diag_step
  * ORs into the latched bits at the first sample of block b + 2. */
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
 
-#define DIAG_LOG_THREE 1u   /* the sample had three sensors */
-#define DIAG_LOG_RAIL  2u   /* a count at a rail (the background clamps them) */
-
 typedef struct {       /* 16 bytes */
-    uint16_t cnt[3];   /* ia, ib, ic counts as they came (ic: three sensors only) */
-    uint16_t flags;    /* DIAG_LOG_*: 0 on the common path */
-    uint32_t theta;    /* the mechanical angle modulo one turn, turn32, as check_angle read it */
+    uint16_t in[5];    /* the obs_sample_t as it came: ia, ib, ic, theta counts, three_phase */
+    uint16_t unused;
     int16_t dq[2];     /* the observer's id, iq of the sample (q15_t) */
 } diag_log_t;
 
 typedef struct {
     diag_log_t log[DIAG_BLOCK];
+    uint32_t rail;     /* bit j: sample j had a count at a rail (the background clamps them) */
+    uint32_t three;    /* samples with three sensors */
     uint32_t isum;     /* OBS_ST_FAULT_ISUM if it stood at the block's last sample, else 0 */
 } diag_blk_t;
 
@@ -163,7 +161,7 @@ typedef struct {
     volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
     /* background side */
     uint32_t bg_done;                /* blocks processed */
-    uint32_t bg_theta;               /* its angle (1, which no angle is, before any) */
+    uint32_t bg_cnt;                 /* its angle count, modulo one turn (UINT32_MAX before any) */
     uint32_t isum_score;             /* the current sum's leaky count */
     bool stuck_ref;                  /* stuck_d, stuck_q hold the current vector when the count froze */
     int32_t stuck_d;
