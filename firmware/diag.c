@@ -811,6 +811,24 @@ static void current_sum(diag_state_t *s, uint32_t asum, uint32_t *lat)
     }
 }
 
+/* An unrailed three-sensor sample whose counts sum to abc: the current sum's count, and its
+ * DIAG_REC_* flags (nonzero for a bad sample). */
+static inline uint32_t sum_test(diag_state_t *s, uint32_t abc, uint32_t *lat)
+{
+    const uint32_t asum = (abc > s->mid3) ? (abc - s->mid3) : (s->mid3 - abc);
+    uint32_t flags = 0u;
+    current_sum(s, asum, lat);
+    if (RARE(asum > s->isum_cnt)) {
+        /* beyond the ISUM limit; twice beyond it, a dead sensor (not an offset near the
+         * limit, which the offset test is to measure): a bad sample */
+        flags = DIAG_REC_SUM_OVER;
+        if (asum > s->dead_cnt) {
+            flags |= DIAG_REC_RAILED;
+        }
+    }
+    return flags;
+}
+
 /* A sample off the common path (a count at a rail, or three sensors), after its sector's
  * visit is the current one (bg_sample adds its counts as they came into the visit): the counts
  * clamped to the rails, so that the visit's sums keep their bounds (the difference added into
@@ -837,18 +855,8 @@ static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, bool railed, uint32
     }
     if (three) {
         const uint32_t ab = ca + cb;
-        const uint32_t sum = ab + cc;
-        const uint32_t asum = (sum > s->mid3) ? (sum - s->mid3) : (s->mid3 - sum);
         if (flags == 0u) {   /* unrailed */
-            current_sum(s, asum, lat);
-            if (RARE(asum > s->isum_cnt)) {
-                /* beyond the ISUM limit; twice beyond it, a dead sensor (not an offset near
-                 * the limit, which the offset test is to measure): a bad sample */
-                flags = DIAG_REC_SUM_OVER;
-                if (asum > s->dead_cnt) {
-                    flags |= DIAG_REC_RAILED;
-                }
-            }
+            flags = sum_test(s, ab + cc, lat);
         }
         /* < 2^16 each, n3 <= 25020 samples: < 2^32 */
         v->n3++;
@@ -870,16 +878,25 @@ typedef struct {
     const diag_log_t *start;
     uint32_t ca, cb;
     int32_t d, q;
+    uint32_t cc;       /* (three: every sample has three sensors) */
 } bg_loop_t;
 
-/* Add the block's part of the visit, up to entry e, into the visit, and start a new part. */
-static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e)
+/* Add the block's part of the visit, up to entry e, into the visit, and start a new part
+ * (three: of samples with three sensors, whose ic counts are in b->cc). */
+static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e, bool three)
 {
+    const uint32_t n = (uint32_t)(e - b->start);
     v->ca += b->ca;   /* modulo 2^32 (bg_odd's corrections), in range once the visit's */
     v->cb += b->cb;
     v->d += b->d;
     v->q += b->q;
-    v->n += (uint32_t)(e - b->start);
+    v->n += n;
+    if (three) {
+        v->n3 += n;
+        v->ab3 += b->ca + b->cb;
+        v->cc3 += b->cc;
+        b->cc = 0u;
+    }
     b->ca = 0u;
     b->cb = 0u;
     b->d = 0;
@@ -898,7 +915,7 @@ __attribute__((always_inline))   /* into bg_block's loops, so that b stays in re
 #endif
 static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
                              const diag_log_t *e, uint32_t mask, uint32_t kpp, bool railed,
-                             bool odd, uint32_t *lat)
+                             bool odd, bool three, uint32_t *lat)
 {
     const uint32_t raw = e->in[3];
     const uint32_t sector = (raw * kpp) >> SECTOR_SHIFT;
@@ -910,7 +927,7 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
          * which the interrupt takes in at the start of the next block) */
         const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat | s->res[(s->bg_done - 1u) & 1u];
         const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + (uint32_t)(e - l) + 1u;   /* to it */
-        bg_flush(&s->visit, b, e);
+        bg_flush(&s->visit, b, e, three);
         *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
         b->sector = sector;
     }
@@ -919,7 +936,14 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     b->cb += e->in[1];
     b->d += e->dq[0];
     b->q += e->dq[1];
-    if (RARE(odd && (railed || (e->in[4] != 0u)))) {
+    if (three) {
+        const uint32_t flags = sum_test(s, (uint32_t)e->in[0] + e->in[1] + e->in[2], lat);
+        b->cc += e->in[2];
+        if (RARE(flags != 0u)) {
+            s->visit.flags |= flags;
+            bad = true;
+        }
+    } else if (RARE(odd && (railed || (e->in[4] != 0u)))) {
         bad = bg_odd(s, e, railed, lat) != 0u;
     }
     /* the stuck test: only while the count stands (else it only says not still), with a
@@ -960,18 +984,26 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     b.cb = 0u;
     b.d = 0;
     b.q = 0;
-    /* the same loop; without a railed or three-sensor sample, with that known */
+    b.cc = 0u;
+    /* the same loop; without a railed or three-sensor sample, or with three sensors only and
+     * no rail, with that known */
     if ((bk->rail | bk->three) == 0u) {
         for (e = l; e != end; e++) {
-            bg_sample(s, &b, l, e, mask, kpp, false, false, &lat);
+            bg_sample(s, &b, l, e, mask, kpp, false, false, false, &lat);
         }
+        bg_flush(&s->visit, &b, end, false);
+    } else if ((bk->rail == 0u) && (bk->three == DIAG_BLOCK)) {
+        for (e = l; e != end; e++) {
+            bg_sample(s, &b, l, e, mask, kpp, false, false, true, &lat);
+        }
+        bg_flush(&s->visit, &b, end, true);
     } else {
         for (e = l; e != end; e++) {
             bg_sample(s, &b, l, e, mask, kpp, ((bk->rail >> (uint32_t)(e - l)) & 1u) != 0u, true,
-                      &lat);
+                      false, &lat);
         }
+        bg_flush(&s->visit, &b, end, false);
     }
-    bg_flush(&s->visit, &b, end);
     s->bg_cnt = b.cnt;
     s->stuck_ref = b.stuck_ref;
     return lat;
