@@ -595,8 +595,11 @@ static int32_t div_r(int64_t x, int64_t r)
  * a share taken out was added before). */
 static inline void turn_account(diag_turn_t *t, const diag_sector_t *e, bool add)
 {
-    const int32_t m = add ? 0 : -1;
+    int32_t m = 0;   /* the negate mask */
     uint32_t x;
+    if (!add) {
+        m = -1;
+    }
     for (x = 0u; x < 3u; x++) {
         t->dq0[x] += fx_negate_if(e->dq0[x], m);
         t->rmean[x] += fx_negate_if(e->rmean[x], m);
@@ -834,8 +837,11 @@ static inline uint32_t sum_test(diag_state_t *s, uint32_t abc, uint32_t *lat)
  * clamped to the rails, so that the visit's sums keep their bounds (the difference added into
  * them, modulo 2^32), the current sum, the three-sensor sums. Returns its DIAG_REC_* flags
  * (also ORed into the visit): nonzero for a bad sample. */
-#if defined(__GNUC__)
-__attribute__((noinline, noipa))   /* off the loop: rare with two sensors */
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((noinline, noipa))   /* off the loop (noipa: its arguments stay pointers, so the
+                                      loop keeps no field of the entry live for it) */
+#elif defined(__GNUC__)
+__attribute__((noinline))          /* off the loop */
 #endif
 static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, bool railed, uint32_t *lat)
 {
@@ -885,7 +891,8 @@ typedef struct {
  * (three: of samples with three sensors, whose ic counts are in b->cc). */
 static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e, bool three)
 {
-    const uint32_t n = (uint32_t)(e - b->start);
+    const ptrdiff_t d = e - b->start;   /* 0 .. DIAG_BLOCK */
+    const uint32_t n = (uint32_t)d;
     v->ca += b->ca;   /* modulo 2^32 (bg_odd's corrections), in range once the visit's */
     v->cb += b->cb;
     v->d += b->d;
@@ -926,7 +933,8 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
          * latched here and not handed over yet (this block's bits, and the previous block's,
          * which the interrupt takes in at the start of the next block) */
         const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat | s->res[(s->bg_done - 1u) & 1u];
-        const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + (uint32_t)(e - l) + 1u;   /* to it */
+        const ptrdiff_t j = e - l;
+        const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + (uint32_t)j + 1u;   /* up to it */
         bg_flush(&s->visit, b, e, three);
         *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
         b->sector = sector;
@@ -945,6 +953,8 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
         }
     } else if (RARE(odd && (railed || (e->in[4] != 0u)))) {
         bad = bg_odd(s, e, railed, lat) != 0u;
+    } else {
+        /* two sensors, no rail */
     }
     /* the stuck test: only while the count stands (else it only says not still), with a
      * current vector to see (|id|, |iq| <= 2^15: the squares' sum fits 32 bits unsigned) */
@@ -959,6 +969,17 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
         b->stuck_ref = false;
     }
     b->cnt = cnt;
+}
+
+/* Every sample of the block l had three sensors. */
+static bool all_three(const diag_log_t *l)
+{
+    uint32_t j;
+    uint32_t two = 0u;   /* samples with two sensors (branch-free: one add each) */
+    for (j = 0u; j < DIAG_BLOCK; j++) {
+        two += (l[j].in[4] == 0u) ? 1u : 0u;
+    }
+    return two == 0u;
 }
 
 /* The samples of block k (its log l) into the sector visits; returns the bits latched. */
@@ -992,15 +1013,16 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
             bg_sample(s, &b, l, e, mask, kpp, false, false, false, &lat);
         }
         bg_flush(&s->visit, &b, end, false);
-    } else if ((bk->rail == 0u) && (bk->three == DIAG_BLOCK)) {
+    } else if ((bk->rail == 0u) && all_three(l)) {
         for (e = l; e != end; e++) {
             bg_sample(s, &b, l, e, mask, kpp, false, false, true, &lat);
         }
         bg_flush(&s->visit, &b, end, true);
     } else {
         for (e = l; e != end; e++) {
-            bg_sample(s, &b, l, e, mask, kpp, ((bk->rail >> (uint32_t)(e - l)) & 1u) != 0u, true,
-                      false, &lat);
+            const ptrdiff_t j = e - l;
+            bg_sample(s, &b, l, e, mask, kpp, ((bk->rail >> (uint32_t)j) & 1u) != 0u, true, false,
+                      &lat);
         }
         bg_flush(&s->visit, &b, end, false);
     }
@@ -1070,7 +1092,7 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         }
         if (in->three_phase != 0u) {
             top = u32_max(top, (uint32_t)in->ic_cnt - 1u);
-            blk->three++;   /* for the background */
+            blk->three = in->three_phase;   /* for the background: nonzero */
         }
         {
             /* |id|, |iq| <= 2^15: each square <= 2^30, their sum <= 2^31 */

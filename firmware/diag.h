@@ -85,12 +85,12 @@ typedef struct {
 /* The interrupt-to-background hand-off (bg_task.h's block convention, with the diagnosis' own
  * sample count: block b = samples [b N, (b + 1) N) since diag_reset, N = DIAG_BLOCK). During
  * block b diag_step appends each sample as it came and the observer's id and iq to
- * blk[b & 1].log, marks its railed samples and counts its three-sensor ones there, and at the
- * block's end writes whether ISUM stood. The background (diag_bg_run) reads the block's 20 entries, sums
- * each sector visit's counts and dq currents, closes a visit at each sector change, evaluates
- * the turn at the block's first sector change and, if it had more, once more at its end (as
- * of the last), and writes the fault bits its tests latched into res[b & 1], which diag_step
- * ORs into the latched bits at the first sample of block b + 2. */
+ * blk[b & 1].log, marks its railed samples and whether one had three sensors there, and at the
+ * block's end writes whether ISUM stood. The background (diag_bg_run) reads the block's 20
+ * entries, sums each sector visit's counts and dq currents, closes a visit at each sector
+ * change, evaluates the turn at the block's first sector change and, if it had more, once more
+ * at its end (as of the last), and writes the fault bits its tests latched into res[b & 1],
+ * which diag_step ORs into the latched bits at the first sample of block b + 2. */
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
 
 typedef struct {       /* 16 bytes */
@@ -102,7 +102,7 @@ typedef struct {       /* 16 bytes */
 typedef struct {
     diag_log_t log[DIAG_BLOCK];
     uint32_t rail;     /* bit j: sample j had a count at a rail (the background clamps them) */
-    uint32_t three;    /* samples with three sensors */
+    uint32_t three;    /* nonzero: a sample had three sensors */
     uint32_t isum;     /* OBS_ST_FAULT_ISUM if it stood at the block's last sample, else 0 */
 } diag_blk_t;
 
@@ -144,7 +144,7 @@ typedef struct {
     uint32_t oc_sq_lim;     /* oc_lim^2: the overcurrent limit on id^2 + iq^2 */
     uint32_t imin2;         /* imin^2: the stuck test's least current vector, squared */
     uint32_t mid3;          /* 3 x the count of 0 A: ia + ib + ic = (counts - mid3) 2^adc_shift */
-    uint32_t isum_cnt;      /* the ISUM limit in counts of that sum: floor(isum_lim / 2^adc_shift) */
+    uint32_t isum_cnt;      /* the ISUM limit on that sum's counts: isum_lim / 2^adc_shift, floor */
     uint32_t dead_cnt;      /* twice the limit, likewise */
     /* per-sample detectors */
     uint32_t clip_run;
@@ -161,7 +161,8 @@ typedef struct {
     volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
     /* background side */
     uint32_t bg_done;                /* blocks processed */
-    uint32_t bg_cnt;                 /* its angle count, modulo one turn (UINT32_MAX before any) */
+    uint32_t bg_cnt;                 /* the latest sample's angle count modulo one turn (none:
+                                        UINT32_MAX) */
     uint32_t isum_score;             /* the current sum's leaky count */
     bool stuck_ref;                  /* stuck_d, stuck_q hold the current vector when the count froze */
     int32_t stuck_d;
