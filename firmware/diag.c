@@ -881,18 +881,17 @@ typedef struct {
     uint32_t cnt;
     uint32_t sector;
     bool stuck_ref;
-    const diag_log_t *start;
+    uint32_t start;
     uint32_t ca, cb;
     int32_t d, q;
     uint32_t cc;       /* (three: every sample has three sensors) */
 } bg_loop_t;
 
-/* Add the block's part of the visit, up to entry e, into the visit, and start a new part
+/* Add the block's part of the visit, up to entry j, into the visit, and start a new part
  * (three: of samples with three sensors, whose ic counts are in b->cc). */
-static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e, bool three)
+static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, uint32_t j, bool three)
 {
-    const ptrdiff_t d = e - b->start;   /* 0 .. DIAG_BLOCK */
-    const uint32_t n = (uint32_t)d;
+    const uint32_t n = j - b->start;
     v->ca += b->ca;   /* modulo 2^32 (bg_odd's corrections), in range once the visit's */
     v->cb += b->cb;
     v->d += b->d;
@@ -908,10 +907,10 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e, bo
     b->cb = 0u;
     b->d = 0;
     b->q = 0;
-    b->start = e;
+    b->start = j;
 }
 
-/* Logged sample e of the block l: a sector change first ends the visit; then the sums, the
+/* Logged sample j of the block l: a sector change first ends the visit; then the sums, the
  * odd cases (railed: the sample had a count at a rail; odd: it did, or it had three sensors)
  * and the stuck test. The angle as check_angle read it: the count modulo one turn (mask) and
  * its electrical turn32 angle, cnt kpp (kpp = pole pairs 2^angle_shift: a whole turn of counts
@@ -920,10 +919,11 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, const diag_log_t *e, bo
 #if defined(__GNUC__)
 __attribute__((always_inline))   /* into bg_block's loops, so that b stays in registers */
 #endif
-static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
-                             const diag_log_t *e, uint32_t mask, uint32_t kpp, bool railed,
-                             bool odd, bool three, uint32_t *lat)
+static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l, uint32_t j,
+                             uint32_t mask, uint32_t kpp, bool railed, bool odd, bool three,
+                             uint32_t *lat)
 {
+    const diag_log_t *const e = &l[j];
     const uint32_t raw = e->in[3];
     const uint32_t sector = (raw * kpp) >> SECTOR_SHIFT;
     const uint32_t cnt = raw & mask;
@@ -933,9 +933,8 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
          * latched here and not handed over yet (this block's bits, and the previous block's,
          * which the interrupt takes in at the start of the next block) */
         const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat | s->res[(s->bg_done - 1u) & 1u];
-        const ptrdiff_t j = e - l;
-        const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + (uint32_t)j + 1u;   /* up to it */
-        bg_flush(&s->visit, b, e, three);
+        const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + j + 1u;   /* up to it */
+        bg_flush(&s->visit, b, j, three);
         *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
         b->sector = sector;
     }
@@ -990,8 +989,7 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
 {
     const diag_blk_t *const bk = &s->blk[k];
     const diag_log_t *const l = bk->log;
-    const diag_log_t *const end = &l[DIAG_BLOCK];
-    const diag_log_t *e;
+    uint32_t j;
     const obs_calib_t *const c = s->calib;
     const uint32_t mask = s->cnt_lim - 1u;
     const uint32_t kpp = c->pole_pairs << c->angle_shift;   /* modulo 2^32 */
@@ -1000,7 +998,7 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     b.cnt = s->bg_cnt;
     b.sector = s->visit.sector;
     b.stuck_ref = s->stuck_ref;
-    b.start = l;
+    b.start = 0u;
     b.ca = 0u;
     b.cb = 0u;
     b.d = 0;
@@ -1009,22 +1007,20 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     /* the same loop; without a railed or three-sensor sample, or with three sensors only and
      * no rail, with that known */
     if ((bk->rail | bk->three) == 0u) {
-        for (e = l; e != end; e++) {
-            bg_sample(s, &b, l, e, mask, kpp, false, false, false, &lat);
+        for (j = 0u; j < DIAG_BLOCK; j++) {
+            bg_sample(s, &b, l, j, mask, kpp, false, false, false, &lat);
         }
-        bg_flush(&s->visit, &b, end, false);
+        bg_flush(&s->visit, &b, DIAG_BLOCK, false);
     } else if ((bk->rail == 0u) && all_three(l)) {
-        for (e = l; e != end; e++) {
-            bg_sample(s, &b, l, e, mask, kpp, false, false, true, &lat);
+        for (j = 0u; j < DIAG_BLOCK; j++) {
+            bg_sample(s, &b, l, j, mask, kpp, false, false, true, &lat);
         }
-        bg_flush(&s->visit, &b, end, true);
+        bg_flush(&s->visit, &b, DIAG_BLOCK, true);
     } else {
-        for (e = l; e != end; e++) {
-            const ptrdiff_t j = e - l;
-            bg_sample(s, &b, l, e, mask, kpp, ((bk->rail >> (uint32_t)j) & 1u) != 0u, true, false,
-                      &lat);
+        for (j = 0u; j < DIAG_BLOCK; j++) {
+            bg_sample(s, &b, l, j, mask, kpp, ((bk->rail >> j) & 1u) != 0u, true, false, &lat);
         }
-        bg_flush(&s->visit, &b, end, false);
+        bg_flush(&s->visit, &b, DIAG_BLOCK, false);
     }
     s->bg_cnt = b.cnt;
     s->stuck_ref = b.stuck_ref;
