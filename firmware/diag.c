@@ -832,45 +832,31 @@ static inline uint32_t sum_test(diag_state_t *s, uint32_t abc, uint32_t *lat)
     return flags;
 }
 
-/* A sample off the common path (a count at a rail, or three sensors), after its sector's
- * visit is the current one (bg_sample adds its counts as they came into the visit): the counts
- * clamped to the rails, so that the visit's sums keep their bounds (the difference added into
- * them, modulo 2^32), the current sum, the three-sensor sums. Returns its DIAG_REC_* flags
- * (also ORed into the visit): nonzero for a bad sample. */
+/* A sample with a count at a rail, after its sector's visit is the current one (bg_sample adds
+ * its counts as they came into the visit): the counts clamped to the rails, so that the
+ * visit's sums keep their bounds (the difference added into them, modulo 2^32), and with three
+ * sensors the three-sensor sums (no current sum: a railed phase is not a measurement, CLIP's);
+ * a bad sample of the visit. */
 #if defined(__GNUC__) && !defined(__clang__)
 __attribute__((noinline, noipa))   /* off the loop (noipa: its arguments stay pointers, so the
                                       loop keeps no field of the entry live for it) */
 #elif defined(__GNUC__)
 __attribute__((noinline))          /* off the loop */
 #endif
-static uint32_t bg_odd(diag_state_t *s, const diag_log_t *e, bool railed, uint32_t *lat)
+static void bg_railed(diag_state_t *s, const diag_log_t *e)
 {
-    const bool three = e->in[4] != 0u;
     diag_rec_t *v = &s->visit;
-    uint32_t ca = e->in[0];
-    uint32_t cb = e->in[1];
-    uint32_t cc = e->in[2];
-    uint32_t flags = 0u;
-    if (railed) {
-        ca = clamp_cnt(s->calib, ca);
-        cb = clamp_cnt(s->calib, cb);
-        cc = clamp_cnt(s->calib, cc);
-        v->ca += ca - e->in[0];
-        v->cb += cb - e->in[1];
-        flags = DIAG_REC_RAILED;
-    }
-    if (three) {
-        const uint32_t ab = ca + cb;
-        if (flags == 0u) {   /* unrailed */
-            flags = sum_test(s, ab + cc, lat);
-        }
+    const uint32_t ca = clamp_cnt(s->calib, e->in[0]);
+    const uint32_t cb = clamp_cnt(s->calib, e->in[1]);
+    v->ca += ca - e->in[0];
+    v->cb += cb - e->in[1];
+    if (e->in[4] != 0u) {
         /* < 2^16 each, n3 <= 25020 samples: < 2^32 */
         v->n3++;
-        v->cc3 += cc;
-        v->ab3 += ab;
+        v->cc3 += clamp_cnt(s->calib, e->in[2]);
+        v->ab3 += ca + cb;
     }
-    v->flags |= flags;
-    return flags;
+    v->flags |= DIAG_REC_RAILED;
 }
 
 /* What diag_bg_run's loop over a block carries from sample to sample, as locals (in
@@ -884,29 +870,27 @@ typedef struct {
     uint32_t start;
     uint32_t ca, cb;
     int32_t d, q;
-    uint32_t cc;       /* (three: every sample has three sensors) */
+    uint32_t n3, ab3, cc3;   /* diag_rec_t's, of the unrailed three-sensor samples */
 } bg_loop_t;
 
-/* Add the block's part of the visit, up to entry j, into the visit, and start a new part
- * (three: of samples with three sensors, whose ic counts are in b->cc). */
-static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, uint32_t j, bool three)
+/* Add the block's part of the visit, up to entry j, into the visit, and start a new part. */
+static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, uint32_t j)
 {
-    const uint32_t n = j - b->start;
-    v->ca += b->ca;   /* modulo 2^32 (bg_odd's corrections), in range once the visit's */
+    v->ca += b->ca;   /* modulo 2^32 (bg_railed's corrections), in range once the visit's */
     v->cb += b->cb;
     v->d += b->d;
     v->q += b->q;
-    v->n += n;
-    if (three) {
-        v->n3 += n;
-        v->ab3 += b->ca + b->cb;
-        v->cc3 += b->cc;
-        b->cc = 0u;
-    }
+    v->n += j - b->start;
+    v->n3 += b->n3;
+    v->ab3 += b->ab3;
+    v->cc3 += b->cc3;
     b->ca = 0u;
     b->cb = 0u;
     b->d = 0;
     b->q = 0;
+    b->n3 = 0u;
+    b->ab3 = 0u;
+    b->cc3 = 0u;
     b->start = j;
 }
 
@@ -920,8 +904,7 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, uint32_t j, bool three)
 __attribute__((always_inline))   /* into bg_block's loops, so that b stays in registers */
 #endif
 static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l, uint32_t j,
-                             uint32_t mask, uint32_t kpp, bool railed, bool odd, bool three,
-                             uint32_t *lat)
+                             uint32_t mask, uint32_t kpp, bool railed, bool odd, uint32_t *lat)
 {
     const diag_log_t *const e = &l[j];
     const uint32_t raw = e->in[3];
@@ -934,7 +917,7 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
          * which the interrupt takes in at the start of the next block) */
         const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat | s->res[(s->bg_done - 1u) & 1u];
         const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + j + 1u;   /* up to it */
-        bg_flush(&s->visit, b, j, three);
+        bg_flush(&s->visit, b, j);
         *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
         b->sector = sector;
     }
@@ -943,15 +926,19 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     b->cb += e->in[1];
     b->d += e->dq[0];
     b->q += e->dq[1];
-    if (three) {
-        const uint32_t flags = sum_test(s, (uint32_t)e->in[0] + e->in[1] + e->in[2], lat);
-        b->cc += e->in[2];
+    if (odd && railed) {
+        bg_railed(s, e);
+        bad = true;
+    } else if (odd && (e->in[4] != 0u)) {   /* three sensors, no rail */
+        const uint32_t ab = (uint32_t)e->in[0] + e->in[1];
+        const uint32_t flags = sum_test(s, ab + e->in[2], lat);
+        b->n3++;
+        b->ab3 += ab;
+        b->cc3 += e->in[2];
         if (RARE(flags != 0u)) {
             s->visit.flags |= flags;
             bad = true;
         }
-    } else if (RARE(odd && (railed || (e->in[4] != 0u)))) {
-        bad = bg_odd(s, e, railed, lat) != 0u;
     } else {
         /* two sensors, no rail */
     }
@@ -968,17 +955,6 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
         b->stuck_ref = false;
     }
     b->cnt = cnt;
-}
-
-/* Every sample of the block l had three sensors. */
-static bool all_three(const diag_log_t *l)
-{
-    uint32_t j;
-    uint32_t two = 0u;   /* samples with two sensors (branch-free: one add each) */
-    for (j = 0u; j < DIAG_BLOCK; j++) {
-        two += (l[j].in[4] == 0u) ? 1u : 0u;
-    }
-    return two == 0u;
 }
 
 /* The samples of block k (its log l) into the sector visits; returns the bits latched. */
@@ -1003,25 +979,20 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     b.cb = 0u;
     b.d = 0;
     b.q = 0;
-    b.cc = 0u;
-    /* the same loop; without a railed or three-sensor sample, or with three sensors only and
-     * no rail, with that known */
+    b.n3 = 0u;
+    b.ab3 = 0u;
+    b.cc3 = 0u;
+    /* the same loop; without a railed or three-sensor sample, with that known */
     if ((bk->rail | bk->three) == 0u) {
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &b, l, j, mask, kpp, false, false, false, &lat);
+            bg_sample(s, &b, l, j, mask, kpp, false, false, &lat);
         }
-        bg_flush(&s->visit, &b, DIAG_BLOCK, false);
-    } else if ((bk->rail == 0u) && all_three(l)) {
-        for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &b, l, j, mask, kpp, false, false, true, &lat);
-        }
-        bg_flush(&s->visit, &b, DIAG_BLOCK, true);
     } else {
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &b, l, j, mask, kpp, ((bk->rail >> j) & 1u) != 0u, true, false, &lat);
+            bg_sample(s, &b, l, j, mask, kpp, ((bk->rail >> j) & 1u) != 0u, true, &lat);
         }
-        bg_flush(&s->visit, &b, DIAG_BLOCK, false);
     }
+    bg_flush(&s->visit, &b, DIAG_BLOCK);
     s->bg_cnt = b.cnt;
     s->stuck_ref = b.stuck_ref;
     return lat;
