@@ -54,6 +54,8 @@ typedef struct {
     int open;          /* -1, or the phase (0..2) that carries no current */
     int open_switch;   /* 1: phase a cannot carry positive current */
     int three;
+    int three_every;   /* n > 0: three sensors on one sample in n only (the rest two) */
+    int n_steps;
     int stuck, jump_counts, index_loss;
     uint16_t theta_hold;
     uint64_t rng;
@@ -113,6 +115,9 @@ static uint32_t bench_step(bench_t *b)
     }
     in.ia_cnt = cnt_of(i[0]);
     in.ib_cnt = cnt_of(i[1]);
+    if (b->three_every > 0) {
+        b->three = (b->n_steps++ % b->three_every) == 0;
+    }
     in.ic_cnt = b->three ? cnt_of(i[2]) : 0u;
     in.three_phase = (uint16_t)b->three;
     in.theta_cnt = angle_of(b->theta_m);
@@ -290,6 +295,34 @@ TEST(diag_open_phase_named_within_one_period)
                 CHECK_EQ_INT(seen & OBS_ST_FAULT_OPEN, bit);   /* the right phase only */
                 CHECK((seen & OBS_ST_INVALID) != 0u);
             }
+        }
+    }
+}
+
+/* Blocks that mix two- and three-sensor samples (the background's general loop; one in 7 with
+ * three, so ic is mostly inferred): a healthy rotor stays silent, and an open phase is named
+ * within one period as with either alone. */
+TEST(diag_mixed_sensors_open_phase)
+{
+    static const double wm[] = { 20.0, 700.0 };
+    size_t w;
+    int ph;
+    setup();
+    for (ph = 0; ph < 3; ph++) {
+        for (w = 0; w < 2; w++) {
+            bench_t b;
+            uint32_t seen = 0, bit = OBS_ST_FAULT_OPEN_A << ph;
+            double lat;
+            bench_init(&b, wm[w], 300.0);
+            b.three_every = 7;
+            b.noise_a = 1.0;
+            bench_run(&b, 0.4, 0u, &seen);
+            CHECK_EQ_INT(seen, 0);
+            b.open = ph;
+            seen = 0;
+            lat = bench_run(&b, 2.0 * target_s(wm[w]), bit, &seen);
+            CHECK(lat >= 0.0 && lat <= target_s(wm[w]));
+            CHECK_EQ_INT(seen & OBS_ST_FAULT_OPEN, bit);
         }
     }
 }
