@@ -44,6 +44,19 @@ static int64_t pow2(uint32_t n)
     return p;
 }
 
+/* y = floor(x k / 2^sh) for a 64-bit x (a sub-period's sum: up to rls_decim blocks of an
+ * int32), saturated to int32, exact and without overflowing the product: x = hi 2^s0 + lo with
+ * s0 = min(sh, 32) and 0 <= lo < 2^s0, so x k / 2^sh = (hi k + lo k / 2^s0) / 2^(sh - s0). For
+ * s0 = 32, |hi| < 2^31; for s0 = sh, a |hi| beyond int32 saturates the result anyway. */
+static int32_t mulk64(int64_t x, est_k_t f)
+{
+    uint32_t s0 = (f.sh < 32u) ? f.sh : 32u;
+    int64_t hi = fx_asr64(x, s0);
+    int64_t lo = (int64_t)((uint64_t)x & ((1ull << s0) - 1u));   /* x mod 2^s0 */
+    int64_t t = (int64_t)q31_sat(hi) * f.k + fx_asr64(lo * f.k, s0);
+    return q31_sat(fx_asr64(t, f.sh - s0));
+}
+
 /* From the RLS unknowns x1 = m0 / M (M = m + dm) and x2 = (m / M) g (mu + sin(grade)): M and
  * its inverse (a factor from F to A, k = 2^(24 + sh) / M, sh from the calibration so that k <
  * 2^31 down to the lightest mass the bounds allow), m, and g sin(grade) = x2 M / m - g mu. The
@@ -252,7 +265,7 @@ static void snap_block(est_state_t *s, const obs_est_calib_t *c, int32_t amod)
 static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32_t vm,
                       uint32_t informative)
 {
-    s->u_sub = q31_sat((int64_t)s->u_sub + u);
+    s->u_sub += u;
     s->v_sub += vm;
     if (informative == 0u) {
         s->sub_ok = 0u;
@@ -260,8 +273,8 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
     s->blk++;
     if (s->blk >= c->rls_decim) {
         uint32_t n = c->rls_window, at = s->ring_at, oldest;
-        int32_t v_mean = q31_sat(fx_asr64(s->v_sub * c->u_mean.k, c->u_mean.sh));
-        s->u_ring[at] = mulk(s->u_sub, c->u_mean);
+        int32_t v_mean = mulk64(s->v_sub, c->u_mean);
+        s->u_ring[at] = mulk64(s->u_sub, c->u_mean);
         s->v_ring[at] = v_mean;
         s->run = (s->sub_ok != 0u) ? (s->run + 1u) : 0u;
         if (s->run == 0u) {

@@ -57,6 +57,8 @@ typedef struct {
     int64_t v;                   /* fused speed, Q48 m/s */
     int64_t v_sub;               /* V: sum of the wheel speed over this sub-period (up to 1000
                                     blocks of 49 m/s: beyond 32 bits) */
+    int64_t u_sub;               /* F: sum of the drive force less drag over this sub-period
+                                    (1000 blocks beyond 8.4 kN: beyond 32 bits) */
     int64_t d;                   /* disturbance acceleration, Q56 m/s^2 */
     int32_t x1, x2;              /* m0 / (m + dm) (Q28), (m / (m + dm)) g (mu + sin(grade)) (A) */
     int32_t ratio;               /* (m + dm) / m, Q28 */
@@ -66,7 +68,6 @@ typedef struct {
     est_k_t inv_mm;              /* 1 / (m + dm): F -> A */
     int32_t d_ref;               /* A: the disturbance before the brake was pressed */
     int32_t phi_lp, z_lp;        /* A: recent means of the regressor and the output */
-    int32_t u_sub;               /* F: sum of the drive force less drag over this sub-period */
     int32_t u_ring[EST_WINDOW_MAX + 1u];  /* F: sub-period means of the drive force less drag */
     int32_t v_ring[EST_WINDOW_MAX + 1u];  /* V: sub-period means of the wheel speed */
     /* the filter as it was one and two sub-periods ago, and the model's acceleration since

@@ -332,6 +332,33 @@ TEST(estimator_slow_sub_rate_at_speed)
     CHECK_NEAR(b.out.mass / 1667.5, 1.0, 0.06);
 }
 
+/* The same slow sub-rate on a long 35 % climb (0.336 rad) with a car of 2500 kg: the drive
+ * force weaves around 9.3 kN, so the sub-period's sum of the drive force (1000 blocks, F = Q8 N)
+ * passes 2^31 (8.4 kN of mean force) as the speed sum did. The regression's z and phi are then
+ * the true ones: the mass and grade within the bench's 6 % and 0.5 deg (measured -3.0 %,
+ * +0.24 deg). A 32-bit sum, saturated, cut the force's mean at 8.4 kN: measured -23.9 %,
+ * +3.7 deg. */
+TEST(estimator_slow_sub_rate_climbing)
+{
+    static bench_t b;
+    unsigned k;
+    double m_true = 2500.0, dm = 5.209 * 8.75 / (0.43 * 0.43);
+    bench_init(&b, m_true, slow_rls);
+    b.grade = 0.336;
+    for (k = 0; k < 900000u; k++) {   /* 900 s at 16-24 m/s up the hill, the torque weaving */
+        double v_ref = k < 30000u ? 20.0 * k / 30000.0 : 20.0 + 4.0 * sin(2.0 * 3.14159265 * b.t / 30.0);
+        double ff = (m_true * 9.81 * (sin(b.grade) + 0.013) + 0.4733 * b.v * b.v) * 0.43 / 8.75;
+        double acc = k < 30000u ? 20.0 / 30.0 : 0.0;
+        bench_block(&b, ff + (m_true + dm) * acc * 0.43 / 8.75 + 150.0 * (v_ref - b.v) +
+                        60.0 * sin(2.0 * 3.14159265 * b.t / 8.0));
+    }
+    printf("note: 1 Hz sub-rate, 35 %% climb at %.1f m/s: mass %+.2f %%, grade %+.2f deg\n", b.v,
+           100.0 * (b.out.mass / m_true - 1.0), (b.out.grade - b.grade) / DEG);
+    CHECK(b.v > 15.0);
+    CHECK_NEAR(b.out.mass / m_true, 1.0, 0.06);
+    CHECK_NEAR(b.out.grade, b.grade, 0.5 * DEG);
+}
+
 /* The brake force on a synthetic stop: 25 m/s, the pedal pressed, the force ramping to 8 kN
  * in 0.5 s, held, and released at 5 m/s; regeneration 40 N m meanwhile. With the switch, and
  * without it (detected as an unexplained deceleration, slightly later). */
