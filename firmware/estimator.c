@@ -75,6 +75,22 @@ static void set_grade(est_state_t *s, const obs_est_calib_t *c)
     s->gs = clamp32(mul_sh(s->x2, s->ratio, 28u) - c->gmu, -c->gs_max, c->gs_max);
 }
 
+/* A batch from the sub-period of speed v0 and first moment m on, with the mass now as its
+ * prior. */
+static void batch_begin(est_state_t *s, int32_t v0, int32_t m)
+{
+    s->bj = 0u;
+    s->b_psi = 0;
+    s->b_phi = m;
+    s->b_v0 = v0;
+    s->b_x1 = s->x1;
+    s->b_pp = 0;
+    s->b_pw = 0;
+    s->b_pt = 0;
+    s->b_tw = 0;
+    s->b_tt = 0;
+}
+
 void estimator_reset(est_state_t *s, const obs_calib_t *cal)
 {
     uint32_t i;
@@ -84,6 +100,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->phi_lp = 0;
     s->z_lp = 0;
     s->u_sub = 0;
+    s->u_mom = 0;
     s->v_sub = 0;
     for (i = 0u; i <= EST_WINDOW_MAX; i++) {
         s->u_ring[i] = 0;
@@ -110,6 +127,8 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->bx = 0;
     s->braking = 0u;
     s->slip = 0u;
+    s->batch = 0u;
+    s->sub_mov = 1u;
     if (s->ok != 0u) {
         const obs_est_calib_t *c = &cal->est;
         s->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
@@ -131,6 +150,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->inv_mm.k = 0;
         s->inv_mm.sh = 0u;
     }
+    batch_begin(s, 0, 0);
 }
 
 void estimator_init(est_state_t *s, const obs_calib_t *c)
@@ -214,7 +234,7 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     dz = z - s->z_lp;
     s->phi_lp += mul_sh(dphi, c->exc_lp, 30u);
     s->z_lp += mul_sh(dz, c->exc_lp, 30u);
-    if (abs32(dphi) > c->exc_min) {
+    if ((abs32(dphi) > c->exc_min) && (s->batch != 1u)) {   /* the batch start owns x1 meanwhile */
         int64_t phisq = ((int64_t)dphi * dphi) / 16777216;   /* A (Q24 of (m/s^2)^2), < 2^31 */
         int64_t phi2_p = fx_asr64(phisq * s->p1, 24u);       /* P */
         int32_t e1 = clamp32(dz - mul_sh(s->x1, dphi, 28u), -a_lim, a_lim);
@@ -231,6 +251,94 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     q = rls_q(&s->p2, (int64_t)s->p2, c->lam2, c->p2_min, c->p2_max);
     s->x2 = clamp32(s->x2 - mul_sh(q, e, 30u), -c->x2_max, c->x2_max);
     set_grade(s, c);
+}
+
+/* The batch's least squares of x1 with its prior (the mass at the batch's start): of
+ *   w_j = x1 Psi_j - x2' j,   j = 1 .. bj sub-periods after the first, w and Psi in Q10 m/s,
+ * eliminating x2' (grade and rolling, constant over the launch) by the normal equations:
+ *   x1 = (Stt Spw - Spt Stw + lam x1_0) / (Stt Spp - Spt^2 + lam),  lam = batch_lam Stt
+ * in exact integers: |Psi|, |w| <= 2^16 and bj <= 200 give Spp < 2^39.6, Spt < 2^30.3,
+ * Stt < 2^21.4, so each product is below 2^61; lam < 2^43.4 (batch_lam <= 2^22), and lam x1_0
+ * is taken in two halves of x1_0 (Q28 < 2^31). One division, and at the batch's end one more:
+ * the mass's RLS covariance then starts from p1_init lam / (the batch's whole weight). */
+static void batch_solve(est_state_t *s, const obs_est_calib_t *c, uint32_t last)
+{
+    int64_t lam = (int64_t)c->batch_lam * s->b_tt;
+    int64_t xh = fx_asr64(s->b_x1, 14u), xl = s->b_x1 - (xh * 16384);
+    int64_t den = (s->b_tt * s->b_pp) - (s->b_pt * s->b_pt);
+    int64_t num = (s->b_tt * s->b_pw) - (s->b_pt * s->b_tw);
+    const int64_t lim = 0x400000000LL;   /* 2^34: |x1| < 64 at the end (clamped after) */
+    lam = (lam < 1) ? 1 : lam;
+    num += fx_asr64(lam * xh, 14u) + fx_asr64(lam * xl, 28u);
+    den = ((den < 0) ? 0 : den) + lam;
+    while (den >= 0x8000000000LL) {      /* to den < 2^31, num and lam alike */
+        den = fx_asr64(den, 8u);
+        num = fx_asr64(num, 8u);
+        lam = fx_asr64(lam, 8u);
+    }
+    while (den >= 0x80000000LL) {
+        den = fx_asr64(den, 1u);
+        num = fx_asr64(num, 1u);
+        lam = fx_asr64(lam, 1u);
+    }
+    num = (num > lim) ? lim : ((num < -lim) ? -lim : num);
+    s->x1 = clamp32(q31_sat((num * 268435456) / den), c->x1_min, c->x1_max);
+    set_mass(s, c);
+    if (last != 0u) {
+        int32_t q = q31_sat((lam * 1073741824) / den);   /* P: the prior's share, <= 1 */
+        s->p1 = clamp32(mul_sh(c->p1_init, q, 30u), c->p1_min, c->p1_max);
+        s->batch = 2u;
+    }
+}
+
+/* Vahidi's batch start, at the first launch: from the first sub-period that is moving
+ * throughout (no slip, no brake), for batch_n sub-periods, the integrated model on the speed
+ * itself, v_j - v_0 = x1 (Psi_j - Psi_0) - x2' j with Psi the regressor's integral under
+ * the weights by which two sub-periods' mean speeds differ: a block at position r of D in
+ * the earlier one counts r / D, in the later one (D - r) / D, so Psi grows per sub-period by
+ * Tsub (m_prev + u - m) / m0, u the sub-period's mean drive force less drag and m its blocks'
+ * first moment sum(r u_r) / D^2 (exact at any sub-rate; the RLS's trapezoid is the same for
+ * a force linear within its sub-periods). A launch changes its
+ * torque too gently for the RLS's deviations from their recent means (HWFET), but its whole
+ * span, from rest, separates x1 (the speed's curvature against the torque's) from the grade
+ * (a constant deceleration). A stop, brake or slip ends it early with what it has. */
+#if defined(__GNUC__)
+__attribute__((noinline))   /* its frame (the solve's 64-bit sums) apart from the block's (each <= 128 B) */
+#endif
+static void batch_step(est_state_t *s, const obs_est_calib_t *c, int32_t v_mean, int32_t u,
+                       int32_t m)
+{
+    const int32_t lim = 0x10000;   /* Q10: 64 m/s */
+    int32_t psi, w;
+    int64_t j;
+    if ((c->batch_n == 0u) || (s->batch > 1u)) {
+        return;
+    }
+    if (s->batch == 0u) {
+        if (s->sub_mov != 0u) {
+            batch_begin(s, v_mean, m);
+            s->batch = 1u;
+        }
+        return;
+    }
+    if (s->sub_mov == 0u) {
+        /* cut short (a stop, a brake, a slip): what it has stays, and the next launch starts
+         * it again from there (with that mass as the prior) */
+        s->batch = 0u;
+        return;
+    }
+    s->bj++;
+    s->b_psi += ((int64_t)s->b_phi + u) - m;
+    s->b_phi = m;
+    psi = clamp32(mulk64(s->b_psi, c->psi_a), -lim, lim);
+    w = clamp32(fx_asr32(v_mean - s->b_v0, 6u), -lim, lim);
+    j = (int64_t)s->bj;
+    s->b_pp += (int64_t)psi * psi;
+    s->b_pw += (int64_t)psi * w;
+    s->b_pt += psi * j;
+    s->b_tw += w * j;
+    s->b_tt += j * j;
+    batch_solve(s, c, (s->bj >= c->batch_n) ? 1u : 0u);
 }
 
 /* The filter's snapshots (est_state_t.snap_*): this block's model acceleration into both sums,
@@ -263,12 +371,16 @@ static void snap_block(est_state_t *s, const obs_est_calib_t *c, int32_t amod)
  * trapezoid (ramps of one sub-period at both ends): the regressor is the drive force's mean
  * under the same trapezoid, the n - 1 sub-periods between in full and the two ends in half. */
 static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32_t vm,
-                      uint32_t informative)
+                      uint32_t informative, uint32_t moving)
 {
     s->u_sub += u;
+    s->u_mom += (int64_t)u * (int32_t)s->blk;
     s->v_sub += vm;
     if (informative == 0u) {
         s->sub_ok = 0u;
+    }
+    if (moving == 0u) {
+        s->sub_mov = 0u;
     }
     s->blk++;
     if (s->blk >= c->rls_decim) {
@@ -280,6 +392,7 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
         if (s->run == 0u) {
             s->fresh = 1u;
         }
+        batch_step(s, c, v_mean, s->u_ring[at], mulk64(s->u_mom, c->u_mom));
         s->ring_at = (at >= n) ? 0u : (at + 1u);   /* the rings hold n + 1 sub-periods */
         oldest = s->ring_at;                        /* n sub-periods ago */
         if (s->run > n) {
@@ -293,9 +406,11 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
             s->run = n + 1u;
         }
         s->u_sub = 0;
+        s->u_mom = 0;
         s->v_sub = 0;
         s->blk = 0u;
         s->sub_ok = 1u;
+        s->sub_mov = 1u;
     }
 }
 
@@ -492,7 +607,8 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
             s->p2 = c->p2_init;
         }
     }
-    rls_block(s, c, fd - fair, vm, informative);
+    rls_block(s, c, fd - fair, vm, informative,
+              ((s->v != 0) && (s->slip == 0u) && (s->braking == 0u)) ? 1u : 0u);
 
     /* Outputs: Fx the tyre force (drive less the rotating parts' inertia less the brake), the
      * axle loads from it with the estimated mass and grade (cos = 1 - sin^2 / 2). */

@@ -59,6 +59,7 @@ typedef struct {
                                     blocks of 49 m/s: beyond 32 bits) */
     int64_t u_sub;               /* F: sum of the drive force less drag over this sub-period
                                     (1000 blocks beyond 8.4 kN: beyond 32 bits) */
+    int64_t u_mom;               /* F: its first moment, the sum of r u_r (r the block's place) */
     int64_t d;                   /* disturbance acceleration, Q56 m/s^2 */
     int32_t x1, x2;              /* m0 / (m + dm) (Q28), (m / (m + dm)) g (mu + sin(grade)) (A) */
     int32_t ratio;               /* (m + dm) / m, Q28 */
@@ -80,6 +81,15 @@ typedef struct {
     int32_t x2_0, x2_k, bx;      /* A: x2 and its slope per X0 at the brake; Q16 m since */
     uint32_t hold, coast, updates, rest;
     uint32_t braking, slip, ok;
+    /* the first launch's batch least squares (batch_step): its phase (0 waiting, 1 running,
+     * 2 done), its RLS periods, the regressor's integral (F sub-periods), the last
+     * sub-period's first moment of the force and the first's speed (F, V; batch_step), the prior
+ * (Q28), and its sums of
+     * Psi^2, Psi w, Psi j, j w, j^2 (Psi, w in Q10 m/s, j the sub-period) */
+    uint32_t batch, bj, sub_mov;
+    int64_t b_psi;
+    int32_t b_phi, b_v0, b_x1;
+    int64_t b_pp, b_pw, b_pt, b_tw, b_tt;
 } est_state_t;
 
 /* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every

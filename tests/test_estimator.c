@@ -208,8 +208,13 @@ TEST(estimator_mass_bounds)
 
 /* The gating: below rls_min_speed_mps, and while braking plus brake_hold_s after it, mass and
  * grade do not move (bit for bit), however wrong they are (the grade not carried under the
- * brake: grade_carry_m = 0). */
-static void no_carry(params_t *p) { p->estimator_grade_carry_m = 0.0; }
+ * brake: grade_carry_m = 0). The RLS's gate: the batch start (its own test below), which
+ * reads the mass from the first moving block on, is off (the crawl here jumps back in speed). */
+static void no_carry(params_t *p)
+{
+    p->estimator_grade_carry_m = 0.0;
+    p->estimator_batch_s = 0.0;
+}
 
 TEST(estimator_gating)
 {
@@ -259,10 +264,11 @@ TEST(estimator_gating)
 /* A launch from rest up a 3 % grade, the car 15 % heavier than the params say: the torque of a
  * driver's launch, up to 190 N m in 0.7 s and back to 150, plus a 1 Hz ripple. The mass is
  * learned within the launch, before the car reaches 3 m/s (the RLS's speed gate before this
- * test): measured -3.2 % at 2 s (2.2 m/s) against the params' -13 %. And with the PLL's speed
- * noise on the wheel speed (white from block to block, 14 mm/s rms: what the 12-bit angle leaves
- * through the 50 Hz loop on the real drive; a fixed LCG), 8 seeds move that by at most 1.7 %
- * (the sub-period's mean speed); the last block's speed, as before, moved it by up to 9.3 %. The
+ * test): measured -0.12 % at 2 s (2.2 m/s; the RLS alone: -3.2 %) against the params' -13 %.
+ * And with the PLL's speed noise on the wheel speed (white from block to block, 14 mm/s rms:
+ * what the 12-bit angle leaves through the 50 Hz loop on the real drive; a fixed LCG), 8 seeds
+ * move that by at most 1.9 % (the RLS alone: 1.7 %, with the sub-period's mean speed; the last
+ * block's speed, as before, moved it by up to 9.3 %). The
  * double model is the bench's vehicle. */
 static double launch_torque(double t)
 {
@@ -304,6 +310,39 @@ TEST(estimator_mass_at_the_launch)
     CHECK(v < 3.0);
     CHECK(fabs(clean) < 0.04);
     CHECK(worst < 0.03);
+}
+
+/* The batch start (batch_s) on a launch whose torque changes gently (as HWFET's): from rest
+ * up a 3 % grade, the car 15 % heavier than the params, the torque rising from 100 to 160 N m
+ * over 4 s without a ripple. The RLS's deviations from its 0.4 s means see almost no
+ * excitation there; the batch's least squares over the launch's whole span (the speed's
+ * curvature against the torque's, the grade a constant deceleration) reads the mass by the
+ * batch's end: measured -0.21 % at 2.5 s and at 10 s; without the batch (batch_s 0) the mass
+ * has not moved from the params' -13.0 % at 2.5 s. The double model is the bench's vehicle. */
+static void no_batch(params_t *p) { p->estimator_batch_s = 0.0; }
+
+static double gentle_launch_err(void (*tweak)(params_t *), double seconds)
+{
+    static bench_t b;
+    unsigned k, blocks = (unsigned)(seconds * 1000.0);
+    bench_init(&b, 1667.5, tweak);
+    b.grade = atan(0.03);
+    for (k = 0; k < blocks; k++) {
+        bench_block(&b, 100.0 + 15.0 * b.t);
+    }
+    return b.out.mass / 1667.5 - 1.0;
+}
+
+TEST(estimator_batch_start)
+{
+    double e_batch = gentle_launch_err(NULL, 2.5), e_rls = gentle_launch_err(no_batch, 2.5);
+    double e_later = gentle_launch_err(NULL, 10.0);
+    printf("note: gentle launch: mass %+.2f %% at 2.5 s with the batch start, %+.2f %% without "
+           "(the params' -13.0 %%); %+.2f %% at 10 s\n", 100.0 * e_batch, 100.0 * e_rls,
+           100.0 * e_later);
+    CHECK(fabs(e_batch) < 0.01);
+    CHECK(fabs(e_rls) > 0.05);
+    CHECK(fabs(e_later) < 0.01);
 }
 
 /* A slow sub-rate (rls_rate_hz 1: sub-periods of 1000 blocks) at 40 m/s: the sub-period's sum

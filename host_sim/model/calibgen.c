@@ -161,6 +161,10 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
         return fail(err, errlen, "estimator.brake_blending: needs a regeneration limit "
                     "(brake.regen_decel_mps2 or brake.regen_power_w > 0)");
     }
+    if (floor(p->estimator_batch_s / (decim * tb) + 0.5) > 200.0) {
+        return fail(err, errlen, "estimator.batch_s: %g RLS periods, must be at most 200",
+                    floor(p->estimator_batch_s / (decim * tb) + 0.5));
+    }
     tw = window * decim * tb;
     kalman_gain(tb, p->estimator_vx_meas_noise_mps, p->estimator_vx_accel_noise_mps2,
                 p->estimator_vx_disturbance_rate_mps3, &k1, &k2);
@@ -211,6 +215,14 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->p2_init = (int32_t)llround(p->estimator_grade_cov_init * 1073741824.0);
     c->exc_lp = (int32_t)llround((1.0 - exp(-decim * tb / p->estimator_rls_mean_s)) * 1073741824.0);
     c->exc_min = (int32_t)llround(p->estimator_rls_excitation_mps2 * 16777216.0);
+    c->batch_n = (uint32_t)floor(p->estimator_batch_s / (decim * tb) + 0.5);
+    {   /* the speed noise of a sub-period's mean in Q10 m/s, over the prior's sd of x1 */
+        double sv = p->estimator_vx_meas_noise_mps / sqrt(decim) * 1024.0;
+        c->batch_lam = (int32_t)llround(fmin(sv * sv / (p->estimator_batch_mass_sd *
+                                                         p->estimator_batch_mass_sd), 4194304.0));
+    }
+    c->psi_a = est_k(decim * tb * 4.0 / m0);
+    c->u_mom = est_k(1.0 / (decim * decim));
     c->conv_updates = (uint32_t)llround(p->estimator_converged_s / (decim * tb));
     c->brake_det = (int32_t)llround(p->estimator_brake_detect_mps2 * 16777216.0);
     c->carry_inv = p->estimator_grade_carry_m > 0.0
