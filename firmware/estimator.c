@@ -1,7 +1,8 @@
 /* The estimators (estimator.h, docs/estimator.md) in fixed point. Runs in the background task
  * once per block (1 kHz at the defaults): the vx Kalman filter, the brake force and the outputs;
  * every rls_decim blocks (50 Hz) the mass and grade RLS. Formats are in estimator.h. Divisions:
- * none per block; four per RLS update (the two gains, the mass and its inverse), 64 by 32 bits. */
+ * none per block; four per RLS update (the two gains, the mass and its inverse), 64 by 32 bits;
+ * during the first launch's batch start one more per RLS period (two at its end). */
 #include "estimator.h"
 
 /* While braking the disturbance is the brake force, which rises and falls within a second:
@@ -52,8 +53,9 @@ static int32_t mulk64(int64_t x, est_k_t f)
 {
     uint32_t s0 = (f.sh < 32u) ? f.sh : 32u;
     int64_t hi = fx_asr64(x, s0);
-    int64_t lo = (int64_t)((uint64_t)x & ((1ull << s0) - 1u));   /* x mod 2^s0 */
-    int64_t t = (int64_t)q31_sat(hi) * f.k + fx_asr64(lo * f.k, s0);
+    uint64_t lo_u = (uint64_t)x & ((1ULL << s0) - 1U);   /* x mod 2^s0 */
+    int64_t lo = (int64_t)lo_u;
+    int64_t t = ((int64_t)q31_sat(hi) * f.k) + fx_asr64(lo * f.k, s0);
     return q31_sat(fx_asr64(t, f.sh - s0));
 }
 
@@ -309,36 +311,33 @@ static void batch_step(est_state_t *s, const obs_est_calib_t *c, int32_t v_mean,
                        int32_t m)
 {
     const int32_t lim = 0x10000;   /* Q10: 64 m/s */
-    int32_t psi, w;
-    int64_t j;
     if ((c->batch_n == 0u) || (s->batch > 1u)) {
-        return;
-    }
-    if (s->batch == 0u) {
+        /* off, or done */
+    } else if (s->batch == 0u) {
         if (s->sub_mov != 0u) {
             batch_begin(s, v_mean, m);
             s->batch = 1u;
         }
-        return;
-    }
-    if (s->sub_mov == 0u) {
+    } else if (s->sub_mov == 0u) {
         /* cut short (a stop, a brake, a slip): what it has stays, and the next launch starts
          * it again from there (with that mass as the prior) */
         s->batch = 0u;
-        return;
+    } else {
+        int32_t psi, w;
+        int64_t j;
+        s->bj++;
+        s->b_psi += ((int64_t)s->b_phi + u) - m;
+        s->b_phi = m;
+        psi = clamp32(mulk64(s->b_psi, c->psi_a), -lim, lim);
+        w = clamp32(fx_asr32(v_mean - s->b_v0, 6u), -lim, lim);
+        j = (int64_t)s->bj;
+        s->b_pp += (int64_t)psi * psi;
+        s->b_pw += (int64_t)psi * w;
+        s->b_pt += psi * j;
+        s->b_tw += w * j;
+        s->b_tt += j * j;
+        batch_solve(s, c, (s->bj >= c->batch_n) ? 1u : 0u);
     }
-    s->bj++;
-    s->b_psi += ((int64_t)s->b_phi + u) - m;
-    s->b_phi = m;
-    psi = clamp32(mulk64(s->b_psi, c->psi_a), -lim, lim);
-    w = clamp32(fx_asr32(v_mean - s->b_v0, 6u), -lim, lim);
-    j = (int64_t)s->bj;
-    s->b_pp += (int64_t)psi * psi;
-    s->b_pw += (int64_t)psi * w;
-    s->b_pt += psi * j;
-    s->b_tw += w * j;
-    s->b_tt += j * j;
-    batch_solve(s, c, (s->bj >= c->batch_n) ? 1u : 0u);
 }
 
 /* The filter's snapshots (est_state_t.snap_*): this block's model acceleration into both sums,

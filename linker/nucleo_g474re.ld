@@ -31,10 +31,10 @@ SECTIONS
      * .ccm_text (its ISR and converter reads), and the core's constant tables (sin/cos), so
      * that no load of the step waits for flash. Listed before .text and .rodata so that these
      * input sections land here. Copied from flash at reset. The calibration (gen/calib.o)
-     * stays in flash. */
+     * stays in flash, as does the estimator (the background task's, not the interrupt's). */
     .ccm_text : ALIGN(4)
     {
-        */obj/firmware/*.o(.text .text.* .rodata .rodata.*)
+        EXCLUDE_FILE(*/obj/firmware/estimator.o) */obj/firmware/*.o(.text .text.* .rodata .rodata.*)
         */obj/hal/pwm_task.o(.text .text.*)
         *(.ccm_text .ccm_text.*)
         . = ALIGN(4);

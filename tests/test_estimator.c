@@ -347,8 +347,8 @@ TEST(estimator_batch_start)
 
 /* A slow sub-rate (rls_rate_hz 1: sub-periods of 1000 blocks) at 40 m/s: the sub-period's sum
  * of wheel speeds (2.6e9 in V) needs more than 32 bits. The car 15 % heavier than the params
- * (-13 %): measured -4.2 % after 600 s at one update per second; a 32-bit sum, saturated, read
- * +74 %. */
+ * (-13 %): measured -4.6 % after 600 s at one update per second (-4.2 % before the batch
+ * start); a 32-bit sum, saturated, read +74 %. */
 static void slow_rls(params_t *p)
 {
     p->estimator_rls_rate_hz = 1.0;
@@ -374,9 +374,9 @@ TEST(estimator_slow_sub_rate_at_speed)
 /* The same slow sub-rate on a long 35 % climb (0.336 rad) with a car of 2500 kg: the drive
  * force weaves around 9.3 kN, so the sub-period's sum of the drive force (1000 blocks, F = Q8 N)
  * passes 2^31 (8.4 kN of mean force) as the speed sum did. The regression's z and phi are then
- * the true ones: the mass and grade within the bench's 6 % and 0.5 deg (measured -3.0 %,
- * +0.24 deg). A 32-bit sum, saturated, cut the force's mean at 8.4 kN: measured -23.9 %,
- * +3.7 deg. */
+ * the true ones: the mass and grade within the bench's 6 % and 0.5 deg (measured -2.7 %,
+ * +0.17 deg). A 32-bit sum, saturated, cut the force's mean at 8.4 kN: measured +5.6 %,
+ * -2.8 deg (-23.9 %, +3.7 deg before the batch start). */
 TEST(estimator_slow_sub_rate_climbing)
 {
     static bench_t b;
