@@ -208,8 +208,13 @@ TEST(estimator_mass_bounds)
 
 /* The gating: below rls_min_speed_mps, and while braking plus brake_hold_s after it, mass and
  * grade do not move (bit for bit), however wrong they are (the grade not carried under the
- * brake: grade_carry_m = 0). */
-static void no_carry(params_t *p) { p->estimator_grade_carry_m = 0.0; }
+ * brake: grade_carry_m = 0). The RLS's gate: the batch start (its own test below), which
+ * reads the mass from the first moving block on, is off (the crawl here jumps back in speed). */
+static void no_carry(params_t *p)
+{
+    p->estimator_grade_carry_m = 0.0;
+    p->estimator_batch_s = 0.0;
+}
 
 TEST(estimator_gating)
 {
@@ -259,10 +264,11 @@ TEST(estimator_gating)
 /* A launch from rest up a 3 % grade, the car 15 % heavier than the params say: the torque of a
  * driver's launch, up to 190 N m in 0.7 s and back to 150, plus a 1 Hz ripple. The mass is
  * learned within the launch, before the car reaches 3 m/s (the RLS's speed gate before this
- * test): measured -3.2 % at 2 s (2.2 m/s) against the params' -13 %. And with the PLL's speed
- * noise on the wheel speed (white from block to block, 14 mm/s rms: what the 12-bit angle leaves
- * through the 50 Hz loop on the real drive; a fixed LCG), 8 seeds move that by at most 1.7 %
- * (the sub-period's mean speed); the last block's speed, as before, moved it by up to 9.3 %. The
+ * test): measured -0.12 % at 2 s (2.2 m/s; the RLS alone: -3.2 %) against the params' -13 %.
+ * And with the PLL's speed noise on the wheel speed (white from block to block, 14 mm/s rms:
+ * what the 12-bit angle leaves through the 50 Hz loop on the real drive; a fixed LCG), 8 seeds
+ * move that by at most 1.9 % (the RLS alone: 1.7 %, with the sub-period's mean speed; the last
+ * block's speed, as before, moved it by up to 9.3 %). The
  * double model is the bench's vehicle. */
 static double launch_torque(double t)
 {
@@ -306,10 +312,43 @@ TEST(estimator_mass_at_the_launch)
     CHECK(worst < 0.03);
 }
 
+/* The batch start (batch_s) on a launch whose torque changes gently (as HWFET's): from rest
+ * up a 3 % grade, the car 15 % heavier than the params, the torque rising from 100 to 160 N m
+ * over 4 s without a ripple. The RLS's deviations from its 0.4 s means see almost no
+ * excitation there; the batch's least squares over the launch's whole span (the speed's
+ * curvature against the torque's, the grade a constant deceleration) reads the mass by the
+ * batch's end: measured -0.21 % at 2.5 s and at 10 s; without the batch (batch_s 0) the mass
+ * has not moved from the params' -13.0 % at 2.5 s. The double model is the bench's vehicle. */
+static void no_batch(params_t *p) { p->estimator_batch_s = 0.0; }
+
+static double gentle_launch_err(void (*tweak)(params_t *), double seconds)
+{
+    static bench_t b;
+    unsigned k, blocks = (unsigned)(seconds * 1000.0);
+    bench_init(&b, 1667.5, tweak);
+    b.grade = atan(0.03);
+    for (k = 0; k < blocks; k++) {
+        bench_block(&b, 100.0 + 15.0 * b.t);
+    }
+    return b.out.mass / 1667.5 - 1.0;
+}
+
+TEST(estimator_batch_start)
+{
+    double e_batch = gentle_launch_err(NULL, 2.5), e_rls = gentle_launch_err(no_batch, 2.5);
+    double e_later = gentle_launch_err(NULL, 10.0);
+    printf("note: gentle launch: mass %+.2f %% at 2.5 s with the batch start, %+.2f %% without "
+           "(the params' -13.0 %%); %+.2f %% at 10 s\n", 100.0 * e_batch, 100.0 * e_rls,
+           100.0 * e_later);
+    CHECK(fabs(e_batch) < 0.01);
+    CHECK(fabs(e_rls) > 0.05);
+    CHECK(fabs(e_later) < 0.01);
+}
+
 /* A slow sub-rate (rls_rate_hz 1: sub-periods of 1000 blocks) at 40 m/s: the sub-period's sum
  * of wheel speeds (2.6e9 in V) needs more than 32 bits. The car 15 % heavier than the params
- * (-13 %): measured -4.2 % after 600 s at one update per second; a 32-bit sum, saturated, read
- * +74 %. */
+ * (-13 %): measured -4.6 % after 600 s at one update per second (-4.2 % before the batch
+ * start); a 32-bit sum, saturated, read +74 %. */
 static void slow_rls(params_t *p)
 {
     p->estimator_rls_rate_hz = 1.0;
@@ -330,6 +369,33 @@ TEST(estimator_slow_sub_rate_at_speed)
     printf("note: 1 Hz sub-rate at %.1f m/s: mass %+.2f %%\n", b.v, 100.0 * (b.out.mass / 1667.5 - 1.0));
     CHECK(b.v > 35.0);
     CHECK_NEAR(b.out.mass / 1667.5, 1.0, 0.06);
+}
+
+/* The same slow sub-rate on a long 35 % climb (0.336 rad) with a car of 2500 kg: the drive
+ * force weaves around 9.3 kN, so the sub-period's sum of the drive force (1000 blocks, F = Q8 N)
+ * passes 2^31 (8.4 kN of mean force) as the speed sum did. The regression's z and phi are then
+ * the true ones: the mass and grade within the bench's 6 % and 0.5 deg (measured -2.7 %,
+ * +0.17 deg). A 32-bit sum, saturated, cut the force's mean at 8.4 kN: measured +5.6 %,
+ * -2.8 deg (-23.9 %, +3.7 deg before the batch start). */
+TEST(estimator_slow_sub_rate_climbing)
+{
+    static bench_t b;
+    unsigned k;
+    double m_true = 2500.0, dm = 5.209 * 8.75 / (0.43 * 0.43);
+    bench_init(&b, m_true, slow_rls);
+    b.grade = 0.336;
+    for (k = 0; k < 900000u; k++) {   /* 900 s at 16-24 m/s up the hill, the torque weaving */
+        double v_ref = k < 30000u ? 20.0 * k / 30000.0 : 20.0 + 4.0 * sin(2.0 * 3.14159265 * b.t / 30.0);
+        double ff = (m_true * 9.81 * (sin(b.grade) + 0.013) + 0.4733 * b.v * b.v) * 0.43 / 8.75;
+        double acc = k < 30000u ? 20.0 / 30.0 : 0.0;
+        bench_block(&b, ff + (m_true + dm) * acc * 0.43 / 8.75 + 150.0 * (v_ref - b.v) +
+                        60.0 * sin(2.0 * 3.14159265 * b.t / 8.0));
+    }
+    printf("note: 1 Hz sub-rate, 35 %% climb at %.1f m/s: mass %+.2f %%, grade %+.2f deg\n", b.v,
+           100.0 * (b.out.mass / m_true - 1.0), (b.out.grade - b.grade) / DEG);
+    CHECK(b.v > 15.0);
+    CHECK_NEAR(b.out.mass / m_true, 1.0, 0.06);
+    CHECK_NEAR(b.out.grade, b.grade, 0.5 * DEG);
 }
 
 /* The brake force on a synthetic stop: 25 m/s, the pedal pressed, the force ramping to 8 kN
