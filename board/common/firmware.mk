@@ -26,6 +26,10 @@ ISR_CFLAGS    := -Wstack-usage=$(ISR_FRAME_MAX)
 # adds register copies to its straight path (3 to 4 per call, docs/signals.md "Cost"), and an
 # in-order Cortex-M4 has little to gain from it.
 OBS_CFLAGS    := -fno-schedule-insns
+# The estimators run once a block in the background, with most of the 1 ms free (board/README.md),
+# and are the image's largest object: sized, not timed, so that the G474 image stays within its
+# 24 KB (make size; -O2 put it 16 B over once the batch start came in).
+BG_CFLAGS     := -Os
 # No libc: the few routines gcc may call are board/common/libc_min.c (kept from being turned
 # back into calls to themselves); libgcc for the rest.
 $(BUILD)/%/obj/board/common/libc_min.o: TGT_EXTRA := -fno-tree-loop-distribute-patterns
@@ -48,7 +52,7 @@ define FW_BOARD
 $(BUILD)/$(1)/obj/%.o: %.c
 	@mkdir -p $$(@D)
 	@$$(if $$(Q),echo "  CC $(1)  $$<")
-	$$(Q)$$(TGT_CC) $$(TGT_CFLAGS) $$($(1)_CFLAGS) $$(TGT_EXTRA) $$(if $$(filter firmware/observer.c,$$<),$$(OBS_CFLAGS)) -c $$< -o $$@
+	$$(Q)$$(TGT_CC) $$(TGT_CFLAGS) $$($(1)_CFLAGS) $$(TGT_EXTRA) $$(if $$(filter firmware/observer.c,$$<),$$(OBS_CFLAGS)) $$(if $$(filter firmware/estimator.c,$$<),$$(BG_CFLAGS)) -c $$< -o $$@
 
 # Rebuild the calibration when PARAMS names another file (calib.args holds the name).
 $(BUILD)/$(1)/gen/calib.args: FORCE

@@ -11,7 +11,9 @@ dir=$(dirname "$elf")
 OBJDUMP=${OBJDUMP:-arm-none-eabi-objdump} NM=${NM:-arm-none-eabi-nm}
 CORE_FLASH_MAX=4096 STATE_MAX=256 ISR_STACK_MAX=${ISR_STACK_MAX:-128}
 over=0
-verdict() { if [ "$1" -le "$2" ]; then echo "ok"; else echo "OVER"; over=1; fi; }
+# verdict USED BUDGET: v = ok or OVER (and over=1). Not called in $(...): a subshell's over=1
+# would be lost, and make size would pass over budget.
+verdict() { if [ "$1" -le "$2" ]; then v=ok; else v=OVER; over=1; fi; }
 
 # awk has no portable hex conversion (mawk has no strtonum): this one.
 HEX='function hex(h,   i, n) { h = tolower(h); sub(/^0x/, "", h); n = 0
@@ -69,18 +71,22 @@ stack=$(echo "$stack_line" | awk -F'[ :]+' -v r="$isr" '$1 == r { print $2 }' | 
 
 echo "== $board ($elf)"
 if [ "$image_budget" -gt 0 ]; then
-    echo "  image flash       $image B  (budget $image_budget B: $(verdict "$image" "$image_budget"))"
+    verdict "$image" "$image_budget"
+    echo "  image flash       $image B  (budget $image_budget B: $v)"
 else
     echo "  image flash       $image B"
 fi
-echo "  observer core     $core B flash: observer.o, trig_table.o, crc32.o, code + tables (budget $CORE_FLASH_MAX B: $(verdict "$core" $CORE_FLASH_MAX))"
+verdict "$core" "$CORE_FLASH_MAX"
+echo "  observer core     $core B flash: observer.o, trig_table.o, crc32.o, code + tables (budget $CORE_FLASH_MAX B: $v)"
 echo "  firmware/ all     $fw_all B flash, $fw_ram B static RAM (every firmware/*.o linked in)"
-echo "  observer state    $state B RAM, sizeof(obs_state_t) (budget $STATE_MAX B: $(verdict "$state" $STATE_MAX))"
+verdict "$state" "$STATE_MAX"
+echo "  observer state    $state B RAM, sizeof(obs_state_t) (budget $STATE_MAX B: $v)"
 echo "  calibration       $calib B flash, sizeof(obs_calib_t)"
 echo "  PWM task RAM      $task_ram B: hal/pwm_task.o's static data (observer and diagnosis state, last output)"
 echo "$stack_line" | sed 's/^/  isr chain         /'
 if [ -n "$stack" ]; then
-    echo "  isr stack         $stack B software frames + 32 B exception frame (budget $ISR_STACK_MAX B for the frames: $(verdict "$stack" "$ISR_STACK_MAX"))"
+    verdict "$stack" "$ISR_STACK_MAX"
+    echo "  isr stack         $stack B software frames + 32 B exception frame (budget $ISR_STACK_MAX B for the frames: $v)"
 fi
 [ "$stack_rc" -eq 0 ] || over=1
 exit $over

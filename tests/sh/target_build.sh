@@ -46,5 +46,16 @@ if have "the NUCLEO-G474RE image" arm-none-eabi-gcc gcc-arm-none-eabi; then
         [ "$words" = "00000020 00400120 00000010" ] || { echo "table: $words"; return 1; }
     }
     ok "the G474 reset handler reads each SRAM block before any write (ES0430 workaround)" sram_touch
+    # make size: every board within its budgets (issue 4: the G474 image <= 24 KB), and the
+    # check can fail: the same image against a 1-byte image budget must exit 1.
+    ok "make size: every board's image, core, state and interrupt stack within budget" make -s BUILD="$BUILD" size
+    over_budget() {
+        CC=arm-none-eabi-gcc CFLAGS="-Ifirmware -mcpu=cortex-m4 -mthumb -mfloat-abi=hard" \
+            sh board/common/size.sh nucleo_g474re "$BUILD/nucleo_g474re/nucleo_g474re.elf" \
+            0x08000000 524288 1 ADC1_2_IRQHandler 'ADC1_2_IRQHandler>pwm_task_run,pwm_task_run>publish' \
+            >"$T/over" 2>&1 && { cat "$T/over"; echo "size.sh passed a 1-byte budget"; return 1; }
+        grep -q 'budget 1 B: OVER' "$T/over" || { cat "$T/over"; return 1; }
+    }
+    ok "make size fails (exit 1) on an image over its budget" over_budget
 fi
 finish
