@@ -271,6 +271,23 @@ TEST(diag_current_ramp_is_not_an_offset)
 
 /* --- open phase / open switch ------------------------------------------------------------- */
 
+/* A prepared bench, first healthy (silent for 0.4 s), then with phase ph open: the open bit
+ * of that phase alone within one period; returns the bits seen while open. */
+static uint32_t open_phase_case(bench_t *b, double wm, int ph)
+{
+    uint32_t seen = 0, bit = OBS_ST_FAULT_OPEN_A << ph;
+    double lat;
+    b->noise_a = 1.0;
+    bench_run(b, 0.4, 0u, &seen);
+    CHECK_EQ_INT(seen, 0);
+    b->open = ph;
+    seen = 0;
+    lat = bench_run(b, 2.0 * target_s(wm), bit, &seen);
+    CHECK(lat >= 0.0 && lat <= target_s(wm));
+    CHECK_EQ_INT(seen & OBS_ST_FAULT_OPEN, bit);   /* the right phase only */
+    return seen;
+}
+
 TEST(diag_open_phase_named_within_one_period)
 {
     static const double wm[] = { 20.0, 150.0, 700.0 };
@@ -281,19 +298,9 @@ TEST(diag_open_phase_named_within_one_period)
         for (ph = 0; ph < 3; ph++) {
             for (w = 0; w < 3; w++) {
                 bench_t b;
-                uint32_t seen = 0, bit = OBS_ST_FAULT_OPEN_A << ph;
-                double lat;
                 bench_init(&b, wm[w], 300.0);
                 b.three = three;
-                b.noise_a = 1.0;
-                bench_run(&b, 0.4, 0u, &seen);
-                CHECK_EQ_INT(seen, 0);
-                b.open = ph;
-                seen = 0;
-                lat = bench_run(&b, 2.0 * target_s(wm[w]), bit, &seen);
-                CHECK(lat >= 0.0 && lat <= target_s(wm[w]));
-                CHECK_EQ_INT(seen & OBS_ST_FAULT_OPEN, bit);   /* the right phase only */
-                CHECK((seen & OBS_ST_INVALID) != 0u);
+                CHECK((open_phase_case(&b, wm[w], ph) & OBS_ST_INVALID) != 0u);
             }
         }
     }
@@ -311,18 +318,9 @@ TEST(diag_mixed_sensors_open_phase)
     for (ph = 0; ph < 3; ph++) {
         for (w = 0; w < 2; w++) {
             bench_t b;
-            uint32_t seen = 0, bit = OBS_ST_FAULT_OPEN_A << ph;
-            double lat;
             bench_init(&b, wm[w], 300.0);
             b.three_every = 7;
-            b.noise_a = 1.0;
-            bench_run(&b, 0.4, 0u, &seen);
-            CHECK_EQ_INT(seen, 0);
-            b.open = ph;
-            seen = 0;
-            lat = bench_run(&b, 2.0 * target_s(wm[w]), bit, &seen);
-            CHECK(lat >= 0.0 && lat <= target_s(wm[w]));
-            CHECK_EQ_INT(seen & OBS_ST_FAULT_OPEN, bit);
+            (void)open_phase_case(&b, wm[w], ph);
         }
     }
 }

@@ -764,45 +764,47 @@ TEST(rec_bin_fast_path_matches_generic)
                                     6 };
     static const layout_t odd = { { "theta_cnt", "vx_mps", "ib_cnt", "ia_cnt" }, 4 };
     static const layout_t odd2 = { { "ia_cnt", "ib_cnt", "vx_mps", "theta_cnt", "brake" }, 5 };
+    /* Each case: the layout, frames written, the header's count, a bad raw value of one field
+     * at a record (0: none), and the message that must follow "PATH: " (NULL: a clean end). */
+    static const struct {
+        const layout_t *l;
+        uint64_t n, announce, bad_at;
+        const char *bad_name;
+        unsigned bad_raw;
+        const char *want;
+    } cases[] = {
+        { &two, 200000, 200000, 0, "", 0, NULL },
+        { &two_brake, 150000, 0, 0, "", 0, NULL },   /* count 0: to the end of file */
+        { &three, 100000, 100000, 0, "", 0, NULL },
+        { &odd, 150000, 150000, 0, "", 0, NULL },
+        { &odd2, 1000, 1000, 0, "", 0, NULL },
+        { &two_brake, 150000, 150000, 120000, "ia_cnt", 4096,
+          "record 120000: ia_cnt: 4096 is outside 0..4095" },
+        { &three, 1000, 1000, 1, "ic_cnt", 0x8000, "record 1: ic_cnt: 32768 is outside 0..4095" },
+        { &three, 1000, 1000, 1000, "theta_cnt", 4096,
+          "record 1000: theta_cnt: 4096 is outside 0..4095" },
+        { &two, 1000, 1000, 500, "theta_cnt", 0xffff,
+          "record 500: theta_cnt: 65535 is outside 0..4095" },
+        { &two_brake, 1000, 1000, 7, "brake", 2,
+          "record 7: brake: 2 is not 0 (released) or 1 (pressed)" },
+        { &two_brake, 1000, 1000, 8, "brake", 0x100,
+          "record 8: brake: 256 is not 0 (released) or 1" },
+        { &two, 150000, 150001, 0, "", 0,
+          "record 150001: truncated: the header says 150001 frames" },
+        { &two, 150000, 149999, 0, "", 0,
+          "record 150000: data beyond the header's frame count 149999" },
+    };
     const char *path = test_tmp_path("fast.bin");
     char want[1400];
-    write_layout(path, &two, 200000, 200000, 0, "", 0);
-    fast_vs_generic(path, &two, NULL);
-    write_layout(path, &two_brake, 150000, 0, 0, "", 0);   /* count 0: to the end of file */
-    fast_vs_generic(path, &two_brake, NULL);
-    write_layout(path, &three, 100000, 100000, 0, "", 0);
-    fast_vs_generic(path, &three, NULL);
-    write_layout(path, &odd, 150000, 150000, 0, "", 0);
-    fast_vs_generic(path, &odd, NULL);
-    write_layout(path, &odd2, 1000, 1000, 0, "", 0);
-    fast_vs_generic(path, &odd2, NULL);
-
-    write_layout(path, &two_brake, 150000, 150000, 120000, "ia_cnt", 4096);
-    snprintf(want, sizeof want, "%s: record 120000: ia_cnt: 4096 is outside 0..4095", path);
-    fast_vs_generic(path, &two_brake, want);
-    write_layout(path, &three, 1000, 1000, 1, "ic_cnt", 0x8000);
-    snprintf(want, sizeof want, "%s: record 1: ic_cnt: 32768 is outside 0..4095", path);
-    fast_vs_generic(path, &three, want);
-    write_layout(path, &three, 1000, 1000, 1000, "theta_cnt", 4096);
-    snprintf(want, sizeof want, "%s: record 1000: theta_cnt: 4096 is outside 0..4095", path);
-    fast_vs_generic(path, &three, want);
-    write_layout(path, &two, 1000, 1000, 500, "theta_cnt", 0xffff);
-    snprintf(want, sizeof want, "%s: record 500: theta_cnt: 65535 is outside 0..4095", path);
-    fast_vs_generic(path, &two, want);
-    write_layout(path, &two_brake, 1000, 1000, 7, "brake", 2);
-    snprintf(want, sizeof want, "%s: record 7: brake: 2 is not 0 (released) or 1 (pressed)", path);
-    fast_vs_generic(path, &two_brake, want);
-    write_layout(path, &two_brake, 1000, 1000, 8, "brake", 0x100);
-    snprintf(want, sizeof want, "%s: record 8: brake: 256 is not 0 (released) or 1", path);
-    fast_vs_generic(path, &two_brake, want);
-    write_layout(path, &two, 150000, 150001, 0, "", 0);
-    snprintf(want, sizeof want, "%s: record 150001: truncated: the header says 150001 frames",
-             path);
-    fast_vs_generic(path, &two, want);
-    write_layout(path, &two, 150000, 149999, 0, "", 0);
-    snprintf(want, sizeof want, "%s: record 150000: data beyond the header's frame count 149999",
-             path);
-    fast_vs_generic(path, &two, want);
+    size_t i;
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        write_layout(path, cases[i].l, cases[i].n, cases[i].announce, cases[i].bad_at,
+                     cases[i].bad_name, cases[i].bad_raw);
+        if (cases[i].want != NULL) {
+            snprintf(want, sizeof want, "%s: %s", path, cases[i].want);
+        }
+        fast_vs_generic(path, cases[i].l, cases[i].want != NULL ? want : NULL);
+    }
     write_layout(path, &three, 1000, 1000, 0, "", 0);
     CHECK_EQ_INT(truncate(path, 40 + 56 * 6 + 12 * 999 + 5), 0);
     snprintf(want, sizeof want, "%s: record 1000: truncated frame (5 of 12 bytes)", path);
