@@ -19,7 +19,7 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 4u   /* 4: the batch start fields of obs_est_calib_t */
+#define OBS_CALIB_VERSION 5u   /* 5: the travel fields of obs_est_calib_t */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -89,6 +89,10 @@ typedef struct {
     int32_t batch_lam;       /* (Q10 m/s)^2: its prior's weight, (speed noise / prior sd)^2, <= 2^22 */
     est_k_t psi_a;           /* Q10 m/s per F sub-period: Tsub 2^2 / m0 (the regressor's integral) */
     est_k_t u_mom;           /* F per F: 1 / rls_decim^2 (a sub-period's first moment, as a mean) */
+    uint32_t th_k;           /* turn32 per angle count, angle_k: the wheel's travel from the angle */
+    est_k_t th_wm;           /* turn32 of rotor travel per block per wm_q31: FS(wm) Tb / pi */
+    est_k_t v_th;            /* V per turn32 of rotor travel in a sub-period: its mean wheel speed,
+                                2 pi Rw / G / Tsub 2^-16 */
     uint32_t conv_updates;   /* informative mass updates until "converged" */
     int32_t brake_det;       /* A: switch unknown: an unexplained deceleration beyond this */
     int32_t carry_inv;       /* Q16 of 1 / grade_carry_m (per m; 0: the grade frozen under a brake) */

@@ -77,14 +77,15 @@ static void set_grade(est_state_t *s, const obs_est_calib_t *c)
     s->gs = clamp32(mul_sh(s->x2, s->ratio, 28u) - c->gmu, -c->gs_max, c->gs_max);
 }
 
-/* A batch from the sub-period of speed v0 and first moment m on, with the mass now as its
+/* A batch from the sub-period of first moment m on (batch_step), with the mass now as its
  * prior. */
-static void batch_begin(est_state_t *s, int32_t v0, int32_t m)
+static void batch_begin(est_state_t *s, int32_t m)
 {
     s->bj = 0u;
     s->b_psi = 0;
     s->b_phi = m;
-    s->b_v0 = v0;
+    s->b_vr = 0;
+    s->b_pr = 0;
     s->b_x1 = s->x1;
     s->b_pp = 0;
     s->b_pw = 0;
@@ -130,7 +131,10 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->braking = 0u;
     s->slip = 0u;
     s->batch = 0u;
-    s->sub_mov = 1u;
+    s->sub_free = 1u;
+    s->x_sub = 0;
+    s->th_prev = 0u;
+    s->th_seen = 0u;
     if (s->ok != 0u) {
         const obs_est_calib_t *c = &cal->est;
         s->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
@@ -152,7 +156,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->inv_mm.k = 0;
         s->inv_mm.sh = 0u;
     }
-    batch_begin(s, 0, 0);
+    batch_begin(s, 0);
 }
 
 void estimator_init(est_state_t *s, const obs_calib_t *c)
@@ -256,12 +260,13 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
 }
 
 /* The batch's least squares of x1 with its prior (the mass at the batch's start): of
- *   w_j = x1 Psi_j - x2' j,   j = 1 .. bj sub-periods after the first, w and Psi in Q10 m/s,
+ *   w_j = x1 Psi_j - x2' t_j,   w, Psi in Q10 m/s, t in half sub-periods (batch_step),
  * eliminating x2' (grade and rolling, constant over the launch) by the normal equations:
  *   x1 = (Stt Spw - Spt Stw + lam x1_0) / (Stt Spp - Spt^2 + lam),  lam = batch_lam Stt
- * in exact integers: |Psi|, |w| <= 2^16 and bj <= 200 give Spp < 2^39.6, Spt < 2^30.3,
- * Stt < 2^21.4, so each product is below 2^61; lam < 2^43.4 (batch_lam <= 2^22), and lam x1_0
- * is taken in two halves of x1_0 (Q28 < 2^31). One division, and at the batch's end one more:
+ * in exact integers: |Psi|, |w| <= 2^15, |t| <= 400 and at most 200 sub-periods give
+ * Spp < 2^37.6, Spt < 2^30.5, Stt < 2^23.4, so each product is below 2^61; lam < 2^45.4
+ * (batch_lam <= 2^22), and lam x1_0 is taken in two halves of x1_0 (Q28 < 2^31: below 2^62.4).
+ * One division, and at the batch's end one more:
  * the mass's RLS covariance then starts from p1_init lam / (the batch's whole weight). */
 static void batch_solve(est_state_t *s, const obs_est_calib_t *c, uint32_t last)
 {
@@ -293,50 +298,79 @@ static void batch_solve(est_state_t *s, const obs_est_calib_t *c, uint32_t last)
     }
 }
 
-/* Vahidi's batch start, at the first launch: from the first sub-period that is moving
- * throughout (no slip, no brake), for batch_n sub-periods, the integrated model on the speed
- * itself, v_j - v_0 = x1 (Psi_j - Psi_0) - x2' j with Psi the regressor's integral under
- * the weights by which two sub-periods' mean speeds differ: a block at position r of D in
- * the earlier one counts r / D, in the later one (D - r) / D, so Psi grows per sub-period by
- * Tsub (m_prev + u - m) / m0, u the sub-period's mean drive force less drag and m its blocks'
- * first moment sum(r u_r) / D^2 (exact at any sub-rate; the RLS's trapezoid is the same for
- * a force linear within its sub-periods). A launch changes its
- * torque too gently for the RLS's deviations from their recent means (HWFET), but its whole
- * span, from rest, separates x1 (the speed's curvature against the torque's) from the grade
- * (a constant deceleration). A stop, brake or slip ends it early with what it has. */
+/* Vahidi's batch start, at the first launch: the integrated model on the speed itself, over
+ * batch_n sub-periods free of slip and brake from the last one at rest (the rotor's travel
+ * within a count) before the launch, or from the first free one if the car is rolling.
+ * A launch changes its torque too gently for the RLS's deviations from their recent means
+ * (HWFET), but its whole span separates x1 (the speed's curvature against the torque's) from
+ * the grade (a constant deceleration). A stop, brake or slip ends it early with what it has,
+ * and the next start begins it again, with that mass as its prior.
+ *
+ * The speeds are the sub-periods' mean wheel speeds from the rotor's travel (the angle
+ * sensor's counts): exact means, whatever the PLL's standstill gate and lag, so that the batch
+ * sees the launch from its first counts, where its torque rises (the PLL's speed leaves its
+ * gate 0.2 s later on the FTP-75's first launch). Psi is the regressor's integral under the
+ * weights by which two sub-periods' mean speeds differ: a block at position r of D in the
+ * earlier one counts r / D, in the later one (D - r) / D, so Psi grows per sub-period by Tsub
+ * (m_prev + u - m) / m0, u the sub-period's mean drive force less drag and m its blocks' first
+ * moment sum(r u_r) / D^2 (exact at any sub-rate; the RLS's trapezoid is the same for a force
+ * linear within its sub-periods).
+ *
+ * The car sets off somewhere in the start sub-period or the next: until then it is held
+ * (static friction, the brake), which the model does not describe, and a count is 75 um of
+ * road (a launch's first 15-45 ms). So the speeds and Psi are taken relative to their means
+ * over sub-periods 2 .. 1 + EST_BATCH_REF, not to the start's: whatever the model missed before
+ * the car moved is the same in every later sub-period, and drops out, and the travel over the
+ * reference's span has a fraction of one count's error. Measured before, from the start's own
+ * mean speed: the FTP-75's launch sets off 2.4 mm/s into its start, which read 0 and took the
+ * mass 1.3 % heavy; a 3 % grade's deceleration through the held sub-period, 8 mm/s, +3.7 %. */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame (the solve's 64-bit sums) apart from the block's (each <= 128 B) */
 #endif
-static void batch_step(est_state_t *s, const obs_est_calib_t *c, int32_t v_mean, int32_t u,
-                       int32_t m)
+static void batch_step(est_state_t *s, const obs_est_calib_t *c, int32_t v_mean, uint32_t rest,
+                       int32_t u, int32_t m)
 {
-    const int32_t lim = 0x10000;   /* Q10: 64 m/s */
+    const int64_t lim = 0x8000;   /* Q10: 32 m/s (batch_solve's bounds) */
+    const int64_t n_ref = (int64_t)EST_BATCH_REF;
     if ((c->batch_n == 0u) || (s->batch > 1u)) {
         /* off, or done */
-    } else if (s->batch == 0u) {
-        if (s->sub_mov != 0u) {
-            batch_begin(s, v_mean, m);
-            s->batch = 1u;
-        }
-    } else if (s->sub_mov == 0u) {
-        /* cut short (a stop, a brake, a slip): what it has stays, and the next launch starts
-         * it again from there (with that mass as the prior) */
+    } else if ((s->sub_free != 0u) &&
+               ((s->batch == 0u) || ((rest != 0u) && (s->bj <= (EST_BATCH_REF + 1u))))) {
+        batch_begin(s, m);   /* a start, or still at rest: the start moves on to here */
+        s->batch = 1u;
+    } else if ((s->sub_free == 0u) || (rest != 0u)) {
+        /* cut short (a brake, a slip, a stop): the next free sub-period starts it again */
         s->batch = 0u;
     } else {
-        int32_t psi, w;
-        int64_t j;
         s->bj++;
         s->b_psi += ((int64_t)s->b_phi + u) - m;
         s->b_phi = m;
-        psi = clamp32(mulk64(s->b_psi, c->psi_a), -lim, lim);
-        w = clamp32(fx_asr32(v_mean - s->b_v0, 6u), -lim, lim);
-        j = (int64_t)s->bj;
-        s->b_pp += (int64_t)psi * psi;
-        s->b_pw += (int64_t)psi * w;
-        s->b_pt += psi * j;
-        s->b_tw += w * j;
-        s->b_tt += j * j;
-        batch_solve(s, c, (s->bj >= c->batch_n) ? 1u : 0u);
+        if (s->bj < 2u) {
+            /* the car may set off in it: not part of the reference */
+        } else if (s->bj <= (EST_BATCH_REF + 1u)) {
+            s->b_vr += v_mean;
+            s->b_pr += s->b_psi;
+        } else {
+            /* deviations from the reference's means (sums of EST_BATCH_REF = 2^2) */
+            int64_t w = fx_asr64(((int64_t)v_mean * n_ref) - s->b_vr, 8u);   /* Q10 */
+            int32_t psi32 = fx_asr32(mulk64((s->b_psi * n_ref) - s->b_pr, c->psi_a), 2u);
+            int64_t psi = psi32;
+            int64_t t = (2 * (int64_t)s->bj) - (n_ref + 3);   /* 2 (j - mean ref j) */
+            uint32_t last = 0u;
+            if (s->bj >= c->batch_n) {
+                last = 1u;
+            }
+            if ((w > lim) || (w < -lim) || (psi >= lim) || (psi <= -lim)) {
+                last = 1u;   /* beyond the sums' bounds: the batch ends with what it has */
+            } else {
+                s->b_pp += psi * psi;
+                s->b_pw += psi * w;
+                s->b_pt += psi * t;
+                s->b_tw += w * t;
+                s->b_tt += t * t;
+            }
+            batch_solve(s, c, last);
+        }
     }
 }
 
@@ -370,16 +404,17 @@ static void snap_block(est_state_t *s, const obs_est_calib_t *c, int32_t amod)
  * trapezoid (ramps of one sub-period at both ends): the regressor is the drive force's mean
  * under the same trapezoid, the n - 1 sub-periods between in full and the two ends in half. */
 static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32_t vm,
-                      uint32_t informative, uint32_t moving)
+                      int64_t dth, uint32_t informative, uint32_t free)
 {
     s->u_sub += u;
     s->u_mom += (int64_t)u * (int32_t)s->blk;
     s->v_sub += vm;
+    s->x_sub += dth;
     if (informative == 0u) {
         s->sub_ok = 0u;
     }
-    if (moving == 0u) {
-        s->sub_mov = 0u;
+    if (free == 0u) {
+        s->sub_free = 0u;
     }
     s->blk++;
     if (s->blk >= c->rls_decim) {
@@ -391,7 +426,15 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
         if (s->run == 0u) {
             s->fresh = 1u;
         }
-        batch_step(s, c, v_mean, s->u_ring[at], mulk64(s->u_mom, c->u_mom));
+        {   /* the rotor's travel: at rest within one count (the sensor's jitter) */
+            int64_t th_lim = (int64_t)c->th_k;
+            uint32_t rest = 0u;
+            if ((s->x_sub >= -th_lim) && (s->x_sub <= th_lim)) {
+                rest = 1u;
+            }
+            batch_step(s, c, mulk64(s->x_sub, c->v_th), rest, s->u_ring[at],
+                       mulk64(s->u_mom, c->u_mom));
+        }
         s->ring_at = (at >= n) ? 0u : (at + 1u);   /* the rings hold n + 1 sub-periods */
         oldest = s->ring_at;                        /* n sub-periods ago */
         if (s->run > n) {
@@ -407,9 +450,10 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
         s->u_sub = 0;
         s->u_mom = 0;
         s->v_sub = 0;
+        s->x_sub = 0;
         s->blk = 0u;
         s->sub_ok = 1u;
-        s->sub_mov = 1u;
+        s->sub_free = 1u;
     }
 }
 
@@ -461,10 +505,21 @@ static void grade_carry(est_state_t *s, const obs_est_calib_t *c, int32_t v, uin
 
 /* estimator_block's work, for an accepted and enabled calibration. */
 static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
-                      uint32_t brake, est_result_t *r)
+                      uint32_t brake, uint32_t theta_cnt, est_result_t *r)
 {
-    uint32_t st = 0u, informative, sw, was_braking;
+    uint32_t st = 0u, informative, sw, was_braking, th = theta_cnt * c->th_k;
     int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
+    int64_t dth = 0;
+
+    /* The rotor's travel since the last block: the angle's difference modulo one turn, around
+     * the travel the rotor speed predicts (beyond 3 140 rad/s, half a turn per 1 ms block, the
+     * difference alone would alias; the prediction is within a few counts of the travel). */
+    if (s->th_seen != 0u) {
+        int64_t pred = fx_asr64((int64_t)wm * c->th_wm.k, c->th_wm.sh);
+        dth = pred + fx_wrap_diff(th, s->th_prev + (uint32_t)(uint64_t)pred);
+    }
+    s->th_prev = th;
+    s->th_seen = 1u;
 
     /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
      * speed, drag at the fused speed; the model's acceleration with the estimated mass, and
@@ -606,8 +661,8 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
             s->p2 = c->p2_init;
         }
     }
-    rls_block(s, c, fd - fair, vm, informative,
-              ((s->v != 0) && (s->slip == 0u) && (s->braking == 0u)) ? 1u : 0u);
+    rls_block(s, c, fd - fair, vm, dth, informative,
+              ((s->slip == 0u) && (s->braking == 0u)) ? 1u : 0u);
 
     /* Outputs: Fx the tyre force (drive less the rotating parts' inertia less the brake), the
      * axle loads from it with the estimated mass and grade (cos = 1 - sin^2 / 2). */
@@ -641,6 +696,6 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
     int32_t tm_sum = acc->tm;
     acc->tm = 0;
     if (s->ok != 0u) {
-        block_run(s, &cal->est, tm_sum, acc->wm, acc->brake, r);
+        block_run(s, &cal->est, tm_sum, acc->wm, acc->brake, acc->theta, r);
     }
 }

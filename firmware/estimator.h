@@ -26,6 +26,7 @@
 
 #define EST_TM_SHIFT 5u      /* each sample adds tm_q31 / 2^5: a block of up to 32 fits int32 */
 #define EST_WINDOW_MAX 16u   /* largest rls_window */
+#define EST_BATCH_REF 4u     /* sub-periods of the batch start's reference (estimator.c), 2^2 */
 
 /* The brake switch as the HAL gives it (hal.h HAL_BRAKE_*; firmware/ includes no HAL). */
 #define EST_BRAKE_RELEASED 0u
@@ -38,6 +39,7 @@ typedef struct {
     int32_t tm;       /* sum of tm_q31 / 2^5 over the block's samples */
     int32_t wm;       /* wm_q31 of the block's last sample (the PLL has smoothed it already) */
     uint32_t brake;   /* EST_BRAKE_* of the block's last sample (est_close) */
+    uint32_t theta;   /* theta_cnt of the block's last sample: the wheel's travel (est_close) */
 } est_acc_t;
 
 /* One block's results, in the output formats (Q31 of the full scales, calib --signals): the
@@ -82,13 +84,15 @@ typedef struct {
     uint32_t hold, coast, updates, rest;
     uint32_t braking, slip, ok;
     /* the first launch's batch least squares (batch_step): its phase (0 waiting, 1 running,
-     * 2 done), its RLS periods, the regressor's integral (F sub-periods), the last
-     * sub-period's first moment of the force and the first's speed (F, V; batch_step), the prior
- * (Q28), and its sums of
-     * Psi^2, Psi w, Psi j, j w, j^2 (Psi, w in Q10 m/s, j the sub-period) */
-    uint32_t batch, bj, sub_mov;
-    int64_t b_psi;
-    int32_t b_phi, b_v0, b_x1;
+     * 2 done), its sub-periods since the start, whether this sub-period was free of slip and
+     * brake; the regressor's integral and the reference's sums of it and of the speed (F
+     * sub-periods, V), the last sub-period's first moment of the force (F), the prior (Q28),
+     * and its sums of Psi^2, Psi w, Psi t, t w, t^2 (Psi, w in Q10 m/s, t half sub-periods) */
+    uint32_t batch, bj, sub_free;
+    int64_t x_sub;               /* turn32: the rotor's travel over this sub-period */
+    uint32_t th_prev, th_seen;   /* turn32: the last block's rotor angle; whether there is one */
+    int64_t b_psi, b_vr, b_pr;
+    int32_t b_phi, b_x1;
     int64_t b_pp, b_pw, b_pt, b_tw, b_tt;
 } est_state_t;
 
@@ -110,11 +114,14 @@ static inline void est_accumulate(est_acc_t *a, const obs_output_t *o)
     a->tm = fx_wrap_diff((uint32_t)a->tm + (uint32_t)fx_asr32(o->tm_q31, EST_TM_SHIFT), 0u);
 }
 
-/* PWM task, at the block's last sample (after est_accumulate): its rotor speed and switch. */
-static inline void est_close(est_acc_t *a, const obs_output_t *o, uint32_t brake)
+/* PWM task, at the block's last sample (after est_accumulate): its rotor speed, switch and
+ * rotor angle (counts). */
+static inline void est_close(est_acc_t *a, const obs_output_t *o, uint32_t brake,
+                             uint32_t theta_cnt)
 {
     a->wm = o->wm_q31;
     a->brake = brake;
+    a->theta = theta_cnt;
 }
 
 /* PWM task, every sample: the published results into the output. Enabled, they replace Fx,

@@ -31,6 +31,7 @@ void est_task_init(const obs_calib_t *calib)
     for (i = 0u; i < 2u; i++) {
         est_task_slot[i].acc.tm = 0;
         est_task_slot[i].acc.wm = 0;
+        est_task_slot[i].acc.theta = 0u;
         est_task_slot[i].acc.brake = EST_BRAKE_UNKNOWN;
         estimator_result_reset(calib, &est_task_slot[i].res);
     }

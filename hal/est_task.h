@@ -61,10 +61,12 @@ static inline void est_task_sample(obs_output_t *o)
 }
 
 /* The interrupt's part at the last sample of block `block` (after est_task_sample): the rotor
- * speed and the brake-light switch (HAL_BRAKE_*) it closes with; the next block's slot. */
-static inline void est_task_close(uint32_t block, uint32_t brake, const obs_output_t *o)
+ * speed, the brake-light switch (HAL_BRAKE_*) and the rotor angle (counts) it closes with; the
+ * next block's slot. */
+static inline void est_task_close(uint32_t block, uint32_t brake, uint32_t theta_cnt,
+                                  const obs_output_t *o)
 {
-    est_close(&est_task_isr.cur->acc, o, brake);
+    est_close(&est_task_isr.cur->acc, o, brake, theta_cnt);
     est_task_isr.cur = &est_task_slot[(block + 1u) & 1u];
 }
 

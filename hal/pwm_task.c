@@ -45,7 +45,7 @@ void pwm_task_run(void)
         hook();
     }
     if (++block_phase == BG_TASK_DECIM) {
-        est_task_close(blocks, hal_brake_read(), &pwm_task_out);
+        est_task_close(blocks, hal_brake_read(), in.theta_cnt, &pwm_task_out);
         block_phase = 0u;
         blocks++;
     }

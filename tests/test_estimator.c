@@ -23,6 +23,7 @@ typedef struct {
     est_t out;          /* r in SI */
     /* the truth */
     double m, grade, fbrake, v, a, t;
+    double x_wheel;     /* m the wheel has rolled (its angle, as the rotor's sensor counts it) */
     double tm_bias;     /* N m added to the torque the estimator sees (a model error) */
     double wheel_extra; /* m/s added to the wheel speed it sees (spin) */
     unsigned brake;     /* EST_BRAKE_* given to the estimator */
@@ -58,7 +59,7 @@ static void bench_block(bench_t *b, double tm)
                   p->vehicle_frontal_area_m2;
     double dm = p->vehicle_inertia_total_kgm2 * gr / (rw * rw);
     double ts = 1.0 / p->sensing_pwm_hz;
-    est_acc_t acc = { 0, 0, EST_BRAKE_UNKNOWN };
+    est_acc_t acc = { 0, 0, EST_BRAKE_UNKNOWN, 0u };
     unsigned i;
     for (i = 0; i < 20u; i++) {
         obs_output_t o;
@@ -73,12 +74,15 @@ static void bench_block(bench_t *b, double tm)
             b->a = 0.0;
         }
         b->t += ts;
+        b->x_wheel += (b->v + b->wheel_extra) * ts;
         memset(&o, 0, sizeof o);
         o.tm_q31 = (q31_t)q31(tm + b->tm_bias, b->fs.tm);
         o.wm_q31 = (q31_t)q31((b->v + b->wheel_extra) * gr / rw, b->fs.wm);
         est_accumulate(&acc, &o);
         if (i == 19u) {
-            est_close(&acc, &o, b->brake);
+            double turns = b->x_wheel / (2.0 * 3.14159265358979 * rw) * gr;
+            double cnt = floor((turns - floor(turns)) * ldexp(1.0, (int)p->sensing_angle_bits));
+            est_close(&acc, &o, b->brake, (uint32_t)cnt);
         }
     }
     estimator_block(&b->s, &b->c, &acc, &b->r);
@@ -312,13 +316,14 @@ TEST(estimator_mass_at_the_launch)
     CHECK(worst < 0.03);
 }
 
-/* The batch start (batch_s) on a launch whose torque changes gently (as HWFET's): from rest
- * up a 3 % grade, the car 15 % heavier than the params, the torque rising from 100 to 160 N m
- * over 4 s without a ripple. The RLS's deviations from its 0.4 s means see almost no
+/* The batch start (batch_s) on a launch whose torque changes gently (as HWFET's): from 0.1 s
+ * held at rest up a 3 % grade, the car 15 % heavier than the params, the torque rising from
+ * 100 to 160 N m over 4 s without a ripple. The RLS's deviations from its 0.4 s means see almost no
  * excitation there; the batch's least squares over the launch's whole span (the speed's
  * curvature against the torque's, the grade a constant deceleration) reads the mass by the
- * batch's end: measured -0.21 % at 2.5 s and at 10 s; without the batch (batch_s 0) the mass
- * has not moved from the params' -13.0 % at 2.5 s. The double model is the bench's vehicle. */
+ * batch's end: measured -0.87 % at 2.5 s and at 10 s (+3.7 % with the speeds relative to the
+ * start's, not to the batch's reference: the held sub-period's grade deceleration); without
+ * the batch (batch_s 0) the mass has not moved from the params' -13.0 % at 2.5 s. The double model is the bench's vehicle. */
 static void no_batch(params_t *p) { p->estimator_batch_s = 0.0; }
 
 static double gentle_launch_err(void (*tweak)(params_t *), double seconds)
@@ -327,6 +332,12 @@ static double gentle_launch_err(void (*tweak)(params_t *), double seconds)
     unsigned k, blocks = (unsigned)(seconds * 1000.0);
     bench_init(&b, 1667.5, tweak);
     b.grade = atan(0.03);
+    b.held = 1;   /* 0.1 s at rest before (a drive starts at rest) */
+    for (k = 0; k < 100u; k++) {
+        bench_block(&b, 0.0);
+    }
+    b.held = 0;
+    b.t = 0.0;
     for (k = 0; k < blocks; k++) {
         bench_block(&b, 100.0 + 15.0 * b.t);
     }
@@ -347,12 +358,14 @@ TEST(estimator_batch_start)
 
 /* A slow sub-rate (rls_rate_hz 1: sub-periods of 1000 blocks) at 40 m/s: the sub-period's sum
  * of wheel speeds (2.6e9 in V) needs more than 32 bits. The car 15 % heavier than the params
- * (-13 %): measured -4.6 % after 600 s at one update per second (-4.2 % before the batch
- * start); a 32-bit sum, saturated, read +74 %. */
+ * (-13 %): measured -4.2 % after 600 s at one update per second, without a batch start (2 s
+ * are 2 sub-periods here, fewer than its reference needs: calibgen refuses them); a 32-bit
+ * sum, saturated, read +74 %. */
 static void slow_rls(params_t *p)
 {
     p->estimator_rls_rate_hz = 1.0;
     p->estimator_rls_window_s = 4.0;
+    p->estimator_batch_s = 0.0;   /* 2 s are 2 sub-periods here, fewer than the batch needs */
 }
 
 TEST(estimator_slow_sub_rate_at_speed)
@@ -374,8 +387,8 @@ TEST(estimator_slow_sub_rate_at_speed)
 /* The same slow sub-rate on a long 35 % climb (0.336 rad) with a car of 2500 kg: the drive
  * force weaves around 9.3 kN, so the sub-period's sum of the drive force (1000 blocks, F = Q8 N)
  * passes 2^31 (8.4 kN of mean force) as the speed sum did. The regression's z and phi are then
- * the true ones: the mass and grade within the bench's 6 % and 0.5 deg (measured -2.7 %,
- * +0.17 deg). A 32-bit sum, saturated, cut the force's mean at 8.4 kN: measured +5.6 %,
+ * the true ones: the mass and grade within the bench's 6 % and 0.5 deg (measured -3.0 %,
+ * +0.24 deg, without a batch start as above). A 32-bit sum, saturated, cut the force's mean at 8.4 kN: measured +5.6 %,
  * -2.8 deg (-23.9 %, +3.7 deg before the batch start). */
 TEST(estimator_slow_sub_rate_climbing)
 {
@@ -667,7 +680,7 @@ TEST(estimator_refused_calibration)
     static bench_t b;
     est_state_t s;
     est_result_t r;
-    est_acc_t acc = { 12345, 678, EST_BRAKE_PRESSED };
+    est_acc_t acc = { 12345, 678, EST_BRAKE_PRESSED, 910u };
     obs_output_t o, want;
     bench_init(&b, 1450.0, NULL);
     b.c.crc32 ^= 1u;

@@ -81,7 +81,8 @@ static int drive(const params_t *p, drive_stats_t *r)
         observer_step(&os, &c, &s, &o);
         est_task_sample(&o);
         if (++phase == BG_TASK_DECIM) {   /* the block closes; its background run */
-            est_task_close(block, tr.brake > 0.5 ? EST_BRAKE_PRESSED : EST_BRAKE_RELEASED, &o);
+            est_task_close(block, tr.brake > 0.5 ? EST_BRAKE_PRESSED : EST_BRAKE_RELEASED,
+                           s.theta_cnt, &o);
             phase = 0u;
             est_task_run(&c, block);
             block++;

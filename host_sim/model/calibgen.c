@@ -165,6 +165,13 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
         return fail(err, errlen, "estimator.batch_s: %g RLS periods, must be at most 200",
                     floor(p->estimator_batch_s / (decim * tb) + 0.5));
     }
+    {   /* the batch's reference and at least two sub-periods after it (estimator.c batch_step) */
+        double bn = floor(p->estimator_batch_s / (decim * tb) + 0.5);
+        if (bn != 0.0 && bn < (double)(EST_BATCH_REF + 3u)) {
+            return fail(err, errlen, "estimator.batch_s: %g RLS periods, must be 0 (off) or at "
+                        "least %u", bn, EST_BATCH_REF + 3u);
+        }
+    }
     tw = window * decim * tb;
     kalman_gain(tb, p->estimator_vx_meas_noise_mps, p->estimator_vx_accel_noise_mps2,
                 p->estimator_vx_disturbance_rate_mps3, &k1, &k2);
@@ -223,6 +230,9 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     }
     c->psi_a = est_k(decim * tb * 4.0 / m0);
     c->u_mom = est_k(1.0 / (decim * decim));
+    c->th_k = cal->angle_k;
+    c->th_wm = est_k(fs->wm * tb / (TWO_PI / 2.0));
+    c->v_th = est_k(TWO_PI * rw / gr / (decim * tb) / 65536.0);
     c->conv_updates = (uint32_t)llround(p->estimator_converged_s / (decim * tb));
     c->brake_det = (int32_t)llround(p->estimator_brake_detect_mps2 * 16777216.0);
     c->carry_inv = p->estimator_grade_carry_m > 0.0
