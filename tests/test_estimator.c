@@ -356,6 +356,43 @@ TEST(estimator_batch_start)
     CHECK(fabs(e_later) < 0.01);
 }
 
+/* The batch start's travel beyond half a turn of the rotor per block (3 142 rad/s at 1 kHz): a
+ * small fast motor (G / Rw = 400: one turn a block is 15.7 m/s) launching from rest at about
+ * 3 m/s^2 over the batch's 4 s, past 3 142 rad/s (7.9 m/s) a second before its end, 4 385 rad/s
+ * at it, the params' mass 15 % light. The angle's difference alone aliases there, by a turn a
+ * block (the sub-period's speed 15.7 m/s low, within the batch's bounds): measured -56.5 %;
+ * around the rotor speed's prediction it is the travel: +0.01 %. */
+static void fast_rotor(params_t *p)
+{
+    p->vehicle_gear_ratio = 40.0;
+    p->vehicle_wheel_radius_m = 0.1;
+    p->vehicle_inertia_total_kgm2 = 0.05;
+    p->sensing_max_speed_radps = 6000.0;
+    p->estimator_batch_s = 4.0;
+}
+
+TEST(estimator_batch_travel_beyond_half_a_turn)
+{
+    static bench_t b;
+    unsigned k;
+    double w_max = 0.0;
+    bench_init(&b, 1667.5, fast_rotor);
+    b.held = 1;
+    for (k = 0; k < 100u; k++) {
+        bench_block(&b, 0.0);
+    }
+    b.held = 0;
+    b.t = 0.0;
+    for (k = 0; k < 4100u; k++) {
+        bench_block(&b, 14.0 + 5.0 * b.t);
+        w_max = fmax(w_max, b.v * 400.0);
+    }
+    printf("note: fast rotor: %.0f rad/s at the batch's end, mass %+.2f %%\n", w_max,
+           100.0 * (b.out.mass / 1667.5 - 1.0));
+    CHECK(w_max > 4000.0);
+    CHECK_NEAR(b.out.mass / 1667.5, 1.0, 0.01);
+}
+
 /* A slow sub-rate (rls_rate_hz 1: sub-periods of 1000 blocks) at 40 m/s: the sub-period's sum
  * of wheel speeds (2.6e9 in V) needs more than 32 bits. The car 15 % heavier than the params
  * (-13 %): measured -4.2 % after 600 s at one update per second, without a batch start (2 s
