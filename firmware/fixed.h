@@ -215,10 +215,16 @@ static inline uint32_t fx_sat_clear(fx_sat_t *f, uint32_t dep)
     f->any = 0u;
     return dep;
 }
+/* In range, x - lo < -2 lo unsigned, is one compare and the common path; the clamp and the
+ * flag are the rare event's (a branch: the clamp, the compare and the OR as selects cost the
+ * host replay ~10 instructions a saturation, four a sample). */
 static inline int32_t fx_ssat_bits(int32_t x, int32_t lo, fx_sat_t *f)
 {
-    int32_t y = (x < lo) ? lo : ((x > ((-lo) - 1)) ? ((-lo) - 1) : x);
-    f->any |= (y != x) ? 1u : 0u;
+    int32_t y = x;
+    if (RARE(((uint32_t)x - (uint32_t)lo) >= (uint32_t)(-2 * lo))) {
+        y = (x < lo) ? lo : ((-lo) - 1);
+        f->any = 1u;
+    }
     return y;
 }
 static inline int32_t fx_ssat16(int32_t x, fx_sat_t *f) { return fx_ssat_bits(x, -0x8000, f); }
