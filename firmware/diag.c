@@ -341,8 +341,10 @@ static void angle_start(diag_state_t *s, int32_t step)
     }
 }
 
-/* Index and jump tests on the angle. */
-static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count)
+/* Index and jump tests on the angle; e: the sample's log entry, whose count is the one read
+ * (diag_step has copied it), modulo one turn after it. */
+static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count,
+                               diag_log_t *e)
 {
     uint32_t cnt = count;
     uint32_t theta;
@@ -350,10 +352,12 @@ static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t c
     int32_t d2;
 
     /* The index resets the encoder count once a turn; a count of a whole turn or more means
-     * the reset did not come. The angle goes on modulo one turn. */
+     * the reset did not come. The angle goes on modulo one turn, and so does the log's count
+     * (bg_sample compares the counts as logged). */
     if (RARE(cnt >= s->cnt_lim)) {
         s->latched |= OBS_ST_FAULT_INDEX;
         cnt &= s->cnt_lim - 1u;
+        e->in[3] = (uint16_t)cnt;
     }
     theta = cnt << c->angle_shift;
     /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump.
@@ -896,30 +900,35 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, uint32_t j)
 
 /* Logged sample j of the block l: a sector change first ends the visit; then the sums, the
  * odd cases (railed: the sample had a count at a rail; odd: it did, or it had three sensors)
- * and the stuck test. The angle as check_angle read it: the count modulo one turn (mask) and
- * its electrical turn32 angle, cnt kpp (kpp = pole pairs 2^angle_shift: a whole turn of counts
- * is a multiple of 2^32, so the count needs no mask there). n <= rev_max + DIAG_BLOCK <= 25020
- * samples (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every sum < 2^31. */
+ * and the stuck test. The angle as check_angle read it: the logged count (modulo one turn) and
+ * its electrical turn32 angle, cnt kpp (kpp = pole pairs 2^angle_shift). A count that stands
+ * stays in its sector: the sector is computed, and compared, only when the count moves, and the
+ * stuck test looks only while it stands. n <= rev_max + DIAG_BLOCK <= 25020 samples
+ * (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every sum < 2^31. */
 #if defined(__GNUC__)
 __attribute__((always_inline))   /* into bg_block's loops, so that b stays in registers */
 #endif
 static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l, uint32_t j,
-                             uint32_t mask, uint32_t kpp, bool railed, bool odd, uint32_t *lat)
+                             uint32_t kpp, bool railed, bool odd, uint32_t *lat)
 {
     const diag_log_t *const e = &l[j];
-    const uint32_t raw = e->in[3];
-    const uint32_t sector = (raw * kpp) >> SECTOR_SHIFT;
-    const uint32_t cnt = raw & mask;
+    const uint32_t cnt = e->in[3];
+    const bool still = cnt == b->cnt;
     bool bad = false;
-    if (RARE(sector != b->sector)) {
-        /* ISUM stands: latched as the interrupt saw it (at the block's last sample), or
-         * latched here and not handed over yet (this block's bits, and the previous block's,
-         * which the interrupt takes in at the start of the next block) */
-        const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat | s->res[(s->bg_done - 1u) & 1u];
-        const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + j + 1u;   /* up to it */
-        bg_flush(&s->visit, b, j);
-        *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
-        b->sector = sector;
+    if (!still) {
+        const uint32_t sector = (cnt * kpp) >> SECTOR_SHIFT;
+        if (RARE(sector != b->sector)) {
+            /* ISUM stands: latched as the interrupt saw it (at the block's last sample), or
+             * latched here and not handed over yet (this block's bits, and the previous
+             * block's, which the interrupt takes in at the start of the next block) */
+            const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat |
+                                  s->res[(s->bg_done - 1u) & 1u];
+            const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + j + 1u;   /* up to it */
+            bg_flush(&s->visit, b, j);
+            *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
+            b->sector = sector;
+        }
+        b->cnt = cnt;
     }
     /* into this visit (first: nothing is live across the rare calls below) */
     b->ca += e->in[0];
@@ -944,7 +953,7 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     }
     /* the stuck test: only while the count stands (else it only says not still), with a
      * current vector to see (|id|, |iq| <= 2^15: the squares' sum fits 32 bits unsigned) */
-    if (RARE(cnt == b->cnt)) {
+    if (RARE(still)) {
         const int32_t id = e->dq[0];
         const int32_t iq = e->dq[1];
         const int32_t id2 = id * id;
@@ -954,7 +963,6 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     } else {
         b->stuck_ref = false;
     }
-    b->cnt = cnt;
 }
 
 /* The samples of block k (its log l) into the sector visits; returns the bits latched. */
@@ -967,7 +975,6 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     const diag_log_t *const l = bk->log;
     uint32_t j;
     const obs_calib_t *const c = s->calib;
-    const uint32_t mask = s->cnt_lim - 1u;
     const uint32_t kpp = c->pole_pairs << c->angle_shift;   /* modulo 2^32 */
     uint32_t lat = 0u;
     bg_loop_t b;
@@ -985,11 +992,11 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     /* the same loop; without a railed or three-sensor sample, with that known */
     if ((bk->rail | bk->three) == 0u) {
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &b, l, j, mask, kpp, false, false, &lat);
+            bg_sample(s, &b, l, j, kpp, false, false, &lat);
         }
     } else {
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &b, l, j, mask, kpp, ((bk->rail >> j) & 1u) != 0u, true, &lat);
+            bg_sample(s, &b, l, j, kpp, ((bk->rail >> j) & 1u) != 0u, true, &lat);
         }
     }
     bg_flush(&s->visit, &b, DIAG_BLOCK);
@@ -1082,10 +1089,11 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
             s->clip_run = 0u;
             s->oc_run = 0u;
         }
-        check_angle(s, c, in->theta_cnt);
-        /* The sample for the background (bg_sample), as it came, with id and iq. */
+        /* The sample for the background (bg_sample), as it came (but for an angle count past
+         * one turn: check_angle), with id and iq. */
         __builtin_memcpy(e->in, in, sizeof e->in);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
+        check_angle(s, c, in->theta_cnt, e);
         s->phase = phase + 1u;
         if (RARE(phase == (DIAG_BLOCK - 1u))) {   /* the block's end: hand it over */
             blk->isum = s->latched & OBS_ST_FAULT_ISUM;
