@@ -595,23 +595,13 @@ static int32_t div_r(int64_t x, int64_t r)
     return fx_hi32(x * r);
 }
 
-/* Add a sector's share to the turn's sums, or take it out (the counts' lanes never borrow:
- * a share taken out was added before). */
-static inline void turn_account(diag_turn_t *t, const diag_sector_t *e, bool add)
+/* A field of a sector replaced by its new visit's value, and the turn's sum of the field with
+ * it: the old share out and the new one in, in one add (every field is below 2^18 in
+ * magnitude, so the difference cannot overflow and the sum is the same). */
+static inline void turn_swap(int32_t *sum, int32_t *field, int32_t now)
 {
-    int32_t m = 0;   /* the negate mask */
-    uint32_t x;
-    if (!add) {
-        m = -1;
-    }
-    for (x = 0u; x < 3u; x++) {
-        t->dq0[x] += fx_negate_if(e->dq0[x], m);
-        t->rmean[x] += fx_negate_if(e->rmean[x], m);
-        t->rabs[x] += fx_negate_if(e->rabs[x], m);
-    }
-    t->rot[0] += fx_negate_if(e->rot[0], m);
-    t->rot[1] += fx_negate_if(e->rot[1], m);
-    t->counts = add ? (t->counts + e->counts) : (t->counts - e->counts);
+    *sum += now - *field;
+    *field = now;
 }
 
 /* The zero-sequence current i0 = sum / 3, Q15, of a sum of three phase currents (|sum| <= 3
@@ -624,10 +614,10 @@ static inline int32_t zero_seq(int32_t sum)
 
 /* End the visit of s->visit.sector: store its averages (each within 1 LSB below the exact
  * quotient: close enough for tests with thresholds of tens of LSB), in place of the sector's
- * previous visit in the turn's sums. The visit holds sums of counts: a phase current is
- * cnt 2^adc_shift - 2^15, so its sum is the counts' sum times 2^adc_shift less n 2^15; an
+ * previous visit in the turn's sums (turn_swap). The visit holds sums of counts: a phase current
+ * is cnt 2^adc_shift - 2^15, so its sum is the counts' sum times 2^adc_shift less n 2^15; an
  * inferred ic (two sensors) is -ia - ib, and the zero sequence is that of the three-sensor
- * samples' sums. */
+ * samples' sums (0 without any). */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from sector_change's (each <= 128 B) */
 #endif
@@ -635,37 +625,42 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
+    diag_turn_t *t = &s->turn;
     const uint32_t sh = s->calib->adc_shift;
     /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, each count < 2^16 >> sh: every count sum << sh
      * (ab3's included, < 2 n 2^16) fits 32 bits unsigned, and every current sum below is a sum
      * of n currents of |i| <= 2^16 (an inferred ic), < 2^31: as wrapped differences, exact */
     const int64_t rn = recip((int32_t)v->n);
-    const int32_t sa = fx_wrap_diff(v->ca << sh, v->n << 15);
-    const int32_t sb = fx_wrap_diff(v->cb << sh, v->n << 15);
-    const int32_t sab3 = fx_wrap_diff(v->ab3 << sh, v->n3 << 16);   /* ia + ib, three sensors */
-    const int32_t sc3 = fx_wrap_diff(v->cc3 << sh, v->n3 << 15);    /* ic, three sensors */
-    /* and ic = -ia - ib for the rest: (sa + sb) - sab3 is their ia + ib */
-    const int32_t sc = sc3 - ((sa + sb) - sab3);
+    int32_t sum[3];
+    int32_t d, q, rot0, rot1;
+    int32_t z = 0;
     uint32_t counts = 0u;
     uint32_t quarter;
     uint32_t x;
-    turn_account(&s->turn, e, false);
-    e->dq0[0] = div_r(v->d, rn);
-    e->dq0[1] = div_r(v->q, rn);
-    e->dq0[2] = zero_seq(div_r(sab3, rn) + div_r(sc3, rn));   /* |ia + ib + ic| <= 3 2^15 */
+    sum[0] = fx_wrap_diff(v->ca << sh, v->n << 15);
+    sum[1] = fx_wrap_diff(v->cb << sh, v->n << 15);
+    sum[2] = -(sum[0] + sum[1]);   /* two sensors: ic = -ia - ib */
+    if (v->n3 != 0u) {
+        const int32_t sab3 = fx_wrap_diff(v->ab3 << sh, v->n3 << 16);   /* ia + ib, three sensors */
+        const int32_t sc3 = fx_wrap_diff(v->cc3 << sh, v->n3 << 15);    /* ic, three sensors */
+        /* and ic = -ia - ib for the rest: (sa + sb) - sab3 is their ia + ib */
+        sum[2] = sc3 - ((sum[0] + sum[1]) - sab3);
+        z = zero_seq(div_r(sab3, rn) + div_r(sc3, rn));   /* |ia + ib + ic| <= 3 2^15 */
+    }
+    d = div_r(v->d, rn);
+    q = div_r(v->q, rn);
+    turn_swap(&t->dq0[0], &e->dq0[0], d);
+    turn_swap(&t->dq0[1], &e->dq0[1], q);
+    turn_swap(&t->dq0[2], &e->dq0[2], z);
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
      * a quarter of it fits 31 bits, and the modulus is twice its root. Strong (the modulus >=
      * imin) is tested on the quarter, quarter >= ceil(imin / 2)^2; the ratios of a strong
      * sector divide by the modulus through its reciprocal, recip_mod (no root taken). */
     {
-        const int64_t m2 = ((int64_t)e->dq0[0] * e->dq0[0]) + ((int64_t)e->dq0[1] * e->dq0[1]);
+        const int64_t m2 = ((int64_t)d * d) + ((int64_t)q * q);
         const uint64_t m2u = (uint64_t)m2;   /* >= 0 */
         quarter = (uint32_t)(m2u >> 2);      /* < 2^31 */
-    }
-    for (x = 0u; x < 3u; x++) {
-        e->rmean[x] = 0;
-        e->rabs[x] = 0;
     }
     if (quarter >= STRONG_Q) {
         /* quarter >= 2^17 (imin >= 2^9 LSB), rm <= 2^32 / imin: ratios in Q14 */
@@ -676,22 +671,30 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
         const int64_t rnm = (int64_t)rnm64;
         counts = (uint32_t)1u << DIAG_LANE_STRONG;
         for (x = 0u; x < 3u; x++) {
-            const int32_t sum = (x == 0u) ? sa : ((x == 1u) ? sb : sc);
-            const int32_t r = div_r(sum, rnm);
-            e->rmean[x] = r;
-            e->rabs[x] = i32_abs(r);
-            if (e->rabs[x] < ZERO_Q14) {
+            const int32_t r = div_r(sum[x], rnm);
+            const int32_t ra = i32_abs(r);
+            turn_swap(&t->rmean[x], &e->rmean[x], r);
+            turn_swap(&t->rabs[x], &e->rabs[x], ra);
+            if (ra < ZERO_Q14) {
                 counts += (uint32_t)1u << DIAG_LANE_ZERO(x);
             }
+        }
+    } else {
+        for (x = 0u; x < 3u; x++) {   /* no ratios for a weak sector */
+            turn_swap(&t->rmean[x], &e->rmean[x], 0);
+            turn_swap(&t->rabs[x], &e->rabs[x], 0);
         }
     }
     if ((v->flags & DIAG_REC_SUM_OVER) != 0u) {
         counts += (uint32_t)1u << DIAG_LANE_SUM_OVER;
     }
+    /* the counts' lanes never borrow: the share taken out was added before */
+    t->counts = (t->counts - e->counts) + counts;
     e->counts = counts;
-    rotate(v->sector, false, e->dq0[0], e->dq0[1], &e->rot[0], &e->rot[1]);
+    rotate(v->sector, false, d, q, &rot0, &rot1);
+    turn_swap(&t->rot[0], &e->rot[0], rot0);
+    turn_swap(&t->rot[1], &e->rot[1], rot1);
     e->stamp = stamp;
-    turn_account(&s->turn, e, true);
     s->valid |= (uint32_t)1u << v->sector;
 }
 
