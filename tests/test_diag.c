@@ -500,6 +500,44 @@ TEST(diag_angle_jump_index_stuck)
     CHECK_EQ_INT(seen, 0);
 }
 
+/* A count past one turn is the same angle: the background (the sector visits, the offsets,
+ * the stuck test) reads the logged count modulo one turn, as the interrupt does. An index loss
+ * that starts while the angle is stuck (the count jumps by a turn and stands again) leaves the
+ * stuck test's reference and its latency as they were, and changes nothing but its own bit
+ * (and INVALID with it). */
+TEST(diag_index_loss_same_background)
+{
+    const uint32_t own = OBS_ST_FAULT_INDEX | OBS_ST_INVALID;
+    bench_t a, b;
+    uint32_t seen_a = 0, seen_b = 0;
+    int32_t off_a[3], off_b[3];
+    double lat_a, lat_b;
+    int k;
+    setup();
+    bench_init(&a, 50.0, 100.0);
+    bench_init(&b, 50.0, 100.0);
+    a.off_a[1] = b.off_a[1] = 40.0;   /* an offset fault, on the b sensor */
+    (void)bench_run(&a, 0.2, 0u, &seen_a);
+    (void)bench_run(&b, 0.2, 0u, &seen_b);
+    a.stuck = b.stuck = 1;            /* then a stuck angle, and its index lost 2 ms in */
+    (void)bench_run(&a, 0.002, 0u, &seen_a);
+    (void)bench_run(&b, 0.002, 0u, &seen_b);
+    b.index_loss = 1;
+    lat_a = bench_run(&a, 0.05, OBS_ST_FAULT_ANGLE_STUCK, &seen_a);
+    lat_b = bench_run(&b, 0.05, OBS_ST_FAULT_ANGLE_STUCK, &seen_b);
+    CHECK(lat_a > 0.0);
+    CHECK(lat_b == lat_a);
+    CHECK_EQ_INT(seen_a & OBS_ST_FAULT_OFFSET, OBS_ST_FAULT_OFFSET);
+    CHECK_EQ_INT(seen_a & OBS_ST_FAULT_INDEX, 0);
+    CHECK_EQ_INT(seen_b & OBS_ST_FAULT_INDEX, OBS_ST_FAULT_INDEX);
+    CHECK_EQ_INT(seen_b & ~own, seen_a & ~own);
+    diag_offsets(&a.d, off_a);
+    diag_offsets(&b.d, off_b);
+    for (k = 0; k < 3; k++) {
+        CHECK_EQ_INT(off_b[k], off_a[k]);
+    }
+}
+
 TEST(diag_latch_clear_relatch)
 {
     diag_state_t d;
