@@ -730,16 +730,26 @@ static uint32_t diag_eval(diag_state_t *s, uint32_t stamp, bool isum)
     return lat;
 }
 
+/* Whether ISUM stands for an evaluation in the background's run of block bg_done: latched as
+ * the interrupt saw it (at the block's last sample), or latched here and not handed over yet
+ * (lat: the bits this run has latched so far; and the previous block's, which the interrupt
+ * takes in at the start of the next block). */
+static bool isum_stands(const diag_state_t *s, uint32_t lat)
+{
+    const uint32_t isum = s->blk[s->bg_done & 1u].isum | lat | s->res[(s->bg_done - 1u) & 1u];
+    return (isum & OBS_ST_FAULT_ISUM) != 0u;
+}
+
 /* A sample in sector `next` after the visit of another (whose samples are all in s->visit):
  * close the visit (a sector with a bad sample stays invalid until visited clean); evaluate the
- * turn if it is the block's first change (isum: ISUM stands), else mark it for an evaluation
- * at the block's end (diag_bg_run) as of this change; start the next visit. Returns the bits
- * latched (returned, not stored through a pointer, so that the caller's locals stay off the
- * stack). */
+ * turn if it is the block's first change (lat: the bits latched in the block so far, for
+ * isum_stands), else mark it for an evaluation at the block's end (diag_bg_run) as of this
+ * change; start the next visit. Returns the bits latched (returned, not stored through a
+ * pointer, so that the caller's locals stay off the stack). */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from the per-sample loop's (each <= 128 B) */
 #endif
-static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool isum)
+static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, uint32_t lat_so_far)
 {
     diag_rec_t *v = &s->visit;
     uint32_t lat = 0u;
@@ -763,7 +773,7 @@ static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bo
         }
         if (s->block_evals == 0u) {
             s->block_evals = 1u;
-            lat = diag_eval(s, stamp, isum);
+            lat = diag_eval(s, stamp, isum_stands(s, lat_so_far));
         } else {
             s->eval_due = true;
             s->eval_stamp = stamp;
@@ -921,14 +931,9 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     if (!still) {
         const uint32_t sector = (cnt * kpp) >> SECTOR_SHIFT;
         if (RARE(sector != b->sector)) {
-            /* ISUM stands: latched as the interrupt saw it (at the block's last sample), or
-             * latched here and not handed over yet (this block's bits, and the previous
-             * block's, which the interrupt takes in at the start of the next block) */
-            const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat |
-                                  s->res[(s->bg_done - 1u) & 1u];
             const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + j + 1u;   /* up to it */
             bg_flush(&s->visit, b, j);
-            *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
+            *lat |= sector_change(s, sector, stamp, *lat);
             b->sector = sector;
         }
         b->cnt = cnt;
@@ -1020,9 +1025,8 @@ void diag_bg_run(diag_state_t *s)
              * most two evaluations a block (the first change's and this one), not one after
              * every change (up to 16 a block at speed), for less than a block more latency at
              * speed and none below one change a block. ISUM as at a change. */
-            const uint32_t isum = s->blk[k].isum | lat | s->res[(s->bg_done - 1u) & 1u];
             s->eval_due = false;
-            lat |= diag_eval(s, s->eval_stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
+            lat |= diag_eval(s, s->eval_stamp, isum_stands(s, lat));
         }
         if (RARE(s->visit.n > s->rev_max)) {
             /* Too slow for a turn within rev_max: forget everything. Checked once a block,
