@@ -27,6 +27,7 @@ static i128 floor_div_pow2(i128 x, unsigned n)
 }
 
 static const int32_t edges32[] = { 0, 1, -1, 2, -2, 3, -3, 32767, -32768, 32768, -32769, 65535, -65536,
+                                   131071, -131072, 131072, -131073,
                                    0x3FFFFFFF, -0x40000000, 0x7FFFFFFE, 0x7FFFFFFF, -0x7FFFFFFF,
                                    -0x7FFFFFFF - 1 };
 #define N_EDGES ((int)(sizeof edges32 / sizeof edges32[0]))
