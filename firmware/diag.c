@@ -341,8 +341,10 @@ static void angle_start(diag_state_t *s, int32_t step)
     }
 }
 
-/* Index and jump tests on the angle. */
-static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count)
+/* Index and jump tests on the angle; e: the sample's log entry, whose count is the one read
+ * (diag_step has copied it), modulo one turn after it. */
+static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t count,
+                               diag_log_t *e)
 {
     uint32_t cnt = count;
     uint32_t theta;
@@ -350,10 +352,12 @@ static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t c
     int32_t d2;
 
     /* The index resets the encoder count once a turn; a count of a whole turn or more means
-     * the reset did not come. The angle goes on modulo one turn. */
+     * the reset did not come. The angle goes on modulo one turn, and so does the log's count
+     * (bg_sample compares the counts as logged). */
     if (RARE(cnt >= s->cnt_lim)) {
         s->latched |= OBS_ST_FAULT_INDEX;
         cnt &= s->cnt_lim - 1u;
+        e->in[3] = (uint16_t)cnt;
     }
     theta = cnt << c->angle_shift;
     /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump.
@@ -591,23 +595,13 @@ static int32_t div_r(int64_t x, int64_t r)
     return fx_hi32(x * r);
 }
 
-/* Add a sector's share to the turn's sums, or take it out (the counts' lanes never borrow:
- * a share taken out was added before). */
-static inline void turn_account(diag_turn_t *t, const diag_sector_t *e, bool add)
+/* A field of a sector replaced by its new visit's value, and the turn's sum of the field with
+ * it: the old share out and the new one in, in one add (every field is below 2^18 in
+ * magnitude, so the difference cannot overflow and the sum is the same). */
+static inline void turn_swap(int32_t *sum, int32_t *field, int32_t now)
 {
-    int32_t m = 0;   /* the negate mask */
-    uint32_t x;
-    if (!add) {
-        m = -1;
-    }
-    for (x = 0u; x < 3u; x++) {
-        t->dq0[x] += fx_negate_if(e->dq0[x], m);
-        t->rmean[x] += fx_negate_if(e->rmean[x], m);
-        t->rabs[x] += fx_negate_if(e->rabs[x], m);
-    }
-    t->rot[0] += fx_negate_if(e->rot[0], m);
-    t->rot[1] += fx_negate_if(e->rot[1], m);
-    t->counts = add ? (t->counts + e->counts) : (t->counts - e->counts);
+    *sum += now - *field;
+    *field = now;
 }
 
 /* The zero-sequence current i0 = sum / 3, Q15, of a sum of three phase currents (|sum| <= 3
@@ -620,10 +614,10 @@ static inline int32_t zero_seq(int32_t sum)
 
 /* End the visit of s->visit.sector: store its averages (each within 1 LSB below the exact
  * quotient: close enough for tests with thresholds of tens of LSB), in place of the sector's
- * previous visit in the turn's sums. The visit holds sums of counts: a phase current is
- * cnt 2^adc_shift - 2^15, so its sum is the counts' sum times 2^adc_shift less n 2^15; an
+ * previous visit in the turn's sums (turn_swap). The visit holds sums of counts: a phase current
+ * is cnt 2^adc_shift - 2^15, so its sum is the counts' sum times 2^adc_shift less n 2^15; an
  * inferred ic (two sensors) is -ia - ib, and the zero sequence is that of the three-sensor
- * samples' sums. */
+ * samples' sums (0 without any). */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from sector_change's (each <= 128 B) */
 #endif
@@ -631,37 +625,42 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
 {
     const diag_rec_t *v = &s->visit;
     diag_sector_t *e = &s->sec[v->sector];
+    diag_turn_t *t = &s->turn;
     const uint32_t sh = s->calib->adc_shift;
     /* n: 1 .. rev_max + DIAG_BLOCK <= 25020, each count < 2^16 >> sh: every count sum << sh
      * (ab3's included, < 2 n 2^16) fits 32 bits unsigned, and every current sum below is a sum
      * of n currents of |i| <= 2^16 (an inferred ic), < 2^31: as wrapped differences, exact */
     const int64_t rn = recip((int32_t)v->n);
-    const int32_t sa = fx_wrap_diff(v->ca << sh, v->n << 15);
-    const int32_t sb = fx_wrap_diff(v->cb << sh, v->n << 15);
-    const int32_t sab3 = fx_wrap_diff(v->ab3 << sh, v->n3 << 16);   /* ia + ib, three sensors */
-    const int32_t sc3 = fx_wrap_diff(v->cc3 << sh, v->n3 << 15);    /* ic, three sensors */
-    /* and ic = -ia - ib for the rest: (sa + sb) - sab3 is their ia + ib */
-    const int32_t sc = sc3 - ((sa + sb) - sab3);
+    int32_t sum[3];
+    int32_t d, q, rot0, rot1;
+    int32_t z = 0;
     uint32_t counts = 0u;
     uint32_t quarter;
     uint32_t x;
-    turn_account(&s->turn, e, false);
-    e->dq0[0] = div_r(v->d, rn);
-    e->dq0[1] = div_r(v->q, rn);
-    e->dq0[2] = zero_seq(div_r(sab3, rn) + div_r(sc3, rn));   /* |ia + ib + ic| <= 3 2^15 */
+    sum[0] = fx_wrap_diff(v->ca << sh, v->n << 15);
+    sum[1] = fx_wrap_diff(v->cb << sh, v->n << 15);
+    sum[2] = -(sum[0] + sum[1]);   /* two sensors: ic = -ia - ib */
+    if (v->n3 != 0u) {
+        const int32_t sab3 = fx_wrap_diff(v->ab3 << sh, v->n3 << 16);   /* ia + ib, three sensors */
+        const int32_t sc3 = fx_wrap_diff(v->cc3 << sh, v->n3 << 15);    /* ic, three sensors */
+        /* and ic = -ia - ib for the rest: (sa + sb) - sab3 is their ia + ib */
+        sum[2] = sc3 - ((sum[0] + sum[1]) - sab3);
+        z = zero_seq(div_r(sab3, rn) + div_r(sc3, rn));   /* |ia + ib + ic| <= 3 2^15 */
+    }
+    d = div_r(v->d, rn);
+    q = div_r(v->q, rn);
+    turn_swap(&t->dq0[0], &e->dq0[0], d);
+    turn_swap(&t->dq0[1], &e->dq0[1], q);
+    turn_swap(&t->dq0[2], &e->dq0[2], z);
     /* The Park's-vector modulus of the visit: |mean dq|, which over 1/16 turn is the mean
      * |is| to well within 1 % (the vector turns by 22.5 degrees at most). d^2 + q^2 < 2^33, so
      * a quarter of it fits 31 bits, and the modulus is twice its root. Strong (the modulus >=
      * imin) is tested on the quarter, quarter >= ceil(imin / 2)^2; the ratios of a strong
      * sector divide by the modulus through its reciprocal, recip_mod (no root taken). */
     {
-        const int64_t m2 = ((int64_t)e->dq0[0] * e->dq0[0]) + ((int64_t)e->dq0[1] * e->dq0[1]);
+        const int64_t m2 = ((int64_t)d * d) + ((int64_t)q * q);
         const uint64_t m2u = (uint64_t)m2;   /* >= 0 */
         quarter = (uint32_t)(m2u >> 2);      /* < 2^31 */
-    }
-    for (x = 0u; x < 3u; x++) {
-        e->rmean[x] = 0;
-        e->rabs[x] = 0;
     }
     if (quarter >= STRONG_Q) {
         /* quarter >= 2^17 (imin >= 2^9 LSB), rm <= 2^32 / imin: ratios in Q14 */
@@ -672,22 +671,30 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
         const int64_t rnm = (int64_t)rnm64;
         counts = (uint32_t)1u << DIAG_LANE_STRONG;
         for (x = 0u; x < 3u; x++) {
-            const int32_t sum = (x == 0u) ? sa : ((x == 1u) ? sb : sc);
-            const int32_t r = div_r(sum, rnm);
-            e->rmean[x] = r;
-            e->rabs[x] = i32_abs(r);
-            if (e->rabs[x] < ZERO_Q14) {
+            const int32_t r = div_r(sum[x], rnm);
+            const int32_t ra = i32_abs(r);
+            turn_swap(&t->rmean[x], &e->rmean[x], r);
+            turn_swap(&t->rabs[x], &e->rabs[x], ra);
+            if (ra < ZERO_Q14) {
                 counts += (uint32_t)1u << DIAG_LANE_ZERO(x);
             }
+        }
+    } else {
+        for (x = 0u; x < 3u; x++) {   /* no ratios for a weak sector */
+            turn_swap(&t->rmean[x], &e->rmean[x], 0);
+            turn_swap(&t->rabs[x], &e->rabs[x], 0);
         }
     }
     if ((v->flags & DIAG_REC_SUM_OVER) != 0u) {
         counts += (uint32_t)1u << DIAG_LANE_SUM_OVER;
     }
+    /* the counts' lanes never borrow: the share taken out was added before */
+    t->counts = (t->counts - e->counts) + counts;
     e->counts = counts;
-    rotate(v->sector, false, e->dq0[0], e->dq0[1], &e->rot[0], &e->rot[1]);
+    rotate(v->sector, false, d, q, &rot0, &rot1);
+    turn_swap(&t->rot[0], &e->rot[0], rot0);
+    turn_swap(&t->rot[1], &e->rot[1], rot1);
     e->stamp = stamp;
-    turn_account(&s->turn, e, true);
     s->valid |= (uint32_t)1u << v->sector;
 }
 
@@ -723,16 +730,26 @@ static uint32_t diag_eval(diag_state_t *s, uint32_t stamp, bool isum)
     return lat;
 }
 
+/* Whether ISUM stands for an evaluation in the background's run of block bg_done: latched as
+ * the interrupt saw it (at the block's last sample), or latched here and not handed over yet
+ * (lat: the bits this run has latched so far; and the previous block's, which the interrupt
+ * takes in at the start of the next block). */
+static bool isum_stands(const diag_state_t *s, uint32_t lat)
+{
+    const uint32_t isum = s->blk[s->bg_done & 1u].isum | lat | s->res[(s->bg_done - 1u) & 1u];
+    return (isum & OBS_ST_FAULT_ISUM) != 0u;
+}
+
 /* A sample in sector `next` after the visit of another (whose samples are all in s->visit):
  * close the visit (a sector with a bad sample stays invalid until visited clean); evaluate the
- * turn if it is the block's first change (isum: ISUM stands), else mark it for an evaluation
- * at the block's end (diag_bg_run) as of this change; start the next visit. Returns the bits
- * latched (returned, not stored through a pointer, so that the caller's locals stay off the
- * stack). */
+ * turn if it is the block's first change (lat: the bits latched in the block so far, for
+ * isum_stands), else mark it for an evaluation at the block's end (diag_bg_run) as of this
+ * change; start the next visit. Returns the bits latched (returned, not stored through a
+ * pointer, so that the caller's locals stay off the stack). */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from the per-sample loop's (each <= 128 B) */
 #endif
-static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bool isum)
+static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, uint32_t lat_so_far)
 {
     diag_rec_t *v = &s->visit;
     uint32_t lat = 0u;
@@ -756,7 +773,7 @@ static uint32_t sector_change(diag_state_t *s, uint32_t next, uint32_t stamp, bo
         }
         if (s->block_evals == 0u) {
             s->block_evals = 1u;
-            lat = diag_eval(s, stamp, isum);
+            lat = diag_eval(s, stamp, isum_stands(s, lat_so_far));
         } else {
             s->eval_due = true;
             s->eval_stamp = stamp;
@@ -896,30 +913,30 @@ static inline void bg_flush(diag_rec_t *v, bg_loop_t *b, uint32_t j)
 
 /* Logged sample j of the block l: a sector change first ends the visit; then the sums, the
  * odd cases (railed: the sample had a count at a rail; odd: it did, or it had three sensors)
- * and the stuck test. The angle as check_angle read it: the count modulo one turn (mask) and
- * its electrical turn32 angle, cnt kpp (kpp = pole pairs 2^angle_shift: a whole turn of counts
- * is a multiple of 2^32, so the count needs no mask there). n <= rev_max + DIAG_BLOCK <= 25020
- * samples (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every sum < 2^31. */
+ * and the stuck test. The angle as check_angle read it: the logged count (modulo one turn) and
+ * its electrical turn32 angle, cnt kpp (kpp = pole pairs 2^angle_shift). A count that stands
+ * stays in its sector: the sector is computed, and compared, only when the count moves, and the
+ * stuck test looks only while it stands. n <= rev_max + DIAG_BLOCK <= 25020 samples
+ * (diag_bg_run) of counts < 2^16 and |d|, |q| <= 2^15: every sum < 2^31. */
 #if defined(__GNUC__)
 __attribute__((always_inline))   /* into bg_block's loops, so that b stays in registers */
 #endif
 static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l, uint32_t j,
-                             uint32_t mask, uint32_t kpp, bool railed, bool odd, uint32_t *lat)
+                             uint32_t kpp, bool railed, bool odd, uint32_t *lat)
 {
     const diag_log_t *const e = &l[j];
-    const uint32_t raw = e->in[3];
-    const uint32_t sector = (raw * kpp) >> SECTOR_SHIFT;
-    const uint32_t cnt = raw & mask;
+    const uint32_t cnt = e->in[3];
+    const bool still = cnt == b->cnt;
     bool bad = false;
-    if (RARE(sector != b->sector)) {
-        /* ISUM stands: latched as the interrupt saw it (at the block's last sample), or
-         * latched here and not handed over yet (this block's bits, and the previous block's,
-         * which the interrupt takes in at the start of the next block) */
-        const uint32_t isum = s->blk[s->bg_done & 1u].isum | *lat | s->res[(s->bg_done - 1u) & 1u];
-        const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + j + 1u;   /* up to it */
-        bg_flush(&s->visit, b, j);
-        *lat |= sector_change(s, sector, stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
-        b->sector = sector;
+    if (!still) {
+        const uint32_t sector = (cnt * kpp) >> SECTOR_SHIFT;
+        if (RARE(sector != b->sector)) {
+            const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + j + 1u;   /* up to it */
+            bg_flush(&s->visit, b, j);
+            *lat |= sector_change(s, sector, stamp, *lat);
+            b->sector = sector;
+        }
+        b->cnt = cnt;
     }
     /* into this visit (first: nothing is live across the rare calls below) */
     b->ca += e->in[0];
@@ -944,7 +961,7 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     }
     /* the stuck test: only while the count stands (else it only says not still), with a
      * current vector to see (|id|, |iq| <= 2^15: the squares' sum fits 32 bits unsigned) */
-    if (RARE(cnt == b->cnt)) {
+    if (RARE(still)) {
         const int32_t id = e->dq[0];
         const int32_t iq = e->dq[1];
         const int32_t id2 = id * id;
@@ -954,7 +971,6 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     } else {
         b->stuck_ref = false;
     }
-    b->cnt = cnt;
 }
 
 /* The samples of block k (its log l) into the sector visits; returns the bits latched. */
@@ -967,7 +983,6 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     const diag_log_t *const l = bk->log;
     uint32_t j;
     const obs_calib_t *const c = s->calib;
-    const uint32_t mask = s->cnt_lim - 1u;
     const uint32_t kpp = c->pole_pairs << c->angle_shift;   /* modulo 2^32 */
     uint32_t lat = 0u;
     bg_loop_t b;
@@ -985,11 +1000,11 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     /* the same loop; without a railed or three-sensor sample, with that known */
     if ((bk->rail | bk->three) == 0u) {
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &b, l, j, mask, kpp, false, false, &lat);
+            bg_sample(s, &b, l, j, kpp, false, false, &lat);
         }
     } else {
         for (j = 0u; j < DIAG_BLOCK; j++) {
-            bg_sample(s, &b, l, j, mask, kpp, ((bk->rail >> j) & 1u) != 0u, true, &lat);
+            bg_sample(s, &b, l, j, kpp, ((bk->rail >> j) & 1u) != 0u, true, &lat);
         }
     }
     bg_flush(&s->visit, &b, DIAG_BLOCK);
@@ -1010,9 +1025,8 @@ void diag_bg_run(diag_state_t *s)
              * most two evaluations a block (the first change's and this one), not one after
              * every change (up to 16 a block at speed), for less than a block more latency at
              * speed and none below one change a block. ISUM as at a change. */
-            const uint32_t isum = s->blk[k].isum | lat | s->res[(s->bg_done - 1u) & 1u];
             s->eval_due = false;
-            lat |= diag_eval(s, s->eval_stamp, (isum & OBS_ST_FAULT_ISUM) != 0u);
+            lat |= diag_eval(s, s->eval_stamp, isum_stands(s, lat));
         }
         if (RARE(s->visit.n > s->rev_max)) {
             /* Too slow for a turn within rev_max: forget everything. Checked once a block,
@@ -1082,10 +1096,11 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
             s->clip_run = 0u;
             s->oc_run = 0u;
         }
-        check_angle(s, c, in->theta_cnt);
-        /* The sample for the background (bg_sample), as it came, with id and iq. */
+        /* The sample for the background (bg_sample), as it came (but for an angle count past
+         * one turn: check_angle), with id and iq. */
         __builtin_memcpy(e->in, in, sizeof e->in);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
+        check_angle(s, c, in->theta_cnt, e);
         s->phase = phase + 1u;
         if (RARE(phase == (DIAG_BLOCK - 1u))) {   /* the block's end: hand it over */
             blk->isum = s->latched & OBS_ST_FAULT_ISUM;
