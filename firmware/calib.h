@@ -19,7 +19,7 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 5u   /* 5: the travel fields of obs_est_calib_t */
+#define OBS_CALIB_VERSION 6u   /* 6: the tyre slip fields of obs_est_calib_t */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -113,6 +113,11 @@ typedef struct {
     est_k_t o_vx, o_ax, o_f, o_fz, o_m, o_fb;   /* outputs: Q31 of their full scale per
                                                    V, A, F, F, M, F */
     est_k_t o_grade;         /* Q31 of FS(grade) per Q30 sin(grade) */
+    est_k_t slip_k;          /* Q30 slip per Q12 atanh: tyre.peak_mu / slip_stiffness 2^18
+                                (k = 0: ideal grip, the wheel speed is the car's) */
+    est_k_t slip_pk;         /* F per F: tyre.peak_mu (the driven axle's load to its peak force) */
+    est_k_t slip_tbc;        /* F per F: Tb slip_stiffness (the tyre force's lag, Q8 N s per F) */
+    uint32_t slip_rear;      /* tyre.driven_axle: 0 front, 1 rear */
 } obs_est_calib_t;
 
 typedef struct {

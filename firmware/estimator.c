@@ -12,6 +12,12 @@
 #define EST_BRAKE_K1_GAIN 2
 #define EST_BRAKE_K2_GAIN 4
 
+/* The tyre's slip (Q30) above which mass and grade do not learn: near the tyre's peak the slip
+ * follows the force ever more steeply (ds/dr = (peak / C) / (1 - r^2), r = Ft / (peak Fz)), so
+ * the car's speed is only as good as Ft and Fz there. 1/16 = 6.25 %: r = 0.73 at C 15, where
+ * 1 % of r is 0.1 % of the speed. */
+#define EST_SLIP_LEARN 0x04000000
+
 /* y = floor(x k / 2^sh), saturated to int32 (calib.h est_k_t). */
 static int32_t mulk(int32_t x, est_k_t f)
 {
@@ -59,6 +65,94 @@ static int32_t mulk64(int64_t x, est_k_t f)
     return q31_sat(fx_asr64(t, f.sh - s0));
 }
 
+/* atanh(i / 64) in Q12, i = 0 .. 63: the tyre's slip from its force (slip_factor). */
+static const int16_t atanh_q12[64] = {
+    0, 64, 128, 192, 256, 321, 385, 450,
+    515, 580, 645, 711, 777, 844, 911, 978,
+    1046, 1115, 1184, 1254, 1324, 1396, 1468, 1541,
+    1615, 1690, 1766, 1843, 1922, 2001, 2083, 2165,
+    2250, 2336, 2424, 2515, 2607, 2702, 2799, 2900,
+    3003, 3110, 3220, 3335, 3454, 3578, 3707, 3843,
+    3985, 4136, 4295, 4465, 4646, 4842, 5055, 5288,
+    5546, 5837, 6169, 6559, 7033, 7638, 8485, 9921
+};
+
+/* The tyre's slip at the last block's driven tyre force Ft and axle load Fz (est_state_t ft,
+ * fz), and from it the car's speed over the wheel's, *f, and the wheel's over the car's, *fi
+ * (Q30). The params' tyre mu = peak tanh(C slip / peak) gives the slip s = (peak / C)
+ * atanh(Ft / (peak Fz)), and the slip ratio (vw - vx) / max(vw, vx) vx = vw (1 - s) driving,
+ * vw / (1 + s) braking (s < 0); the other way round 1 / (1 - s) = 1 + s + s^2 (s^3 left out:
+ * 0.2 % at 12 %), 1 + s. Beyond 63/64 of the peak the curve is too steep to invert: its last
+ * entry, s = 0.16 at C 15 and peak 1, is kept. One division (32 bits). Returns |s| (Q30). */
+static int32_t slip_factor(const est_state_t *s, const obs_est_calib_t *c, int32_t *f, int32_t *fi,
+                           uint32_t *r_q15)
+{
+    uint32_t a = (uint32_t)abs32(s->ft), p = (uint32_t)q31_sat((int64_t)mulk(s->fz, c->slip_pk));
+    uint32_t r = 32767u, i, sh = 8u;
+    int32_t at, sl, sq;
+    if (s->fz <= 0) {
+        p = 0u;
+        a = 0u;              /* no load known yet (reset) or none: no slip to read */
+    }
+    if (p > 0x00FFFFFFu) {
+        sh = 16u;            /* beyond 65 kN on an axle: both in 256 N so that a 2^15 fits */
+    }
+    a >>= sh;
+    p >>= sh;
+    if (a == 0u) {
+        r = 0u;
+    } else if (a < p) {
+        r = (a * 32768u) / p;   /* Q15 */
+    } else {
+        /* at or beyond the peak */
+    }
+    i = r >> 9u;
+    if (i >= 63u) {
+        at = atanh_q12[63];
+    } else {
+        int32_t lo = atanh_q12[i], hi = atanh_q12[i + 1u];
+        at = lo + (int32_t)(((uint32_t)(hi - lo) * (r & 511u)) >> 9u);
+    }
+    sl = mulk(at, c->slip_k);
+    sq = mul_sh(sl, sl, 30u);
+    if (s->ft >= 0) {
+        *f = 0x40000000 - sl;
+        *fi = 0x40000000 + sl + sq;
+    } else {
+        *f = 0x40000000 + sl + sq;
+        *fi = 0x40000000 - sl;
+    }
+    *r_q15 = r;
+    return sl;
+}
+
+/* The driven tyre's force, as the driveline passes it on: the rotating parts (delta-m) turn
+ * with the wheel, dm a_w = Fd - Ft, and the tyre's force follows the slip, dFt/dt = k ds/dt
+ * with k = C Fz (1 - r^2) the curve's slope, ds/dt = ((1 - s) a_w - a) / vw. Its steady state
+ * is Ft = Fd - dm a / (1 - s) (target: the model's acceleration times fi), reached with the
+ * time constant tau = dm v fi^2 / k: 0.4 s at 14 m/s near the peak (r = 0.94), so that when
+ * the torque drops the wheel's inertia holds the force up while the slip collapses. Implicit
+ * Euler (stable at any tau): Ft += (target - Ft) Tb / (tau + Tb). One division (32 bits). */
+static void tyre_force(est_state_t *s, const obs_est_calib_t *c, int32_t target, int32_t v,
+                       int32_t fi, uint32_t r_q15)
+{
+    /* 1 - r^2 (Q15), at least its value at 63/64 of the peak (slip_factor's last), so that a
+     * force at the peak can move */
+    uint32_t one_r2 = 32768u - ((r_q15 * r_q15) >> 15u);
+    int64_t tbk, dmv = fx_asr64(fx_asr64((int64_t)mul_sh(c->dm, v, 16u) * fi, 30u) * fi, 30u);
+    uint32_t g = 32768u;   /* Q15: Tb / (tau + Tb) */
+    if (one_r2 < 1016u) {
+        one_r2 = 1016u;
+    }
+    tbk = fx_asr64((int64_t)mulk(s->fz, c->slip_tbc) * (int32_t)one_r2, 15u);
+    tbk = (tbk > 0xFFFF) ? 0xFFFF : ((tbk < 0) ? 0 : tbk);   /* Q8 N s: 256 N s, a 2^15 fits */
+    dmv = (dmv > 0x7FFF0000LL) ? 0x7FFF0000LL : ((dmv < 0) ? 0 : dmv);
+    if ((tbk + dmv) > 0) {
+        g = (uint32_t)((tbk * 32768) / (tbk + dmv));
+    }
+    s->ft = q31_sat((int64_t)s->ft + fx_asr64((int64_t)(target - s->ft) * (int32_t)g, 15u));
+}
+
 /* From the RLS unknowns x1 = m0 / M (M = m + dm) and x2 = (m / M) g (mu + sin(grade)): M and
  * its inverse (a factor from F to A, k = 2^(24 + sh) / M, sh from the calibration so that k <
  * 2^31 down to the lightest mass the bounds allow), m, and g sin(grade) = x2 M / m - g mu. The
@@ -79,9 +173,10 @@ static void set_grade(est_state_t *s, const obs_est_calib_t *c)
 
 /* A batch from the sub-period of first moment m on (batch_step), with the mass now as its
  * prior. */
-static void batch_begin(est_state_t *s, int32_t m)
+static void batch_begin(est_state_t *s, int32_t m, int32_t v0)
 {
     s->bj = 0u;
+    s->b_v0 = v0;
     s->b_psi = 0;
     s->b_phi = m;
     s->b_vr = 0;
@@ -130,11 +225,16 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->bx = 0;
     s->braking = 0u;
     s->slip = 0u;
+    s->spin = 0u;
     s->batch = 0u;
     s->sub_free = 1u;
     s->x_sub = 0;
     s->th_prev = 0u;
     s->th_seen = 0u;
+    s->ft = 0;
+    s->fz = 0;
+    s->a_car = 0;
+    s->tyre_hold = 0u;
     if (s->ok != 0u) {
         const obs_est_calib_t *c = &cal->est;
         s->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
@@ -156,7 +256,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->inv_mm.k = 0;
         s->inv_mm.sh = 0u;
     }
-    batch_begin(s, 0);
+    batch_begin(s, 0, 0);
 }
 
 void estimator_init(est_state_t *s, const obs_calib_t *c)
@@ -289,7 +389,28 @@ static void batch_solve(est_state_t *s, const obs_est_calib_t *c, uint32_t last)
         lam = fx_asr64(lam, 1u);
     }
     num = (num > lim) ? lim : ((num < -lim) ? -lim : num);
-    s->x1 = clamp32(q31_sat((num * 268435456) / den), c->x1_min, c->x1_max);
+    s->x1 = q31_sat((num * 268435456) / den);
+    if ((c->slip_k.k != 0) && ((s->x1 < c->x1_min) || (s->x1 > c->x1_max))) {
+        /* A mass beyond its bounds: with a tyre that slips, the wheel has run away from the
+         * car (a spin beyond the tyre's peak, where the slip does not follow from the force,
+         * as a traction control holds it on ice). The mass stays the prior, and the batch is
+         * over (the RLS learns on); vx restarts at the model's own speed since the batch's
+         * start (its prior's x1 Psi less the grade and rolling's x2 t, from the start's mean
+         * speed, the speed it was the mean of half a sub-period ago) and coasts on the model
+         * until the wheel agrees with it again (block_run). */
+        int32_t dv = mul_sh(mulk64(s->b_psi, c->psi_a), s->b_x1, 22u);   /* Q10 -> V: x1 Psi */
+        int64_t dx2 = fx_asr64((int64_t)s->x2 * c->kv_tb * (int32_t)(s->bj * c->rls_decim), 32u);
+        int64_t v = (int64_t)s->b_v0 + dv - dx2;   /* V: the model's speed since the start */
+        s->x1 = s->b_x1;
+        s->v = (v > 0) ? (v * 0x100000000LL) : 0;
+        s->d = 0;
+        s->slip = 1u;
+        s->coast = 0u;
+        s->spin = 1u;
+        s->batch = 2u;
+        last = 0u;
+    }
+    s->x1 = clamp32(s->x1, c->x1_min, c->x1_max);
     set_mass(s, c);
     if (last != 0u) {
         int32_t q = q31_sat((lam * 1073741824) / den);   /* P: the prior's share, <= 1 */
@@ -336,7 +457,7 @@ static void batch_step(est_state_t *s, const obs_est_calib_t *c, int32_t v_mean,
         /* off, or done */
     } else if ((s->sub_free != 0u) &&
                ((s->batch == 0u) || ((rest != 0u) && (s->bj <= (EST_BATCH_REF + 1u))))) {
-        batch_begin(s, m);   /* a start, or still at rest: the start moves on to here */
+        batch_begin(s, m, v_mean);   /* a start, or still at rest: the start moves on to here */
         s->batch = 1u;
     } else if ((s->sub_free == 0u) || (rest != 0u)) {
         /* cut short (a brake, a slip, a stop): the next free sub-period starts it again */
@@ -508,7 +629,10 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
                       uint32_t brake, uint32_t theta_cnt, est_result_t *r)
 {
     uint32_t st = 0u, informative, sw, was_braking, th = theta_cnt * c->th_k;
-    int32_t fd, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
+    int32_t fd, fm, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
+    int32_t wheel = 0x40000000;   /* Q30: the wheel's speed over the car's (the tyre's slip) */
+    uint32_t grip = 1u;           /* the tyre's slip small enough to learn mass and grade from */
+    uint32_t r_q15 = 0u;          /* Ft / (peak Fz), Q15 */
     int64_t dth = 0;
 
     /* The rotor's travel since the last block: the angle's difference modulo one turn, around
@@ -526,15 +650,35 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
      * grade and rolling (x2; moving forward, the filter holds vx >= 0). */
     fd = mulk(tm_sum, c->fd_tm) - mulk(wm, c->fd_wm);
     vm = mulk(wm, c->v_wm);
+    fm = fd;
+    if (c->slip_k.k != 0) {
+        /* The tyre's slip: the car's speed and travel are the wheel's less it. The car is
+         * driven by the tyre's force (tyre_force), and the rotating parts turn with the
+         * wheel, not with the car: as a rigid driveline (the model's m + dm) it is driven by
+         * Ft + dm a, which is Fd but for the slip's share, dm a s, and for what the rotating
+         * parts give back or take while the slip changes. */
+        int32_t f;
+        if (slip_factor(s, c, &f, &wheel, &r_q15) > EST_SLIP_LEARN) {
+            s->tyre_hold = c->hold_blocks;
+        }
+        if (s->tyre_hold > 0u) {
+            s->tyre_hold--;
+            grip = 0u;   /* near the tyre's peak, and brake_hold_s after it (its transient) */
+        }
+        vm = mul_sh(vm, f, 30u);
+        dth = fx_asr64(dth * f, 30u);
+        fm = s->ft + mul_sh(c->dm, s->a_car, 24u);
+    }
     v = fx_hi32(s->v);
     fair = mulk(mul_sh(v, abs32(v), 16u), c->air);
-    amod = mulk(fd - fair, s->inv_mm) - s->x2;
+    amod = mulk(fm - fair, s->inv_mm) - s->x2;
     d = fx_hi32(s->d);
 
     if ((wm == 0) && (v <= c->v_stop)) {
         /* At rest: the car is held (static friction, brake); nothing to fuse or integrate. */
         s->v = 0;
         s->slip = 0u;
+        s->spin = 0u;
         s->coast = 0u;
         if (s->rest < c->rest_blocks) {
             s->rest++;
@@ -550,7 +694,11 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     } else {
         int64_t vp = s->v + (((int64_t)amod + d) * c->kv_tb);
         int32_t innov = vm - fx_hi32(vp);
-        if (abs32(innov) > c->v_gate) {
+        uint32_t spin = 0u;
+        if ((s->spin != 0u) && (innov > fx_asr32(fx_hi32(vp), 4u))) {
+            spin = 1u;   /* the launch's spin: the wheel more than 1/16 ahead of the model */
+        }
+        if ((abs32(innov) > c->v_gate) || (spin != 0u)) {
             /* The wheel is not the car's speed (spin or lock): coast on the model, and give
              * up after coast_max blocks (the model has lost it: restart at the wheel). The
              * wheel has misled the filter for some blocks already: at the first such block,
@@ -562,12 +710,13 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
             }
             s->slip = 1u;
             s->coast++;
-            if (s->coast > c->coast_max) {
+            if ((s->coast > c->coast_max) && (spin == 0u)) {
                 vp = (int64_t)vm * 0x100000000LL;
                 s->coast = 0u;
             }
         } else {
             s->slip = 0u;
+            s->spin = 0u;
             s->coast = 0u;
             int64_t k1 = c->k1_q32, k2 = c->k2_q24;
             if (s->braking != 0u) {
@@ -651,7 +800,8 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
 
     /* The sub-rate: mass and grade. */
     informative = 0u;
-    if ((v > c->v_move) && (s->slip == 0u) && (s->braking == 0u) && (s->hold == 0u)) {
+    if ((v > c->v_move) && (s->slip == 0u) && (grip != 0u) && (s->braking == 0u) &&
+        (s->hold == 0u)) {
         informative = 1u;
     }
     if (s->hold > 0u) {
@@ -661,15 +811,27 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
             s->p2 = c->p2_init;
         }
     }
-    rls_block(s, c, fd - fair, vm, dth, informative,
-              ((s->slip == 0u) && (s->braking == 0u)) ? 1u : 0u);
+    rls_block(s, c, fm - fair, vm, dth, informative,
+              ((s->slip == 0u) && (grip != 0u) && (s->braking == 0u)) ? 1u : 0u);
 
     /* Outputs: Fx the tyre force (drive less the rotating parts' inertia less the brake), the
      * axle loads from it with the estimated mass and grade (cos = 1 - sin^2 / 2). */
     fx = fd - mul_sh(c->dm, ax, 24u) - fb;
+    if (c->slip_k.k != 0) {
+        /* the tyre's force (tyre_force), driven by the model's acceleration (not ax: through
+         * the disturbance the slip would feed back on itself, ax lower, Fx and the slip
+         * higher; at rest 0, as ax); the friction brakes act on the car, not through it */
+        int32_t a_t = (s->v == 0) ? 0 : amod;
+        tyre_force(s, c, fd - mul_sh(c->dm, mul_sh(a_t, wheel, 30u), 24u), v, wheel, r_q15);
+        s->a_car = a_t;
+        fx = s->ft - fb;
+    }
     s_q30 = mulk(s->gs, c->s_x2);
     mgc = static_load(c, s->m, s_q30);
     fzf = mulk(mgc, c->fz_a2) - mulk(fx, c->fz_h);
+    if (c->slip_k.k != 0) {
+        s->fz = (c->slip_rear != 0u) ? (mgc - fzf) : fzf;   /* the next block's slip */
+    }
     v = fx_hi32(s->v);
     r->fx_q31 = mulk(fx, c->o_f);
     r->fzf_q31 = mulk(fzf, c->o_fz);

@@ -83,6 +83,7 @@ typedef struct {
     int32_t x2_0, x2_k, bx;      /* A: x2 and its slope per X0 at the brake; Q16 m since */
     uint32_t hold, coast, updates, rest;
     uint32_t braking, slip, ok;
+    uint32_t spin;               /* the launch's wheel beyond its tyre's curve (batch_solve) */
     /* the first launch's batch least squares (batch_step): its phase (0 waiting, 1 running,
      * 2 done), its sub-periods since the start, whether this sub-period was free of slip and
      * brake; the regressor's integral and the reference's sums of it and of the speed (F
@@ -92,8 +93,11 @@ typedef struct {
     int64_t x_sub;               /* turn32: the rotor's travel over this sub-period */
     uint32_t th_prev, th_seen;   /* turn32: the last block's rotor angle; whether there is one */
     int64_t b_psi, b_vr, b_pr;
-    int32_t b_phi, b_x1;
+    int32_t b_phi, b_x1, b_v0;   /* ..., and the start's mean speed (V) */
     int64_t b_pp, b_pw, b_pt, b_tw, b_tt;
+    int32_t ft, fz;              /* F: the last block's driven tyre force and its axle's load */
+    int32_t a_car;               /* A: the last block's model acceleration (tyre_force's) */
+    uint32_t tyre_hold;          /* blocks mass and grade still wait after a slip near the peak */
 } est_state_t;
 
 /* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every

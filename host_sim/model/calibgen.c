@@ -260,6 +260,12 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->o_m = est_k(TWO_31 / 256.0 / fs->mass);
     c->o_fb = est_k(TWO_31 / 256.0 / fs->fbrake);
     c->o_grade = est_k(2.0 / fs->grade);   /* Q30 sin ~ grade in rad, to Q31 of FS */
+    if (p->tyre_slip_stiffness > 0.0) {   /* the plant's tyre, mu = peak tanh(C slip / peak) */
+        c->slip_k = est_k(p->tyre_peak_mu / p->tyre_slip_stiffness * 262144.0);
+        c->slip_pk = est_k(p->tyre_peak_mu);
+        c->slip_tbc = est_k(tb * p->tyre_slip_stiffness);
+        c->slip_rear = (uint32_t)p->tyre_driven_axle;
+    }
     return 0;
 }
 
