@@ -18,6 +18,10 @@
  * 1 % of r is 0.1 % of the speed. */
 #define EST_SLIP_LEARN 0x04000000
 
+/* The driven axle's load for the slip is at the mass low-passed by 2^-11 per block (about 2 s
+ * at 1 kHz; block_run). */
+#define EST_SLIP_MASS_SH 11u
+
 /* y = floor(x k / 2^sh), saturated to int32 (calib.h est_k_t). */
 static int32_t mulk(int32_t x, est_k_t f)
 {
@@ -243,6 +247,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->p2 = c->p2_init;
         set_mass(s, c);
         s->gs = c->gs_init;   /* as the reset results say, not x2 M / m - g mu rounded */
+        s->m_slip = s->m;
         s->x2_lp = (int64_t)s->x2 * 0x100000000LL;
     } else {   /* a refused or disabled calibration (or NULL) is not read */
         s->x1 = 0;
@@ -253,6 +258,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->mm = 0;
         s->ratio = 0;
         s->gs = 0;
+        s->m_slip = 0;
         s->inv_mm.k = 0;
         s->inv_mm.sh = 0u;
     }
@@ -390,7 +396,8 @@ static void batch_solve(est_state_t *s, const obs_est_calib_t *c, uint32_t last)
     }
     num = (num > lim) ? lim : ((num < -lim) ? -lim : num);
     s->x1 = q31_sat((num * 268435456) / den);
-    if ((c->slip_k.k != 0) && ((s->x1 < c->x1_min) || (s->x1 > c->x1_max))) {
+    if ((c->slip_k.k != 0) && (s->b_v0 < c->v_move) &&
+        ((s->x1 < c->x1_min) || (s->x1 > c->x1_max))) {
         /* A mass beyond its bounds: with a tyre that slips, the wheel has run away from the
          * car (a spin beyond the tyre's peak, where the slip does not follow from the force,
          * as a traction control holds it on ice). The mass stays the prior, and the batch is
@@ -664,6 +671,13 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         if (s->tyre_hold > 0u) {
             s->tyre_hold--;
             grip = 0u;   /* near the tyre's peak, and brake_hold_s after it (its transient) */
+            if (s->batch == 1u) {
+                /* The batch is over with what it has: started again it would begin mid-drive,
+                 * on a smooth change of the torque where its mass is poorly told apart from
+                 * the grade, and the slip's error there (1-2 cm/s) read the mass at a bound
+                 * (estimator_tyre_slip's bench: 2900 kg at 20 m/s). The RLS learns on. */
+                s->batch = 2u;
+            }
         }
         vm = mul_sh(vm, f, 30u);
         dth = fx_asr64(dth * f, 30u);
@@ -830,7 +844,17 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     mgc = static_load(c, s->m, s_q30);
     fzf = mulk(mgc, c->fz_a2) - mulk(fx, c->fz_h);
     if (c->slip_k.k != 0) {
-        s->fz = (c->slip_rear != 0u) ? (mgc - fzf) : fzf;   /* the next block's slip */
+        /* the driven axle's load at the mass low-passed over EST_SLIP_MASS_SH blocks: the
+         * slip's share of the speed scales with 1 / Fz, and a step of the mass would step the
+         * speed the RLS reads its next accelerations from (a mass 7 % lighter, 0.03 m/s at 20 m/s
+         * and 2 % slip within a window: the RLS read the car ever lighter) */
+        int32_t mg_s;
+        s->m_slip += fx_asr32(s->m - s->m_slip, EST_SLIP_MASS_SH);
+        mg_s = static_load(c, s->m_slip, s_q30);
+        s->fz = mulk(mg_s, c->fz_a2) - mulk(fx, c->fz_h);
+        if (c->slip_rear != 0u) {
+            s->fz = mg_s - s->fz;
+        }
     }
     v = fx_hi32(s->v);
     r->fx_q31 = mulk(fx, c->o_f);

@@ -98,6 +98,7 @@ typedef struct {
     int32_t ft, fz;              /* F: the last block's driven tyre force and its axle's load */
     int32_t a_car;               /* A: the last block's model acceleration (tyre_force's) */
     uint32_t tyre_hold;          /* blocks mass and grade still wait after a slip near the peak */
+    int32_t m_slip;              /* M: the mass the slip's axle load is taken at (low-passed) */
 } est_state_t;
 
 /* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every

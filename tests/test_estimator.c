@@ -28,6 +28,11 @@ typedef struct {
     double wheel_extra; /* m/s added to the wheel speed it sees (spin) */
     unsigned brake;     /* EST_BRAKE_* given to the estimator */
     int held;           /* the brakes hold the car where it is (it does not move) */
+    /* tyre.slip_stiffness > 0: the wheel turns on its own, driven by the motor against the
+     * tyre's force mu(slip) Fz (the plant's tyre: mu = peak tanh(C slip / peak)) */
+    double vw;          /* m/s: the wheel's speed, its rim's */
+    double slip;        /* the slip ratio (vw - v) / max(v, vw, 0.5 m/s) */
+    double ft;          /* N: the driven tyre's force */
 } bench_t;
 
 static void bench_init(bench_t *b, double m_true, void (*tweak)(params_t *))
@@ -63,21 +68,36 @@ static void bench_block(bench_t *b, double tm)
     unsigned i;
     for (i = 0; i < 20u; i++) {
         obs_output_t o;
-        double wm = b->v * gr / rw;
+        double c_s = p->tyre_slip_stiffness, vw = c_s > 0.0 ? b->vw : b->v;
+        double wm = vw * gr / rw;
         double fd = gr * p->vehicle_efficiency / rw * (tm - p->motor_viscous_friction_nms * wm);
         double res = b->m * g * (sin(b->grade) + (b->v > 0.0 ? p->vehicle_rolling_resistance : 0.0)) +
                      kair * b->v * b->v + (b->v > 0.0 ? b->fbrake : 0.0);
-        b->a = (fd - res) / (b->m + dm);
+        if (c_s > 0.0) {
+            /* the plant's tyre (front-driven): Fz = a2 W / (L + h mu), the rotating parts
+             * (delta-m) on the wheel, the car on the tyre's force */
+            double pk = p->tyre_peak_mu, l = p->vehicle_cg_to_front_axle_m + p->vehicle_cg_to_rear_axle_m;
+            double mu, fz;
+            b->slip = (b->vw - b->v) / fmax(fmax(fabs(b->v), fabs(b->vw)), 0.5);
+            mu = pk * tanh(c_s * b->slip / pk);
+            fz = p->vehicle_cg_to_rear_axle_m * b->m * g * cos(b->grade) / (l + p->vehicle_cg_height_m * mu);
+            b->ft = mu * fz;
+            b->a = (b->ft - res) / b->m;
+            b->vw += (fd - b->ft) / dm * ts;
+        } else {
+            b->a = (fd - res) / (b->m + dm);
+        }
         b->v += b->a * ts;
         if (b->v < 0.0 || b->held) {
             b->v = 0.0;
             b->a = 0.0;
         }
+        vw = c_s > 0.0 ? b->vw : b->v;
         b->t += ts;
-        b->x_wheel += (b->v + b->wheel_extra) * ts;
+        b->x_wheel += (vw + b->wheel_extra) * ts;
         memset(&o, 0, sizeof o);
         o.tm_q31 = (q31_t)q31(tm + b->tm_bias, b->fs.tm);
-        o.wm_q31 = (q31_t)q31((b->v + b->wheel_extra) * gr / rw, b->fs.wm);
+        o.wm_q31 = (q31_t)q31((vw + b->wheel_extra) * gr / rw, b->fs.wm);
         est_accumulate(&acc, &o);
         if (i == 19u) {
             double turns = b->x_wheel / (2.0 * 3.14159265358979 * rw) * gr;
@@ -630,6 +650,41 @@ TEST(estimator_wheel_spin)
     }
     CHECK((b.out.flags & OBS_ST_WHEEL_SLIP) == 0u);
     CHECK(fabs(b.out.vx - b.v) < 0.05);
+}
+
+/* The tyre's driving slip (tyre.slip_stiffness 15, peak mu 1.0: the plant's dry road; the
+ * bench's wheel turns on its own against the tyre), the car 15 % heavier than the params: a
+ * hard launch at 330 N m (the tyre at 82 % of its peak, 7.6 % slip) to 13 m/s, then the
+ * weaving drive (8-22 m/s, slips up to about 5 %) for 150 s. vx stays within 0.15 m/s of the
+ * car wherever the slip is at most 0.05 (estscore's spin gate), the mass ends within 1.5 %.
+ * Measured 0.063 m/s and +0.17 %; without the compensation (the estimator of e13a706, the
+ * wheel's speed taken as the car's) 1.04 m/s and -7.0 %. */
+static void dry_tyre(params_t *p)
+{
+    p->tyre_slip_stiffness = 15.0;
+    p->tyre_peak_mu = 1.0;
+}
+
+TEST(estimator_tyre_slip)
+{
+    static bench_t b;
+    unsigned k;
+    double vx_err = 0.0, mass_err, slip_max = 0.0;
+    bench_init(&b, 1667.5, dry_tyre);
+    for (k = 0; k < 153000u; k++) {
+        double tm = k < 4000u ? 330.0 * fmin(1.0, k / 300.0) : drive_torque(&b);
+        bench_block(&b, tm);
+        slip_max = fmax(slip_max, b.slip);
+        if (b.t > 1.0 && fabs(b.slip) <= 0.05) {
+            vx_err = fmax(vx_err, fabs(b.out.vx - b.v));
+        }
+    }
+    mass_err = b.out.mass / b.m - 1.0;
+    printf("note: tyre slip: vx %.3f m/s off at worst (slip <= 0.05; the launch's %.3f), the "
+           "mass %+.2f %% at 153 s\n", vx_err, slip_max, 100.0 * mass_err);
+    CHECK(slip_max > 0.07);   /* the launch was hard: the tyre near its peak */
+    CHECK(vx_err < 0.15);
+    CHECK(fabs(mass_err) < 0.015);
 }
 
 /* At rest: vx is exactly 0 and STANDSTILL is set; the results before any block are the params'
