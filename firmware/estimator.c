@@ -69,17 +69,6 @@ static int32_t mulk64(int64_t x, est_k_t f)
     return q31_sat(fx_asr64(t, f.sh - s0));
 }
 
-/* atanh(i / 64) in Q12, i = 0 .. 63: the tyre's slip from its force (slip_factor). */
-static const int16_t atanh_q12[64] = {
-    0, 64, 128, 192, 256, 321, 385, 450,
-    515, 580, 645, 711, 777, 844, 911, 978,
-    1046, 1115, 1184, 1254, 1324, 1396, 1468, 1541,
-    1615, 1690, 1766, 1843, 1922, 2001, 2083, 2165,
-    2250, 2336, 2424, 2515, 2607, 2702, 2799, 2900,
-    3003, 3110, 3220, 3335, 3454, 3578, 3707, 3843,
-    3985, 4136, 4295, 4465, 4646, 4842, 5055, 5288,
-    5546, 5837, 6169, 6559, 7033, 7638, 8485, 9921
-};
 
 /* The tyre's slip at the last block's driven tyre force Ft and axle load Fz (est_state_t ft,
  * fz), and from it the car's speed over the wheel's, *f, and the wheel's over the car's, *fi
@@ -91,6 +80,17 @@ static const int16_t atanh_q12[64] = {
 static int32_t slip_factor(const est_state_t *s, const obs_est_calib_t *c, int32_t *f, int32_t *fi,
                            uint32_t *r_q15)
 {
+    /* atanh(i / 64) in Q12, i = 0 .. 63 */
+    static const int16_t atanh_q12[64] = {
+        0, 64, 128, 192, 256, 321, 385, 450,
+        515, 580, 645, 711, 777, 844, 911, 978,
+        1046, 1115, 1184, 1254, 1324, 1396, 1468, 1541,
+        1615, 1690, 1766, 1843, 1922, 2001, 2083, 2165,
+        2250, 2336, 2424, 2515, 2607, 2702, 2799, 2900,
+        3003, 3110, 3220, 3335, 3454, 3578, 3707, 3843,
+        3985, 4136, 4295, 4465, 4646, 4842, 5055, 5288,
+        5546, 5837, 6169, 6559, 7033, 7638, 8485, 9921
+    };
     uint32_t a = (uint32_t)abs32(s->ft), p = (uint32_t)q31_sat((int64_t)mulk(s->fz, c->slip_pk));
     uint32_t r = 32767u, i, sh = 8u;
     int32_t at, sl, sq;
@@ -115,7 +115,9 @@ static int32_t slip_factor(const est_state_t *s, const obs_est_calib_t *c, int32
         at = atanh_q12[63];
     } else {
         int32_t lo = atanh_q12[i], hi = atanh_q12[i + 1u];
-        at = lo + (int32_t)(((uint32_t)(hi - lo) * (r & 511u)) >> 9u);
+        uint32_t du = (uint32_t)hi - (uint32_t)lo;   /* hi > lo >= 0 */
+        uint32_t step = (du * (r & 511u)) >> 9u;
+        at = lo + (int32_t)step;
     }
     sl = mulk(at, c->slip_k);
     sq = mul_sh(sl, sl, 30u);
@@ -152,7 +154,8 @@ static void tyre_force(est_state_t *s, const obs_est_calib_t *c, int32_t target,
     tbk = (tbk > 0xFFFF) ? 0xFFFF : ((tbk < 0) ? 0 : tbk);   /* Q8 N s: 256 N s, a 2^15 fits */
     dmv = (dmv > 0x7FFF0000LL) ? 0x7FFF0000LL : ((dmv < 0) ? 0 : dmv);
     if ((tbk + dmv) > 0) {
-        g = (uint32_t)((tbk * 32768) / (tbk + dmv));
+        int64_t q = (tbk * 32768) / (tbk + dmv);
+        g = (uint32_t)q;
     }
     s->ft = q31_sat((int64_t)s->ft + fx_asr64((int64_t)(target - s->ft) * (int32_t)g, 15u));
 }
@@ -181,6 +184,7 @@ static void batch_begin(est_state_t *s, int32_t m, int32_t v0)
 {
     s->bj = 0u;
     s->b_v0 = v0;
+    s->b_x2 = s->x2;
     s->b_psi = 0;
     s->b_phi = m;
     s->b_vr = 0;
@@ -365,6 +369,33 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     set_grade(s, c);
 }
 
+/* A launch's batch that reads the mass beyond its bounds (batch_solve), with a tyre that slips:
+ * the wheel has run away from the car, a spin beyond the tyre's peak where the slip does not
+ * follow from the force (as a traction control holds it on ice). The mass and the grade (which
+ * the RLS moved meanwhile to explain the wheel) go back to the batch's start, the batch is over
+ * (the RLS learns on), and vx restarts at the model's own speed since the start, the start's
+ * mean speed plus the prior's x1 Psi less x2 t, and coasts on the model until the wheel agrees
+ * with it again (block_run). */
+static void batch_spin(est_state_t *s, const obs_est_calib_t *c)
+{
+    uint32_t blocks = s->bj * c->rls_decim;
+    int32_t dv = mul_sh(mulk64(s->b_psi, c->psi_a), s->b_x1, 22u);   /* Q10 -> V */
+    int64_t dx2 = fx_asr64((int64_t)s->b_x2 * c->kv_tb * (int32_t)blocks, 32u);
+    int64_t v = (int64_t)s->b_v0 + dv - dx2;   /* V */
+    s->x1 = s->b_x1;
+    s->x2 = s->b_x2;
+    set_grade(s, c);
+    s->v = 0;
+    if (v > 0) {
+        s->v = v * 0x100000000LL;
+    }
+    s->d = 0;
+    s->slip = 1u;
+    s->coast = 0u;
+    s->spin = 1u;
+    s->batch = 2u;
+}
+
 /* The batch's least squares of x1 with its prior (the mass at the batch's start): of
  *   w_j = x1 Psi_j - x2' t_j,   w, Psi in Q10 m/s, t in half sub-periods (batch_step),
  * eliminating x2' (grade and rolling, constant over the launch) by the normal equations:
@@ -381,6 +412,7 @@ static void batch_solve(est_state_t *s, const obs_est_calib_t *c, uint32_t last)
     int64_t den = (s->b_tt * s->b_pp) - (s->b_pt * s->b_pt);
     int64_t num = (s->b_tt * s->b_pw) - (s->b_pt * s->b_tw);
     const int64_t lim = 0x400000000LL;   /* 2^34: |x1| < 64 at the end (clamped after) */
+    uint32_t done = last;
     lam = (lam < 1) ? 1 : lam;
     num += fx_asr64(lam * xh, 14u) + fx_asr64(lam * xl, 28u);
     den = ((den < 0) ? 0 : den) + lam;
@@ -398,28 +430,12 @@ static void batch_solve(est_state_t *s, const obs_est_calib_t *c, uint32_t last)
     s->x1 = q31_sat((num * 268435456) / den);
     if ((c->slip_k.k != 0) && (s->b_v0 < c->v_move) &&
         ((s->x1 < c->x1_min) || (s->x1 > c->x1_max))) {
-        /* A mass beyond its bounds: with a tyre that slips, the wheel has run away from the
-         * car (a spin beyond the tyre's peak, where the slip does not follow from the force,
-         * as a traction control holds it on ice). The mass stays the prior, and the batch is
-         * over (the RLS learns on); vx restarts at the model's own speed since the batch's
-         * start (its prior's x1 Psi less the grade and rolling's x2 t, from the start's mean
-         * speed, the speed it was the mean of half a sub-period ago) and coasts on the model
-         * until the wheel agrees with it again (block_run). */
-        int32_t dv = mul_sh(mulk64(s->b_psi, c->psi_a), s->b_x1, 22u);   /* Q10 -> V: x1 Psi */
-        int64_t dx2 = fx_asr64((int64_t)s->x2 * c->kv_tb * (int32_t)(s->bj * c->rls_decim), 32u);
-        int64_t v = (int64_t)s->b_v0 + dv - dx2;   /* V: the model's speed since the start */
-        s->x1 = s->b_x1;
-        s->v = (v > 0) ? (v * 0x100000000LL) : 0;
-        s->d = 0;
-        s->slip = 1u;
-        s->coast = 0u;
-        s->spin = 1u;
-        s->batch = 2u;
-        last = 0u;
+        batch_spin(s, c);
+        done = 0u;
     }
     s->x1 = clamp32(s->x1, c->x1_min, c->x1_max);
     set_mass(s, c);
-    if (last != 0u) {
+    if (done != 0u) {
         int32_t q = q31_sat((lam * 1073741824) / den);   /* P: the prior's share, <= 1 */
         s->p1 = clamp32(mul_sh(c->p1_init, q, 30u), c->p1_min, c->p1_max);
         s->batch = 2u;

@@ -93,7 +93,7 @@ typedef struct {
     int64_t x_sub;               /* turn32: the rotor's travel over this sub-period */
     uint32_t th_prev, th_seen;   /* turn32: the last block's rotor angle; whether there is one */
     int64_t b_psi, b_vr, b_pr;
-    int32_t b_phi, b_x1, b_v0;   /* ..., and the start's mean speed (V) */
+    int32_t b_phi, b_x1, b_v0, b_x2;   /* ..., the start's mean speed (V) and x2 (A) */
     int64_t b_pp, b_pw, b_pt, b_tw, b_tt;
     int32_t ft, fz;              /* F: the last block's driven tyre force and its axle's load */
     int32_t a_car;               /* A: the last block's model acceleration (tyre_force's) */

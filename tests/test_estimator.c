@@ -33,6 +33,7 @@ typedef struct {
     double vw;          /* m/s: the wheel's speed, its rim's */
     double slip;        /* the slip ratio (vw - v) / max(v, vw, 0.5 m/s) */
     double ft;          /* N: the driven tyre's force */
+    double road_mu;     /* the road's peak mu where it is not the params' tyre.peak_mu (0) */
 } bench_t;
 
 static void bench_init(bench_t *b, double m_true, void (*tweak)(params_t *))
@@ -76,7 +77,7 @@ static void bench_block(bench_t *b, double tm)
         if (c_s > 0.0) {
             /* the plant's tyre (front-driven): Fz = a2 W / (L + h mu), the rotating parts
              * (delta-m) on the wheel, the car on the tyre's force */
-            double pk = p->tyre_peak_mu, l = p->vehicle_cg_to_front_axle_m + p->vehicle_cg_to_rear_axle_m;
+            double pk = b->road_mu > 0.0 ? b->road_mu : p->tyre_peak_mu, l = p->vehicle_cg_to_front_axle_m + p->vehicle_cg_to_rear_axle_m;
             double mu, fz;
             b->slip = (b->vw - b->v) / fmax(fmax(fabs(b->v), fabs(b->vw)), 0.5);
             mu = pk * tanh(c_s * b->slip / pk);
@@ -685,6 +686,51 @@ TEST(estimator_tyre_slip)
     CHECK(slip_max > 0.07);   /* the launch was hard: the tyre near its peak */
     CHECK(vx_err < 0.15);
     CHECK(fabs(mass_err) < 0.015);
+}
+
+/* A launch on ice (the road's peak mu 0.15, the params' tyre the dry road's 1.0) under a
+ * traction control as the plant's (the torque capped at (1 + 2 (0.15 - slip) / 0.15) times the
+ * tyre's peak force: the slip held at about 0.14), 5 s, then the dry road at 330 N m for 3 s.
+ * On the ice the slip is beyond the curve's peak and does not follow from the force: the batch
+ * start reads the mass at its bound, which the estimator takes for the spin it is. vx coasts
+ * on the model, within 0.15 m/s of the car throughout the ice, and the mass stays the
+ * params' (the truth here) within 1.5 % to the end. Measured 0.126 m/s (the model's drift:
+ * the rotating parts turn with the spinning wheel, 20 N the model cannot see), 0.00 %; without
+ * the spin rule (e13a706: the batch's mass at its bound, vx on the wheel) 0.47 m/s, -8.2 %. */
+static double tcs_torque(const bench_t *b, double demand)
+{
+    const params_t *p = &b->p;
+    double pk = b->road_mu > 0.0 ? b->road_mu : p->tyre_peak_mu;
+    double l = p->vehicle_cg_to_front_axle_m + p->vehicle_cg_to_rear_axle_m;
+    double ft = pk * p->vehicle_cg_to_rear_axle_m * b->m * p->vehicle_gravity_m_s2 /
+                (l + p->vehicle_cg_height_m * pk);
+    double gain = fmax(0.0, 1.0 + 2.0 * (0.15 - b->slip) / 0.15);
+    return fmin(demand, gain * ft * p->vehicle_wheel_radius_m /
+                        (p->vehicle_gear_ratio * p->vehicle_efficiency));
+}
+
+TEST(estimator_spin_on_ice)
+{
+    static bench_t b;
+    unsigned k;
+    double vx_err = 0.0, slip_min = 1.0;
+    bench_init(&b, 1450.0, dry_tyre);
+    b.road_mu = 0.15;
+    for (k = 0; k < 8000u; k++) {
+        if (k == 5000u) {
+            b.road_mu = 0.0;   /* off the ice */
+        }
+        bench_block(&b, tcs_torque(&b, k < 5000u ? 150.0 : 330.0));
+        if (b.t > 0.5 && k < 5000u) {
+            slip_min = fmin(slip_min, b.slip);
+            vx_err = fmax(vx_err, fabs(b.out.vx - b.v));
+        }
+    }
+    printf("note: ice: vx %.3f m/s off at worst on the ice (slip >= %.3f), the mass %+.2f %% "
+           "at 8 s\n", vx_err, slip_min, 100.0 * (b.out.mass / b.m - 1.0));
+    CHECK(slip_min > 0.1);   /* the wheel spun (beyond the ice's peak, at 0.1) */
+    CHECK(vx_err < 0.15);
+    CHECK(fabs(b.out.mass / b.m - 1.0) < 0.015);
 }
 
 /* At rest: vx is exactly 0 and STANDSTILL is set; the results before any block are the params'
