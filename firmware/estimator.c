@@ -22,7 +22,13 @@
  * at 1 kHz; block_run). */
 #define EST_SLIP_MASS_SH 11u
 
-/* y = floor(x k / 2^sh), saturated to int32 (calib.h est_k_t). */
+/* y = floor(x k / 2^sh), saturated to int32 (calib.h est_k_t). Not inlined: at its 33 uses
+ * it cost the G474 image 2.1 KB under -Os (25 384 -> 23 280 B, within the 24 KB), called it
+ * costs 73-77 instructions a block (make bench-target's US06 60 s, estimator_block min /
+ * median / max: 734 / 835 / 2353 -> 808 / 912 / 2425). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
 static int32_t mulk(int32_t x, est_k_t f)
 {
     return q31_sat(fx_asr64((int64_t)x * f.k, f.sh));
@@ -77,6 +83,9 @@ static int32_t mulk64(int64_t x, est_k_t f)
  * vw / (1 + s) braking (s < 0); the other way round 1 / (1 - s) = 1 + s + s^2 (s^3 left out:
  * 0.2 % at 12 %), 1 + s. Beyond 63/64 of the peak the curve is too steep to invert: its last
  * entry, s = 0.16 at C 15 and peak 1, is kept. One division (32 bits). Returns |s| (Q30). */
+#if defined(__GNUC__)
+__attribute__((noinline))   /* its frame apart from the block's (each <= 128 B) */
+#endif
 static int32_t slip_factor(const est_state_t *s, const obs_est_calib_t *c, int32_t *f, int32_t *fi,
                            uint32_t *r_q15)
 {
@@ -139,25 +148,53 @@ static int32_t slip_factor(const est_state_t *s, const obs_est_calib_t *c, int32
  * time constant tau = dm v fi^2 / k: 0.4 s at 14 m/s near the peak (r = 0.94), so that when
  * the torque drops the wheel's inertia holds the force up while the slip collapses. Implicit
  * Euler (stable at any tau): Ft += (target - Ft) Tb / (tau + Tb). One division (32 bits). */
-static void tyre_force(est_state_t *s, const obs_est_calib_t *c, int32_t target, int32_t v,
-                       int32_t fi, uint32_t r_q15)
+#if defined(__GNUC__)
+__attribute__((noinline))   /* its frame apart from the block's (each <= 128 B) */
+#endif
+static void tyre_force(est_state_t *s, const obs_est_calib_t *c, int32_t target, int32_t v)
 {
+    int32_t fi = s->wheel;
+    uint32_t r_q15 = s->r_slip;
     /* 1 - r^2 (Q15), at least its value at 63/64 of the peak (slip_factor's last), so that a
      * force at the peak can move */
     uint32_t one_r2 = 32768u - ((r_q15 * r_q15) >> 15u);
-    int64_t tbk, dmv = fx_asr64(fx_asr64((int64_t)mul_sh(c->dm, v, 16u) * fi, 30u) * fi, 30u);
+    /* Q8 N s: Tb k (at most 256 N s, so that a 2^15 of it fits) and dm v fi^2 (v >= 0) */
+    int32_t tbk, dmv = mul_sh(mul_sh(mul_sh(c->dm, v, 16u), fi, 30u), fi, 30u);
     uint32_t g = 32768u;   /* Q15: Tb / (tau + Tb) */
     if (one_r2 < 1016u) {
         one_r2 = 1016u;
     }
-    tbk = fx_asr64((int64_t)mulk(s->fz, c->slip_tbc) * (int32_t)one_r2, 15u);
-    tbk = (tbk > 0xFFFF) ? 0xFFFF : ((tbk < 0) ? 0 : tbk);   /* Q8 N s: 256 N s, a 2^15 fits */
-    dmv = (dmv > 0x7FFF0000LL) ? 0x7FFF0000LL : ((dmv < 0) ? 0 : dmv);
+    tbk = clamp32(mul_sh(mulk(s->fz, c->slip_tbc), (int32_t)one_r2, 15u), 0, 0xFFFF);
+    dmv = clamp32(dmv, 0, 0x7FFF0000);
     if ((tbk + dmv) > 0) {
-        int64_t q = (tbk * 32768) / (tbk + dmv);
-        g = (uint32_t)q;
+        uint32_t t = (uint32_t)tbk;
+        g = (t * 32768u) / (t + (uint32_t)dmv);   /* 32 bits: below 2^31 + 2^16 */
     }
     s->ft = q31_sat((int64_t)s->ft + fx_asr64((int64_t)(target - s->ft) * (int32_t)g, 15u));
+}
+
+/* The car's speed and travel (V, turn32) from the wheel's, at the slip of the last block's tyre
+ * force (slip_factor); s->wheel and s->r_slip for tyre_force. Near the tyre's peak (slip beyond
+ * EST_SLIP_LEARN) and brake_hold_s after it (the slip's transient), mass and grade wait
+ * (tyre_hold), and a batch start running is over with what it has: started again it would
+ * begin mid-drive, on a smooth change of the torque where its mass is poorly told apart from
+ * the grade, and the slip's error there (1-2 cm/s) read the mass at a bound
+ * (estimator_tyre_slip's bench: 2900 kg at 20 m/s). The RLS learns on. */
+static void slip_speed(est_state_t *s, const obs_est_calib_t *c, int32_t *vm, int64_t *dth)
+{
+    int32_t f;
+    if (slip_factor(s, c, &f, &s->wheel, &s->r_slip) > EST_SLIP_LEARN) {
+        s->tyre_hold = c->hold_blocks;
+    } else if (s->tyre_hold > 0u) {
+        s->tyre_hold--;
+    } else {
+        /* grip */
+    }
+    if ((s->tyre_hold > 0u) && (s->batch == 1u)) {
+        s->batch = 2u;
+    }
+    *vm = mul_sh(*vm, f, 30u);
+    *dth = fx_asr64(*dth * f, 30u);
 }
 
 /* From the RLS unknowns x1 = m0 / M (M = m + dm) and x2 = (m / M) g (mu + sin(grade)): M and
@@ -243,6 +280,8 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->fz = 0;
     s->a_car = 0;
     s->tyre_hold = 0u;
+    s->wheel = 0x40000000;
+    s->r_slip = 0u;
     if (s->ok != 0u) {
         const obs_est_calib_t *c = &cal->est;
         s->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
@@ -653,9 +692,6 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
 {
     uint32_t st = 0u, informative, sw, was_braking, th = theta_cnt * c->th_k;
     int32_t fd, fm, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
-    int32_t wheel = 0x40000000;   /* Q30: the wheel's speed over the car's (the tyre's slip) */
-    uint32_t grip = 1u;           /* the tyre's slip small enough to learn mass and grade from */
-    uint32_t r_q15 = 0u;          /* Ft / (peak Fz), Q15 */
     int64_t dth = 0;
 
     /* The rotor's travel since the last block: the angle's difference modulo one turn, around
@@ -680,23 +716,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
          * wheel, not with the car: as a rigid driveline (the model's m + dm) it is driven by
          * Ft + dm a, which is Fd but for the slip's share, dm a s, and for what the rotating
          * parts give back or take while the slip changes. */
-        int32_t f;
-        if (slip_factor(s, c, &f, &wheel, &r_q15) > EST_SLIP_LEARN) {
-            s->tyre_hold = c->hold_blocks;
-        }
-        if (s->tyre_hold > 0u) {
-            s->tyre_hold--;
-            grip = 0u;   /* near the tyre's peak, and brake_hold_s after it (its transient) */
-            if (s->batch == 1u) {
-                /* The batch is over with what it has: started again it would begin mid-drive,
-                 * on a smooth change of the torque where its mass is poorly told apart from
-                 * the grade, and the slip's error there (1-2 cm/s) read the mass at a bound
-                 * (estimator_tyre_slip's bench: 2900 kg at 20 m/s). The RLS learns on. */
-                s->batch = 2u;
-            }
-        }
-        vm = mul_sh(vm, f, 30u);
-        dth = fx_asr64(dth * f, 30u);
+        slip_speed(s, c, &vm, &dth);
         fm = s->ft + mul_sh(c->dm, s->a_car, 24u);
     }
     v = fx_hi32(s->v);
@@ -830,7 +850,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
 
     /* The sub-rate: mass and grade. */
     informative = 0u;
-    if ((v > c->v_move) && (s->slip == 0u) && (grip != 0u) && (s->braking == 0u) &&
+    if ((v > c->v_move) && (s->slip == 0u) && (s->tyre_hold == 0u) && (s->braking == 0u) &&
         (s->hold == 0u)) {
         informative = 1u;
     }
@@ -842,7 +862,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         }
     }
     rls_block(s, c, fm - fair, vm, dth, informative,
-              ((s->slip == 0u) && (grip != 0u) && (s->braking == 0u)) ? 1u : 0u);
+              ((s->slip == 0u) && (s->tyre_hold == 0u) && (s->braking == 0u)) ? 1u : 0u);
 
     /* Outputs: Fx the tyre force (drive less the rotating parts' inertia less the brake), the
      * axle loads from it with the estimated mass and grade (cos = 1 - sin^2 / 2). */
@@ -852,7 +872,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
          * the disturbance the slip would feed back on itself, ax lower, Fx and the slip
          * higher; at rest 0, as ax); the friction brakes act on the car, not through it */
         int32_t a_t = (s->v == 0) ? 0 : amod;
-        tyre_force(s, c, fd - mul_sh(c->dm, mul_sh(a_t, wheel, 30u), 24u), v, wheel, r_q15);
+        tyre_force(s, c, fd - mul_sh(c->dm, mul_sh(a_t, s->wheel, 30u), 24u), v);
         s->a_car = a_t;
         fx = s->ft - fb;
     }

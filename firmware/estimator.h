@@ -99,6 +99,8 @@ typedef struct {
     int32_t a_car;               /* A: the last block's model acceleration (tyre_force's) */
     uint32_t tyre_hold;          /* blocks mass and grade still wait after a slip near the peak */
     int32_t m_slip;              /* M: the mass the slip's axle load is taken at (low-passed) */
+    int32_t wheel;               /* Q30: the wheel's speed over the car's, this block's slip */
+    uint32_t r_slip;             /* Q15: Ft / (peak Fz) of this block's slip */
 } est_state_t;
 
 /* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every
