@@ -244,7 +244,6 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->z_lp = 0;
     s->u_sub = 0;
     s->u_mom = 0;
-    s->v_sub = 0;
     for (i = 0u; i <= EST_WINDOW_MAX; i++) {
         s->u_ring[i] = 0;
         s->v_ring[i] = 0;
@@ -580,18 +579,18 @@ static void snap_block(est_state_t *s, const obs_est_calib_t *c, int32_t amod)
 
 /* The sub-rate: sums per sub-period, a ring of rls_window + 1 of them, the update when the last
  * rls_window + 1 sub-periods were all informative (moving, no brake or its hold-off, no slip).
- * The speed of a sub-period is the mean of its blocks' wheel speeds, not the last one's: the
- * PLL's speed noise is nearly white from block to block (14 mm/s rms per block, 2.6 mm/s in
- * the mean of 20), and the window's acceleration z is a difference of two such speeds. The
- * difference of two sub-period means n sub-periods apart is the acceleration weighted by a
+ * The speed of a sub-period is its mean wheel speed from the rotor's travel (as the batch
+ * start's), not the last block's PLL speed: that speed's noise is nearly white from block to
+ * block (14 mm/s rms per block, 2.6 mm/s in the mean of 20; the travel's mean has a fraction
+ * of a count's, 1.5 mm/s rms, and neither the PLL's lag nor its standstill gate), and the
+ * window's acceleration z is a difference of two such speeds. The difference of two sub-period means n sub-periods apart is the acceleration weighted by a
  * trapezoid (ramps of one sub-period at both ends): the regressor is the drive force's mean
  * under the same trapezoid, the n - 1 sub-periods between in full and the two ends in half. */
-static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32_t vm,
-                      int64_t dth, uint32_t informative, uint32_t free)
+static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int64_t dth,
+                      uint32_t informative, uint32_t free)
 {
     s->u_sub += u;
     s->u_mom += (int64_t)u * (int32_t)s->blk;
-    s->v_sub += vm;
     s->x_sub += dth;
     if (informative == 0u) {
         s->sub_ok = 0u;
@@ -602,7 +601,7 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
     s->blk++;
     if (s->blk >= c->rls_decim) {
         uint32_t n = c->rls_window, at = s->ring_at, oldest;
-        int32_t v_mean = mulk64(s->v_sub, c->u_mean);
+        int32_t v_mean = mulk64(s->x_sub, c->v_th);
         s->u_ring[at] = mulk64(s->u_sub, c->u_mean);
         s->v_ring[at] = v_mean;
         s->run = (s->sub_ok != 0u) ? (s->run + 1u) : 0u;
@@ -615,7 +614,7 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
             if ((s->x_sub >= -th_lim) && (s->x_sub <= th_lim)) {
                 rest = 1u;
             }
-            batch_step(s, c, mulk64(s->x_sub, c->v_th), rest, s->u_ring[at],
+            batch_step(s, c, v_mean, rest, s->u_ring[at],
                        mulk64(s->u_mom, c->u_mom));
         }
         s->ring_at = (at >= n) ? 0u : (at + 1u);   /* the rings hold n + 1 sub-periods */
@@ -632,7 +631,6 @@ static void rls_block(est_state_t *s, const obs_est_calib_t *c, int32_t u, int32
         }
         s->u_sub = 0;
         s->u_mom = 0;
-        s->v_sub = 0;
         s->x_sub = 0;
         s->blk = 0u;
         s->sub_ok = 1u;
@@ -861,7 +859,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
             s->p2 = c->p2_init;
         }
     }
-    rls_block(s, c, fm - fair, vm, dth, informative,
+    rls_block(s, c, fm - fair, dth, informative,
               ((s->slip == 0u) && (s->tyre_hold == 0u) && (s->braking == 0u)) ? 1u : 0u);
 
     /* Outputs: Fx the tyre force (drive less the rotating parts' inertia less the brake), the

@@ -57,8 +57,6 @@ typedef struct {
 /* The caller-owned state (fields private to estimator.c). */
 typedef struct {
     int64_t v;                   /* fused speed, Q48 m/s */
-    int64_t v_sub;               /* V: sum of the wheel speed over this sub-period (up to 1000
-                                    blocks of 49 m/s: beyond 32 bits) */
     int64_t u_sub;               /* F: sum of the drive force less drag over this sub-period
                                     (1000 blocks beyond 8.4 kN: beyond 32 bits) */
     int64_t u_mom;               /* F: its first moment, the sum of r u_r (r the block's place) */

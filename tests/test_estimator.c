@@ -414,8 +414,9 @@ TEST(estimator_batch_travel_beyond_half_a_turn)
     CHECK_NEAR(b.out.mass / 1667.5, 1.0, 0.01);
 }
 
-/* A slow sub-rate (rls_rate_hz 1: sub-periods of 1000 blocks) at 40 m/s: the sub-period's sum
- * of wheel speeds (2.6e9 in V) needs more than 32 bits. The car 15 % heavier than the params
+/* A slow sub-rate (rls_rate_hz 1: sub-periods of 1000 blocks) at 40 m/s: the sub-period's
+ * rotor travel (130 turns, 2^39 in turn32; the sum of wheel speeds it replaced, 2.6e9 in V)
+ * needs more than 32 bits. The car 15 % heavier than the params
  * (-13 %): measured -4.2 % after 600 s at one update per second, without a batch start (2 s
  * are 2 sub-periods here, fewer than its reference needs: calibgen refuses them); a 32-bit
  * sum, saturated, read +74 %. */
@@ -444,10 +445,10 @@ TEST(estimator_slow_sub_rate_at_speed)
 
 /* The same slow sub-rate on a long 35 % climb (0.336 rad) with a car of 2500 kg: the drive
  * force weaves around 9.3 kN, so the sub-period's sum of the drive force (1000 blocks, F = Q8 N)
- * passes 2^31 (8.4 kN of mean force) as the speed sum did. The regression's z and phi are then
- * the true ones: the mass and grade within the bench's 6 % and 0.5 deg (measured -3.0 %,
- * +0.24 deg, without a batch start as above). A 32-bit sum, saturated, cut the force's mean at 8.4 kN: measured +5.6 %,
- * -2.8 deg (-23.9 %, +3.7 deg before the batch start). */
+ * passes 2^31 (8.4 kN of mean force) as the travel's sum does. The regression's z and phi are
+ * then the true ones: the mass and grade within the bench's 6 % and 0.5 deg (measured -3.0 %,
+ * +0.24 deg, without a batch start as above). A 32-bit sum, saturated, cut the force's mean at
+ * 8.4 kN: measured +5.6 %, -2.8 deg (-23.9 %, +3.7 deg before the batch start). */
 TEST(estimator_slow_sub_rate_climbing)
 {
     static bench_t b;
