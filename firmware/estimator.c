@@ -22,11 +22,13 @@
  * at 1 kHz; block_run). */
 #define EST_SLIP_MASS_SH 11u
 
-/* y = floor(x k / 2^sh), saturated to int32 (calib.h est_k_t). Not inlined: at its 33 uses
- * it cost the G474 image 2.1 KB under -Os (25 384 -> 23 280 B, within the 24 KB), called it
- * costs 73-77 instructions a block (make bench-target's US06 60 s, estimator_block min /
- * median / max: 734 / 835 / 2353 -> 808 / 912 / 2425). */
-#if defined(__GNUC__)
+/* y = floor(x k / 2^sh), saturated to int32 (calib.h est_k_t). Not inlined where the build
+ * optimizes for size (the targets build this background file -Os): inlined at its 33 uses it
+ * cost the G474 image 2.1 KB (25 384 -> 23 280 B, within the 24 KB); called it costs 73-77
+ * instructions a block (make bench-target's US06 60 s, estimator_block min / median / max:
+ * 734 / 835 / 2353 -> 808 / 912 / 2425). The host's -O2 inlines it: 7 instructions a sample
+ * of the replay (callgrind), 1.5 % of the whole PWM task's. */
+#if defined(__GNUC__) && defined(__OPTIMIZE_SIZE__)
 __attribute__((noinline))
 #endif
 static int32_t mulk(int32_t x, est_k_t f)
