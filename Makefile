@@ -39,7 +39,12 @@ HOST_LDLIBS := -lm
 # the san variant is built without.
 HOST_LTO      := -flto=auto
 HOST_LTO_SRCS := $(wildcard hal/*.c) host_sim/io/recording.c host_sim/tools/cli.c
-HOST_LDFLAGS   = -O2 -g $(WARN) $(HOST_LTO)
+# The plain host build is not position-independent: the per-sample code reaches the tasks'
+# statics and the calibration across objects, which PIE does through the GOT (make bench: the
+# whole PWM task 31.18, 30.92, 31.16 M/s against 29.88, 28.87, 29.70 as PIE, alternating runs;
+# callgrind 1.6 % fewer instructions). The san variant stays PIE.
+HOST_NOPIE    := -fno-pie
+HOST_LDFLAGS   = -O2 -g -no-pie $(WARN) $(HOST_LTO)
 
 # --- sources, filled in by the module.mk files ------------------------------------------------
 FW_SRCS      :=   # firmware/: the portable observer core
@@ -55,11 +60,11 @@ HOST_OBJ = $(patsubst %.c,$(BUILD)/$(1)/obj/%.o,$(FW_SRCS) $(HOSTLIB_SRCS))
 $(BUILD)/host/obj/firmware/%.o: firmware/%.c
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC      $<")
-	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(FW_HOST_FLAGS) -c $< -o $@
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(HOST_NOPIE) $(FW_HOST_FLAGS) -c $< -o $@
 $(BUILD)/host/obj/%.o: %.c
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC      $<")
-	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(if $(filter $<,$(HOST_LTO_SRCS)),$(HOST_LTO)) -c $< -o $@
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(HOST_NOPIE) $(if $(filter $<,$(HOST_LTO_SRCS)),$(HOST_LTO)) -c $< -o $@
 $(BUILD)/san/obj/firmware/%.o: firmware/%.c
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC san  $<")
