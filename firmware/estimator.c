@@ -5,6 +5,8 @@
  * during the first launch's batch start one more per RLS period (two at its end). */
 #include "estimator.h"
 
+typedef char batch_ref_is_its_shift[(EST_BATCH_REF == (1u << EST_BATCH_REF_SH)) ? 1 : -1];
+
 /* While braking the disturbance is the brake force, which rises and falls within a second:
  * the filter's loop runs twice as fast there (K1 x 2, K2 x 4: natural frequency x 2, the same
  * damping), so that the brake force lags less. Measured with make score: the brake force's
@@ -535,9 +537,10 @@ static void batch_step(est_state_t *s, const obs_est_calib_t *c, int32_t v_mean,
             s->b_vr += v_mean;
             s->b_pr += s->b_psi;
         } else {
-            /* deviations from the reference's means (sums of EST_BATCH_REF = 2^2) */
-            int64_t w = fx_asr64(((int64_t)v_mean * n_ref) - s->b_vr, 8u);   /* Q10 */
-            int32_t psi32 = fx_asr32(mulk64((s->b_psi * n_ref) - s->b_pr, c->psi_a), 2u);
+            /* deviations from the reference's means (sums of 2^EST_BATCH_REF_SH); w Q16 -> Q10 */
+            int64_t w = fx_asr64(((int64_t)v_mean * n_ref) - s->b_vr, EST_BATCH_REF_SH + 6u);
+            int32_t psi32 = fx_asr32(mulk64((s->b_psi * n_ref) - s->b_pr, c->psi_a),
+                                     EST_BATCH_REF_SH);
             int64_t psi = psi32;
             int64_t t = (2 * (int64_t)s->bj) - (n_ref + 3);   /* 2 (j - mean ref j) */
             uint32_t last = 0u;

@@ -26,7 +26,8 @@
 
 #define EST_TM_SHIFT 5u      /* each sample adds tm_q31 / 2^5: a block of up to 32 fits int32 */
 #define EST_WINDOW_MAX 16u   /* largest rls_window */
-#define EST_BATCH_REF 4u     /* sub-periods of the batch start's reference (estimator.c), 2^2 */
+#define EST_BATCH_REF 4u     /* sub-periods of the batch start's reference (estimator.c) */
+#define EST_BATCH_REF_SH 2u  /* EST_BATCH_REF = 2^EST_BATCH_REF_SH: its means are shifts */
 
 /* The brake switch as the HAL gives it (hal.h HAL_BRAKE_*; firmware/ includes no HAL). */
 #define EST_BRAKE_RELEASED 0u
