@@ -19,7 +19,7 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 6u   /* 6: the tyre slip fields of obs_est_calib_t */
+#define OBS_CALIB_VERSION 7u   /* 7: obs_est_calib_t aw_th (the wheel's acceleration) */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -118,6 +118,9 @@ typedef struct {
     est_k_t slip_pk;         /* F per F: tyre.peak_mu (the driven axle's load to its peak force) */
     est_k_t slip_tbc;        /* F per F: Tb slip_stiffness (the tyre force's lag, Q8 N s per F) */
     uint32_t slip_rear;      /* tyre.driven_axle: 0 front, 1 rear */
+    est_k_t aw_th;           /* A per turn32: the wheel's acceleration from the rotor's travel over
+                                EST_AW_WIN blocks less that over the EST_AW_WIN before, 2 pi Rw / G
+                                / (EST_AW_WIN Tb)^2 2^-8 */
 } obs_est_calib_t;
 
 typedef struct {

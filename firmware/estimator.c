@@ -6,6 +6,7 @@
 #include "estimator.h"
 
 typedef char batch_ref_is_its_shift[(EST_BATCH_REF == (1u << EST_BATCH_REF_SH)) ? 1 : -1];
+typedef char vx_mean_half_is_its_half[((2u * (uint32_t)EST_VX_MEAN_HALF) == EST_VX_MEAN) ? 1 : -1];
 
 /* While braking the disturbance is the brake force, which rises and falls within a second:
  * the filter's loop runs twice as fast there (K1 x 2, K2 x 4: natural frequency x 2, the same
@@ -19,6 +20,12 @@ typedef char batch_ref_is_its_shift[(EST_BATCH_REF == (1u << EST_BATCH_REF_SH)) 
  * the car's speed is only as good as Ft and Fz there. 1/16 = 6.25 %: r = 0.73 at C 15, where
  * 1 % of r is 0.1 % of the speed. */
 #define EST_SLIP_LEARN 0x04000000
+
+/* The tyre's slip (Q30) below which a launch's spin is over (block_run): the wheel then tells
+ * the car's speed again, 1/64 = 1.6 %: r = 0.23 at C 15, where the slip goes with the force
+ * (ds/dr = 0.07), so that an error of 5 % of the force is 0.08 % of the speed. Beyond it the
+ * car's speed coasts on the model, the rotating parts' balance giving its force. */
+#define EST_SLIP_FUSE 0x01000000
 
 /* The driven axle's load for the slip is at the mass low-passed by 2^-11 per block (about 2 s
  * at 1 kHz; block_run). */
@@ -187,7 +194,12 @@ static void tyre_force(est_state_t *s, const obs_est_calib_t *c, int32_t target,
 static void slip_speed(est_state_t *s, const obs_est_calib_t *c, int32_t *vm, int64_t *dth)
 {
     int32_t f;
-    if (slip_factor(s, c, &f, &s->wheel, &s->r_slip) > EST_SLIP_LEARN) {
+    int32_t sl = slip_factor(s, c, &f, &s->wheel, &s->r_slip);
+    s->steep = 0u;
+    if (sl > EST_SLIP_FUSE) {
+        s->steep = 1u;
+    }
+    if (sl > EST_SLIP_LEARN) {
         s->tyre_hold = c->hold_blocks;
     } else if (s->tyre_hold > 0u) {
         s->tyre_hold--;
@@ -199,6 +211,32 @@ static void slip_speed(est_state_t *s, const obs_est_calib_t *c, int32_t *vm, in
     }
     *vm = mul_sh(*vm, f, 30u);
     *dth = fx_asr64(*dth * f, 30u);
+}
+
+/* The wheel's acceleration (A) from the rotor's travel dth (turn32) of this block: the travel
+ * over the last EST_AW_WIN blocks less that over the EST_AW_WIN before, two exact means of the
+ * speed EST_AW_WIN blocks apart (a count is 75 um of road at the defaults: 0.2 m/s^2 rms with
+ * 16 blocks of 1 ms, the estimate lagging 16 ms). A travel beyond half a turn a block (3 140
+ * rad/s) is stored saturated. */
+static int32_t wheel_accel(est_state_t *s, const obs_est_calib_t *c, int64_t dth)
+{
+    uint32_t at = s->aw_at, mid = (at + EST_AW_WIN) & ((2u * EST_AW_WIN) - 1u);
+    int32_t d = q31_sat(dth);
+    s->aw_s0 += (int64_t)s->aw_ring[mid] - s->aw_ring[at];
+    s->aw_s1 += (int64_t)d - s->aw_ring[mid];
+    s->aw_ring[at] = d;
+    s->aw_at = (at + 1u) & ((2u * EST_AW_WIN) - 1u);
+    return mulk(q31_sat(s->aw_s1 - s->aw_s0), c->aw_th);
+}
+
+/* The car's travel dth (turn32) of this block into the last EST_VX_MEAN blocks' sum (as
+ * wheel_accel's). */
+static void vx_travel(est_state_t *s, int64_t dth)
+{
+    int32_t d = q31_sat(dth);
+    s->vx_sum += (int64_t)d - s->vx_ring[s->vx_at];
+    s->vx_ring[s->vx_at] = d;
+    s->vx_at = (s->vx_at + 1u) & (EST_VX_MEAN - 1u);
 }
 
 /* From the RLS unknowns x1 = m0 / M (M = m + dm) and x2 = (m / M) g (mu + sin(grade)): M and
@@ -285,6 +323,18 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->tyre_hold = 0u;
     s->wheel = 0x40000000;
     s->r_slip = 0u;
+    s->steep = 0u;
+    for (i = 0u; i < (2u * EST_AW_WIN); i++) {
+        s->aw_ring[i] = 0;
+    }
+    s->aw_at = 0u;
+    s->aw_s1 = 0;
+    s->aw_s0 = 0;
+    for (i = 0u; i < EST_VX_MEAN; i++) {
+        s->vx_ring[i] = 0;
+    }
+    s->vx_at = 0u;
+    s->vx_sum = 0;
     if (s->ok != 0u) {
         const obs_est_calib_t *c = &cal->est;
         s->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
@@ -693,7 +743,7 @@ static void grade_carry(est_state_t *s, const obs_est_calib_t *c, int32_t v, uin
 static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
                       uint32_t brake, uint32_t theta_cnt, est_result_t *r)
 {
-    uint32_t st = 0u, informative, sw, was_braking, th = theta_cnt * c->th_k;
+    uint32_t st = 0u, informative, sw, was_braking, spun = 0u, th = theta_cnt * c->th_k;
     int32_t fd, fm, vm, v, fair, amod, d, ax, fb = 0, fb_out, fx, s_q30, mgc, fzf;
     int64_t dth = 0;
 
@@ -719,9 +769,22 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
          * wheel, not with the car: as a rigid driveline (the model's m + dm) it is driven by
          * Ft + dm a, which is Fd but for the slip's share, dm a s, and for what the rotating
          * parts give back or take while the slip changes. */
+        int32_t aw = wheel_accel(s, c, dth);
+        if ((s->slip != 0u) && (s->braking == 0u)) {
+            /* A spin (the wheel turning apart from the car): the params' tyre curve need not
+             * hold (leaving ice the force steps with the road's mu at the same slip, 1 to 5.9
+             * kN within a millisecond on make run-slip's drive), but the rotating parts'
+             * balance does: the tyre takes what the drive does not put into the wheel's
+             * acceleration, at most the curve's peak. */
+            int32_t pk = mulk(s->fz, c->slip_pk);
+            pk = (pk < 0) ? 0 : pk;
+            s->ft = clamp32(fd - mul_sh(c->dm, aw, 24u), -pk, pk);
+            spun = 1u;
+        }
         slip_speed(s, c, &vm, &dth);
         fm = s->ft + mul_sh(c->dm, s->a_car, 24u);
     }
+    vx_travel(s, dth);
     v = fx_hi32(s->v);
     fair = mulk(mul_sh(v, abs32(v), 16u), c->air);
     amod = mulk(fm - fair, s->inv_mm) - s->x2;
@@ -748,8 +811,11 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         int64_t vp = s->v + (((int64_t)amod + d) * c->kv_tb);
         int32_t innov = vm - fx_hi32(vp);
         uint32_t spin = 0u;
-        if ((s->spin != 0u) && (innov > fx_asr32(fx_hi32(vp), 4u))) {
-            spin = 1u;   /* the launch's spin: the wheel more than 1/16 ahead of the model */
+        if ((s->spin != 0u) && ((innov > fx_asr32(fx_hi32(vp), 4u)) ||
+                                (s->steep != 0u))) {
+            /* the launch's spin: the wheel more than 1/16 ahead of the model, or its tyre
+             * still beyond EST_SLIP_FUSE */
+            spin = 1u;
         }
         if ((abs32(innov) > c->v_gate) || (spin != 0u)) {
             /* The wheel is not the car's speed (spin or lock): coast on the model, and give
@@ -776,6 +842,15 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
                 k1 *= EST_BRAKE_K1_GAIN;
                 k2 *= EST_BRAKE_K2_GAIN;
             }
+            /* The update from the car's mean speed over the last EST_VX_MEAN blocks, the
+             * rotor's travel, against the filter's speed at their middle: the PLL's speed
+             * (which the gate above judges by) errs by 0.3 rad/s correlated over tens of ms,
+             * which passed into the disturbance, ax and the brake force; the travel's error is
+             * one count (75 um) over any span (make score, the built-in profile: ax RMS 0.017
+             * -> 0.009 m/s^2 with one block's travel, 0.007 with 4 blocks', 0.006 with 8 or
+             * 16; brake 6.3 -> 4.9, 4.1, 3.9, 3.9 % of its peak). */
+            innov = fx_asr32(mulk64(s->vx_sum * (int64_t)c->rls_decim, c->v_th), EST_VX_MEAN_SH) -
+                    fx_hi32(vp - ((((int64_t)amod + d) * c->kv_tb) * EST_VX_MEAN_HALF));
             vp += (int64_t)innov * k1;
             s->d += (int64_t)innov * k2 * 65536;
         }
@@ -871,11 +946,16 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
      * axle loads from it with the estimated mass and grade (cos = 1 - sin^2 / 2). */
     fx = fd - mul_sh(c->dm, ax, 24u) - fb;
     if (c->slip_k.k != 0) {
-        /* the tyre's force (tyre_force), driven by the model's acceleration (not ax: through
-         * the disturbance the slip would feed back on itself, ax lower, Fx and the slip
-         * higher; at rest 0, as ax); the friction brakes act on the car, not through it */
-        int32_t a_t = (s->v == 0) ? 0 : amod;
-        tyre_force(s, c, fd - mul_sh(c->dm, mul_sh(a_t, s->wheel, 30u), 24u), v);
+        /* the tyre's force (tyre_force), driven by the model's acceleration and the friction
+         * brake's (not ax: through the model error in the disturbance the slip would feed
+         * back on itself, ax lower, Fx and the slip higher; at rest 0, as ax). The friction
+         * brakes act on the car, not through the tyre, but the wheel slows with the car
+         * (without the brake's share the tyre's braking slip read 0.15 points high on make
+         * run-slip's stop at 2 m/s^2, vx 0.02 m/s high). */
+        int32_t a_t = (s->v == 0) ? 0 : (amod - mulk(fb, s->inv_mm));
+        if (spun == 0u) {
+            tyre_force(s, c, fd - mul_sh(c->dm, mul_sh(a_t, s->wheel, 30u), 24u), v);
+        }
         s->a_car = a_t;
         fx = s->ft - fb;
     }

@@ -28,6 +28,10 @@
 #define EST_WINDOW_MAX 16u   /* largest rls_window */
 #define EST_BATCH_REF 4u     /* sub-periods of the batch start's reference (estimator.c) */
 #define EST_BATCH_REF_SH 2u  /* EST_BATCH_REF = 2^EST_BATCH_REF_SH: its means are shifts */
+#define EST_AW_WIN 16u       /* blocks of each of the wheel acceleration's two travel windows */
+#define EST_VX_MEAN_SH 3u    /* the vx filter's measurement: the mean speed of 2^this blocks */
+#define EST_VX_MEAN (1u << EST_VX_MEAN_SH)
+#define EST_VX_MEAN_HALF 4   /* EST_VX_MEAN / 2, signed: the blocks back to the mean's middle */
 
 /* The brake switch as the HAL gives it (hal.h HAL_BRAKE_*; firmware/ includes no HAL). */
 #define EST_BRAKE_RELEASED 0u
@@ -100,6 +104,16 @@ typedef struct {
     int32_t m_slip;              /* M: the mass the slip's axle load is taken at (low-passed) */
     int32_t wheel;               /* Q30: the wheel's speed over the car's, this block's slip */
     uint32_t r_slip;             /* Q15: Ft / (peak Fz) of this block's slip */
+    uint32_t steep;              /* this block's slip beyond EST_SLIP_FUSE (a spin goes on) */
+    /* turn32: the rotor's travel in each of the last 2 EST_AW_WIN blocks (aw_ring[aw_at] the
+     * oldest), and its sums over the last EST_AW_WIN (aw_s1) and the EST_AW_WIN before (aw_s0) */
+    int32_t aw_ring[2u * EST_AW_WIN];
+    uint32_t aw_at;
+    int64_t aw_s1, aw_s0;
+    /* turn32: the car's travel in each of the last EST_VX_MEAN blocks and its sum */
+    int32_t vx_ring[EST_VX_MEAN];
+    uint32_t vx_at;
+    int64_t vx_sum;
 } est_state_t;
 
 /* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every

@@ -26,6 +26,8 @@ typedef struct {
     double x_wheel;     /* m the wheel has rolled (its angle, as the rotor's sensor counts it) */
     double tm_bias;     /* N m added to the torque the estimator sees (a model error) */
     double wheel_extra; /* m/s added to the wheel speed it sees (spin) */
+    double (*wm_err)(double t); /* rad/s the rotor speed it sees is off at time t (the PLL's
+                                   error; the angle stays exact); NULL: none */
     unsigned brake;     /* EST_BRAKE_* given to the estimator */
     int held;           /* the brakes hold the car where it is (it does not move) */
     /* tyre.slip_stiffness > 0: the wheel turns on its own, driven by the motor against the
@@ -98,7 +100,8 @@ static void bench_block(bench_t *b, double tm)
         b->x_wheel += (vw + b->wheel_extra) * ts;
         memset(&o, 0, sizeof o);
         o.tm_q31 = (q31_t)q31(tm + b->tm_bias, b->fs.tm);
-        o.wm_q31 = (q31_t)q31((vw + b->wheel_extra) * gr / rw, b->fs.wm);
+        o.wm_q31 = (q31_t)q31((vw + b->wheel_extra) * gr / rw +
+                              (b->wm_err != NULL ? b->wm_err(b->t) : 0.0), b->fs.wm);
         est_accumulate(&acc, &o);
         if (i == 19u) {
             double turns = b->x_wheel / (2.0 * 3.14159265358979 * rw) * gr;
@@ -510,6 +513,52 @@ static void braking_case(unsigned brake_known, double tol)
 TEST(estimator_brake_force) { braking_case(1u, 0.08); }
 TEST(estimator_brake_force_no_switch) { braking_case(0u, 0.15); }
 
+/* The PLL's speed error, correlated over tens of ms (its bandwidth): 0.3 rad/s of rotor speed at
+ * 7 Hz plus 0.2 at 13 Hz (0.25 rad/s rms, 12 mm/s of wheel speed), the rotor's angle exact. A
+ * cruise of 30 s on the weaving drive around 20 m/s, then the pedal pressed with 8 kN of
+ * friction (regeneration 40 N m) down to 5 m/s, read from 1 s after the press (the force's
+ * step settled). vx's update from the rotor's travel leaves the error out of the disturbance:
+ * ax within 0.015 m/s^2 rms of the car's on the cruise and 0.06 under the brake, the brake
+ * force within 100 N rms. Measured 0.0017, 0.0057 m/s^2, 10 N (the same without the error:
+ * the travel's counts; 0.0045, 0.018, 30 N with one block's travel instead of 8 blocks');
+ * with vx updated from the block's last speed (1b16f9a) 0.050, 0.18 m/s^2, 345 N (0.0005,
+ * 0.0001 m/s^2, 0.3 N without the error). */
+static double pll_err(double t)
+{
+    return 0.3 * sin(2.0 * 3.14159265 * 7.0 * t) + 0.2 * sin(2.0 * 3.14159265 * 13.0 * t);
+}
+
+TEST(estimator_pll_speed_error)
+{
+    static bench_t b;
+    double cruise_sq = 0.0, ax_sq = 0.0, fb_sq = 0.0, t0;
+    unsigned k, n = 0;
+    bench_init(&b, 1450.0, NULL);
+    b.wm_err = pll_err;
+    drive_to(&b, 20.0, 60.0);
+    for (k = 0; k < 30000u; k++) {
+        bench_block(&b, drive_torque(&b));
+        cruise_sq += (b.out.ax - b.a) * (b.out.ax - b.a);
+    }
+    b.brake = EST_BRAKE_PRESSED;
+    b.fbrake = 8000.0;
+    t0 = b.t;
+    while (b.v > 5.0) {
+        bench_block(&b, -40.0);
+        if (b.t - t0 > 1.0) {
+            ax_sq += (b.out.ax - b.a) * (b.out.ax - b.a);
+            fb_sq += (b.out.fbrake - b.fbrake) * (b.out.fbrake - b.fbrake);
+            n++;
+        }
+    }
+    printf("note: PLL speed error: ax %.4f m/s^2 rms cruising, %.4f braking, the brake %.1f N "
+           "rms\n", sqrt(cruise_sq / 30000.0), sqrt(ax_sq / n), sqrt(fb_sq / n));
+    CHECK(n > 1000u);
+    CHECK(sqrt(cruise_sq / 30000.0) < 0.015);
+    CHECK(sqrt(ax_sq / n) < 0.06);
+    CHECK(sqrt(fb_sq / n) < 100.0);
+}
+
 /* Series brake blending (brake_blending = 1, limits 1.5 m/s^2 and 60 kW as the real drive's):
  * the pedal pressed while the motor regenerates below its limit is regeneration alone, so the
  * grade goes on following the road (a ramp of 3 % in 8 s) and no brake force is reported;
@@ -734,7 +783,14 @@ TEST(estimator_tyre_slip)
  * on the model, within 0.15 m/s of the car throughout the ice, and the mass stays the
  * params' (the truth here) within 1.5 % to the end. Measured 0.126 m/s (the model's drift:
  * the rotating parts turn with the spinning wheel, 20 N the model cannot see), 0.00 %; without
- * the spin rule (e13a706: the batch's mass at its bound, vx on the wheel) 0.47 m/s, -8.2 %. */
+ * the spin rule (e13a706: the batch's mass at its bound, vx on the wheel) 0.47 m/s, -8.2 %.
+ * Off the ice the wheel is still at 13.7 % slip, so the tyre's force steps with the road's mu
+ * (1 039 -> 5 869 N within the block): from the third block on (the first one's sums straddle
+ * the step; the firmware publishes a block's results two blocks later) for 1 s, Fx within 2 % of m g of the bench's
+ * tyre force, Fzf within the project's 1.5 % of the bench's front axle load (its tyre's Fz =
+ * a2 m g / (L + h mu) with Ft = mu Fz, i.e. (a2 m g - h Ft) / L on the flat road), ax within
+ * 0.1 m/s^2 rms of the car's. Measured 0.98 %, 0.18 %, 0.033 m/s^2; with the tyre force
+ * lagging along the params' curve (1b16f9a) 22.8 %, 4.07 %, 0.288 m/s^2. */
 static double tcs_torque(const bench_t *b, double demand)
 {
     const params_t *p = &b->p;
@@ -751,24 +807,42 @@ TEST(estimator_spin_on_ice)
 {
     static bench_t b;
     unsigned k;
-    double vx_err = 0.0, slip_min = 1.0;
+    double vx_err = 0.0, slip_min = 1.0, slip_exit = 0.0, fx_err = 0.0, fz_err = 0.0, ax_sq = 0.0;
+    double mg, l;
     bench_init(&b, 1450.0, dry_tyre);
+    mg = b.m * b.p.vehicle_gravity_m_s2;
+    l = b.p.vehicle_cg_to_front_axle_m + b.p.vehicle_cg_to_rear_axle_m;
     b.road_mu = 0.15;
     for (k = 0; k < 8000u; k++) {
         if (k == 5000u) {
             b.road_mu = 0.0;   /* off the ice */
+            slip_exit = b.slip;
         }
         bench_block(&b, tcs_torque(&b, k < 5000u ? 150.0 : 330.0));
         if (b.t > 0.5 && k < 5000u) {
             slip_min = fmin(slip_min, b.slip);
             vx_err = fmax(vx_err, fabs(b.out.vx - b.v));
         }
+        if (k >= 5002u && k < 6002u) {
+            double fzf = (b.p.vehicle_cg_to_rear_axle_m * mg - b.p.vehicle_cg_height_m * b.ft) /
+                         l;
+            fx_err = fmax(fx_err, fabs(b.out.fx - b.ft));
+            fz_err = fmax(fz_err, fabs(b.out.fzf - fzf));
+            ax_sq += (b.out.ax - b.a) * (b.out.ax - b.a);
+        }
     }
     printf("note: ice: vx %.3f m/s off at worst on the ice (slip >= %.3f), the mass %+.2f %% "
            "at 8 s\n", vx_err, slip_min, 100.0 * (b.out.mass / b.m - 1.0));
+    printf("note: off the ice at slip %.3f: for 1 s Fx %.2f %%, Fzf %.2f %% of m g off at worst, "
+           "ax %.3f m/s^2 rms\n", slip_exit, 100.0 * fx_err / mg, 100.0 * fz_err / mg,
+           sqrt(ax_sq / 1000.0));
     CHECK(slip_min > 0.1);   /* the wheel spun (beyond the ice's peak, at 0.1) */
     CHECK(vx_err < 0.15);
     CHECK(fabs(b.out.mass / b.m - 1.0) < 0.015);
+    CHECK(slip_exit > 0.1);  /* the ice ended under a spinning wheel: the force steps */
+    CHECK(fx_err < 0.02 * mg);
+    CHECK(fz_err < 0.015 * mg);
+    CHECK(sqrt(ax_sq / 1000.0) < 0.1);
 }
 
 /* At rest: vx is exactly 0 and STANDSTILL is set; the results before any block are the params'

@@ -265,6 +265,7 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
         c->slip_pk = est_k(p->tyre_peak_mu);
         c->slip_tbc = est_k(tb * p->tyre_slip_stiffness);
         c->slip_rear = (uint32_t)p->tyre_driven_axle;
+        c->aw_th = est_k(TWO_PI * rw / gr / ((EST_AW_WIN * tb) * (EST_AW_WIN * tb)) / 256.0);
     }
     return 0;
 }
