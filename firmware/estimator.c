@@ -15,17 +15,11 @@ typedef char vx_mean_half_is_its_half[((2u * (uint32_t)EST_VX_MEAN_HALF) == EST_
 #define EST_BRAKE_K1_GAIN 2
 #define EST_BRAKE_K2_GAIN 4
 
-/* The tyre's slip (Q30) above which mass and grade do not learn: near the tyre's peak the slip
- * follows the force ever more steeply (ds/dr = (peak / C) / (1 - r^2), r = Ft / (peak Fz)), so
- * the car's speed is only as good as Ft and Fz there. 1/16 = 6.25 %: r = 0.73 at C 15, where
- * 1 % of r is 0.1 % of the speed. */
+/* The tyre's slip (Q30) above which mass and grade do not learn, and a launch's spin goes on
+ * coasting (block_run): near the tyre's peak the slip follows the force ever more steeply
+ * (ds/dr = (peak / C) / (1 - r^2), r = Ft / (peak Fz)), so the car's speed is only as good as
+ * Ft and Fz there. 1/16 = 6.25 %: r = 0.73 at C 15, where 1 % of r is 0.1 % of the speed. */
 #define EST_SLIP_LEARN 0x04000000
-
-/* The tyre's slip (Q30) below which a launch's spin is over (block_run): the wheel then tells
- * the car's speed again, 1/64 = 1.6 %: r = 0.23 at C 15, where the slip goes with the force
- * (ds/dr = 0.07), so that an error of 5 % of the force is 0.08 % of the speed. Beyond it the
- * car's speed coasts on the model, the rotating parts' balance giving its force. */
-#define EST_SLIP_FUSE 0x01000000
 
 /* The driven axle's load for the slip is at the mass low-passed by 2^-11 per block (about 2 s
  * at 1 kHz; block_run). */
@@ -196,10 +190,8 @@ static void slip_speed(est_state_t *s, const obs_est_calib_t *c, int32_t *vm, in
     int32_t f;
     int32_t sl = slip_factor(s, c, &f, &s->wheel, &s->r_slip);
     s->steep = 0u;
-    if (sl > EST_SLIP_FUSE) {
-        s->steep = 1u;
-    }
     if (sl > EST_SLIP_LEARN) {
+        s->steep = 1u;
         s->tyre_hold = c->hold_blocks;
     } else if (s->tyre_hold > 0u) {
         s->tyre_hold--;
@@ -216,26 +208,23 @@ static void slip_speed(est_state_t *s, const obs_est_calib_t *c, int32_t *vm, in
 /* The wheel's acceleration (A) from the rotor's travel dth (turn32) of this block: the travel
  * over the last EST_AW_WIN blocks less that over the EST_AW_WIN before, two exact means of the
  * speed EST_AW_WIN blocks apart (a count is 75 um of road at the defaults: 0.2 m/s^2 rms with
- * 16 blocks of 1 ms, the estimate lagging 16 ms). A travel beyond half a turn a block (3 140
- * rad/s) is stored saturated. */
+ * 16 blocks of 1 ms, the estimate lagging 16 ms). */
 static int32_t wheel_accel(est_state_t *s, const obs_est_calib_t *c, int64_t dth)
 {
     uint32_t at = s->aw_at, mid = (at + EST_AW_WIN) & ((2u * EST_AW_WIN) - 1u);
-    int32_t d = q31_sat(dth);
-    s->aw_s0 += (int64_t)s->aw_ring[mid] - s->aw_ring[at];
-    s->aw_s1 += (int64_t)d - s->aw_ring[mid];
-    s->aw_ring[at] = d;
+    s->aw_s0 += s->aw_ring[mid] - s->aw_ring[at];
+    s->aw_s1 += dth - s->aw_ring[mid];
+    s->aw_ring[at] = dth;
     s->aw_at = (at + 1u) & ((2u * EST_AW_WIN) - 1u);
-    return mulk(q31_sat(s->aw_s1 - s->aw_s0), c->aw_th);
+    return mulk64(s->aw_s1 - s->aw_s0, c->aw_th);
 }
 
 /* The car's travel dth (turn32) of this block into the last EST_VX_MEAN blocks' sum (as
  * wheel_accel's). */
 static void vx_travel(est_state_t *s, int64_t dth)
 {
-    int32_t d = q31_sat(dth);
-    s->vx_sum += (int64_t)d - s->vx_ring[s->vx_at];
-    s->vx_ring[s->vx_at] = d;
+    s->vx_sum += dth - s->vx_ring[s->vx_at];
+    s->vx_ring[s->vx_at] = dth;
     s->vx_at = (s->vx_at + 1u) & (EST_VX_MEAN - 1u);
 }
 
@@ -324,12 +313,14 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     s->wheel = 0x40000000;
     s->r_slip = 0u;
     s->steep = 0u;
+    s->ahead = 0u;
     for (i = 0u; i < (2u * EST_AW_WIN); i++) {
         s->aw_ring[i] = 0;
     }
     s->aw_at = 0u;
     s->aw_s1 = 0;
     s->aw_s0 = 0;
+    s->tr_n = 0u;
     for (i = 0u; i < EST_VX_MEAN; i++) {
         s->vx_ring[i] = 0;
     }
@@ -753,6 +744,9 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     if (s->th_seen != 0u) {
         int64_t pred = fx_asr64((int64_t)wm * c->th_wm.k, c->th_wm.sh);
         dth = pred + fx_wrap_diff(th, s->th_prev + (uint32_t)(uint64_t)pred);
+        if (s->tr_n < (2u * EST_AW_WIN)) {
+            s->tr_n++;   /* after a reset the windows fill before they are read */
+        }
     }
     s->th_prev = th;
     s->th_seen = 1u;
@@ -770,10 +764,12 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
          * Ft + dm a, which is Fd but for the slip's share, dm a s, and for what the rotating
          * parts give back or take while the slip changes. */
         int32_t aw = wheel_accel(s, c, dth);
-        if ((s->slip != 0u) && (s->braking == 0u)) {
-            /* A spin (the wheel turning apart from the car): the params' tyre curve need not
-             * hold (leaving ice the force steps with the road's mu at the same slip, 1 to 5.9
-             * kN within a millisecond on make run-slip's drive), but the rotating parts'
+        if ((s->ahead != 0u) && (s->braking == 0u) && (brake == EST_BRAKE_RELEASED) &&
+            (s->tr_n >= (2u * EST_AW_WIN))) {
+            /* A spin (the wheel turning apart from the car; the friction brakes known off, as
+             * a brake would slow the wheel apart from the drive): the params' tyre curve need
+             * not hold (leaving ice the force steps with the road's mu at the same slip, 1 to
+             * 5.9 kN within a millisecond on make run-slip's drive), but the rotating parts'
              * balance does: the tyre takes what the drive does not put into the wheel's
              * acceleration, at most the curve's peak. */
             int32_t pk = mulk(s->fz, c->slip_pk);
@@ -795,6 +791,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         s->v = 0;
         s->slip = 0u;
         s->spin = 0u;
+        s->ahead = 0u;
         s->coast = 0u;
         if (s->rest < c->rest_blocks) {
             s->rest++;
@@ -811,10 +808,19 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         int64_t vp = s->v + (((int64_t)amod + d) * c->kv_tb);
         int32_t innov = vm - fx_hi32(vp);
         uint32_t spin = 0u;
-        if ((s->spin != 0u) && ((innov > fx_asr32(fx_hi32(vp), 4u)) ||
-                                (s->steep != 0u))) {
+        if ((s->spin != 0u) && (innov > fx_asr32(fx_hi32(vp), 4u))) {
+            s->ahead = 2u * EST_AW_WIN;
+        } else if (s->ahead > 0u) {
+            s->ahead--;
+        } else {
+            /* the curve explains the wheel */
+        }
+        if ((s->spin != 0u) && ((s->ahead == (2u * EST_AW_WIN)) || (s->steep != 0u))) {
             /* the launch's spin: the wheel more than 1/16 ahead of the model, or its tyre
-             * still beyond EST_SLIP_FUSE */
+             * still beyond EST_SLIP_LEARN (on dry road near the peak after the ice); the
+             * rotating parts' balance gives the tyre's force while the wheel is ahead and for
+             * the 2 EST_AW_WIN blocks after (its acceleration's window catching up), the curve
+             * (tyre_force) from there on */
             spin = 1u;
         }
         if ((abs32(innov) > c->v_gate) || (spin != 0u)) {
@@ -836,6 +842,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         } else {
             s->slip = 0u;
             s->spin = 0u;
+            s->ahead = 0u;
             s->coast = 0u;
             int64_t k1 = c->k1_q32, k2 = c->k2_q24;
             if (s->braking != 0u) {
@@ -849,8 +856,11 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
              * one count (75 um) over any span (make score, the built-in profile: ax RMS 0.017
              * -> 0.009 m/s^2 with one block's travel, 0.007 with 4 blocks', 0.006 with 8 or
              * 16; brake 6.3 -> 4.9, 4.1, 3.9, 3.9 % of its peak). */
-            innov = fx_asr32(mulk64(s->vx_sum * (int64_t)c->rls_decim, c->v_th), EST_VX_MEAN_SH) -
-                    fx_hi32(vp - ((((int64_t)amod + d) * c->kv_tb) * EST_VX_MEAN_HALF));
+            if (s->tr_n >= EST_VX_MEAN) {
+                innov = fx_asr32(mulk64(s->vx_sum * (int64_t)c->rls_decim, c->v_th),
+                                 EST_VX_MEAN_SH) -
+                        fx_hi32(vp - ((((int64_t)amod + d) * c->kv_tb) * EST_VX_MEAN_HALF));
+            }
             vp += (int64_t)innov * k1;
             s->d += (int64_t)innov * k2 * 65536;
         }

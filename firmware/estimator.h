@@ -104,16 +104,20 @@ typedef struct {
     int32_t m_slip;              /* M: the mass the slip's axle load is taken at (low-passed) */
     int32_t wheel;               /* Q30: the wheel's speed over the car's, this block's slip */
     uint32_t r_slip;             /* Q15: Ft / (peak Fz) of this block's slip */
-    uint32_t steep;              /* this block's slip beyond EST_SLIP_FUSE (a spin goes on) */
+    uint32_t steep;              /* this block's slip beyond EST_SLIP_LEARN (a spin goes on) */
+    uint32_t ahead;              /* blocks the spin's balance still holds: 2 EST_AW_WIN while
+                                    the wheel runs ahead of the model, counting down after */
     /* turn32: the rotor's travel in each of the last 2 EST_AW_WIN blocks (aw_ring[aw_at] the
      * oldest), and its sums over the last EST_AW_WIN (aw_s1) and the EST_AW_WIN before (aw_s0) */
-    int32_t aw_ring[2u * EST_AW_WIN];
-    uint32_t aw_at;
+    int64_t aw_ring[2u * EST_AW_WIN];
     int64_t aw_s1, aw_s0;
+    uint32_t aw_at;
+    /* blocks with a travel since the reset (at most 2 EST_AW_WIN): the windows are full */
+    uint32_t tr_n;
     /* turn32: the car's travel in each of the last EST_VX_MEAN blocks and its sum */
-    int32_t vx_ring[EST_VX_MEAN];
-    uint32_t vx_at;
+    int64_t vx_ring[EST_VX_MEAN];
     int64_t vx_sum;
+    uint32_t vx_at;
 } est_state_t;
 
 /* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every

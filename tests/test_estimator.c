@@ -786,11 +786,11 @@ TEST(estimator_tyre_slip)
  * the spin rule (e13a706: the batch's mass at its bound, vx on the wheel) 0.47 m/s, -8.2 %.
  * Off the ice the wheel is still at 13.7 % slip, so the tyre's force steps with the road's mu
  * (1 039 -> 5 869 N within the block): from the third block on (the first one's sums straddle
- * the step; the firmware publishes a block's results two blocks later) for 1 s, Fx within 2 % of m g of the bench's
- * tyre force, Fzf within the project's 1.5 % of the bench's front axle load (its tyre's Fz =
- * a2 m g / (L + h mu) with Ft = mu Fz, i.e. (a2 m g - h Ft) / L on the flat road), ax within
- * 0.1 m/s^2 rms of the car's. Measured 0.98 %, 0.18 %, 0.033 m/s^2; with the tyre force
- * lagging along the params' curve (1b16f9a) 22.8 %, 4.07 %, 0.288 m/s^2. */
+ * the step; the firmware publishes a block's results two blocks later) for 1 s, Fx within 2 %
+ * of m g of the bench's tyre force, Fzf within the project's 1.5 % of the bench's front axle
+ * load (its tyre's Fz = a2 m g / (L + h mu) with Ft = mu Fz, i.e. (a2 m g - h Ft) / L on the
+ * flat road), ax within 0.1 m/s^2 rms of the car's. Measured 0.86 %, 0.15 %, 0.015 m/s^2;
+ * with the tyre force lagging along the params' curve (1b16f9a) 22.8 %, 4.07 %, 0.288 m/s^2. */
 static double tcs_torque(const bench_t *b, double demand)
 {
     const params_t *p = &b->p;
@@ -843,6 +843,87 @@ TEST(estimator_spin_on_ice)
     CHECK(fx_err < 0.02 * mg);
     CHECK(fz_err < 0.015 * mg);
     CHECK(sqrt(ax_sq / 1000.0) < 0.1);
+}
+
+/* After a launch's spin on ice the wheel grips again on dry road under a moderate drive (100
+ * N m through the traction control: 1.8 % slip, well inside the tyre's curve), and the torque
+ * the estimator sees is 10 N m off (a model error the coast would integrate): the spin must
+ * end and vx fuse the wheel again, within 0.15 m/s of the car from 1 s off the ice on, with
+ * WHEEL_SLIP clear by then. Measured: dbef3f4 coasted to the end (WHEEL_SLIP on all 10 000
+ * blocks, vx 1.49 m/s off); 1b16f9a fused after 7 blocks (0.11 m/s). */
+TEST(estimator_grip_after_spin)
+{
+    static bench_t b;
+    unsigned k, slipping = 0u;
+    double vx_err = 0.0;
+    bench_init(&b, 1450.0, dry_tyre);
+    b.road_mu = 0.15;
+    for (k = 0; k < 15000u; k++) {
+        if (k == 5000u) {
+            b.road_mu = 0.0;   /* off the ice */
+            b.tm_bias = 10.0;
+        }
+        bench_block(&b, tcs_torque(&b, k < 5000u ? 150.0 : 100.0));
+        if (k >= 6000u) {
+            vx_err = fmax(vx_err, fabs(b.out.vx - b.v));
+            slipping += ((b.out.flags & OBS_ST_WHEEL_SLIP) != 0u) ? 1u : 0u;
+        }
+    }
+    printf("note: grip after the spin: vx %.3f m/s off at worst from 1 s off the ice, WHEEL_SLIP "
+           "on %u of 9000 blocks, slip %.3f\n", vx_err, slipping, b.slip);
+    CHECK(b.slip < 0.03);   /* the wheel grips */
+    CHECK(slipping == 0u);
+    CHECK(vx_err < 0.15);
+}
+
+/* A reset while the car drives at 22.6 m/s (a controller restart): the estimator has no
+ * rotor travel yet, so vx starts at the wheel's speed and fuses it from the first block; it
+ * must not read the empty travel windows as a stop (dbef3f4: vx 22.6 m/s off, WHEEL_SLIP for
+ * the 3 s of coast_max_s). Within 0.15 m/s from the first published block, no WHEEL_SLIP. */
+TEST(estimator_reset_while_moving)
+{
+    static bench_t b;
+    unsigned k, slipping = 0u;
+    double vx_err = 0.0, v0;
+    bench_init(&b, 1450.0, NULL);
+    drive_to(&b, 22.6, 40.0);
+    v0 = b.v;
+    estimator_reset(&b.s, &b.c);
+    for (k = 0; k < 4000u; k++) {
+        bench_block(&b, drive_torque(&b));
+        if (k >= 2u) {
+            vx_err = fmax(vx_err, fabs(b.out.vx - b.v));
+            slipping += ((b.out.flags & OBS_ST_WHEEL_SLIP) != 0u) ? 1u : 0u;
+        }
+    }
+    printf("note: reset at %.1f m/s: vx %.3f m/s off at worst, WHEEL_SLIP on %u blocks\n", v0,
+           vx_err, slipping);
+    CHECK(vx_err < 0.15);
+    CHECK(slipping == 0u);
+}
+
+/* A slow PWM (2 kHz: a block of 20 samples is 10 ms) and a fast rotor: at 33 m/s the rotor
+ * turns 1.07 turns a block, beyond the half turn an int32 travel holds (dbef3f4 stored it
+ * saturated: vx 33 m/s off at worst). vx within 0.15 m/s of the car up to there. */
+static void slow_pwm(params_t *p) { p->sensing_pwm_hz = 2000.0; }
+
+TEST(estimator_slow_pwm_fast_rotor)
+{
+    static bench_t b;
+    unsigned k;
+    double vx_err = 0.0;
+    bench_init(&b, 1450.0, slow_pwm);
+    for (k = 0; k < 6000u; k++) {   /* 60 s: a speed loop up to 33 m/s */
+        double tm = 150.0 * (fmin(33.0, 0.8 * b.t) - b.v) + 40.0;
+        bench_block(&b, fmax(-300.0, fmin(300.0, tm)));
+        if (b.t > 2.0) {
+            vx_err = fmax(vx_err, fabs(b.out.vx - b.v));
+        }
+    }
+    printf("note: 2 kHz PWM: vx %.3f m/s off at worst up to %.1f m/s (%.2f rotor turns a "
+           "block)\n", vx_err, b.v, b.v * 8.75 / 0.43 * 0.01 / (2.0 * 3.14159265));
+    CHECK(b.v > 32.0);
+    CHECK(vx_err < 0.15);
 }
 
 /* At rest: vx is exactly 0 and STANDSTILL is set; the results before any block are the params'
