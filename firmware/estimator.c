@@ -808,20 +808,23 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
         int64_t vp = s->v + (((int64_t)amod + d) * c->kv_tb);
         int32_t innov = vm - fx_hi32(vp);
         uint32_t spin = 0u;
-        if ((s->spin != 0u) && (innov > fx_asr32(fx_hi32(vp), 4u))) {
-            s->ahead = 2u * EST_AW_WIN;
-        } else if (s->ahead > 0u) {
-            s->ahead--;
-        } else {
-            /* the curve explains the wheel */
-        }
-        if ((s->spin != 0u) && ((s->ahead == (2u * EST_AW_WIN)) || (s->steep != 0u))) {
-            /* the launch's spin: the wheel more than 1/16 ahead of the model, or its tyre
-             * still beyond EST_SLIP_LEARN (on dry road near the peak after the ice); the
-             * rotating parts' balance gives the tyre's force while the wheel is ahead and for
-             * the 2 EST_AW_WIN blocks after (its acceleration's window catching up), the curve
-             * (tyre_force) from there on */
-            spin = 1u;
+        if (s->spin != 0u) {
+            /* the launch's spin goes on while the wheel runs more than 1/16 ahead of the model
+             * or its tyre is beyond EST_SLIP_LEARN (on dry road near the peak after the ice);
+             * the rotating parts' balance gives the tyre's force while the wheel is ahead and
+             * for the 2 EST_AW_WIN blocks after (its acceleration's window catching up), the
+             * curve (tyre_force) from there on */
+            if (innov > fx_asr32(fx_hi32(vp), 4u)) {
+                s->ahead = 2u * EST_AW_WIN;
+                spin = 1u;
+            } else if (s->ahead > 0u) {
+                s->ahead--;
+            } else {
+                /* the curve explains the wheel */
+            }
+            if (s->steep != 0u) {
+                spin = 1u;
+            }
         }
         if ((abs32(innov) > c->v_gate) || (spin != 0u)) {
             /* The wheel is not the car's speed (spin or lock): coast on the model, and give
