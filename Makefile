@@ -21,24 +21,30 @@ endif
 WARN := -Wall -Wextra -Werror -Wconversion -Wsign-conversion -Wshadow -Wundef -Wdouble-promotion \
         -Wstrict-prototypes -Wmissing-prototypes -Wvla
 STD  := -std=c99
-# host_sim/ is one folder per role (README, "Layout"), each with its module.mk; headers are
-# included by bare name, so each folder is on the include path, and board/common for frame.h.
+# Headers are included by bare name, so each folder is on the include path. FW_INC is what the
+# targets see: firmware/ (the core, its tasks, its CAN and telemetry packing) and the HAL
+# contract, nothing of the host. host_sim/ is one folder per role (README, "Layout"), each with
+# its module.mk; the host build sees those too.
+FW_INC := -Ifirmware -Ifirmware/task -Ifirmware/comm -Ihal
 HOST_SIM_DIRS := $(patsubst %/module.mk,%,$(sort $(wildcard host_sim/*/module.mk)))
-INC  := -Ifirmware -Ihal $(addprefix -I,$(HOST_SIM_DIRS)) -Iboard/common
+INC  := $(FW_INC) $(addprefix -I,$(HOST_SIM_DIRS))
 
 HOST_CC     ?= gcc
 HOST_CFLAGS := $(STD) -O2 -g $(WARN) $(INC) -MMD -MP -D_POSIX_C_SOURCE=200809L
-# The observer core may not use floating point: on x86 gcc rejects any FP in these objects.
+# firmware/ may not use floating point: on x86 gcc rejects any FP in these objects (in the
+# san variant all of firmware/; in the plain one all but its LTO objects, below).
 FW_HOST_FLAGS := -mgeneral-regs-only
 SAN_FLAGS   := -O1 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 HOST_LDLIBS := -lm
-# Link-time optimisation of what a replay calls across files per sample (make bench): the HAL
-# stub, the PWM and background tasks (hal/), the recording reader and cli_replay. LTO inlines
-# those calls. Only these objects of the plain host build: the firmware objects stay out, so
-# that -mgeneral-regs-only judges them at compile time and their code is the one tested, and
-# the san variant is built without.
+# Link-time optimisation of what a replay calls across files per sample (make bench): the host's
+# HAL, the PWM and background tasks (firmware/task/), the recording reader and cli_replay. LTO
+# inlines those calls. Only these objects of the plain host build: the observer core stays out,
+# so that its code is the one tested; the tasks go without -mgeneral-regs-only there (gcc does
+# not inline a function of the full ISA into one without it: the HAL's reads into the task),
+# the san variant checks them with it; the san variant is built without LTO.
 HOST_LTO      := -flto=auto
-HOST_LTO_SRCS := $(wildcard hal/*.c) host_sim/io/recording.c host_sim/tools/cli.c
+HOST_LTO_SRCS  = $(FW_TASK_SRCS) host_sim/hal/hal_host.c host_sim/io/recording.c \
+                 host_sim/tools/cli.c
 # The plain host build is not position-independent: the per-sample code reaches the tasks'
 # statics and the calibration across objects, which PIE does through the GOT (make bench: the
 # whole PWM task 31.18, 30.92, 31.16 M/s against 29.88, 28.87, 29.70 as PIE, alternating runs;
@@ -47,20 +53,23 @@ HOST_NOPIE    := -fno-pie
 HOST_LDFLAGS   = -O2 -g -no-pie $(WARN) $(HOST_LTO)
 
 # --- sources, filled in by the module.mk files ------------------------------------------------
-FW_SRCS      :=   # firmware/: the portable observer core
-HOSTLIB_SRCS :=   # host-only library code (hal host stub, host_sim library)
+FW_SRCS      :=   # firmware/*.c: the portable observer core, diagnosis and estimators
+FW_TASK_SRCS :=   # firmware/task/: the PWM and background tasks every board runs
+FW_COMM_SRCS :=   # firmware/comm/: CAN message and telemetry frame packing
+HOSTLIB_SRCS :=   # host-only library code (the host's HAL, the host_sim library)
 TOOLS        :=   # host tools: build/host/$(tool) from host_sim/tools/$(tool).c
 TEST_SRCS    :=   # tests/*.c, linked into one runner
-include $(sort $(wildcard firmware/module.mk hal/module.mk tests/module.mk)) \
+include $(sort $(wildcard firmware/module.mk tests/module.mk)) \
         $(addsuffix /module.mk,$(HOST_SIM_DIRS))
 
 # --- host variants: "host" (plain, -O2) and "san" (ASan + UBSan) --------------------------------
-HOST_OBJ = $(patsubst %.c,$(BUILD)/$(1)/obj/%.o,$(FW_SRCS) $(HOSTLIB_SRCS))
+HOST_OBJ = $(patsubst %.c,$(BUILD)/$(1)/obj/%.o,$(FW_SRCS) $(FW_TASK_SRCS) $(FW_COMM_SRCS) \
+                                                $(HOSTLIB_SRCS))
 
 $(BUILD)/host/obj/firmware/%.o: firmware/%.c
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC      $<")
-	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(HOST_NOPIE) $(FW_HOST_FLAGS) -c $< -o $@
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) $(HOST_NOPIE) $(if $(filter $<,$(HOST_LTO_SRCS)),$(HOST_LTO),$(FW_HOST_FLAGS)) -c $< -o $@
 $(BUILD)/host/obj/%.o: %.c
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC      $<")

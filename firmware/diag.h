@@ -91,7 +91,7 @@ typedef struct {
  * change, evaluates the turn at the block's first sector change and, if it had more, once more
  * at its end (as of the last), and writes the fault bits its tests latched into res[b & 1],
  * which diag_step ORs into the latched bits at the first sample of block b + 2. */
-#define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in hal/pwm_task.c) */
+#define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in firmware/task/pwm_task.c) */
 
 typedef struct {       /* 16 bytes */
     uint16_t in[5];    /* the obs_sample_t as it came: ia, ib, ic, theta counts, three_phase */

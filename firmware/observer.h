@@ -53,7 +53,7 @@ typedef struct {
     q31_t vx_q31;      /* vx = integral of ax */
     uint32_t status;   /* OBS_ST_* */
     /* The estimators' (firmware/estimator.h), published by the background task and written
-     * into each sample's output by the PWM task (hal/pwm_task.c); observer_step leaves them
+     * into each sample's output by the PWM task (firmware/task/pwm_task.c); observer_step leaves them
      * (refusing the calibration, it zeroes them with the rest). */
     q31_t mass_q31;    /* vehicle mass estimate */
     q31_t grade_q31;   /* road grade estimate (rad, uphill > 0) */

@@ -1,7 +1,9 @@
-/* The contract between the board-independent code and a board. Each board/<name>/ folder
- * implements these functions; hal/host_stub.c implements them from a recording so the host
- * replay drives the observer exactly as the PWM interrupt does. The observer core
- * (firmware/) includes no HAL header: only hal/pwm_task.c and the boards' main() use it. */
+/* The contract between the board-independent code (firmware/) and a board: this header is all
+ * of hal/. Each board/<name>/ folder implements these functions; host_sim/hal/hal_host.c, the
+ * host's board, implements them from a recording so that the host replay drives the observer
+ * exactly as the PWM interrupt does. The observer core (the .c files at the top of firmware/)
+ * includes no HAL header: only the tasks (firmware/task/), the telemetry sender
+ * (firmware/comm/telemetry.c) and the boards' main() use it. */
 #ifndef HAL_H
 #define HAL_H
 

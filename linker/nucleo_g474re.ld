@@ -31,11 +31,13 @@ SECTIONS
      * .ccm_text (its ISR and converter reads), and the core's constant tables (sin/cos), so
      * that no load of the step waits for flash. Listed before .text and .rodata so that these
      * input sections land here. Copied from flash at reset. The calibration (gen/calib.o)
-     * stays in flash, as does the estimator (the background task's, not the interrupt's). */
+     * stays in flash, as do the estimators (firmware/est*.c: the background task's, not the
+     * interrupt's). An ld wildcard matches across folders: firmware/task/ and firmware/comm/ are
+     * excluded from the core's patterns, and only the PWM task is named. */
     .ccm_text : ALIGN(4)
     {
-        EXCLUDE_FILE(*/obj/firmware/estimator.o) */obj/firmware/*.o(.text .text.* .rodata .rodata.*)
-        */obj/hal/pwm_task.o(.text .text.*)
+        EXCLUDE_FILE(*/obj/firmware/est*.o */obj/firmware/task/*.o */obj/firmware/comm/*.o) */obj/firmware/*.o(.text .text.* .rodata .rodata.*)
+        */obj/firmware/task/pwm_task.o(.text .text.*)
         *(.ccm_text .ccm_text.*)
         . = ALIGN(4);
     } > CCM_CODE AT > FLASH
@@ -68,18 +70,19 @@ SECTIONS
     .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > FLASH
 
     /* The interrupt's data: the observer state and the published outputs (the PWM task's
-     * and the core's static data), and whatever the board marks .ccm_bss. */
+     * and the core's static data), and whatever the board marks .ccm_bss. The other tasks'
+     * and the packing's data stay in SRAM, as .text above. */
     .ccm_data : ALIGN(4)
     {
-        */obj/firmware/*.o(.data .data.*)
-        */obj/hal/pwm_task.o(.data .data.*)
+        EXCLUDE_FILE(*/obj/firmware/task/*.o */obj/firmware/comm/*.o) */obj/firmware/*.o(.data .data.*)
+        */obj/firmware/task/pwm_task.o(.data .data.*)
         . = ALIGN(4);
     } > CCM_DATA AT > FLASH
 
     .ccm_bss (NOLOAD) : ALIGN(4)
     {
-        */obj/firmware/*.o(.bss .bss.* COMMON)
-        */obj/hal/pwm_task.o(.bss .bss.* COMMON)
+        EXCLUDE_FILE(*/obj/firmware/task/*.o */obj/firmware/comm/*.o) */obj/firmware/*.o(.bss .bss.* COMMON)
+        */obj/firmware/task/pwm_task.o(.bss .bss.* COMMON)
         *(.ccm_bss .ccm_bss.*)
         . = ALIGN(4);
     } > CCM_DATA

@@ -16,11 +16,11 @@ FUZZ_CC    ?= clang
 FUZZ_TIME  ?= 60
 SOAK_STEPS ?= 100000000
 FUZZ_SAN   := -fsanitize=address,undefined -fno-sanitize-recover=all
-FUZZ_CFLAGS := $(STD) -g -O1 -fno-omit-frame-pointer $(WARN) $(INC) -Iboard/common \
+FUZZ_CFLAGS := $(STD) -g -O1 -fno-omit-frame-pointer $(WARN) $(INC) \
                -D_POSIX_C_SOURCE=200809L -MMD -MP $(FUZZ_SAN)
 FUZZ_NAMES := $(sort $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c)))
 FUZZ_BINS  := $(addprefix $(BUILD)/fuzz/,$(FUZZ_NAMES))
-FUZZ_LIB_SRCS := $(FW_SRCS) $(HOSTLIB_SRCS) $(wildcard board/common/frame.c board/common/can_msg.c)
+FUZZ_LIB_SRCS := $(FW_SRCS) $(FW_TASK_SRCS) $(FW_COMM_SRCS) $(HOSTLIB_SRCS)
 FUZZ_LIB_OBJ  := $(patsubst %.c,$(BUILD)/fuzz/obj/%.o,$(FUZZ_LIB_SRCS))
 # clang and its fuzzer runtime both present?
 FUZZ_RT := $(wildcard $(shell $(FUZZ_CC) -print-resource-dir 2>/dev/null)/lib/linux/libclang_rt.fuzzer-x86_64.a)

@@ -16,13 +16,6 @@ all: firmware
 firmware: $(BUILD)/$(BOARD)/$(BOARD).elf $(BUILD)/$(BOARD)/$(BOARD).hex $(BUILD)/$(BOARD)/$(BOARD).bin
 endif
 
-# The host library also holds the boards' telemetry frame code (board/common/frame.c), which
-# the decoder and the test encoder share with the firmware (the libev.a recipes archive $^).
-$(BUILD)/host/libev.a: $(BUILD)/host/obj/board/common/frame.o $(BUILD)/host/obj/board/common/can_msg.o
-$(BUILD)/san/libev.a: $(BUILD)/san/obj/board/common/frame.o $(BUILD)/san/obj/board/common/can_msg.o
-# The CAN packing (board/common/can_msg.c) runs on the targets: no floating point, as firmware/.
-$(BUILD)/host/obj/board/common/can_msg.o $(BUILD)/san/obj/board/common/can_msg.o: HOST_CFLAGS += $(FW_HOST_FLAGS)
-
 # --- make size: every board's main image against the budgets (board/common/size.sh) ---------
 SIZE_ENV = OBJDUMP=$(TGT_OBJDUMP) NM=$(TGT_NM) CC=$(TGT_CC) ISR_STACK_MAX=$(ISR_STACK_MAX) \
            CFLAGS="$(filter-out -MMD -MP -fstack-usage,$(TGT_CFLAGS))"
@@ -104,7 +97,7 @@ debug:
 	$(if $($(FLASH_BOARD)_DEBUG),$($(FLASH_BOARD)_DEBUG),@echo "debug: $(FLASH_BOARD) has no debug recipe"; exit 2)
 
 # --- the portable core on other cores (tests/sh/target_build.sh) ----------------------------
-# firmware/*.c compiled warning-free for each, objects under build/core-<arch>/; core-size-<arch>
+# all of firmware/ (the core, its tasks, its packing) compiled warning-free for each, objects under build/core-<arch>/; core-size-<arch>
 # prints their sizes (text, data, bss per object, then the total).
 CORE_ARCHS := cortex-m0plus cortex-m7 rv32imac
 core_cortex-m0plus_CC := $(TGT_PREFIX)gcc
@@ -113,7 +106,7 @@ core_cortex-m7_CC := $(TGT_PREFIX)gcc
 core_cortex-m7_FLAGS := -mcpu=cortex-m7 -mthumb -mfloat-abi=hard -mfpu=fpv5-d16
 core_rv32imac_CC := riscv64-unknown-elf-gcc
 core_rv32imac_FLAGS := -march=rv32imac -mabi=ilp32 -nostdlib
-CORE_CFLAGS = $(STD) -O2 $(WARN) $(INC) -ffreestanding -ffunction-sections -fdata-sections \
+CORE_CFLAGS = $(STD) -O2 $(WARN) $(FW_INC) -ffreestanding -ffunction-sections -fdata-sections \
               -fstack-usage -MMD -MP
 define CORE_ARCH
 $(BUILD)/core-$(1)/%.o: firmware/%.c
@@ -121,7 +114,7 @@ $(BUILD)/core-$(1)/%.o: firmware/%.c
 	@$$(if $$(Q),echo "  CC $(1)  $$<")
 	$$(Q)$$(core_$(1)_CC) $$(CORE_CFLAGS) $$(core_$(1)_FLAGS) -c $$< -o $$@
 .PHONY: core-size-$(1)
-core-size-$(1): $$(patsubst firmware/%.c,$(BUILD)/core-$(1)/%.o,$(FW_SRCS))
+core-size-$(1): $$(patsubst firmware/%.c,$(BUILD)/core-$(1)/%.o,$(FW_SRCS) $(FW_TASK_SRCS) $(FW_COMM_SRCS))
 	@echo "core on $(1) ($$(core_$(1)_CC) $$(core_$(1)_FLAGS)):"
 	@$$(subst gcc,size,$$(core_$(1)_CC)) -t $$^
 endef

@@ -1,4 +1,4 @@
-/* The block convention of the background task (hal/bg_task.h): one run per closed block, in
+/* The block convention of the background task (firmware/task/bg_task.h): one run per closed block, in
  * order, and an overrun for every run that starts after its block's results are due. */
 #include "check.h"
 #include "bg_task.h"

@@ -1,4 +1,4 @@
-/* The CAN output (board/common/can_msg.c, host_sim/can_dbc.c) against hand-derived values: the
+/* The CAN output (firmware/comm/can_msg.c, host_sim/can_dbc.c) against hand-derived values: the
  * CRC-8 check value, the E2E profile 1 CRC of a frame by AUTOSAR's own chained definition, the
  * bytes of a packed message, the schedule, the SLCAN text and the calibration's checks. */
 #include "check.h"

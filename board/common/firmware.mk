@@ -14,7 +14,7 @@ TGT_NM      := $(TGT_PREFIX)nm
 # Both boards are Cortex-M4F. The core is integer-only; the FPU is enabled at reset anyway so
 # that a board may use it (and -mfloat-abi=hard picks the matching libgcc).
 M4_FLAGS   := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
-TGT_CFLAGS := $(STD) -O2 -g $(WARN) $(INC) -Iboard/common $(M4_FLAGS) -MMD -MP \
+TGT_CFLAGS := $(STD) -O2 -g $(WARN) $(FW_INC) -Iboard/common $(M4_FLAGS) -MMD -MP \
               -ffreestanding -ffunction-sections -fdata-sections -fstack-usage -fno-common
 # The PWM interrupt's stack budget (software frames, the whole call chain; the exception entry's
 # hardware frame comes on top). No single frame on its path may exceed it (gcc checks each
@@ -36,8 +36,7 @@ $(BUILD)/%/obj/board/common/libc_min.o: TGT_EXTRA := -fno-tree-loop-distribute-p
 TGT_LDFLAGS := $(M4_FLAGS) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--fatal-warnings
 TGT_LDLIBS  := -lgcc
 
-# The board-independent sources in every image that runs the observer.
-FW_TASK_SRCS := hal/pwm_task.c hal/bg_task.c hal/est_task.c
+# The board-independent sources on the interrupt's path in every image that runs the observer.
 FW_ISR_SRCS  := $(FW_SRCS) $(FW_TASK_SRCS)
 
 # The calibration, from the calibration compiler: defaults, or PARAMS=file.

@@ -52,7 +52,7 @@ sum_of() {   # sum_of FIELD PATTERN: total of column FIELD over the objects matc
 core=$(sum_of 2 '^firmware/(observer|trig_table|crc32)\.o$')
 fw_all=$(sum_of 2 '^firmware/')
 fw_ram=$(sum_of 3 '^firmware/')
-task_ram=$(sum_of 3 '^hal/pwm_task\.o$')
+task_ram=$(sum_of 3 '^firmware/task/pwm_task\.o$')
 
 # sizeof(obs_state_t) and sizeof(obs_calib_t), as the target compiler lays them out.
 probe=$dir/size_probe
@@ -82,7 +82,7 @@ echo "  firmware/ all     $fw_all B flash, $fw_ram B static RAM (every firmware/
 verdict "$state" "$STATE_MAX"
 echo "  observer state    $state B RAM, sizeof(obs_state_t) (budget $STATE_MAX B: $v)"
 echo "  calibration       $calib B flash, sizeof(obs_calib_t)"
-echo "  PWM task RAM      $task_ram B: hal/pwm_task.o's static data (observer and diagnosis state, last output)"
+echo "  PWM task RAM      $task_ram B: firmware/task/pwm_task.o's static data (observer and diagnosis state, last output)"
 echo "$stack_line" | sed 's/^/  isr chain         /'
 if [ -n "$stack" ]; then
     verdict "$stack" "$ISR_STACK_MAX"

@@ -10,10 +10,9 @@ G474_B := nucleo_g474re
 ANGLE ?= encoder
 G474_ISR := board/nucleo_g474re/hal_g474.c board/nucleo_g474re/main.c \
             board/nucleo_g474re/angle_$(ANGLE).c
-G474_SRCS := board/common/startup.c board/common/libc_min.c board/common/frame.c \
-             board/common/telemetry.c board/common/can_msg.c board/nucleo_g474re/fdcan.c \
+G474_SRCS := board/common/startup.c board/common/libc_min.c board/nucleo_g474re/fdcan.c \
              board/nucleo_g474re/vectors.c board/nucleo_g474re/clock.c \
-             $(G474_ISR) $(FW_SRCS) $(FW_TASK_SRCS)
+             $(G474_ISR) $(FW_SRCS) $(FW_TASK_SRCS) $(FW_COMM_SRCS)
 nucleo_g474re_CFLAGS :=
 
 $(eval $(call FW_BOARD,$(G474_B)))

@@ -1,5 +1,5 @@
 /* FDCAN1 of the G474 in classic CAN 2.0 mode, transmit only: the CAN output of the estimates
- * (board/common/can_msg.h) at 500 kbit/s on PA12 (TX) / PA11 (RX), AF9. The NUCLEO-G474RE has
+ * (firmware/comm/can_msg.h) at 500 kbit/s on PA12 (TX) / PA11 (RX), AF9. The NUCLEO-G474RE has
  * no CAN transceiver: wire one (e.g. a 3.3 V TJA1051T/3 or SN65HVD230) to CN10 pins 12 (PA12,
  * to its TXD) and 14 (PA11, from its RXD), with 120 ohm at each end of the bus. */
 #ifndef FDCAN_H

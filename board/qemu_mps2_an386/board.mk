@@ -16,8 +16,7 @@ $(eval $(call FW_IMAGE,$(QEMU_B),hello,$(QEMU_COMMON) board/qemu_mps2_an386/hell
 # The replay image. On the interrupt's path: the HAL (TIMER0 handler, converter reads) and
 # main.c's hook and measuring task.
 QEMU_ISR := board/qemu_mps2_an386/hal_mps2.c board/qemu_mps2_an386/main.c
-QEMU_SRCS := $(QEMU_COMMON) $(QEMU_ISR) board/common/frame.c board/common/telemetry.c board/common/can_msg.c \
-             $(FW_SRCS) $(FW_TASK_SRCS)
+QEMU_SRCS := $(QEMU_COMMON) $(QEMU_ISR) $(FW_SRCS) $(FW_TASK_SRCS) $(FW_COMM_SRCS)
 $(eval $(call FW_IMAGE,$(QEMU_B),$(QEMU_B),$(QEMU_SRCS),$(QEMU_LD),$(QEMU_ISR)))
 
 # make size (no image budget: the emulated board has 4 MB).

@@ -7,7 +7,7 @@
  *   out=FILE    optional: every output, obs_output_t records (64 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
- *   can         send the CAN frames (board/common/can_msg.h) as SLCAN text on UART1 from the
+ *   can         send the CAN frames (firmware/comm/can_msg.h) as SLCAN text on UART1 from the
  *               background loop, time stamp = the sample's time in ms modulo 60000
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
  *   sync        no interrupt: the main loop calls the PWM period's handler itself, then

@@ -83,7 +83,7 @@ replay)
     cmp "$dir/can.log" "$dir/host_can.log" || die "the image's CAN frames ($dir/can.log) differ from build/host/replay --can-log's"
     [ "$(stat can_overrun)" = 0 ] || die "the image lost $(stat can_overrun) CAN cycles (background loop late)"
     # a background run after its results were due would have used unwritten results
-    # (hal/bg_task.h): the replay must have none (the timing runs of bench, at QEMU's slow
+    # (firmware/task/bg_task.h): the replay must have none (the timing runs of bench, at QEMU's slow
     # virtual clock, may)
     [ "$(stat bg_overruns)" = 0 ] || die "the background task overran $(stat bg_overruns) times"
     echo "qemu-replay: $n samples bit-identical (host replay vs QEMU image), $frames telemetry frames equal to the host's outputs, estimates CSV equal to build/host/replay's, $(stat can_cycles) CAN cycles ($(wc -l <"$dir/can.log") frames) equal to build/host/replay --can-log's"

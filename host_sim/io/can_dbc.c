@@ -95,7 +95,7 @@ int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, 
 int can_calib_write_c(FILE *f, const can_calib_t *cc)
 {
     size_t i;
-    fputs("\n/* The CAN output (board/common/can_msg.h). */\n#include \"can_msg.h\"\n\n"
+    fputs("\n/* The CAN output (firmware/comm/can_msg.h). */\n#include \"can_msg.h\"\n\n"
           "const can_calib_t can_calib = {\n", f);
     fprintf(f, "    .base_id = %luu,\n    .period_samples = %luu,\n    .k = {",
             (unsigned long)cc->base_id, (unsigned long)cc->period_samples);

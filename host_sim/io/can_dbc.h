@@ -1,4 +1,4 @@
-/* The host side of the CAN output (board/common/can_msg.h): its calibration from the params,
+/* The host side of the CAN output (firmware/comm/can_msg.h): its calibration from the params,
  * the DBC that describes it, and the decoding of frames back into SI estimates. */
 #ifndef CAN_DBC_H
 #define CAN_DBC_H

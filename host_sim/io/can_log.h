@@ -1,6 +1,6 @@
 /* CAN captures on the host: candump -l logs ("(1.010000) can0 3A0#0E031027F0D81027") and SLCAN
  * text ("t3A580E031027F0D810271234\r", as the QEMU board sends it on UART1), read line by line
- * and assembled into cycles of the message set (board/common/can_msg.h) with the E2E checks.
+ * and assembled into cycles of the message set (firmware/comm/can_msg.h) with the E2E checks.
  *
  * Time: a candump line carries its own. An SLCAN line carries ms modulo 60000; the reader
  * unwraps it and puts it on the transmit grid (cycle n at sample n * period_samples): that

@@ -26,7 +26,7 @@ int target_write_output(FILE *f, const obs_output_t *o);   /* 0 or -1 */
 /* One samples record: the converters' sample and the brake switch (HAL_BRAKE_*). 0 or -1. */
 int target_write_sample(FILE *f, const obs_sample_t *s, unsigned brake);
 
-/* A telemetry capture, frame by frame (board/common/frame.h): hunts for the sync, checks
+/* A telemetry capture, frame by frame (firmware/comm/frame.h): hunts for the sync, checks
  * version, length and CRC, resynchronises byte by byte after anything that fails, and counts
  * what it met. Constant memory. */
 typedef struct {

@@ -3,11 +3,12 @@
  *
  *   calib [--params FILE] [--out-c FILE.c] [--dbc FILE.dbc] [--signals] [--keys]
  *
- * --dbc writes the DBC of the CAN output (board/common/can_msg.h): fixed scaling, identifiers
- * from can.base_id; with the defaults it is the checked-in board/common/ev_observer.dbc.
- * Without --params the defaults are used. Prints a summary of the derived constants and full
+ * --dbc writes the DBC of the CAN output (firmware/comm/can_msg.h): fixed scaling, identifiers
+ * from can.base_id; with the defaults it is the checked-in firmware/comm/ev_observer.dbc.
+ * FILE "-" is stdout, for either. Without --params the defaults are used. Prints a summary of the derived constants and full
  * scales; --signals (the Markdown table of every signal) and --keys (the params key table)
- * print their table instead, so that the output can go straight into the README.
+ * print their table instead, so that the output can go straight into the README; an output on
+ * stdout replaces the summary.
  * Exit status: 0 done, 2 bad input (FILE:LINE: key: why on stderr), 1 cannot write output. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -18,6 +19,7 @@
 #include "cli.h"
 #include "estimates.h"
 #include "params.h"
+#include "recording.h"
 #include "reference.h"
 
 static void usage(void)
@@ -91,42 +93,34 @@ static int put_dbc(FILE *f, const outputs_t *o)
     return can_dbc_write(f, o->cc->base_id, o->p->can_rate_hz);
 }
 
-/* Write a file to a temporary name and rename it over `path` only when complete. */
-static int write_file(const char *path, int (*put)(FILE *, const outputs_t *), const outputs_t *o)
+/* One output (outfile_t: a temporary name renamed over `path` when complete; "-" is stdout).
+ * Sets *to_stdout when it went there, so that the summary does not follow it. */
+static int write_file(const char *path, int (*put)(FILE *, const outputs_t *), const outputs_t *o,
+                      int *to_stdout)
 {
-    size_t n = strlen(path) + sizeof ".tmp";
-    char *tmp = malloc(n);
-    FILE *f;
-    int rc = -1;
-    if (tmp == NULL) {
-        fprintf(stderr, "%s: out of memory\n", path);
+    outfile_t out;
+    char err[REC_ERR_MAX];
+    if (outfile_open(&out, path, "w", err, sizeof err) != 0) {
+        fprintf(stderr, "calib: %s\n", err);
         return -1;
     }
-    (void)snprintf(tmp, n, "%s.tmp", path);
-    f = fopen(tmp, "w");
-    if (f == NULL) {
-        perror(tmp);
-    } else {
-        int wr = put(f, o);
-        if (fclose(f) != 0 || wr != 0) {
-            fprintf(stderr, "%s: write error\n", tmp);
-        } else if (rename(tmp, path) != 0) {
-            perror(path);
-        } else {
-            rc = 0;
-        }
-        if (rc != 0) {
-            (void)remove(tmp);
-        }
+    *to_stdout |= out.is_stdout;
+    if (put(out.f, o) != 0) {
+        outfile_abort(&out, "write error");
+        fprintf(stderr, "calib: %s: write error\n", out.path);
+        return -1;
     }
-    free(tmp);
-    return rc;
+    if (outfile_commit(&out, err, sizeof err) != 0) {
+        fprintf(stderr, "calib: %s\n", err);
+        return -1;
+    }
+    return 0;
 }
 
 int main(int argc, char **argv)
 {
     const char *params_path = NULL, *out_c = NULL, *dbc = NULL;
-    int want_signals = 0, want_keys = 0, i;
+    int want_signals = 0, want_keys = 0, to_stdout = 0, i;
     params_t p;
     params_src_t src;
     obs_calib_t calib;
@@ -163,16 +157,9 @@ int main(int argc, char **argv)
     o.fs = &fs;
     o.cc = &cc;
     o.p = &p;
-    if (out_c != NULL && write_file(out_c, put_c, &o) != 0) {
+    if ((out_c != NULL && write_file(out_c, put_c, &o, &to_stdout) != 0) ||
+        (dbc != NULL && write_file(dbc, put_dbc, &o, &to_stdout) != 0)) {
         return 1;
-    }
-    if (dbc != NULL) {
-        if (strcmp(dbc, "-") == 0) {
-            return put_dbc(stdout, &o) != 0 || fflush(stdout) != 0 ? 1 : 0;
-        }
-        if (write_file(dbc, put_dbc, &o) != 0) {
-            return 1;
-        }
     }
 
     if (want_keys) {
@@ -184,7 +171,7 @@ int main(int argc, char **argv)
         }
         print_signals(stdout, &fs);
     }
-    if (!want_keys && !want_signals) {
+    if (!want_keys && !want_signals && !to_stdout) {
         print_summary(src.file, &p, &fs);
     }
     if (fflush(stdout) != 0) {

@@ -1,6 +1,6 @@
 /* decode: a telemetry capture (the bytes a board sent on its UART, frame format in
- * board/common/frame.h) or a CAN capture (a candump -l log or SLCAN text, the messages of
- * board/common/can_msg.h, told apart by the first byte) in, the estimates CSV out, one row per good frame, t_s = sample index /
+ * firmware/comm/frame.h) or a CAN capture (a candump -l log or SLCAN text, the messages of
+ * firmware/comm/can_msg.h, told apart by the first byte) in, the estimates CSV out, one row per good frame, t_s = sample index /
  * pwm_hz and the values in SI units from the calibration's full scales (the same --params the
  * firmware was built with).
  *

@@ -12,7 +12,7 @@
  * pack and host read the recording with the same reader (recording.h) and so the same
  * conversion to counts; host runs the counts through the host HAL stub and the same PWM task
  * and observer_step as build/host/replay. csv writes the estimates CSV (t_s = k / pwm_hz).
- * frames encodes every Nth output as the boards send it (board/common/frame.c), sample index =
+ * frames encodes every Nth output as the boards send it (firmware/comm/frame.c), sample index =
  * record index: a capture for testing the decoder without a board. frames-check reads a
  * capture strictly and checks every frame, field by field, against the output of the sample it
  * names (frames in increasing sample order, as a board sends them).

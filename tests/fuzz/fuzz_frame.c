@@ -1,4 +1,4 @@
-/* libFuzzer target: the telemetry frame decoder (board/common/frame.c), the way the host
+/* libFuzzer target: the telemetry frame decoder (firmware/comm/frame.c), the way the host
  * decoder (host_sim/tools/decode.c) meets a byte stream: at every offset. Properties: no crash
  * or sanitizer report; a frame that decodes re-encodes to exactly its bytes (the decoder
  * accepts nothing the encoder would not write). */

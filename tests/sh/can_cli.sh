@@ -5,13 +5,13 @@
 # DBC (each skips with one line naming its Debian package when missing).
 . tests/sh/lib.sh
 
-DBC=board/common/ev_observer.dbc
+DBC=firmware/comm/ev_observer.dbc
 
 dbc_in_sync() {
     "$H/calib" --dbc "$T/gen.dbc" >/dev/null || return 1
     cmp "$T/gen.dbc" "$DBC" || { echo "$DBC is not what build/host/calib --dbc writes: run it"; diff "$T/gen.dbc" "$DBC" | head; return 1; }
 }
-ok "board/common/ev_observer.dbc is build/host/calib --dbc's output" dbc_in_sync
+ok "firmware/comm/ev_observer.dbc is build/host/calib --dbc's output" dbc_in_sync
 
 base_id_follows_params() {
     printf '[can]\nbase_id = 256\nrate_hz = 50\n' >"$T/b.ini"

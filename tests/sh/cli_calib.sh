@@ -45,14 +45,24 @@ unknown_option() {
 out_c_written() {
     printf '[vehicle]\nmass_kg = 1600\n' >"$T/good.ini"
     "$C" --params "$T/good.ini" --out-c "$T/calib_out.c" >/dev/null || return 1
-    [ -s "$T/calib_out.c" ] && [ ! -e "$T/calib_out.c.tmp" ] && grep -q 'obs_calib' "$T/calib_out.c"
+    [ -s "$T/calib_out.c" ] && grep -q 'obs_calib' "$T/calib_out.c" || return 1
+    for f in "$T"/calib_out.c.tmp*; do [ ! -e "$f" ] || { echo "left behind: $f"; return 1; }; done
+}
+
+# "-" is stdout, as for every other tool: the same bytes as the file, no summary after them, and
+# no file named "-" (run in $T, where it would appear).
+out_c_stdout() {
+    out_c_written || return 1
+    (cd "$T" && "$OLDPWD/$C" --params good.ini --out-c - >stdout.c) || return 1
+    [ ! -e "$T/-" ] || { echo "a file named - was written"; return 1; }
+    cmp "$T/stdout.c" "$T/calib_out.c"
 }
 
 host_compiles() {
-    gcc -std=c99 -Wall -Wextra -Werror -Ifirmware -Iboard/common -c "$T/calib_out.c" -o "$T/calib_host.o"
+    gcc -std=c99 -Wall -Wextra -Werror -Ifirmware -Ifirmware/comm -c "$T/calib_out.c" -o "$T/calib_host.o"
 }
 arm_compiles() {
-    arm-none-eabi-gcc -std=c99 -mcpu=cortex-m4 -mthumb -Wall -Wextra -Werror -Ifirmware -Iboard/common \
+    arm-none-eabi-gcc -std=c99 -mcpu=cortex-m4 -mthumb -Wall -Wextra -Werror -Ifirmware -Ifirmware/comm \
         -c "$T/calib_out.c" -o "$T/calib_arm.o"
 }
 
@@ -74,6 +84,7 @@ ok "calib: missing file" sh -c "\"$C\" --params \"$T/none.ini\" 2>\"$T/none.err\
 ok "calib: error on stdin" stdin_error
 ok "calib: unknown option exits 2" unknown_option
 ok "calib --out-c writes the file, no temp left" out_c_written
+ok "calib --out-c - writes the same C to stdout, and no file named -" out_c_stdout
 ok "calib --out-c output compiles (host gcc)" host_compiles
 if command -v arm-none-eabi-gcc >/dev/null 2>&1; then
     ok "calib --out-c output compiles (arm-none-eabi-gcc)" arm_compiles

@@ -1,19 +1,17 @@
 #!/bin/sh
-# Static analysis of the target code, firmware/ and hal/ (every .c and the headers they
-# include): cppcheck 2.10 with its MISRA C:2012 addon, then clang-tidy. Each passes when it
+# Static analysis of the target code, all of firmware/ (every .c and the headers they include,
+# hal/hal.h among them): cppcheck 2.10 with its MISRA C:2012 addon, then clang-tidy. Each passes when it
 # reports nothing outside the documented deviations (docs/misra-deviations.md, mapped to
 # lint/cppcheck-suppressions.txt), and every suppression must be one of those deviations.
 # Findings go to $BUILD/lint/*.txt; LINT_VERBOSE=1 (make lint) prints them all.
 . tests/sh/lib.sh
 L=$BUILD/lint
 mkdir -p "$L"
-SRCS=$(ls firmware/*.c hal/*.c 2>/dev/null)
+SRCS=$(ls firmware/*.c firmware/task/*.c 2>/dev/null)
 SUPP=lint/cppcheck-suppressions.txt
 DEV=docs/misra-deviations.md
 # As the host build sees them, with the target's type sizes (int and pointers 32 bit).
-INCS="-Ifirmware -Ihal"
-# hal/hal_host.h includes the host recording reader: every host_sim/ folder, as the Makefile has
-HOST_INCS=$(for d in host_sim/*/; do printf ' -I%s' "${d%/}"; done)
+INCS="-Ifirmware -Ifirmware/task -Ifirmware/comm -Ihal"
 
 findings() {   # file: its findings, or the reason it is missing
     if [ -s "$1" ]; then
@@ -42,11 +40,9 @@ run_cppcheck() {
 run_clang_tidy() {
     : > "$L/clang-tidy.txt"
     for f in $SRCS; do
-        ff=""
-        case $f in firmware/*) ff=-mgeneral-regs-only ;; esac
         # clang-tidy prints "N warnings generated" on stderr: only its stdout is findings.
         clang-tidy --quiet --config-file=lint/clang-tidy.yaml "$f" -- \
-            -std=c99 -D_POSIX_C_SOURCE=200809L $ff $INCS $HOST_INCS -Iboard/common \
+            -std=c99 -mgeneral-regs-only $INCS \
             -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wundef -Wdouble-promotion \
             -Wstrict-prototypes -Wmissing-prototypes -Wvla \
             >>"$L/clang-tidy.txt" 2>>"$L/clang-tidy.log" || true

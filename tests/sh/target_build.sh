@@ -1,4 +1,4 @@
-# The portable core (firmware/*.c) on other cores than the boards' Cortex-M4: it compiles with
+# The portable firmware (all of firmware/) on other cores than the boards' Cortex-M4: it compiles with
 # the project's warnings as errors for Cortex-M0+, Cortex-M7 and RV32IMAC, and its size on each
 # is printed. A missing cross compiler skips that core with one line naming the Debian package
 # (a failure under REQUIRE_ALL=1).

@@ -67,7 +67,7 @@ ok "qemu-replay: image outputs, telemetry frames and CAN frames bit-identical to
 if have_py "the QEMU image's CAN capture decoded by python-can + canmatrix" "can canmatrix" "python3-can python3-canmatrix"; then
     for cap in can.slcan can.log; do
         ok "python-can reads the image's $cap, canmatrix decodes it: within one DBC step of the host replay" \
-            "$PY" tests/can_check.py compare board/common/ev_observer.dbc "$T/r/$cap" "$T/r/replay.csv" 20000 100
+            "$PY" tests/can_check.py compare firmware/comm/ev_observer.dbc "$T/r/$cap" "$T/r/replay.csv" 20000 100
         [ -f "$T/out" ] && sed -n "s/^  \(id_A .*\)/  can steps (QEMU $cap): \1/p" "$T/out"
     done
 fi

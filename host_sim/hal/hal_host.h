@@ -1,7 +1,7 @@
-/* Host-only extras of the HAL stub (hal/host_stub.c): the "interrupt" is a loop over a
- * recording. Attach a reader, register the PWM task as a board would, then hal_host_run()
- * fires the task once per sample, with hal_currents_read()/hal_angle_read() returning that
- * sample's counts. */
+/* The host's board: hal.h played from a recording (host_sim/hal/hal_host.c), plus its extras.
+ * The "interrupt" is a loop over a recording. Attach a reader, register the PWM task as a board
+ * would, then hal_host_run() fires the task once per sample, with hal_currents_read() and
+ * hal_angle_read() returning that sample's counts. */
 #ifndef HAL_HOST_H
 #define HAL_HOST_H
 

@@ -2,7 +2,7 @@
  * transmit schedule. Portable C with no HAL and no floating point, shared by the boards (which
  * send the frames: FDCAN1 on the G474, SLCAN text on the QEMU board's UART1) and the host
  * (build/host/replay --can-log writes them, build/host/decode reads them, build/host/calib --dbc
- * describes them in board/common/ev_observer.dbc). board/README.md, "CAN", has the layout.
+ * describes them in firmware/comm/ev_observer.dbc). board/README.md, "CAN", has the layout.
  *
  * Classic CAN 2.0A, 500 kbit/s, 8 data bytes, Intel (little-endian) byte order. Every message:
  *   byte 0      CRC-8 of AUTOSAR E2E profile 1, data ID mode BOTH (can_e2e_crc below)

@@ -1,4 +1,4 @@
-/* The estimators' place in the two-rate design (firmware/estimator.h, hal/bg_task.h): the
+/* The estimators' place in the two-rate design (firmware/estimator.h, firmware/task/bg_task.h): the
  * double-buffered hand-off by block parity, the interrupt's side (est_task_sample, every PWM
  * period, after the observer step; est_task_close at a block's last sample) and the
  * background's (est_task_run, once per closed block). During block j the interrupt adds into
@@ -36,7 +36,7 @@ void est_task_init(const obs_calib_t *calib);
 void est_task_run(const obs_calib_t *calib, uint32_t k);
 
 /* est_publish (estimator.h) in block copies: est_result_t is laid out as obs_output_t from
- * fx_q31 to fbrake_q31 (hal/est_task.c checks it), so the results go over as runs of words
+ * fx_q31 to fbrake_q31 (firmware/task/est_task.c checks it), so the results go over as runs of words
  * (ldm/stm; __builtin_memcpy, since -ffreestanding makes memcpy a call) and only the status
  * is merged field by field. The same values as est_publish (tests/test_bg_task.c checks it). */
 static inline void est_task_publish(const est_result_t *r, uint32_t enable, obs_output_t *o)
