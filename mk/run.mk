@@ -3,18 +3,27 @@
 # host_sim/sim/real_drive.params: a car 15 % heavier than the observer's params say, the built-in
 # +-5 % hills, friction brakes beyond 1.5 m/s^2 of regeneration, 0.5 A current noise; DRIVE= for
 # the paper's world), replay the recording through the HAL stub and the fixed-point observer
-# beside the double reference (replay --compare), and print both tables: fixed point vs double,
-# and observer vs the plant's truth. The estimates (every EVERY-th sample) land in
+# beside the double reference (replay --compare), and report it against the plant's truth.
+# It prints one screen (build/run/summary.txt, about 26 lines): the title; the car (its true
+# mass, and the payload the observer's params do not know); the drive (length, top speed, how
+# closely the plant tracked the cycle, SOC); every key the params file sets (the conditions:
+# payload, hills, brakes, noise); the estimators against the truth as build/host/estscore
+# scores them (issue 9's targets, each PASS/FAIL, on the estimates rows: the make score
+# metrics); the fixed point against the double reference (worst %FS of the signals the
+# reference computes, target 0.01 %FS); and where the files are. Every table (the plant's
+# summary, replay's compare tables, report's paper table, real-drive table and estscore's
+# lines) goes to build/run/report.txt. The estimates (every EVERY-th sample) land in
 # build/run/estimates.csv, the plots (with mass, grade and brake force when the estimates have
 # them) in build/run/report.html. PARAMS=FILE replaces DRIVE.
 # make run-slip: the same on a slip event, a launch on a low-mu patch (host_sim/sim/slip_launch
 # params and launch_cycle.csv) -> build/run-slip/.
 # make run-cycles: every cycle of $(SHARED)/cycles (*_mps.csv) under DRIVE's conditions, and
 # the slip event, each into build/cycles/NAME/ (estimates.csv, report.html, plant.txt,
-# replay.txt, report.txt), and the observer-vs-plant tables one after the other on stdout, each
+# replay.txt, report.txt, summary.txt), and their summaries one after the other on stdout, each
 # line prefixed with the drive's name.
 # make run-scenario: the same replay on a recording synthesised by inverting the observer's own
-# model (build/host/scenario), so that the observer is checked against its own equations.
+# model (build/host/scenario), so that the observer is checked against its own equations; it
+# has no truth to report against and prints replay's compare tables.
 # make bench: replay --bench on the FTP-75 cold start (10.1 M samples at 20 kHz), synthesised
 # once into build/bench/ftp75.bin. PARAMS=FILE applies to run-scenario and bench.
 # The recording run, run-slip, run-cycles and run-scenario replay is big (about 310 MB for the
@@ -22,7 +31,7 @@
 # the plant (or scenario) streams it through a pipe to replay and, run again, to report
 # (mk/drive.sh says why twice; the plant is deterministic). KEEP=1 writes it once to DIR/plant.bin
 # (run-scenario: profile.bin), which replay and report then read. Each drive also leaves the logs
-# plant.txt (run-scenario: scenario.txt), replay.txt and report.txt, what it printed, in its folder.
+# plant.txt (run-scenario: scenario.txt) and replay.txt in its folder (mk/drive.sh).
 RUN_DIR   := $(BUILD)/run
 SLIP_DIR  := $(BUILD)/run-slip
 CYC_DIR   := $(BUILD)/cycles
@@ -61,7 +70,7 @@ run-cycles: $(RUN_TOOLS)
 		n=$$1; d=$(CYC_DIR)/$$1; echo "  CYCLE   $$3 ($$2) -> $$d"; \
 		QUIET=1 $(call run_drive,$$d/plant.bin,$(RUN_TITLE) $$n,$$2,plant --cycle $$3) || \
 			{ echo "run-cycles: $$n failed (see $$d)"; return 1; }; \
-		sed "s|^|$$n: |" $$d/report.txt; \
+		sed "s|^|$$n: |" $$d/summary.txt; \
 	}; \
 	for c in $(sort $(wildcard $(SHARED)/cycles/*_mps.csv)); do \
 		one $$(basename $$c .csv) "$(DRIVE_PARAMS)" $$c || exit 1; \

@@ -36,6 +36,10 @@ static const char usage[] =
  * from 16 up are the core's own diagnostics, reported apart. */
 #define ALGO_FLAGS 0x0000ffffu
 
+/* How far the fixed-point core may stray from the double reference (README "Measured"):
+ * the line of --compare that make run's summary shows. */
+#define VS_REF_TARGET_PCT_FS 0.01
+
 /* Largest |a - b| of one signal over the run, and where. */
 typedef struct {
     double max;
@@ -148,8 +152,8 @@ static void on_sample(void)
 
 static void print_report(FILE *f, uint64_t n)
 {
-    double vf[N_SIG], vr[N_SIG], fs[N_SIG];
-    size_t i;
+    double vf[N_SIG], vr[N_SIG], fs[N_SIG], worst = -1.0;
+    size_t i, worst_sig = 0;
     int any_truth = 0;
     est_values(&run.fs, fs);
     est_values(&run.fix, vf);
@@ -166,6 +170,10 @@ static void print_report(FILE *f, uint64_t n)
         } else {
             fprintf(f, "  %-11s %12.6g %-7s %12.3e %11llu %12.6f\n", sig_col[i], fs[i],
                     sig_unit[i], 100.0 * m->max / fs[i], (unsigned long long)m->at, m->at_t_s);
+            if (100.0 * m->max / fs[i] > worst) {
+                worst = 100.0 * m->max / fs[i];
+                worst_sig = i;
+            }
         }
         any_truth |= run.truth[i] >= 0;
     }
@@ -173,6 +181,9 @@ static void print_report(FILE *f, uint64_t n)
             "a few samples apart)\n", (unsigned long long)run.flags_differ);
     fprintf(f, "  fixed-point diagnostics (status bits 16..31): 0x%08x in %llu samples\n",
             (unsigned)run.diag_bits, (unsigned long long)run.diag_samples);
+    fprintf(f, "fixed point vs double reference: max %.3e %%FS (%s at t = %.3f s), target %g %%FS"
+            "  %s\n", worst, sig_col[worst_sig], run.vs_ref[worst_sig].at_t_s, VS_REF_TARGET_PCT_FS,
+            worst <= VS_REF_TARGET_PCT_FS ? "PASS" : "FAIL");
     fprintf(f, "vx at end (t = %.6f s): fixed %.6f m/s, reference%s %.6f m/s, difference %.3e m/s\n",
             run.t_end_s, vf[SIG_vx], run.rebased ? " (the paper's open integral)" : "",
             vr[SIG_vx], vf[SIG_vx] - vr[SIG_vx]);

@@ -5,7 +5,9 @@
  * With --est (the estimates CSV that replay wrote from the same recording) it also plots the
  * real-drive estimates that the CSV and the recording both have, by column name: vehicle mass
  * (mass_kg), road grade (grade_rad) and friction-brake force (Fbrake_N); the others are skipped.
- * Bad input: message, exit 2. */
+ * On the same rows it scores issue 9's target metrics (score.h: build/host/estscore's lines).
+ * --summary FILE: what was simulated (the car, the drive, the keys the params file sets) and
+ * those metrics, on a screen, for make run (mk/drive.sh). Bad input: message, exit 2. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,6 +23,7 @@
 #include "plant.h"
 #include "pwm_task.h"
 #include "recording.h"
+#include "score.h"
 #include "svg.h"
 
 #define ERR_MAX (REC_ERR_MAX + 256)
@@ -29,12 +32,14 @@
 
 static const char usage_text[] =
     "usage: report [--params FILE] --rec REC [--est EST.csv] [--include FRAG.html]\n"
-    "              --out REPORT.html [--title TEXT]\n"
+    "              --out REPORT.html [--title TEXT] [--summary FILE]\n"
     "  --rec REC          a plant recording (plant --out), CSV or binary\n"
     "  --est EST.csv      the estimates replay wrote from REC (any --every): its mass_kg,\n"
     "                     grade_rad and Fbrake_N columns, where present, against the truth\n"
     "  --include FILE     an HTML fragment appended to the page (e.g. sweep --html)\n"
     "  --out FILE         the HTML report (- = stdout)\n"
+    "  --summary FILE     the car, the drive, the params file's keys and, with --est, the\n"
+    "                     target metrics (as estscore prints them): one screen\n"
     "Prints the observer-vs-plant error table (max and RMS in % of full scale) on stdout.\n";
 
 /* The six signals of the paper's Fig. 11, in its panel order. */
@@ -96,7 +101,7 @@ static struct {
     int col_vcmd, col_soc, col_vbat, col_ibat, col_flags;
     errstat_t all[N_SIG], moving[N_SIG], rest[N_SIG];
     double t0_s, t_last_s, bucket_s;
-    double track_max_mps, track_at_s, soc_first, soc_last, e_out_j, e_in_j, ts_s;
+    double track_max_mps, track_at_s, soc_first, soc_last, e_out_j, e_in_j, ts_s, vx_top_mps;
     double vbat_min, vbat_max, ibat_min, ibat_max;
     uint64_t n_rest;
     /* --est: the estimates CSV, its row for the current sample, and the pairs it has */
@@ -106,6 +111,9 @@ static struct {
     int drv_est[N_DRV], drv_truth[N_DRV];      /* columns, -1 if absent */
     errstat_t drv_all[N_DRV], drv_settled[N_DRV], drv_braking[N_DRV];
     double drv_last_err[N_DRV], drv_last_truth[N_DRV], drv_peak[N_DRV];
+    /* estscore's metrics on the same rows, when both files have its columns */
+    int scored, sc_est[SC_N_COL], sc_truth[SC_N_COL], col_slip;
+    score_t score;
     size_t n_buckets, cap_buckets;
     double *lo, *hi;     /* [bucket * N_TR + trace] */
     int oom, progress;
@@ -177,6 +185,14 @@ static void drv_sample(double t, int at_rest, size_t b)
         return;
     }
     braking = (col_fb >= 0 && extra(col_fb) > 0.0) || (est_fb >= 0 && run.est.val[est_fb] > 0.0);
+    if (run.scored) {
+        double tv[SC_N_COL], ev[SC_N_COL];
+        for (i = 0; i < SC_N_COL; i++) {
+            tv[i] = extra(run.sc_truth[i]);
+            ev[i] = run.est.val[run.sc_est[i]];
+        }
+        score_row(&run.score, t, tv, ev, extra(run.col_slip));
+    }
     for (i = 0; i < N_DRV; i++) {
         double e, tv;
         if (run.drv_est[i] < 0 || run.drv_truth[i] < 0) {
@@ -235,6 +251,7 @@ static void on_sample(void)
         run.t0_s = t;   /* buckets and reported times count from the first sample */
     }
     run.soc_last = soc;
+    run.vx_top_mps = fmax(run.vx_top_mps, vt[SIG_vx]);
     if (fabs(vt[SIG_vx] - vcmd) > run.track_max_mps) {
         run.track_max_mps = fabs(vt[SIG_vx] - vcmd);
         run.track_at_s = t;
@@ -319,6 +336,17 @@ static void drv_table(FILE *f, int html)
     }
 }
 
+/* estscore's lines, or why there are none. */
+static void score_table(FILE *f, const char *indent)
+{
+    if (run.scored) {
+        (void)score_print(f, &run.score, indent);
+    } else {
+        fprintf(f, "%sestscore: skipped: the estimates or the recording lack its columns\n",
+                indent);
+    }
+}
+
 static void print_table(FILE *f, uint64_t n)
 {
     size_t i;
@@ -343,6 +371,59 @@ static void print_table(FILE *f, uint64_t n)
             100.0 * (run.soc_first - run.soc_last) / run.soc_first);
     if (run.have_est) {
         drv_table(f, 0);
+        score_table(f, "  ");
+    }
+}
+
+/* The params file's own keys (not its defaults'), "section.key = value unit", wrapped. */
+static void params_set(FILE *f, const params_t *p, const params_src_t *src)
+{
+    static const char indent[] = "            ";
+    size_t k, col = 0;
+    int any = 0;
+    fprintf(f, "params:     %s", src->file);
+    col = strlen(indent) + strlen(src->file);
+    for (k = 0; k < PARAM_KEY_COUNT; k++) {
+        const param_key_t *pk = &param_keys[k];
+        char item[160];
+        int n;
+        if (src->line[k] == 0) {
+            continue;
+        }
+        n = snprintf(item, sizeof item, "%s %s.%s = %g%s%s", any ? "," : " sets", pk->section,
+                     pk->key, *(const double *)(const void *)((const char *)p + pk->offset),
+                     strcmp(pk->unit, "-") == 0 ? "" : " ", strcmp(pk->unit, "-") == 0 ? "" : pk->unit);
+        if (any && col + (size_t)n > 100) {
+            fprintf(f, ",\n%s", indent);
+            col = strlen(indent);
+            fputs(item + 2, f);
+            col += (size_t)n - 2;
+        } else {
+            fputs(item, f);
+            col += (size_t)n;
+        }
+        any = 1;
+    }
+    fputs(any ? "\n" : " (every key at its default)\n", f);
+}
+
+static void write_summary(FILE *f, const char *title, const params_t *p, const params_src_t *src)
+{
+    double m = p->vehicle_mass_kg + p->load_payload_kg;
+    fprintf(f, "%s\n", title);
+    fprintf(f, "car:        %.1f kg", m);
+    if (p->load_payload_kg != 0.0) {
+        fprintf(f, " = the observer's %.1f kg %+.1f kg of payload it must find", p->vehicle_mass_kg,
+                p->load_payload_kg);
+    }
+    fprintf(f, "; Rw %g m, G %g\n", p->vehicle_wheel_radius_m, p->vehicle_gear_ratio);
+    fprintf(f, "drive:      %.1f s at %.0f kHz, top speed %.2f m/s, tracked within %.3f m/s; "
+               "SOC %.1f -> %.1f %%\n", run.t_last_s - run.t0_s, 1e-3 / run.ts_s,
+            run.vx_top_mps, run.track_max_mps, 100.0 * run.soc_first, 100.0 * run.soc_last);
+    params_set(f, p, src);
+    if (run.have_est) {
+        fprintf(f, "estimators vs the plant's truth, on the estimates rows (build/host/estscore):\n");
+        score_table(f, "  ");
     }
 }
 
@@ -557,9 +638,10 @@ static int write_html(FILE *f, const char *title, const char *rec_path, const ch
 int main(int argc, char **argv)
 {
     const char *params_path = NULL, *rec_path = NULL, *out_path = NULL, *include = NULL;
-    const char *est_path = NULL;
+    const char *est_path = NULL, *summary_path = NULL;
     const char *title = "EV powertrain observer: the paper's FTP-75 experiment (section 3.3)";
     params_t p;
+    params_src_t src;
     obs_calib_t calib;
     outfile_t out;
     char err[ERR_MAX];
@@ -575,6 +657,7 @@ int main(int argc, char **argv)
             { "--include", &include },
             { "--out", &out_path },
             { "--title", &title },
+            { "--summary", &summary_path },
             { NULL, NULL }
         };
         int args = cli_args("report", usage_text, argc, argv, opts);
@@ -586,7 +669,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "report: --rec and --out are required\n%s", usage_text);
         return 2;
     }
-    if (cli_load_calib(params_path, &p, NULL, &calib, &run.fs) != 0) {
+    if (cli_load_calib(params_path, &p, &src, &calib, &run.fs) != 0) {
         return 2;
     }
     run.rec = rec_open(rec_path, &p, err, sizeof err);
@@ -618,6 +701,14 @@ int main(int argc, char **argv)
             run.drv_est[i] = estread_col(&run.est, drv[i].col);
             run.drv_truth[i] = rec_extra_find(run.rec, drv[i].col);
         }
+        run.scored = 1;
+        for (i = 0; i < SC_N_COL; i++) {
+            run.sc_est[i] = estread_col(&run.est, score_col[i]);
+            run.sc_truth[i] = rec_extra_find(run.rec, score_col[i]);
+            run.scored &= run.sc_est[i] >= 0 && run.sc_truth[i] >= 0;
+        }
+        run.col_slip = rec_extra_find(run.rec, "slip");
+        score_init(&run.score, p.vehicle_gravity_m_s2);
         est_advance();
     }
     run.ts_s = 1.0 / rec_rate_hz(run.rec);
@@ -663,6 +754,18 @@ int main(int argc, char **argv)
         fprintf(stderr, "report: %s: write failed\n", out_path);
         return 1;
     }
+    if (outfile_commit(&out, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 1;
+    }
+    if (summary_path == NULL) {
+        return 0;
+    }
+    if (outfile_open(&out, summary_path, "w", err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    write_summary(out.f, title, &p, &src);
     if (outfile_commit(&out, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         return 1;

@@ -2,7 +2,7 @@
 # (--out -.bin) is the file version byte for byte (so frame for frame, with the frame count in
 # the header), replay and report read it from stdin with the same results as from the file, a
 # stream cut short gives the file's error, and a drive (streamed, or KEEP=1 through the file)
-# gives the same estimates and report, fails with a failing plant's or replay's message and
+# gives the same estimates, report and summary, fails with a failing plant's or replay's message and
 # status, and leaves no recording unless KEEP=1.
 . tests/sh/lib.sh
 
@@ -69,12 +69,14 @@ drives_agree() {
     drive 1 "$T/k" >"$T/k.out" 2>"$T/k.err" || { cat "$T/k.err"; return 1; }
     [ ! -e "$T/s/plant.bin" ] && cmp "$T/k/plant.bin" "$T/file.bin" || return 1
     cmp "$T/s/estimates.csv" "$T/k/estimates.csv" || return 1
-    sed "s|$T/k/|$T/s/|" "$T/k.out" | cmp - "$T/s.out" || return 1
+    sed "s|$T/k/|$T/s/|g" "$T/k.out" | cmp - "$T/s.out" || return 1
     cmp "$T/s/estimates.csv" "$T/e_file.csv" || return 1
     sed "s|$T/k/plant.bin|\&lt;stdin\&gt;|; s|$T/k/|$T/s/|" "$T/k/report.html" | cmp - "$T/s/report.html" || return 1
-    # what it printed: the replay tables, then the report's
-    cat "$T/c_file" "$T/s/report.txt" | cmp - "$T/s.out" || return 1
-    grep -q '^plant: 240001 samples' "$T/s.err"
+    # what it printed: the summary; report.txt: the plant's log, the replay and report tables
+    cmp "$T/s/summary.txt" "$T/s.out" && [ ! -s "$T/s.err" ] || return 1
+    { grep '^plant: ' "$T/s/report.txt"; cat "$T/c_file"; sed "s|$T/e_file.csv|$T/s/estimates.csv|" "$T/t_file"; } |
+        cmp - "$T/s/report.txt" || return 1
+    grep -q '^plant: 240001 samples' "$T/s/report.txt"
 }
 ok "mk/drive.sh: streamed and KEEP=1 drives, same estimates, report and output; no recording" \
     drives_agree
