@@ -1,2 +1,3 @@
-# host_sim/report/: what the report and sweep tools draw with (SVG).
+# host_sim/report/: what the report tools draw and score with (SVG plots, the estimators' target
+# metrics that estscore and report share).
 HOSTLIB_SRCS += $(wildcard host_sim/report/*.c)

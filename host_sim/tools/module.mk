@@ -1,5 +1,3 @@
-# host_sim/tools/NAME.c is the main() of build/host/NAME, but for the libraries:
-# cli.c is the helpers they share, score.c the target metrics (estscore, report).
-TOOL_LIBS    := host_sim/tools/cli.c host_sim/tools/score.c
-HOSTLIB_SRCS += $(TOOL_LIBS)
-TOOLS        += $(patsubst host_sim/tools/%.c,%,$(filter-out $(TOOL_LIBS),$(wildcard host_sim/tools/*.c)))
+# host_sim/tools/NAME.c is the main() of build/host/NAME; cli.c is the helpers they share.
+HOSTLIB_SRCS += host_sim/tools/cli.c
+TOOLS        += $(patsubst host_sim/tools/%.c,%,$(filter-out host_sim/tools/cli.c,$(wildcard host_sim/tools/*.c)))
