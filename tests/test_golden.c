@@ -38,6 +38,7 @@
 #include "params.h"
 #include "pwm_task.h"
 #include "recording.h"
+#include "sensing.h"
 #include "reference.h"
 #include "scenario.h"
 

@@ -12,6 +12,7 @@
 
 #include "params.h"
 #include "recording.h"
+#include "sensing.h"
 #include "testutil.h"
 
 #define PI 3.14159265358979323846

@@ -5,8 +5,8 @@
  * Reading: rec_open() picks the format by content (binary magic, or a .bin name) and yields
  * per sample the time and the obs_sample_t the observer takes. A CSV with physical columns
  * (t_s, ia_A, ib_A, [ic_A], theta_m_rad) is converted to counts exactly as the converters
- * would (rec_current_to_cnt, rec_angle_to_cnt); a raw CSV (t_s, ia_cnt, ib_cnt, [ic_cnt],
- * theta_cnt) and the binary format carry counts. Every other column is an "extra" (e.g. the
+ * would (rec_current_to_cnt, rec_angle_to_cnt: sensing.h); a raw CSV (t_s, ia_cnt, ib_cnt,
+ * [ic_cnt], theta_cnt) and the binary format carry counts. Every other column is an "extra" (e.g. the
  * truth of a plant simulation), readable by name. The optional column/channel `brake` (the
  * brake-light switch, 0 or 1; binary: unsigned, scale 1, offset 0) is an input, not an extra:
  * rec_brake() gives it, HAL_BRAKE_UNKNOWN when the recording has none. Truth columns are named
@@ -26,22 +26,12 @@
 
 #include <stddef.h>
 #include <stdint.h>
-#include <stdio.h>
 #include "hal.h"
 #include "observer.h"
 #include "params.h"
 
 /* Longest error message any function here produces, with the file name. */
 #define REC_ERR_MAX 1536
-
-/* --- the converters, as the ADC and the angle sensor do it ---------------------------------- */
-
-/* Phase current to ADC count: mid-scale 2^(adc_bits-1) is 0 A, 2^(adc_bits-1) counts span
- * current_full_scale_a; rounded to nearest (halves up), clamped to 0 .. 2^adc_bits - 1. */
-uint16_t rec_current_to_cnt(const params_t *p, double i_a);
-/* Mechanical angle (any turn, either sign) to sensor count: floor(θ/2π · 2^angle_bits),
- * wrapped to 0 .. 2^angle_bits - 1. */
-uint16_t rec_angle_to_cnt(const params_t *p, double theta_m_rad);
 
 /* --- reader ---------------------------------------------------------------------------------- */
 
@@ -118,19 +108,5 @@ int rec_writer_close(rec_writer_t *w, char *err, size_t errlen);
 /* Give up: remove the temp file (CSV on stdout: end with a line "# ERROR: why"; binary on
  * stdout: just stop, short of the announced count); frees `w`. */
 void rec_writer_abort(rec_writer_t *w, const char *why);
-
-/* --- an output file that appears only when complete ----------------------------------------- */
-
-/* Any tool's output: written to "<path>.tmp.<pid>", renamed to `path` by outfile_commit.
- * path "-" is stdout (commit flushes; abort writes "# ERROR: why" and flushes). */
-typedef struct {
-    FILE *f;
-    char path[4096], tmp[4096 + 32];
-    int is_stdout;
-} outfile_t;
-
-int outfile_open(outfile_t *o, const char *path, const char *mode, char *err, size_t errlen);
-int outfile_commit(outfile_t *o, char *err, size_t errlen);
-void outfile_abort(outfile_t *o, const char *why);
 
 #endif

@@ -6,7 +6,7 @@
 #include <string.h>
 #include "diag.h"
 #include "faultinj.h"
-#include "recording.h"
+#include "sensing.h"
 
 uint32_t fr_expected_bit(int kind)
 {

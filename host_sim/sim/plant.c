@@ -6,7 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "recording.h"
+#include "sensing.h"
 
 #define PI_D 3.14159265358979323846
 #define SQRT3 1.73205080756887729353

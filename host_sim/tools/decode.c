@@ -29,6 +29,7 @@
 #include "cli.h"
 #include "estcsv.h"
 #include "params.h"
+#include "outfile.h"
 #include "recording.h"
 #include "target_io.h"
 

@@ -17,6 +17,7 @@
 #include "hal_host.h"
 #include "params.h"
 #include "pwm_task.h"
+#include "outfile.h"
 #include "recording.h"
 #include "reference.h"
 

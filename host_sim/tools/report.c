@@ -20,6 +20,7 @@
 #include "params.h"
 #include "plant.h"
 #include "pwm_task.h"
+#include "outfile.h"
 #include "recording.h"
 #include "svg.h"
 

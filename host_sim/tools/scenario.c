@@ -11,7 +11,9 @@
  * appears only when complete. Exit 0, 1 on a write error, 2 on bad options or bad input. */
 #include "cycle.h"
 #include "params.h"
+#include "outfile.h"
 #include "recording.h"
+#include "sensing.h"
 #include "scenario.h"
 
 #include <errno.h>

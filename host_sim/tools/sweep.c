@@ -22,7 +22,9 @@
 #include "estimates.h"
 #include "observer.h"
 #include "params.h"
+#include "outfile.h"
 #include "recording.h"
+#include "sensing.h"
 #include "reference.h"
 #include "svg.h"
 

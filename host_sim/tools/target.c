@@ -28,6 +28,7 @@
 #include "estcsv.h"
 #include "params.h"
 #include "pwm_task.h"
+#include "outfile.h"
 #include "recording.h"
 #include "target_io.h"
 
