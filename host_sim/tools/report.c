@@ -22,6 +22,7 @@
 #include "params.h"
 #include "plant.h"
 #include "pwm_task.h"
+#include "outfile.h"
 #include "recording.h"
 #include "score.h"
 #include "svg.h"
