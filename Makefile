@@ -37,14 +37,15 @@ FW_HOST_FLAGS := -mgeneral-regs-only
 SAN_FLAGS   := -O1 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 HOST_LDLIBS := -lm
 # Link-time optimisation of what a replay calls across files per sample (make bench): the host's
-# HAL, the PWM and background tasks (firmware/task/), the recording reader and cli_replay. LTO
+# HAL, the PWM and background tasks (firmware/task/), the recording readers (the API, binary,
+# CSV, the sensor model that converts a physical CSV's columns) and cli_replay. LTO
 # inlines those calls. Only these objects of the plain host build: the observer core stays out,
 # so that its code is the one tested; the tasks go without -mgeneral-regs-only there (gcc does
 # not inline a function of the full ISA into one without it: the HAL's reads into the task),
 # the san variant checks them with it; the san variant is built without LTO.
 HOST_LTO      := -flto=auto
 HOST_LTO_SRCS  = $(FW_TASK_SRCS) host_sim/hal/hal_host.c host_sim/io/recording.c \
-                 host_sim/tools/cli.c
+                 host_sim/io/rec_bin.c host_sim/io/rec_csv.c host_sim/io/sensing.c host_sim/tools/cli.c
 # The plain host build is not position-independent: the per-sample code reaches the tasks'
 # statics and the calibration across objects, which PIE does through the GOT (make bench: the
 # whole PWM task 31.18, 30.92, 31.16 M/s against 29.88, 28.87, 29.70 as PIE, alternating runs;

@@ -83,7 +83,7 @@ enum {
 
 typedef struct {
     /* --- constants derived once from the params (plant_init) --- */
-    params_t prm;        /* a copy: the converters (recording.h) take the params */
+    params_t prm;        /* a copy: the converters (sensing.h) take the params */
     double ts_s;
     double ld, lq, inv_ld, inv_lq, rs, flux, pp, kt, bm, jm;
     double g, eta, rw, m, grav, sin_phi, cos_phi, kair, mu;

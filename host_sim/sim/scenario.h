@@ -22,7 +22,7 @@
  * the last bit of libm's log/sin/cos.
  *
  * Quantisation is not done here: counts are made by the recording reader (or --raw) with the
- * params' adc_bits, angle_bits and current_full_scale_a (recording.h). */
+ * params' adc_bits, angle_bits and current_full_scale_a (sensing.h). */
 #ifndef SCENARIO_H
 #define SCENARIO_H
 

@@ -19,7 +19,7 @@
 #include "cli.h"
 #include "estimates.h"
 #include "params.h"
-#include "recording.h"
+#include "outfile.h"
 #include "reference.h"
 
 static void usage(void)

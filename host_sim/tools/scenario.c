@@ -13,6 +13,7 @@
 #include "params.h"
 #include "outfile.h"
 #include "recording.h"
+#include "rec_format.h"
 #include "sensing.h"
 #include "scenario.h"
 
@@ -203,12 +204,6 @@ typedef struct {
     const params_t *p;
 } sink_t;
 
-static int ends_with(const char *s, const char *suffix)
-{
-    size_t ls = strlen(s), lx = strlen(suffix);
-    return ls >= lx && strcmp(s + ls - lx, suffix) == 0;
-}
-
 /* Binary truth channels are int16: one LSB is 1/16384 of twice the envelope each can reach
  * within the sensing range (|phase current| <= I_fs, |wm| <= max_speed), or of 32 m/s^2. */
 static void truth_channels(const params_t *p, rec_channel_t ch[TRUTH_N])
@@ -235,13 +230,13 @@ static int sink_open(sink_t *s, const cfg_t *c, const params_t *p, double t0_s, 
     memset(s, 0, sizeof *s);
     s->three_phase = c->three_phase;
     s->p = p;
-    if (c->raw || ends_with(c->out_path, ".bin")) {
+    if (c->raw || rec_ends_with(c->out_path, ".bin")) {
         rec_channel_t ch[TRUTH_N];
         truth_channels(p, ch);
         s->rec = rec_writer_open(c->out_path, p, c->three_phase, t0_s, ch, TRUTH_N, err, errlen);
         return s->rec != NULL ? 0 : -1;
     }
-    if (strcmp(c->out_path, "-") != 0 && !ends_with(c->out_path, ".csv")) {
+    if (strcmp(c->out_path, "-") != 0 && !rec_ends_with(c->out_path, ".csv")) {
         snprintf(err, errlen, "%s: recording name must end in .csv or .bin (or be - for stdout)",
                  c->out_path);
         return -1;

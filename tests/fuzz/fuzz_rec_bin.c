@@ -1,4 +1,4 @@
-/* libFuzzer target: the binary recording reader (host_sim/io/recording.c); see fuzz_recording.h. */
+/* libFuzzer target: the binary recording reader (host_sim/io/rec_bin.c); see fuzz_recording.h. */
 #include "fuzz_recording.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);

@@ -1,4 +1,4 @@
-/* libFuzzer target: the CSV recording reader (host_sim/io/recording.c); see fuzz_recording.h. */
+/* libFuzzer target: the CSV recording reader (host_sim/io/rec_csv.c); see fuzz_recording.h. */
 #include "fuzz_recording.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
