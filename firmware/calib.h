@@ -42,7 +42,7 @@ typedef struct {
 #define OBS_LIN_FX  3u
 #define OBS_LIN_N   4u
 
-/* A constant factor of the estimators (firmware/estimator.c): y = floor(x k / 2^sh), for
+/* A constant factor of the estimators (est_internal.h est_mulk): y = floor(x k / 2^sh), for
  * |scale| < 2^30, with k = scale 2^sh rounded and sh the largest that keeps |k| < 2^30 (the
  * calibration compiler picks it), so that every factor keeps about 29 significant bits. */
 typedef struct {

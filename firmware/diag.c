@@ -44,7 +44,6 @@ typedef char diag_sector_bits[(DIAG_SECTORS == (1u << SECTOR_BITS)) ? 1 : -1];
 
 static uint32_t u32_max(uint32_t a, uint32_t b) { return (a > b) ? a : b; }
 static int32_t i32_max(int32_t a, int32_t b) { return (a > b) ? a : b; }
-static int32_t i32_abs(int32_t x) { return (x < 0) ? -x : x; }   /* |x| < 2^31 here */
 
 /* One Newton step of y ~ Y = 2^47 / sqrt(qn), qn in [2^30, 2^32): y (3 - qn y^2 / 2^94) / 2,
  * with qn y^2 / 2^94 in Q30 (y < 2^32, so y^2 fits 64 bits and (y^2 / 2^32) qn as well). The
@@ -466,8 +465,8 @@ static bool turn_steady(const diag_state_t *s, const turn_model_t *m)
         for (q = 0u; (q < 4u) && steady; q++) {
             const diag_sector_t *e = &s->sec[k + ((DIAG_SECTORS / 4u) * q)];
             const int32_t x = r[0];
-            steady = (i32_abs(e->dq0[0] - m->fd - r[0]) <= lim) &&
-                     (i32_abs(e->dq0[1] - m->fq - r[1]) <= lim);
+            steady = (fx_abs32(e->dq0[0] - m->fd - r[0]) <= lim) &&
+                     (fx_abs32(e->dq0[1] - m->fq - r[1]) <= lim);
             r[0] = r[1];
             r[1] = -x;   /* |x| < 2^17 */
         }
@@ -512,7 +511,7 @@ static bool open_signature(const diag_state_t *s, uint32_t x)
     const int32_t ra = s->turn.rabs[x];
     /* n sectors of ratio 1.0 (Q14) */
     const int32_t one = (int32_t)turn_count(&s->turn, DIAG_LANE_STRONG) * 16384;
-    const int32_t am = i32_abs(rm);
+    const int32_t am = fx_abs32(rm);
     const bool open_phase = (4 * ra) < one;
     const bool open_switch = ((4 * am) > one) && ((8 * (ra - am)) < one);
     return (open_phase || open_switch) &&
@@ -554,7 +553,7 @@ static void evaluate_offsets(diag_state_t *s, uint32_t *lat)
     uint32_t x;
     turn_model(s, &m, off);
     for (x = 0u; x < 3u; x++) {
-        if (i32_abs(off[x]) > s->offset_lim_q15) {
+        if (fx_abs32(off[x]) > s->offset_lim_q15) {
             offset_over = true;
         }
     }
@@ -672,7 +671,7 @@ static void close_sector(diag_state_t *s, uint32_t stamp)
         counts = (uint32_t)1u << DIAG_LANE_STRONG;
         for (x = 0u; x < 3u; x++) {
             const int32_t r = div_r(sum[x], rnm);
-            const int32_t ra = i32_abs(r);
+            const int32_t ra = fx_abs32(r);
             turn_swap(&t->rmean[x], &e->rmean[x], r);
             turn_swap(&t->rabs[x], &e->rabs[x], ra);
             if (ra < ZERO_Q14) {

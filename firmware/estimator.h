@@ -3,11 +3,16 @@
  * grade online (recursive least squares with separate forgetting, Vahidi et al. 2005), and the
  * friction-brake force, with the outputs Fx, Fzf, Fzr, ax, vx re-based on them.
  *
- * Two rates (HELPERS.md, the background task): the PWM task adds each sample into the block's
- * accumulator (est_accumulate, a few instructions), the background task runs estimator_block()
- * once per closed block of `decim` samples with that accumulator, and writes a result that the
- * PWM task copies into every output two blocks later (est_publish). The state is the caller's,
- * the calibration const (obs_calib_t.est). No HAL, no heap, no floating point.
+ * Two rates (the background task's block convention, bg_task.h): the PWM task adds each sample
+ * into the block's accumulator (est_accumulate, a few instructions), the background task runs
+ * estimator_block() once per closed block of `decim` samples with that accumulator, and writes a
+ * result that the PWM task copies into every output two blocks later (est_publish). The state is
+ * the caller's, the calibration const (obs_calib_t.est). No HAL, no heap, no floating point.
+ *
+ * The code, one file per seam (est_internal.h between them): estimator.c the block's order,
+ * est_vx.c the vx filter, est_mass.c mass and grade (RLS), est_batch.c the first launch's batch
+ * start, est_brake.c the friction brake, est_slip.c the tyre's slip and a launch's spin,
+ * est_out.c the outputs.
  *
  * Fixed-point formats of the background (all int32 unless said):
  *   V  Q16 m/s        (LSB 1.5e-5 m/s);  the fused speed is Q48 in 64 bits
@@ -26,7 +31,7 @@
 
 #define EST_TM_SHIFT 5u      /* each sample adds tm_q31 / 2^5: a block of up to 32 fits int32 */
 #define EST_WINDOW_MAX 16u   /* largest rls_window */
-#define EST_BATCH_REF 4u     /* sub-periods of the batch start's reference (estimator.c) */
+#define EST_BATCH_REF 4u     /* sub-periods of the batch start's reference (est_batch.c) */
 #define EST_BATCH_REF_SH 2u  /* EST_BATCH_REF = 2^EST_BATCH_REF_SH: its means are shifts */
 #define EST_AW_WIN 16u       /* blocks of each of the wheel acceleration's two travel windows */
 #define EST_VX_MEAN_SH 3u    /* the vx filter's measurement: the mean speed of 2^this blocks */
@@ -39,7 +44,8 @@
 #define EST_BRAKE_UNKNOWN 2u
 
 /* The ISR's hand-off for one block: written by the PWM task during the block, read and cleared
- * by the background task after it (one per block parity, HELPERS.md). */
+ * by the background task after it (one per block parity: the background task's block convention,
+ * bg_task.h). */
 typedef struct {
     int32_t tm;       /* sum of tm_q31 / 2^5 over the block's samples */
     int32_t wm;       /* wm_q31 of the block's last sample (the PLL has smoothed it already) */
@@ -59,45 +65,72 @@ typedef struct {
 #define EST_ST_MASK (OBS_ST_STANDSTILL | OBS_ST_VX_LIMIT | OBS_ST_EST_CONVERGED | \
                      OBS_ST_BRAKING | OBS_ST_WHEEL_SLIP)
 
-/* The caller-owned state (fields private to estimator.c). */
+/* The caller-owned state, one part per seam of the estimator (fields private to firmware/est*.c;
+ * est_internal.h). */
+
+/* The vx filter (est_vx.c): the steady-state Kalman filter on [vx, disturbance], its snapshots,
+ * and the rotor's and the car's travel. */
 typedef struct {
     int64_t v;                   /* fused speed, Q48 m/s */
-    int64_t u_sub;               /* F: sum of the drive force less drag over this sub-period
-                                    (1000 blocks beyond 8.4 kN: beyond 32 bits) */
-    int64_t u_mom;               /* F: its first moment, the sum of r u_r (r the block's place) */
     int64_t d;                   /* disturbance acceleration, Q56 m/s^2 */
+    /* the filter as it was one and two sub-periods ago, and the model's acceleration since
+     * (A sums): a spin or lock is seen some blocks late, and the filter goes back to before */
+    int64_t snap_v[2];
+    int32_t snap_d[2], snap_a[2];
+    uint32_t snap_n[2];
+    uint32_t slip;               /* the wheel is not the car's speed: the filter coasts */
+    uint32_t coast, rest;        /* blocks coasting; blocks at rest (up to rest_blocks) */
+    uint32_t th_prev, th_seen;   /* turn32: the last block's rotor angle; whether there is one */
+    /* blocks with a travel since the reset (at most 2 EST_AW_WIN): the windows are full */
+    uint32_t tr_n;
+    /* turn32: the car's travel in each of the last EST_VX_MEAN blocks and its sum */
+    int64_t vx_ring[EST_VX_MEAN];
+    int64_t vx_sum;
+    uint32_t vx_at;
+} est_vx_t;
+
+/* Mass and grade (est_mass.c): the RLS unknowns, covariances and what follows from them, and the
+ * sub-periods' sums and rings. */
+typedef struct {
     int32_t x1, x2;              /* m0 / (m + dm) (Q28), (m / (m + dm)) g (mu + sin(grade)) (A) */
     int32_t ratio;               /* (m + dm) / m, Q28 */
     int32_t gs;                  /* g sin(grade), A */
     int32_t p1, p2;              /* RLS covariances, P */
     int32_t m, mm;               /* mass, mass + delta-m (M) */
     est_k_t inv_mm;              /* 1 / (m + dm): F -> A */
-    int32_t d_ref;               /* A: the disturbance before the brake was pressed */
     int32_t phi_lp, z_lp;        /* A: recent means of the regressor and the output */
+    uint32_t fresh, updates;     /* the means are of another stretch; mass updates (to conv) */
+    int64_t u_sub;               /* F: sum of the drive force less drag over this sub-period
+                                    (1000 blocks beyond 8.4 kN: beyond 32 bits) */
+    int64_t u_mom;               /* F: its first moment, the sum of r u_r (r the block's place) */
+    int64_t x_sub;               /* turn32: the rotor's travel over this sub-period */
     int32_t u_ring[EST_WINDOW_MAX + 1u];  /* F: sub-period means of the drive force less drag */
     int32_t v_ring[EST_WINDOW_MAX + 1u];  /* V: sub-period means of the wheel speed */
-    /* the filter as it was one and two sub-periods ago, and the model's acceleration since
-     * (A sums): a spin or lock is seen some blocks late, and the filter goes back to before */
-    int64_t snap_v[2];
-    int32_t snap_d[2], snap_a[2];
-    uint32_t snap_n[2];
-    uint32_t ring_at, run, fresh, sub_ok, blk;
+    uint32_t ring_at, run, sub_ok, blk;
+} est_mass_t;
+
+/* The first launch's batch least squares (est_batch.c): its phase (0 waiting, 1 running, 2
+ * done), its sub-periods since the start, whether this sub-period was free of slip and brake;
+ * the regressor's integral and the reference's sums of it and of the speed (F sub-periods, V),
+ * the last sub-period's first moment of the force (F), the prior (Q28), and its sums of Psi^2,
+ * Psi w, Psi t, t w, t^2 (Psi, w in Q10 m/s, t half sub-periods). */
+typedef struct {
+    uint32_t phase, bj, sub_free;
+    int64_t psi, vr, pr;
+    int32_t phi, x1, v0, x2;     /* ..., the start's mean speed (V) and x2 (A) */
+    int64_t pp, pw, pt, tw, tt;
+} est_batch_t;
+
+/* The friction brake (est_brake.c) and the grade carried on under it. */
+typedef struct {
+    int32_t d_ref;               /* A: the disturbance before the brake was pressed */
+    uint32_t braking, hold;      /* braking; blocks mass and grade still wait after it */
     int64_t x2_lp;               /* x2 low-passed over distance, Q56 */
     int32_t x2_0, x2_k, bx;      /* A: x2 and its slope per X0 at the brake; Q16 m since */
-    uint32_t hold, coast, updates, rest;
-    uint32_t braking, slip, ok;
-    uint32_t spin;               /* the launch's wheel beyond its tyre's curve (batch_solve) */
-    /* the first launch's batch least squares (batch_step): its phase (0 waiting, 1 running,
-     * 2 done), its sub-periods since the start, whether this sub-period was free of slip and
-     * brake; the regressor's integral and the reference's sums of it and of the speed (F
-     * sub-periods, V), the last sub-period's first moment of the force (F), the prior (Q28),
-     * and its sums of Psi^2, Psi w, Psi t, t w, t^2 (Psi, w in Q10 m/s, t half sub-periods) */
-    uint32_t batch, bj, sub_free;
-    int64_t x_sub;               /* turn32: the rotor's travel over this sub-period */
-    uint32_t th_prev, th_seen;   /* turn32: the last block's rotor angle; whether there is one */
-    int64_t b_psi, b_vr, b_pr;
-    int32_t b_phi, b_x1, b_v0, b_x2;   /* ..., the start's mean speed (V) and x2 (A) */
-    int64_t b_pp, b_pw, b_pt, b_tw, b_tt;
+} est_brake_t;
+
+/* The tyre's slip (est_slip.c) and a launch's spin. */
+typedef struct {
     int32_t ft, fz;              /* F: the last block's driven tyre force and its axle's load */
     int32_t a_car;               /* A: the last block's model acceleration (tyre_force's) */
     uint32_t tyre_hold;          /* blocks mass and grade still wait after a slip near the peak */
@@ -105,6 +138,7 @@ typedef struct {
     int32_t wheel;               /* Q30: the wheel's speed over the car's, this block's slip */
     uint32_t r_slip;             /* Q15: Ft / (peak Fz) of this block's slip */
     uint32_t steep;              /* this block's slip beyond EST_SLIP_LEARN (a spin goes on) */
+    uint32_t spin;               /* the launch's wheel beyond its tyre's curve (batch_solve) */
     uint32_t ahead;              /* blocks the spin's balance still holds: 2 EST_AW_WIN while
                                     the wheel runs ahead of the model, counting down after */
     /* turn32: the rotor's travel in each of the last 2 EST_AW_WIN blocks (aw_ring[aw_at] the
@@ -112,12 +146,15 @@ typedef struct {
     int64_t aw_ring[2u * EST_AW_WIN];
     int64_t aw_s1, aw_s0;
     uint32_t aw_at;
-    /* blocks with a travel since the reset (at most 2 EST_AW_WIN): the windows are full */
-    uint32_t tr_n;
-    /* turn32: the car's travel in each of the last EST_VX_MEAN blocks and its sum */
-    int64_t vx_ring[EST_VX_MEAN];
-    int64_t vx_sum;
-    uint32_t vx_at;
+} est_slip_t;
+
+typedef struct {
+    est_vx_t vx;
+    est_mass_t mass;
+    est_batch_t batch;
+    est_brake_t brake;
+    est_slip_t slip;
+    uint32_t ok;                 /* an accepted and enabled calibration (estimator_init) */
 } est_state_t;
 
 /* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every

@@ -257,6 +257,42 @@ static inline q31_t q31_mulk(q31_t a, q31_t k) { return (q31_t)fx_rshr64((int64_
 /* |x|, saturating (|Q31_MIN| -> Q31_MAX). */
 static inline q31_t q31_abs_sat(q31_t x) { return (x < 0) ? ((x == Q31_MIN) ? Q31_MAX : -x) : x; }
 
+/* |x| for x > Q31_MIN: where the range is known, without q31_abs_sat's saturation (which costs
+ * the diagnosis' interrupt path instructions). */
+static inline int32_t fx_abs32(int32_t x) { return (x < 0) ? -x : x; }
+
+/* x limited to [lo, hi], lo <= hi. */
+static inline int32_t fx_clamp32(int32_t x, int32_t lo, int32_t hi)
+{
+    return (x < lo) ? lo : ((x > hi) ? hi : x);
+}
+
+/* 2^n as a 64-bit signed value, n <= 62: the shift is of an unsigned value, and the result
+ * fits. */
+static inline int64_t fx_pow2(unsigned n) { return (int64_t)(1ULL << n); }
+
+/* floor(a b / 2^sh), saturated to int32, 0 <= sh <= 63: the product of two fixed-point formats
+ * into a third, or of a value and a constant factor b 2^-sh (the estimators' calib.h est_k_t). */
+static inline int32_t fx_mul_asr_sat(int32_t a, int32_t b, unsigned sh)
+{
+    return q31_sat(fx_asr64((int64_t)a * b, sh));
+}
+
+/* floor(x k / 2^sh) for a 64-bit x, saturated to int32, 0 <= sh <= 63, without overflowing the
+ * product: x = hi 2^s0 + lo with s0 = min(sh, 32) and 0 <= lo < 2^s0, so x k / 2^sh =
+ * (hi k + lo k / 2^s0) / 2^(sh - s0). For s0 = 32, |hi| < 2^31; for s0 = sh, a |hi| beyond
+ * int32 saturates the result anyway, for any k but -1 (there one LSB short of Q31_MIN when
+ * lo = 0). Exact otherwise. */
+static inline int32_t fx_mul64_asr_sat(int64_t x, int32_t k, unsigned sh)
+{
+    unsigned s0 = (sh < 32u) ? sh : 32u;
+    int64_t hi = fx_asr64(x, s0);
+    uint64_t lo_u = (uint64_t)x & ((1ULL << s0) - 1U);   /* x mod 2^s0 */
+    int64_t lo = (int64_t)lo_u;
+    int64_t t = ((int64_t)q31_sat(hi) * k) + fx_asr64(lo * k, s0);
+    return q31_sat(fx_asr64(t, sh - s0));
+}
+
 /* -1 if x < 0, else 0 (the sign bit copied into every bit). */
 static inline int32_t fx_sign_mask(int32_t x) { return x >> 31; }
 

@@ -304,3 +304,67 @@ TEST(fixed_load2_store2)
     CHECK_EQ_INT(w[2], 5);
     CHECK_EQ_INT(w[3], 0x44444444);
 }
+
+/* The estimators' products (floor(a b / 2^sh) saturated, 32- and 64-bit operand), the clamp,
+ * the absolute value and the power of two, against exact 128-bit arithmetic: every shift on the edges and a sample. */
+static int64_t edge64(int k)
+{
+    static const int64_t e[] = { 0, 1, -1, 0x7FFFFFFF, -0x7FFFFFFF - 1, 0x80000000LL,
+                                 -0x80000001LL, 0xFFFFFFFFLL, 0x100000000LL, -0x100000000LL,
+                                 INT64_MAX, INT64_MIN, 0x123456789ABCDEFLL, -0x123456789ABCDEFLL };
+    return e[k % (int)(sizeof e / sizeof e[0])];
+}
+
+TEST(fixed_mul_asr_sat)
+{
+    int i, j, k;
+    unsigned sh;
+    for (sh = 0; sh < 64u; sh++) {
+        for (k = 0; k < N_EDGES * N_EDGES + 20000; k++) {
+            int32_t a = (k < N_EDGES * N_EDGES) ? edges32[k / N_EDGES] : rnd32();
+            int32_t b = (k < N_EDGES * N_EDGES) ? edges32[k % N_EDGES] : (rnd32() >> (k % 31));
+            int64_t x = (k < N_EDGES * N_EDGES) ? edge64(k) : ((int64_t)rnd64() >> (k % 63));
+            i128 want = clamp(floor_div_pow2((i128)a * b, sh), Q31_MIN, Q31_MAX);
+            i128 want64 = clamp(floor_div_pow2((i128)x * b, sh), Q31_MIN, Q31_MAX);
+            if (fx_mul_asr_sat(a, b, sh) != want ||
+                (b != -1 && fx_mul64_asr_sat(x, b, sh) != want64)) {
+                CHECK_EQ_INT(fx_mul_asr_sat(a, b, sh), (long long)want);
+                CHECK_EQ_INT(fx_mul64_asr_sat(x, b, sh), (long long)want64);
+                break;
+            }
+        }
+    }
+    CHECK_EQ_INT(fx_mul_asr_sat(Q31_MIN, Q31_MIN, 0u), Q31_MAX);   /* 2^62 saturates */
+    CHECK_EQ_INT(fx_mul_asr_sat(Q31_MIN, Q31_MIN, 31u), Q31_MAX);  /* 2^31: one beyond */
+    CHECK_EQ_INT(fx_mul_asr_sat(Q31_MIN, Q31_MIN, 32u), 0x40000000);
+    CHECK_EQ_INT(fx_mul_asr_sat(Q31_MIN, Q31_MAX, 31u), -0x7FFFFFFF);
+    CHECK_EQ_INT(fx_mul_asr_sat(-1, 1, 63u), -1);                  /* floor, not truncation */
+    CHECK_EQ_INT(fx_mul64_asr_sat(INT64_MAX, Q31_MAX, 63u), Q31_MAX - 1);   /* 2^31 - 1 - 2^-32 */
+    CHECK_EQ_INT(fx_mul64_asr_sat(INT64_MIN, Q31_MIN, 63u), Q31_MAX);       /* 2^31 saturates */
+    CHECK_EQ_INT(fx_mul64_asr_sat(INT64_MIN, Q31_MAX, 62u), -0x7FFFFFFF - 1);
+    CHECK_EQ_INT(fx_mul64_asr_sat(0x100000000LL, 2, 0u), Q31_MAX);
+    CHECK_EQ_INT(fx_mul64_asr_sat(-0x100000000LL, 2, 0u), Q31_MIN);
+    CHECK_EQ_INT(fx_mul64_asr_sat(-3, 1, 1u), -2);
+    /* the one exception: k = -1, |x| / 2^sh just beyond int32 and x a multiple of 2^sh */
+    CHECK_EQ_INT(fx_mul64_asr_sat(0x80000000LL, -1, 0u), Q31_MIN + 1);
+    for (i = 0; i < N_EDGES; i++) {
+        for (j = 0; j < N_EDGES; j++) {
+            int32_t lo = edges32[i] < edges32[j] ? edges32[i] : edges32[j];
+            int32_t hi = edges32[i] < edges32[j] ? edges32[j] : edges32[i];
+            for (k = 0; k < N_EDGES; k++) {
+                int32_t x = edges32[k];
+                CHECK_EQ_INT(fx_clamp32(x, lo, hi), x < lo ? lo : (x > hi ? hi : x));
+            }
+        }
+    }
+    for (k = 0; k < N_EDGES + 100000; k++) {   /* fx_abs32 on its domain, x > Q31_MIN */
+        int32_t x = (k < N_EDGES) ? edges32[k] : rnd32();
+        if (x != Q31_MIN && (i128)fx_abs32(x) != ((i128)x < 0 ? -(i128)x : (i128)x)) {
+            CHECK_EQ_INT(fx_abs32(x), (x < 0) ? -(long long)x : (long long)x);
+            break;
+        }
+    }
+    for (sh = 0; sh <= 62u; sh++) {
+        CHECK_EQ_INT(fx_pow2(sh), (long long)((i128)1 << sh));
+    }
+}

@@ -52,7 +52,7 @@ define FW_BOARD
 $(BUILD)/$(1)/obj/%.o: %.c
 	@mkdir -p $$(@D)
 	@$$(if $$(Q),echo "  CC $(1)  $$<")
-	$$(Q)$$(TGT_CC) $$(TGT_CFLAGS) $$($(1)_CFLAGS) $$(TGT_EXTRA) $$(if $$(filter firmware/observer.c,$$<),$$(OBS_CFLAGS)) $$(if $$(filter firmware/estimator.c,$$<),$$(BG_CFLAGS)) -c $$< -o $$@
+	$$(Q)$$(TGT_CC) $$(TGT_CFLAGS) $$($(1)_CFLAGS) $$(TGT_EXTRA) $$(if $$(filter firmware/observer.c,$$<),$$(OBS_CFLAGS)) $$(if $$(filter firmware/est%.c,$$<),$$(BG_CFLAGS)) -c $$< -o $$@
 
 # Rebuild the calibration when PARAMS names another file (calib.args holds the name).
 $(BUILD)/$(1)/gen/calib.args: FORCE
