@@ -165,7 +165,7 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
         return fail(err, errlen, "estimator.batch_s: %g RLS periods, must be at most 200",
                     floor(p->estimator_batch_s / (decim * tb) + 0.5));
     }
-    {   /* the batch's reference and at least two sub-periods after it (estimator.c batch_step) */
+    {   /* the batch's reference and at least two sub-periods after it (est_batch.c est_batch_step) */
         double bn = floor(p->estimator_batch_s / (decim * tb) + 0.5);
         if (bn != 0.0 && bn < (double)(EST_BATCH_REF + 3u)) {
             return fail(err, errlen, "estimator.batch_s: %g RLS periods, must be 0 (off) or at "
