@@ -4,9 +4,9 @@
  * scale of every signal.
  *
  * Integrity: `crc32` is crc32_ieee() over all bytes before it (offsetof(obs_calib_t, crc32)),
- * `version` must be OBS_CALIB_VERSION and `size` sizeof(obs_calib_t); observer_init() checks
- * all three. The layout has no padding before `crc32` (checked at compile time in
- * observer.c), so the bytes the host sums are the bytes the target sums: both are
+ * `version` must be OBS_CALIB_VERSION and `size` sizeof(obs_calib_t); calib_check() (below)
+ * checks all three and the ranges. The layout has no padding before `crc32` (checked at
+ * compile time in calib.c), so the bytes the host sums are the bytes the target sums: both are
  * little-endian with 8-byte-aligned int64_t (x86-64, ARM EABI, RISC-V ilp32). Bump the
  * version whenever a field changes meaning or place.
  *
@@ -190,5 +190,23 @@ typedef struct {
 
 /* The calibration a firmware build links: the C file `calib --out-c` writes defines it. */
 extern const obs_calib_t obs_calib;
+
+/* What calib_check finds, in the status word's bits (the diagnosis reports them, diag.h; each
+ * also sets OBS_ST_INVALID for good). */
+#define OBS_ST_CALIB_VERSION  0x00010000u  /* version is not OBS_CALIB_VERSION: refused */
+#define OBS_ST_CALIB_CRC      0x00020000u  /* size or CRC-32 wrong (or no calibration): refused */
+#define OBS_ST_CALIB_RANGE    0x00040000u  /* a field outside its range (docs/faults.md): refused */
+#define OBS_ST_CALIB_ALL (OBS_ST_CALIB_VERSION | OBS_ST_CALIB_CRC | OBS_ST_CALIB_RANGE)
+
+/* The one check of a calibration, run once at init (by pwm_task_init on a board): 0, or the
+ * OBS_ST_CALIB_* bits of what is wrong (the version first: a version mismatch is reported as
+ * that alone, the other checks would read fields whose meaning has changed). */
+uint32_t calib_check(const obs_calib_t *c);
+
+/* The one way to say "accepted": c if calib_check(c) found nothing, else NULL; *st (if not
+ * NULL) gets calib_check's bits. Every module's init takes the accepted calibration or NULL
+ * (observer_init, diag_init, est_task_init) and checks nothing itself; every step function
+ * refuses a calibration other than the one its init accepted. */
+const obs_calib_t *calib_accept(const obs_calib_t *c, uint32_t *st);
 
 #endif

@@ -1,6 +1,6 @@
 /* CRC-32 (IEEE 802.3, as zlib): reflected polynomial 0xEDB88320, initial value and final XOR
  * 0xFFFFFFFF. crc32_ieee("123456789", 9) == 0xCBF43926. Bitwise (no table: it runs once, in
- * observer_init, not per sample). */
+ * calib_check, at init). */
 #ifndef CRC32_H
 #define CRC32_H
 

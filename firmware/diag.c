@@ -8,7 +8,6 @@
 
 #include <stdbool.h>
 #include <stddef.h>
-#include "crc32.h"
 #include "trig.h"
 
 /* Persistence, in samples or in evaluations (at most two a block: sector_change, diag_bg_run). */
@@ -102,58 +101,13 @@ static void rec_clear(diag_rec_t *r)
     r->flags = 0u;
 }
 
-/* --- calibration --------------------------------------------------------------------------- */
-
-/* The fields diag and the observer's input stage rely on: the params' ranges
- * (params_keys.def) and the derived fields' definitions (calib.h). */
-static uint32_t check_ranges(const obs_calib_t *c)
-{
-    bool bad = false;
-    size_t k;
-    if ((c->pwm_hz < 1000u) || (c->pwm_hz > 100000u)) { bad = true; }
-    if ((c->adc_bits < 8u) || (c->adc_bits > 16u)) { bad = true; }
-    if ((c->angle_bits < 8u) || (c->angle_bits > 16u)) { bad = true; }
-    if ((c->pole_pairs < 1u) || (c->pole_pairs > 32u)) { bad = true; }
-    if (!bad) {
-        if (c->adc_shift != (16u - c->adc_bits)) { bad = true; }
-        if (c->adc_rail != (((uint32_t)1u << c->adc_bits) - 2u)) { bad = true; }
-        if (c->angle_shift != (32u - c->angle_bits)) { bad = true; }
-    }
-    if (c->i0_lim_q15 < 0) { bad = true; }
-    /* a speed step of less than a quarter turn per sample, so angle differences are unique */
-    if (((int64_t)c->w_max <= 0) || ((int64_t)c->w_max > 0x40000000)) { bad = true; }
-    /* e_jump below half a turn, with room for the jump test's wrapped difference */
-    if ((c->e_jump == 0u) || (c->e_jump >= 0x78000000u)) { bad = true; }
-    if ((c->pll_kp <= 0) || (c->pll_ki <= 0) || (c->wm_shift > 30u)) { bad = true; }
-    if ((int64_t)c->vx_lim <= 0) { bad = true; }
-    /* the products of the closed forms need every coefficient above Q31_MIN */
-    if ((c->tm_k_iq == Q31_MIN) || (c->tm_k_idiq == Q31_MIN)) { bad = true; }
-    for (k = 0u; k < (size_t)OBS_LIN_N; k++) {
-        if ((c->lin[k].k1 == Q31_MIN) || (c->lin[k].k2 == Q31_MIN)) { bad = true; }
-    }
-    return bad ? OBS_ST_CALIB_RANGE : 0u;
-}
-
-uint32_t diag_calib_check(const obs_calib_t *c)
-{
-    uint32_t st;
-    if ((c != NULL) && (c->version != OBS_CALIB_VERSION)) {
-        st = OBS_ST_CALIB_VERSION;
-    } else if ((c == NULL) || (c->size != (uint32_t)sizeof(obs_calib_t)) ||
-               (c->crc32 != crc32_ieee(c, (uint32_t)offsetof(obs_calib_t, crc32)))) {
-        st = OBS_ST_CALIB_CRC;   /* no calibration at all counts as a corrupt one */
-    } else {
-        st = check_ranges(c);
-    }
-    return st;
-}
-
 /* --- init, reset, clear -------------------------------------------------------------------- */
 
-void diag_init(diag_state_t *s, const obs_calib_t *c)
+void diag_init(diag_state_t *s, const obs_calib_t *c, uint32_t st, const diag_pos_t *pos)
 {
     s->calib = c;
-    s->calib_st = diag_calib_check(c);
+    s->calib_st = st;
+    s->pos = pos;
     s->calib_ok = s;   /* no calibration lies here: every diag_step refuses */
     s->oc_lim_q15 = 0;
     s->isum_lim_q15 = 0;
@@ -170,7 +124,7 @@ void diag_init(diag_state_t *s, const obs_calib_t *c)
     s->mid3 = 0u;
     s->isum_cnt = 0u;
     s->dead_cnt = 0u;
-    if (s->calib_st == 0u) {
+    if (c != NULL) {
         const uint32_t floor_u = ADC_FLOOR_LSB << c->adc_shift;   /* <= 3 * 2^8 */
         const int32_t floor_q15 = (int32_t)floor_u;
         /* one sensor count in electrical turn32 (< 2^32: angle_bits >= 8, pole pairs <= 32) */
@@ -220,17 +174,8 @@ void diag_reset(diag_state_t *s)
     s->stuck_ref = false;
     s->stuck_d = 0;
     s->stuck_q = 0;
-    s->phase = 0u;
-    s->blocks = 0u;
-    s->blk_cur = &s->blk[0];
-    s->blk_next = &s->blk[1];
-    for (k = 0u; k < 2u; k++) {
-        s->blk[k].rail = 0u;
-        s->blk[k].three = 0u;
-        s->blk[k].isum = 0u;
-        s->res[k] = 0u;
-    }
-    s->bg_done = 0u;
+    s->run_block = 0u;
+    s->isum_prior = 0u;
     s->bg_cnt = UINT32_MAX;   /* no previous sample: no count is still */
     s->valid = 0u;
     s->oldest = 0u;
@@ -262,6 +207,14 @@ void diag_reset(diag_state_t *s)
         e->counts = 0u;
         e->stamp = 0u;
     }
+}
+
+void diag_blk_reset(diag_blk_t *b)
+{
+    b->rail = 0u;
+    b->three = 0u;
+    b->isum = 0u;
+    b->res = 0u;
 }
 
 void diag_clear(diag_state_t *s)
@@ -730,13 +683,13 @@ static uint32_t diag_eval(diag_state_t *s, uint32_t stamp, bool isum)
     return lat;
 }
 
-/* Whether ISUM stands for an evaluation in the background's run of block bg_done: latched as
- * the interrupt saw it (at the block's last sample), or latched here and not handed over yet
+/* Whether ISUM stands for an evaluation in the background's run of a block: latched as the
+ * interrupt saw it (at the block's last sample), or latched here and not handed over yet
  * (lat: the bits this run has latched so far; and the previous block's, which the interrupt
- * takes in at the start of the next block). */
+ * takes in at the start of the next block): isum_prior holds the first and the last. */
 static bool isum_stands(const diag_state_t *s, uint32_t lat)
 {
-    const uint32_t isum = s->blk[s->bg_done & 1u].isum | lat | s->res[(s->bg_done - 1u) & 1u];
+    const uint32_t isum = s->isum_prior | lat;
     return (isum & OBS_ST_FAULT_ISUM) != 0u;
 }
 
@@ -931,7 +884,7 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     if (!still) {
         const uint32_t sector = (cnt * kpp) >> SECTOR_SHIFT;
         if (RARE(sector != b->sector)) {
-            const uint32_t stamp = (s->bg_done * DIAG_BLOCK) + j + 1u;   /* up to it */
+            const uint32_t stamp = (s->run_block * DIAG_BLOCK) + j + 1u;   /* up to it */
             bg_flush(&s->visit, b, j);
             *lat |= sector_change(s, sector, stamp, *lat);
             b->sector = sector;
@@ -973,13 +926,12 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
     }
 }
 
-/* The samples of block k (its log l) into the sector visits; returns the bits latched. */
+/* The samples of a block (its slot part bk) into the sector visits; returns the bits latched. */
 #if defined(__GNUC__)
 __attribute__((noinline))   /* its frame apart from diag_bg_run's (each <= 128 B) */
 #endif
-static uint32_t bg_block(diag_state_t *s, uint32_t k)
+static uint32_t bg_block(diag_state_t *s, const diag_blk_t *bk)
 {
-    const diag_blk_t *const bk = &s->blk[k];
     const diag_log_t *const l = bk->log;
     uint32_t j;
     const obs_calib_t *const c = s->calib;
@@ -1013,13 +965,14 @@ static uint32_t bg_block(diag_state_t *s, uint32_t k)
     return lat;
 }
 
-void diag_bg_run(diag_state_t *s)
+void diag_bg_run(diag_state_t *s, uint32_t k, diag_blk_t *blk, const diag_blk_t *prev)
 {
-    while (s->bg_done != s->blocks) {
-        const uint32_t k = s->bg_done & 1u;
+    if ((const void *)s->calib == s->calib_ok) {   /* else diag_step logged nothing */
         uint32_t lat;
+        s->run_block = k;
+        s->isum_prior = blk->isum | prev->res;
         s->block_evals = 0u;
-        lat = bg_block(s, k);
+        lat = bg_block(s, blk);
         if (s->eval_due) {
             /* The turn as of the block's last sector change, when it had more than one: at
              * most two evaluations a block (the first change's and this one), not one after
@@ -1037,8 +990,7 @@ void diag_bg_run(diag_state_t *s)
             rec_clear(&s->visit);
             s->visit.sector = sector;
         }
-        s->res[k] = lat;
-        s->bg_done++;
+        blk->res = lat;
     }
 }
 
@@ -1053,11 +1005,13 @@ typedef char diag_log_dq_first[((offsetof(obs_output_t, id_q15) == 0u) &&
 void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
 {
     if (RARE((const void *)c != s->calib_ok)) {
-        const uint32_t other = (c != s->calib) ? OBS_ST_CALIB_RANGE : 0u;
-        out->status |= (s->calib_st | other) | OBS_ST_INVALID;
+        /* refused at init: why; else another calibration than the accepted one */
+        const uint32_t why = (s->calib_st != 0u) ? s->calib_st : OBS_ST_CALIB_RANGE;
+        out->status |= why | OBS_ST_INVALID;
     } else {
-        const uint32_t phase = s->phase;
-        diag_blk_t *const blk = s->blk_cur;
+        const diag_pos_t pos = *s->pos;
+        diag_blk_t *const blk = pos.blk;
+        const uint32_t phase = pos.phase;
         diag_log_t *const e = &blk->log[phase];
         /* a count at a rail (0 or 2^adc_bits - 1) or beyond: cnt - 1 >= adc_rail, for the
          * largest cnt - 1 of the sample (0 wraps to the largest) */
@@ -1067,7 +1021,7 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
             /* A block starts: the verdicts of two blocks ago. Only now: until this block
              * starts the background may still be working on the block two before it (and
              * on this buffer's marks). */
-            s->latched |= s->res[s->blocks & 1u];
+            s->latched |= blk->res;
             blk->rail = 0u;
             blk->three = 0u;
         }
@@ -1101,13 +1055,8 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         __builtin_memcpy(e->in, in, sizeof e->in);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
         check_angle(s, c, in->theta_cnt, e);
-        s->phase = phase + 1u;
-        if (RARE(phase == (DIAG_BLOCK - 1u))) {   /* the block's end: hand it over */
+        if (RARE(phase == (DIAG_BLOCK - 1u))) {   /* the block's end: its ISUM mark */
             blk->isum = s->latched & OBS_ST_FAULT_ISUM;
-            s->phase = 0u;
-            s->blk_cur = s->blk_next;
-            s->blk_next = blk;
-            s->blocks = s->blocks + 1u;
         }
         if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
             out->status |= s->latched | OBS_ST_INVALID;

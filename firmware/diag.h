@@ -4,11 +4,12 @@
  * instead of letting the observer publish confident nonsense. docs/faults.md describes every
  * detector, its threshold and its measured latency.
  *
- * Usage: diag_init() once with the calibration (checks its version, CRC and ranges),
- * diag_step() in the PWM task right after observer_step() on the same sample and output
- * (kept separate so the estimation step keeps its own instruction budget; it takes id and iq
- * from that output), diag_bg_run() in the background, diag_clear() to
- * acknowledge faults, diag_reset() to restart the detectors (with observer_reset()).
+ * Usage: diag_init() once with the accepted calibration or NULL and calib_check's bits
+ * (calib.h), diag_step() in the PWM task right after observer_step() on the same sample and
+ * output (kept separate so the estimation step keeps its own instruction budget; it takes id
+ * and iq from that output), diag_bg_run() in the background, both on the task's block slots
+ * (firmware/task/bg_task.h), diag_clear() to acknowledge faults, diag_reset() to restart the
+ * detectors (with observer_reset()).
  *
  * diag_step ORs into out->status: the latched fault bits below (bits 16..31; 0..15 are the
  * observer core's) and OBS_ST_INVALID while any of them stands. A fault bit stays set until
@@ -22,11 +23,7 @@
 #include <stdint.h>
 #include "observer.h"
 
-/* Calibration, checked once by diag_init (each also sets OBS_ST_INVALID for good). */
-#define OBS_ST_CALIB_VERSION  0x00010000u  /* version is not OBS_CALIB_VERSION: refused */
-#define OBS_ST_CALIB_CRC      0x00020000u  /* size or CRC-32 wrong: refused */
-#define OBS_ST_CALIB_RANGE    0x00040000u  /* a field outside its range (docs/faults.md) */
-/* Latched faults. */
+/* Bits 16..18 are the calibration's, OBS_ST_CALIB_* (calib.h). Latched faults: */
 #define OBS_ST_FAULT_ISUM     0x00080000u  /* three currents: |ia + ib + ic| > 3 i0 threshold */
 #define OBS_ST_FAULT_OPEN_A   0x00100000u  /* phase a (or one of its switches) open */
 #define OBS_ST_FAULT_OPEN_B   0x00200000u  /* phase b ... */
@@ -39,7 +36,6 @@
 #define OBS_ST_FAULT_INDEX    0x10000000u  /* angle count past one turn: encoder index lost */
 #define OBS_ST_INVALID        0x80000000u  /* estimates invalid: any bit of OBS_ST_DIAG_ALL stands */
 
-#define OBS_ST_CALIB_ALL (OBS_ST_CALIB_VERSION | OBS_ST_CALIB_CRC | OBS_ST_CALIB_RANGE)
 #define OBS_ST_FAULT_OPEN (OBS_ST_FAULT_OPEN_A | OBS_ST_FAULT_OPEN_B | OBS_ST_FAULT_OPEN_C)
 #define OBS_ST_FAULT_ALL (OBS_ST_FAULT_ISUM | OBS_ST_FAULT_OPEN | OBS_ST_FAULT_OFFSET |      \
                           OBS_ST_FAULT_CLIP | OBS_ST_FAULT_OVERCURRENT |                    \
@@ -82,16 +78,15 @@ typedef struct {
     uint32_t counts;   /* sum of their counts (DIAG_LANE_*) */
 } diag_turn_t;
 
-/* The interrupt-to-background hand-off (bg_task.h's block convention, with the diagnosis' own
- * sample count: block b = samples [b N, (b + 1) N) since diag_reset, N = DIAG_BLOCK). During
- * block b diag_step appends each sample as it came and the observer's id and iq to
- * blk[b & 1].log, marks its railed samples and whether one had three sensors there, and at the
- * block's end writes whether ISUM stood. The background (diag_bg_run) reads the block's 20
- * entries, sums each sector visit's counts and dq currents, closes a visit at each sector
- * change, evaluates the turn at the block's first sector change and, if it had more, once more
- * at its end (as of the last), and writes the fault bits its tests latched into res[b & 1],
- * which diag_step ORs into the latched bits at the first sample of block b + 2. */
-#define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in firmware/task/pwm_task.c) */
+/* The diagnosis' part of a block slot (the block convention: firmware/task/bg_task.h). During
+ * block b diag_step appends each sample as it came and the observer's id and iq to the log,
+ * marks its railed samples and whether one had three sensors, and at the block's end writes
+ * whether ISUM stood. The background (diag_bg_run) reads the block's 20 entries, sums each
+ * sector visit's counts and dq currents, closes a visit at each sector change, evaluates the
+ * turn at the block's first sector change and, if it had more, once more at its end (as of the
+ * last), and writes the fault bits its tests latched into res, which diag_step ORs into the
+ * latched bits at the first sample of block b + 2 (the same slot). */
+#define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in firmware/task/bg_task.c) */
 
 typedef struct {       /* 16 bytes */
     uint16_t in[5];    /* the obs_sample_t as it came: ia, ib, ic, theta counts, three_phase */
@@ -104,7 +99,17 @@ typedef struct {
     uint32_t rail;     /* bit j: sample j had a count at a rail (the background clamps them) */
     uint32_t three;    /* nonzero: a sample had three sensors */
     uint32_t isum;     /* OBS_ST_FAULT_ISUM if it stood at the block's last sample, else 0 */
+    volatile uint32_t res;   /* fault bits latched by the background's run for the block */
 } diag_blk_t;
+
+/* Where the interrupt is in the block convention: the current block's slot part and the
+ * samples into the block. The task owns it and moves it on after each sample (bg_task.h);
+ * diag_step only reads it, through the pointer diag_init was given (a pointer, not two more
+ * arguments: arguments beyond four go through the stack, four instructions a sample more). */
+typedef struct {
+    diag_blk_t *blk;
+    uint32_t phase;    /* 0 .. DIAG_BLOCK - 1 */
+} diag_pos_t;
 
 /* The visit of a sector so far (background side), in ADC counts: the means are affine in
  * them, so the conversion to currents is done once per visit. */
@@ -122,12 +127,13 @@ typedef struct {
     uint32_t flags;    /* DIAG_REC_* */
 } diag_rec_t;
 
-/* The caller-owned state (fields private to diag.c). Interrupt side: up to `res`; background
- * side: from `bg_done` on; blk and res are the hand-off. */
+/* The caller-owned state (fields private to diag.c). Interrupt side: up to `dtheta_prev`;
+ * background side: from `run_block` on; the hand-off is the task's (diag_blk_t). */
 typedef struct {
-    const obs_calib_t *calib;   /* the calibration diag_init checked */
-    const void *calib_ok;   /* calib if it passed, else this state (no calibration's address) */
-    uint32_t calib_st;      /* OBS_ST_CALIB_* found by diag_init */
+    const obs_calib_t *calib;   /* the accepted calibration, or NULL */
+    const void *calib_ok;   /* calib if accepted, else this state (no calibration's address) */
+    uint32_t calib_st;      /* OBS_ST_CALIB_* of calib_check, as diag_init was given them */
+    const diag_pos_t *pos;  /* the task's position in the block convention */
     uint32_t latched;       /* OBS_ST_FAULT_* */
     /* thresholds derived by diag_init */
     int32_t oc_lim_q15;
@@ -152,15 +158,9 @@ typedef struct {
     uint32_t angle_n;       /* angle history: 0, 1, 2 = samples seen (saturates at 2) */
     uint32_t theta_prev;    /* turn32 */
     int32_t dtheta_prev;    /* turn32 per sample */
-    /* interrupt side of the hand-off */
-    uint32_t phase;                  /* samples into the block */
-    volatile uint32_t blocks;        /* blocks closed */
-    diag_blk_t *blk_cur;             /* &blk[blocks & 1], being written */
-    diag_blk_t *blk_next;            /* the other one */
-    diag_blk_t blk[2];
-    volatile uint32_t res[2];        /* fault bits latched by the background's run for a block */
     /* background side */
-    uint32_t bg_done;                /* blocks processed */
+    uint32_t run_block;              /* the block diag_bg_run is running (the task's index) */
+    uint32_t isum_prior;             /* its ISUM mark and the previous block's results */
     uint32_t bg_cnt;                 /* the latest sample's angle count modulo one turn (none:
                                         UINT32_MAX) */
     uint32_t isum_score;             /* the current sum's leaky count */
@@ -181,19 +181,24 @@ typedef struct {
     int32_t offset_q15[3];           /* latest offset estimate per phase (diag_offsets) */
 } diag_state_t;
 
-/* The calibration checks diag_init runs: 0 or OBS_ST_CALIB_* bits (version first: a
- * version mismatch is reported as that alone, the other checks would be meaningless). */
-uint32_t diag_calib_check(const obs_calib_t *c);
-
-void diag_init(diag_state_t *s, const obs_calib_t *c);
+/* init: c is the accepted calibration (calib_accept) or NULL, st calib_check's bits for it (0
+ * iff c is not NULL), pos the task's position (diag_pos_t). A refused calibration makes every
+ * diag_step report st and OBS_ST_INVALID; a step given another calibration than the accepted
+ * one reports OBS_ST_CALIB_RANGE too. */
+void diag_init(diag_state_t *s, const obs_calib_t *c, uint32_t st, const diag_pos_t *pos);
 void diag_reset(diag_state_t *s);
 void diag_clear(diag_state_t *s);
+
+/* A slot's part as the task resets it (at init, with the block counter). */
+void diag_blk_reset(diag_blk_t *b);
+
+/* A sample, at the task's position (*pos of diag_init). */
 void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
 
-/* The background half: process every block diag_step has closed since the last call, in order
- * (bg_task_run on a board; a host loop may call it after every sample). Its verdicts (open
- * phase, offset) reach the status word two blocks later, whatever its actual timing. */
-void diag_bg_run(diag_state_t *s);
+/* The background half for closed block k (its slot part blk; prev: block k - 1's), once per
+ * block, in order (bg_task_run). Its verdicts (open phase, offset) reach the status word two
+ * blocks later, whatever its actual timing. Nothing to do for a refused calibration. */
+void diag_bg_run(diag_state_t *s, uint32_t k, diag_blk_t *blk, const diag_blk_t *prev);
 
 /* The latched OBS_ST_FAULT_* and OBS_ST_CALIB_* bits. */
 uint32_t diag_status(const diag_state_t *s);

@@ -10,16 +10,7 @@
  * formats, are in calib.h. */
 #include <stddef.h>
 #include "observer.h"
-#include "crc32.h"
 #include "trig.h"
-
-/* The CRC covers the bytes before crc32, so there must be no padding among them: the sum of
- * the member sizes is the offset of crc32 (a negative array size stops the build otherwise). */
-typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
-                                   2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 28u * 4u +
-                                   sizeof(obs_est_calib_t) &&
-                                   sizeof(obs_lin_t) == 8u &&
-                                   (sizeof(obs_est_calib_t) % 4u) == 0u) ? 1 : -1];
 
 /* The pairs fx_load2() and fx_store2() access as one LDRD / STRD: the second field is the word
  * after the first. */
@@ -210,9 +201,7 @@ void observer_reset(obs_state_t *s)
 
 int observer_calib_ok(const obs_calib_t *c)
 {
-    return ((c != NULL) && (c->version == OBS_CALIB_VERSION) &&
-            (c->size == (uint32_t)sizeof(obs_calib_t)) &&
-            (c->crc32 == crc32_ieee(c, (uint32_t)offsetof(obs_calib_t, crc32)))) ? 1 : 0;
+    return (calib_check(c) == 0u) ? 1 : 0;
 }
 
 void observer_init(obs_state_t *s, const obs_calib_t *c)
@@ -220,10 +209,7 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
     /* The calibration a refused init points at: no caller can pass it, so step refuses. Never
      * read; not const, so that its zero bytes are RAM (.bss), not flash. */
     static obs_calib_t refused;
-    s->calib = &refused;
-    if (observer_calib_ok(c) != 0) {
-        s->calib = c;
-    }
+    s->calib = (c != NULL) ? c : &refused;
     observer_reset(s);
 }
 

@@ -2,10 +2,10 @@
  * out, once per PWM period. See docs/observer.md for the algorithm and docs/signals.md for the
  * table of every signal's format and full scale.
  *
- * Usage: observer_init() once with a calibration (checks version and CRC), observer_step()
- * in the PWM interrupt, observer_reset() to restart the estimates (e.g. after a fault). The
- * caller owns the state; the calibration is const (flash on the target). step calls no HAL
- * and never allocates. */
+ * Usage: observer_init() once with the accepted calibration (calib_accept, calib.h),
+ * observer_step() in the PWM interrupt, observer_reset() to restart the estimates (e.g. after
+ * a fault). The caller owns the state; the calibration is const (flash on the target). step
+ * calls no HAL and never allocates. */
 #ifndef OBSERVER_H
 #define OBSERVER_H
 
@@ -72,15 +72,17 @@ typedef struct {
     const obs_calib_t *calib;   /* the calibration observer_init accepted (else a dummy) */
 } obs_state_t;
 
-/* init: check `c` (version, size, CRC) and reset. A refused calibration (or c == NULL) makes
- * every later step output zeros with OBS_ST_CALIB_INVALID, as does a step called with any other
- * calibration pointer than the one init accepted.
+/* init: take the accepted calibration (calib_accept's, calib.h: init checks nothing itself) or
+ * NULL, and reset. NULL (a refused calibration) makes every later step output zeros with
+ * OBS_ST_CALIB_INVALID, as does a step called with any other calibration pointer than the one
+ * init was given.
  * reset: forget every estimate (PLL re-locks on the next angle, vx = 0); keeps the calibration.
  * step: one sample in, every estimate out; `out` is fully written on every call, but for the
  * estimators' fields, which the PWM task writes (a refused calibration zeroes those too). */
 
 void observer_init(obs_state_t *s, const obs_calib_t *c);
-/* 1 if `c` is a calibration init accepts (not NULL, version, size and CRC match), else 0. */
+/* 1 if calib_check(c) finds nothing (calib.h), else 0. Only for the estimator's init, until it
+ * takes the accepted calibration like the other modules; then this goes. */
 int observer_calib_ok(const obs_calib_t *c);
 void observer_reset(obs_state_t *s);
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);

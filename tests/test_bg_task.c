@@ -26,6 +26,7 @@ TEST(bg_task_blocks)
     params_defaults(&p);
     CHECK_EQ_INT(calibgen_build(&p, &calib, &fs, err, sizeof err), 0);
     pwm_task_init(&calib);
+    bg_task_init();
 
     /* 19 periods: block 0 is still open, nothing to run */
     periods(BG_TASK_DECIM - 1u);
@@ -45,8 +46,9 @@ TEST(bg_task_blocks)
     CHECK_EQ_INT(bg_task_poll(), 3);
     CHECK_EQ_INT(bg_task_done(), 4);
     CHECK_EQ_INT(bg_task_overruns(), 2);
-    /* init forgets every block */
+    /* init forgets every block (the PWM task's counter, the background's cursor) */
     pwm_task_init(&calib);
+    bg_task_init();
     CHECK_EQ_INT(pwm_task_blocks(), 0);
     CHECK_EQ_INT(bg_task_done(), 0);
     CHECK_EQ_INT(bg_task_overruns(), 0);

@@ -160,7 +160,7 @@ TEST(calibgen_integrity_fields)
     CHECK_EQ_INT(c.adc_off, -131072);       /* count 0 is -FS: -2^17 in Q17 */
     CHECK_EQ_INT(c.angle_k, 1u << 20);      /* one sensor count in turn32 */
     CHECK_EQ_INT(c.angle_half, 1u << 19);   /* half of it: the centre of the cell */
-    observer_init(&s, &c);
+    observer_init(&s, calib_accept(&c, NULL));
     observer_step(&s, &c, &in, &o);
     CHECK((o.status & OBS_ST_CALIB_INVALID) == 0);
 }

@@ -5,7 +5,7 @@
  * drive cycles is at the end (and in full in `make faults`). */
 #include "check.h"
 #include "calibgen.h"
-#include "diag.h"
+#include "diagrun.h"
 #include "faultinj.h"
 #include "faultrun.h"
 #include "crc32.h"
@@ -60,7 +60,7 @@ typedef struct {
     uint16_t theta_hold;
     uint64_t rng;
     obs_state_t o;     /* diag takes id and iq from the observer's output */
-    diag_state_t d;
+    diagrun_t d;
 } bench_t;
 
 static void bench_init(bench_t *b, double wm, double amp_a)
@@ -71,8 +71,8 @@ static void bench_init(bench_t *b, double wm, double amp_a)
     b->phase_rad = two_pi / 4.0;   /* q axis: torque */
     b->open = -1;
     b->rng = 7u;
-    observer_init(&b->o, &C);
-    diag_init(&b->d, &C);
+    observer_init(&b->o, calib_accept(&C, NULL));
+    diagrun_init(&b->d, &C);
 }
 
 static double gauss(bench_t *b)
@@ -133,8 +133,7 @@ static uint32_t bench_step(bench_t *b)
         in.theta_cnt = (uint16_t)(in.theta_cnt + (1u << C.angle_bits));
     }
     observer_step(&b->o, &C, &in, &out);
-    diag_step(&b->d, &C, &in, &out);
-    diag_bg_run(&b->d);
+    diagrun_step(&b->d, &C, &in, &out, 1);
     b->t += ts;
     b->theta_m = fmod(b->theta_m + b->wm * ts, two_pi);
     if (b->theta_m < 0.0) {
@@ -172,52 +171,52 @@ static void reseal(obs_calib_t *c)
 TEST(diag_calib_checks)
 {
     obs_calib_t c;
-    diag_state_t d;
+    diagrun_t d;
     obs_sample_t in = { 2048, 2048, 2048, 0, 0 };
     obs_output_t out;
     setup();
-    CHECK_EQ_INT(diag_calib_check(&C), 0);
+    CHECK_EQ_INT(calib_check(&C), 0);
     c = C;
     c.version = OBS_CALIB_VERSION + 1u;
     reseal(&c);
-    CHECK_EQ_INT(diag_calib_check(&c), OBS_ST_CALIB_VERSION);   /* the version alone */
+    CHECK_EQ_INT(calib_check(&c), OBS_ST_CALIB_VERSION);   /* the version alone */
     c = C;
     c.pll_kp ^= 1;   /* one bit, CRC not updated */
-    CHECK_EQ_INT(diag_calib_check(&c), OBS_ST_CALIB_CRC);
+    CHECK_EQ_INT(calib_check(&c), OBS_ST_CALIB_CRC);
     c = C;
     c.size = 12;
     reseal(&c);
-    CHECK_EQ_INT(diag_calib_check(&c), OBS_ST_CALIB_CRC);
+    CHECK_EQ_INT(calib_check(&c), OBS_ST_CALIB_CRC);
     c = C;
     c.adc_bits = 20u;   /* sealed with a valid CRC, but out of range */
     reseal(&c);
-    CHECK_EQ_INT(diag_calib_check(&c), OBS_ST_CALIB_RANGE);
+    CHECK_EQ_INT(calib_check(&c), OBS_ST_CALIB_RANGE);
     c = C;
     c.adc_shift = 3u;   /* inconsistent with adc_bits */
     reseal(&c);
-    CHECK_EQ_INT(diag_calib_check(&c), OBS_ST_CALIB_RANGE);
+    CHECK_EQ_INT(calib_check(&c), OBS_ST_CALIB_RANGE);
     c = C;
     c.lin[OBS_LIN_FX].k1 = Q31_MIN;
     reseal(&c);
-    CHECK_EQ_INT(diag_calib_check(&c), OBS_ST_CALIB_RANGE);
-    CHECK_EQ_INT(diag_calib_check(NULL), OBS_ST_CALIB_CRC);
+    CHECK_EQ_INT(calib_check(&c), OBS_ST_CALIB_RANGE);
+    CHECK_EQ_INT(calib_check(NULL), OBS_ST_CALIB_CRC);
 
     /* A refused calibration marks every output invalid, and diag_clear cannot heal it. */
     c = C;
     c.version = 0u;
     reseal(&c);
-    diag_init(&d, &c);
+    diagrun_init(&d, &c);
     memset(&out, 0, sizeof out);
-    diag_step(&d, &c, &in, &out);
+    diagrun_step(&d, &c, &in, &out, 0);
     CHECK_EQ_INT(out.status, OBS_ST_CALIB_VERSION | OBS_ST_INVALID);
-    diag_clear(&d);
+    diag_clear(&d.d);
     memset(&out, 0, sizeof out);
-    diag_step(&d, &c, &in, &out);
+    diagrun_step(&d, &c, &in, &out, 0);
     CHECK_EQ_INT(out.status, OBS_ST_CALIB_VERSION | OBS_ST_INVALID);
     /* A step with another calibration than the one checked is refused too. */
-    diag_init(&d, &C);
+    diagrun_init(&d, &C);
     memset(&out, 0, sizeof out);
-    diag_step(&d, &c, &in, &out);
+    diagrun_step(&d, &c, &in, &out, 0);
     CHECK((out.status & OBS_ST_INVALID) != 0u);
 }
 
@@ -265,7 +264,7 @@ TEST(diag_current_ramp_is_not_an_offset)
     b.damp_a = -b.damp_a;   /* and down again */
     bench_run(&b, period_s(10.0), 0u, &seen);
     CHECK_EQ_INT(seen, 0);
-    diag_offsets(&b.d, off);
+    diag_offsets(&b.d.d, off);
     CHECK(abs(off[0]) < 33 * 20 && abs(off[1]) < 33 * 20);   /* below 20 A */
 }
 
@@ -361,7 +360,7 @@ TEST(diag_offset_detected_and_estimated)
         CHECK(lat >= 0.0 && lat <= target_s(100.0));
         CHECK_EQ_INT(seen & OBS_ST_FAULT_OPEN, 0);
         bench_run(&b, 2.0 * period_s(100.0), 0u, &seen);
-        diag_offsets(&b.d, off);
+        diag_offsets(&b.d.d, off);
         /* two sensors: c is inferred, so it carries -40 A */
         CHECK_NEAR(off[0] * lsb, 0.0, 1.5);
         CHECK_NEAR(off[1] * lsb, 40.0, 1.5);
@@ -384,19 +383,19 @@ TEST(diag_offset_below_threshold_is_not_a_fault)
 
 TEST(diag_clip_two_samples_at_a_rail)
 {
-    diag_state_t d;
+    diagrun_t d;
     obs_output_t out;
     obs_sample_t mid = { 2048, 2048, 0, 0, 0 }, rail = { 4095, 2048, 0, 0, 0 };
     setup();
-    diag_init(&d, &C);
+    diagrun_init(&d, &C);
     memset(&out, 0, sizeof out);
-    diag_step(&d, &C, &rail, &out);          /* one sample: could be a real spike */
-    diag_step(&d, &C, &mid, &out);
-    CHECK_EQ_INT(diag_status(&d), 0);
-    diag_step(&d, &C, &rail, &out);
+    diagrun_step(&d, &C, &rail, &out, 0);          /* one sample: could be a real spike */
+    diagrun_step(&d, &C, &mid, &out, 0);
+    CHECK_EQ_INT(diag_status(&d.d), 0);
+    diagrun_step(&d, &C, &rail, &out, 0);
     rail.ia_cnt = 0;                          /* the bottom rail counts too */
-    diag_step(&d, &C, &rail, &out);
-    CHECK_EQ_INT(diag_status(&d), OBS_ST_FAULT_CLIP);   /* a rail is not an overcurrent */
+    diagrun_step(&d, &C, &rail, &out, 0);
+    CHECK_EQ_INT(diag_status(&d.d), OBS_ST_FAULT_CLIP);   /* a rail is not an overcurrent */
 }
 
 TEST(diag_overcurrent)
@@ -415,25 +414,24 @@ TEST(diag_overcurrent)
 }
 
 /* n samples of in, each with the background's run after it (as the host stub runs them). */
-static void diag_steps(diag_state_t *d, const obs_sample_t *in, obs_output_t *out, int n)
+static void diag_steps(diagrun_t *d, const obs_sample_t *in, obs_output_t *out, int n)
 {
     int k;
     for (k = 0; k < n; k++) {
-        diag_step(d, &C, in, out);
-        diag_bg_run(d);
+        diagrun_step(d, &C, in, out, 1);
     }
 }
 
 TEST(diag_current_sum)
 {
-    diag_state_t d;
+    diagrun_t d;
     obs_output_t out;
     obs_sample_t in, zero;
     /* the background's verdict reaches the status at the start of the second block after
      * its own: within 3 blocks */
     const int handoff = 3 * (int)DIAG_BLOCK;
     setup();
-    diag_init(&d, &C);
+    diagrun_init(&d, &C);
     memset(&out, 0, sizeof out);
     /* ia + ib + ic = 70 A, just above 3 x 20 A: the leaky count latches at 8 samples */
     in.ia_cnt = cnt_of(300.0);
@@ -445,16 +443,16 @@ TEST(diag_current_sum)
     zero.ic_cnt = cnt_of(-100.0);   /* a sum of 0 */
     diag_steps(&d, &in, &out, 7);
     diag_steps(&d, &zero, &out, 2 * handoff);   /* 7 and down again: never 8 */
-    CHECK_EQ_INT(diag_status(&d), 0);
-    diag_init(&d, &C);
+    CHECK_EQ_INT(diag_status(&d.d), 0);
+    diagrun_init(&d, &C);
     diag_steps(&d, &in, &out, 8);
     diag_steps(&d, &zero, &out, handoff);
-    CHECK_EQ_INT(diag_status(&d), OBS_ST_FAULT_ISUM);
+    CHECK_EQ_INT(diag_status(&d.d), OBS_ST_FAULT_ISUM);
     /* 50 A is within the threshold */
-    diag_init(&d, &C);
+    diagrun_init(&d, &C);
     in.ic_cnt = cnt_of(-50.0);
     diag_steps(&d, &in, &out, 100 + handoff);
-    CHECK_EQ_INT(diag_status(&d), 0);
+    CHECK_EQ_INT(diag_status(&d.d), 0);
 }
 
 TEST(diag_angle_jump_index_stuck)
@@ -531,8 +529,8 @@ TEST(diag_index_loss_same_background)
     CHECK_EQ_INT(seen_a & OBS_ST_FAULT_INDEX, 0);
     CHECK_EQ_INT(seen_b & OBS_ST_FAULT_INDEX, OBS_ST_FAULT_INDEX);
     CHECK_EQ_INT(seen_b & ~own, seen_a & ~own);
-    diag_offsets(&a.d, off_a);
-    diag_offsets(&b.d, off_b);
+    diag_offsets(&a.d.d, off_a);
+    diag_offsets(&b.d.d, off_b);
     for (k = 0; k < 3; k++) {
         CHECK_EQ_INT(off_b[k], off_a[k]);
     }
@@ -540,33 +538,33 @@ TEST(diag_index_loss_same_background)
 
 TEST(diag_latch_clear_relatch)
 {
-    diag_state_t d;
+    diagrun_t d;
     obs_output_t out;
     obs_sample_t rail = { 4095, 2048, 0, 0, 0 }, mid = { 2048, 2048, 0, 0, 0 };
     int k;
     setup();
-    diag_init(&d, &C);
+    diagrun_init(&d, &C);
     for (k = 0; k < 3; k++) {
         memset(&out, 0, sizeof out);
-        diag_step(&d, &C, &rail, &out);
+        diagrun_step(&d, &C, &rail, &out, 0);
     }
     CHECK_EQ_INT(out.status, OBS_ST_FAULT_CLIP | OBS_ST_INVALID);
     memset(&out, 0, sizeof out);
-    diag_step(&d, &C, &mid, &out);   /* cause gone: still latched */
+    diagrun_step(&d, &C, &mid, &out, 0);   /* cause gone: still latched */
     CHECK_EQ_INT(out.status, OBS_ST_FAULT_CLIP | OBS_ST_INVALID);
-    diag_clear(&d);
+    diag_clear(&d.d);
     memset(&out, 0, sizeof out);
-    diag_step(&d, &C, &mid, &out);
+    diagrun_step(&d, &C, &mid, &out, 0);
     CHECK_EQ_INT(out.status, 0);
     for (k = 0; k < 2; k++) {        /* the cause again: latched again */
-        diag_step(&d, &C, &rail, &out);
+        diagrun_step(&d, &C, &rail, &out, 0);
     }
-    CHECK_EQ_INT(diag_status(&d), OBS_ST_FAULT_CLIP);
+    CHECK_EQ_INT(diag_status(&d.d), OBS_ST_FAULT_CLIP);
     /* bits 0..15 belong to the core: diag leaves them as they were */
     memset(&out, 0, sizeof out);
     out.status = 0xFFFFu;
-    diag_clear(&d);
-    diag_step(&d, &C, &mid, &out);
+    diag_clear(&d.d);
+    diagrun_step(&d, &C, &mid, &out, 0);
     CHECK_EQ_INT(out.status, 0xFFFFu);
 }
 
@@ -575,27 +573,26 @@ TEST(diag_latch_clear_relatch)
 TEST(diag_soak_1e6_random_and_extreme_inputs)
 {
     obs_state_t os;
-    diag_state_t ds;
+    diagrun_t ds;
     props_gen_t g = { 12345u, 0u };
     uint32_t n, bad = 0, seen = 0;
     char why[256];
     setup();
-    observer_init(&os, &C);
-    diag_init(&ds, &C);
+    observer_init(&os, calib_accept(&C, NULL));
+    diagrun_init(&ds, &C);
     for (n = 0; n < 1000000u; n++) {
         obs_sample_t in;
         obs_output_t out;
         props_sample(&g, &C, NULL, &in);
         observer_step(&os, &C, &in, &out);
-        diag_step(&ds, &C, &in, &out);
-        diag_bg_run(&ds);
+        diagrun_step(&ds, &C, &in, &out, 1);
         seen |= out.status;
         if (props_check(&C, &FS, P.sensing_max_speed_radps, &in, &out, why, sizeof why) != 0 &&
             bad++ < 5u) {
             check_fail(__FILE__, __LINE__, "step %u: %s", (unsigned)n, why);
         }
         if ((n & 0xFFFFu) == 0xFFFFu) {
-            diag_clear(&ds);
+            diag_clear(&ds.d);
         }
         if ((n & 0x3FFFFu) == 0x3FFFFu) {
             observer_reset(&os);

@@ -52,7 +52,9 @@ static int drive(const params_t *p, drive_stats_t *r)
     char err[256];
     double v = 0.0, a = 0.0, t0, t_end, mg;
     uint64_t k, n;
-    uint32_t block = 0u, phase = 0u;
+    uint32_t block = 0u, phase = 0u, enabled;
+    /* the task's slots' estimator parts (bg_task.h), aligned as the task's */
+    static __attribute__((aligned(EST_TASK_SLOT_ALIGN))) est_task_slot_t slot[2];
     memset(r, 0, sizeof *r);
     if (calibgen_build(p, &c, &fs, err, sizeof err) != 0 || plant_init(&pl, p, err, sizeof err) != 0) {
         check_fail(__FILE__, __LINE__, "%s", err);
@@ -62,8 +64,10 @@ static int drive(const params_t *p, drive_stats_t *r)
         check_fail(__FILE__, __LINE__, "cycle_builtin");
         return -1;
     }
-    observer_init(&os, &c);
-    est_task_init(&c);
+    observer_init(&os, calib_accept(&c, NULL));
+    enabled = est_task_init(&c);
+    est_task_slot_reset(&c, &slot[0]);
+    est_task_slot_reset(&c, &slot[1]);
     t0 = cycle_start_s(&cyc);
     t_end = cycle_end_s(&cyc);
     n = (uint64_t)floor((t_end - t0) * p->sensing_pwm_hz);
@@ -79,12 +83,13 @@ static int drive(const params_t *p, drive_stats_t *r)
         }
         plant_step(&pl, v, a, &s, &tr);
         observer_step(&os, &c, &s, &o);
-        est_task_sample(&o);
+        est_task_sample(&slot[block & 1u], enabled, &o);
         if (++phase == BG_TASK_DECIM) {   /* the block closes; its background run */
-            est_task_close(block, tr.brake > 0.5 ? EST_BRAKE_PRESSED : EST_BRAKE_RELEASED,
+            est_task_close(&slot[block & 1u],
+                           tr.brake > 0.5 ? EST_BRAKE_PRESSED : EST_BRAKE_RELEASED,
                            s.theta_cnt, &o);
             phase = 0u;
-            est_task_run(&c, block);
+            est_task_run(&c, &slot[block & 1u]);
             block++;
         }
         moving = tr.sig.vx > 0.5;

@@ -36,7 +36,7 @@ static void rig_calib(rig_t *r)
     if (rc != 0) {
         printf("  calibgen: %s\n", err);
     }
-    observer_init(&r->s, &r->c);
+    observer_init(&r->s, calib_accept(&r->c, NULL));
     r->theta_cnt = 0.0;
 }
 
@@ -203,24 +203,24 @@ TEST(observer_refuses_bad_calibration)
     /* wrong version, wrong size, a flipped bit, no calibration at all */
     bad = r.c;
     bad.version++;
-    observer_init(&r.s, &bad);
+    observer_init(&r.s, calib_accept(&bad, NULL));
     observer_step(&r.s, &bad, &in, &o);
     CHECK(o.status == OBS_ST_CALIB_INVALID && all_zero_but_status(&o));
     bad = r.c;
     bad.size--;
-    observer_init(&r.s, &bad);
+    observer_init(&r.s, calib_accept(&bad, NULL));
     observer_step(&r.s, &bad, &in, &o);
     CHECK(o.status == OBS_ST_CALIB_INVALID && all_zero_but_status(&o));
     bad = r.c;
     bad.pll_kp ^= 1 << 7;
-    observer_init(&r.s, &bad);
+    observer_init(&r.s, calib_accept(&bad, NULL));
     observer_step(&r.s, &bad, &in, &o);
     CHECK(o.status == OBS_ST_CALIB_INVALID && all_zero_but_status(&o));
-    observer_init(&r.s, NULL);
+    observer_init(&r.s, calib_accept(NULL, NULL));
     observer_step(&r.s, NULL, &in, &o);
     CHECK(o.status == OBS_ST_CALIB_INVALID && all_zero_but_status(&o));
     /* a good calibration, but not the one init checked */
-    observer_init(&r.s, &r.c);
+    observer_init(&r.s, calib_accept(&r.c, NULL));
     bad = r.c;
     observer_step(&r.s, &bad, &in, &o);
     CHECK(o.status == OBS_ST_CALIB_INVALID && all_zero_but_status(&o));

@@ -32,7 +32,7 @@ static void rig_init(rig_t *r, double adc_bits, double poles)
     r->p.sensing_adc_bits = adc_bits;
     r->p.motor_poles = poles;
     CHECK_EQ_INT(calibgen_build(&r->p, &r->c, &r->fs, err, sizeof err), 0);
-    observer_init(&r->s, &r->c);
+    observer_init(&r->s, calib_accept(&r->c, NULL));
 }
 
 /* Amperes to an ADC count, clamped to the converter. */

@@ -44,6 +44,7 @@ int main(void)
     can_tx_init(&can_tx, &can_calib);
     hal_init(&obs_calib);
     pwm_task_init(&obs_calib);
+    bg_task_init();
     pwm_task_set_hook(publish);
     hal_pwm_task_register(pwm_task_run);
     for (;;) {

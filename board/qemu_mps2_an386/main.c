@@ -250,8 +250,9 @@ int main(void)
     hal_init(&obs_calib);
     pair_insns = measure_pair();
     nops_insns = measure_nops();
-    observer_init(&bench_state, &obs_calib);
     pwm_task_init(&obs_calib);
+    bg_task_init();
+    observer_init(&bench_state, pwm_task_calib());
     pwm_task_set_hook(on_published);
     hal_pwm_task_register(bench ? bench_task : pwm_task_run);
     if (sync) {

@@ -1,29 +1,31 @@
 /* The background task (see bg_task.h). */
 #include "bg_task.h"
 
-#include "est_task.h"
 #include "pwm_task.h"
 
-static const obs_calib_t *bg_calib;   /* what the background modules run with */
+/* The diagnosis' part of a slot holds one block of samples (diag.h). */
+typedef char diag_block_is_bg_block[(DIAG_BLOCK == BG_TASK_DECIM) ? 1 : -1];
+
 static uint32_t done;       /* blocks run: the next one to run is block `done` */
 static uint32_t overruns;
 
-void bg_task_init(const obs_calib_t *c)
+void bg_task_init(void)
 {
-    bg_calib = c;
     done = 0u;
     overruns = 0u;
 }
 
-/* The background work for block k (its accumulators are acc[k & 1], its results res[k & 1]).
- * Kept out of line, so that `make bench-target` can count its instructions per call. */
+/* The background work for block k, on its slot (and the diagnosis on the previous block's
+ * too: a verdict of it not yet taken in by the interrupt). Kept out of line, so that
+ * `make bench-target` can count its instructions per call. */
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
 void bg_task_run(uint32_t k)
 {
-    pwm_task_bg_run(k);          /* the diagnosis's turn evaluations */
-    est_task_run(bg_calib, k);   /* the estimators */
+    task_slot_t *const slot = &pwm_task_slot[k & 1u];
+    diag_bg_run(&pwm_task_diag, k, &slot->diag, &pwm_task_slot[(k - 1u) & 1u].diag);
+    est_task_run(pwm_task_calib(), &slot->est);
 }
 
 uint32_t bg_task_poll(void)

@@ -15,30 +15,24 @@ typedef char res_laid_out_as_output[(SAME_AT(fx_q31) && SAME_AT(fzf_q31) && SAME
                                       (sizeof(obs_output_t) - offsetof(obs_output_t, fx_q31))))
                                     ? 1 : -1];
 
-__attribute__((aligned(EST_TASK_SLOT_ALIGN))) est_task_slot_t est_task_slot[2];
-est_task_isr_t est_task_isr;
-static est_state_t est;
+static est_state_t est;   /* the background's: only est_task_run touches it after init */
 
-void est_task_init(const obs_calib_t *calib)
+uint32_t est_task_init(const obs_calib_t *calib)
 {
-    uint32_t i;
     estimator_init(&est, calib);
-    est_task_isr.cur = &est_task_slot[0];
-    est_task_isr.enabled = 0u;
-    if ((observer_calib_ok(calib) != 0) && (calib->est.enable != 0u)) {
-        est_task_isr.enabled = 1u;
-    }
-    for (i = 0u; i < 2u; i++) {
-        est_task_slot[i].acc.tm = 0;
-        est_task_slot[i].acc.wm = 0;
-        est_task_slot[i].acc.theta = 0u;
-        est_task_slot[i].acc.brake = EST_BRAKE_UNKNOWN;
-        estimator_result_reset(calib, &est_task_slot[i].res);
-    }
+    return ((calib != NULL) && (calib->est.enable != 0u)) ? 1u : 0u;
 }
 
-void est_task_run(const obs_calib_t *calib, uint32_t k)
+void est_task_slot_reset(const obs_calib_t *calib, est_task_slot_t *slot)
 {
-    uint32_t j = k & 1u;
-    estimator_block(&est, calib, &est_task_slot[j].acc, &est_task_slot[j].res);
+    slot->acc.tm = 0;
+    slot->acc.wm = 0;
+    slot->acc.theta = 0u;
+    slot->acc.brake = EST_BRAKE_UNKNOWN;
+    estimator_result_reset(calib, &slot->res);
+}
+
+void est_task_run(const obs_calib_t *calib, est_task_slot_t *slot)
+{
+    estimator_block(&est, calib, &slot->acc, &slot->res);
 }

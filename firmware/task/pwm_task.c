@@ -2,52 +2,79 @@
 #include "pwm_task.h"
 
 #include <stddef.h>
-#include "bg_task.h"
-#include "diag.h"
 #include "est_task.h"
 #include "hal.h"
 
 static obs_state_t state;
-static diag_state_t diag;   /* fault diagnosis, run right after each observer step */
-static const obs_calib_t *calib;
+diag_state_t pwm_task_diag;   /* fault diagnosis, run right after each observer step */
 static pwm_task_hook_fn hook;
 /* This period's estimates (pwm_task.h). Static storage, like the sample below, to keep them
  * off the interrupt stack (its budget is 128 B, board/README.md). */
 obs_output_t pwm_task_out;
-/* Samples into the current block, and blocks closed (bg_task.h). */
-static uint32_t block_phase;
-static volatile uint32_t blocks;
 
-/* The diagnosis hands its sector sums over by blocks of its own sample count, which starts
- * with this task's (both reset in pwm_task_init): the same blocks. */
-typedef char diag_block_is_bg_block[(DIAG_BLOCK == BG_TASK_DECIM) ? 1 : -1];
+/* The slots (bg_task.h): aligned for the estimators' block copies (est_task.h). */
+typedef char task_slot_keeps_alignment[((sizeof(task_slot_t) % TASK_SLOT_ALIGN) == 0u) ? 1 : -1];
+__attribute__((aligned(TASK_SLOT_ALIGN))) task_slot_t pwm_task_slot[2];
+
+/* What the interrupt reads at every sample, together, so that it costs one base address and
+ * one LDM: its position in the block (the current block's slot part of the diagnosis, which
+ * diag_step reads through a pointer, and the samples into the block), the slot's part of the
+ * estimators and whether their results replace the observer's (est_task_init), the accepted
+ * calibration (NULL: refused). Both slot parts are of &pwm_task_slot[blocks & 1]. */
+typedef struct {
+    diag_pos_t pos;
+    est_task_slot_t *est;
+    uint32_t est_enabled;
+    const obs_calib_t *calib;
+} pwm_task_isr_t;
+static pwm_task_isr_t isr;
+static volatile uint32_t blocks;   /* blocks closed (bg_task.h) */
+
+/* Block b's slot becomes the current one. */
+static void slot_start(uint32_t b)
+{
+    isr.pos.blk = &pwm_task_slot[b & 1u].diag;
+    isr.est = &pwm_task_slot[b & 1u].est;
+}
 
 void pwm_task_init(const obs_calib_t *c)
 {
-    calib = c;
-    observer_init(&state, c);
-    diag_init(&diag, c);
-    block_phase = 0u;
+    uint32_t st;
+    uint32_t i;
+    const obs_calib_t *const ok = calib_accept(c, &st);
+    observer_init(&state, ok);
+    diag_init(&pwm_task_diag, ok, st, &isr.pos);
+    isr.calib = ok;
+    isr.est_enabled = est_task_init(ok);
+    for (i = 0u; i < 2u; i++) {
+        est_task_slot_reset(ok, &pwm_task_slot[i].est);
+        diag_blk_reset(&pwm_task_slot[i].diag);
+    }
+    slot_start(0u);
+    isr.pos.phase = 0u;
     blocks = 0u;
-    est_task_init(c);
-    bg_task_init(c);
 }
 
 void pwm_task_run(void)
 {
     static obs_sample_t in;
+    pwm_task_isr_t t = isr;   /* (not const: cppcheck reads its pointers' use as a cast) */
     hal_currents_read(&in);
     in.theta_cnt = hal_angle_read();
-    observer_step(&state, calib, &in, &pwm_task_out);
-    diag_step(&diag, calib, &in, &pwm_task_out);
-    est_task_sample(&pwm_task_out);
+    observer_step(&state, t.calib, &in, &pwm_task_out);
+    diag_step(&pwm_task_diag, t.calib, &in, &pwm_task_out);
+    est_task_sample(t.est, t.est_enabled, &pwm_task_out);
     if (hook != NULL) {
         hook();
     }
-    if (++block_phase == BG_TASK_DECIM) {
-        est_task_close(blocks, hal_brake_read(), in.theta_cnt, &pwm_task_out);
-        block_phase = 0u;
-        blocks++;
+    if (t.pos.phase == (BG_TASK_DECIM - 1u)) {   /* the block's last sample: close it */
+        const uint32_t b = blocks + 1u;
+        est_task_close(t.est, hal_brake_read(), in.theta_cnt, &pwm_task_out);
+        slot_start(b);
+        isr.pos.phase = 0u;
+        blocks = b;
+    } else {
+        isr.pos.phase = t.pos.phase + 1u;
     }
 }
 
@@ -56,10 +83,9 @@ uint32_t pwm_task_blocks(void)
     return blocks;
 }
 
-void pwm_task_bg_run(uint32_t k)
+const obs_calib_t *pwm_task_calib(void)
 {
-    (void)k;   /* the diagnosis counts its own blocks (the same ones) */
-    diag_bg_run(&diag);
+    return isr.calib;
 }
 
 void pwm_task_set_hook(pwm_task_hook_fn h)

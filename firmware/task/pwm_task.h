@@ -1,16 +1,21 @@
 /* The PWM-period work, the same on every board and on the host: read the converters, run one
- * observer step and the fault diagnosis with the const calibration, then call the hook. A
- * board's main() does
- *     hal_init(&obs_calib); pwm_task_init(&obs_calib); hal_pwm_task_register(pwm_task_run);
+ * observer step, the fault diagnosis and the estimators' hand-off with the accepted
+ * calibration, then call the hook. The task owns the state of both rates: the calibration
+ * check, the block counter and phase and the block slots (the convention: bg_task.h), the
+ * observer's and the diagnosis' state. A board's main() does
+ *     hal_init(&obs_calib); pwm_task_init(&obs_calib); bg_task_init();
+ *     hal_pwm_task_register(pwm_task_run);
  * and its hook publishes pwm_task_output() into a tear-free snapshot (firmware/snapshot.h),
- * which the background loop reads. The background loop also calls bg_task_poll() (bg_task.h),
- * which pwm_task_init() resets. */
+ * which the background loop reads. The background loop also calls bg_task_poll(). */
 #ifndef PWM_TASK_H
 #define PWM_TASK_H
 
+#include "bg_task.h"
+#include "diag.h"
 #include "observer.h"
 
-/* observer_init() on the task's own state; call before registering the task. */
+/* Check the calibration (calib_check, once) and start every module with it if accepted, else
+ * with NULL; reset the block counter and the slots. Call before registering the task. */
 void pwm_task_init(const obs_calib_t *calib);
 
 /* The hal_task_fn: one PWM period. */
@@ -20,9 +25,11 @@ void pwm_task_run(void);
  * closes after the hook of its last period. */
 uint32_t pwm_task_blocks(void);
 
-/* The background work of the task's own modules (the diagnosis' turn evaluations) for block
- * k; bg_task_run() calls it. */
-void pwm_task_bg_run(uint32_t k);
+/* What the background reads (bg_task.c): the accepted calibration (NULL: refused), the block
+ * slots by parity and the diagnosis' state, whose background half it runs. */
+const obs_calib_t *pwm_task_calib(void);
+extern task_slot_t pwm_task_slot[2];
+extern diag_state_t pwm_task_diag;
 
 /* This period's output. Read it only from the task's own context (the hook): the next period
  * overwrites it. The background loop reads the snapshot the hook publishes. Inline, so that

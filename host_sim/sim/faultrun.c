@@ -4,7 +4,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
-#include "diag.h"
+#include "diagrun.h"
 #include "faultinj.h"
 #include "recording.h"
 
@@ -33,7 +33,7 @@ int fr_run(const params_t *p, const obs_calib_t *c, const cycle_t *cyc, const sc
     scen_t sc;
     scen_sample_t x;
     obs_state_t os;
-    diag_state_t ds;
+    diagrun_t dr;
     double k0;
     int b, seen = 0;
 
@@ -51,8 +51,8 @@ int fr_run(const params_t *p, const obs_calib_t *c, const cycle_t *cyc, const sc
     if (k0 > 0.0) {
         sc.k = (uint64_t)k0;
     }
-    observer_init(&os, c);
-    diag_init(&ds, c);
+    observer_init(&os, calib_accept(c, NULL));
+    diagrun_init(&dr, c);
     while (scen_next(&sc, &x) && x.t_s <= t1_s) {
         obs_sample_t in;
         obs_output_t out = { 0 };   /* observer_step leaves the estimators' fields */
@@ -63,18 +63,17 @@ int fr_run(const params_t *p, const obs_calib_t *c, const cycle_t *cyc, const sc
         in.theta_cnt = fi_angle_cnt(p, x.theta_m_rad);
         in.three_phase = (uint16_t)(three_phase != 0);
         observer_step(&os, c, &in, &out);
-        diag_step(&ds, c, &in, &out);
-        diag_bg_run(&ds);
+        diagrun_step(&dr, c, &in, &out, 1);
         r->samples++;
         if (!seen && sc.o.fault.kind != FI_NONE && sc.o.fault.t_visible_s >= 0.0) {
             seen = 1;
             r->t_visible_s = sc.o.fault.t_visible_s;
             r->wm_visible_radps = x.wm_radps;
         }
-        st = diag_status(&ds);
+        st = diag_status(&dr.d);
         if ((st & OBS_ST_FAULT_ALL) != 0u) {
             /* the current the cycle asks for, against diag's limit (3 sigma of noise below) */
-            double lim_a = ds.oc_lim_q15 / 32768.0 * p->sensing_current_full_scale_a;
+            double lim_a = dr.d.oc_lim_q15 / 32768.0 * p->sensing_current_full_scale_a;
             int over = hypot(x.id_A, x.iq_A) >= lim_a - 3.0 * o->noise_a - 1.0;
             for (b = 0; b < 32; b++) {
                 if ((st & (1u << b)) != 0u) {
@@ -85,12 +84,12 @@ int fr_run(const params_t *p, const obs_calib_t *c, const cycle_t *cyc, const sc
                     r->justified[b] += (1u << b) == OBS_ST_FAULT_OVERCURRENT && over;
                 }
             }
-            diag_clear(&ds);
+            diag_clear(&dr.d);
         }
     }
-    if ((diag_status(&ds) & OBS_ST_CALIB_ALL) != 0u) {
-        snprintf(err, errlen, "calibration refused by diag_init (status 0x%08x)",
-                 (unsigned)diag_status(&ds));
+    if ((diag_status(&dr.d) & OBS_ST_CALIB_ALL) != 0u) {
+        snprintf(err, errlen, "calibration refused (status 0x%08x)",
+                 (unsigned)diag_status(&dr.d));
         return -1;
     }
     return 0;

@@ -73,6 +73,7 @@ int cli_replay(rec_reader_t *r, const obs_calib_t *c, pwm_task_hook_fn hook, cha
 {
     hal_init(c);
     pwm_task_init(c);
+    bg_task_init();
     pwm_task_set_hook(hook);
     hal_pwm_task_register(pwm_task_run);
     hal_host_attach(r);

@@ -328,7 +328,7 @@ static double bench_pass(pass_t pass, const char *in, const params_t *p, const o
         }
         break;
     case PASS_STEP:
-        observer_init(&obs, calib);
+        observer_init(&obs, calib_accept(calib, NULL));
         while ((rc = rec_read(r, &t_s, &s)) == 1) {
             observer_step(&obs, calib, &s, &o);
         }

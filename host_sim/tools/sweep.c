@@ -64,7 +64,7 @@ static void core_point(const params_t *p, const obs_calib_t *c, const obs_scales
     uint64_t n_mean = (uint64_t)(T_MEAN_S / ts), k;
     point_out_t sum;
     memset(&sum, 0, sizeof sum);
-    observer_init(&st, c);
+    observer_init(&st, calib_accept(c, NULL));
     for (k = 0; k < n_launch + n_point; k++) {
         /* the rotor accelerates to wm over T_RAMP_S (a PLL tracks that; a start at speed
          * would first have to pull in), then turns steadily */

@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "calibgen.h"
-#include "diag.h"
+#include "diagrun.h"
 #include "fuzz_file.h"
 #include "obs_props.h"
 #include "params.h"
@@ -25,7 +25,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     static obs_calib_t c;
     static obs_scales_t fs;
     obs_state_t os;
-    diag_state_t ds;
+    diagrun_t dr;
     props_gen_t g = { 1u, 0u };
     const size_t coff = offsetof(obs_state_t, calib), cend = coff + sizeof(os.calib);
     size_t k, n;
@@ -48,16 +48,16 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             have = 0;
             return 0;
         }
-        FUZZ_ASSERT(diag_calib_check(&c) == 0, "diag refuses calibgen's calibration: 0x%x",
-                    (unsigned)diag_calib_check(&c));
+        FUZZ_ASSERT(calib_check(&c) == 0, "calib_check refuses calibgen's calibration: 0x%x",
+                    (unsigned)calib_check(&c));
         memcpy(last_sel, data, 6);
         have = 1;
     }
     data += 6;
     size -= 6;
 
-    observer_init(&os, &c);
-    diag_init(&ds, &c);
+    observer_init(&os, &c);   /* accepted: checked above */
+    diagrun_init(&dr, &c);
     /* Arbitrary states: every state a sample sequence can reach (the fuzzer chooses the whole
      * sequence from reset). With FUZZ_OBS_RAW_STATE set, the next bytes overwrite the state as
      * it stands in memory, all but its calibration pointer: a state no sequence reaches (a
@@ -77,8 +77,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         obs_output_t out;
         props_sample(&g, &c, data, &in);
         observer_step(&os, &c, &in, &out);
-        diag_step(&ds, &c, &in, &out);
-        diag_bg_run(&ds);
+        diagrun_step(&dr, &c, &in, &out, 1);
         FUZZ_ASSERT(props_check(&c, &fs, p.sensing_max_speed_radps, &in, &out, why, sizeof why) == 0,
                     "%s", why);
         data += 8;

@@ -6,7 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include "calibgen.h"
-#include "diag.h"
+#include "diagrun.h"
 #include "obs_props.h"
 #include "params.h"
 
@@ -18,7 +18,7 @@ int main(int argc, char **argv)
     obs_calib_t c;
     obs_scales_t fs;
     obs_state_t os;
-    diag_state_t ds;
+    diagrun_t dr;
     unsigned long long bits[32] = { 0 };
     char err[512], why[256];
     int b;
@@ -28,15 +28,14 @@ int main(int argc, char **argv)
         fprintf(stderr, "soak: %s\n", err);
         return 2;
     }
-    observer_init(&os, &c);
-    diag_init(&ds, &c);
+    observer_init(&os, calib_accept(&c, NULL));
+    diagrun_init(&dr, &c);
     for (i = 0; i < steps; i++) {
         obs_sample_t in;
         obs_output_t out;
         props_sample(&g, &c, NULL, &in);
         observer_step(&os, &c, &in, &out);
-        diag_step(&ds, &c, &in, &out);
-        diag_bg_run(&ds);
+        diagrun_step(&dr, &c, &in, &out, 1);
         if (props_check(&c, &fs, p.sensing_max_speed_radps, &in, &out, why, sizeof why) != 0) {
             fprintf(stderr, "soak: step %llu: %s\n", i, why);
             return 1;
@@ -45,7 +44,7 @@ int main(int argc, char **argv)
             bits[b] += (out.status >> b) & 1u;
         }
         if ((i & 0xFFFFu) == 0xFFFFu) {
-            diag_clear(&ds);
+            diag_clear(&dr.d);
         }
         if ((i & 0x3FFFFFu) == 0x3FFFFFu) {
             observer_reset(&os);
