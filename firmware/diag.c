@@ -309,7 +309,7 @@ static inline void check_angle(diag_state_t *s, const obs_calib_t *c, uint32_t c
     if (RARE(cnt >= s->cnt_lim)) {
         s->latched |= OBS_ST_FAULT_INDEX;
         cnt &= s->cnt_lim - 1u;
-        e->in[3] = (uint16_t)cnt;
+        e->in.theta_cnt = (uint16_t)cnt;
     }
     theta = cnt << c->angle_shift;
     /* Speed envelope: no step beyond max_speed Ts (+ 4 counts), the observer's e_jump.
@@ -815,14 +815,14 @@ __attribute__((noinline))          /* off the loop */
 static void bg_railed(diag_state_t *s, const diag_log_t *e)
 {
     diag_rec_t *v = &s->visit;
-    const uint32_t ca = clamp_cnt(s->calib, e->in[0]);
-    const uint32_t cb = clamp_cnt(s->calib, e->in[1]);
-    v->ca += ca - e->in[0];
-    v->cb += cb - e->in[1];
-    if (e->in[4] != 0u) {
+    const uint32_t ca = clamp_cnt(s->calib, e->in.ia_cnt);
+    const uint32_t cb = clamp_cnt(s->calib, e->in.ib_cnt);
+    v->ca += ca - e->in.ia_cnt;
+    v->cb += cb - e->in.ib_cnt;
+    if (e->in.three_phase != 0u) {
         /* < 2^16 each, n3 <= 25020 samples: < 2^32 */
         v->n3++;
-        v->cc3 += clamp_cnt(s->calib, e->in[2]);
+        v->cc3 += clamp_cnt(s->calib, e->in.ic_cnt);
         v->ab3 += ca + cb;
     }
     v->flags |= DIAG_REC_RAILED;
@@ -877,7 +877,7 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
                              uint32_t kpp, bool railed, bool odd, uint32_t *lat)
 {
     const diag_log_t *const e = &l[j];
-    const uint32_t cnt = e->in[3];
+    const uint32_t cnt = e->in.theta_cnt;
     const bool still = cnt == b->cnt;
     bool bad = false;
     if (!still) {
@@ -891,19 +891,19 @@ static inline void bg_sample(diag_state_t *s, bg_loop_t *b, const diag_log_t *l,
         b->cnt = cnt;
     }
     /* into this visit (first: nothing is live across the rare calls below) */
-    b->ca += e->in[0];
-    b->cb += e->in[1];
+    b->ca += e->in.ia_cnt;
+    b->cb += e->in.ib_cnt;
     b->d += e->dq[0];
     b->q += e->dq[1];
     if (odd && railed) {
         bg_railed(s, e);
         bad = true;
-    } else if (odd && (e->in[4] != 0u)) {   /* three sensors, no rail */
-        const uint32_t ab = (uint32_t)e->in[0] + e->in[1];
-        const uint32_t flags = sum_test(s, ab + e->in[2], lat);
+    } else if (odd && (e->in.three_phase != 0u)) {   /* three sensors, no rail */
+        const uint32_t ab = (uint32_t)e->in.ia_cnt + e->in.ib_cnt;
+        const uint32_t flags = sum_test(s, ab + e->in.ic_cnt, lat);
         b->n3++;
         b->ab3 += ab;
-        b->cc3 += e->in[2];
+        b->cc3 += e->in.ic_cnt;
         if (RARE(flags != 0u)) {
             s->visit.flags |= flags;
             bad = true;
@@ -993,11 +993,13 @@ void diag_bg_run(diag_state_t *s, uint32_t k, diag_blk_t *blk, const diag_blk_t 
     }
 }
 
-/* The log entry copies the sample's five halfwords and the output's id, iq as they lie. */
+/* The log entry copies the sample's five halfwords and the output's id, iq as they lie, in 16
+ * bytes (diag.h). */
 typedef char diag_log_counts_first[((offsetof(obs_sample_t, ia_cnt) == 0u) &&
                                     (offsetof(obs_sample_t, theta_cnt) == 6u) &&
                                     (offsetof(obs_sample_t, three_phase) == 8u) &&
-                                    (sizeof(obs_sample_t) == 10u)) ? 1 : -1];
+                                    (sizeof(obs_sample_t) == 10u) &&
+                                    (sizeof(diag_log_t) == 16u)) ? 1 : -1];
 typedef char diag_log_dq_first[((offsetof(obs_output_t, id_q15) == 0u) &&
                                 (offsetof(obs_output_t, iq_q15) == 2u)) ? 1 : -1];
 
@@ -1051,7 +1053,7 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
         }
         /* The sample for the background (bg_sample), as it came (but for an angle count past
          * one turn: check_angle), with id and iq. */
-        __builtin_memcpy(e->in, in, sizeof e->in);
+        __builtin_memcpy(&e->in, in, sizeof e->in);
         __builtin_memcpy(e->dq, out, sizeof e->dq);
         check_angle(s, c, in->theta_cnt, e);
         if (RARE(phase == (DIAG_BLOCK - 1u))) {   /* the block's end: its ISUM mark */

@@ -89,7 +89,7 @@ typedef struct {
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in firmware/task/bg_task.c) */
 
 typedef struct {       /* 16 bytes */
-    uint16_t in[5];    /* the obs_sample_t as it came: ia, ib, ic, theta counts, three_phase */
+    obs_sample_t in;   /* the sample as it came (10 bytes: diag.c checks the layout) */
     uint16_t unused;
     int16_t dq[2];     /* the observer's id, iq of the sample (q15_t) */
 } diag_log_t;

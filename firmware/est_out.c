@@ -1,6 +1,7 @@
 /* The estimator's outputs (docs/estimator.md): Fx, Fzf, Fzr, ax, vx re-based on the estimated
  * mass, grade and brake force, with mass, grade and brake force themselves, in the output
  * formats (est_result_t), and the results before any block (estimator_result_reset). */
+#include <stddef.h>
 #include "est_internal.h"
 
 /* cos = 1 - sin^2 / 2. */
@@ -17,7 +18,7 @@ void estimator_result_reset(const obs_calib_t *cal, est_result_t *r)
     r->ax_q31 = 0;
     r->vx_q31 = 0;
     r->fbrake_q31 = 0;
-    if (observer_calib_ok(cal) != 0) {
+    if (cal != NULL) {
         const obs_est_calib_t *c = &cal->est;
         int32_t s_q30 = est_mulk(c->gs_init, c->s_x2);
         int32_t mgc = est_static_load(c, c->m0, s_q30), fzf = est_mulk(mgc, c->fz_a2);

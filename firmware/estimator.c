@@ -5,6 +5,7 @@
  * update (the two gains, the mass and its inverse), 64 by 32 bits; during the first launch's
  * batch start one more per RLS period (two at its end). Here too the constant factors' one
  * out-of-line product (est_mulk, est_internal.h). */
+#include <stddef.h>
 #include "est_internal.h"
 
 #if defined(__GNUC__) && defined(__OPTIMIZE_SIZE__)
@@ -113,7 +114,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
 void estimator_init(est_state_t *s, const obs_calib_t *c)
 {
     s->ok = 0u;
-    if ((observer_calib_ok(c) != 0) && (c->est.enable != 0u)) {
+    if ((c != NULL) && (c->est.enable != 0u)) {
         s->ok = 1u;
     }
     estimator_reset(s, c);

@@ -38,7 +38,8 @@
 #define EST_VX_MEAN (1u << EST_VX_MEAN_SH)
 #define EST_VX_MEAN_HALF 4   /* EST_VX_MEAN / 2, signed: the blocks back to the mean's middle */
 
-/* The brake switch as the HAL gives it (hal.h HAL_BRAKE_*; firmware/ includes no HAL). */
+/* The brake switch as the HAL gives it (hal.h HAL_BRAKE_*; the estimators include no HAL:
+ * firmware/task/pwm_task.c checks that the values agree). */
 #define EST_BRAKE_RELEASED 0u
 #define EST_BRAKE_PRESSED 1u
 #define EST_BRAKE_UNKNOWN 2u
@@ -157,8 +158,9 @@ typedef struct {
     uint32_t ok;                 /* an accepted and enabled calibration (estimator_init) */
 } est_state_t;
 
-/* init: check the calibration (as observer_init; a refused one, or enable = 0, makes every
- * block keep the reset results), then reset. reset: mass and grade back to the params', vx 0.
+/* init and result_reset take the accepted calibration (calib.h calib_accept) or NULL, and check
+ * nothing themselves. init: NULL, or enable = 0, makes every block keep the reset results; then
+ * reset. reset: mass and grade back to the params', vx 0.
  * result_reset: the results before any block completed (mass m0, grade phi, no brake, vx 0). */
 void estimator_init(est_state_t *s, const obs_calib_t *c);
 void estimator_reset(est_state_t *s, const obs_calib_t *c);

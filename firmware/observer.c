@@ -199,11 +199,6 @@ void observer_reset(obs_state_t *s)
     s->seed = SEED_FIRST;
 }
 
-int observer_calib_ok(const obs_calib_t *c)
-{
-    return (calib_check(c) == 0u) ? 1 : 0;
-}
-
 void observer_init(obs_state_t *s, const obs_calib_t *c)
 {
     /* The calibration a refused init points at: no caller can pass it, so step refuses. Never

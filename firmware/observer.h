@@ -81,9 +81,6 @@ typedef struct {
  * estimators' fields, which the PWM task writes (a refused calibration zeroes those too). */
 
 void observer_init(obs_state_t *s, const obs_calib_t *c);
-/* 1 if calib_check(c) finds nothing (calib.h), else 0. Only for the estimator's init, until it
- * takes the accepted calibration like the other modules; then this goes. */
-int observer_calib_ok(const obs_calib_t *c);
 void observer_reset(obs_state_t *s);
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
 

@@ -49,8 +49,8 @@ static void bench_init(bench_t *b, double m_true, void (*tweak)(params_t *))
     if (calibgen_build(&b->p, &b->c, &b->fs, err, sizeof err) != 0) {
         check_fail(__FILE__, __LINE__, "calibgen_build: %s", err);
     }
-    estimator_init(&b->s, &b->c);
-    estimator_result_reset(&b->c, &b->r);
+    estimator_init(&b->s, calib_accept(&b->c, NULL));
+    estimator_result_reset(calib_accept(&b->c, NULL), &b->r);
     b->m = m_true;
     b->brake = EST_BRAKE_RELEASED;
 }
@@ -967,8 +967,9 @@ TEST(estimator_disabled_leaves_outputs)
     CHECK_EQ_INT(o.fbrake_q31, 0);
 }
 
-/* A refused calibration (NULL, or a bad CRC): the estimator reads nothing of it, its results are
- * all 0 like the observer's, blocks change nothing, and the publish leaves the outputs alone. */
+/* A refused calibration (calib_accept's NULL, here for a bad CRC): the estimator reads nothing
+ * of it, its results are all 0 like the observer's, blocks change nothing, and the publish
+ * leaves the outputs alone. */
 TEST(estimator_refused_calibration)
 {
     static bench_t b;
@@ -978,8 +979,9 @@ TEST(estimator_refused_calibration)
     obs_output_t o, want;
     bench_init(&b, 1450.0, NULL);
     b.c.crc32 ^= 1u;
-    estimator_init(&s, &b.c);
-    estimator_result_reset(&b.c, &r);
+    CHECK(calib_accept(&b.c, NULL) == NULL);
+    estimator_init(&s, calib_accept(&b.c, NULL));
+    estimator_result_reset(calib_accept(&b.c, NULL), &r);
     CHECK_EQ_INT(r.mass_q31, 0);
     CHECK_EQ_INT(r.fzf_q31, 0);
     CHECK_EQ_INT(r.status, 0);

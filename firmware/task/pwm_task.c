@@ -14,6 +14,11 @@ obs_output_t pwm_task_out;
 
 /* The slots (bg_task.h): aligned for the estimators' block copies (est_task.h). */
 typedef char task_slot_keeps_alignment[((sizeof(task_slot_t) % TASK_SLOT_ALIGN) == 0u) ? 1 : -1];
+/* The switch goes from hal_brake_read() to the estimators as it is: the estimators' own names
+ * (firmware/ includes no HAL) must be the HAL's values. */
+typedef char brake_values_are_the_hals[((EST_BRAKE_RELEASED == HAL_BRAKE_RELEASED) &&
+                                        (EST_BRAKE_PRESSED == HAL_BRAKE_PRESSED) &&
+                                        (EST_BRAKE_UNKNOWN == HAL_BRAKE_UNKNOWN)) ? 1 : -1];
 __attribute__((aligned(TASK_SLOT_ALIGN))) task_slot_t pwm_task_slot[2];
 
 /* What the interrupt reads at every sample, together, so that it costs one base address and
