@@ -3,6 +3,9 @@
 #    already differ where it matters.
 #  cert-*/insecureAPI buffer checks: memcpy/memset of fixed-size structs are the idiom here.
 #  misc-no-recursion stays on (no recursion is a team rule).
+#  For board/ (tests/sh/lint.sh): performance-no-int-to-ptr is off, its registers are addresses
+#    (docs/misra-deviations.md, Rule 11.4); the linker script's symbols (__stack_top, ...) carry
+#    a NOLINT of bugprone-reserved-identifier where they are declared.
 Checks: >
   -*,
   bugprone-*,
@@ -20,4 +23,4 @@ Checks: >
   readability-inconsistent-declaration-parameter-name,
   readability-duplicate-include
 WarningsAsErrors: ''
-HeaderFilterRegex: '^(firmware|hal)/'
+HeaderFilterRegex: '^(firmware|hal|board)/'

@@ -11,7 +11,7 @@
 /* B3.2.2: Vector Table Offset, Coprocessor Access Control. */
 #define SCB_VTOR    REG32(0xE000ED08u)
 #define SCB_CPACR   REG32(0xE000ED88u)
-#define CPACR_CP10_CP11_FULL (0xFu << 20)   /* CP10 and CP11 (the FPU): full access */
+#define CPACR_CP10_CP11_FULL 0x00F00000u   /* CP10 and CP11 (the FPU), bits 20..23: full access */
 
 /* B3.2.2: Configurable Fault Status, HardFault Status (for the fault report). */
 #define SCB_CFSR    REG32(0xE000ED28u)
@@ -32,7 +32,7 @@
 #define DWT_CTRL_CYCCNTENA (1u << 0)
 
 /* B3.4.3: NVIC set-enable and priority (8 bits per interrupt, implemented bits at the top). */
-#define NVIC_ISER(n) REG32(0xE000E100u + 4u * (uint32_t)(n))
+#define NVIC_ISER(n) REG32(0xE000E100u + (4u * (uint32_t)(n)))
 #define NVIC_IPR_BYTE(irq) (*(volatile uint8_t *)(0xE000E400u + (uint32_t)(irq)))
 
 static inline void nvic_enable(uint32_t irq, uint8_t priority)

@@ -67,9 +67,12 @@ $(BUILD)/$(1)/obj/gen/calib.o: $(BUILD)/$(1)/gen/calib.c
 endef
 
 # $(call FW_IMAGE,board,image,sources,linker script,isr sources)
+# FW_IMAGES and <board>_<image>_SRCS record each image's sources for the lint (make lint-images).
 # Objects of sources on the interrupt path (FW_ISR_SRCS plus the board's) get ISR_CFLAGS.
 # An image whose sources include $(FW_SRCS) also links the generated calibration.
 define FW_IMAGE
+FW_IMAGES += $(1)/$(2)
+$(1)_$(2)_SRCS := $(3)
 $(1)_$(2)_OBJS := $$(patsubst %.c,$(BUILD)/$(1)/obj/%.o,$(3)) \
                   $$(if $$(filter $$(FW_SRCS),$(3)),$(BUILD)/$(1)/obj/gen/calib.o)
 $$(patsubst %.c,$(BUILD)/$(1)/obj/%.o,$$(filter $$(FW_ISR_SRCS) $(5),$(3))): TGT_EXTRA := $$(ISR_CFLAGS)

@@ -15,8 +15,9 @@ void *memcpy(void *restrict dst, const void *restrict src, size_t n)
 {
     uint8_t *d = dst;
     const uint8_t *s = src;
-    while (n-- > 0u) {
-        *d++ = *s++;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        d[i] = s[i];
     }
     return dst;
 }
@@ -25,13 +26,14 @@ void *memmove(void *dst, const void *src, size_t n)
 {
     uint8_t *d = dst;
     const uint8_t *s = src;
+    size_t i;
     if (d < s) {
-        while (n-- > 0u) {
-            *d++ = *s++;
+        for (i = 0; i < n; i++) {
+            d[i] = s[i];
         }
     } else {
-        while (n-- > 0u) {
-            d[n] = s[n];
+        for (i = n; i > 0u; i--) {
+            d[i - 1u] = s[i - 1u];
         }
     }
     return dst;
@@ -40,20 +42,22 @@ void *memmove(void *dst, const void *src, size_t n)
 void *memset(void *dst, int c, size_t n)
 {
     uint8_t *d = dst;
-    while (n-- > 0u) {
-        *d++ = (uint8_t)c;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        d[i] = (uint8_t)c;
     }
     return dst;
 }
 
 int memcmp(const void *a, const void *b, size_t n)
 {
-    const uint8_t *x = a, *y = b;
+    const uint8_t *x = a;
+    const uint8_t *y = b;
     size_t i;
-    for (i = 0; i < n; i++) {
-        if (x[i] != y[i]) {
-            return (int)x[i] - (int)y[i];
-        }
+    int r = 0;
+    /* the first difference decides; equal bytes give 0 and the loop goes on */
+    for (i = 0; (i < n) && (r == 0); i++) {
+        r = (int)x[i] - (int)y[i];
     }
-    return 0;
+    return r;
 }

@@ -48,16 +48,18 @@ int32_t sh_read(int32_t fd, void *buf, uint32_t len)
 {
     const uint32_t arg[3] = {(uint32_t)fd, (uint32_t)(uintptr_t)buf, len};
     int32_t left = sh_call(SYS_READ, arg);   /* bytes NOT read */
-    if (left < 0 || (uint32_t)left > len) {
-        return -1;
+    int32_t got = -1;
+    if ((left >= 0) && ((uint32_t)left <= len)) {
+        uint32_t n = len - (uint32_t)left;
+        got = (int32_t)n;
     }
-    return (int32_t)(len - (uint32_t)left);
+    return got;
 }
 
 int32_t sh_write(int32_t fd, const void *buf, uint32_t len)
 {
     const uint32_t arg[3] = {(uint32_t)fd, (uint32_t)(uintptr_t)buf, len};
-    return sh_call(SYS_WRITE, arg) == 0 ? 0 : -1;   /* returns bytes NOT written */
+    return (sh_call(SYS_WRITE, arg) == 0) ? 0 : -1;   /* returns bytes NOT written */
 }
 
 void sh_write0(const char *s)
@@ -68,11 +70,12 @@ void sh_write0(const char *s)
 int32_t sh_cmdline(char *buf, uint32_t len)
 {
     uint32_t arg[2] = {(uint32_t)(uintptr_t)buf, len};
-    if (len == 0u || sh_call(SYS_GET_CMDLINE, arg) != 0) {
-        return -1;
+    int32_t rc = -1;
+    if ((len != 0u) && (sh_call(SYS_GET_CMDLINE, arg) == 0)) {
+        buf[(arg[1] < len) ? arg[1] : (len - 1u)] = '\0';
+        rc = 0;
     }
-    buf[arg[1] < len ? arg[1] : len - 1u] = '\0';
-    return 0;
+    return rc;
 }
 
 void sh_exit(uint32_t status)
@@ -86,11 +89,13 @@ void sh_exit(uint32_t status)
 void sh_put_u32(uint32_t v)
 {
     char buf[11];
-    size_t i = sizeof buf - 1u;
+    size_t i = (sizeof buf) - 1u;
+    uint32_t rest = v;
     buf[i] = '\0';
     do {
-        buf[--i] = (char)('0' + (v % 10u));
-        v /= 10u;
-    } while (v != 0u);
+        i--;
+        buf[i] = (char)('0' + (rest % 10u));
+        rest /= 10u;
+    } while (rest != 0u);
     sh_write0(&buf[i]);
 }

@@ -7,7 +7,9 @@
 
 /* From the linker script: {load address, start, end} triples and {start, end} pairs, and the
  * addresses to read once before the first write (Reset_Handler, below). */
+/* NOLINTNEXTLINE(bugprone-reserved-identifier,cert-dcl37-c,cert-dcl51-cpp): linker names */
 extern const uint32_t __copy_table_start[], __copy_table_end[];
+/* NOLINTNEXTLINE(bugprone-reserved-identifier,cert-dcl37-c,cert-dcl51-cpp): linker names */
 extern const uint32_t __zero_table_start[], __zero_table_end[];
 
 /* The reset's C part: runs on the stack the vector table set. */
@@ -22,19 +24,22 @@ void startup_c(void)
     cpu_dsb();
     cpu_isb();
 
-    for (t = __copy_table_start; t < __copy_table_end; t += 3) {
+    for (t = __copy_table_start; t < __copy_table_end; t = &t[3]) {
         const uint32_t *src = (const uint32_t *)t[0];
         uint32_t *dst = (uint32_t *)t[1];
         uint32_t *end = (uint32_t *)t[2];
         while (dst < end) {
-            *dst++ = *src++;
+            *dst = *src;
+            dst++;
+            src++;
         }
     }
-    for (t = __zero_table_start; t < __zero_table_end; t += 2) {
+    for (t = __zero_table_start; t < __zero_table_end; t = &t[2]) {
         uint32_t *dst = (uint32_t *)t[0];
         uint32_t *end = (uint32_t *)t[1];
         while (dst < end) {
-            *dst++ = 0;
+            *dst = 0;
+            dst++;
         }
     }
     (void)main();

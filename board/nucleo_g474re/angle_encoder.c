@@ -43,8 +43,9 @@ void angle_init(const obs_calib_t *calib)
                   (ENC_FILTER << TIM_CCMR1_IC2F_Pos);
     TIM4->CCER = 0;   /* both inputs non-inverted */
     TIM4->SMCR = TIM_SMCR_SMS_ENC3 | (ENC_FILTER << TIM_SMCR_ETF_Pos);
-    /* Index in both directions, at A = B = 0 (IPOS = 00): set IPOS to the encoder's gating. */
-    TIM4->ECR = TIM_ECR_IE | (0u << TIM_ECR_IDIR_Pos) | (0u << TIM_ECR_IPOS_Pos);
+    /* Index in both directions (IDIR = 00), at A = B = 0 (IPOS = 00): set IPOS (at
+     * TIM_ECR_IPOS_Pos) to the encoder's gating. */
+    TIM4->ECR = TIM_ECR_IE;
     TIM4->PSC = 0;
     TIM4->ARR = (1u << calib->angle_bits) - 1u;
     TIM4->CNT = 0;

@@ -34,8 +34,7 @@ void clock_init(void)
     while ((RCC->CR & RCC_CR_HSIRDY) == 0u) {
     }
     RCC->PLLCFGR = RCC_PLLCFGR_PLLSRC_HSI16 | ((PLL_M - 1u) << RCC_PLLCFGR_PLLM_Pos) |
-                   (PLL_N << RCC_PLLCFGR_PLLN_Pos) | (0u << RCC_PLLCFGR_PLLR_Pos) |
-                   RCC_PLLCFGR_PLLREN;
+                   (PLL_N << RCC_PLLCFGR_PLLN_Pos) | RCC_PLLCFGR_PLLREN;   /* PLLR = 00: /2 */
     RCC->CR |= RCC_CR_PLLON;
     while ((RCC->CR & RCC_CR_PLLRDY) == 0u) {
     }

@@ -58,7 +58,7 @@ void fdcan_init(void)
     FDCAN1->TXBC = 0;   /* Tx FIFO mode */
     FDCAN1->IE = 0;
     /* The message RAM is not cleared by reset: clear the Tx elements once. */
-    for (i = 0; i < FDCAN_TXFQ_N * FDCAN_RAM_ELEM_WORDS; i++) {
+    for (i = 0; i < (FDCAN_TXFQ_N * FDCAN_RAM_ELEM_WORDS); i++) {
         ((reg32_t *)(FDCAN1_RAM + FDCAN_RAM_TXFQ))[i] = 0;
     }
     /* Leave INIT: the controller joins the bus after 11 recessive bits. */
@@ -71,14 +71,14 @@ void fdcan_send(const can_frame_t *f, uint32_t sample, void *ctx)
 {
     (void)sample;
     (void)ctx;
-    if (q_head - q_tail >= QUEUE) {
+    if ((q_head - q_tail) >= QUEUE) {
         fdcan_stats.dropped++;
-        return;
+    } else {
+        queue[q_head & (QUEUE - 1u)] = *f;
+        q_head++;
+        fdcan_stats.queued++;
+        fdcan_pump();
     }
-    queue[q_head & (QUEUE - 1u)] = *f;
-    q_head++;
-    fdcan_stats.queued++;
-    fdcan_pump();
 }
 
 void fdcan_pump(void)
@@ -89,10 +89,10 @@ void fdcan_pump(void)
         FDCAN1->CCCR = 0;
         fdcan_stats.bus_off++;
     }
-    while (q_tail != q_head && (FDCAN1->TXFQS & FDCAN_TXFQS_TFQF) == 0u) {
+    while ((q_tail != q_head) && ((FDCAN1->TXFQS & FDCAN_TXFQS_TFQF) == 0u)) {
         const can_frame_t *f = &queue[q_tail & (QUEUE - 1u)];
         uint32_t put = (FDCAN1->TXFQS >> FDCAN_TXFQS_TFQPI_Pos) & 3u;
-        reg32_t *e = (reg32_t *)(FDCAN1_RAM + FDCAN_RAM_TXFQ) + put * FDCAN_RAM_ELEM_WORDS;
+        reg32_t *e = &((reg32_t *)(FDCAN1_RAM + FDCAN_RAM_TXFQ))[put * FDCAN_RAM_ELEM_WORDS];
         e[0] = f->id << FDCAN_T0_ID_Pos;                    /* standard ID, data frame */
         e[1] = (uint32_t)CAN_DLC << FDCAN_T1_DLC_Pos;        /* classic, no Tx event */
         e[2] = (uint32_t)f->data[0] | ((uint32_t)f->data[1] << 8) | ((uint32_t)f->data[2] << 16) |

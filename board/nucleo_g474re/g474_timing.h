@@ -25,11 +25,12 @@ static inline uint32_t g474_tim1_arr(uint32_t tim_hz, uint32_t pwm_hz, uint32_t 
 /* RES for `bits`: 0, or -1 if the ADC cannot convert that resolution. */
 static inline int g474_adc_res(uint32_t bits, uint32_t *res)
 {
-    if (bits > 12u || bits < 6u || bits % 2u != 0u) {
-        return -1;
+    int rc = -1;
+    if ((bits <= 12u) && (bits >= 6u) && ((bits % 2u) == 0u)) {
+        *res = (12u - bits) / 2u;
+        rc = 0;
     }
-    *res = (12u - bits) / 2u;
-    return 0;
+    return rc;
 }
 
 #endif

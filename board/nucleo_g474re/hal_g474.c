@@ -48,7 +48,6 @@ static void pin_mode(gpio_t *port, uint32_t pin, uint32_t mode, uint32_t af)
     port->AFR[pin / 8u] = (port->AFR[pin / 8u] & ~(0xFu << (4u * (pin % 8u)))) |
                           (af << (4u * (pin % 8u)));
 }
-#define MODE_INPUT 0u
 #define MODE_AF 2u
 #define MODE_ANALOG 3u
 #define PULL_DOWN 2u        /* GPIOx_PUPDR: 00 none, 01 pull-up, 10 pull-down */
@@ -59,7 +58,7 @@ static void brake_init(void)
     RCC->AHB2ENR |= RCC_AHB2ENR_GPIOBEN;
     (void)RCC->AHB2ENR;
     GPIOB->PUPDR = (GPIOB->PUPDR & ~(3u << (2u * BRAKE_PIN))) | (PULL_DOWN << (2u * BRAKE_PIN));
-    GPIOB->MODER = (GPIOB->MODER & ~(3u << (2u * BRAKE_PIN))) | (MODE_INPUT << (2u * BRAKE_PIN));
+    GPIOB->MODER &= ~(3u << (2u * BRAKE_PIN));   /* MODE_INPUT: 00 */
 }
 
 /* TIMx_BDTR.DTG for a dead time in ns, t_DTS = 1 / f_TIM1 (CKD = 00). Encodings (RM0440,
@@ -67,18 +66,19 @@ static void brake_init(void)
  * 111xxxxx: (32 + x) x 16 t_DTS. Rounded up: never less dead time than asked for. */
 static uint32_t dead_time_dtg(uint32_t ns)
 {
-    uint32_t ticks = (uint32_t)(((uint64_t)ns * SYSCLK_HZ + 999999999u) / 1000000000u);
+    uint32_t ticks = (uint32_t)((((uint64_t)ns * SYSCLK_HZ) + 999999999u) / 1000000000u);
+    uint32_t dtg;
     if (ticks <= 127u) {
-        return ticks;
+        dtg = ticks;
+    } else if (ticks <= (2u * 127u)) {
+        dtg = 0x80u | (((ticks + 1u) / 2u) - 64u);
+    } else if (ticks <= (8u * 63u)) {
+        dtg = 0xC0u | (((ticks + 7u) / 8u) - 32u);
+    } else {
+        uint32_t t16 = (ticks + 15u) / 16u;
+        dtg = 0xE0u | (((t16 > 63u) ? 63u : t16) - 32u);
     }
-    if (ticks <= 2u * 127u) {
-        return 0x80u | ((ticks + 1u) / 2u - 64u);
-    }
-    if (ticks <= 8u * 63u) {
-        return 0xC0u | ((ticks + 7u) / 8u - 32u);
-    }
-    ticks = (ticks + 15u) / 16u;
-    return 0xE0u | ((ticks > 63u ? 63u : ticks) - 32u);
+    return dtg;
 }
 
 static void pwm_init(uint32_t pwm_hz)
@@ -131,7 +131,7 @@ static void adc_init(uint32_t res)
      * power-down, enable the regulator, wait t_ADCVREG_STUP (20 us, datasheet). */
     ADC1->CR = 0;
     ADC1->CR = ADC_CR_ADVREGEN;
-    for (i = 0; i < SYSCLK_HZ / 1000000u * 20u; i++) {
+    for (i = 0; i < ((SYSCLK_HZ / 1000000u) * 20u); i++) {
         __asm__ volatile("nop");
     }
     /* "Calibration": single-ended, with ADEN = 0. */
@@ -167,7 +167,7 @@ static void usart_init(void)
     pin_mode(GPIOA, 3u, MODE_AF, 7u);   /* USART2_RX */
     /* Kernel clock PCLK1 (RCC_CCIPR.USART2SEL = 00, reset value), oversampling by 16:
      * BRR = f_ck / baud (USART chapter, "USART baud rate generation"): 184, 0.25 % fast. */
-    USART2->BRR = (SYSCLK_HZ + TELEMETRY_BAUD / 2u) / TELEMETRY_BAUD;
+    USART2->BRR = (SYSCLK_HZ + (TELEMETRY_BAUD / 2u)) / TELEMETRY_BAUD;
     USART2->CR1 = USART_CR1_FIFOEN | USART_CR1_TE | USART_CR1_UE;
 }
 
@@ -193,22 +193,21 @@ void hal_init(const obs_calib_t *calib)
     fdcan_init();
     if (g474_adc_res(calib->adc_bits, &res) != 0) {
         refuse(G474_INIT_ADC_BITS);
-        return;
+    } else {
+        angle_init(calib);
+        adc_init(res);
+        brake_init();
+        pwm_init(calib->pwm_hz);
     }
-    angle_init(calib);
-    adc_init(res);
-    brake_init();
-    pwm_init(calib->pwm_hz);
 }
 
 void hal_pwm_task_register(hal_task_fn t)
 {
-    if (g474_init_error != 0u) {
-        return;   /* refused at hal_init: no PWM */
+    if (g474_init_error == 0u) {   /* else refused at hal_init: no PWM */
+        task = t;
+        nvic_enable(ADC1_2_IRQN, 0);
+        TIM1->CR1 |= TIM_CR1_CEN;   /* the first trigger comes half a period later */
     }
-    task = t;
-    nvic_enable(ADC1_2_IRQN, 0);
-    TIM1->CR1 |= TIM_CR1_CEN;   /* the first trigger comes half a period later */
 }
 
 __attribute__((section(".ccm_text"))) void hal_currents_read(obs_sample_t *s)

@@ -1,6 +1,7 @@
 /* NUCLEO-G474RE firmware: the observer in the ADC1 end-of-injected-sequence interrupt, the
  * telemetry frames on USART2 (the ST-LINK virtual COM port) and the CAN messages on FDCAN1
  * from the background loop. */
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -13,19 +14,17 @@
 #include "snapshot.h"
 #include "telemetry.h"
 
-extern const obs_calib_t obs_calib;
-
 /* Written by the interrupt, read by the loop: in CCM SRAM with the rest of the interrupt's data. */
 __attribute__((section(".ccm_bss"))) static snapshot_t snap;
 /* The CAN schedule: the hook latches each due sample, the loop packs and sends it. */
 __attribute__((section(".ccm_bss"))) static can_tx_t can_tx;
-__attribute__((section(".ccm_bss"))) static uint32_t samples;   /* PWM periods since start */
 __attribute__((section(".ccm_bss"))) static uint32_t snap_due;  /* telemetry_due's countdown */
 
 /* The PWM task's hook: hand one output in TELEMETRY_DECIM to the background loop through the
  * snapshot (telemetry.h), and the CAN cycle's sample to the CAN schedule. */
 __attribute__((section(".ccm_text"))) static void publish(void)
 {
+    __attribute__((section(".ccm_bss"))) static uint32_t samples;   /* PWM periods since start */
     const obs_output_t *out = pwm_task_output();
     if (telemetry_due(&snap_due) != 0) {
         snapshot_publish(&snap, out);
@@ -47,11 +46,11 @@ int main(void)
     pwm_task_set_hook(publish);
     hal_pwm_task_register(pwm_task_run);
     for (;;) {
-        int busy = bg_task_poll() != 0u;
-        busy |= can_tx_poll(&can_tx, fdcan_send, NULL);
+        bool busy = bg_task_poll() != 0u;
+        busy = (can_tx_poll(&can_tx, fdcan_send, NULL) != 0) || busy;
         fdcan_pump();
-        busy |= telemetry_poll(&t, &snap);
-        if (busy == 0) {
+        busy = (telemetry_poll(&t, &snap) != 0) || busy;
+        if (!busy) {
             cpu_wfi();   /* the next PWM interrupt brings a new output */
         }
     }

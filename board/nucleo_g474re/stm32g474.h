@@ -7,6 +7,7 @@
 #ifndef STM32G474_H
 #define STM32G474_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 typedef volatile uint32_t reg32_t;
@@ -176,7 +177,7 @@ typedef struct {
                                        trigger table, "Conversion on external trigger") */
 #define ADC_JSQR_JEXTSEL_TIM1_TRGO2 8u
 #define ADC_JSQR_JEXTEN_Pos  7u     /* JEXTEN[1:0]: 01 = rising edge */
-#define ADC_JSQR_JSQ_Pos(n) (9u + 6u * ((n) - 1u))   /* JSQn[4:0] */
+#define ADC_JSQR_JSQ_Pos(n) (9u + (6u * ((n) - 1u)))   /* JSQn[4:0] */
 #define ADC_SMP_6_5 1u              /* SMPx[2:0] = 001: 6.5 ADC clock cycles */
 #define ADC_CFGR_RES_Pos 3u         /* RES[1:0]: 00 12 bit, 01 10 bit, 10 8 bit, 11 6 bit */
 #define ADC_CFGR_RES_Msk (3u << ADC_CFGR_RES_Pos)
@@ -268,7 +269,6 @@ typedef struct {
 void ADC1_2_IRQHandler(void);
 
 /* The layouts above, checked against the register offsets RM0440 gives. */
-#include <stddef.h>
 typedef char rm0440_offsets_match[(offsetof(rcc_t, CCIPR) == 0x88u && offsetof(rcc_t, APB2ENR) == 0x60u &&
                                    offsetof(tim_t, BDTR) == 0x44u && offsetof(tim_t, ECR) == 0x58u &&
                                    offsetof(adc_t, JSQR) == 0x4Cu && offsetof(adc_t, JDR) == 0x80u &&

@@ -6,6 +6,7 @@
 #include "cortex_m.h"
 #include "stm32g474.h"
 
+/* NOLINTNEXTLINE(bugprone-reserved-identifier,cert-dcl37-c,cert-dcl51-cpp): linker names */
 extern uint32_t __stack_top[];
 
 #define D Default_Handler

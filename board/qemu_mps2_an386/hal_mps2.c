@@ -2,6 +2,7 @@
  * interrupt is CMSDK TIMER0 at pwm_hz, timing is TIMER1 free-running, telemetry is UART0. */
 #include "hal.h"
 
+#include <stdbool.h>
 #include <stddef.h>
 #include "cortex_m.h"
 #include "mps2.h"
@@ -81,26 +82,28 @@ void replay_sink(const obs_output_t *out)
 
 void TIMER0_IRQHandler(void)
 {
-    uint32_t t0, t1, tail = replay.in_tail;
+    uint32_t tail = replay.in_tail;
     TIMER0->INTSTATUS = 1u;
-    if (tail == replay.in_head || replay.out_head - replay.out_tail >= OUT_RING) {
+    if ((tail == replay.in_head) || ((replay.out_head - replay.out_tail) >= OUT_RING)) {
         replay.starved = replay.starved + 1u;
-        return;
+    } else {
+        uint32_t t0;
+        uint32_t t1;
+        replay_barrier();
+        current = replay.in[tail & (IN_RING - 1u)];
+        t0 = replay_ticks();
+        task();
+        t1 = replay_ticks();
+        hist_add(&task_insns, ticks_to_insns(t1 - t0));
+        replay.in_tail = tail + 1u;
+        brake_pressed += (hal_brake_read() == HAL_BRAKE_PRESSED) ? 1u : 0u;   /* outside the timing */
     }
-    replay_barrier();
-    current = replay.in[tail & (IN_RING - 1u)];
-    t0 = replay_ticks();
-    task();
-    t1 = replay_ticks();
-    hist_add(&task_insns, ticks_to_insns(t1 - t0));
-    replay.in_tail = tail + 1u;
-    brake_pressed += hal_brake_read() == HAL_BRAKE_PRESSED ? 1u : 0u;   /* outside the timing */
 }
 
 void hist_add(hist_t *h, uint32_t v)
 {
-    h->bin[v < HIST_BINS ? v : HIST_BINS - 1u]++;
-    if (h->n == 0u || v < h->min) {
+    h->bin[(v < HIST_BINS) ? v : (HIST_BINS - 1u)]++;
+    if ((h->n == 0u) || (v < h->min)) {
         h->min = v;
     }
     if (v > h->max) {
@@ -112,11 +115,14 @@ void hist_add(hist_t *h, uint32_t v)
 uint32_t hist_median(const hist_t *h)
 {
     uint32_t i, seen = 0;
-    for (i = 0; i < HIST_BINS; i++) {
+    uint32_t median = HIST_BINS - 1u;
+    bool found = false;
+    for (i = 0; (i < HIST_BINS) && !found; i++) {
         seen += h->bin[i];
-        if (2u * seen >= h->n) {
-            return i;
+        if ((2u * seen) >= h->n) {
+            median = i;
+            found = true;
         }
     }
-    return HIST_BINS - 1u;
+    return median;
 }

@@ -17,6 +17,7 @@
  *
  * At the end it prints one line of statistics on the semihosting console and exits 0; a bad
  * argument or file exits 2, a failed write 1. See board/README.md. */
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -31,8 +32,6 @@
 #include "snapshot.h"
 #include "telemetry.h"
 
-extern const obs_calib_t obs_calib;
-
 #define IN_CHUNK 512u    /* samples per SYS_READ */
 
 static snapshot_t snap;          /* what telemetry reads: the PWM task's outputs */
@@ -40,8 +39,6 @@ static uint32_t snap_due;        /* telemetry_due's countdown */
 static can_tx_t can_tx;          /* the CAN schedule: latched here, sent by the background */
 static obs_state_t bench_state;  /* the measuring task's own observer */
 static hist_t step_insns;
-static uint32_t pair_insns;      /* instructions of an empty pair of timer reads */
-static uint32_t nops_insns;      /* the same pair around 64 NOPs */
 
 static void on_published(void)
 {
@@ -99,7 +96,7 @@ static uint32_t measure_pair(void)
         uint32_t t0 = replay_ticks();
         uint32_t t1 = replay_ticks();
         uint32_t n = ticks_to_insns(t1 - t0);
-        best = n < best ? n : best;
+        best = (n < best) ? n : best;
     }
     return best;
 }
@@ -114,64 +111,70 @@ static __attribute__((noreturn)) void fail(uint32_t status, const char *what, co
 }
 
 /* Split the command line in place into words; returns the value of "key=VALUE" words. */
-static int word_is(const char *w, const char *key, const char **value)
+static bool word_is(const char *w, const char *key, const char **value)
 {
-    while (*key != '\0' && *w == *key) {
-        w++;
-        key++;
+    uint32_t i = 0;
+    bool match;
+    while ((key[i] != '\0') && (w[i] == key[i])) {
+        i++;
     }
-    if (*key != '\0') {
-        return 0;
-    }
-    if (value != NULL) {
-        if (*w != '=') {
-            return 0;
+    if (key[i] != '\0') {
+        match = false;
+    } else if (value != NULL) {
+        match = w[i] == '=';
+        if (match) {
+            *value = &w[i + 1u];
         }
-        *value = w + 1;
-        return 1;
+    } else {
+        match = w[i] == '\0';
     }
-    return *w == '\0';
+    return match;
 }
 
 /* Read samples into the ring while a whole chunk fits. Returns 1 at end of file. */
-static int refill(int32_t fd)
+static bool refill(int32_t fd)
 {
-    for (;;) {
+    bool room = true;
+    bool eof = false;
+    while (room && !eof) {
         uint32_t head = replay.in_head;
         uint32_t space = IN_RING - (head - replay.in_tail);
         uint32_t at = head & (IN_RING - 1u);
         uint32_t n = IN_RING - at;   /* contiguous room up to the wrap */
-        int32_t got;
         if (space < IN_CHUNK) {
-            return 0;
-        }
-        n = n < IN_CHUNK ? n : IN_CHUNK;
-        got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(replay_sample_t));
-        if (got < 0 || (uint32_t)got % sizeof(replay_sample_t) != 0u) {
-            fail(2, "input is not whole samples: ", "in=");
-        }
-        replay.in_head = head + (uint32_t)got / (uint32_t)sizeof(replay_sample_t);
-        if (got == 0) {
-            return 1;
+            room = false;
+        } else {
+            int32_t got;
+            n = (n < IN_CHUNK) ? n : IN_CHUNK;
+            got = sh_read(fd, &replay.in[at], n * (uint32_t)sizeof(replay_sample_t));
+            if ((got < 0) || (((uint32_t)got % sizeof(replay_sample_t)) != 0u)) {
+                fail(2, "input is not whole samples: ", "in=");
+            }
+            replay.in_head = head + ((uint32_t)got / (uint32_t)sizeof(replay_sample_t));
+            eof = got == 0;
         }
     }
+    return eof;
 }
 
 /* Write every output the interrupt has finished. */
 static void drain(int32_t fd)
 {
-    for (;;) {
+    bool more = true;
+    while (more) {
         uint32_t tail = replay.out_tail;
         uint32_t n = replay.out_head - tail;
         uint32_t at = tail & (OUT_RING - 1u);
         if (n == 0u) {
-            return;
+            more = false;
+        } else {
+            n = (n < (OUT_RING - at)) ? n : (OUT_RING - at);
+            if ((fd >= 0) &&
+                (sh_write(fd, &replay.out[at], n * (uint32_t)sizeof(obs_output_t)) != 0)) {
+                fail(1, "write failed: ", "out=");
+            }
+            replay.out_tail = tail + n;
         }
-        n = n < OUT_RING - at ? n : OUT_RING - at;
-        if (fd >= 0 && sh_write(fd, &replay.out[at], n * (uint32_t)sizeof(obs_output_t)) != 0) {
-            fail(1, "write failed: ", "out=");
-        }
-        replay.out_tail = tail + n;
     }
 }
 
@@ -190,41 +193,50 @@ int main(void)
 {
     static char cmd[512];
     const char *in_path = NULL, *out_path = NULL, *v;
-    int bench = 0, tel = 0, can = 0, sync = 0, eof = 0;
+    bool bench = false;
+    bool tel = false;
+    bool can = false;
+    bool sync = false;
+    bool eof = false;
     int32_t in_fd, out_fd = -1;
+    uint32_t pair_insns;   /* instructions of an empty pair of timer reads */
+    uint32_t nops_insns;   /* the same pair around 64 NOPs */
     telemetry_t t;
-    char *p;
+    char *p = cmd;
 
     if (sh_cmdline(cmd, sizeof cmd) != 0) {
         fail(2, "command line too long", "");
     }
-    for (p = cmd; *p != '\0';) {
+    while (*p != '\0') {
         char *w = p;
-        while (*p != '\0' && *p != ' ') {
+        while ((*p != '\0') && (*p != ' ')) {
             p++;
         }
         if (*p == ' ') {
-            *p++ = '\0';
+            *p = '\0';
+            p++;
         }
         if (word_is(w, "in", &v)) {
             in_path = v;
         } else if (word_is(w, "out", &v)) {
             out_path = v;
         } else if (word_is(w, "bench", NULL)) {
-            bench = 1;
+            bench = true;
         } else if (word_is(w, "tel", NULL)) {
-            tel = 1;
+            tel = true;
         } else if (word_is(w, "can", NULL)) {
-            can = 1;
+            can = true;
         } else if (word_is(w, "sync", NULL)) {
-            sync = 1;
+            sync = true;
         } else if (word_is(w, "shift", &v)) {
             icount_shift = (uint32_t)(*v - '0');
-            if (icount_shift < 1u || icount_shift > 9u || v[1] != '\0') {
+            if ((icount_shift < 1u) || (icount_shift > 9u) || (v[1] != '\0')) {
                 fail(2, "shift=N: N must be 1..9", "");
             }
         } else if (*w != '\0') {
             fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [sync] [shift=N]): ", w);
+        } else {
+            /* an empty word (two spaces in a row) says nothing */
         }
     }
     if (in_path == NULL) {
@@ -240,7 +252,7 @@ int main(void)
             fail(2, "cannot open ", out_path);
         }
     }
-    replay.keep_outputs = out_path != NULL ? 1u : 0u;
+    replay.keep_outputs = (out_path != NULL) ? (uint32_t)1u : (uint32_t)0u;
     snapshot_init(&snap);
     telemetry_init(&t);
     snap_due = telemetry_init_due();
@@ -259,8 +271,8 @@ int main(void)
     }
 
     for (;;) {
-        int busy;
-        if (sync && replay.in_tail != replay.in_head) {
+        bool busy;
+        if (sync && (replay.in_tail != replay.in_head)) {
             TIMER0_IRQHandler();
         }
         busy = bg_task_poll() != 0u;
@@ -268,13 +280,13 @@ int main(void)
             eof = refill(in_fd);
         }
         drain(out_fd);
-        if (tel && telemetry_poll(&t, &snap) != 0) {
-            busy = 1;
+        if (tel && (telemetry_poll(&t, &snap) != 0)) {
+            busy = true;
         }
-        if (can) {
-            busy |= can_tx_poll(&can_tx, can_send_slcan, NULL);
+        if (can && (can_tx_poll(&can_tx, can_send_slcan, NULL) != 0)) {
+            busy = true;
         }
-        if (eof && replay.in_tail == replay.in_head) {
+        if (eof && (replay.in_tail == replay.in_head)) {
             break;
         }
         if (!busy && !sync) {
@@ -290,7 +302,7 @@ int main(void)
     if (can) {
         (void)can_tx_poll(&can_tx, can_send_slcan, NULL);
     }
-    if (out_fd >= 0 && sh_close(out_fd) != 0) {
+    if ((out_fd >= 0) && (sh_close(out_fd) != 0)) {
         fail(1, "close failed: ", out_path);
     }
 

@@ -66,8 +66,9 @@ static inline uint32_t replay_ticks(void)
 
 static inline uint32_t ticks_to_insns(uint32_t ticks)
 {
-    return (uint32_t)(((uint64_t)ticks * QEMU_NS_PER_TICK + (1u << (icount_shift - 1u))) >>
-                      icount_shift);
+    uint64_t ns = (uint64_t)ticks * QEMU_NS_PER_TICK;
+    uint32_t half = 1u << (icount_shift - 1u);   /* to the nearest instruction */
+    return (uint32_t)((ns + (uint64_t)half) >> icount_shift);
 }
 
 /* The whole task per interrupt (HAL reads, step, publish, sink), measured by the HAL. */

@@ -6,6 +6,7 @@
 #include "mps2.h"
 #include "semihost.h"
 
+/* NOLINTNEXTLINE(bugprone-reserved-identifier,cert-dcl37-c,cert-dcl51-cpp): linker names */
 extern uint32_t __stack_top[];
 
 void HardFault_Handler(void)

@@ -10,7 +10,7 @@ uint8_t can_crc8(uint8_t crc, const uint8_t *p, uint32_t n)
     for (i = 0; i < n; i++) {
         r ^= p[i];
         for (b = 0; b < 8u; b++) {
-            r = (r & 0x80u) != 0u ? ((r << 1) ^ 0x1Du) : (r << 1);
+            r = ((r & 0x80u) != 0u) ? ((r << 1) ^ 0x1Du) : (r << 1);
         }
         r &= 0xFFu;
     }
@@ -25,17 +25,24 @@ uint8_t can_e2e_crc(const can_frame_t *f)
     return can_crc8(can_crc8(0x00u, id, 2u), &f->data[1], CAN_DLC - 1u);
 }
 
-static void put16(uint8_t *p, uint32_t v)
+static void can_put16(uint8_t *p, uint32_t v)
 {
     p[0] = (uint8_t)v;
     p[1] = (uint8_t)(v >> 8);
+}
+
+/* 2^(31 - q): the factor that turns a Q-q field into Q31. */
+static int32_t q_scale(uint32_t q)
+{
+    uint32_t s = 1u << (31u - q);
+    return (int32_t)s;
 }
 
 /* A Q31 value in raw steps of its signal, rounded, saturated to the 16-bit range. */
 static int32_t to_raw(q31_t v, int32_t k, uint32_t shift)
 {
     int32_t r = (int32_t)fx_rshr64((int64_t)v * k, 31u + shift);
-    return r > CAN_RAW_MAX ? CAN_RAW_MAX : (r < -CAN_RAW_MAX ? -CAN_RAW_MAX : r);
+    return (r > CAN_RAW_MAX) ? CAN_RAW_MAX : ((r < -CAN_RAW_MAX) ? -CAN_RAW_MAX : r);
 }
 
 void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *o,
@@ -48,16 +55,16 @@ void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *
     }
     f->data[1] = (uint8_t)(counter % CAN_COUNTER_MOD);
     /* Q15 fields times 2^16 are Q31 (|q15| <= 2^15: the product fits). */
-#define X(name, field, q, msg, byte, factor, comment)                                        \
-    if (m == (msg)) {                                                                         \
-        put16(&f->data[byte], (uint32_t)to_raw((q31_t)o->field * (int32_t)(1u << (31 - (q))), \
-                                               c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name])); \
+#define CAN_PACK_SIGNAL(name, field, q, msg, byte, factor, comment)                           \
+    if (m == (uint32_t)(msg)) {                                                               \
+        can_put16(&f->data[byte],                                                             \
+                  (uint32_t)to_raw((q31_t)o->field * q_scale((uint32_t)(q)),  \
+                                   c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name]));          \
     }
-    CAN_SIGNALS(X)
-#undef X
+    CAN_SIGNALS(CAN_PACK_SIGNAL)
     if (m == CAN_STATUS_MSG) {
-        put16(&f->data[CAN_STATUS_BYTE], o->status);
-        put16(&f->data[CAN_STATUS_BYTE + 2u], o->status >> 16);
+        can_put16(&f->data[CAN_STATUS_BYTE], o->status);
+        can_put16(&f->data[CAN_STATUS_BYTE + 2u], o->status >> 16);
     }
     f->data[0] = can_e2e_crc(f);
 }
@@ -87,29 +94,32 @@ void can_tx_init(can_tx_t *t, const can_calib_t *c)
 int can_tx_poll(can_tx_t *t, can_send_fn send, void *ctx)
 {
     obs_output_t o;
-    uint32_t n = t->latched, sample, m;
-    if (n == t->sent) {
-        return 0;
+    uint32_t n = t->latched;
+    int sent = 0;
+    if (n != t->sent) {
+        uint32_t sample;
+        can_barrier();
+        o = t->slot;
+        sample = t->slot_sample;
+        can_barrier();
+        if (t->latched != n) {
+            /* The next cycle overwrote the slot while it was copied: take that one next time. */
+            t->overrun++;
+        } else {
+            if ((n - t->sent) > 1u) {
+                t->overrun += n - t->sent - 1u;
+            }
+            uint32_t m;
+            for (m = 0; m < CAN_N_MSGS; m++) {
+                can_frame_t f;
+                can_pack(&f, m, n - 1u, &o, t->calib);   /* counter = cycle index: a gap shows */
+                send(&f, sample, ctx);
+            }
+            t->sent = n;
+            sent = 1;
+        }
     }
-    can_barrier();
-    o = t->slot;
-    sample = t->slot_sample;
-    can_barrier();
-    if (t->latched != n) {
-        /* The next cycle overwrote the slot while it was copied: take that one next time. */
-        t->overrun++;
-        return 0;
-    }
-    if (n - t->sent > 1u) {
-        t->overrun += n - t->sent - 1u;
-    }
-    for (m = 0; m < CAN_N_MSGS; m++) {
-        can_frame_t f;
-        can_pack(&f, m, n - 1u, &o, t->calib);   /* counter = cycle index: a gap shows */
-        send(&f, sample, ctx);
-    }
-    t->sent = n;
-    return 1;
+    return sent;
 }
 
 static char hex_digit(uint32_t v)
@@ -119,20 +129,22 @@ static char hex_digit(uint32_t v)
 
 uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t ms)
 {
-    uint32_t i, n = 0;
-    buf[n++] = 't';
-    buf[n++] = hex_digit(f->id >> 8);
-    buf[n++] = hex_digit(f->id >> 4);
-    buf[n++] = hex_digit(f->id);
-    buf[n++] = hex_digit(CAN_DLC);
+    /* "t", 3 identifier digits, the length digit, 2 digits per data byte, 4 of the stamp, CR */
+    const uint32_t stamp_at = 5u + (2u * CAN_DLC);
+    const uint32_t stamp = ms % 60000u;
+    uint32_t i;
+    buf[0] = 't';
+    buf[1] = hex_digit(f->id >> 8);
+    buf[2] = hex_digit(f->id >> 4);
+    buf[3] = hex_digit(f->id);
+    buf[4] = hex_digit(CAN_DLC);
     for (i = 0; i < CAN_DLC; i++) {
-        buf[n++] = hex_digit((uint32_t)f->data[i] >> 4);
-        buf[n++] = hex_digit(f->data[i]);
+        buf[5u + (2u * i)] = hex_digit((uint32_t)f->data[i] >> 4);
+        buf[6u + (2u * i)] = hex_digit(f->data[i]);
     }
-    ms %= 60000u;
     for (i = 0; i < 4u; i++) {
-        buf[n++] = hex_digit(ms >> (12u - 4u * i));
+        buf[stamp_at + i] = hex_digit(stamp >> (12u - (4u * i)));
     }
-    buf[n++] = '\r';
-    return n;
+    buf[stamp_at + 4u] = '\r';
+    return stamp_at + 5u;
 }

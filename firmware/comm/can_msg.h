@@ -57,9 +57,8 @@
     X(fbrake, fbrake_q31, 31, 5, 6, 2.0,    "friction-brake force estimate, positive braking")
 
 enum {
-#define X(name, field, q, msg, byte, factor, comment) CAN_SIG_##name,
-    CAN_SIGNALS(X)
-#undef X
+#define CAN_SIG_ENUM(name, field, q, msg, byte, factor, comment) CAN_SIG_##name,
+    CAN_SIGNALS(CAN_SIG_ENUM)
     CAN_N_SIGNALS
 };
 
