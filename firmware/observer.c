@@ -208,7 +208,10 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
     observer_reset(s);
 }
 
-/* observer_step with a calibration init accepted. */
+/* observer_step with a calibration init accepted. One body of about 130 lines, longer than the
+ * project's ~100 on purpose: it is the interrupt's instruction budget (<= 162 with the call,
+ * make bench-target), laid out by hand stage by stage (the numbered comments); its helpers
+ * are static inline, so that no stage costs a call. */
 static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
 {
     fx_sat_t sat;
