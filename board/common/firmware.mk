@@ -23,7 +23,7 @@ ISR_STACK_MAX := 128
 ISR_FRAME_MAX ?= $(ISR_STACK_MAX)
 ISR_CFLAGS    := -Wstack-usage=$(ISR_FRAME_MAX)
 # observer_step's budget is in instructions: gcc's scheduling before register allocation only
-# adds register copies to its straight path (3 to 4 per call, docs/signals.md "Cost"), and an
+# adds register copies to its straight path (3 to 4 per call, docs/experiments.md), and an
 # in-order Cortex-M4 has little to gain from it.
 OBS_CFLAGS    := -fno-schedule-insns
 # The estimators run once a block in the background, with most of the 1 ms free (board/README.md),
