@@ -19,7 +19,7 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 7u   /* 7: obs_est_calib_t aw_th (the wheel's acceleration) */
+#define OBS_CALIB_VERSION 8u   /* 8: obs_est_calib_t fd_regen, dm_mot, dm_regen (gear losses both ways) */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -58,6 +58,11 @@ typedef struct {
     est_k_t fd_tm;           /* drive force F from the block's sum of tm_q31 >> 5: (G eta / Rw)
                                 32 / N FS(Tm) 2^-31 2^8 */
     est_k_t fd_wm;           /* its viscous part, F per wm_q31: (G eta / Rw) Bm FS(wm) 2^-23 */
+    est_k_t fd_regen;        /* F per F: 1 / eta^2, the drive force (at G eta) while the motor
+                                regenerates, when the gearbox passes G / eta */
+    int32_t dm_mot;          /* M: (1 - eta) dm, the rotating parts' inertia the gear's loss
+                                takes while the motor drives */
+    int32_t dm_regen;        /* M: (1 - 1 / eta) dm, while it regenerates */
     est_k_t v_wm;            /* wheel speed V per wm_q31: Rw / G FS(wm) 2^-15 */
     est_k_t air;             /* air drag F per V^2 (Q16 of m^2/s^2): kair 2^-8 */
     int32_t kv_tb;           /* block period Tb 2^24: v (Q48) += a (A) kv_tb */

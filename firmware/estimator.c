@@ -28,6 +28,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     uint32_t i;
     x->v = 0;
     x->d = 0;
+    x->a_last = 0;
     bk->d_ref = 0;
     ms->phi_lp = 0;
     ms->z_lp = 0;
@@ -119,6 +120,24 @@ void estimator_init(est_state_t *s, const obs_calib_t *c)
     estimator_reset(s, c);
 }
 
+/* The drive force (F) of the block's torque sum and rotor speed, with the motor's viscous loss:
+ * the gearbox passes G eta of the net torque while the motor drives, G / eta while it
+ * regenerates (the power, net torque times speed, below 0), so that the force at G eta is
+ * then 1 / eta^2 too small (8-17 % at eta 0.92-0.96; fd_regen is exactly 1 at eta = 1). The
+ * rotating parts (dm) are on the motor's side of the gear: what accelerates them passes it
+ * too, so the car weighs m + eta dm driving and m + dm / eta regenerating; the model's m + dm
+ * holds with the force plus (1 - eta) dm a (dm_mot, or dm_regen), at the last block's a. */
+static int32_t drive_force(const obs_est_calib_t *c, int32_t tm_sum, int32_t wm, int32_t a)
+{
+    int32_t fd = est_mulk(tm_sum, c->fd_tm) - est_mulk(wm, c->fd_wm);
+    int32_t dm = c->dm_mot;
+    if (((fd < 0) && (wm > 0)) || ((fd > 0) && (wm < 0))) {
+        fd = est_mulk(fd, c->fd_regen);
+        dm = c->dm_regen;
+    }
+    return fd + fx_mul_asr_sat(dm, a, EST_A_SH);
+}
+
 /* estimator_block's work, for an accepted and enabled calibration: the seams in their order. */
 static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, int32_t wm,
                       uint32_t brake, uint32_t theta_cnt, est_result_t *r)
@@ -134,10 +153,10 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     b.fb_out = 0;
     b.dth = est_travel(&s->vx, c, wm, theta_cnt);
 
-    /* Forces (F) and speeds (V) of the block: drive force with the motor's viscous loss, wheel
+    /* Forces (F) and speeds (V) of the block: drive force with the gear's losses, wheel
      * speed, drag at the fused speed; the model's acceleration with the estimated mass, and
      * grade and rolling (x2; moving forward, the filter holds vx >= 0). */
-    b.fd = est_mulk(tm_sum, c->fd_tm) - est_mulk(wm, c->fd_wm);
+    b.fd = drive_force(c, tm_sum, wm, s->vx.a_last);
     b.vm = est_mulk(wm, c->v_wm);
     b.fm = b.fd;
     b.v = fx_hi32(s->vx.v);
@@ -153,6 +172,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     est_brake_step(s, c, &b);
     est_mass_step(s, c, &b);
     est_out_step(s, c, &b, r);
+    s->vx.a_last = b.ax;
 }
 
 void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est_result_t *r)

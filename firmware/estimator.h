@@ -73,6 +73,8 @@ typedef struct {
 typedef struct {
     int64_t v;                   /* fused speed, Q48 m/s */
     int64_t d;                   /* disturbance acceleration, Q56 m/s^2 */
+    int32_t a_last;              /* A: the last block's acceleration out (the drive force's
+                                    share of the rotating parts, estimator.c drive_force) */
     /* the filter as it was one and two sub-periods ago, and the model's acceleration since
      * (A sums): a spin or lock is seen some blocks late, and the filter goes back to before */
     int64_t snap_v[2];

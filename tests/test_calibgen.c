@@ -77,6 +77,12 @@ static void check_scales(const params_t *p, const char *what)
     int before = check_failures;
     CHECK_EQ_INT(calibgen_build(p, &c, &fs, err, sizeof err), 0);
     eq_bounds(p, &b);
+    if (p->estimator_enable != 0.0) {   /* the estimators' axle loads, up to their heaviest mass */
+        double l = p->vehicle_cg_to_front_axle_m + p->vehicle_cg_to_rear_axle_m;
+        b.fz = fmax(b.fz, (p->estimator_mass_max_ratio * p->vehicle_mass_kg * p->vehicle_gravity_m_s2 *
+                           fmax(p->vehicle_cg_to_front_axle_m, p->vehicle_cg_to_rear_axle_m) +
+                           p->vehicle_cg_height_m * fs.fx) / l);
+    }
 #define FS(name, bound)                                                                      \
     do {                                                                                     \
         CHECK(readable(fs.name));                                                            \

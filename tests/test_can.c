@@ -102,7 +102,7 @@ TEST(can_pack_saturates_and_status)
     memset(&o, 0, sizeof o);
     memset(&e, 0, sizeof e);
     o.fx_q31 = Q31_MAX;      /* 21000 N: raw 21000, inside */
-    o.fzf_q31 = Q31_MIN;     /* -11000 N */
+    o.fzf_q31 = Q31_MIN;     /* -18000 N */
     o.vx_q31 = -1073741824;  /* -25 m/s */
     o.status = 0x80000005u;
     for (m = 0; m < CAN_N_MSGS; m++) {
@@ -112,7 +112,7 @@ TEST(can_pack_saturates_and_status)
         can_unpack_si(&f, m, &e);
     }
     CHECK_NEAR(e.fx, 21000.0, 1e-9);
-    CHECK_NEAR(e.fzf, -11000.0, 1e-9);
+    CHECK_NEAR(e.fzf, -18000.0, 1e-9);
     CHECK_NEAR(e.vx, -25.0, 1e-9);
     CHECK_EQ_INT(e.flags, 0x80000005u);
     cc.k[CAN_SIG_fx] *= 2;   /* a full scale of 42000 N: 2^31 - 1 would be raw 42000 */

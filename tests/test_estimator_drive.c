@@ -25,6 +25,7 @@ typedef struct {
     double m_max_120, m_end;
     double gr_sq, fz_sq, fz_max_120, fx_sq, ax_sq, fb_sq, fb_peak;
     double n_gr, n_mov, n_fb;   /* sample counts */
+    double fx_sq_mo, fx_sq_rg, n_mo, n_rg;   /* Fx while the motor drives, regenerates */
 } drive_stats_t;
 
 static void real_drive(params_t *p)
@@ -43,7 +44,10 @@ static void real_drive(params_t *p)
 
 static double si(q31_t x, double fs) { return x / 2147483648.0 * fs; }
 
-static int drive(const params_t *p, drive_stats_t *r)
+/* The built-in profile on the plant with params p. The brake switch the estimator sees is the
+ * pedal's (pedal = 1) or whether friction brakes act (pedal = 0: the truth of the model's
+ * completeness). */
+static int drive(const params_t *p, int pedal, drive_stats_t *r)
 {
     static obs_calib_t c;
     obs_scales_t fs;
@@ -81,7 +85,8 @@ static int drive(const params_t *p, drive_stats_t *r)
         observer_step(&os, &c, &s, &o);
         est_task_sample(&o);
         if (++phase == BG_TASK_DECIM) {   /* the block closes; its background run */
-            est_task_close(block, tr.brake > 0.5 ? EST_BRAKE_PRESSED : EST_BRAKE_RELEASED,
+            est_task_close(block, (pedal ? tr.brake : tr.fbrake_n) > 0.5 ? EST_BRAKE_PRESSED
+                                                                        : EST_BRAKE_RELEASED,
                            s.theta_cnt, &o);
             phase = 0u;
             est_task_run(&c, block);
@@ -105,6 +110,13 @@ static int drive(const params_t *p, drive_stats_t *r)
             }
             e = (si(o.fx_q31, fs.fx) - tr.sig.fx) / mg;
             r->fx_sq += e * e;
+            if (tr.sig.tm * tr.sig.wm >= 0.0) {
+                r->fx_sq_mo += e * e;
+                r->n_mo += 1.0;
+            } else {
+                r->fx_sq_rg += e * e;
+                r->n_rg += 1.0;
+            }
             e = si(o.ax_q31, fs.ax) - tr.sig.ax;
             r->ax_sq += e * e;
             r->n_mov += 1.0;
@@ -132,7 +144,7 @@ TEST(estimator_real_drive)
     drive_stats_t r;
     double deg = 3.14159265358979 / 180.0;
     real_drive(&p);
-    if (drive(&p, &r) != 0) {
+    if (drive(&p, 1, &r) != 0) {
         return;
     }
     printf("note: real drive: vx max %.3f m/s, distance %+.3f %%, mass from 120 s max %.2f %%, end "
@@ -152,4 +164,34 @@ TEST(estimator_real_drive)
     CHECK(sqrt(r.fx_sq / r.n_mov) < 0.01);
     CHECK(sqrt(r.ax_sq / r.n_mov) < 0.05);
     CHECK(r.n_fb > 0.0 && sqrt(r.fb_sq / r.n_fb) < 0.12 * r.fb_peak);   /* target 8 % (make score: 6.5) */
+}
+
+/* Gear losses both ways: the paper's car (its mass known) with a gearbox of 92 %, every
+ * braking regenerative (no regeneration limit: no friction brake), so that the model is
+ * complete and the brake switch the estimator sees is released throughout. The gearbox passes
+ * G eta of the motor's torque while it drives and G / eta while it regenerates (the plant's
+ * truth): read at G eta both ways, the regenerative force is 1 / eta^2 = 18 % short, and mass
+ * and grade absorb it. Fx against the plant's, motoring and regenerating apart. */
+TEST(estimator_gear_losses)
+{
+    params_t p;
+    drive_stats_t r;
+    double deg = 3.14159265358979 / 180.0;
+    params_defaults(&p);
+    p.sensing_pwm_hz = 10000.0;
+    p.vehicle_efficiency = 0.92;
+    p.road_grade_amplitude_pct = 5.0;
+    p.road_grade_period_m = 1500.0;
+    if (drive(&p, 0, &r) != 0) {
+        return;
+    }
+    printf("note: gear losses (eta 0.92): Fx %.2f %% m g RMS motoring, %.2f %% regenerating; mass "
+           "end %+.2f %%, from 120 s max %.2f %%; grade %.2f deg RMS\n",
+           100.0 * sqrt(r.fx_sq_mo / r.n_mo), 100.0 * sqrt(r.fx_sq_rg / r.n_rg), 100.0 * r.m_end,
+           100.0 * r.m_max_120, sqrt(r.gr_sq / r.n_gr) / deg);
+    CHECK(r.n_mo > 0.0 && r.n_rg > 0.1 * r.n_mov);
+    CHECK(sqrt(r.fx_sq_mo / r.n_mo) < 0.01);
+    CHECK(sqrt(r.fx_sq_rg / r.n_rg) < 0.01);
+    CHECK(fabs(r.m_end) < 0.015);
+    CHECK(r.m_max_120 < 0.03);
 }

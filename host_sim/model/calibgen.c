@@ -184,6 +184,9 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->decim = BG_TASK_DECIM;
     c->fd_tm = est_k(gr * eta / rw * ldexp(1.0, (int)EST_TM_SHIFT) / n * fs->tm / TWO_31 * 256.0);
     c->fd_wm = est_k(gr * eta / rw * p->motor_viscous_friction_nms * fs->wm / TWO_31 * 256.0);
+    c->fd_regen = est_k(1.0 / (eta * eta));
+    c->dm_mot = (int32_t)llround((1.0 - eta) * dm * 256.0);
+    c->dm_regen = (int32_t)llround((1.0 - 1.0 / eta) * dm * 256.0);
     c->v_wm = est_k(rw / gr * fs->wm / TWO_31 * 65536.0);
     c->air = est_k(kair / 256.0);
     c->kv_tb = (int32_t)llround(tb * 16777216.0);
@@ -268,6 +271,21 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
         c->aw_th = est_k(TWO_PI * rw / gr / ((EST_AW_WIN * tb) * (EST_AW_WIN * tb)) / 256.0);
     }
     return 0;
+}
+
+/* The axle loads the estimators can give (0 when they are off): at the heaviest mass they may
+ * estimate (mass_max_ratio), its static share on the heavier axle and the load transfer of a
+ * full-scale Fx. A car heavier than its params (a payload) has axle loads beyond the closed
+ * forms' bound, which is at the params' mass: that FS(Fz) clipped them (a van with 40 % more
+ * read 16.0 kN where its front axle carried 16.3). */
+static double est_fz_bound(const params_t *p, double fs_fx)
+{
+    const double a1 = p->vehicle_cg_to_front_axle_m, a2 = p->vehicle_cg_to_rear_axle_m;
+    if (p->estimator_enable == 0.0) {
+        return 0.0;
+    }
+    return (p->estimator_mass_max_ratio * p->vehicle_mass_kg * p->vehicle_gravity_m_s2 *
+            fmax(a1, a2) + p->vehicle_cg_height_m * fs_fx) / (a1 + a2);
 }
 
 int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *err, size_t errlen)
@@ -461,8 +479,9 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
         const lin_si_t fzf_si = { -h / (a1 + a2) * fx_si.k1, -h / (a1 + a2) * fx_si.k2,
                                   fz_c0 - h / (a1 + a2) * fx_si.k0 };
         const lin_si_t fzr_si = { -fzf_si.k1, -fzf_si.k2, mgc - fzf_si.k0 };
-        fs->fzf = readable_above(fmax(lin_bound(&fzf_si, tm_max, w2_max),
-                                      lin_bound(&fzr_si, tm_max, w2_max)));
+        fs->fzf = readable_above(fmax(fmax(lin_bound(&fzf_si, tm_max, w2_max),
+                                           lin_bound(&fzr_si, tm_max, w2_max)),
+                                      est_fz_bound(p, fs->fx)));
     }
     for (;;) {
         if (to_fixed(-h / (a1 + a2) * fs->fx / fs->fzf, 30, &c->fzf_k) == 0) {

@@ -13,7 +13,7 @@
 /* Every field of obs_est_calib_t by kind, in order: U unsigned, S signed, K an est_k_t (for the
  * calibration compiler's C writer and its read-back test). */
 #define EST_CALIB_FIELDS(U, S, K)                                                           \
-    U(enable) U(decim) K(fd_tm) K(fd_wm) K(v_wm) K(air) S(kv_tb) S(k1_q32) S(k2_q24) S(gmu)  \
+    U(enable) U(decim) K(fd_tm) K(fd_wm) K(fd_regen) S(dm_mot) S(dm_regen) K(v_wm) K(air) S(kv_tb) S(k1_q32) S(k2_q24) S(gmu)  \
     S(x1_init) S(x2_init) S(x2_max) S(gs_init) S(gs_max) S(m0) S(dm) S(x1_min) S(x1_max) U(inv_m_sh) S(v_gate) S(v_move)      \
     S(v_stop) U(coast_max) U(rls_decim) U(rls_window) U(hold_blocks) S(lam1) S(lam2)         \
     S(p1_min) S(p1_max) S(p1_init) S(p2_min) S(p2_max) S(p2_init) S(exc_lp) S(exc_min)       \
