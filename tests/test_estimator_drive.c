@@ -32,6 +32,7 @@ static void real_drive(params_t *p)
 {
     params_defaults(p);
     p->sensing_pwm_hz = 10000.0;
+    p->vehicle_efficiency = 0.95;
     p->load_payload_kg = 217.5;
     p->road_grade_amplitude_pct = 5.0;
     p->road_grade_period_m = 3200.0;
