@@ -19,7 +19,8 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 8u   /* 8: obs_est_calib_t fd_regen, dm_mot, dm_regen (gear losses both ways) */
+#define OBS_CALIB_VERSION 8u   /* 8: obs_est_calib_t fd_regen, dm_mot, dm_regen (gear losses both
+                                 * ways), trend_k (the grade's change in the mass update) */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -90,6 +91,8 @@ typedef struct {
     int32_t p2_min, p2_max, p2_init;   /* P: grade covariance bounds and start */
     int32_t exc_lp;          /* P: low-pass factor of the recent means, 1 - exp(-T / rls_mean_s) */
     int32_t exc_min;         /* A: the regressor must differ from its mean by this for mass */
+    est_k_t trend_k;         /* A per A V (A m/s): rls_mean_s / grade_carry_m, the grade's change
+                                over the recent means' lag from its slope over distance (0: none) */
     uint32_t batch_n;        /* RLS periods of the first launch's batch least squares (0: off) */
     int32_t batch_lam;       /* (Q10 m/s)^2: its prior's weight, (speed noise / prior sd)^2, <= 2^22 */
     est_k_t psi_a;           /* Q10 m/s per F sub-period: Tsub 2^2 / m0 (the regressor's integral) */

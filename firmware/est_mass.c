@@ -40,7 +40,8 @@ static int32_t rls_q(int32_t *p, int64_t phi2_p, int32_t lam, int32_t p_min, int
  *                                   no errors in the variables)
  * and x1 = m0 / (m + dm), x2 = (m / (m + dm)) g (mu + sin(grade)). The grade updates every
  * time; the mass only when the regressor differs from its recent mean (torque changing). */
-static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int32_t u_sum)
+static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int32_t u_sum,
+                       int32_t v)
 {
     est_mass_t *x = &s->mass;
     const int32_t a_lim = 0x0B000000;   /* |phi|, |z|, |e| <= 11 m/s^2 keep products in range */
@@ -68,7 +69,12 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     if ((q31_abs_sat(dphi) > c->exc_min) && (s->batch.phase != 1u)) {
         int64_t phisq = ((int64_t)dphi * dphi) / EST_ONE_Q24;   /* A (Q24 of (m/s^2)^2), < 2^31 */
         int64_t phi2_p = fx_asr64(phisq * x->p1, EST_A_SH);     /* P */
-        int32_t e1 = fx_clamp32(dz - fx_mul_asr_sat(x->x1, dphi, EST_Q28_SH), -a_lim, a_lim);
+        /* the grade's change over the means' lag: its slope over distance (x2 - x2_lp, per
+         * grade_carry_m of road, est_brake.c) at this speed, times the lag rls_mean_s */
+        int32_t trend = est_mulk(fx_mul_asr_sat(x->x2 - fx_hi32(s->brake.x2_lp), v, EST_V_SH),
+                                 c->trend_k);
+        int32_t e1 = fx_clamp32(dz + trend - fx_mul_asr_sat(x->x1, dphi, EST_Q28_SH), -a_lim,
+                                a_lim);
         q = rls_q(&x->p1, phi2_p, c->lam1, c->p1_min, c->p1_max);
         /* dx1 (Q28) = q (P) dphi e1 (A * A / 2^24 = A) / 2^26 */
         x->x1 = fx_clamp32(x->x1 + fx_mul_asr_sat(q, fx_mul_asr_sat(dphi, e1, EST_A_SH),
@@ -116,7 +122,7 @@ static void sub_end(est_state_t *s, const obs_est_calib_t *c)
             sum += x->u_ring[i];
         }
         sum -= fx_asr64((int64_t)x->u_ring[oldest] + x->u_ring[at], 1u);
-        rls_update(s, c, v_mean - x->v_ring[oldest], q31_sat(sum));
+        rls_update(s, c, v_mean - x->v_ring[oldest], q31_sat(sum), v_mean);
         x->run = n + 1u;
     }
     x->u_sub = 0;

@@ -225,6 +225,8 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->p2_init = (int32_t)llround(p->estimator_grade_cov_init * 1073741824.0);
     c->exc_lp = (int32_t)llround((1.0 - exp(-decim * tb / p->estimator_rls_mean_s)) * 1073741824.0);
     c->exc_min = (int32_t)llround(p->estimator_rls_excitation_mps2 * 16777216.0);
+    c->trend_k = est_k(p->estimator_grade_carry_m > 0.0
+                           ? p->estimator_rls_mean_s / p->estimator_grade_carry_m : 0.0);
     c->batch_n = (uint32_t)floor(p->estimator_batch_s / (decim * tb) + 0.5);
     {   /* the speed noise of a sub-period's mean in Q10 m/s, over the prior's sd of x1 */
         double sv = p->estimator_vx_meas_noise_mps / sqrt(decim) * 1024.0;

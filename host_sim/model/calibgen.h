@@ -16,7 +16,7 @@
     U(enable) U(decim) K(fd_tm) K(fd_wm) K(fd_regen) S(dm_mot) S(dm_regen) K(v_wm) K(air) S(kv_tb) S(k1_q32) S(k2_q24) S(gmu)  \
     S(x1_init) S(x2_init) S(x2_max) S(gs_init) S(gs_max) S(m0) S(dm) S(x1_min) S(x1_max) U(inv_m_sh) S(v_gate) S(v_move)      \
     S(v_stop) U(coast_max) U(rls_decim) U(rls_window) U(hold_blocks) S(lam1) S(lam2)         \
-    S(p1_min) S(p1_max) S(p1_init) S(p2_min) S(p2_max) S(p2_init) S(exc_lp) S(exc_min)       \
+    S(p1_min) S(p1_max) S(p1_init) S(p2_min) S(p2_max) S(p2_init) S(exc_lp) S(exc_min) K(trend_k)       \
     U(batch_n) S(batch_lam) K(psi_a) K(u_mom) U(th_k) K(th_wm) K(v_th)                                \
     U(conv_updates) S(brake_det) S(carry_inv) S(carry_max) U(rest_blocks) U(blend) K(regen_m) S(regen_w) K(z_dv) K(u_mean) K(u_win) K(phi_u) K(mg) K(s_x2)   \
     K(fz_a2) K(fz_h) K(o_vx) K(o_ax) K(o_f) K(o_fz) K(o_m) K(o_fb) K(o_grade) K(slip_k) K(slip_pk) K(slip_tbc) U(slip_rear) K(aw_th)
