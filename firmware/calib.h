@@ -19,7 +19,8 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 7u   /* 7: obs_est_calib_t aw_th (the wheel's acceleration) */
+#define OBS_CALIB_VERSION 8u   /* 8: obs_est_calib_t fd_regen, dm_mot, dm_regen (gear losses both
+                                 * ways), trend_k (the grade's change in the mass update) */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -58,6 +59,11 @@ typedef struct {
     est_k_t fd_tm;           /* drive force F from the block's sum of tm_q31 >> 5: (G eta / Rw)
                                 32 / N FS(Tm) 2^-31 2^8 */
     est_k_t fd_wm;           /* its viscous part, F per wm_q31: (G eta / Rw) Bm FS(wm) 2^-23 */
+    est_k_t fd_regen;        /* F per F: 1 / eta^2, the drive force (at G eta) while the motor
+                                regenerates, when the gearbox passes G / eta */
+    int32_t dm_mot;          /* M: (1 - eta) dm, the rotating parts' inertia the gear's loss
+                                takes while the motor drives */
+    int32_t dm_regen;        /* M: (1 - 1 / eta) dm, while it regenerates */
     est_k_t v_wm;            /* wheel speed V per wm_q31: Rw / G FS(wm) 2^-15 */
     est_k_t air;             /* air drag F per V^2 (Q16 of m^2/s^2): kair 2^-8 */
     int32_t kv_tb;           /* block period Tb 2^24: v (Q48) += a (A) kv_tb */
@@ -85,6 +91,8 @@ typedef struct {
     int32_t p2_min, p2_max, p2_init;   /* P: grade covariance bounds and start */
     int32_t exc_lp;          /* P: low-pass factor of the recent means, 1 - exp(-T / rls_mean_s) */
     int32_t exc_min;         /* A: the regressor must differ from its mean by this for mass */
+    est_k_t trend_k;         /* A per A V (A m/s): rls_mean_s / grade_carry_m, the grade's change
+                                over the recent means' lag from its slope over distance (0: none) */
     uint32_t batch_n;        /* RLS periods of the first launch's batch least squares (0: off) */
     int32_t batch_lam;       /* (Q10 m/s)^2: its prior's weight, (speed noise / prior sd)^2, <= 2^22 */
     est_k_t psi_a;           /* Q10 m/s per F sub-period: Tsub 2^2 / m0 (the regressor's integral) */
