@@ -77,6 +77,8 @@ enum {
  * (`calib --out-c`). */
 typedef struct {
     uint32_t base_id;          /* identifier of message 0, 11 bits */
+    uint32_t xcp_cmd_id;       /* XCP on CAN: the master's commands (CTO), 11 bits */
+    uint32_t xcp_res_id;       /* XCP on CAN: the controller's responses, events and DTOs */
     uint32_t period_samples;   /* PWM periods per transmit cycle: round(pwm_hz / can.rate_hz) */
     int32_t k[CAN_N_SIGNALS];  /* per signal, see CAN_K_SHIFT_MAX */
     uint32_t shift[CAN_N_SIGNALS];

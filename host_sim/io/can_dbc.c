@@ -74,6 +74,18 @@ int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, 
         return -1;
     }
     cc->base_id = (uint32_t)p->can_base_id;
+    cc->xcp_cmd_id = (uint32_t)p->can_xcp_cmd_id;
+    cc->xcp_res_id = (uint32_t)p->can_xcp_res_id;
+    if (cc->xcp_cmd_id == cc->xcp_res_id) {
+        (void)snprintf(err, errlen, "can.xcp_res_id: the same identifier as can.xcp_cmd_id");
+        return -1;
+    }
+    if (cc->xcp_cmd_id - cc->base_id < CAN_N_MSGS || cc->xcp_res_id - cc->base_id < CAN_N_MSGS) {
+        (void)snprintf(err, errlen, "%s: within the messages' identifiers %lu..%lu (can.base_id)",
+                       cc->xcp_cmd_id - cc->base_id < CAN_N_MSGS ? "can.xcp_cmd_id" : "can.xcp_res_id",
+                       (unsigned long)cc->base_id, (unsigned long)(cc->base_id + CAN_N_MSGS - 1u));
+        return -1;
+    }
     cc->period_samples = (uint32_t)floor(per + 0.5);
     for (i = 0; i < CAN_N_SIGNALS; i++) {
         int shift = (int)CAN_K_SHIFT_MAX;
@@ -97,8 +109,10 @@ int can_calib_write_c(FILE *f, const can_calib_t *cc)
     size_t i;
     fputs("\n/* The CAN output (firmware/comm/can_msg.h). */\n#include \"can_msg.h\"\n\n"
           "const can_calib_t can_calib = {\n", f);
-    fprintf(f, "    .base_id = %luu,\n    .period_samples = %luu,\n    .k = {",
-            (unsigned long)cc->base_id, (unsigned long)cc->period_samples);
+    fprintf(f, "    .base_id = %luu,\n    .xcp_cmd_id = %luu,\n    .xcp_res_id = %luu,\n"
+            "    .period_samples = %luu,\n    .k = {", (unsigned long)cc->base_id,
+            (unsigned long)cc->xcp_cmd_id, (unsigned long)cc->xcp_res_id,
+            (unsigned long)cc->period_samples);
     for (i = 0; i < CAN_N_SIGNALS; i++) {
         fprintf(f, "%s%ld", i == 0 ? " " : ", ", (long)cc->k[i]);
     }

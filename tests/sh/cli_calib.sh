@@ -80,6 +80,8 @@ ok "calib: duplicate key" bad dup '[sensing]\npwm_hz = 20000\npwm_hz = 10000\n' 
 # an error found by calibgen_build, reported at the line that set the key
 ok "calib: calibration error at its params line" bad pll_fast \
     '[observer]\n\nspeed_bandwidth_hz = 1000\n' '3: observer.speed_bandwidth_hz: '
+ok "calib: an XCP identifier among the messages'" bad xcp_in_msgs '[can]\nbase_id = 928\nxcp_cmd_id = 930\n' '3: can.xcp_cmd_id: '
+ok "calib: the XCP identifiers equal" bad xcp_same '[can]\nxcp_res_id = 2032\n' '2: can.xcp_res_id: '
 ok "calib: missing file" sh -c "\"$C\" --params \"$T/none.ini\" 2>\"$T/none.err\"; [ \$? -eq 2 ] && grep -q '^$T/none.ini:0: ' \"$T/none.err\""
 ok "calib: error on stdin" stdin_error
 ok "calib: unknown option exits 2" unknown_option
