@@ -102,11 +102,10 @@ static void rec_clear(diag_rec_t *r)
 
 /* --- init, reset, clear -------------------------------------------------------------------- */
 
-void diag_init(diag_state_t *s, const obs_calib_t *c, uint32_t st, const diag_pos_t *pos)
+/* The thresholds derived from calibration c (accepted, or NULL), and c itself. */
+static void derive(diag_state_t *s, const obs_calib_t *c)
 {
     s->calib = c;
-    s->calib_st = st;
-    s->pos = pos;
     s->calib_ok = s;   /* no calibration lies here: every diag_step refuses */
     s->oc_lim_q15 = 0;
     s->isum_lim_q15 = 0;
@@ -155,7 +154,19 @@ void diag_init(diag_state_t *s, const obs_calib_t *c, uint32_t st, const diag_po
             s->stuck_mode = 2u;               /* too coarse a sensor for this test */
         }
     }
+}
+
+void diag_init(diag_state_t *s, const obs_calib_t *c, uint32_t st, const diag_pos_t *pos)
+{
+    derive(s, c);
+    s->calib_st = st;
+    s->pos = pos;
     diag_reset(s);
+}
+
+void diag_set_calib(diag_state_t *s, const obs_calib_t *c)
+{
+    derive(s, c);
 }
 
 void diag_reset(diag_state_t *s)

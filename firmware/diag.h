@@ -187,6 +187,9 @@ typedef struct {
  * one reports OBS_ST_CALIB_RANGE too. */
 void diag_init(diag_state_t *s, const obs_calib_t *c, uint32_t st, const diag_pos_t *pos);
 void diag_reset(diag_state_t *s);
+/* Go on with another accepted calibration c: its thresholds replace the old ones, everything
+ * latched or under way stays (the PWM task swaps calibrations between two blocks). */
+void diag_set_calib(diag_state_t *s, const obs_calib_t *c);
 void diag_clear(diag_state_t *s);
 
 /* A slot's part as the task resets it (at init, with the block counter). */

@@ -208,6 +208,11 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
     observer_reset(s);
 }
 
+void observer_set_calib(obs_state_t *s, const obs_calib_t *c)
+{
+    s->calib = c;
+}
+
 /* observer_step with a calibration init accepted. */
 static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out)
 {

@@ -82,6 +82,8 @@ typedef struct {
 
 void observer_init(obs_state_t *s, const obs_calib_t *c);
 void observer_reset(obs_state_t *s);
+/* Go on with another accepted calibration c (calib_accept), keeping every estimate. */
+void observer_set_calib(obs_state_t *s, const obs_calib_t *c);
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
 
 #endif

@@ -5,6 +5,7 @@
 #include <stddef.h>
 #include <string.h>
 #include "calibgen.h"
+#include "crc32.h"
 #include "est_task.h"
 #include "params.h"
 #include "pwm_task.h"
@@ -92,4 +93,38 @@ TEST(bg_task_publish_fields)
             CHECK_EQ_INT(o.status, 0xffffffffu & ~OBS_ST_BRAKING);
         }
     }
+}
+
+/* The calibration swap (pwm_task_calib_next): refused when not accepted or while one is
+ * pending, taken at the block's close, not before. */
+TEST(bg_task_calib_swap)
+{
+    static obs_calib_t calib, next, bad;
+    params_t p;
+    obs_scales_t fs;
+    char err[256];
+    params_defaults(&p);
+    CHECK_EQ_INT(calibgen_build(&p, &calib, &fs, err, sizeof err), 0);
+    p.observer_speed_bandwidth_hz = 40.0;
+    CHECK_EQ_INT(calibgen_build(&p, &next, &fs, err, sizeof err), 0);
+    bad = next;
+    bad.pll_kp++;   /* the CRC no longer matches */
+    pwm_task_init(&calib);
+    bg_task_init();
+    periods(5u);
+    CHECK_EQ_INT(pwm_task_calib_next(&bad), -1);
+    CHECK_EQ_INT(pwm_task_calib_pending(), 0);
+    bad = next;
+    bad.est.enable = 1u - bad.est.enable;   /* the estimators' switch is not swapped */
+    bad.crc32 = crc32_ieee(&bad, (uint32_t)offsetof(obs_calib_t, crc32));
+    CHECK_EQ_INT(pwm_task_calib_next(&bad), -1);
+    CHECK_EQ_INT(pwm_task_calib_next(&next), 0);
+    CHECK_EQ_INT(pwm_task_calib_pending(), 1);
+    CHECK_EQ_INT(pwm_task_calib_next(&calib), -1);   /* one at a time */
+    periods(BG_TASK_DECIM - 6u);                      /* the block's 19th sample */
+    CHECK(pwm_task_calib() == &calib);
+    periods(1u);                                      /* its close */
+    CHECK(pwm_task_calib() == &next);
+    CHECK_EQ_INT(pwm_task_calib_pending(), 0);
+    CHECK_EQ_INT(pwm_task_blocks(), 1);
 }

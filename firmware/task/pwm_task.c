@@ -34,6 +34,9 @@ typedef struct {
 } pwm_task_isr_t;
 static pwm_task_isr_t isr;
 static volatile uint32_t blocks;   /* blocks closed (bg_task.h) */
+/* An accepted calibration the background asked for (pwm_task_calib_next), taken at the next
+ * block's close; NULL: none pending. */
+static const obs_calib_t *volatile calib_next;
 
 /* Block b's slot becomes the current one. */
 static void slot_start(uint32_t b)
@@ -57,7 +60,20 @@ void pwm_task_init(const obs_calib_t *c)
     }
     slot_start(0u);
     isr.pos.phase = 0u;
+    calib_next = NULL;
     blocks = 0u;
+}
+
+/* Every module follows the calibration the background asked for, keeping its state (the
+ * estimators' state needs no change: the switch that turns them on is the same). Between
+ * two blocks: the background has finished the run of the block before (else it overran) and
+ * has not begun this one's, which will see the new calibration, as the next sample will. */
+static void calib_swap(const obs_calib_t *c)
+{
+    observer_set_calib(&state, c);
+    diag_set_calib(&pwm_task_diag, c);
+    isr.calib = c;
+    calib_next = NULL;
 }
 
 void pwm_task_run(void)
@@ -74,7 +90,11 @@ void pwm_task_run(void)
     }
     if (t.pos.phase == (BG_TASK_DECIM - 1u)) {   /* the block's last sample: close it */
         const uint32_t b = blocks + 1u;
+        const obs_calib_t *const c = calib_next;
         est_task_close(t.est, hal_brake_read(), in.theta_cnt, &pwm_task_out);
+        if (c != NULL) {
+            calib_swap(c);
+        }
         slot_start(b);
         isr.pos.phase = 0u;
         blocks = b;
@@ -91,6 +111,23 @@ uint32_t pwm_task_blocks(void)
 const obs_calib_t *pwm_task_calib(void)
 {
     return isr.calib;
+}
+
+int pwm_task_calib_next(const obs_calib_t *c)
+{
+    const obs_calib_t *const now = isr.calib;
+    int r = -1;
+    if ((calib_next == NULL) && (now != NULL) && (calib_accept(c, NULL) != NULL) &&
+        (c->est.enable == now->est.enable)) {
+        calib_next = c;
+        r = 0;
+    }
+    return r;
+}
+
+uint32_t pwm_task_calib_pending(void)
+{
+    return (calib_next != NULL) ? 1u : 0u;
 }
 
 void pwm_task_set_hook(pwm_task_hook_fn h)

@@ -29,6 +29,17 @@ uint32_t pwm_task_blocks(void);
  * slots by parity and the diagnosis' state, whose background half it runs. */
 const obs_calib_t *pwm_task_calib(void);
 extern task_slot_t pwm_task_slot[2];
+
+/* Run with calibration c from the next block on: the PWM task takes it at the close of the
+ * current block, and every module (observer, diagnosis, estimators) continues from its state
+ * with it; pwm_task_calib() says when. c must stay valid while in use. Refused (-1, nothing
+ * changes) if c is not accepted (calib_accept), if the task runs with none (its own was
+ * refused), if c turns the estimators on or off ([estimator] enable: their state would have to
+ * start or stop) or if another one is still pending; else 0.
+ * Background context. */
+int pwm_task_calib_next(const obs_calib_t *c);
+/* 1 while a pwm_task_calib_next() calibration waits for its block, else 0. */
+uint32_t pwm_task_calib_pending(void);
 extern diag_state_t pwm_task_diag;
 
 /* This period's output. Read it only from the task's own context (the hook): the next period

@@ -1,8 +1,12 @@
 /* calib: the calibration compiler. Reads and checks a params file, computes the firmware's
  * fixed-point calibration (calibgen_build) and writes it as C source.
  *
- *   calib [--params FILE] [--out-c FILE.c] [--dbc FILE.dbc] [--signals] [--keys]
+ *   calib [--params FILE] [--out-c FILE.c] [--out-bin FILE] [--dbc FILE.dbc] [--signals]
+ *         [--keys]
  *
+ * --out-bin writes the calibration image itself, obs_calib_t's bytes as the target lays them
+ * out (little-endian, int64_t 8-byte aligned: the host's layout, calib.h), its padding zero:
+ * what an XCP master downloads into the working page (docs/xcp.md).
  * --dbc writes the DBC of the CAN output (firmware/comm/can_msg.h): fixed scaling, identifiers
  * from can.base_id; with the defaults it is the checked-in firmware/comm/ev_observer.dbc.
  * FILE "-" is stdout, for either. Without --params the defaults are used. Prints a summary of the derived constants and full
@@ -10,6 +14,7 @@
  * print their table instead, so that the output can go straight into the README; an output on
  * stdout replaces the summary.
  * Exit status: 0 done, 2 bad input (FILE:LINE: key: why on stderr), 1 cannot write output. */
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,7 +29,8 @@
 
 static void usage(void)
 {
-    fputs("usage: calib [--params FILE] [--out-c FILE.c] [--dbc FILE.dbc] [--signals] [--keys]\n",
+    fputs("usage: calib [--params FILE] [--out-c FILE.c] [--out-bin FILE] [--dbc FILE.dbc]\n"
+          "             [--signals] [--keys]\n",
           stderr);
 }
 
@@ -88,6 +94,22 @@ static int put_c(FILE *f, const outputs_t *o)
     return calibgen_write_c(f, o->c, o->fs) != 0 || can_calib_write_c(f, o->cc) != 0 ? -1 : 0;
 }
 
+/* The image's bytes: the struct's, but for its trailing padding, zeroed (calib.c checks that
+ * there is none before crc32). The host must be little-endian as the target is. */
+static int put_bin(FILE *f, const outputs_t *o)
+{
+    unsigned char img[sizeof(obs_calib_t)];
+    const size_t end = offsetof(obs_calib_t, crc32) + sizeof o->c->crc32;
+    const uint32_t one = 1u;
+    if (*(const unsigned char *)&one != 1u) {
+        fputs("calib: --out-bin needs a little-endian host\n", stderr);
+        return -1;
+    }
+    memcpy(img, o->c, sizeof img);
+    memset(&img[end], 0, sizeof img - end);
+    return fwrite(img, 1, sizeof img, f) == sizeof img ? 0 : -1;
+}
+
 static int put_dbc(FILE *f, const outputs_t *o)
 {
     return can_dbc_write(f, o->cc->base_id, o->p->can_rate_hz);
@@ -119,7 +141,7 @@ static int write_file(const char *path, int (*put)(FILE *, const outputs_t *), c
 
 int main(int argc, char **argv)
 {
-    const char *params_path = NULL, *out_c = NULL, *dbc = NULL;
+    const char *params_path = NULL, *out_c = NULL, *out_bin = NULL, *dbc = NULL;
     int want_signals = 0, want_keys = 0, to_stdout = 0, i;
     params_t p;
     params_src_t src;
@@ -134,6 +156,8 @@ int main(int argc, char **argv)
             params_path = argv[++i];
         } else if (strcmp(argv[i], "--out-c") == 0 && i + 1 < argc) {
             out_c = argv[++i];
+        } else if (strcmp(argv[i], "--out-bin") == 0 && i + 1 < argc) {
+            out_bin = argv[++i];
         } else if (strcmp(argv[i], "--dbc") == 0 && i + 1 < argc) {
             dbc = argv[++i];
         } else if (strcmp(argv[i], "--signals") == 0) {
@@ -158,6 +182,7 @@ int main(int argc, char **argv)
     o.cc = &cc;
     o.p = &p;
     if ((out_c != NULL && write_file(out_c, put_c, &o, &to_stdout) != 0) ||
+        (out_bin != NULL && write_file(out_bin, put_bin, &o, &to_stdout) != 0) ||
         (dbc != NULL && write_file(dbc, put_dbc, &o, &to_stdout) != 0)) {
         return 1;
     }

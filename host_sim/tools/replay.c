@@ -23,7 +23,7 @@
 
 static const char usage[] =
     "usage: replay [--params FILE] [--in REC] [--out EST.csv] [--every N] [--compare]\n"
-    "              [--can-log FILE]\n"
+    "              [--can-log FILE] [--calib-swap BLOCK:FILE.bin]\n"
     "       replay [--params FILE] --in REC.bin --bench\n"
     "  --in REC       recording, CSV or binary (default -: stdin)\n"
     "  --out EST.csv  estimates CSV (default -: stdout)\n"
@@ -31,6 +31,8 @@ static const char usage[] =
     "  --compare      run the double reference too; report max errors in % of full scale\n"
     "  --can-log FILE the CAN frames a board sends for this recording, as a candump -l log\n"
     "                 (time stamp = the time of the sample the frames carry)\n"
+    "  --calib-swap BLOCK:FILE.bin  run with the calibration image FILE.bin (calib --out-bin)\n"
+    "                 from block BLOCK on, as an XCP download swaps it in on a board\n"
     "  --bench        time the fixed-point observer and the reference (no CSV output)\n";
 
 /* The status bits of the algorithm (observer.h), which the reference computes too; the bits
@@ -78,6 +80,8 @@ static struct {
     can_tx_t can_tx;
     uint32_t pwm_hz;
     int rebased;                 /* [estimator] enable: Fx, Fzf, Fzr, ax, vx are re-based */
+    uint64_t swap_at;            /* --calib-swap: the sample whose block close takes it, or 0 */
+    obs_calib_t swap_calib;
 } run;
 
 /* The signals the estimators re-base ([estimator] enable = 1) or add: the double reference
@@ -126,6 +130,10 @@ static void on_sample(void)
     uint64_t k = hal_host_index();
     double t_s = hal_host_time_s();
     int vx_truth = run.truth[SIG_vx];
+    if ((run.swap_at != 0u) && (k == run.swap_at)) {
+        /* in the last sample of the block before: the PWM task takes it at this close */
+        (void)pwm_task_calib_next(&run.swap_calib);
+    }
     calibgen_to_si(pwm_task_output(), &run.fs, &run.fix);
     if (run.can_out != NULL) {
         /* As a board does: latch on the PWM side, then the background's turn. */
@@ -404,6 +412,40 @@ static int bench(const char *in, const params_t *p, const obs_calib_t *calib)
 
 /* --- main ------------------------------------------------------------------------------------- */
 
+/* --calib-swap BLOCK:FILE: the image must be a whole obs_calib_t that calib_check accepts. */
+static int load_swap(const char *arg)
+{
+    char *end;
+    unsigned long long b;
+    FILE *f;
+    size_t got;
+    errno = 0;
+    b = strtoull(arg, &end, 10);
+    if (*end != ':' || b == 0u || errno != 0) {
+        fprintf(stderr, "replay: --calib-swap: want BLOCK:FILE with BLOCK >= 1, got %s\n", arg);
+        return 2;
+    }
+    f = fopen(end + 1, "rb");
+    if (f == NULL) {
+        fprintf(stderr, "replay: %s: %s\n", end + 1, strerror(errno));
+        return 2;
+    }
+    got = fread(&run.swap_calib, 1, sizeof run.swap_calib, f);
+    if (got != sizeof run.swap_calib || fgetc(f) != EOF) {
+        fclose(f);
+        fprintf(stderr, "replay: %s: not an image of %zu bytes\n", end + 1, sizeof run.swap_calib);
+        return 2;
+    }
+    fclose(f);
+    if (calib_check(&run.swap_calib) != 0u) {
+        fprintf(stderr, "replay: %s: refused by calib_check (0x%08x)\n", end + 1,
+                (unsigned)calib_check(&run.swap_calib));
+        return 2;
+    }
+    run.swap_at = (uint64_t)b * BG_TASK_DECIM - 1u;
+    return 0;
+}
+
 static int bad_usage(const char *why, const char *arg)
 {
     fprintf(stderr, "replay: %s%s%s\n%s", why, arg != NULL ? ": " : "", arg != NULL ? arg : "", usage);
@@ -428,7 +470,8 @@ int main(int argc, char **argv)
             return 0;
         } else if (!has_val && (strcmp(a, "--params") == 0 || strcmp(a, "--in") == 0
                                 || strcmp(a, "--out") == 0 || strcmp(a, "--every") == 0
-                                || strcmp(a, "--can-log") == 0)) {
+                                || strcmp(a, "--can-log") == 0
+                                || strcmp(a, "--calib-swap") == 0)) {
             return bad_usage("missing value after", a);
         } else if (strcmp(a, "--params") == 0) {
             params_path = argv[++i];
@@ -438,6 +481,10 @@ int main(int argc, char **argv)
             out = argv[++i];
         } else if (strcmp(a, "--can-log") == 0) {
             can_path = argv[++i];
+        } else if (strcmp(a, "--calib-swap") == 0) {
+            if (load_swap(argv[++i]) != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--every") == 0) {
             char *end;
             unsigned long long v;
