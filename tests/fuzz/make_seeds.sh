@@ -4,7 +4,7 @@
 set -e
 B=${BUILD:-build}/host
 C=tests/fuzz/corpus
-mkdir -p $C/params $C/rec_csv $C/rec_bin $C/frame $C/observer $C/can_log
+mkdir -p $C/params $C/rec_csv $C/rec_bin $C/frame $C/observer $C/can_log $C/xcp
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
@@ -47,4 +47,33 @@ r = random.Random(1)
 for n, k in (('short', 64), ('long', 2048)):
     open('%s/%s' % (sys.argv[1], n), 'wb').write(bytes([4, 4, 3, 4, 18, 4]) + bytes(r.randrange(256) for _ in range(k)))
 PY
+# XCP: sessions of commands (op 0, length - 1, bytes), events (op 2) and drains (op 3 + 4 k)
+# as tests/fuzz/fuzz_xcp.c reads them: information, a DAQ list sampled, a page downloaded
+python3 - "$C/xcp" <<'PY'
+import struct, sys
+def cmd(*b): return bytes([0, len(b) - 1]) + bytes(b)
+def ev(e, s): return bytes([2, e]) + struct.pack('<I', s)
+def drain(k): return bytes([3 + 4 * k])
+connect = cmd(0xFF, 0)
+info = connect + cmd(0xFD) + cmd(0xFB) + cmd(0xFA, 1) + cmd(0xF5, 4) + cmd(0xDA) + cmd(0xD9) + \
+    cmd(0xD7, 0, 1, 0) + cmd(0xF5, 3) + cmd(0xEA, 1, 0) + cmd(0xDC) + cmd(0xFC)
+daq = connect + cmd(0xD6) + cmd(0xD5, 0, 2, 0) + cmd(0xD4, 0, 0, 0, 2) + cmd(0xD4, 0, 1, 0, 1) + \
+    cmd(0xD3, 0, 0, 0, 0, 2) + cmd(0xD3, 0, 0, 0, 1, 2) + cmd(0xD3, 0, 1, 0, 0, 1) + \
+    cmd(0xE2, 0, 0, 0, 0, 0) + cmd(0xE1, 0xFF, 2, 0, 0, 0, 0, 0x20) + \
+    cmd(0xE1, 0xFF, 1, 0, 0x0F, 0, 0, 0x20) + cmd(0xE2, 0, 0, 0, 1, 0) + \
+    cmd(0xE1, 0xFF, 4, 0, 4, 0, 0, 0x20) + cmd(0xE1, 0xFF, 2, 0, 0, 1, 0, 0x20) + \
+    cmd(0xE2, 0, 1, 0, 0, 0) + cmd(0xE1, 0xFF, 1, 0, 0, 2, 0, 0x20) + \
+    cmd(0xE0, 0x10, 0, 0, 0, 0, 1, 0) + cmd(0xE0, 0x10, 1, 0, 1, 0, 2, 0) + \
+    cmd(0xDE, 1, 0, 0) + cmd(0xDE, 2, 1, 0) + cmd(0xDD, 1) + \
+    b''.join(ev(i % 2, 20 * i + (i & 1)) for i in range(24)) + drain(40) + drain(10)
+page = connect + cmd(0xF6, 0, 0, 0, 0, 1, 0, 0x20) + \
+    b''.join(cmd(0xF0, 6, *([i * 6 % 3] + [i] * 5)) for i in range(4)) + \
+    cmd(0xF6, 0, 0, 0, 0x12, 1, 0, 0x20) + cmd(0xF0, 6, 1, 1, 1, 1, 1, 1) + \
+    cmd(0xF0, 6, 1, 1, 1, 1, 1, 1) + cmd(0xEB, 0x83, 0, 1) + cmd(0xF4, 4, 0, 0, 0, 1, 0, 0x20) + \
+    cmd(0xF6, 0, 0, 0, 0, 2, 0, 0x20) + cmd(0xF0, 4, 1, 2, 3, 4) + \
+    cmd(0xF3, 0, 0, 0, 8, 0, 0, 0) + cmd(0xFA, 5) + cmd(0xF5, 3) + cmd(0xFE)
+for n, b in (('info', info), ('daq', daq), ('page', page)):
+    open('%s/%s' % (sys.argv[1], n), 'wb').write(b)
+PY
+
 ls -l $C/*
