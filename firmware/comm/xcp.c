@@ -500,16 +500,19 @@ static uint32_t cmd_short_upload(xcp_io_t *io)
 }
 
 /* CRC-16-CCITT as XCP_CRC_16_CITT defines it: polynomial 0x1021, MSB first, initial value
- * 0xFFFF, no final XOR (check value 0x29B1 over "123456789"). */
+ * 0xFFFF, no final XOR (check value 0x29B1 over "123456789"). Four bits a step through the
+ * register's effect of each top nibble (i x 0x1021 in GF(2)), so that a block of
+ * XCP_CHECKSUM_MAX bytes costs the background loop about 15 cycles a byte, not 80. */
 static uint32_t crc16_ccitt(const uint8_t *p, uint32_t n)
 {
-    uint32_t i, b, r = 0xFFFFu;
+    static const uint16_t nibble[16] = {
+        0x0000u, 0x1021u, 0x2042u, 0x3063u, 0x4084u, 0x50A5u, 0x60C6u, 0x70E7u,
+        0x8108u, 0x9129u, 0xA14Au, 0xB16Bu, 0xC18Cu, 0xD1ADu, 0xE1CEu, 0xF1EFu,
+    };
+    uint32_t i, r = 0xFFFFu;
     for (i = 0; i < n; i++) {
-        r ^= (uint32_t)p[i] << 8;
-        for (b = 0; b < 8u; b++) {
-            r = ((r & 0x8000u) != 0u) ? ((r << 1) ^ 0x1021u) : (r << 1);
-        }
-        r &= 0xFFFFu;
+        r = ((r << 4) ^ nibble[((r >> 12) ^ ((uint32_t)p[i] >> 4)) & 0xFu]) & 0xFFFFu;
+        r = ((r << 4) ^ nibble[((r >> 12) ^ (uint32_t)p[i]) & 0xFu]) & 0xFFFFu;
     }
     return r;
 }
@@ -519,7 +522,7 @@ static uint32_t cmd_build_checksum(xcp_io_t *io)
     uint32_t rc = OK;
     uint32_t n = get32(&io->cmd[4]);
     const uint8_t *src = mta_read(io->x, n);
-    if (n == 0u) {
+    if ((n == 0u) || (n > XCP_CHECKSUM_MAX)) {
         rc = ERR_OUT_OF_RANGE;
     } else if (src == NULL) {
         rc = ERR_ACCESS_DENIED;

@@ -78,6 +78,9 @@ typedef struct {
 #define XCP_ODTS 16u
 #define XCP_ODT_ENTRIES 64u
 #define XCP_DTO_QUEUE 32u   /* DTOs waiting for the bus */
+/* BUILD_CHECKSUM's largest block: above the calibration image (576 B), small enough not to
+ * hold up the background loop (about 15 cycles a byte). */
+#define XCP_CHECKSUM_MAX 1024u
 
 /* The slave's state, allocated by the board (fields private to xcp.c). */
 typedef struct {
