@@ -5,8 +5,10 @@
 #   make bench-target       instructions per call (observer, PWM task, background) under QEMU
 #   make wcet               static bound of observer_step's longest path
 #   make qemu-replay REC=f  the QEMU image against the host replay, bit for bit
+#   make qemu-serve REC=f PORT=n  the QEMU image replaying f (then holding its last sample),
+#                           its SLCAN UART on tcp 127.0.0.1:n, for an XCP master, until stopped
 #   make flash / debug      OpenOCD / gdb on a real board (BOARD=nucleo_g474re)
-.PHONY: firmware size bench-target wcet qemu-replay flash debug
+.PHONY: firmware size bench-target wcet qemu-replay qemu-serve flash debug
 
 ifneq ($(BOARD),)
 ifeq ($(filter $(BOARD),$(BOARDS)),)
@@ -34,6 +36,10 @@ QEMU_ENV = BUILD=$(BUILD) PARAMS=$(PARAMS) QEMU=$(QEMU) OBJDUMP=$(TGT_OBJDUMP)
 qemu-replay: $(QEMU_TOOLS)
 	@test -n "$(REC)" || { echo "usage: make qemu-replay REC=recording.{csv,bin} [PARAMS=file]"; exit 2; }
 	$(Q)$(QEMU_ENV) sh board/qemu_mps2_an386/run.sh replay $(REC) $(QEMU_DIR)/replay
+
+qemu-serve: $(QEMU_DIR)/qemu_mps2_an386.elf $(BUILD)/host/target
+	@test -n "$(REC)" && test -n "$(PORT)" || { echo "usage: make qemu-serve REC=recording.{csv,bin} PORT=n [PARAMS=file]"; exit 2; }
+	$(Q)$(QEMU_ENV) PORT=$(PORT) sh board/qemu_mps2_an386/run.sh serve $(REC) $(QEMU_DIR)/serve
 
 # make bench-target: instructions per call of observer_step, pwm_task_run and bg_task_run, and
 # of diag_step and the QEMU board's hook (on_published), the two other large parts of pwm_task_run

@@ -170,10 +170,15 @@ TEST(can_slcan_text)
     static const uint8_t d[CAN_DLC] = { 0x0E, 0x03, 0x10, 0x27, 0xF0, 0xD8, 0x10, 0x27 };
     f.id = 0x3A5;
     memcpy(f.data, d, CAN_DLC);
-    n = can_slcan_format(buf, &f, 60000u + 0x1234u);   /* the time stamp wraps at 60 s */
+    n = can_slcan_format(buf, &f, CAN_DLC, 60000u + 0x1234u);   /* the stamp wraps at 60 s */
     buf[n] = '\0';
     CHECK_EQ_INT(n, CAN_SLCAN_MAX);
     CHECK(strcmp(buf, "t3A580E031027F0D810271234\r") == 0);
+    /* an XCP packet's length, without the stamp (Lawicel Z0) */
+    f.id = 0x7F1;
+    n = can_slcan_format(buf, &f, 2u, CAN_SLCAN_NO_STAMP);
+    buf[n] = '\0';
+    CHECK(strcmp(buf, "t7F120E03\r") == 0);
 }
 
 /* The calibration for other params: the period rounds (20000 / 300 = 66.7 -> 67), and a full

@@ -7,8 +7,12 @@
  *   out=FILE    optional: every output, obs_output_t records (64 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
- *   can         send the CAN frames (firmware/comm/can_msg.h) as SLCAN text on UART1 from the
- *               background loop, time stamp = the sample's time in ms modulo 60000
+ *   can         UART1 is an SLCAN adapter on the board's CAN bus (slcan.h): the CAN frames
+ *               (firmware/comm/can_msg.h) go out as SLCAN text from the background loop, time
+ *               stamp = the sample's time in ms modulo 60000, and a master's frames come in to
+ *               the XCP slave (board/common/xcp_port.h), which answers on the same UART
+ *   serve       for `make qemu-serve`: can, and at the end of the samples the last one is
+ *               held (the PWM task runs on it) until qemu is stopped
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
  *   sync        no interrupt: the main loop calls the PWM period's handler itself, then
  *               bg_task_poll(), sample by sample, so that nothing preempts anything (for
@@ -29,8 +33,10 @@
 #include "pwm_task.h"
 #include "replay.h"
 #include "semihost.h"
+#include "slcan.h"
 #include "snapshot.h"
 #include "telemetry.h"
+#include "xcp_port.h"
 
 #define IN_CHUNK 512u    /* samples per SYS_READ */
 
@@ -48,17 +54,69 @@ static void on_published(void)
     }
     /* The sample being processed: the interrupt advances in_tail after the task. */
     can_tx_latch(&can_tx, replay.in_tail, out);
+    xcp_port_latch(replay.in_tail, out);
     replay_sink(out);
+}
+
+/* A sample's time in ms, modulo the SLCAN stamp's 60 s. */
+static uint32_t sample_ms(uint32_t sample)
+{
+    return (uint32_t)(((uint64_t)sample * 1000u / obs_calib.pwm_hz) % 60000u);
 }
 
 /* One frame as SLCAN text on UART1, stamped with its sample's time in ms. */
 static void can_send_slcan(const can_frame_t *f, uint32_t sample, void *ctx)
 {
-    char buf[CAN_SLCAN_MAX];
-    uint32_t ms = (uint32_t)(((uint64_t)sample * 1000u / obs_calib.pwm_hz) % 60000u);
-    uint32_t n = can_slcan_format(buf, f, ms);
     (void)ctx;
-    mps2_uart_write(UART1, (const uint8_t *)buf, n);
+    slcan_send(f, CAN_DLC, sample_ms(sample));
+}
+
+/* The DAQ clock and the time stamp of the XCP slave's frames: the sample being processed. */
+static uint32_t samples_now(void)
+{
+    return replay.in_tail;
+}
+
+static void xcp_send_slcan(uint32_t id, const uint8_t *data, uint32_t len)
+{
+    can_frame_t f;
+    uint32_t i;
+    f.id = id;
+    for (i = 0u; i < CAN_DLC; i++) {
+        f.data[i] = (i < len) ? data[i] : 0u;
+    }
+    slcan_send(&f, len, sample_ms(samples_now()));
+}
+
+/* Keep the ring full of copies of the last sample: the PWM task goes on running on it. */
+static void hold_last(void)
+{
+    uint32_t head = replay.in_head;
+    if (head != 0u) {
+        const replay_sample_t last = replay.in[(head - 1u) & (IN_RING - 1u)];
+        while ((head - replay.in_tail) < IN_RING) {
+            replay.in[head & (IN_RING - 1u)] = last;
+            head++;
+        }
+        replay_barrier();
+        replay.in_head = head;
+    }
+}
+
+/* serve: say on the console when a downloaded (or selected) calibration took over. */
+static void report_swap(void)
+{
+    static uint32_t reported;
+    xcp_port_stats_t st;
+    xcp_port_stats(&st);
+    if (st.swaps != reported) {
+        reported = st.swaps;
+        sh_write0("qemu_mps2_an386: calibration crc32=");
+        sh_put_u32(pwm_task_calib()->crc32);
+        sh_write0(" from block ");
+        sh_put_u32(st.swap_block);
+        sh_write0("\n");
+    }
 }
 
 /* The measuring task: what pwm_task_run does, with the timer read right before and right
@@ -82,13 +140,18 @@ static void bench_task(void)
 
 /* The counting itself, against a known answer: 64 NOPs between the two reads must count as
  * 64 more than the empty pair (tests/sh/target_qemu.sh checks it). */
+__attribute__((noinline))   /* its code apart from main's, whatever main becomes */
 static uint32_t measure_nops(void)
 {
     uint32_t t0 = replay_ticks();
+    uint32_t t1;
     __asm__ volatile(".rept 64\n\tnop\n\t.endr" ::: "memory");
-    return ticks_to_insns(replay_ticks() - t0);
+    t1 = replay_ticks();
+    __asm__ volatile("" ::: "memory");   /* nothing (icount_shift's load) between the reads */
+    return ticks_to_insns(t1 - t0);
 }
 
+__attribute__((noinline))
 static uint32_t measure_pair(void)
 {
     uint32_t i, best = 0xFFFFFFFFu;
@@ -197,6 +260,7 @@ int main(void)
     bool tel = false;
     bool can = false;
     bool sync = false;
+    bool serve = false;
     bool eof = false;
     int32_t in_fd, out_fd = -1;
     uint32_t pair_insns;   /* instructions of an empty pair of timer reads */
@@ -228,13 +292,16 @@ int main(void)
             can = true;
         } else if (word_is(w, "sync", NULL)) {
             sync = true;
+        } else if (word_is(w, "serve", NULL)) {
+            serve = true;
+            can = true;
         } else if (word_is(w, "shift", &v)) {
             icount_shift = (uint32_t)(*v - '0');
             if ((icount_shift < 1u) || (icount_shift > 9u) || (v[1] != '\0')) {
                 fail(2, "shift=N: N must be 1..9", "");
             }
         } else if (*w != '\0') {
-            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [sync] [shift=N]): ", w);
+            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [serve] [sync] [shift=N]): ", w);
         } else {
             /* an empty word (two spaces in a row) says nothing */
         }
@@ -266,6 +333,10 @@ int main(void)
     bg_task_init();
     observer_init(&bench_state, pwm_task_calib());
     pwm_task_set_hook(on_published);
+    if (can) {
+        slcan_init(xcp_port_rx);
+        xcp_port_init(&can_calib, xcp_send_slcan, samples_now);
+    }
     hal_pwm_task_register(bench ? bench_task : pwm_task_run);
     if (sync) {
         TIMER0->CTRL = 0;   /* the loop below is the "interrupt" */
@@ -284,11 +355,24 @@ int main(void)
         if (tel && (telemetry_poll(&t, &snap) != 0)) {
             busy = true;
         }
-        if (can && (can_tx_poll(&can_tx, can_send_slcan, NULL) != 0)) {
-            busy = true;
+        if (can) {
+            /* the slave's events first: they read the CAN cycle can_tx_poll is about to send */
+            if ((slcan_poll() | xcp_port_poll(&can_tx)) != 0u) {
+                busy = true;
+            }
+            if (can_tx_poll(&can_tx, can_send_slcan, NULL) != 0) {
+                busy = true;
+            }
         }
-        if (eof && (replay.in_tail == replay.in_head)) {
+        if (serve) {
+            if (eof) {
+                hold_last();
+            }
+            report_swap();
+        } else if (eof && (replay.in_tail == replay.in_head)) {
             break;
+        } else {
+            /* samples to go */
         }
         if (!busy && !sync) {
             cpu_wfi();
@@ -301,6 +385,7 @@ int main(void)
         (void)telemetry_poll(&t, &snap);
     }
     if (can) {
+        (void)xcp_port_poll(&can_tx);
         (void)can_tx_poll(&can_tx, can_send_slcan, NULL);
     }
     if ((out_fd >= 0) && (sh_close(out_fd) != 0)) {

@@ -18,7 +18,10 @@ typedef struct {
     volatile uint32_t BAUDDIV;    /* 0x10, >= 16 */
 } cmsdk_uart_t;
 #define UART_STATE_TXFULL (1u << 0)
+#define UART_STATE_RXFULL (1u << 1)
+#define UART_STATE_RXOVR  (1u << 3)   /* write 1 to clear */
 #define UART_CTRL_TXEN    (1u << 0)
+#define UART_CTRL_RXEN    (1u << 1)
 
 typedef struct {
     volatile uint32_t CTRL;       /* 0x00 */

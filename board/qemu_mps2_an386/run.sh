@@ -7,6 +7,11 @@
 #                           candump log DIR/can.log) against build/host/replay --can-log;
 #                           exit 0 only if all agree
 #   run.sh bench REC DIR    instructions per observer step (shift 7), printed as a report
+#   run.sh serve REC DIR    the image replaying REC, then holding its last sample, with UART1
+#                           (the SLCAN adapter, board/README.md) on TCP 127.0.0.1:$PORT, until
+#                           stopped: what an XCP master connects to (make qemu-serve); -icount
+#                           with sleep=on, so that the guest's time keeps up with the wall clock
+#                           no faster than it, and the DAQ clock counts the recording's samples
 #   run.sh count REC DIR    instructions per call of observer_step, pwm_task_run and
 #                           bg_task_run, and of the two other large parts of the task,
 #                           diag_step and the board's hook (on_published), counted by the
@@ -14,7 +19,7 @@
 #                           this prints one line and exits 0); COUNT_FNS="f g" for others
 #
 # Environment: BUILD (build), SHARED (../shared), PARAMS (params file or empty: the one the image was built with),
-# QEMU (qemu-system-arm), QEMU_TIMEOUT (seconds, 3600), SHIFT (icount shift for replay: 4,
+# QEMU (qemu-system-arm), QEMU_TIMEOUT (seconds, 3600, serve too), PORT (serve), SHIFT (icount shift for replay: 4,
 # which leaves the background loop time for telemetry; bench always counts at shift 7).
 set -u
 mode=$1 rec=$2 dir=$3
@@ -119,6 +124,18 @@ bench)
     }'
     rm -f "$dir/samples"   # 12 bytes a sample: 100 MB for the FTP-75 cold start
     ;;
+serve)
+    case ${PORT:-} in
+    '' | *[!0-9]*) die "PORT=N: the TCP port for UART1 (127.0.0.1 only)" ;;
+    esac
+    echo "serve: $n samples of $rec, then its last held; SLCAN on tcp 127.0.0.1:$PORT (stop with Ctrl-C)" >&2
+    # shellcheck disable=SC2086
+    exec ${QEMU_TIMEOUT:+timeout "$QEMU_TIMEOUT"} "$QEMU" -M mps2-an386 -nographic -monitor none \
+        -serial null -serial "tcp:127.0.0.1:$PORT,server=on,wait=off" \
+        -icount "shift=4,align=off,sleep=on" \
+        -semihosting-config "enable=on,target=native,arg=in=$dir/samples,arg=serve,arg=shift=4" \
+        -kernel "$ELF"
+    ;;
 count)
     # The image in sync mode (no interrupt: the main loop calls the period's handler, then
     # bg_task_poll, so no call is ever preempted) under the plugin, once per function; every
@@ -153,6 +170,6 @@ count)
     rm -f "$dir/samples"
     ;;
 *)
-    die "usage: run.sh replay|bench|count REC DIR"
+    die "usage: run.sh replay|bench|serve|count REC DIR"
     ;;
 esac

@@ -122,29 +122,39 @@ int can_tx_poll(can_tx_t *t, can_send_fn send, void *ctx)
     return sent;
 }
 
+static uint32_t u32_min(uint32_t a, uint32_t b)
+{
+    return (a < b) ? a : b;
+}
+
 static char hex_digit(uint32_t v)
 {
     return "0123456789ABCDEF"[v & 15u];
 }
 
-uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t ms)
+uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t len, uint32_t ms)
 {
     /* "t", 3 identifier digits, the length digit, 2 digits per data byte, 4 of the stamp, CR */
-    const uint32_t stamp_at = 5u + (2u * CAN_DLC);
+    const uint32_t n = u32_min(len, CAN_DLC);
+    const uint32_t stamp_at = 5u + (2u * n);
     const uint32_t stamp = ms % 60000u;
+    uint32_t end = stamp_at;
     uint32_t i;
     buf[0] = 't';
     buf[1] = hex_digit(f->id >> 8);
     buf[2] = hex_digit(f->id >> 4);
     buf[3] = hex_digit(f->id);
-    buf[4] = hex_digit(CAN_DLC);
-    for (i = 0; i < CAN_DLC; i++) {
+    buf[4] = hex_digit(n);
+    for (i = 0; i < n; i++) {
         buf[5u + (2u * i)] = hex_digit((uint32_t)f->data[i] >> 4);
         buf[6u + (2u * i)] = hex_digit(f->data[i]);
     }
-    for (i = 0; i < 4u; i++) {
-        buf[stamp_at + i] = hex_digit(stamp >> (12u - (4u * i)));
+    if (ms != CAN_SLCAN_NO_STAMP) {
+        for (i = 0; i < 4u; i++) {
+            buf[stamp_at + i] = hex_digit(stamp >> (12u - (4u * i)));
+        }
+        end += 4u;
     }
-    buf[stamp_at + 4u] = '\r';
-    return stamp_at + 5u;
+    buf[end] = '\r';
+    return end + 1u;
 }

@@ -150,9 +150,11 @@ static inline void can_tx_latch(can_tx_t *t, uint32_t sample, const obs_output_t
 typedef void (*can_send_fn)(const can_frame_t *f, uint32_t sample, void *ctx);
 int can_tx_poll(can_tx_t *t, can_send_fn send, void *ctx);
 
-/* SLCAN (Lawicel) text of a frame, "tIIILDD..DDMMMM\r": identifier, length, data, and the
- * time stamp in ms modulo 60000. Returns the length written (CAN_SLCAN_MAX at most). */
+/* SLCAN (Lawicel) text of a frame's first len data bytes (at most CAN_DLC), "tIIILDD..DDMMMM\r":
+ * identifier, length, data, and the time stamp in ms modulo 60000, or none for ms =
+ * CAN_SLCAN_NO_STAMP. Returns the length written (CAN_SLCAN_MAX at most). */
 #define CAN_SLCAN_MAX 26u
-uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t ms);
+#define CAN_SLCAN_NO_STAMP 0xFFFFFFFFu
+uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t len, uint32_t ms);
 
 #endif

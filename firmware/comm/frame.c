@@ -5,14 +5,14 @@
 
 /* Little-endian stores and loads; each store returns where the next field goes, each take
  * advances the reader past its field. */
-static uint8_t *put16(uint8_t *p, uint32_t v)
+static uint8_t *frame_put16(uint8_t *p, uint32_t v)
 {
     p[0] = (uint8_t)v;
     p[1] = (uint8_t)(v >> 8);
     return &p[2];
 }
 
-static uint8_t *put32(uint8_t *p, uint32_t v)
+static uint8_t *frame_put32(uint8_t *p, uint32_t v)
 {
     p[0] = (uint8_t)v;
     p[1] = (uint8_t)(v >> 8);
@@ -21,26 +21,26 @@ static uint8_t *put32(uint8_t *p, uint32_t v)
     return &p[4];
 }
 
-static uint32_t get16(const uint8_t *p)
+static uint32_t frame_get16(const uint8_t *p)
 {
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8);
 }
 
-static uint32_t get32(const uint8_t *p)
+static uint32_t frame_get32(const uint8_t *p)
 {
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
 }
 
 static uint32_t take16(const uint8_t **p)
 {
-    uint32_t v = get16(*p);
+    uint32_t v = frame_get16(*p);
     *p = &(*p)[2];
     return v;
 }
 
 static uint32_t take32(const uint8_t **p)
 {
-    uint32_t v = get32(*p);
+    uint32_t v = frame_get32(*p);
     *p = &(*p)[4];
     return v;
 }
@@ -61,7 +61,7 @@ static int16_t as_i16(uint32_t v)
 #define FRAME_Q31_FIELDS(X) X(tm) X(wm) X(ww) X(dwm) X(tw) X(tas) X(fx) X(fzf) X(fzr) X(ax) X(vx)
 /* The estimators' fields, after status. */
 #define FRAME_EST_FIELDS(X) X(mass) X(grade) X(fbrake)
-#define FRAME_PUT_Q31(f) p = put32(p, (uint32_t)o->f##_q31);
+#define FRAME_PUT_Q31(f) p = frame_put32(p, (uint32_t)o->f##_q31);
 #define FRAME_TAKE_Q31(f) o->f##_q31 = as_i32(take32(&p));
 
 uint32_t frame_encode(uint8_t *buf, uint16_t seq, uint32_t sample, const obs_output_t *o)
@@ -71,14 +71,14 @@ uint32_t frame_encode(uint8_t *buf, uint16_t seq, uint32_t sample, const obs_out
     buf[1] = FRAME_SYNC1;
     buf[2] = FRAME_VERSION;
     buf[3] = FRAME_PAYLOAD_BYTES;
-    p = put16(&buf[4], seq);
-    p = put32(p, sample);
-    p = put16(p, (uint32_t)(uint16_t)o->id_q15);
-    p = put16(p, (uint32_t)(uint16_t)o->iq_q15);
+    p = frame_put16(&buf[4], seq);
+    p = frame_put32(p, sample);
+    p = frame_put16(p, (uint32_t)(uint16_t)o->id_q15);
+    p = frame_put16(p, (uint32_t)(uint16_t)o->iq_q15);
     FRAME_Q31_FIELDS(FRAME_PUT_Q31)
-    p = put32(p, o->status);
+    p = frame_put32(p, o->status);
     FRAME_EST_FIELDS(FRAME_PUT_Q31)
-    (void)put32(p, crc32_ieee(&buf[2], FRAME_HEADER_BYTES - 2u + FRAME_PAYLOAD_BYTES));
+    (void)frame_put32(p, crc32_ieee(&buf[2], FRAME_HEADER_BYTES - 2u + FRAME_PAYLOAD_BYTES));
     return FRAME_BYTES;
 }
 
@@ -90,11 +90,11 @@ frame_status_t frame_decode(const uint8_t *buf, uint16_t *seq, uint32_t *sample,
         st = FRAME_BAD_SYNC;
     } else if ((buf[2] != FRAME_VERSION) || (buf[3] != FRAME_PAYLOAD_BYTES)) {
         st = FRAME_BAD_HEADER;
-    } else if (get32(&buf[FRAME_HEADER_BYTES + FRAME_PAYLOAD_BYTES]) !=
+    } else if (frame_get32(&buf[FRAME_HEADER_BYTES + FRAME_PAYLOAD_BYTES]) !=
                crc32_ieee(&buf[2], FRAME_HEADER_BYTES - 2u + FRAME_PAYLOAD_BYTES)) {
         st = FRAME_BAD_CRC;
     } else {
-        *seq = (uint16_t)get16(&buf[4]);
+        *seq = (uint16_t)frame_get16(&buf[4]);
         *sample = take32(&p);
         o->id_q15 = as_i16(take16(&p));
         o->iq_q15 = as_i16(take16(&p));

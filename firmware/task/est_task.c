@@ -36,3 +36,8 @@ void est_task_run(const obs_calib_t *calib, est_task_slot_t *slot)
 {
     estimator_block(&est, calib, &slot->acc, &slot->res);
 }
+
+const est_state_t *est_task_state(void)
+{
+    return &est;
+}

@@ -23,6 +23,9 @@ typedef struct {
  * results replace the observer's (calibration accepted, [estimator] enable = 1). */
 uint32_t est_task_init(const obs_calib_t *calib);
 
+/* The estimators' state, for reading only (an XCP master measures its inner values). */
+const est_state_t *est_task_state(void);
+
 /* A slot's part at its reset values (at init, with the block counter). */
 void est_task_slot_reset(const obs_calib_t *calib, est_task_slot_t *slot);
 

@@ -37,6 +37,8 @@ static volatile uint32_t blocks;   /* blocks closed (bg_task.h) */
 /* An accepted calibration the background asked for (pwm_task_calib_next), taken at the next
  * block's close; NULL: none pending. */
 static const obs_calib_t *volatile calib_next;
+static volatile uint32_t calib_from;   /* the first block run with isr.calib */
+static volatile uint32_t swaps;
 
 /* Block b's slot becomes the current one. */
 static void slot_start(uint32_t b)
@@ -61,6 +63,8 @@ void pwm_task_init(const obs_calib_t *c)
     slot_start(0u);
     isr.pos.phase = 0u;
     calib_next = NULL;
+    calib_from = 0u;
+    swaps = 0u;
     blocks = 0u;
 }
 
@@ -68,11 +72,13 @@ void pwm_task_init(const obs_calib_t *c)
  * estimators' state needs no change: the switch that turns them on is the same). Between
  * two blocks: the background has finished the run of the block before (else it overran) and
  * has not begun this one's, which will see the new calibration, as the next sample will. */
-static void calib_swap(const obs_calib_t *c)
+static void calib_swap(const obs_calib_t *c, uint32_t b)
 {
     observer_set_calib(&state, c);
     diag_set_calib(&pwm_task_diag, c);
     isr.calib = c;
+    calib_from = b;
+    swaps = swaps + 1u;
     calib_next = NULL;
 }
 
@@ -93,7 +99,7 @@ void pwm_task_run(void)
         const obs_calib_t *const c = calib_next;
         est_task_close(t.est, hal_brake_read(), in.theta_cnt, &pwm_task_out);
         if (c != NULL) {
-            calib_swap(c);
+            calib_swap(c, b);
         }
         slot_start(b);
         isr.pos.phase = 0u;
@@ -128,6 +134,16 @@ int pwm_task_calib_next(const obs_calib_t *c)
 uint32_t pwm_task_calib_pending(void)
 {
     return (calib_next != NULL) ? 1u : 0u;
+}
+
+uint32_t pwm_task_calib_block(void)
+{
+    return calib_from;
+}
+
+uint32_t pwm_task_calib_swaps(void)
+{
+    return swaps;
 }
 
 void pwm_task_set_hook(pwm_task_hook_fn h)

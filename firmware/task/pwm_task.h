@@ -40,6 +40,9 @@ extern task_slot_t pwm_task_slot[2];
 int pwm_task_calib_next(const obs_calib_t *c);
 /* 1 while a pwm_task_calib_next() calibration waits for its block, else 0. */
 uint32_t pwm_task_calib_pending(void);
+/* The first block run with pwm_task_calib() (0 until a swap), and the swaps so far. */
+uint32_t pwm_task_calib_block(void);
+uint32_t pwm_task_calib_swaps(void);
 extern diag_state_t pwm_task_diag;
 
 /* This period's output. Read it only from the task's own context (the hook): the next period
