@@ -2,7 +2,11 @@
  * fixed-point calibration (calibgen_build) and writes it as C source.
  *
  *   calib [--params FILE] [--out-c FILE.c] [--dbc FILE.dbc] [--signals] [--keys]
+ *         [--a2l FILE.a2l --symbols NM_FILE (--elf IMAGE.elf | --epk TEXT)] [--a2l-check FILE.c]
  *
+ * --a2l writes the A2L of a linked image (host_sim/io/a2l.h): NM_FILE is `arm-none-eabi-nm -S`
+ * of the image, the EPK the string at xcp_epk in IMAGE (or TEXT). --a2l-check writes the C file
+ * that the target compiler compiles only if the A2L's offsets are its own (make a2l).
  * --dbc writes the DBC of the CAN output (firmware/comm/can_msg.h): fixed scaling, identifiers
  * from can.base_id; with the defaults it is the checked-in firmware/comm/ev_observer.dbc.
  * FILE "-" is stdout, for either. Without --params the defaults are used. Prints a summary of the derived constants and full
@@ -14,6 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "a2l.h"
 #include "calibgen.h"
 #include "can_dbc.h"
 #include "cli.h"
@@ -24,7 +29,9 @@
 
 static void usage(void)
 {
-    fputs("usage: calib [--params FILE] [--out-c FILE.c] [--dbc FILE.dbc] [--signals] [--keys]\n",
+    fputs("usage: calib [--params FILE] [--out-c FILE.c] [--dbc FILE.dbc] [--signals] [--keys]\n"
+          "             [--a2l FILE.a2l --symbols NM_FILE (--elf IMAGE.elf | --epk TEXT)]\n"
+          "             [--a2l-check FILE.c]\n",
           stderr);
 }
 
@@ -81,6 +88,7 @@ typedef struct {
     const obs_scales_t *fs;
     const can_calib_t *cc;
     const params_t *p;
+    const a2l_in_t *a2l;
 } outputs_t;
 
 static int put_c(FILE *f, const outputs_t *o)
@@ -91,6 +99,59 @@ static int put_c(FILE *f, const outputs_t *o)
 static int put_dbc(FILE *f, const outputs_t *o)
 {
     return can_dbc_write(f, o->cc->base_id, o->p->can_rate_hz);
+}
+
+static int put_a2l(FILE *f, const outputs_t *o)
+{
+    return a2l_write(f, o->a2l);
+}
+
+static int put_a2l_check(FILE *f, const outputs_t *o)
+{
+    (void)o;
+    return a2l_write_check_c(f);
+}
+
+/* The A2L's inputs from the image: its symbols and its EPK (xcp_epk's bytes up to the NUL, or
+ * `epk`). 0, or -1 with the error on stderr. */
+#define EPK_MAX 256u
+static int a2l_inputs(const char *symbols, const char *elf, const char *epk, a2l_syms_t *s,
+                      char epk_buf[EPK_MAX])
+{
+    char err[512];
+    FILE *f;
+    int rc;
+    if (a2l_tables_check(err, sizeof err) != 0) {
+        fprintf(stderr, "calib: %s\n", err);
+        return -1;
+    }
+    f = fopen(symbols, "r");
+    if (f == NULL) {
+        fprintf(stderr, "calib: %s: cannot open (--symbols)\n", symbols);
+        return -1;
+    }
+    rc = a2l_syms_read(f, symbols, s, err, sizeof err);
+    fclose(f);
+    if (rc != 0) {
+        fprintf(stderr, "calib: %s\n", err);
+        return -1;
+    }
+    if (epk != NULL) {
+        (void)snprintf(epk_buf, EPK_MAX, "%s", epk);
+        return 0;
+    }
+    if (s->size[A2L_SYM_EPK] == 0u || s->size[A2L_SYM_EPK] > EPK_MAX - 1u) {
+        fprintf(stderr, "calib: %s: xcp_epk: size %lu: need nm -S sizes, 1..%u bytes\n", symbols,
+                (unsigned long)s->size[A2L_SYM_EPK], EPK_MAX - 1u);
+        return -1;
+    }
+    memset(epk_buf, 0, EPK_MAX);
+    if (a2l_elf_read(elf, s->addr[A2L_SYM_EPK], (uint8_t *)epk_buf, s->size[A2L_SYM_EPK], err,
+                     sizeof err) != 0) {
+        fprintf(stderr, "calib: %s\n", err);
+        return -1;
+    }
+    return 0;
 }
 
 /* One output (outfile_t: a temporary name renamed over `path` when complete; "-" is stdout).
@@ -120,6 +181,10 @@ static int write_file(const char *path, int (*put)(FILE *, const outputs_t *), c
 int main(int argc, char **argv)
 {
     const char *params_path = NULL, *out_c = NULL, *dbc = NULL;
+    const char *a2l = NULL, *a2l_check = NULL, *symbols = NULL, *elf = NULL, *epk = NULL;
+    a2l_syms_t syms;
+    a2l_in_t a2l_in;
+    char epk_buf[EPK_MAX];
     int want_signals = 0, want_keys = 0, to_stdout = 0, i;
     params_t p;
     params_src_t src;
@@ -136,6 +201,16 @@ int main(int argc, char **argv)
             out_c = argv[++i];
         } else if (strcmp(argv[i], "--dbc") == 0 && i + 1 < argc) {
             dbc = argv[++i];
+        } else if (strcmp(argv[i], "--a2l") == 0 && i + 1 < argc) {
+            a2l = argv[++i];
+        } else if (strcmp(argv[i], "--a2l-check") == 0 && i + 1 < argc) {
+            a2l_check = argv[++i];
+        } else if (strcmp(argv[i], "--symbols") == 0 && i + 1 < argc) {
+            symbols = argv[++i];
+        } else if (strcmp(argv[i], "--elf") == 0 && i + 1 < argc) {
+            elf = argv[++i];
+        } else if (strcmp(argv[i], "--epk") == 0 && i + 1 < argc) {
+            epk = argv[++i];
         } else if (strcmp(argv[i], "--signals") == 0) {
             want_signals = 1;
         } else if (strcmp(argv[i], "--keys") == 0) {
@@ -147,6 +222,11 @@ int main(int argc, char **argv)
         }
     }
 
+    if (a2l != NULL && (symbols == NULL || (elf == NULL) == (epk == NULL))) {
+        fprintf(stderr, "calib: --a2l needs --symbols and one of --elf, --epk\n");
+        usage();
+        return 2;
+    }
     if (cli_load_calib(params_path, &p, &src, &calib, &fs) != 0) {
         return 2;
     }
@@ -157,8 +237,23 @@ int main(int argc, char **argv)
     o.fs = &fs;
     o.cc = &cc;
     o.p = &p;
+    o.a2l = &a2l_in;
+    if (a2l != NULL) {
+        if (a2l_inputs(symbols, elf, epk, &syms, epk_buf) != 0) {
+            return 2;
+        }
+        a2l_in.project = "ev_observer";
+        a2l_in.epk = epk_buf;
+        a2l_in.calib = &calib;
+        a2l_in.fs = &fs;
+        a2l_in.cc = &cc;
+        a2l_in.can_rate_hz = p.can_rate_hz;
+        a2l_in.syms = &syms;
+    }
     if ((out_c != NULL && write_file(out_c, put_c, &o, &to_stdout) != 0) ||
-        (dbc != NULL && write_file(dbc, put_dbc, &o, &to_stdout) != 0)) {
+        (dbc != NULL && write_file(dbc, put_dbc, &o, &to_stdout) != 0) ||
+        (a2l != NULL && write_file(a2l, put_a2l, &o, &to_stdout) != 0) ||
+        (a2l_check != NULL && write_file(a2l_check, put_a2l_check, &o, &to_stdout) != 0)) {
         return 1;
     }
 
