@@ -3,14 +3,20 @@ logs with can.io, SLCAN text with its slcan interface), canmatrix loads the DBC 
 the frames. Nothing here uses the project's C code; the E2E profile 1 CRC is recomputed from
 AUTOSAR's definition.
 
-  can_check.py dbc DBC SIGNALS.md
+  can_check.py dbc DBC SIGNALS.md XCP_CMD_ID XCP_RES_ID
       the DBC parses; every estimates-CSV signal is in it; each signal's range covers its
-      full scale (SIGNALS.md: the table of `calib --signals`); classic CAN, 8 bytes, Intel
+      full scale (SIGNALS.md: the table of `calib --signals`; from 0 for an unsigned one);
+      classic CAN, 8 bytes, Intel; nodes EVO (every message's transmitter) and VCU (every
+      signal's receiver); each estimate's "not available" raw value (-32768 signed, 65535
+      unsigned) in its value table and as its GenSigStartValue; the XCP identifiers in the
+      network's comment (CM_ "...", read from the text: canmatrix drops it) and no message's
   can_check.py compare DBC CAPTURE REPLAY.csv PWM_HZ RATE_HZ
       every frame of CAPTURE (candump log, or SLCAN text when it starts with 't') has a good
       E2E CRC and counter; decoded with the DBC, every signal is within one DBC step of
       build/host/replay's estimate of the same sample (REPLAY.csv: every sample), the status
-      word equal. Prints the largest error of each signal in DBC steps.
+      word equal; a signal at its "not available" value only where the controller sends it
+      (the mass before the replay's flags have EST_CONVERGED), and the mass always so there.
+      Prints the largest error of each signal in DBC steps.
 Exit status 0 when all holds, 1 otherwise.
 """
 import contextlib
@@ -23,6 +29,16 @@ with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.St
     import canmatrix.formats  # python3-canmatrix (prints the formats it lacks on import)
 
 N_MSGS = 6
+EST_CONVERGED = 0x2000   # firmware/observer.h OBS_ST_EST_CONVERGED
+NOT_AVAILABLE = "not available"
+
+
+def na_raw(s):
+    """The raw value the signal's value table calls "not available", or None."""
+    for raw, text in s.values.items():
+        if text == NOT_AVAILABLE:
+            return int(raw)
+    return None
 
 
 def load_dbc(path):
@@ -54,12 +70,12 @@ def fail(msg):
     sys.exit(1)
 
 
-def cmd_dbc(dbc_path, signals_md):
+def cmd_dbc(dbc_path, signals_md, xcp_cmd, xcp_res):
     db = load_dbc(dbc_path)
     full_scale = {}
     for line in open(signals_md):
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) == 6 and cells[1].endswith(tuple("ANmsx2")) and cells[3].startswith("Q"):
+        if len(cells) == 6 and cells[3] in ("Q15", "Q31"):
             full_scale[cells[1]] = float(cells[4])
     if not full_scale:
         fail("no signal table in " + signals_md)
@@ -72,18 +88,42 @@ def cmd_dbc(dbc_path, signals_md):
                 fail("%s: not Intel byte order" % s.name)
             found[s.name] = s
     problems = []
+    nodes = sorted(e.name for e in db.ecus)
+    if nodes != ["EVO", "VCU"]:
+        problems.append("nodes %s, want EVO and VCU" % nodes)
+    for frame in db.frames:
+        if frame.transmitters != ["EVO"]:
+            problems.append("%s: transmitters %s, want EVO" % (frame.name, frame.transmitters))
+        for s in frame.signals:
+            if "VCU" not in s.receivers:
+                problems.append("%s: receivers %s, want VCU" % (s.name, s.receivers))
+    ids = {f.arbitration_id.id for f in db.frames}
+    comment = [l for l in open(dbc_path) if l.startswith('CM_ "')]
+    for xid in (xcp_cmd, xcp_res):
+        if xid in ids:
+            problems.append("XCP identifier 0x%X is a message's" % xid)
+        if len(comment) != 1 or ("0x%03X" % xid) not in comment[0]:
+            problems.append("XCP identifier 0x%03X not in the network comment" % xid)
     for name, fs in sorted(full_scale.items()):
         s = found.get(name)
         if s is None:
             problems.append("%s: not in the DBC" % name)
             continue
         lo, hi = float(s.min), float(s.max)
-        if not (lo <= -fs and hi >= fs):
-            problems.append("%s: range [%g, %g] does not cover the full scale +-%g" % (name, lo, hi, fs))
-        # The range must be reachable: the raw field holds it.
-        raw_hi = (2 ** (s.size - 1) - 1) * float(s.factor)
+        if not (lo <= (-fs if s.is_signed else 0.0) and hi >= fs):
+            problems.append("%s: range [%g, %g] does not cover the full scale %s%g"
+                            % (name, lo, hi, "+-" if s.is_signed else "", fs))
+        # The range must be reachable: the raw field holds it, "not available" aside.
+        raw_hi = (2 ** (s.size - 1) - 1 if s.is_signed else 2 ** s.size - 2) * float(s.factor)
         if hi > raw_hi + 1e-9:
             problems.append("%s: max %g beyond what %d bits carry" % (name, hi, s.size))
+        want_na = -2 ** (s.size - 1) if s.is_signed else 2 ** s.size - 1
+        if na_raw(s) != want_na:
+            problems.append("%s: value table %s, want %d \"%s\"" % (name, s.values, want_na,
+                                                                   NOT_AVAILABLE))
+        start = s.attributes.get("GenSigStartValue")
+        if start is None or int(float(start)) != want_na:
+            problems.append("%s: GenSigStartValue %s, want %d" % (name, start, want_na))
         print("  %-11s range +-%-10g full scale %-9g step %s %s" % (name, hi, fs, s.factor, s.unit))
     if "flags" not in found or len(found["flags"].values) < 8:
         problems.append("flags: no status word with value texts")
@@ -127,6 +167,7 @@ def cmd_compare(dbc_path, capture, replay_csv, pwm_hz, rate_hz):
     by_id = {f.arbitration_id.id: f for f in db.frames}
     base = min(by_id)
     steps = {}
+    not_avail = 0
     cycles = 0
     last_counter = None
     for i, (stamp, msg) in enumerate(frames):
@@ -161,19 +202,29 @@ def cmd_compare(dbc_path, capture, replay_csv, pwm_hz, rate_hz):
                 if value.raw_value != int(row["flags"], 16):
                     fail("frame %d: flags 0x%08x, replay 0x%s" % (i, value.raw_value, row["flags"]))
                 continue
+            converged = int(row["flags"], 16) & EST_CONVERGED != 0
+            if value.raw_value == na_raw(s):
+                if s.name != "mass_kg" or converged:
+                    fail("frame %d: %s not available, replay flags %s" % (i, s.name, row["flags"]))
+                not_avail += 1
+                continue
+            if s.name == "mass_kg" and not converged:
+                fail("frame %d: mass_kg %s before EST_CONVERGED, not \"%s\""
+                     % (i, value.phys_value, NOT_AVAILABLE))
             err = abs(float(value.phys_value) - float(row[s.name])) / float(s.factor)
             steps[s.name] = max(steps.get(s.name, 0.0), err)
     worst = max(steps.values())
     print("compare: %d cycles, %d frames of %s decoded by python-can + canmatrix against "
           "build/host/replay; max error in DBC steps:" % (cycles, len(frames), capture))
     print("  " + ", ".join("%s %.3f" % (k, v) for k, v in steps.items()))
+    print("  %d signals \"%s\" (the mass before EST_CONVERGED)" % (not_avail, NOT_AVAILABLE))
     if worst > 1.0:
         fail("a signal is more than one DBC step from the host replay")
 
 
 def main(argv):
-    if len(argv) == 4 and argv[1] == "dbc":
-        cmd_dbc(argv[2], argv[3])
+    if len(argv) == 6 and argv[1] == "dbc":
+        cmd_dbc(argv[2], argv[3], int(argv[4], 0), int(argv[5], 0))
     elif len(argv) == 7 and argv[1] == "compare":
         cmd_compare(argv[2], argv[3], argv[4], float(argv[5]), float(argv[6]))
     else:

@@ -120,6 +120,57 @@ TEST(can_pack_saturates_and_status)
     CHECK_EQ_INT(can_raw16(&f, 6u), 32767);
 }
 
+/* EVO_Vehicle and EVO_Status by hand, default full scales (vx 50 m/s, mass 3000 kg, brake
+ * 57000 N), counter 1: vx_q31 = 2^30 is 25 m/s, raw 2500 = 0x09C4 (0.01 m/s); mass_q31 = 2^30
+ * is 1500 kg, raw 375 = 0x0177 (4 kg, unsigned), sent only once the estimator has converged
+ * (OBS_ST_EST_CONVERGED), raw 65535 = 0xFFFF "not available" before; fbrake_q31 = 2^30 is
+ * 28500 N, raw 1140 = 0x0474 (25 N, unsigned), a negative one 0. */
+TEST(can_pack_vehicle_mass_not_available)
+{
+    static const uint8_t before[CAN_DLC - 1u] = { 0x01, 0xC4, 0x09, 0xFF, 0xFF, 0x00, 0x00 };
+    static const uint8_t after[CAN_DLC - 1u] = { 0x01, 0xC4, 0x09, 0x77, 0x01, 0x00, 0x00 };
+    can_calib_t cc = default_calib();
+    obs_output_t o;
+    can_frame_t f;
+    est_t e;
+    memset(&o, 0, sizeof o);
+    o.vx_q31 = 1073741824;
+    o.mass_q31 = 1073741824;
+    o.fbrake_q31 = 1073741824;
+    can_pack(&f, 4u, 1u, &o, &cc);
+    CHECK(memcmp(&f.data[1], before, sizeof before) == 0);
+    CHECK_EQ_INT(f.data[0], e2e_p01_reference(f.id, f.data));
+    can_unpack_si(&f, 4u, &e);
+    CHECK(e.mass != e.mass);   /* NAN: not available */
+    o.status = OBS_ST_EST_CONVERGED;
+    can_pack(&f, 4u, 1u, &o, &cc);
+    CHECK(memcmp(&f.data[1], after, sizeof after) == 0);
+    CHECK_EQ_INT(f.data[0], e2e_p01_reference(f.id, f.data));
+    can_unpack_si(&f, 4u, &e);
+    CHECK_NEAR(e.mass, 1500.0, 0.0);
+    can_pack(&f, 5u, 1u, &o, &cc);
+    CHECK_EQ_INT(f.data[6], 0x74);
+    CHECK_EQ_INT(f.data[7], 0x04);
+    can_unpack_si(&f, 5u, &e);
+    CHECK_NEAR(e.fbrake, 28500.0, 0.0);
+    o.fbrake_q31 = -1073741824;
+    can_pack(&f, 5u, 1u, &o, &cc);
+    CHECK_EQ_INT(can_raw16(&f, 6u), 0);
+}
+
+/* The params' largest vehicle.mass_kg plus load.payload_kg, 2e5 kg, is within the mass's CAN
+ * range (0..65534 x 4 kg = 262136 kg); the axle loads of a 40 t truck (full scale 210 kN, calib
+ * --params) within +-32767 x 10 N, its brake force (1.6 MN) within 65534 x 25 N. */
+TEST(can_ranges_fit_heavy_vehicles)
+{
+    CHECK(can_range(CAN_SIG_mass) >= 2e5);
+    CHECK_NEAR(can_range(CAN_SIG_mass), 262136.0, 0.0);
+    CHECK_NEAR(can_range(CAN_SIG_fzf), 327670.0, 0.0);
+    CHECK_NEAR(can_range(CAN_SIG_fbrake), 1638350.0, 0.0);
+    CHECK_EQ_INT(can_raw_na(CAN_SIG_mass), 65535);
+    CHECK_EQ_INT(can_raw_na(CAN_SIG_vx), -32768);
+}
+
 static uint32_t sent_samples[16], n_sent;
 
 static void record(const can_frame_t *f, uint32_t sample, void *ctx)

@@ -31,11 +31,14 @@ static void put16(uint8_t *p, uint32_t v)
     p[1] = (uint8_t)(v >> 8);
 }
 
-/* A Q31 value in raw steps of its signal, rounded, saturated to the 16-bit range. */
-static int32_t to_raw(q31_t v, int32_t k, uint32_t shift)
+/* A Q31 value in raw steps of its signal, rounded, saturated to its range (signed, or
+ * unsigned when u != 0): never the "not available" value beyond. */
+static int32_t to_raw(q31_t v, int32_t k, uint32_t shift, uint32_t u)
 {
     int32_t r = (int32_t)fx_rshr64((int64_t)v * k, 31u + shift);
-    return r > CAN_RAW_MAX ? CAN_RAW_MAX : (r < -CAN_RAW_MAX ? -CAN_RAW_MAX : r);
+    int32_t lo = (u != 0u) ? 0 : -CAN_RAW_MAX;
+    int32_t hi = (u != 0u) ? (int32_t)CAN_URAW_MAX : CAN_RAW_MAX;
+    return r > hi ? hi : (r < lo ? lo : r);
 }
 
 void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *o,
@@ -48,13 +51,18 @@ void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *
     }
     f->data[1] = (uint8_t)(counter % CAN_COUNTER_MOD);
     /* Q15 fields times 2^16 are Q31 (|q15| <= 2^15: the product fits). */
-#define X(name, field, q, msg, byte, factor, comment)                                        \
+#define X(name, field, q, msg, byte, u, factor, comment)                                     \
     if (m == (msg)) {                                                                         \
         put16(&f->data[byte], (uint32_t)to_raw((q31_t)o->field * (int32_t)(1u << (31 - (q))), \
-                                               c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name])); \
+                                               c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name], \
+                                               (u)));                                         \
     }
     CAN_SIGNALS(X)
 #undef X
+    /* The mass is the params' m0 until the estimator has converged on one: not an estimate. */
+    if (m == (uint32_t)CAN_MSG_mass && (o->status & OBS_ST_EST_CONVERGED) == 0u) {
+        put16(&f->data[CAN_BYTE_mass], CAN_URAW_NA);
+    }
     if (m == CAN_STATUS_MSG) {
         put16(&f->data[CAN_STATUS_BYTE], o->status);
         put16(&f->data[CAN_STATUS_BYTE + 2u], o->status >> 16);

@@ -7,9 +7,10 @@
  * Classic CAN 2.0A, 500 kbit/s, 8 data bytes, Intel (little-endian) byte order. Every message:
  *   byte 0      CRC-8 of AUTOSAR E2E profile 1, data ID mode BOTH (can_e2e_crc below)
  *   byte 1      bits 0..3: alive counter 0..14 (E2E profile 1: 15 is not used), bits 4..7: 0
- *   bytes 2..7  signals, signed 16-bit raw values (or the 32-bit status word), fixed SI
- *               scaling: value = raw * factor, independent of the params (the full scales,
- *               which depend on them, enter only through can_calib_t)
+ *   bytes 2..7  signals, 16-bit raw values (or the 32-bit status word), fixed SI scaling:
+ *               value = raw * factor, independent of the params (the full scales, which
+ *               depend on them, enter only through can_calib_t); signed -32767..32767 or
+ *               unsigned 0..65534, the value beyond (-32768, 65535) "not available"
  * The identifier of message m is can.base_id + m (params). All messages of one cycle hold the
  * same sample and carry the same counter value. */
 #ifndef CAN_MSG_H
@@ -32,35 +33,47 @@
     X(5, "EVO_Status",  "status word (bytes 6..7 free)")
 #define CAN_N_MSGS 6u
 
-/* The scaled signals: X(name, field, q, msg, byte, factor, comment). `name` is the estimates
- * CSV column's SIGNALS name (host_sim/estimates.h), `field` the obs_output_t member, `q` its Q
- * format (15 or 31), `byte` the first of its two bytes, `factor` the SI value of one raw step
- * (used on the host only: the DBC, the calibration and the decoder). Adding a signal is one
- * line here (free slots: EVO_Vehicle bytes 4 and 6, EVO_Status byte 6); its range is
- * +-32767 * factor, which must cover its full scale (tests/sh/can_python.sh checks it). */
+/* The scaled signals: X(name, field, q, msg, byte, u, factor, comment). `name` is the
+ * estimates CSV column's SIGNALS name (host_sim/estimates.h), `field` the obs_output_t member,
+ * `q` its Q format (15 or 31), `byte` the first of its two bytes, `u` 1 for an unsigned raw
+ * value (an estimate that is never negative), `factor` the SI value of one raw step (used on
+ * the host only: the DBC, the calibration and the decoder). Adding a signal is one line here;
+ * its range, +-32767 * factor or 0..65534 * factor, must cover its full scale for the params
+ * (can_calib_build refuses them otherwise). The loads, the mass and the brake force are scaled
+ * for a 40 t truck (full scales 210 kN, 81 000 kg, 1.6 MN): the mass to the params' largest
+ * vehicle.mass_kg plus load.payload_kg, 2e5 kg. */
 #define CAN_SIGNALS(X)                                                                        \
-    X(id,  id_q15,  15, 0, 2, 0.05,  "d-axis current")                                        \
-    X(iq,  iq_q15,  15, 0, 4, 0.05,  "q-axis current")                                        \
-    X(tm,  tm_q31,  31, 0, 6, 0.1,   "motor torque, positive driving the vehicle forward")    \
-    X(wm,  wm_q31,  31, 1, 2, 0.05,  "rotor speed, positive for forward travel")              \
-    X(ww,  ww_q31,  31, 1, 4, 0.01,  "wheel speed, positive for forward travel")              \
-    X(dwm, dwm_q31, 31, 1, 6, 0.02,  "rotor acceleration")                                    \
-    X(tw,  tw_q31,  31, 2, 2, 0.5,   "wheel torque, positive propulsive")                     \
-    X(tas, tas_q31, 31, 2, 4, 0.5,   "axle-shaft torque, positive propulsive")                \
-    X(fx,  fx_q31,  31, 2, 6, 1.0,   "longitudinal tractive force, ISO 8855 x forward: positive propulsive") \
-    X(fzf, fzf_q31, 31, 3, 2, 1.0,   "front axle normal load, ISO 8855 z up: positive pressing the road") \
-    X(fzr, fzr_q31, 31, 3, 4, 1.0,   "rear axle normal load, ISO 8855 z up: positive pressing the road") \
-    X(ax,  ax_q31,  31, 3, 6, 0.001, "longitudinal acceleration, ISO 8855 x forward")         \
-    X(vx,  vx_q31,  31, 4, 2, 0.01,  "longitudinal vehicle speed, ISO 8855 x forward")       \
-    X(mass,   mass_q31,   31, 4, 4, 0.1,    "vehicle mass estimate")                              \
-    X(grade,  grade_q31,  31, 4, 6, 0.0001, "road grade estimate, positive uphill")               \
-    X(fbrake, fbrake_q31, 31, 5, 6, 2.0,    "friction-brake force estimate, positive braking")
+    X(id,  id_q15,  15, 0, 2, 0, 0.05,  "d-axis current")                                     \
+    X(iq,  iq_q15,  15, 0, 4, 0, 0.05,  "q-axis current")                                     \
+    X(tm,  tm_q31,  31, 0, 6, 0, 0.1,   "motor torque, positive driving the vehicle forward") \
+    X(wm,  wm_q31,  31, 1, 2, 0, 0.05,  "rotor speed, positive for forward travel")           \
+    X(ww,  ww_q31,  31, 1, 4, 0, 0.01,  "wheel speed, positive for forward travel")           \
+    X(dwm, dwm_q31, 31, 1, 6, 0, 0.02,  "rotor acceleration")                                 \
+    X(tw,  tw_q31,  31, 2, 2, 0, 0.5,   "wheel torque, positive propulsive")                  \
+    X(tas, tas_q31, 31, 2, 4, 0, 0.5,   "axle-shaft torque, positive propulsive")             \
+    X(fx,  fx_q31,  31, 2, 6, 0, 1.0,   "longitudinal tractive force, ISO 8855 x forward: positive propulsive") \
+    X(fzf, fzf_q31, 31, 3, 2, 0, 10.0,  "front axle normal load, ISO 8855 z up: positive pressing the road") \
+    X(fzr, fzr_q31, 31, 3, 4, 0, 10.0,  "rear axle normal load, ISO 8855 z up: positive pressing the road") \
+    X(ax,  ax_q31,  31, 3, 6, 0, 0.001, "longitudinal acceleration, ISO 8855 x forward")      \
+    X(vx,  vx_q31,  31, 4, 2, 0, 0.01,  "longitudinal vehicle speed, ISO 8855 x forward")     \
+    X(mass,   mass_q31,   31, 4, 4, 1, 4.0,    "vehicle mass estimate; not available until it has converged") \
+    X(grade,  grade_q31,  31, 4, 6, 0, 0.0001, "road grade estimate, positive uphill")        \
+    X(fbrake, fbrake_q31, 31, 5, 6, 1, 25.0,   "friction-brake force estimate, positive braking")
 
 enum {
-#define X(name, field, q, msg, byte, factor, comment) CAN_SIG_##name,
+#define X(name, field, q, msg, byte, u, factor, comment) CAN_SIG_##name,
     CAN_SIGNALS(X)
 #undef X
     CAN_N_SIGNALS
+};
+
+/* Each signal's message and first byte, by name. */
+enum {
+#define X(name, field, q, msg, byte, u, factor, comment) CAN_MSG_##name = (msg), \
+                                                         CAN_BYTE_##name = (byte),
+    CAN_SIGNALS(X)
+#undef X
+    CAN_SIG_PLACES_END
 };
 
 /* The status word (obs_output_t.status, OBS_ST_* bits) as one 32-bit signal. */
@@ -71,7 +84,10 @@ enum {
  * 0..CAN_K_SHIFT_MAX that keeps k below 2^31 (14 for every signal at the default params: k
  * then has at least 2^30 / 2^17 ... 2^31 steps, far below a raw step of error). */
 #define CAN_K_SHIFT_MAX 14u
-#define CAN_RAW_MAX 32767
+#define CAN_RAW_MAX 32767     /* signed signals: -32767..32767; -32768 is "not available" */
+#define CAN_RAW_NA (-32768)
+#define CAN_URAW_MAX 65534u   /* unsigned signals: 0..65534; 65535 is "not available" */
+#define CAN_URAW_NA 65535u
 
 /* What the params decide, written by the calibration compiler next to obs_calib
  * (`calib --out-c`). */

@@ -139,7 +139,7 @@ typedef struct {
     int q;
     const char *what;
 } output_t;
-#define OUT_ROW(name, field, q, msg, byte, factor, comment) \
+#define OUT_ROW(name, field, q, msg, byte, u, factor, comment) \
     { SIG_##name, { #field, #field, offsetof(obs_output_t, field), \
                     sizeof(((obs_output_t *)0)->field), (q) == 15 ? T_S16 : T_S32 }, q, comment },
 static const output_t outputs[] = { CAN_SIGNALS(OUT_ROW) };

@@ -8,10 +8,26 @@
 #include "estcsv.h"
 
 const double can_factor[CAN_N_SIGNALS] = {
-#define X(name, field, q, msg, byte, factor, comment) factor,
+#define X(name, field, q, msg, byte, u, factor, comment) factor,
     CAN_SIGNALS(X)
 #undef X
 };
+
+const int can_unsigned[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, u, factor, comment) u,
+    CAN_SIGNALS(X)
+#undef X
+};
+
+double can_range(size_t i)
+{
+    return can_unsigned[i] ? (double)CAN_URAW_MAX * can_factor[i] : CAN_RAW_MAX * can_factor[i];
+}
+
+long can_raw_na(size_t i)
+{
+    return can_unsigned[i] ? (long)CAN_URAW_NA : (long)CAN_RAW_NA;
+}
 
 static const char *const msg_name[CAN_N_MSGS] = {
 #define X(i, name, comment) name,
@@ -50,7 +66,7 @@ static const struct {
 static size_t sig_index(size_t can_sig)
 {
     static const size_t map[CAN_N_SIGNALS] = {
-#define X(name, field, q, msg, byte, factor, comment) SIG_##name,
+#define X(name, field, q, msg, byte, u, factor, comment) SIG_##name,
         CAN_SIGNALS(X)
 #undef X
     };
@@ -62,7 +78,7 @@ int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, 
 {
     double per = p->sensing_pwm_hz / p->can_rate_hz;
     const double fsv[CAN_N_SIGNALS] = {
-#define X(name, field, q, msg, byte, factor, comment) fs->name,
+#define X(name, field, q, msg, byte, u, factor, comment) fs->name,
         CAN_SIGNALS(X)
 #undef X
     };
@@ -104,6 +120,33 @@ int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, 
     return 0;
 }
 
+size_t can_saturating(const obs_scales_t *fs, char *buf, size_t len)
+{
+    const double fsv[CAN_N_SIGNALS] = {
+#define X(name, field, q, msg, byte, u, factor, comment) fs->name,
+        CAN_SIGNALS(X)
+#undef X
+    };
+    size_t i, n = 0, at = 0;
+    if (len > 0) {
+        buf[0] = '\0';
+    }
+    for (i = 0; i < CAN_N_SIGNALS; i++) {
+        int w;
+        if (!(fsv[i] > can_range(i))) {
+            continue;
+        }
+        w = snprintf(buf + at, len - at, "%s%s (full scale %.6g %s) saturates at %.6g %s",
+                     n == 0 ? "" : "; ", sig_col[sig_index(i)], fsv[i], sig_unit[sig_index(i)],
+                     can_range(i), sig_unit[sig_index(i)]);
+        n++;
+        if (w > 0 && (size_t)w < len - at) {
+            at += (size_t)w;
+        }
+    }
+    return n;
+}
+
 int can_calib_write_c(FILE *f, const can_calib_t *cc)
 {
     size_t i;
@@ -124,42 +167,44 @@ int can_calib_write_c(FILE *f, const can_calib_t *cc)
     return ferror(f) ? -1 : 0;
 }
 
-int can_dbc_write(FILE *f, uint32_t base_id, double rate_hz)
+int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
 {
     static const char *const sig_comment[CAN_N_SIGNALS] = {
-#define X(name, field, q, msg, byte, factor, comment) comment,
+#define X(name, field, q, msg, byte, u, factor, comment) comment,
         CAN_SIGNALS(X)
 #undef X
     };
     static const uint32_t sig_msg[CAN_N_SIGNALS] = {
-#define X(name, field, q, msg, byte, factor, comment) msg,
+#define X(name, field, q, msg, byte, u, factor, comment) msg,
         CAN_SIGNALS(X)
 #undef X
     };
     static const uint32_t sig_byte[CAN_N_SIGNALS] = {
-#define X(name, field, q, msg, byte, factor, comment) byte,
+#define X(name, field, q, msg, byte, u, factor, comment) byte,
         CAN_SIGNALS(X)
 #undef X
     };
+    const uint32_t base_id = cc->base_id;
     uint32_t m;
     size_t i;
-    fputs("VERSION \"ev_observer 1\"\n\n\nNS_ :\n    CM_\n    BA_DEF_\n    BA_\n    VAL_\n"
-          "    BA_DEF_DEF_\n\nBS_:\n\nBU_: EVO\n\n", f);
+    fputs("VERSION \"ev_observer 2\"\n\n\nNS_ :\n    CM_\n    BA_DEF_\n    BA_\n    VAL_\n"
+          "    BA_DEF_DEF_\n\nBS_:\n\nBU_: EVO VCU\n\n", f);
     for (m = 0; m < CAN_N_MSGS; m++) {
         fprintf(f, "BO_ %lu %s: %u EVO\n", (unsigned long)(base_id + m), msg_name[m], CAN_DLC);
-        fprintf(f, " SG_ %s_CRC : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n", msg_name[m]);
-        fprintf(f, " SG_ %s_Counter : 8|4@1+ (1,0) [0|14] \"\" Vector__XXX\n", msg_name[m]);
+        fprintf(f, " SG_ %s_CRC : 0|8@1+ (1,0) [0|255] \"\" VCU\n", msg_name[m]);
+        fprintf(f, " SG_ %s_Counter : 8|4@1+ (1,0) [0|14] \"\" VCU\n", msg_name[m]);
         for (i = 0; i < CAN_N_SIGNALS; i++) {
-            double hi = CAN_RAW_MAX * can_factor[i];
+            double hi = can_range(i);
             if (sig_msg[i] != m) {
                 continue;
             }
-            fprintf(f, " SG_ %s : %lu|16@1- (%.9g,0) [%.9g|%.9g] \"%s\" Vector__XXX\n",
-                    sig_col[sig_index(i)], (unsigned long)(8u * sig_byte[i]), can_factor[i], -hi,
-                    hi, sig_unit[sig_index(i)]);
+            fprintf(f, " SG_ %s : %lu|16@1%c (%.9g,0) [%.9g|%.9g] \"%s\" VCU\n",
+                    sig_col[sig_index(i)], (unsigned long)(8u * sig_byte[i]),
+                    can_unsigned[i] ? '+' : '-', can_factor[i], can_unsigned[i] ? 0.0 : -hi, hi,
+                    sig_unit[sig_index(i)]);
         }
         if (m == CAN_STATUS_MSG) {
-            fprintf(f, " SG_ flags : %u|32@1+ (1,0) [0|4294967295] \"\" Vector__XXX\n",
+            fprintf(f, " SG_ flags : %u|32@1+ (1,0) [0|4294967295] \"\" VCU\n",
                     8u * CAN_STATUS_BYTE);
         }
         fputs("\n", f);
@@ -170,8 +215,18 @@ int can_dbc_write(FILE *f, uint32_t base_id, double rate_hz)
           "vehicle forward), speeds positive for forward travel. Byte 0 of every message is the "
           "AUTOSAR E2E profile 1 CRC-8 (SAE J1850 polynomial 0x1D, data ID = identifier, mode "
           "BOTH), byte 1 bits 0..3 its alive counter 0..14. All messages of a cycle hold the same "
-          "sample; a capture's time stamp is that sample's time.\";\n", f);
-    fputs("CM_ BU_ EVO \"Inverter controller running the powertrain observer\";\n", f);
+          "sample; a capture's time stamp is that sample's time. Not available: the raw value "
+          "-32768 of a signed signal, 65535 of an unsigned one (each signal's value table; "
+          "GenSigStartValue, what a receiver assumes before the first frame). The controller "
+          "sends it for the mass until the estimator has converged (flags EST_CONVERGED); the "
+          "other estimates are always sent. The rotor flux is not estimated yet: no signal "
+          "carries it.", f);
+    fprintf(f, " XCP on CAN (ASAM MCD-1 XCP 1.x, described by the A2L of make a2l, not here): the "
+            "master's commands on 0x%03lX, the controller's responses and DAQ on 0x%03lX, "
+            "outside these messages' identifiers.\";\n", (unsigned long)cc->xcp_cmd_id,
+            (unsigned long)cc->xcp_res_id);
+    fputs("CM_ BU_ EVO \"Inverter controller running the powertrain observer\";\n"
+          "CM_ BU_ VCU \"Vehicle control unit, the estimates' receiver\";\n", f);
     for (m = 0; m < CAN_N_MSGS; m++) {
         fprintf(f, "CM_ BO_ %lu \"%s\";\n", (unsigned long)(base_id + m), msg_comment[m]);
         fprintf(f, "CM_ SG_ %lu %s_CRC \"E2E profile 1 CRC-8 over the data ID (low, high byte) "
@@ -188,13 +243,23 @@ int can_dbc_write(FILE *f, uint32_t base_id, double rate_hz)
             (unsigned long)(base_id + CAN_STATUS_MSG));
     fputs("BA_DEF_  \"BusType\" STRING ;\nBA_DEF_  \"Baudrate\" INT 1000 1000000;\n"
           "BA_DEF_ BO_  \"GenMsgCycleTime\" INT 0 65535;\nBA_DEF_ BO_  \"GenMsgSendType\" STRING ;\n"
+          "BA_DEF_ SG_  \"GenSigStartValue\" INT -32768 65535;\n"
           "BA_DEF_DEF_  \"BusType\" \"CAN\";\nBA_DEF_DEF_  \"Baudrate\" 500000;\n"
           "BA_DEF_DEF_  \"GenMsgCycleTime\" 0;\nBA_DEF_DEF_  \"GenMsgSendType\" \"Cyclic\";\n"
+          "BA_DEF_DEF_  \"GenSigStartValue\" 0;\n"
           "BA_ \"BusType\" \"CAN\";\n", f);
     fprintf(f, "BA_ \"Baudrate\" %u;\n", CAN_BITRATE);
     for (m = 0; m < CAN_N_MSGS; m++) {
         fprintf(f, "BA_ \"GenMsgCycleTime\" BO_ %lu %.0f;\n", (unsigned long)(base_id + m),
                 1000.0 / rate_hz);
+    }
+    for (i = 0; i < CAN_N_SIGNALS; i++) {
+        fprintf(f, "BA_ \"GenSigStartValue\" SG_ %lu %s %ld;\n",
+                (unsigned long)(base_id + sig_msg[i]), sig_col[sig_index(i)], can_raw_na(i));
+    }
+    for (i = 0; i < CAN_N_SIGNALS; i++) {
+        fprintf(f, "VAL_ %lu %s %ld \"not available\" ;\n", (unsigned long)(base_id + sig_msg[i]),
+                sig_col[sig_index(i)], can_raw_na(i));
     }
     fprintf(f, "VAL_ %lu flags 0 \"none\"", (unsigned long)(base_id + CAN_STATUS_MSG));
     for (i = 0; i < sizeof status_bits / sizeof status_bits[0]; i++) {
@@ -204,11 +269,21 @@ int can_dbc_write(FILE *f, uint32_t base_id, double rate_hz)
     return ferror(f) ? -1 : 0;
 }
 
+/* A 16-bit signal's SI value, NAN for "not available". */
+static double unpack16(const can_frame_t *fr, size_t i, uint32_t byte)
+{
+    int32_t raw = can_raw16(fr, byte);
+    if (can_unsigned[i]) {
+        raw &= 0xFFFF;
+    }
+    return raw == (int32_t)can_raw_na(i) ? (double)NAN : (double)raw * can_factor[i];
+}
+
 void can_unpack_si(const can_frame_t *fr, uint32_t m, est_t *e)
 {
-#define X(name, field, q, msg, byte, factor, comment)                                         \
+#define X(name, field, q, msg, byte, u, factor, comment)                                      \
     if (m == (msg)) {                                                                         \
-        e->name = (double)can_raw16(fr, byte) * (factor);                                     \
+        e->name = unpack16(fr, CAN_SIG_##name, byte);                                         \
     }
     CAN_SIGNALS(X)
 #undef X

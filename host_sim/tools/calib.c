@@ -98,7 +98,7 @@ static int put_c(FILE *f, const outputs_t *o)
 
 static int put_dbc(FILE *f, const outputs_t *o)
 {
-    return can_dbc_write(f, o->cc->base_id, o->p->can_rate_hz);
+    return can_dbc_write(f, o->cc, o->p->can_rate_hz);
 }
 
 static int put_a2l(FILE *f, const outputs_t *o)
@@ -184,7 +184,7 @@ int main(int argc, char **argv)
     const char *a2l = NULL, *a2l_check = NULL, *symbols = NULL, *elf = NULL, *epk = NULL;
     a2l_syms_t syms;
     a2l_in_t a2l_in;
-    char epk_buf[EPK_MAX];
+    char epk_buf[EPK_MAX], sat[1024];
     int want_signals = 0, want_keys = 0, to_stdout = 0, i;
     params_t p;
     params_src_t src;
@@ -232,6 +232,10 @@ int main(int argc, char **argv)
     }
     if (can_calib_build(&p, &fs, &cc, err, sizeof err) != 0) {
         return cli_params_error(&src, err);   /* calibgen_build checked it: not reached */
+    }
+    if (can_saturating(&fs, sat, sizeof sat) != 0u) {
+        /* the bus's scaling is fixed (can_msg.h): these params reach beyond it */
+        fprintf(stderr, "calib: %s: warning: CAN: %s\n", src.file, sat);
     }
     o.c = &calib;
     o.fs = &fs;

@@ -28,6 +28,16 @@ refuses_rate() {
 }
 ok "calib refuses a CAN rate above its range (FILE:LINE: key: why, exit 2)" refuses_rate
 
+# The bus's scaling is fixed: params whose full scales go beyond it are warned of, by signal
+# (24 poles and a 16-bit ADC: kT 3x the default's, Tm's full scale 3500 N m against 32767 x 0.1).
+warns_saturation() {
+    "$H/calib" 2>"$T/err" >/dev/null && [ ! -s "$T/err" ] || { echo "defaults:"; cat "$T/err"; return 1; }
+    printf '[sensing]\nadc_bits = 16\n[motor]\npoles = 24\n' >"$T/p24.ini"
+    "$H/calib" --params "$T/p24.ini" 2>"$T/err" >/dev/null || return 1
+    grep -q "p24.ini: warning: CAN: Tm_Nm (full scale 3500 N m) saturates at 3276.7 N m;" "$T/err" || { cat "$T/err"; return 1; }
+}
+ok "calib warns of full scales beyond the CAN ranges (none at the defaults)" warns_saturation
+
 # Two seconds from rest, 20 kHz, every sample in the CSV.
 printf 'time_s,speed_mps\n0,0\n2,5\n' >"$T/cycle.csv"
 "$H/scenario" --cycle "$T/cycle.csv" --out "$T/rec.bin" >/dev/null 2>&1
@@ -46,7 +56,9 @@ ok "replay --can-log: 201 cycles of 6 frames in 2 s at 100 Hz, time stamp = the 
 decode_matches_replay() {
     "$H/decode" --in "$T/can.log" --out "$T/can.csv" --strict --can-log "$T/again.log" 2>"$T/err" || { cat "$T/err"; return 1; }
     cmp "$T/again.log" "$T/can.log" || return 1
-    awk -F, -v steps="0.05 0.05 0.1 0.05 0.01 0.02 0.5 0.5 1 1 1 0.001 0.01" '
+    # the DBC's steps of id_A .. vx_mps (can_msg.h: the axle loads 10 N since the loads of a
+    # 40 t truck, 210 kN, came in)
+    awk -F, -v steps="0.05 0.05 0.1 0.05 0.01 0.02 0.5 0.5 1 10 10 0.001 0.01" '
         BEGIN { n = split(steps, st, " ") }
         NR == FNR { if (FNR > 1) row[FNR - 2] = $0; next }
         FNR == 1 { next }
@@ -116,8 +128,19 @@ fi
 
 if have_py "python-can + canmatrix on the DBC and the log" "can canmatrix" "python3-can python3-canmatrix"; then
     "$H/calib" --signals >"$T/signals.md"
-    ok "canmatrix: the DBC parses, every estimate is in it, each range covers its full scale" \
-        "$PY" tests/can_check.py dbc "$DBC" "$T/signals.md"
+    ok "canmatrix: the DBC parses, nodes, every estimate with its range, not-available value, start value; XCP ids" \
+        "$PY" tests/can_check.py dbc "$DBC" "$T/signals.md" 0x7F0 0x7F1
+    dbc_damage_caught() {
+        grep -v '^VAL_ [0-9]* mass_kg ' "$DBC" >"$T/d.dbc"
+        "$PY" tests/can_check.py dbc "$T/d.dbc" "$T/signals.md" 0x7F0 0x7F1 >"$T/py" && return 1
+        grep -q 'mass_kg: value table' "$T/py" || { cat "$T/py"; return 1; }
+        sed 's/^BU_: EVO VCU$/BU_: EVO/; s/ VCU$/ Vector__XXX/' "$DBC" >"$T/d.dbc"
+        "$PY" tests/can_check.py dbc "$T/d.dbc" "$T/signals.md" 0x7F0 0x7F1 >"$T/py" && return 1
+        grep -q 'nodes' "$T/py" || { cat "$T/py"; return 1; }
+        "$PY" tests/can_check.py dbc "$DBC" "$T/signals.md" 0x3A2 0x7F1 >"$T/py" && return 1
+        grep -q "XCP identifier 0x3A2 is a message's" "$T/py" || { cat "$T/py"; return 1; }
+    }
+    ok "python check: a DBC without the mass's value table, without VCU, an XCP id in range are caught" dbc_damage_caught
     ok "python-can reads replay --can-log, canmatrix decodes it: within one DBC step of the replay" \
         "$PY" tests/can_check.py compare "$DBC" "$T/can.log" "$T/replay.csv" 20000 100
     [ -f "$T/out" ] && sed -n 's/^  \(id_A .*\)/  can steps (host log): \1/p' "$T/out"
@@ -129,5 +152,31 @@ if have_py "python-can + canmatrix on the DBC and the log" "can canmatrix" "pyth
         grep -q "more than one DBC step" "$T/py" || { cat "$T/py"; return 1; }
     }
     ok "python check: a DBC with a wrong Fx_N factor is caught" wrong_dbc
+    # The mass on a launch with [estimator] converged_s = 0.2: "not available" in every cycle
+    # before the replay's flags have EST_CONVERGED, the estimate within one step after.
+    mass_converges() {
+        printf '[estimator]\nconverged_s = 0.2\n' >"$T/conv.ini"
+        printf 'time_s,speed_mps\n0,0\n1,0\n4,12\n6,20\n' >"$T/launch.csv"
+        "$H/scenario" --params "$T/conv.ini" --cycle "$T/launch.csv" --out "$T/l.bin" >/dev/null 2>&1 &&
+            "$H/replay" --params "$T/conv.ini" --in "$T/l.bin" --out "$T/l.csv" --can-log "$T/l.log" \
+                >/dev/null 2>&1 || return 1
+        "$PY" tests/can_check.py compare "$DBC" "$T/l.log" "$T/l.csv" 20000 100 >"$T/py" || { cat "$T/py"; return 1; }
+        grep -q ' mass_kg 0\.' "$T/py" && grep -q '^  [1-9][0-9]* signals "not available"' "$T/py" ||
+            { cat "$T/py"; return 1; }
+    }
+    ok "the mass: not available on CAN before EST_CONVERGED, within one step of the replay after" mass_converges
+    # The check can fail: the same frames against a replay whose flags say converged from the
+    # start (the frames' "not available" is then wrong).
+    mass_na_caught() {
+        "$PY" -c 'import csv, sys
+r = list(csv.reader(open(sys.argv[1])))
+i = r[0].index("flags")
+for row in r[1:]:
+    row[i] = "0x%08x" % (int(row[i], 16) | 0x2000)
+csv.writer(open(sys.argv[2], "w"), lineterminator="\n").writerows(r)' "$T/l.csv" "$T/lc.csv" || return 1
+        "$PY" tests/can_check.py compare "$DBC" "$T/l.log" "$T/lc.csv" 20000 100 >"$T/py" && return 1
+        grep -q "frame 4: mass_kg not available, replay flags 0x00002004" "$T/py" || { cat "$T/py"; return 1; }
+    }
+    ok "python check: a mass \"not available\" after EST_CONVERGED is caught" mass_na_caught
 fi
 finish
