@@ -56,7 +56,7 @@
     X(fzr, fzr_q31, 31, 3, 4, 0, 10.0,  "rear axle normal load, ISO 8855 z up: positive pressing the road") \
     X(ax,  ax_q31,  31, 3, 6, 0, 0.001, "longitudinal acceleration, ISO 8855 x forward")      \
     X(vx,  vx_q31,  31, 4, 2, 0, 0.01,  "longitudinal vehicle speed, ISO 8855 x forward")     \
-    X(mass,   mass_q31,   31, 4, 4, 1, 4.0,    "vehicle mass estimate; not available until it has converged") \
+    X(mass,   mass_q31,   31, 4, 4, 1, 4.0,    "vehicle mass estimate")                       \
     X(grade,  grade_q31,  31, 4, 6, 0, 0.0001, "road grade estimate, positive uphill")        \
     X(fbrake, fbrake_q31, 31, 5, 6, 1, 25.0,   "friction-brake force estimate, positive braking")
 

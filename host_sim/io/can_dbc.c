@@ -235,8 +235,10 @@ int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
                 "(a jump = cycles lost)\";\n", (unsigned long)(base_id + m), msg_name[m]);
     }
     for (i = 0; i < CAN_N_SIGNALS; i++) {
-        fprintf(f, "CM_ SG_ %lu %s \"%s\";\n", (unsigned long)(base_id + sig_msg[i]),
-                sig_col[sig_index(i)], sig_comment[i]);
+        fprintf(f, "CM_ SG_ %lu %s \"%s%s\";\n", (unsigned long)(base_id + sig_msg[i]),
+                sig_col[sig_index(i)], sig_comment[i],
+                i == CAN_SIG_mass ? "; not available until the estimator has converged (flags "
+                                    "EST_CONVERGED)" : "");
     }
     fprintf(f, "CM_ SG_ %lu flags \"Status word: OBS_ST_* bits (docs/signals.md); bits 0..15 "
             "the observer's, 16..31 the fault diagnosis'. The value table names each bit.\";\n",
