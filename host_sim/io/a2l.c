@@ -336,13 +336,12 @@ static void put_compu(FILE *f, const char *id, const char *what, double lsb, dou
             lsb);
 }
 
-static void put_daq_event(FILE *f, int in_view)
+/* A signal of the view: DAQ at any event, the 1 kHz block by default. */
+static void put_daq_event(FILE *f)
 {
-    if (in_view) {
-        fputs("      /begin IF_DATA XCP\n        /begin DAQ_EVENT VARIABLE\n"
-              "          /begin DEFAULT_EVENT_LIST EVENT 0x0000 /end DEFAULT_EVENT_LIST\n"
-              "        /end DAQ_EVENT\n      /end IF_DATA\n", f);
-    }
+    fputs("      /begin IF_DATA XCP\n        /begin DAQ_EVENT VARIABLE\n"
+          "          /begin DEFAULT_EVENT_LIST EVENT 0x0000 /end DEFAULT_EVENT_LIST\n"
+          "        /end DAQ_EVENT\n      /end IF_DATA\n", f);
 }
 
 /* A time of `ns` nanoseconds as v 10^u ns, v <= vmax: the coarsest unit that keeps it whole,
@@ -440,6 +439,8 @@ int a2l_write(FILE *f, const a2l_in_t *in)
     fputs("    /begin MOD_PAR \"\"\n      EPK ", f);
     put_epk_string(f, in->epk);
     fprintf(f, "\n      ADDR_EPK 0x%08lX\n", (unsigned long)s->addr[A2L_SYM_EPK]);
+    /* either page is readable whichever the controller runs; the master writes the working
+     * page only (downloads collect in a staging copy, xcp.h), never the flash */
     fprintf(f, "      /begin MEMORY_SEGMENT calibration \"obs_calib_t: page 1 working at "
             "xcp_cal_work (RAM), page 0 reference at obs_calib 0x%08lX (flash)\"\n"
             "        DATA RAM INTERN 0x%08lX 0x%lX -1 -1 -1 -1 -1\n", (unsigned long)ref,
@@ -447,10 +448,10 @@ int a2l_write(FILE *f, const a2l_in_t *in)
     fputs("        /begin IF_DATA XCP\n          /begin SEGMENT 0 2 0 0 0\n"
           "            /begin CHECKSUM XCP_CRC_32 MAX_BLOCK_SIZE 0xFFFF EXTERNAL_FUNCTION \"\""
           " /end CHECKSUM\n"
-          "            /begin PAGE 0 ECU_ACCESS_WITH_XCP_ONLY XCP_READ_ACCESS_WITH_ECU_ONLY "
+          "            /begin PAGE 0 ECU_ACCESS_DONT_CARE XCP_READ_ACCESS_DONT_CARE "
           "XCP_WRITE_ACCESS_NOT_ALLOWED INIT_SEGMENT 0 /end PAGE\n"
-          "            /begin PAGE 1 ECU_ACCESS_WITH_XCP_ONLY XCP_READ_ACCESS_WITH_ECU_ONLY "
-          "XCP_WRITE_ACCESS_WITH_ECU_ONLY INIT_SEGMENT 0 /end PAGE\n"
+          "            /begin PAGE 1 ECU_ACCESS_DONT_CARE XCP_READ_ACCESS_DONT_CARE "
+          "XCP_WRITE_ACCESS_DONT_CARE INIT_SEGMENT 0 /end PAGE\n"
           "          /end SEGMENT\n        /end IF_DATA\n      /end MEMORY_SEGMENT\n"
           "    /end MOD_PAR\n", f);
     put_if_data_xcp(f, in);
@@ -482,7 +483,7 @@ int a2l_write(FILE *f, const a2l_in_t *in)
                 "      PHYS_UNIT \"%s\"\n", sig_col[o->sig], o->f.path, o->what,
                 type_a2l[o->f.t], sig_col[o->sig], -fsv, fsv, (unsigned long)(view + o->f.off),
                 a2l_sym_name[A2L_SYM_VIEW], o->f.off, sig_unit[o->sig]);
-        put_daq_event(f, 1);
+        put_daq_event(f);
         fputs("    /end MEASUREMENT\n", f);
     }
     fprintf(f, "    /begin MEASUREMENT flags \"obs_output_t.status: status word, OBS_ST_* bits\"\n"
@@ -490,7 +491,7 @@ int a2l_write(FILE *f, const a2l_in_t *in)
             "      SYMBOL_LINK \"%s\" %zu\n      FORMAT \"%%10.0\"\n",
             (unsigned long)(view + offsetof(obs_output_t, status)), a2l_sym_name[A2L_SYM_VIEW],
             offsetof(obs_output_t, status));
-    put_daq_event(f, 1);
+    put_daq_event(f);
     fputs("    /end MEASUREMENT\n", f);
     for (i = 0; i < N_INNER; i++) {
         const inner_t *e = &inner[i];
