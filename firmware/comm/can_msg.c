@@ -38,11 +38,14 @@ static int32_t q_scale(uint32_t q)
     return (int32_t)s;
 }
 
-/* A Q31 value in raw steps of its signal, rounded, saturated to the 16-bit range. */
-static int32_t to_raw(q31_t v, int32_t k, uint32_t shift)
+/* A Q31 value in raw steps of its signal, rounded, saturated to its range (signed, or
+ * unsigned when u != 0): never the "not available" value beyond. */
+static int32_t to_raw(q31_t v, int32_t k, uint32_t shift, uint32_t u)
 {
     int32_t r = (int32_t)fx_rshr64((int64_t)v * k, 31u + shift);
-    return (r > CAN_RAW_MAX) ? CAN_RAW_MAX : ((r < -CAN_RAW_MAX) ? -CAN_RAW_MAX : r);
+    int32_t lo = (u != 0u) ? 0 : -CAN_RAW_MAX;
+    int32_t hi = (u != 0u) ? (int32_t)CAN_URAW_MAX : CAN_RAW_MAX;
+    return (r > hi) ? hi : ((r < lo) ? lo : r);
 }
 
 void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *o,
@@ -55,13 +58,17 @@ void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *
     }
     f->data[1] = (uint8_t)(counter % CAN_COUNTER_MOD);
     /* Q15 fields times 2^16 are Q31 (|q15| <= 2^15: the product fits). */
-#define CAN_PACK_SIGNAL(name, field, q, msg, byte, factor, comment)                           \
+#define CAN_PACK_SIGNAL(name, field, q, msg, byte, u, factor, comment)                        \
     if (m == (uint32_t)(msg)) {                                                               \
         can_put16(&f->data[byte],                                                             \
-                  (uint32_t)to_raw((q31_t)o->field * q_scale((uint32_t)(q)),  \
-                                   c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name]));          \
+                  (uint32_t)to_raw((q31_t)o->field * q_scale((uint32_t)(q)),                  \
+                                   c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name], (u)));     \
     }
     CAN_SIGNALS(CAN_PACK_SIGNAL)
+    /* The mass is the params' m0 until the estimator has converged on one: not an estimate. */
+    if ((m == (uint32_t)CAN_MSG_mass) && ((o->status & OBS_ST_EST_CONVERGED) == 0u)) {
+        can_put16(&f->data[CAN_BYTE_mass], CAN_URAW_NA);
+    }
     if (m == CAN_STATUS_MSG) {
         can_put16(&f->data[CAN_STATUS_BYTE], o->status);
         can_put16(&f->data[CAN_STATUS_BYTE + 2u], o->status >> 16);
