@@ -42,8 +42,9 @@ static int32_t q_scale(uint32_t q)
  * unsigned when u != 0): never the "not available" value beyond. */
 static int32_t to_raw(q31_t v, int32_t k, uint32_t shift, uint32_t u)
 {
+    const int32_t raw_max = CAN_RAW_MAX;
     int32_t r = (int32_t)fx_rshr64((int64_t)v * k, 31u + shift);
-    int32_t lo = (u != 0u) ? 0 : -CAN_RAW_MAX;
+    int32_t lo = (u != 0u) ? 0 : -raw_max;
     int32_t hi = (u != 0u) ? (int32_t)CAN_URAW_MAX : CAN_RAW_MAX;
     return (r > hi) ? hi : ((r < lo) ? lo : r);
 }
