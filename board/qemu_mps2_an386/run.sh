@@ -129,8 +129,8 @@ serve)
     '' | *[!0-9]*) die "PORT=N: the TCP port for UART1 (127.0.0.1 only)" ;;
     esac
     echo "serve: $n samples of $rec, then its last held; SLCAN on tcp 127.0.0.1:$PORT (stop with Ctrl-C)" >&2
-    # shellcheck disable=SC2086
-    exec ${QEMU_TIMEOUT:+timeout "$QEMU_TIMEOUT"} "$QEMU" -M mps2-an386 -nographic -monitor none \
+    # (--foreground: in the caller's process group, so that stopping that stops qemu)
+    exec timeout --foreground "$QEMU_TIMEOUT" "$QEMU" -M mps2-an386 -nographic -monitor none \
         -serial null -serial "tcp:127.0.0.1:$PORT,server=on,wait=off" \
         -icount "shift=4,align=off,sleep=on" \
         -semihosting-config "enable=on,target=native,arg=in=$dir/samples,arg=serve,arg=shift=4" \
