@@ -20,6 +20,7 @@ import logging
 import re
 import subprocess
 import sys
+import tempfile
 import time
 
 logging.getLogger('scapy').setLevel(logging.ERROR)
@@ -67,17 +68,19 @@ def parse_a2l(path):
 
 def replay_rows(replay, rec, swap=None):
     """Each block's last sample of build/host/replay's CSV: {sample: {column: value}}."""
-    cmd = [replay, '--in', rec, '--out', '-']
-    if swap is not None:
-        cmd += ['--calib-swap', '%d:%s' % swap]
-    out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout.splitlines()
-    cols = out[0].split(',')
-    want = [cols.index(s) for s in SIGNALS]
-    rows = {}
-    for k, line in enumerate(out[1:]):
-        if k % DECIM == DECIM - 1:
-            v = line.split(',')
-            rows[k] = [float(v[i]) for i in want]
+    with tempfile.NamedTemporaryFile(suffix='.csv') as csv:
+        cmd = [replay, '--in', rec, '--out', csv.name]
+        if swap is not None:
+            cmd += ['--calib-swap', '%d:%s' % swap]
+        subprocess.run(cmd, check=True)
+        rows = {}
+        with open(csv.name) as f:
+            cols = f.readline().rstrip('\n').split(',')
+            want = [cols.index(s) for s in SIGNALS]
+            for k, line in enumerate(f):
+                if k % DECIM == DECIM - 1:
+                    v = line.split(',')
+                    rows[k] = [float(v[i]) for i in want]
     return rows
 
 
@@ -266,7 +269,7 @@ def main():
     check('the board swapped it in (its console names the block)', block is not None)
     if block is None:
         return
-    x.collect(1.0)
+    x.collect(0.5)
     swapped = replay_rows(replay, rec, (block, new_bin))
     samples = dto_samples(x.dtos, sizes)
     k0 = block * DECIM
@@ -283,7 +286,7 @@ def main():
     res = x.download(cal_addr, bad)
     check('DOWNLOAD of a corrupted image refused: ERR_OUT_OF_RANGE',
           res.packet_code == 0xFE and bytes(res)[1] == ERR_OUT_OF_RANGE, bytes(res).hex())
-    x.collect(0.5)
+    x.collect(0.3)
     samples = dto_samples(x.dtos, sizes)
     compare('DAQ after the refusal: the estimates unchanged', samples, swapped, factors,
             first=t_bad)

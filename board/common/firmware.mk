@@ -39,6 +39,18 @@ TGT_LDLIBS  := -lgcc
 # The board-independent sources on the interrupt's path in every image that runs the observer.
 FW_ISR_SRCS  := $(FW_SRCS) $(FW_TASK_SRCS)
 
+# The XCP slave's indirect calls (firmware/comm/xcp.c's command table and xcp_config_t's
+# callbacks, board/common/xcp_port.c's), for board/common/stack.awk (make size): every board
+# with the slave adds them to its edges, with its own frame sender.
+XCP_CMDS := cmd_connect cmd_disconnect cmd_get_status cmd_synch cmd_get_comm_mode_info cmd_get_id cmd_set_mta cmd_upload cmd_short_upload \
+            cmd_build_checksum cmd_download cmd_short_download cmd_set_cal_page cmd_get_cal_page cmd_get_daq_processor_info cmd_get_daq_resolution_info cmd_get_daq_event_info cmd_free_daq \
+            cmd_alloc_daq cmd_alloc_odt cmd_alloc_odt_entry cmd_set_daq_ptr cmd_write_daq cmd_set_daq_list_mode cmd_start_stop_daq_list cmd_start_stop_synch cmd_get_daq_clock
+XCP_COMMA := ,
+XCP_SPACE := $(XCP_EMPTY) $(XCP_EMPTY)
+XCP_EDGES := $(subst $(XCP_SPACE),$(XCP_COMMA),$(strip $(addprefix xcp_command>,$(XCP_CMDS)) \
+             cmd_set_cal_page>cal_select mta_write>cal_commit cmd_get_daq_clock>clock_now))
+
+
 # The calibration, from the calibration compiler: defaults, or PARAMS=file.
 PARAMS ?=
 CALIB_TOOL := $(BUILD)/host/calib

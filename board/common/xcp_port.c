@@ -131,6 +131,18 @@ void xcp_port_init(const can_calib_t *cc, xcp_port_send_fn send, xcp_port_clock_
     can_seen = 0u;
 }
 
+/* A packet as a frame on the response identifier. */
+static void send_packet(const uint8_t *data, uint32_t len)
+{
+    can_frame_t f;
+    uint32_t i;
+    f.id = ccal->xcp_res_id;
+    for (i = 0u; i < CAN_DLC; i++) {
+        f.data[i] = (i < len) ? data[i] : 0u;
+    }
+    send_frame(&f, len);
+}
+
 uint32_t xcp_port_rx(uint32_t id, const uint8_t *data, uint32_t len)
 {
     uint32_t r = 0u;
@@ -138,7 +150,7 @@ uint32_t xcp_port_rx(uint32_t id, const uint8_t *data, uint32_t len)
         uint8_t res[XCP_PACKET_MAX];
         const uint32_t n = xcp_command(&xcp, data, len, res);
         if (n != 0u) {
-            send_frame(ccal->xcp_res_id, res, n);
+            send_packet(res, n);
         }
         r = 1u;
     }
@@ -197,7 +209,7 @@ static uint32_t send_dtos(void)
     }
     while ((held_len != 0u) && (credit >= frame_bits(held_len))) {
         credit -= frame_bits(held_len);
-        send_frame(ccal->xcp_res_id, held, held_len);
+        send_packet(held, held_len);
         sent = 1u;
         held_len = xcp_dto_next(&xcp, held);
     }

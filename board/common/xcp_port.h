@@ -47,8 +47,8 @@ static inline void xcp_port_latch(uint32_t sample, const obs_output_t *o)
     }
 }
 
-/* Sends one frame (its id, len bytes of data, 0..8) on the bus. Background context. */
-typedef void (*xcp_port_send_fn)(uint32_t id, const uint8_t *data, uint32_t len);
+/* Sends one frame with len data bytes (0..8) on the bus. Background context. */
+typedef void (*xcp_port_send_fn)(const can_frame_t *f, uint32_t len);
 
 /* The DAQ clock: PWM samples since start, now. */
 typedef uint32_t (*xcp_port_clock_fn)(void);

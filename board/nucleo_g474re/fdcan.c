@@ -6,8 +6,10 @@
  * point at 80 % (CiA 601-3's recommendation for 500 kbit/s is 87.5 % at most); SJW 4.
  * Tx: the 3-element Tx FIFO of the fixed message RAM (at 0x278), in order (TXBC.TFQM = 0),
  * fed from a software queue of 8 frames: one cycle (6 frames) fits while the bus takes about
- * 230 us per frame. Rx: nothing is accepted (RXGFC rejects every frame; the bus still gets our
- * ACKs from the protocol engine). */
+ * 230 us per frame. Rx: one standard filter element (classic, mask 0x7FF) stores frames on
+ * can_calib.xcp_cmd_id in Rx FIFO 0 (3 elements, blocking: a full FIFO drops the newest and
+ * counts it); RXGFC rejects every other frame, remote frames and extended ones (the bus still
+ * gets our ACKs from the protocol engine). The background loop drains the FIFO (fdcan_rx). */
 #include "fdcan.h"
 
 #include "clock.h"
@@ -21,7 +23,11 @@ typedef char can_bit_timing_is_500k[(SYSCLK_HZ / CAN_NBRP / (1u + CAN_TSEG1 + CA
                                      CAN_BITRATE) ? 1 : -1];
 
 #define QUEUE 8u   /* power of two */
-static can_frame_t queue[QUEUE];
+typedef struct {
+    can_frame_t f;
+    uint32_t len;   /* data bytes, 0..8 */
+} queued_t;
+static queued_t queue[QUEUE];
 static uint32_t q_head, q_tail;
 fdcan_stats_t fdcan_stats;
 
@@ -53,8 +59,12 @@ void fdcan_init(void)
     FDCAN_CKDIV = 0;
     FDCAN1->NBTP = ((CAN_SJW - 1u) << FDCAN_NBTP_NSJW_Pos) | ((CAN_NBRP - 1u) << FDCAN_NBTP_NBRP_Pos) |
                    ((CAN_TSEG1 - 1u) << FDCAN_NBTP_NTSEG1_Pos) | ((CAN_TSEG2 - 1u) << FDCAN_NBTP_NTSEG2_Pos);
-    FDCAN1->RXGFC = (2u << FDCAN_RXGFC_ANFS_Pos) | (2u << FDCAN_RXGFC_ANFE_Pos) |
-                    FDCAN_RXGFC_RRFS | FDCAN_RXGFC_RRFE;   /* no filters (LSS = LSE = 0) */
+    /* the message RAM is not cleared by reset: write the one filter element before use */
+    ((reg32_t *)(FDCAN1_RAM + FDCAN_RAM_FLSSA))[0] =
+        (2u << FDCAN_SFE_SFT_Pos) | (1u << FDCAN_SFE_SFEC_Pos) |
+        ((can_calib.xcp_cmd_id & 0x7FFu) << FDCAN_SFE_SFID1_Pos) | (0x7FFu << FDCAN_SFE_SFID2_Pos);
+    FDCAN1->RXGFC = (1u << FDCAN_RXGFC_LSS_Pos) | (2u << FDCAN_RXGFC_ANFS_Pos) |
+                    (2u << FDCAN_RXGFC_ANFE_Pos) | FDCAN_RXGFC_RRFS | FDCAN_RXGFC_RRFE;
     FDCAN1->TXBC = 0;   /* Tx FIFO mode */
     FDCAN1->IE = 0;
     /* The message RAM is not cleared by reset: clear the Tx elements once. */
@@ -67,18 +77,56 @@ void fdcan_init(void)
     }
 }
 
-void fdcan_send(const can_frame_t *f, uint32_t sample, void *ctx)
+void fdcan_send_len(const can_frame_t *f, uint32_t len)
 {
-    (void)sample;
-    (void)ctx;
     if ((q_head - q_tail) >= QUEUE) {
         fdcan_stats.dropped++;
     } else {
-        queue[q_head & (QUEUE - 1u)] = *f;
+        queue[q_head & (QUEUE - 1u)].f = *f;
+        queue[q_head & (QUEUE - 1u)].len = (len < CAN_DLC) ? len : CAN_DLC;
         q_head++;
         fdcan_stats.queued++;
         fdcan_pump();
     }
+}
+
+void fdcan_send(const can_frame_t *f, uint32_t sample, void *ctx)
+{
+    (void)sample;
+    (void)ctx;
+    fdcan_send_len(f, CAN_DLC);
+}
+
+uint32_t fdcan_rx(can_frame_t *f, uint32_t *len)
+{
+    uint32_t got = 0u;
+    const uint32_t st = FDCAN1->RXF0S;
+    if ((st & FDCAN_RXF0S_RF0L) != 0u) {
+        FDCAN1->IR = FDCAN_IR_RF0L;   /* (RF0L follows IR.RF0L) */
+        fdcan_stats.rx_lost++;
+    }
+    if (((st >> FDCAN_RXF0S_F0FL_Pos) & 0xFu) != 0u) {
+        const uint32_t gi = (st >> FDCAN_RXF0S_F0GI_Pos) & 3u;
+        const reg32_t *e = &((const reg32_t *)(FDCAN1_RAM + FDCAN_RAM_RXF0))[gi * FDCAN_RAM_ELEM_WORDS];
+        const uint32_t w0 = e[0];
+        const uint32_t dlc = (e[1] >> FDCAN_R1_DLC_Pos) & 0xFu;
+        const uint32_t d0 = e[2];
+        const uint32_t d1 = e[3];
+        uint32_t i;
+        FDCAN1->RXF0A = gi << FDCAN_RXF0A_F0AI_Pos;
+        f->id = (w0 >> FDCAN_R0_ID_Pos) & 0x7FFu;
+        *len = (dlc < CAN_DLC) ? dlc : CAN_DLC;   /* classic CAN: DLC 9..15 is 8 bytes */
+        for (i = 0u; i < 4u; i++) {
+            f->data[i] = (uint8_t)(d0 >> (8u * i));
+            f->data[i + 4u] = (uint8_t)(d1 >> (8u * i));
+        }
+        /* the filter takes only standard data frames; anything else is no command */
+        if ((w0 & (FDCAN_R0_XTD | FDCAN_R0_RTR)) == 0u) {
+            got = 1u;
+        }
+        fdcan_stats.received++;
+    }
+    return got;
 }
 
 void fdcan_pump(void)
@@ -90,11 +138,11 @@ void fdcan_pump(void)
         fdcan_stats.bus_off++;
     }
     while ((q_tail != q_head) && ((FDCAN1->TXFQS & FDCAN_TXFQS_TFQF) == 0u)) {
-        const can_frame_t *f = &queue[q_tail & (QUEUE - 1u)];
+        const can_frame_t *f = &queue[q_tail & (QUEUE - 1u)].f;
         uint32_t put = (FDCAN1->TXFQS >> FDCAN_TXFQS_TFQPI_Pos) & 3u;
         reg32_t *e = &((reg32_t *)(FDCAN1_RAM + FDCAN_RAM_TXFQ))[put * FDCAN_RAM_ELEM_WORDS];
         e[0] = f->id << FDCAN_T0_ID_Pos;                    /* standard ID, data frame */
-        e[1] = (uint32_t)CAN_DLC << FDCAN_T1_DLC_Pos;        /* classic, no Tx event */
+        e[1] = queue[q_tail & (QUEUE - 1u)].len << FDCAN_T1_DLC_Pos;   /* classic, no Tx event */
         e[2] = (uint32_t)f->data[0] | ((uint32_t)f->data[1] << 8) | ((uint32_t)f->data[2] << 16) |
                ((uint32_t)f->data[3] << 24);
         e[3] = (uint32_t)f->data[4] | ((uint32_t)f->data[5] << 8) | ((uint32_t)f->data[6] << 16) |

@@ -254,6 +254,25 @@ typedef struct {
 #define FDCAN_RXGFC_ANFS_Pos 4u      /* ANFS[1:0]: non-matching standard frames, 1x = reject */
 #define FDCAN_RXGFC_RRFE (1u << 0)   /* reject remote extended frames */
 #define FDCAN_RXGFC_RRFS (1u << 1)   /* reject remote standard frames */
+#define FDCAN_RXGFC_F0OM (1u << 9)   /* Rx FIFO 0 mode: 0 blocking (a full FIFO drops the new) */
+#define FDCAN_RXGFC_LSS_Pos 16u      /* LSS[4:0]: standard filter elements in use, 0..28 */
+#define FDCAN_RXGFC_LSE_Pos 24u      /* LSE[3:0]: extended filter elements in use, 0..8 */
+#define FDCAN_RXF0S_F0FL_Pos 0u      /* F0FL[3:0]: Rx FIFO 0 fill level */
+#define FDCAN_RXF0S_F0GI_Pos 8u      /* F0GI[1:0]: get index */
+#define FDCAN_RXF0S_RF0L (1u << 25)  /* a message lost: the FIFO was full */
+#define FDCAN_RXF0A_F0AI_Pos 0u      /* F0AI[2:0]: acknowledge (the last element read) */
+#define FDCAN_IR_RF0L (1u << 2)      /* Rx FIFO 0 message lost (write 1 to clear) */
+#define FDCAN_RAM_FLSSA 0x000u       /* standard ID filter elements, 1 word each */
+#define FDCAN_RAM_RXF0 0x0B0u        /* Rx FIFO 0 elements, 18 words each */
+#define FDCAN_RXF0_N 3u
+#define FDCAN_SFE_SFT_Pos 30u        /* standard filter element: SFT[1:0], 10 = classic (ID, mask) */
+#define FDCAN_SFE_SFEC_Pos 27u       /* SFEC[2:0]: 001 = store in Rx FIFO 0 */
+#define FDCAN_SFE_SFID1_Pos 16u      /* SFID1[10:0]: the identifier */
+#define FDCAN_SFE_SFID2_Pos 0u       /* SFID2[10:0]: classic: the mask */
+#define FDCAN_R0_XTD (1u << 30)      /* Rx element word 0: extended identifier */
+#define FDCAN_R0_RTR (1u << 29)      /* remote frame */
+#define FDCAN_R0_ID_Pos 18u          /* standard identifier ID[28:18] */
+#define FDCAN_R1_DLC_Pos 16u         /* Rx element word 1: DLC[3:0] */
 #define FDCAN_TXBC_TFQM (1u << 24)   /* 0: Tx FIFO mode (in order), 1: queue (by identifier) */
 #define FDCAN_TXFQS_TFQPI_Pos 16u    /* TFQPI[1:0]: put index */
 #define FDCAN_TXFQS_TFQF (1u << 21)  /* Tx FIFO/queue full */
@@ -274,7 +293,8 @@ typedef char rm0440_offsets_match[(offsetof(rcc_t, CCIPR) == 0x88u && offsetof(r
                                    offsetof(adc_t, JSQR) == 0x4Cu && offsetof(adc_t, JDR) == 0x80u &&
                                    offsetof(usart_t, TDR) == 0x28u && offsetof(gpio_t, AFR) == 0x20u &&
                                    offsetof(fdcan_t, CCCR) == 0x18u && offsetof(fdcan_t, PSR) == 0x44u &&
-                                   offsetof(fdcan_t, RXGFC) == 0x80u && offsetof(fdcan_t, TXBAR) == 0xCCu)
+                                   offsetof(fdcan_t, RXGFC) == 0x80u && offsetof(fdcan_t, TXBAR) == 0xCCu &&
+                                   offsetof(fdcan_t, RXF0S) == 0x90u && offsetof(fdcan_t, RXF0A) == 0x94u)
                                   ? 1 : -1];
 
 #endif

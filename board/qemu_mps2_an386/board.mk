@@ -25,4 +25,4 @@ qemu_mps2_an386_FLASH_ORIGIN := 0x00000000
 qemu_mps2_an386_FLASH_BYTES := 4194304
 qemu_mps2_an386_IMAGE_BUDGET := 0
 qemu_mps2_an386_ISR := TIMER0_IRQHandler
-qemu_mps2_an386_ISR_EDGES := TIMER0_IRQHandler>pwm_task_run,TIMER0_IRQHandler>bench_task,pwm_task_run>on_published,can_tx_poll>can_send_slcan,xcp_port_rx>xcp_send_slcan,send_dtos>xcp_send_slcan,slcan_init>xcp_port_rx,clock_now>samples_now
+qemu_mps2_an386_ISR_EDGES := TIMER0_IRQHandler>pwm_task_run,TIMER0_IRQHandler>bench_task,pwm_task_run>on_published,can_tx_poll>can_send_slcan,send_packet>xcp_send_slcan,slcan_poll>xcp_port_rx,clock_now>samples_now,$(XCP_EDGES)

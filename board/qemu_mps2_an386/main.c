@@ -77,15 +77,9 @@ static uint32_t samples_now(void)
     return replay.in_tail;
 }
 
-static void xcp_send_slcan(uint32_t id, const uint8_t *data, uint32_t len)
+static void xcp_send_slcan(const can_frame_t *f, uint32_t len)
 {
-    can_frame_t f;
-    uint32_t i;
-    f.id = id;
-    for (i = 0u; i < CAN_DLC; i++) {
-        f.data[i] = (i < len) ? data[i] : 0u;
-    }
-    slcan_send(&f, len, sample_ms(samples_now()));
+    slcan_send(f, len, sample_ms(samples_now()));
 }
 
 /* Keep the ring full of copies of the last sample: the PWM task goes on running on it. */

@@ -46,7 +46,7 @@ if have "the NUCLEO-G474RE image" arm-none-eabi-gcc gcc-arm-none-eabi; then
         [ "$words" = "00000020 00400120 00000010" ] || { echo "table: $words"; return 1; }
     }
     ok "the G474 reset handler reads each SRAM block before any write (ES0430 workaround)" sram_touch
-    # make size: every board within its budgets (issue 4: the G474 image <= 24 KB), and the
+    # make size: every board within its budgets (issue 4: the G474 image <= 24 KB, 32 KB since the XCP slave), and the
     # check can fail: the same image against a 1-byte image budget must exit 1.
     ok "make size: every board's image, core, state and interrupt stack within budget" make -s BUILD="$BUILD" size
     over_budget() {
