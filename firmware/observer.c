@@ -208,6 +208,11 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
     observer_reset(s);
 }
 
+void observer_set_calib(obs_state_t *s, const obs_calib_t *c)
+{
+    s->calib = c;
+}
+
 /* observer_step with a calibration init accepted. One body of about 130 lines, longer than the
  * project's ~100 on purpose: it is the interrupt's instruction budget (<= 162 with the call,
  * make bench-target), laid out by hand stage by stage (the numbered comments); its helpers

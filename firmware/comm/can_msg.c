@@ -38,11 +38,15 @@ static int32_t q_scale(uint32_t q)
     return (int32_t)s;
 }
 
-/* A Q31 value in raw steps of its signal, rounded, saturated to the 16-bit range. */
-static int32_t to_raw(q31_t v, int32_t k, uint32_t shift)
+/* A Q31 value in raw steps of its signal, rounded, saturated to its range (signed, or
+ * unsigned when u != 0): never the "not available" value beyond. */
+static int32_t to_raw(q31_t v, int32_t k, uint32_t shift, uint32_t u)
 {
+    const int32_t raw_max = CAN_RAW_MAX;
     int32_t r = (int32_t)fx_rshr64((int64_t)v * k, 31u + shift);
-    return (r > CAN_RAW_MAX) ? CAN_RAW_MAX : ((r < -CAN_RAW_MAX) ? -CAN_RAW_MAX : r);
+    int32_t lo = (u != 0u) ? 0 : -raw_max;
+    int32_t hi = (u != 0u) ? (int32_t)CAN_URAW_MAX : CAN_RAW_MAX;
+    return (r > hi) ? hi : ((r < lo) ? lo : r);
 }
 
 void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *o,
@@ -55,13 +59,17 @@ void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *
     }
     f->data[1] = (uint8_t)(counter % CAN_COUNTER_MOD);
     /* Q15 fields times 2^16 are Q31 (|q15| <= 2^15: the product fits). */
-#define CAN_PACK_SIGNAL(name, field, q, msg, byte, factor, comment)                           \
+#define CAN_PACK_SIGNAL(name, field, q, msg, byte, u, factor, comment)                        \
     if (m == (uint32_t)(msg)) {                                                               \
         can_put16(&f->data[byte],                                                             \
-                  (uint32_t)to_raw((q31_t)o->field * q_scale((uint32_t)(q)),  \
-                                   c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name]));          \
+                  (uint32_t)to_raw((q31_t)o->field * q_scale((uint32_t)(q)),                  \
+                                   c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name], (u)));     \
     }
     CAN_SIGNALS(CAN_PACK_SIGNAL)
+    /* The mass is the params' m0 until the estimator has converged on one: not an estimate. */
+    if ((m == (uint32_t)CAN_MSG_mass) && ((o->status & OBS_ST_EST_CONVERGED) == 0u)) {
+        can_put16(&f->data[CAN_BYTE_mass], CAN_URAW_NA);
+    }
     if (m == CAN_STATUS_MSG) {
         can_put16(&f->data[CAN_STATUS_BYTE], o->status);
         can_put16(&f->data[CAN_STATUS_BYTE + 2u], o->status >> 16);
@@ -122,29 +130,39 @@ int can_tx_poll(can_tx_t *t, can_send_fn send, void *ctx)
     return sent;
 }
 
+static uint32_t u32_min(uint32_t a, uint32_t b)
+{
+    return (a < b) ? a : b;
+}
+
 static char hex_digit(uint32_t v)
 {
     return "0123456789ABCDEF"[v & 15u];
 }
 
-uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t ms)
+uint32_t can_slcan_format(char *buf, const can_frame_t *f, uint32_t len, uint32_t ms)
 {
     /* "t", 3 identifier digits, the length digit, 2 digits per data byte, 4 of the stamp, CR */
-    const uint32_t stamp_at = 5u + (2u * CAN_DLC);
+    const uint32_t n = u32_min(len, CAN_DLC);
+    const uint32_t stamp_at = 5u + (2u * n);
     const uint32_t stamp = ms % 60000u;
+    uint32_t end = stamp_at;
     uint32_t i;
     buf[0] = 't';
     buf[1] = hex_digit(f->id >> 8);
     buf[2] = hex_digit(f->id >> 4);
     buf[3] = hex_digit(f->id);
-    buf[4] = hex_digit(CAN_DLC);
-    for (i = 0; i < CAN_DLC; i++) {
+    buf[4] = hex_digit(n);
+    for (i = 0; i < n; i++) {
         buf[5u + (2u * i)] = hex_digit((uint32_t)f->data[i] >> 4);
         buf[6u + (2u * i)] = hex_digit(f->data[i]);
     }
-    for (i = 0; i < 4u; i++) {
-        buf[stamp_at + i] = hex_digit(stamp >> (12u - (4u * i)));
+    if (ms != CAN_SLCAN_NO_STAMP) {
+        for (i = 0; i < 4u; i++) {
+            buf[stamp_at + i] = hex_digit(stamp >> (12u - (4u * i)));
+        }
+        end += 4u;
     }
-    buf[stamp_at + 4u] = '\r';
-    return stamp_at + 5u;
+    buf[end] = '\r';
+    return end + 1u;
 }
