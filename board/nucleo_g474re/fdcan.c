@@ -1,9 +1,15 @@
 /* FDCAN1, classic CAN, transmit only (see fdcan.h). Register level, RM0440 "FD controller area
  * network (FDCAN)"; the register and bit names are RM0440's (board/nucleo_g474re/stm32g474.h).
  *
- * Bit timing: kernel clock PCLK1 = 170 MHz (RCC_CCIPR.FDCANSEL = 10, FDCAN_CKDIV = /1), nominal
- * prescaler 17: tq = 100 ns, 20 tq per bit = 500 kbit/s; sync 1 + TSEG1 15 + TSEG2 4: sample
- * point at 80 % (CiA 601-3's recommendation for 500 kbit/s is 87.5 % at most); SJW 4.
+ * Bit timing, sample point at 87.5 % as CiA recommends for 500 kbit/s, chosen at run time from
+ * the clock source (clock.c, g474_status.h), FDCAN_CKDIV = /1:
+ *   HSE: kernel clock HSE 8 MHz (RCC_CCIPR.FDCANSEL = 00), prescaler 1: tq = 125 ns, 16 tq per
+ *     bit; sync 1 + TSEG1 13 + TSEG2 2: 14 / 16 = 87.5 % exactly; SJW 2 (= TSEG2, the most).
+ *     At 170 MHz a bit is 340 clocks and no whole number of tq gives 87.5 %, hence HSE.
+ *   HSI16 fallback (no HSE): kernel clock PCLK1 170 MHz (FDCANSEL = 10), prescaler 4: tq =
+ *     23.5 ns, 85 tq per bit; 1 + 73 + 11: 74 / 85 = 87.06 %, the closest to 87.5 % without
+ *     exceeding it that 340 clocks allow (170 tq, 148 / 170, is the same point); SJW 11.
+ *     (340 tq would need TSEG1 > 256, more than NTSEG1's 8 bits.)
  * Tx: the 3-element Tx FIFO of the fixed message RAM (at 0x278), in order (TXBC.TFQM = 0),
  * fed from a software queue of 8 frames: one cycle (6 frames) fits while the bus takes about
  * 230 us per frame. Rx: one standard filter element (classic, mask 0x7FF) stores frames on
@@ -13,14 +19,37 @@
 #include "fdcan.h"
 
 #include "clock.h"
+#include "g474_status.h"
 #include "stm32g474.h"
 
-#define CAN_NBRP 17u
-#define CAN_TSEG1 15u
-#define CAN_TSEG2 4u
-#define CAN_SJW 4u
-typedef char can_bit_timing_is_500k[(SYSCLK_HZ / CAN_NBRP / (1u + CAN_TSEG1 + CAN_TSEG2) ==
-                                     CAN_BITRATE) ? 1 : -1];
+/* HSE timing */
+#define CAN_HSE_NBRP 1u
+#define CAN_HSE_TSEG1 13u
+#define CAN_HSE_TSEG2 2u
+#define CAN_HSE_SJW 2u
+#define CAN_HSE_TQ (1u + CAN_HSE_TSEG1 + CAN_HSE_TSEG2)
+/* HSI16 fallback timing, from PCLK1 */
+#define CAN_PCLK_NBRP 4u
+#define CAN_PCLK_TSEG1 73u
+#define CAN_PCLK_TSEG2 11u
+#define CAN_PCLK_SJW 11u
+#define CAN_PCLK_TQ (1u + CAN_PCLK_TSEG1 + CAN_PCLK_TSEG2)
+typedef char can_bit_timing_is_500k[((HSE_HZ / (CAN_HSE_NBRP * CAN_HSE_TQ)) == CAN_BITRATE) &&
+                                    ((HSE_HZ % (CAN_HSE_NBRP * CAN_HSE_TQ)) == 0u) ? 1 : -1];
+typedef char can_fallback_bit_timing_is_500k[((SYSCLK_HZ / (CAN_PCLK_NBRP * CAN_PCLK_TQ)) == CAN_BITRATE) &&
+                                             ((SYSCLK_HZ % (CAN_PCLK_NBRP * CAN_PCLK_TQ)) == 0u) ? 1 : -1];
+/* sample point (sync + TSEG1) / tq: 87.5 % exactly from HSE; from PCLK1 in (87.0 %, 87.5 %] */
+typedef char can_sample_point_is_87_5[((1u + CAN_HSE_TSEG1) * 1000u == 875u * CAN_HSE_TQ) ? 1 : -1];
+typedef char can_fallback_sample_point_near_87_5[(((1u + CAN_PCLK_TSEG1) * 1000u <= 875u * CAN_PCLK_TQ) &&
+                                                  ((1u + CAN_PCLK_TSEG1) * 1000u > 870u * CAN_PCLK_TQ))
+                                                 ? 1 : -1];
+/* the fields' widths (NBTP, stm32g474xx.h): NTSEG1 <= 256, NTSEG2 and NSJW <= 128, NBRP <= 512;
+ * SJW no longer than phase 2 */
+typedef char can_timing_fits_nbtp[((CAN_HSE_TSEG1 <= 256u) && (CAN_PCLK_TSEG1 <= 256u) &&
+                                   (CAN_HSE_TSEG2 <= 128u) && (CAN_PCLK_TSEG2 <= 128u) &&
+                                   (CAN_HSE_SJW <= CAN_HSE_TSEG2) && (CAN_PCLK_SJW <= CAN_PCLK_TSEG2) &&
+                                   (CAN_HSE_NBRP <= 512u) && (CAN_PCLK_NBRP <= 512u))
+                                  ? 1 : -1];
 
 #define QUEUE 8u   /* power of two */
 typedef struct {
@@ -39,11 +68,26 @@ static void pin_af9(uint32_t pin)
                            (9u << (4u * (pin % 8u)));
 }
 
+/* NBTP holds each value less one (RM0440 FDCAN_NBTP) */
+static uint32_t nbtp_value(uint32_t brp, uint32_t tseg1, uint32_t tseg2, uint32_t sjw)
+{
+    return ((sjw - 1u) << FDCAN_NBTP_NSJW_Pos) | ((brp - 1u) << FDCAN_NBTP_NBRP_Pos) |
+           ((tseg1 - 1u) << FDCAN_NBTP_NTSEG1_Pos) | ((tseg2 - 1u) << FDCAN_NBTP_NTSEG2_Pos);
+}
+
 void fdcan_init(void)
 {
     uint32_t i;
-    RCC->CCIPR = (RCC->CCIPR & ~(3u << RCC_CCIPR_FDCANSEL_Pos)) |
-                 (RCC_CCIPR_FDCANSEL_PCLK1 << RCC_CCIPR_FDCANSEL_Pos);
+    uint32_t sel;
+    uint32_t nbtp;
+    if (g474_clock_source() == G474_CLOCK_HSE) {
+        sel = RCC_CCIPR_FDCANSEL_HSE;
+        nbtp = nbtp_value(CAN_HSE_NBRP, CAN_HSE_TSEG1, CAN_HSE_TSEG2, CAN_HSE_SJW);
+    } else {
+        sel = RCC_CCIPR_FDCANSEL_PCLK1;
+        nbtp = nbtp_value(CAN_PCLK_NBRP, CAN_PCLK_TSEG1, CAN_PCLK_TSEG2, CAN_PCLK_SJW);
+    }
+    RCC->CCIPR = (RCC->CCIPR & ~(3u << RCC_CCIPR_FDCANSEL_Pos)) | (sel << RCC_CCIPR_FDCANSEL_Pos);
     RCC->AHB2ENR |= RCC_AHB2ENR_GPIOAEN;
     RCC->APB1ENR1 |= RCC_APB1ENR1_FDCANEN;
     (void)RCC->APB1ENR1;
@@ -57,8 +101,7 @@ void fdcan_init(void)
     }
     FDCAN1->CCCR = FDCAN_CCCR_INIT | FDCAN_CCCR_CCE;   /* FDOE = BRSE = 0: classic CAN */
     FDCAN_CKDIV = 0;
-    FDCAN1->NBTP = ((CAN_SJW - 1u) << FDCAN_NBTP_NSJW_Pos) | ((CAN_NBRP - 1u) << FDCAN_NBTP_NBRP_Pos) |
-                   ((CAN_TSEG1 - 1u) << FDCAN_NBTP_NTSEG1_Pos) | ((CAN_TSEG2 - 1u) << FDCAN_NBTP_NTSEG2_Pos);
+    FDCAN1->NBTP = nbtp;
     /* the message RAM is not cleared by reset: write the one filter element before use */
     ((reg32_t *)(FDCAN1_RAM + FDCAN_RAM_FLSSA))[0] =
         (2u << FDCAN_SFE_SFT_Pos) | (1u << FDCAN_SFE_SFEC_Pos) |

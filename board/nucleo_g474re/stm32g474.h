@@ -39,6 +39,11 @@ typedef struct {
 
 #define RCC_CR_HSION     (1u << 8)
 #define RCC_CR_HSIRDY    (1u << 10)
+/* HSE bits checked against ST's cmsis_device_g4 stm32g474xx.h: RCC_CR_HSEON_Pos 16,
+ * RCC_CR_HSERDY_Pos 17, RCC_CR_HSEBYP_Pos 18. */
+#define RCC_CR_HSEON     (1u << 16)
+#define RCC_CR_HSERDY    (1u << 17)
+#define RCC_CR_HSEBYP    (1u << 18)  /* external clock on OSC_IN; written while HSE is off */
 #define RCC_CR_PLLON     (1u << 24)
 #define RCC_CR_PLLRDY    (1u << 25)
 #define RCC_CFGR_SW_Pos  0u          /* SW[1:0]: 11 = PLL */
@@ -47,6 +52,8 @@ typedef struct {
 #define RCC_CFGR_HPRE_Pos 4u         /* HPRE[3:0]: 0xxx = /1, 1000 = /2 */
 #define RCC_CFGR_HPRE_DIV2 8u
 #define RCC_PLLCFGR_PLLSRC_HSI16 2u  /* PLLSRC[1:0] = 10 */
+#define RCC_PLLCFGR_PLLSRC_HSE 3u    /* PLLSRC[1:0] = 11 (stm32g474xx.h: RCC_PLLCFGR_PLLSRC_HSE
+                                        = 0x3 at _Pos 0, checked) */
 #define RCC_PLLCFGR_PLLM_Pos 4u      /* PLLM[3:0]: divide by PLLM + 1 */
 #define RCC_PLLCFGR_PLLN_Pos 8u      /* PLLN[6:0]: multiply by PLLN (8..127) */
 #define RCC_PLLCFGR_PLLREN (1u << 24)
@@ -58,7 +65,9 @@ typedef struct {
 #define RCC_APB1ENR1_USART2EN (1u << 17)
 #define RCC_APB1ENR1_FDCANEN (1u << 25)
 #define RCC_CCIPR_FDCANSEL_Pos 24u   /* FDCANSEL[1:0]: 00 HSE, 01 PLL "Q", 10 PCLK1 */
-#define RCC_CCIPR_FDCANSEL_PCLK1 2u
+#define RCC_CCIPR_FDCANSEL_HSE 0u     /* checked: stm32g474xx.h RCC_CCIPR_FDCANSEL_Pos 24,
+                                        2 bits; ST's G4 HAL RCC_FDCANCLKSOURCE_HSE = 0 */
+#define RCC_CCIPR_FDCANSEL_PCLK1 2u   /* HAL RCC_FDCANCLKSOURCE_PCLK1 = RCC_CCIPR_FDCANSEL_1 */
 #define RCC_APB1ENR1_PWREN  (1u << 28)
 #define RCC_APB2ENR_TIM1EN  (1u << 11)
 
@@ -246,6 +255,8 @@ typedef struct {
 #define FDCAN_CCCR_DAR  (1u << 6)    /* no automatic retransmission */
 #define FDCAN_CCCR_FDOE (1u << 8)    /* 0: classic CAN only */
 #define FDCAN_CCCR_BRSE (1u << 9)
+/* NBTP's fields checked against stm32g474xx.h (_Pos and _Msk): NTSEG2 0x7F at 0, NTSEG1 0xFF
+ * at 8, NBRP 0x1FF at 16, NSJW 0x7F at 25; so at most 128, 256, 512 and 128. */
 #define FDCAN_NBTP_NTSEG2_Pos 0u     /* NTSEG2[6:0]: phase 2, tq - 1 */
 #define FDCAN_NBTP_NTSEG1_Pos 8u     /* NTSEG1[7:0]: prop + phase 1, tq - 1 */
 #define FDCAN_NBTP_NBRP_Pos 16u      /* NBRP[8:0]: prescaler - 1 */
