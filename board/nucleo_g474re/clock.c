@@ -6,8 +6,8 @@
  *   1. AHB prescaler to /2 before raising the frequency,
  *   2. PWR_CR5.R1MODE = 0 (boost; range 1 is the reset range),
  *   3. flash LATENCY = 4 WS (and prefetch, instruction and data caches on), read back,
- *   4. HSE in bypass (the ST-LINK's MCO on OSC_IN, clock.h): HSEBYP, then HSEON, HSERDY
- *      awaited for a bounded time. PLL: HSE 8 MHz / M 2, or on a timeout HSI16 / M 4, = 4 MHz
+ *   4. HSE, the board's 24 MHz crystal (clock.h): HSEON, HSERDY awaited for a bounded time.
+ *      PLL: HSE 24 MHz / M 6, or on a timeout HSI16 / M 4, = 4 MHz
  *      (input range 2.66..16 MHz) x N 85 = 340 MHz VCO (96..344 MHz) / R 2 = 170 MHz either
  *      way; switch SYSCLK to it,
  *   5. wait at least 1 us, then AHB prescaler back to /1.
@@ -19,14 +19,14 @@
 #include "stm32g474.h"
 
 #define PLL_M_HSI16 4u
-#define PLL_M_HSE 2u
+#define PLL_M_HSE 6u
 #define PLL_N 85u
 /* Both sources give the PLL the same 4 MHz input, so SYSCLK_HZ holds for either. */
 typedef char pll_input_is_4mhz[((HSE_HZ / PLL_M_HSE) == (16000000u / PLL_M_HSI16)) ? 1 : -1];
 /* HSERDY's wait, in loop turns: each turn (a load from RCC, a test, a count, a compare, two
  * branches) takes at least 4 cycles at HCLK = HSI16 / 2 = 8 MHz, so 200 000 turns are at least
- * 100 ms, ST's HAL's HSE_STARTUP_TIMEOUT. An external clock is ready within a few of its
- * cycles; only a missing MCO waits the whole time. */
+ * 100 ms, ST's HAL's HSE_STARTUP_TIMEOUT, which a crystal's start-up (a few ms) is well
+ * within; only a missing or dead crystal waits the whole time. */
 #define HSE_READY_TURNS 200000u
 
 static uint32_t clock_source = G474_CLOCK_HSI16;
@@ -36,21 +36,19 @@ uint32_t g474_clock_source(void)
     return clock_source;
 }
 
-/* HSE as an external clock: 1 if it became ready, else 0 with HSE off again. */
-static uint32_t hse_bypass_start(void)
+/* HSE, the crystal oscillator (HSEBYP stays 0): 1 if it became ready, else 0 with HSE off
+ * again. */
+static uint32_t hse_start(void)
 {
     uint32_t n = 0u;
     uint32_t ok = 1u;
-    RCC->CR |= RCC_CR_HSEBYP;   /* RM0440: HSEBYP is written only while HSE is off */
     RCC->CR |= RCC_CR_HSEON;
     while (((RCC->CR & RCC_CR_HSERDY) == 0u) && (n < HSE_READY_TURNS)) {
         n++;
     }
     if ((RCC->CR & RCC_CR_HSERDY) == 0u) {
         ok = 0u;
-        /* HSE off, then the bypass (writable again once HSE is off), as ST's HAL turns it off */
         RCC->CR &= ~RCC_CR_HSEON;
-        RCC->CR &= ~RCC_CR_HSEBYP;
     }
     return ok;
 }
@@ -72,7 +70,7 @@ void clock_init(void)
     RCC->CR |= RCC_CR_HSION;   /* on since reset; made explicit (SYSCLK until the switch) */
     while ((RCC->CR & RCC_CR_HSIRDY) == 0u) {
     }
-    if (hse_bypass_start() != 0u) {
+    if (hse_start() != 0u) {
         clock_source = G474_CLOCK_HSE;
         RCC->PLLCFGR = RCC_PLLCFGR_PLLSRC_HSE | ((PLL_M_HSE - 1u) << RCC_PLLCFGR_PLLM_Pos) |
                        (PLL_N << RCC_PLLCFGR_PLLN_Pos) | RCC_PLLCFGR_PLLREN;   /* PLLR = 00: /2 */

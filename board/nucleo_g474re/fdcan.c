@@ -3,8 +3,8 @@
  *
  * Bit timing, sample point at 87.5 % as CiA recommends for 500 kbit/s, chosen at run time from
  * the clock source (clock.c, g474_status.h), FDCAN_CKDIV = /1:
- *   HSE: kernel clock HSE 8 MHz (RCC_CCIPR.FDCANSEL = 00), prescaler 1: tq = 125 ns, 16 tq per
- *     bit; sync 1 + TSEG1 13 + TSEG2 2: 14 / 16 = 87.5 % exactly; SJW 2 (= TSEG2, the most).
+ *   HSE: kernel clock HSE 24 MHz (RCC_CCIPR.FDCANSEL = 00), prescaler 3: tq = 125 ns, 16 tq
+ *     per bit; sync 1 + TSEG1 13 + TSEG2 2: 14 / 16 = 87.5 % exactly; SJW 2 (= TSEG2, the most).
  *     At 170 MHz a bit is 340 clocks and no whole number of tq gives 87.5 %, hence HSE.
  *   HSI16 fallback (no HSE): kernel clock PCLK1 170 MHz (FDCANSEL = 10), prescaler 4: tq =
  *     23.5 ns, 85 tq per bit; 1 + 73 + 11: 74 / 85 = 87.06 %, the closest to 87.5 % without
@@ -23,7 +23,7 @@
 #include "stm32g474.h"
 
 /* HSE timing */
-#define CAN_HSE_NBRP 1u
+#define CAN_HSE_NBRP 3u
 #define CAN_HSE_TSEG1 13u
 #define CAN_HSE_TSEG2 2u
 #define CAN_HSE_SJW 2u

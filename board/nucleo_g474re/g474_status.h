@@ -2,8 +2,8 @@
  * g474_init_error: why the board refused its calibration at hal_init (0: it did not). The PWM
  * then never starts and LD2 (PA5) lights; in gdb: `p g474_init_error`.
  * g474_clock_source(): what the PLL runs from after clock_init (hal_init): HSE, or HSI16 when
- * HSE did not become ready in time (no MCO from the ST-LINK: cut solder bridge, ST-LINK
- * unpowered). On HSI16 the board still runs, with the RC oscillator's tolerance on the CAN and
+ * HSE did not become ready in time (a missing or dead crystal, a board whose solder bridges
+ * route OSC_IN elsewhere). On HSI16 the board still runs, with the RC oscillator's tolerance on the CAN and
  * UART bit timing; in gdb: `p clock_source`. */
 #ifndef G474_STATUS_H
 #define G474_STATUS_H
@@ -14,7 +14,7 @@
 
 extern volatile uint32_t g474_init_error;
 
-#define G474_CLOCK_HSE 0u     /* PLL from HSE (the ST-LINK's 8 MHz MCO) */
+#define G474_CLOCK_HSE 0u     /* PLL from HSE (the board's 24 MHz crystal) */
 #define G474_CLOCK_HSI16 1u   /* fallback: HSERDY timed out, PLL from HSI16 */
 
 uint32_t g474_clock_source(void);

@@ -40,10 +40,9 @@ typedef struct {
 #define RCC_CR_HSION     (1u << 8)
 #define RCC_CR_HSIRDY    (1u << 10)
 /* HSE bits checked against ST's cmsis_device_g4 stm32g474xx.h: RCC_CR_HSEON_Pos 16,
- * RCC_CR_HSERDY_Pos 17, RCC_CR_HSEBYP_Pos 18. */
+ * RCC_CR_HSERDY_Pos 17 (HSEBYP, bit 18, stays 0: the board's HSE is a crystal). */
 #define RCC_CR_HSEON     (1u << 16)
 #define RCC_CR_HSERDY    (1u << 17)
-#define RCC_CR_HSEBYP    (1u << 18)  /* external clock on OSC_IN; written while HSE is off */
 #define RCC_CR_PLLON     (1u << 24)
 #define RCC_CR_PLLRDY    (1u << 25)
 #define RCC_CFGR_SW_Pos  0u          /* SW[1:0]: 11 = PLL */
