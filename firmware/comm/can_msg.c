@@ -2,6 +2,7 @@
 #include "can_msg.h"
 
 #include "fixed.h"
+#include "le.h"
 
 uint8_t can_crc8(uint8_t crc, const uint8_t *p, uint32_t n)
 {
@@ -20,15 +21,8 @@ uint8_t can_crc8(uint8_t crc, const uint8_t *p, uint32_t n)
 uint8_t can_e2e_crc(const can_frame_t *f)
 {
     uint8_t id[2];
-    id[0] = (uint8_t)f->id;
-    id[1] = (uint8_t)(f->id >> 8);
+    le_put16(id, f->id);
     return can_crc8(can_crc8(0x00u, id, 2u), &f->data[1], CAN_DLC - 1u);
-}
-
-static void can_put16(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
 }
 
 /* 2^(31 - q): the factor that turns a Q-q field into Q31. */
@@ -61,32 +55,30 @@ void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *
     /* Q15 fields times 2^16 are Q31 (|q15| <= 2^15: the product fits). */
 #define CAN_PACK_SIGNAL(name, field, q, msg, byte, u, factor, comment)                        \
     if (m == (uint32_t)(msg)) {                                                               \
-        can_put16(&f->data[byte],                                                             \
+        le_put16(&f->data[byte],                                                             \
                   (uint32_t)to_raw((q31_t)o->field * q_scale((uint32_t)(q)),                  \
                                    c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name], (u)));     \
     }
     CAN_SIGNALS(CAN_PACK_SIGNAL)
     /* The mass is the params' m0 until the estimator has converged on one: not an estimate. */
     if ((m == (uint32_t)CAN_MSG_mass) && ((o->status & OBS_ST_EST_CONVERGED) == 0u)) {
-        can_put16(&f->data[CAN_BYTE_mass], CAN_URAW_NA);
+        le_put16(&f->data[CAN_BYTE_mass], CAN_URAW_NA);
     }
     if (m == CAN_STATUS_MSG) {
-        can_put16(&f->data[CAN_STATUS_BYTE], o->status);
-        can_put16(&f->data[CAN_STATUS_BYTE + 2u], o->status >> 16);
+        le_put32(&f->data[CAN_STATUS_BYTE], o->status);
     }
     f->data[0] = can_e2e_crc(f);
 }
 
 int32_t can_raw16(const can_frame_t *f, uint32_t b)
 {
-    uint32_t v = (uint32_t)f->data[b] | ((uint32_t)f->data[b + 1u] << 8);
+    uint32_t v = le_get16(&f->data[b]);
     return (int32_t)v - (int32_t)((v & 0x8000u) << 1);
 }
 
 uint32_t can_raw32(const can_frame_t *f, uint32_t b)
 {
-    return (uint32_t)f->data[b] | ((uint32_t)f->data[b + 1u] << 8) |
-           ((uint32_t)f->data[b + 2u] << 16) | ((uint32_t)f->data[b + 3u] << 24);
+    return le_get32(&f->data[b]);
 }
 
 void can_tx_init(can_tx_t *t, const can_calib_t *c)

@@ -2,45 +2,32 @@
  * (decode), so both sides use one definition of the layout. */
 #include "frame.h"
 #include "crc32.h"
+#include "le.h"
 
-/* Little-endian stores and loads; each store returns where the next field goes, each take
- * advances the reader past its field. */
+/* The fields in order (le.h's byte order): each store returns where the next field goes, each
+ * take advances the reader past its field. */
 static uint8_t *frame_put16(uint8_t *p, uint32_t v)
 {
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
+    le_put16(p, v);
     return &p[2];
 }
 
 static uint8_t *frame_put32(uint8_t *p, uint32_t v)
 {
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
-    p[2] = (uint8_t)(v >> 16);
-    p[3] = (uint8_t)(v >> 24);
+    le_put32(p, v);
     return &p[4];
-}
-
-static uint32_t frame_get16(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8);
-}
-
-static uint32_t frame_get32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
 }
 
 static uint32_t take16(const uint8_t **p)
 {
-    uint32_t v = frame_get16(*p);
+    uint32_t v = le_get16(*p);
     *p = &(*p)[2];
     return v;
 }
 
 static uint32_t take32(const uint8_t **p)
 {
-    uint32_t v = frame_get32(*p);
+    uint32_t v = le_get32(*p);
     *p = &(*p)[4];
     return v;
 }
@@ -90,11 +77,11 @@ frame_status_t frame_decode(const uint8_t *buf, uint16_t *seq, uint32_t *sample,
         st = FRAME_BAD_SYNC;
     } else if ((buf[2] != FRAME_VERSION) || (buf[3] != FRAME_PAYLOAD_BYTES)) {
         st = FRAME_BAD_HEADER;
-    } else if (frame_get32(&buf[FRAME_HEADER_BYTES + FRAME_PAYLOAD_BYTES]) !=
+    } else if (le_get32(&buf[FRAME_HEADER_BYTES + FRAME_PAYLOAD_BYTES]) !=
                crc32_ieee(&buf[2], FRAME_HEADER_BYTES - 2u + FRAME_PAYLOAD_BYTES)) {
         st = FRAME_BAD_CRC;
     } else {
-        *seq = (uint16_t)frame_get16(&buf[4]);
+        *seq = (uint16_t)le_get16(&buf[4]);
         *sample = take32(&p);
         o->id_q15 = as_i16(take16(&p));
         o->iq_q15 = as_i16(take16(&p));

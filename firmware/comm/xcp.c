@@ -3,6 +3,7 @@
  * so that an error packet means the command did nothing, but for the MTA that SHORT_UPLOAD and
  * SHORT_DOWNLOAD set first (as SET_MTA would). */
 #include "xcp.h"
+#include "le.h"
 
 #include <stdbool.h>
 #include <stddef.h>
@@ -77,28 +78,6 @@ typedef struct {
 } xcp_io_t;
 
 typedef uint32_t (*xcp_handler_t)(xcp_io_t *io);
-
-static uint32_t get16(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8);
-}
-
-static uint32_t get32(const uint8_t *p)
-{
-    return get16(p) | (get16(&p[2]) << 16);
-}
-
-static void put16(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
-}
-
-static void put32(uint8_t *p, uint32_t v)
-{
-    put16(p, v);
-    put16(&p[2], v >> 16);
-}
 
 static void copy(uint8_t *dst, const uint8_t *src, uint32_t n)
 {
@@ -317,7 +296,7 @@ static void daq_queue_list(xcp_t *x, const xcp_daq_list_t *l, uint32_t sample, c
             uint32_t n = 1, i;
             d[0] = (uint8_t)k;
             if (k == l->first_odt) {
-                put32(&d[1], sample);
+                le_put32(&d[1], sample);
                 n += TS_SIZE;
             }
             for (i = x->odt[k].first; i < ((uint32_t)x->odt[k].first + x->odt[k].n); i++) {
@@ -403,7 +382,7 @@ static uint32_t cmd_connect(xcp_io_t *io)
         io->res[1] = (uint8_t)(RESOURCE_CAL_PAG | RESOURCE_DAQ);
         io->res[2] = (uint8_t)COMM_MODE_OPTIONAL;
         io->res[3] = (uint8_t)XCP_PACKET_MAX;
-        put16(&io->res[4], XCP_PACKET_MAX);
+        le_put16(&io->res[4], XCP_PACKET_MAX);
         io->res[6] = (uint8_t)PROTOCOL_VERSION;
         io->res[7] = (uint8_t)TRANSPORT_VERSION;
         io->n = 8;
@@ -423,7 +402,7 @@ static uint32_t cmd_get_status(xcp_io_t *io)
     io->res[1] = any_running(io->x) ? 0x40u : 0x00u;   /* DAQ_RUNNING */
     io->res[2] = 0;   /* nothing protected */
     io->res[3] = 0;
-    put16(&io->res[4], 0u);
+    le_put16(&io->res[4], 0u);
     io->n = 6;
     return OK;
 }
@@ -460,15 +439,15 @@ static uint32_t cmd_get_id(xcp_io_t *io)
         len = 0;   /* not available */
     }
     io->res[1] = 0;
-    put16(&io->res[2], 0u);
-    put32(&io->res[4], len);
+    le_put16(&io->res[2], 0u);
+    le_put32(&io->res[4], len);
     io->n = 8;
     return OK;
 }
 
 static uint32_t cmd_set_mta(xcp_io_t *io)
 {
-    mta_set(io->x, io->cmd[3], get32(&io->cmd[4]));
+    mta_set(io->x, io->cmd[3], le_get32(&io->cmd[4]));
     return OK;
 }
 
@@ -495,7 +474,7 @@ static uint32_t cmd_upload(xcp_io_t *io)
 
 static uint32_t cmd_short_upload(xcp_io_t *io)
 {
-    mta_set(io->x, io->cmd[3], get32(&io->cmd[4]));
+    mta_set(io->x, io->cmd[3], le_get32(&io->cmd[4]));
     return upload(io, io->cmd[1]);
 }
 
@@ -520,7 +499,7 @@ static uint32_t crc16_ccitt(const uint8_t *p, uint32_t n)
 static uint32_t cmd_build_checksum(xcp_io_t *io)
 {
     uint32_t rc = OK;
-    uint32_t n = get32(&io->cmd[4]);
+    uint32_t n = le_get32(&io->cmd[4]);
     const uint8_t *src = mta_read(io->x, n);
     if ((n == 0u) || (n > XCP_CHECKSUM_MAX)) {
         rc = ERR_OUT_OF_RANGE;
@@ -528,8 +507,8 @@ static uint32_t cmd_build_checksum(xcp_io_t *io)
         rc = ERR_ACCESS_DENIED;
     } else {
         io->res[1] = (uint8_t)CHECKSUM_CRC_16_CITT;
-        put16(&io->res[2], 0u);
-        put32(&io->res[4], crc16_ccitt(src, n));
+        le_put16(&io->res[2], 0u);
+        le_put32(&io->res[4], crc16_ccitt(src, n));
         io->n = 8;
         io->x->mta_addr += n;
     }
@@ -559,7 +538,7 @@ static uint32_t cmd_short_download(xcp_io_t *io)
     if ((n == 0u) || ((8u + n) > io->len)) {
         rc = ERR_OUT_OF_RANGE;
     } else {
-        mta_set(io->x, io->cmd[3], get32(&io->cmd[4]));
+        mta_set(io->x, io->cmd[3], le_get32(&io->cmd[4]));
         rc = mta_write(io->x, &io->cmd[8], n);
     }
     return rc;
@@ -611,8 +590,8 @@ static uint32_t cmd_get_cal_page(xcp_io_t *io)
 static uint32_t cmd_get_daq_processor_info(xcp_io_t *io)
 {
     io->res[1] = (uint8_t)DAQ_PROPERTIES;
-    put16(&io->res[2], XCP_DAQ_LISTS);
-    put16(&io->res[4], XCP_EVENTS);
+    le_put16(&io->res[2], XCP_DAQ_LISTS);
+    le_put16(&io->res[4], XCP_EVENTS);
     io->res[6] = 0;   /* MIN_DAQ: no predefined lists */
     io->res[7] = 0;   /* DAQ_KEY_BYTE: identification field = absolute ODT number */
     io->n = 8;
@@ -642,7 +621,7 @@ static uint32_t cmd_get_daq_resolution_info(xcp_io_t *io)
     io->res[3] = 0;   /* no STIM */
     io->res[4] = 0;
     io->res[5] = (uint8_t)(TS_SIZE | TS_MODE_FIXED | (unit << 4));
-    put16(&io->res[6], ticks);
+    le_put16(&io->res[6], ticks);
     io->n = 8;
     return OK;
 }
@@ -652,7 +631,7 @@ static uint32_t cmd_get_daq_event_info(xcp_io_t *io)
     /* the names, uploaded from the MTA: "block" and "can" */
     static const uint8_t names[] = { 0x62u, 0x6Cu, 0x6Fu, 0x63u, 0x6Bu, 0x63u, 0x61u, 0x6Eu };
     uint32_t rc = OK;
-    uint32_t ev = get16(&io->cmd[2]);
+    uint32_t ev = le_get16(&io->cmd[2]);
     if (ev >= XCP_EVENTS) {
         rc = ERR_OUT_OF_RANGE;
     } else {
@@ -685,7 +664,7 @@ static uint32_t cmd_free_daq(xcp_io_t *io)
 static uint32_t cmd_alloc_daq(xcp_io_t *io)
 {
     uint32_t rc = OK;
-    uint32_t n = get16(&io->cmd[2]);
+    uint32_t n = le_get16(&io->cmd[2]);
     if (io->x->alloc != ALLOC_FREED) {
         rc = ERR_SEQUENCE;
     } else if (n > XCP_DAQ_LISTS) {
@@ -701,7 +680,7 @@ static uint32_t cmd_alloc_odt(xcp_io_t *io)
 {
     xcp_t *x = io->x;
     uint32_t rc = OK;
-    uint32_t l = get16(&io->cmd[2]), n = io->cmd[4];
+    uint32_t l = le_get16(&io->cmd[2]), n = io->cmd[4];
     /* out of step, or a list that has its ODTs already */
     bool seq = ((x->alloc != ALLOC_DAQ) && (x->alloc != ALLOC_ODT)) ||
                ((l < x->n_lists) && (x->list[l].n_odts != 0u));
@@ -729,7 +708,7 @@ static uint32_t cmd_alloc_odt_entry(xcp_io_t *io)
 {
     xcp_t *x = io->x;
     uint32_t rc = OK;
-    uint32_t l = get16(&io->cmd[2]), o = io->cmd[4], n = io->cmd[5];
+    uint32_t l = le_get16(&io->cmd[2]), o = io->cmd[4], n = io->cmd[5];
     bool exists = (l < x->n_lists) && (o < x->list[l].n_odts);
     /* out of step, or an ODT that has its entries already */
     bool seq = ((x->alloc != ALLOC_ODT) && (x->alloc != ALLOC_ENTRY)) ||
@@ -760,7 +739,7 @@ static uint32_t cmd_set_daq_ptr(xcp_io_t *io)
 {
     xcp_t *x = io->x;
     uint32_t rc = OK;
-    uint32_t l = get16(&io->cmd[2]), o = io->cmd[4], e = io->cmd[5];
+    uint32_t l = le_get16(&io->cmd[2]), o = io->cmd[4], e = io->cmd[5];
     if ((l >= x->n_lists) || (o >= x->list[l].n_odts) ||
         (e >= x->odt[x->list[l].first_odt + o].n)) {
         rc = ERR_OUT_OF_RANGE;
@@ -778,7 +757,7 @@ static uint32_t cmd_write_daq(xcp_io_t *io)
     xcp_t *x = io->x;
     const xcp_config_t *c = x->c;
     uint32_t rc = OK;
-    uint32_t bit = io->cmd[1], size = io->cmd[2], ext = io->cmd[3], addr = get32(&io->cmd[4]);
+    uint32_t bit = io->cmd[1], size = io->cmd[2], ext = io->cmd[3], addr = le_get32(&io->cmd[4]);
     uint32_t r = region_of(c, addr, size);
     if (x->ptr_valid == 0u) {
         rc = ERR_SEQUENCE;
@@ -804,7 +783,7 @@ static uint32_t cmd_set_daq_list_mode(xcp_io_t *io)
 {
     xcp_t *x = io->x;
     uint32_t rc = OK;
-    uint32_t mode = io->cmd[1], l = get16(&io->cmd[2]), ev = get16(&io->cmd[4]);
+    uint32_t mode = io->cmd[1], l = le_get16(&io->cmd[2]), ev = le_get16(&io->cmd[4]);
     uint32_t prescaler = io->cmd[6];
     if ((l >= x->n_lists) || (ev >= XCP_EVENTS) || (prescaler == 0u)) {
         rc = ERR_OUT_OF_RANGE;
@@ -822,7 +801,7 @@ static uint32_t cmd_start_stop_daq_list(xcp_io_t *io)
 {
     xcp_t *x = io->x;
     uint32_t rc = OK;
-    uint32_t mode = io->cmd[1], l = get16(&io->cmd[2]);
+    uint32_t mode = io->cmd[1], l = le_get16(&io->cmd[2]);
     if (l >= x->n_lists) {
         rc = ERR_OUT_OF_RANGE;
     } else if (mode > 2u) {
@@ -881,7 +860,7 @@ static uint32_t cmd_get_daq_clock(xcp_io_t *io)
     io->res[1] = 0;
     io->res[2] = 0;
     io->res[3] = 0;
-    put32(&io->res[4], (c->clock != NULL) ? c->clock(c->ctx) : 0u);
+    le_put32(&io->res[4], (c->clock != NULL) ? c->clock(c->ctx) : 0u);
     io->n = 8;
     return OK;
 }
