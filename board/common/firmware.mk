@@ -40,7 +40,7 @@ TGT_LDLIBS  := -lgcc
 FW_ISR_SRCS  := $(FW_SRCS) $(FW_TASK_SRCS)
 
 # The XCP slave's indirect calls (firmware/comm/xcp.c's command table and xcp_config_t's
-# callbacks, board/common/xcp_port.c's), for board/common/stack.awk (make size): every board
+# callbacks, firmware/comm/xcp_port.c's), for board/common/stack.awk (make size): every board
 # with the slave adds them to its edges, with its own frame sender.
 XCP_CMDS := cmd_connect cmd_disconnect cmd_get_status cmd_synch cmd_get_comm_mode_info cmd_get_id cmd_set_mta cmd_upload cmd_short_upload \
             cmd_build_checksum cmd_download cmd_short_download cmd_set_cal_page cmd_get_cal_page cmd_get_daq_processor_info cmd_get_daq_resolution_info cmd_get_daq_event_info cmd_free_daq \

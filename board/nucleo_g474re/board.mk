@@ -11,7 +11,7 @@ ANGLE ?= encoder
 G474_ISR := board/nucleo_g474re/hal_g474.c board/nucleo_g474re/main.c \
             board/nucleo_g474re/angle_$(ANGLE).c
 G474_SRCS := board/common/startup.c board/common/libc_min.c board/nucleo_g474re/fdcan.c \
-             board/common/xcp_port.c \
+             board/common/xcp_board.c \
              board/nucleo_g474re/vectors.c board/nucleo_g474re/clock.c \
              $(G474_ISR) $(FW_SRCS) $(FW_TASK_SRCS) $(FW_COMM_SRCS)
 nucleo_g474re_CFLAGS :=
@@ -34,7 +34,7 @@ nucleo_g474re_DEBUG = $(OPENOCD) -f $(OPENOCD_CFG) >$(BUILD)/$(G474_B)/openocd.l
 nucleo_g474re_FLASH_ORIGIN := 0x08000000
 nucleo_g474re_FLASH_BYTES := 524288
 # 32 KB: 24 KB (issue 4) until the XCP slave (issue 21) came in: xcp.o 4 064 B of code and
-# constants, board/common/xcp_port.o 1 156 B, FDCAN receive about 300 B (29 524 B in all).
+# constants, xcp_port.o 1 156 B, FDCAN receive about 300 B (29 524 B in all).
 nucleo_g474re_IMAGE_BUDGET := 32768
 nucleo_g474re_ISR := ADC1_2_IRQHandler
-nucleo_g474re_ISR_EDGES := ADC1_2_IRQHandler>pwm_task_run,pwm_task_run>publish,can_tx_poll>fdcan_send,send_packet>fdcan_send_len,clock_now>samples_now,$(XCP_EDGES)
+nucleo_g474re_ISR_EDGES := ADC1_2_IRQHandler>pwm_task_run,pwm_task_run>publish,can_tx_poll>fdcan_send,send_packet>fdcan_send_len,xcp_port_init>xcp_board_locate,clock_now>samples_now,$(XCP_EDGES)

@@ -13,6 +13,7 @@
 #include "pwm_task.h"
 #include "snapshot.h"
 #include "telemetry.h"
+#include "xcp_board.h"
 #include "xcp_port.h"
 
 /* Written by the interrupt, read by the loop: in CCM SRAM with the rest of the interrupt's data. */
@@ -67,7 +68,7 @@ int main(void)
     pwm_task_init(&obs_calib);
     bg_task_init();
     pwm_task_set_hook(publish);
-    xcp_port_init(&can_calib, fdcan_send_len, samples_now);
+    xcp_port_init(&can_calib, &obs_calib, xcp_board_locate, fdcan_send_len, samples_now);
     hal_pwm_task_register(pwm_task_run);
     for (;;) {
         bool busy = bg_task_poll() != 0u;

@@ -17,7 +17,7 @@ $(eval $(call FW_IMAGE,$(QEMU_B),hello,$(QEMU_COMMON) board/qemu_mps2_an386/hell
 # main.c's hook and measuring task.
 QEMU_ISR := board/qemu_mps2_an386/hal_mps2.c board/qemu_mps2_an386/main.c
 QEMU_SRCS := $(QEMU_COMMON) $(QEMU_ISR) $(FW_SRCS) $(FW_TASK_SRCS) $(FW_COMM_SRCS) \
-             board/qemu_mps2_an386/slcan.c board/common/xcp_port.c
+             board/qemu_mps2_an386/slcan.c board/common/xcp_board.c
 $(eval $(call FW_IMAGE,$(QEMU_B),$(QEMU_B),$(QEMU_SRCS),$(QEMU_LD),$(QEMU_ISR)))
 
 # make size (no image budget: the emulated board has 4 MB).
@@ -25,4 +25,4 @@ qemu_mps2_an386_FLASH_ORIGIN := 0x00000000
 qemu_mps2_an386_FLASH_BYTES := 4194304
 qemu_mps2_an386_IMAGE_BUDGET := 0
 qemu_mps2_an386_ISR := TIMER0_IRQHandler
-qemu_mps2_an386_ISR_EDGES := TIMER0_IRQHandler>pwm_task_run,TIMER0_IRQHandler>bench_task,pwm_task_run>on_published,can_tx_poll>can_send_slcan,send_packet>xcp_send_slcan,slcan_poll>xcp_port_rx,clock_now>samples_now,$(XCP_EDGES)
+qemu_mps2_an386_ISR_EDGES := TIMER0_IRQHandler>pwm_task_run,TIMER0_IRQHandler>bench_task,pwm_task_run>on_published,can_tx_poll>can_send_slcan,send_packet>xcp_send_slcan,xcp_port_init>xcp_board_locate,slcan_poll>xcp_port_rx,clock_now>samples_now,$(XCP_EDGES)

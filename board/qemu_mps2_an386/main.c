@@ -10,7 +10,7 @@
  *   can         UART1 is an SLCAN adapter on the board's CAN bus (slcan.h): the CAN frames
  *               (firmware/comm/can_msg.h) go out as SLCAN text from the background loop, time
  *               stamp = the sample's time in ms modulo 60000, and a master's frames come in to
- *               the XCP slave (board/common/xcp_port.h), which answers on the same UART
+ *               the XCP slave (firmware/comm/xcp_port.h), which answers on the same UART
  *   serve       for `make qemu-serve`: can, and at the end of the samples the last one is
  *               held (the PWM task runs on it) until qemu is stopped
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
@@ -36,6 +36,7 @@
 #include "slcan.h"
 #include "snapshot.h"
 #include "telemetry.h"
+#include "xcp_board.h"
 #include "xcp_port.h"
 
 #define IN_CHUNK 512u    /* samples per SYS_READ */
@@ -329,7 +330,7 @@ int main(void)
     pwm_task_set_hook(on_published);
     if (can) {
         slcan_init(xcp_port_rx);
-        xcp_port_init(&can_calib, xcp_send_slcan, samples_now);
+        xcp_port_init(&can_calib, &obs_calib, xcp_board_locate, xcp_send_slcan, samples_now);
     }
     hal_pwm_task_register(bench ? bench_task : pwm_task_run);
     if (sync) {

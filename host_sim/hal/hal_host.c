@@ -9,6 +9,7 @@ static hal_task_fn task;
 static obs_sample_t current;
 static uint64_t attach_count;   /* rec_count(reader) at hal_host_attach */
 static hal_host_sink_fn telemetry;
+static hal_host_loop_fn loop;
 static uint32_t rate_hz;
 
 void hal_init(const obs_calib_t *c)
@@ -73,6 +74,11 @@ void hal_host_telemetry(hal_host_sink_fn sink)
     telemetry = sink;
 }
 
+void hal_host_loop(hal_host_loop_fn fn)
+{
+    loop = fn;
+}
+
 void hal_host_attach(rec_reader_t *r)
 {
     reader = r;
@@ -115,6 +121,9 @@ int hal_host_run(uint64_t max_samples, char *err, size_t errlen)
             }
             task();
             (void)bg_task_poll();   /* the board's main loop, between two interrupts */
+            if (loop != NULL) {
+                loop();
+            }
             n++;
         }
         if (rc < 0) {

@@ -25,6 +25,12 @@ uint64_t hal_host_index(void);
 double hal_host_time_s(void);
 const obs_sample_t *hal_host_sample(void);
 
+/* The board's main loop between two samples: called after each sample's task and
+ * bg_task_poll() (NULL, the default: nothing more). The replay's CAN schedule and XCP slave
+ * run there, where a board's background loop runs them. */
+typedef void (*hal_host_loop_fn)(void);
+void hal_host_loop(hal_host_loop_fn fn);
+
 /* Where hal_telemetry_write() goes (NULL, the default, discards it). */
 typedef void (*hal_host_sink_fn)(const uint8_t *buf, uint32_t len);
 void hal_host_telemetry(hal_host_sink_fn sink);

@@ -14,12 +14,17 @@ unsigned long long can_sample_us(unsigned long long sample, uint32_t pwm_hz)
     return sample * 1000000ull / pwm_hz;
 }
 
-void can_log_line(FILE *f, const can_frame_t *fr, unsigned long long t_us)
+unsigned long long can_rx_sample(unsigned long long t_us, uint32_t pwm_hz)
+{
+    return (t_us * pwm_hz + 999999ull) / 1000000ull;
+}
+
+void can_log_line(FILE *f, const can_frame_t *fr, uint32_t len, unsigned long long t_us)
 {
     unsigned i;
     fprintf(f, "(%010llu.%06llu) can0 %03lX#", t_us / 1000000ull, t_us % 1000000ull,
             (unsigned long)fr->id);
-    for (i = 0; i < CAN_DLC; i++) {
+    for (i = 0; i < len && i < CAN_DLC; i++) {
         fprintf(f, "%02X", fr->data[i]);
     }
     fputc('\n', f);
@@ -233,6 +238,28 @@ static const char *msg_label(uint32_t m)
 #undef X
     };
     return names[m];
+}
+
+int can_reader_frame(can_reader_t *r, can_frame_t *fr, int *dlc, unsigned long long *t_us,
+                     char *why, size_t whylen)
+{
+    char s[LINE_MAX_CHARS];
+    int rc = read_line(r, s, sizeof s);
+    why[0] = '\0';
+    if (rc < 0) {
+        r->line++;
+        return report(why, whylen, r, "line: longer than %u characters", LINE_MAX_CHARS - 1u);
+    }
+    if (rc > 0) {
+        memset(fr, 0, sizeof *fr);
+        rc = (parse_candump(r, s, fr, dlc, t_us, why, whylen) == 0) ? 1 : -1;
+    }
+    if (rc > 0 && r->have_ms && *t_us < r->last_t_us) {
+        rc = report(why, whylen, r, "candump: time stamp before the line's before");
+    }
+    r->have_ms = 1;
+    r->last_t_us = *t_us;
+    return rc;
 }
 
 int can_reader_next(can_reader_t *r, est_t *e, unsigned long long *t_us, can_frame_t *frames,

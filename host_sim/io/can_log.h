@@ -17,8 +17,13 @@
 /* The time of sample `sample` of a pwm_hz run in microseconds, floored. */
 unsigned long long can_sample_us(unsigned long long sample, uint32_t pwm_hz);
 
-/* One candump -l line of frame fr at time t_us. Interface "can0". */
-void can_log_line(FILE *f, const can_frame_t *fr, unsigned long long t_us);
+/* The sample after whose PWM period a frame received at t_us reaches a board's background:
+ * the first whose time (can_sample_us) is t_us or later (docs/xcp.md, "On the host"). */
+unsigned long long can_rx_sample(unsigned long long t_us, uint32_t pwm_hz);
+
+/* One candump -l line of frame fr's first len data bytes (at most CAN_DLC) at time t_us.
+ * Interface "can0". */
+void can_log_line(FILE *f, const can_frame_t *fr, uint32_t len, unsigned long long t_us);
 
 typedef struct {
     FILE *f;
@@ -57,5 +62,12 @@ int can_capture_kind(FILE *f);   /* 1 CAN capture, 0 something else */
  * returned with a report in why. */
 int can_reader_next(can_reader_t *r, est_t *e, unsigned long long *t_us, can_frame_t *frames,
                     char *why, size_t whylen);
+
+/* The next line of a candump -l log as a frame, whatever its identifier (a log of received
+ * frames: replay --can-rx): 1 with the frame, its data length (-1: a remote or CAN FD frame)
+ * and time, 0 at the end, -1 with "LINE: why" in why for a line that is not candump or goes
+ * back in time. (The reader's calib is not used: it may be NULL.) */
+int can_reader_frame(can_reader_t *r, can_frame_t *fr, int *dlc, unsigned long long *t_us,
+                     char *why, size_t whylen);
 
 #endif

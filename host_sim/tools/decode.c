@@ -69,7 +69,7 @@ static int decode_can(FILE *in, const char *in_path, FILE *csv, FILE *log, const
             uint32_t m;
             est_csv_row(csv, (double)t_us * 1e-6, &e);
             for (m = 0; log != NULL && m < CAN_N_MSGS; m++) {
-                can_log_line(log, &fr[m], t_us);
+                can_log_line(log, &fr[m], CAN_DLC, t_us);
             }
         }
     }

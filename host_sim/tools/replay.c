@@ -20,10 +20,12 @@
 #include "outfile.h"
 #include "recording.h"
 #include "reference.h"
+#include "xcp_host.h"
 
 static const char usage[] =
     "usage: replay [--params FILE] [--in REC] [--out EST.csv] [--every N] [--compare]\n"
-    "              [--can-log FILE] [--calib-swap BLOCK:FILE.bin]\n"
+    "              [--can-log FILE] [--can-rx FILE [--xcp-syms NM_FILE]]\n"
+    "              [--calib-swap BLOCK:FILE.bin]...\n"
     "       replay [--params FILE] --in REC.bin --bench\n"
     "  --in REC       recording, CSV or binary (default -: stdin)\n"
     "  --out EST.csv  estimates CSV (default -: stdout)\n"
@@ -31,8 +33,12 @@ static const char usage[] =
     "  --compare      run the double reference too; report max errors in % of full scale\n"
     "  --can-log FILE the CAN frames a board sends for this recording, as a candump -l log\n"
     "                 (time stamp = the time of the sample the frames carry)\n"
+    "  --can-rx FILE  received frames, a candump -l log (time = from the recording's start):\n"
+    "                 the XCP slave takes its commands, its answers go to --can-log\n"
+    "  --xcp-syms NM_FILE  the XCP addresses of a board image (arm-none-eabi-nm -S of it)\n"
     "  --calib-swap BLOCK:FILE.bin  run with the calibration image FILE.bin (calib --out-bin)\n"
-    "                 from block BLOCK on, as an XCP download swaps it in on a board\n"
+    "                 from block BLOCK on, as an XCP download swaps it in on a board (again\n"
+    "                 for more swaps, in increasing blocks)\n"
     "  --bench        time the fixed-point observer and the reference (no CSV output)\n";
 
 /* The status bits of the algorithm (observer.h), which the reference computes too; the bits
@@ -59,6 +65,8 @@ static void maxerr_add(maxerr_t *m, double d, uint64_t k, double t_s)
     }
 }
 
+#define REPLAY_SWAPS 8
+
 /* Everything the per-sample hook needs (the hook takes no arguments). */
 static struct {
     FILE *out;
@@ -75,13 +83,16 @@ static struct {
     uint32_t diag_bits;
     double ts_s, dist_fix_m, dist_ref_m, dist_truth_m, vx_truth_mps;
     double t_end_s;
+    int can_on;                  /* --can-log or --can-rx: the CAN schedule runs */
     FILE *can_out;               /* --can-log, or NULL */
     can_calib_t can_calib;
     can_tx_t can_tx;
+    int xcp_on;                  /* --can-rx */
     uint32_t pwm_hz;
     int rebased;                 /* [estimator] enable: Fx, Fzf, Fzr, ax, vx are re-based */
-    uint64_t swap_at;            /* --calib-swap: the sample whose block close takes it, or 0 */
-    obs_calib_t swap_calib;
+    size_t n_swaps, next_swap;   /* --calib-swap: the sample whose block close takes each */
+    uint64_t swap_at[REPLAY_SWAPS];
+    obs_calib_t swap_calib[REPLAY_SWAPS];
 } run;
 
 /* The signals the estimators re-base ([estimator] enable = 1) or add: the double reference
@@ -95,7 +106,19 @@ static int sig_rebased(size_t i)
 static void can_frame_out(const can_frame_t *f, uint32_t sample, void *ctx)
 {
     (void)ctx;
-    can_log_line(run.can_out, f, can_sample_us(sample, run.pwm_hz));
+    if (run.can_out != NULL) {
+        can_log_line(run.can_out, f, CAN_DLC, can_sample_us(sample, run.pwm_hz));
+    }
+}
+
+/* The board's main loop after each sample: the XCP slave's turn before the CAN schedule's
+ * (it reads the cycle can_tx_poll is about to send), as on the boards. */
+static void loop_turn(void)
+{
+    if (run.xcp_on) {
+        xcp_host_turn(hal_host_index(), &run.can_tx);
+    }
+    (void)can_tx_poll(&run.can_tx, can_frame_out, NULL);
 }
 
 static void compare_sample(uint64_t k, double t_s)
@@ -130,15 +153,18 @@ static void on_sample(void)
     uint64_t k = hal_host_index();
     double t_s = hal_host_time_s();
     int vx_truth = run.truth[SIG_vx];
-    if ((run.swap_at != 0u) && (k == run.swap_at)) {
+    if ((run.next_swap < run.n_swaps) && (k == run.swap_at[run.next_swap])) {
         /* in the last sample of the block before: the PWM task takes it at this close */
-        (void)pwm_task_calib_next(&run.swap_calib);
+        (void)pwm_task_calib_next(&run.swap_calib[run.next_swap]);
+        run.next_swap++;
     }
     calibgen_to_si(pwm_task_output(), &run.fs, &run.fix);
-    if (run.can_out != NULL) {
-        /* As a board does: latch on the PWM side, then the background's turn. */
+    if (run.can_on) {
+        /* As a board does: latch on the PWM side; the background's turn is loop_turn. */
         can_tx_latch(&run.can_tx, (uint32_t)k, pwm_task_output());
-        (void)can_tx_poll(&run.can_tx, can_frame_out, NULL);
+    }
+    if (run.xcp_on) {
+        xcp_host_latch((uint32_t)k, pwm_task_output());
     }
     if (run.compare) {
         compare_sample(k, t_s);
@@ -223,7 +249,46 @@ static void print_report(FILE *f, uint64_t n)
     }
 }
 
-static int replay(const char *in, const char *out_path, const char *can_path, const params_t *p,
+/* The CAN paths a replay may have. */
+typedef struct {
+    const char *log;    /* --can-log */
+    const char *rx;     /* --can-rx */
+    const char *syms;   /* --xcp-syms */
+} can_paths_t;
+
+/* The CAN schedule, its log and the XCP slave, as asked; 0 or -1 with err. */
+static int can_open(const can_paths_t *cp, const params_t *p, const obs_calib_t *calib,
+                    outfile_t *log, char *err, size_t errlen)
+{
+    run.can_on = (cp->log != NULL) || (cp->rx != NULL);
+    if (!run.can_on) {
+        return 0;
+    }
+    if (can_calib_build(p, &run.fs, &run.can_calib, err, errlen) != 0) {
+        return -1;
+    }
+    if (cp->log != NULL) {
+        if (outfile_open(log, cp->log, "w", err, errlen) != 0) {
+            return -1;
+        }
+        run.can_out = log->f;
+    }
+    if (cp->rx != NULL) {
+        if (xcp_host_open(cp->rx, cp->syms, &run.can_calib, calib, run.can_out, err, errlen) != 0) {
+            if (run.can_out != NULL) {
+                outfile_abort(log, err);
+            }
+            return -1;
+        }
+        run.xcp_on = 1;
+    }
+    run.pwm_hz = calib->pwm_hz;
+    can_tx_init(&run.can_tx, &run.can_calib);
+    hal_host_loop(loop_turn);
+    return 0;
+}
+
+static int replay(const char *in, const char *out_path, const can_paths_t *cp, const params_t *p,
                   const obs_calib_t *calib)
 {
     char err[REC_ERR_MAX + 64];
@@ -242,17 +307,11 @@ static int replay(const char *in, const char *out_path, const char *can_path, co
         rec_close(run.rec);
         return 2;
     }
-    if (can_path != NULL) {
-        if (can_calib_build(p, &run.fs, &run.can_calib, err, sizeof err) != 0 ||
-            outfile_open(&can, can_path, "w", err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
-            outfile_abort(&out, err);
-            rec_close(run.rec);
-            return 2;
-        }
-        run.can_out = can.f;
-        run.pwm_hz = calib->pwm_hz;
-        can_tx_init(&run.can_tx, &run.can_calib);
+    if (can_open(cp, p, calib, &can, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        outfile_abort(&out, err);
+        rec_close(run.rec);
+        return 2;
     }
     /* A large buffer: one row is ~200 bytes and a run may write millions. */
     (void)setvbuf(out.f, NULL, _IOFBF, 1u << 20);
@@ -273,6 +332,9 @@ static int replay(const char *in, const char *out_path, const char *can_path, co
         fputc('\n', stderr);
     }
     rec_close(run.rec);
+    if (run.xcp_on && xcp_host_close(err, sizeof err) != 0) {
+        rc = -1;
+    }
     if (rc == 0) {
         rc = outfile_commit(&out, err, sizeof err);
     } else {
@@ -412,17 +474,25 @@ static int bench(const char *in, const params_t *p, const obs_calib_t *calib)
 
 /* --- main ------------------------------------------------------------------------------------- */
 
-/* --calib-swap BLOCK:FILE: the image must be a whole obs_calib_t that calib_check accepts. */
+/* --calib-swap BLOCK:FILE: the image must be a whole obs_calib_t that calib_check accepts,
+ * BLOCK after the last swap's. */
 static int load_swap(const char *arg)
 {
     char *end;
     unsigned long long b;
     FILE *f;
     size_t got;
+    obs_calib_t *const c = &run.swap_calib[run.n_swaps];
     errno = 0;
     b = strtoull(arg, &end, 10);
-    if (*end != ':' || b == 0u || errno != 0) {
-        fprintf(stderr, "replay: --calib-swap: want BLOCK:FILE with BLOCK >= 1, got %s\n", arg);
+    if (*end != ':' || b == 0u || errno != 0 ||
+        (run.n_swaps > 0u && (uint64_t)b * BG_TASK_DECIM - 1u <= run.swap_at[run.n_swaps - 1u])) {
+        fprintf(stderr, "replay: --calib-swap: want BLOCK:FILE with BLOCK >= 1, after the last "
+                "swap's, got %s\n", arg);
+        return 2;
+    }
+    if (run.n_swaps == REPLAY_SWAPS) {
+        fprintf(stderr, "replay: --calib-swap: at most %d\n", REPLAY_SWAPS);
         return 2;
     }
     f = fopen(end + 1, "rb");
@@ -430,19 +500,20 @@ static int load_swap(const char *arg)
         fprintf(stderr, "replay: %s: %s\n", end + 1, strerror(errno));
         return 2;
     }
-    got = fread(&run.swap_calib, 1, sizeof run.swap_calib, f);
-    if (got != sizeof run.swap_calib || fgetc(f) != EOF) {
+    got = fread(c, 1, sizeof *c, f);
+    if (got != sizeof *c || fgetc(f) != EOF) {
         fclose(f);
-        fprintf(stderr, "replay: %s: not an image of %zu bytes\n", end + 1, sizeof run.swap_calib);
+        fprintf(stderr, "replay: %s: not an image of %zu bytes\n", end + 1, sizeof *c);
         return 2;
     }
     fclose(f);
-    if (calib_check(&run.swap_calib) != 0u) {
+    if (calib_check(c) != 0u) {
         fprintf(stderr, "replay: %s: refused by calib_check (0x%08x)\n", end + 1,
-                (unsigned)calib_check(&run.swap_calib));
+                (unsigned)calib_check(c));
         return 2;
     }
-    run.swap_at = (uint64_t)b * BG_TASK_DECIM - 1u;
+    run.swap_at[run.n_swaps] = (uint64_t)b * BG_TASK_DECIM - 1u;
+    run.n_swaps++;
     return 0;
 }
 
@@ -454,7 +525,8 @@ static int bad_usage(const char *why, const char *arg)
 
 int main(int argc, char **argv)
 {
-    const char *params_path = NULL, *in = "-", *out = "-", *can_path = NULL;
+    const char *params_path = NULL, *in = "-", *out = "-";
+    can_paths_t cp = { NULL, NULL, NULL };
     int do_bench = 0, i;
     params_t p;
     obs_calib_t calib;
@@ -470,7 +542,8 @@ int main(int argc, char **argv)
             return 0;
         } else if (!has_val && (strcmp(a, "--params") == 0 || strcmp(a, "--in") == 0
                                 || strcmp(a, "--out") == 0 || strcmp(a, "--every") == 0
-                                || strcmp(a, "--can-log") == 0
+                                || strcmp(a, "--can-log") == 0 || strcmp(a, "--can-rx") == 0
+                                || strcmp(a, "--xcp-syms") == 0
                                 || strcmp(a, "--calib-swap") == 0)) {
             return bad_usage("missing value after", a);
         } else if (strcmp(a, "--params") == 0) {
@@ -480,7 +553,11 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--out") == 0) {
             out = argv[++i];
         } else if (strcmp(a, "--can-log") == 0) {
-            can_path = argv[++i];
+            cp.log = argv[++i];
+        } else if (strcmp(a, "--can-rx") == 0) {
+            cp.rx = argv[++i];
+        } else if (strcmp(a, "--xcp-syms") == 0) {
+            cp.syms = argv[++i];
         } else if (strcmp(a, "--calib-swap") == 0) {
             if (load_swap(argv[++i]) != 0) {
                 return 2;
@@ -501,11 +578,14 @@ int main(int argc, char **argv)
     if (run.every == 0) {
         run.every = 1;
     }
+    if (cp.syms != NULL && cp.rx == NULL) {
+        return bad_usage("--xcp-syms needs --can-rx", NULL);
+    }
     if (cli_load_calib(params_path, &p, NULL, &calib, &run.fs) != 0) {
         return 2;
     }
     if (do_bench) {
         return bench(in, &p, &calib);
     }
-    return replay(in, out, can_path, &p, &calib);
+    return replay(in, out, &cp, &p, &calib);
 }

@@ -20,6 +20,7 @@ static xcp_t xcp;
 static obs_calib_t run[2];
 static uint32_t cur;
 static const obs_calib_t *want;   /* a page the master selected, not yet with the PWM task */
+static const obs_calib_t *ref_page;   /* page 0 */
 
 static const can_calib_t *ccal;
 static xcp_port_send_fn send_frame;
@@ -31,24 +32,14 @@ static xcp_port_stats_t stats;
 static uint32_t bits_per_block, credit, credit_blocks;
 static uint32_t held_len;   /* send_dtos' DTO waiting for credit: its length (0: none) */
 
-/* The regions' XCP addresses are the objects' own (32-bit target; the host's are not used). */
-static uint32_t addr_of(const void *p)
-{
-    return (uint32_t)(uintptr_t)p;
-}
+static xcp_port_locate_fn locate_fn;
 
-/* Read-only regions (writable = 0): the slave never writes through their pointer. */
-static uint8_t *bytes_of(const void *p)
+static void region(xcp_region_t *regs, uint32_t i, const void *p, uint32_t size,
+                   uint32_t writable, uint32_t view)
 {
-    return (uint8_t *)(uintptr_t)p;
-}
-
-static void region(xcp_region_t *r, const void *p, uint32_t size, uint32_t writable,
-                   uint32_t view)
-{
-    r->addr = addr_of(p);
+    xcp_region_t *const r = &regs[i];
+    r->ptr = locate_fn(i, p, &r->addr);
     r->size = size;
-    r->ptr = bytes_of(p);
     r->writable = writable;
     r->view = view;
 }
@@ -78,7 +69,7 @@ static int cal_commit(void *ctx, const uint8_t *image, uint32_t size)
 static void cal_select(void *ctx, uint32_t page)
 {
     (void)ctx;
-    want = (page == 0u) ? &obs_calib : &run[cur];
+    want = (page == 0u) ? ref_page : &run[cur];
 }
 
 static uint32_t clock_now(void *ctx)
@@ -87,33 +78,36 @@ static uint32_t clock_now(void *ctx)
     return clock_fn();
 }
 
-void xcp_port_init(const can_calib_t *cc, xcp_port_send_fn send, xcp_port_clock_fn now)
+void xcp_port_init(const can_calib_t *cc, const obs_calib_t *ref, xcp_port_locate_fn locate,
+                   xcp_port_send_fn send, xcp_port_clock_fn now)
 {
     static xcp_config_t cfg;
-    static xcp_region_t regions[5];
+    static xcp_region_t regions[XCP_PORT_REGIONS];
     static obs_calib_t stage;   /* downloads collect here (aligned as an image) */
-    const uint32_t hz = obs_calib.pwm_hz;
+    const uint32_t hz = ref->pwm_hz;
     ccal = cc;
+    ref_page = ref;
+    locate_fn = locate;
     send_frame = send;
     clock_fn = now;
-    xcp_cal_work = obs_calib;
-    run[0] = obs_calib;
+    xcp_cal_work = *ref;
+    run[0] = *ref;
     cur = 0u;
     want = NULL;
-    region(&regions[0u], &xcp_view, (uint32_t)sizeof xcp_view, 0u, 1u);
-    region(&regions[1u], &xcp_cal_work, (uint32_t)sizeof xcp_cal_work, 1u, 0u);
-    region(&regions[2u], &obs_calib, (uint32_t)sizeof obs_calib, 0u, 0u);
-    region(&regions[3u], xcp_epk, (uint32_t)sizeof xcp_epk, 0u, 0u);
-    region(&regions[4u], est_task_state(), (uint32_t)sizeof(est_state_t), 0u, 0u);
+    region(regions, XCP_PORT_VIEW, &xcp_view, (uint32_t)sizeof xcp_view, 0u, 1u);
+    region(regions, XCP_PORT_CAL_WORK, &xcp_cal_work, (uint32_t)sizeof xcp_cal_work, 1u, 0u);
+    region(regions, XCP_PORT_CAL_REF, ref, (uint32_t)sizeof *ref, 0u, 0u);
+    region(regions, XCP_PORT_EPK, xcp_epk, (uint32_t)sizeof xcp_epk, 0u, 0u);
+    region(regions, XCP_PORT_EST, est_task_state(), (uint32_t)sizeof(est_state_t), 0u, 0u);
     cfg.id = "ev_observer";
     cfg.epk = xcp_epk;
-    cfg.epk_addr = addr_of(xcp_epk);
+    cfg.epk_addr = regions[XCP_PORT_EPK].addr;
     cfg.regions = regions;
-    cfg.n_regions = (uint32_t)(sizeof(regions) / sizeof(regions[0]));
-    cfg.cal_addr = addr_of(&xcp_cal_work);
+    cfg.n_regions = XCP_PORT_REGIONS;
+    cfg.cal_addr = regions[XCP_PORT_CAL_WORK].addr;
     cfg.cal_size = (uint32_t)sizeof xcp_cal_work;
-    cfg.cal_stage = bytes_of(&stage);
-    cfg.cal_reference = bytes_of(&obs_calib);
+    cfg.cal_stage = (uint8_t *)&stage;
+    cfg.cal_reference = (const uint8_t *)ref;
     cfg.cal_commit = cal_commit;
     cfg.cal_select = cal_select;
     cfg.clock = clock_now;

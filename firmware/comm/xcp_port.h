@@ -53,8 +53,25 @@ typedef void (*xcp_port_send_fn)(const can_frame_t *f, uint32_t len);
 /* The DAQ clock: PWM samples since start, now. */
 typedef uint32_t (*xcp_port_clock_fn)(void);
 
-/* Start the slave: pages on the reference, no download, no DAQ. After pwm_task_init(). */
-void xcp_port_init(const can_calib_t *cc, xcp_port_send_fn send, xcp_port_clock_fn now);
+/* The regions the master reaches, in this order (host_sim/io/a2l.h's symbols' order). */
+#define XCP_PORT_VIEW 0u       /* xcp_view */
+#define XCP_PORT_CAL_WORK 1u   /* xcp_cal_work, the working page */
+#define XCP_PORT_CAL_REF 2u    /* the reference page: obs_calib on a board */
+#define XCP_PORT_EPK 3u        /* xcp_epk */
+#define XCP_PORT_EST 4u        /* the estimators' state (est_task_state()) */
+#define XCP_PORT_REGIONS 5u
+
+/* Where region `region`'s object `obj` is for the master: its XCP address into *addr, and its
+ * bytes as the slave's region pointer (returned; written only where the region is writable).
+ * A board: the object's own address (board/common/xcp_board.c); the host, whose pointers do
+ * not fit in 32 bits: a map (host_sim/hal/xcp_host.c), so that one master's script can run
+ * on both. */
+typedef uint8_t *(*xcp_port_locate_fn)(uint32_t region, const void *obj, uint32_t *addr);
+
+/* Start the slave: pages on the reference `ref` (a board's obs_calib), no download, no DAQ.
+ * After pwm_task_init(). */
+void xcp_port_init(const can_calib_t *cc, const obs_calib_t *ref, xcp_port_locate_fn locate,
+                   xcp_port_send_fn send, xcp_port_clock_fn now);
 
 /* A received frame: one on the command identifier is a command, answered at once; any other
  * is not the slave's and is ignored (returns 0; 1 if it was a command). */
