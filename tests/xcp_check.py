@@ -5,7 +5,7 @@ and conversions, and build/host/replay's CSV of the same recording (every sample
 reference every measured value must meet within one LSB (plus the CSV's own rounding to nine
 significant digits, which at 10 m/s is coarser than vx's LSB).
 
-  xcp_check.py PORT A2L REC REPLAY SERVE_LOG NEW.bin BAD.bin WORKDIR
+  xcp_check.py PORT A2L REC REPLAY SERVE_LOG NEW.bin BAD.bin BASE.bin
 
 Checks, in order: CONNECT; GET_ID (the A2L's name) and the EPK at ADDR_EPK against the A2L's;
 SHORT_UPLOAD of vx_mps between two GET_DAQ_CLOCKs, equal to the replay at a block's last sample
@@ -14,8 +14,12 @@ signals need more than half the bus at 1 kHz, docs/xcp.md "Bus load") for 2 s of
 every DTO within one LSB of the replay at its timestamp, none lost; a download of NEW.bin
 (one changed gain), after which every DTO follows build/host/replay --calib-swap from the
 block the board reports on (SERVE_LOG); a download of BAD.bin refused (ERR_OUT_OF_RANGE) with
-the estimates unchanged (the same reference still holds, no second swap). One line per check;
-exit 1 if any failed, 2 if the setup could not run."""
+the estimates unchanged (the same reference still holds, no second swap); SET_CAL_PAGE of both
+ECU and XCP to page 0 (flash): GET_CAL_PAGE reads 0 for both, UPLOAD at the working page's
+address reads BASE.bin's bytes (the reference page: the image's calibration, `calib --out-bin`
+of the defaults) where NEW.bin's differ, DOWNLOAD there is ERR_WRITE_PROTECTED, and every DTO
+from the block the board names follows build/host/replay --calib-swap of NEW.bin then BASE.bin.
+One line per check; exit 1 if any failed, 2 if the setup could not run."""
 import logging
 import re
 import subprocess
@@ -32,7 +36,8 @@ CMD_ID, RES_ID = 0x7F0, 0x7F1
 SIGNALS = ['id_A', 'Tm_Nm', 'wm_radps', 'vx_mps', 'ax_mps2']   # id_A (2 bytes) fits ODT 0
 PRESCALER = 3
 DECIM = 20
-ERR_OUT_OF_RANGE, ERR_CMD_BUSY = 0x22, 0x10
+ERR_OUT_OF_RANGE, ERR_CMD_BUSY, ERR_WRITE_PROTECTED = 0x22, 0x10, 0x23
+CAL_ECU, CAL_XCP = 0x01, 0x02
 
 failed = []
 
@@ -66,11 +71,12 @@ def parse_a2l(path):
     return meas, epk, epk_addr, int(seg.group(1), 16), int(seg.group(2), 16)
 
 
-def replay_rows(replay, rec, swap=None):
-    """Each block's last sample of build/host/replay's CSV: {sample: {column: value}}."""
+def replay_rows(replay, rec, swaps=()):
+    """Each block's last sample of build/host/replay's CSV: {sample: {column: value}}, with the
+    calibration swaps (block, image) in order."""
     with tempfile.NamedTemporaryFile(suffix='.csv') as csv:
         cmd = [replay, '--in', rec, '--out', csv.name]
-        if swap is not None:
+        for swap in swaps:
             cmd += ['--calib-swap', '%d:%s' % swap]
         subprocess.run(cmd, check=True)
         rows = {}
@@ -212,8 +218,49 @@ def swap_block(log, after, wait=10.0):
     return None, 0
 
 
+def cal_page(x, mode):
+    return int(x.ok(m.GetCalPage(access_mode=mode, data_segment_num=0)).logical_data_page_number)
+
+
+def back_to_flash(x, log, ref, images, daq):
+    """SET_CAL_PAGE ECU and XCP to page 0 after the accepted download: the reference page runs
+    again, the master reads it and cannot write it."""
+    rec, replay, swapped = ref
+    cal_addr, new_bin, base_bin = images
+    block, factors, sizes = daq
+    new, base = open(new_bin, 'rb').read(), open(base_bin, 'rb').read()
+    check('GET_CAL_PAGE after the download: ECU and XCP on page 1 (working)',
+          (cal_page(x, CAL_ECU), cal_page(x, CAL_XCP)) == (1, 1))
+    x.ok(m.SetCalPage(mode=CAL_ECU | CAL_XCP, data_segment_num=0, data_page_num=0))
+    block2, _ = swap_block(log, 1)
+    check('SET_CAL_PAGE 0: the board swapped the flash page in (its console names the block)',
+          block2 is not None)
+    if block2 is None:
+        return
+    check('GET_CAL_PAGE: ECU and XCP on page 0', (cal_page(x, CAL_ECU), cal_page(x, CAL_XCP)) == (0, 0))
+    at = next(i for i in range(len(new)) if new[i] != base[i])
+    n = min(7, len(new) - at)
+    got = bytes(x.ok(m.ShortUpload(nr_of_data_elements=n, address=cal_addr + at)).element)
+    check('UPLOAD at the working page\'s address on page 0 reads the flash page (byte %d on)' % at,
+          got == base[at:at + n] and got != new[at:at + n], got.hex())
+    x.ok(m.SetMta(address=cal_addr + at))
+    res = x.send(m.Download(nr_of_data_elements=1, data_elements=new[at:at + 1]))
+    check('DOWNLOAD on page 0: ERR_WRITE_PROTECTED',
+          res.packet_code == 0xFE and bytes(res)[1] == ERR_WRITE_PROTECTED, bytes(res).hex())
+    x.collect(0.5)
+    back = replay_rows(replay, rec, [(block, new_bin), (block2, base_bin)])
+    samples = dto_samples(x.dtos, sizes)
+    k2 = block2 * DECIM
+    n = compare('DAQ from block %d on: build/host/replay --calib-swap %d:NEW --calib-swap %d:BASE' %
+                (block2, block, block2), samples, back, factors, first=k2)
+    differs = any(abs(back[t][i] - swapped[t][i]) > factors[i] for t, _ in samples
+                  if t >= k2 and t in back for i in range(len(SIGNALS)))
+    check('page 0 shows: the values leave the download\'s replay after the switch', n > 0 and differs)
+    none_lost('DAQ over the whole run', samples)
+
+
 def main():
-    port, a2l, rec, replay, log, new_bin, bad_bin = sys.argv[1:8]
+    port, a2l, rec, replay, log, new_bin, bad_bin, base_bin = sys.argv[1:9]
     meas, epk, epk_addr, cal_addr, cal_size = parse_a2l(a2l)
     factors = [meas[s][2] for s in SIGNALS]
     sizes = [2 if meas[s][1] in ('SWORD', 'UWORD') else 4 for s in SIGNALS]
@@ -270,7 +317,7 @@ def main():
     if block is None:
         return
     x.collect(0.5)
-    swapped = replay_rows(replay, rec, (block, new_bin))
+    swapped = replay_rows(replay, rec, [(block, new_bin)])
     samples = dto_samples(x.dtos, sizes)
     k0 = block * DECIM
     compare('DAQ before the swap\'s block', samples, base, factors, last=k0 - 1)
@@ -290,8 +337,9 @@ def main():
     samples = dto_samples(x.dtos, sizes)
     compare('DAQ after the refusal: the estimates unchanged', samples, swapped, factors,
             first=t_bad)
-    none_lost('DAQ over the whole run', samples)
     check('no second swap', swap_block(log, 1, wait=0.5)[0] is None)
+    back_to_flash(x, log, (rec, replay, swapped), (cal_addr, new_bin, base_bin),
+                  (block, factors, sizes))
     x.ok(m.StartStopSynch(mode=0))
     x.ok(m.Disconnect())
     x.bus.shutdown()

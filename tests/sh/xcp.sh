@@ -2,6 +2,7 @@
 # image on a recording, and tests/xcp_check.py, an XCP master made of python-can's slcan
 # interface and scapy's XCP layer, connects to its UART over TCP, reads the A2L `make a2l`
 # wrote, uploads, runs DAQ, downloads a calibration with one changed gain and a corrupted one,
+# selects page 0 (flash) again with SET_CAL_PAGE,
 # every value against build/host/replay on the same recording (board/README.md, "XCP").
 # Skips with one line naming the Debian package without qemu-system-arm, the cross compiler,
 # python3-can or python3-scapy (a failure under REQUIRE_ALL=1).
@@ -30,6 +31,7 @@ printf 'time_s,speed_mps\n0,0\n4,8\n8,4\n12,10\n16,6\n22,12\n30,5\n' >"$T/cycle.
 # of it (one byte of its gains changed, the CRC not).
 printf '[observer]\nspeed_bandwidth_hz = 40\n' >"$T/gain.params"
 "$H/calib" --params "$T/gain.params" --out-bin "$T/new.bin" >/dev/null
+"$H/calib" --out-bin "$T/base.bin" >/dev/null   # the image's own calibration: the flash page
 "$PY" -c 'import sys; b = bytearray(open(sys.argv[1], "rb").read()); b[100] ^= 0x40; open(sys.argv[2], "wb").write(b)' \
     "$T/new.bin" "$T/bad.bin"
 sizes() {   # the image is obs_calib_t as the target compiler lays it out (make size's probe)
@@ -58,7 +60,7 @@ serve_and_check() {
     rc=2
     if [ "$up" = 1 ]; then
         timeout 300 "$PY" tests/xcp_check.py "$port" "$Q/ev_observer.a2l" "$T/rec.bin" "$H/replay" \
-            "$T/serve.log" "$T/new.bin" "$T/bad.bin"
+            "$T/serve.log" "$T/new.bin" "$T/bad.bin" "$T/base.bin"
         rc=$?
     else
         echo "qemu-serve did not listen on 127.0.0.1:$port"
