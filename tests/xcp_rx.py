@@ -10,6 +10,15 @@
       Prints the blocks a board runs the two pages from, by the rule of docs/xcp.md (a frame
       stamped t reaches the slave after the first sample at t or later; the PWM task takes a
       calibration at the close of the block it is in then): "B1 B2".
+  xcp_rx.py flood OUT.log SECONDS
+      received frames back to back at the bus's full rate (each frame as long as its most
+      bits at 500 kbit/s, 47 + 8 n + (33 + 8 n) / 4, docs/xcp.md "Bus load") for SECONDS from
+      0.1 s: foreign identifiers and XCP commands (CONNECT, GET_STATUS, SET_MTA to the host
+      map's working page, BUILD_CHECKSUM over it, SYNCH, an unknown one); prints their count.
+  xcp_rx.py budget LOG PER_BLOCK
+      at most PER_BLOCK responses on 0x7F1 in any block of LOG (a response's stamp is the
+      samples run when it was sent, so the blocks closed by then are stamp x 20 kHz / 20: the
+      count the budget goes by), and some.
   xcp_rx.py check RUN.csv BASE.csv NEW.csv B1 B2 LOG N_CMDS
       RUN.csv (the replay with the script) equals BASE.csv (the default params) in every
       column before block B1; from B1 to B2 its torques (Tm, Tw, Tas: no state between them and
@@ -82,6 +91,39 @@ def script(out, nm, base_bin, new_bin, t_dl, t_page):
     return 0
 
 
+def frame_s(n):
+    return (47 + 8 * n + (33 + 8 * n) // 4) / 500000.0
+
+
+def flood(out, seconds):
+    a = le32(HOST_CAL_ADDR)
+    mix = [(0x123, bytes(range(8))), (CMD_ID, bytes([0xFF, 0x00])), (0x3A0, bytes(8)),
+           (CMD_ID, bytes([0xFD])), (CMD_ID, bytes([0xF6, 0, 0, 0]) + a),
+           (CMD_ID, bytes([0xF3, 0, 0, 0, 0x40, 0x02, 0, 0])), (0x7FF, bytes([0xAA] * 8)),
+           (CMD_ID, bytes([0xFC])), (CMD_ID, bytes([0xC0]))]
+    t, n = 0.1, 0
+    with open(out, 'w') as f:
+        while t < 0.1 + seconds:
+            can_id, data = mix[n % len(mix)]
+            f.write(line(t, can_id, data))
+            t += frame_s(len(data))
+            n += 1
+    print(n)
+    return 0
+
+
+def budget(log, per_block):
+    count = {}
+    for ln in open(log):
+        if ' %03X#' % RES_ID in ln:
+            us = int(ln[1:11]) * 1000000 + int(ln[12:18])
+            b = (us * PWM_HZ // 1000000) // DECIM   # the blocks closed by then
+            count[b] = count.get(b, 0) + 1
+    worst = max(count.values()) if count else 0
+    print('%d responses in %d blocks, at most %d in one' % (sum(count.values()), len(count), worst))
+    return 0 if count and worst <= int(per_block) else 1
+
+
 def read_csv(path):
     with open(path) as f:
         cols = f.readline().rstrip('\n').split(',')
@@ -129,6 +171,10 @@ if __name__ == '__main__':
     if len(sys.argv) == 8 and sys.argv[1] == 'script':
         sys.exit(script(sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5], float(sys.argv[6]),
                         float(sys.argv[7])))
+    if len(sys.argv) == 4 and sys.argv[1] == 'flood':
+        sys.exit(flood(sys.argv[2], float(sys.argv[3])))
+    if len(sys.argv) == 4 and sys.argv[1] == 'budget':
+        sys.exit(budget(sys.argv[2], sys.argv[3]))
     if len(sys.argv) == 9 and sys.argv[1] == 'check':
         sys.exit(check(*sys.argv[2:9]))
     print(__doc__)

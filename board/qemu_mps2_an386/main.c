@@ -261,6 +261,8 @@ int main(void)
     uint32_t pair_insns;   /* instructions of an empty pair of timer reads */
     uint32_t nops_insns;   /* the same pair around 64 NOPs */
     telemetry_t t;
+    xcp_port_stats_t xst;
+    uint32_t starved_run = 0u;   /* starved periods while samples were still to be read */
     char *p = cmd;
 
     if (sh_cmdline(cmd, sizeof cmd) != 0) {
@@ -345,6 +347,7 @@ int main(void)
         busy = bg_task_poll() != 0u;
         if (!eof) {
             eof = refill(in_fd);
+            starved_run = replay.starved;   /* from here on the ring holds the rest */
         }
         drain(out_fd);
         if (tel && (telemetry_poll(&t, &snap) != 0)) {
@@ -386,11 +389,14 @@ int main(void)
     if ((out_fd >= 0) && (sh_close(out_fd) != 0)) {
         fail(1, "close failed: ", out_path);
     }
+    xcp_port_stats(&xst);
 
     sh_write0("qemu_mps2_an386: samples=");
     sh_put_u32(task_insns.n);
     sh_write0(" starved=");
     sh_put_u32(replay.starved);
+    sh_write0(" starved_run=");
+    sh_put_u32(starved_run);
     sh_write0(" frames=");
     sh_put_u32(t.frames);
     sh_write0(" bg_blocks=");
@@ -401,6 +407,16 @@ int main(void)
     sh_put_u32(can_tx.sent);
     sh_write0(" can_overrun=");
     sh_put_u32(can_tx.overrun);
+    sh_write0(" can_period=");
+    sh_put_u32(can_calib.period_samples);
+    sh_write0(" rx_lines=");
+    sh_put_u32(slcan_rx_lines());
+    sh_write0(" rx_lost=");
+    sh_put_u32(slcan_rx_lost());
+    sh_write0(" xcp_cmds=");
+    sh_put_u32(xst.cmds);
+    sh_write0(" xcp_dropped=");
+    sh_put_u32(xst.cmds_dropped);
     sh_write0(" icount_shift=");
     sh_put_u32(icount_shift);
     sh_write0(" calib_crc=");

@@ -12,6 +12,13 @@
 #                           stopped: what an XCP master connects to (make qemu-serve); -icount
 #                           with sleep=on, so that the guest's time keeps up with the wall clock
 #                           no faster than it, and the DAQ clock counts the recording's samples
+#   run.sh flood REC DIR    replay's CAN checks (the frames decode cleanly, are build/host/replay
+#                           --can-log's byte for byte, no cycle and no background block lost)
+#                           with UART1 on TCP 127.0.0.1:$PORT, where the command $FLOOD (given
+#                           PORT, the capture's path, the working page's address and the ms to
+#                           stop at, 200 before the last cycle) floods the SLCAN adapter with
+#                           received frames and captures what the board sends;
+#                           STARVED_MAX: the starved_run periods allowed (the run's without one)
 #   run.sh count REC DIR    instructions per call of observer_step, pwm_task_run and
 #                           bg_task_run, and of the two other large parts of the task,
 #                           diag_step and the board's hook (on_published), counted by the
@@ -35,13 +42,13 @@ mkdir -p "$dir"
 die() { echo "$mode: $*" >&2; exit 1; }
 
 # qemu SHIFT ARG...: one run of the image; its statistics line goes to $dir/stats (then to
-# $dir/$STATS_AS if set).
+# $dir/$STATS_AS if set). UART1 is the file $dir/can.slcan, or the chardev $UART1.
 qemu() {
     shift_n=$1; shift
     args=""
     for a in "$@" "shift=$shift_n"; do args="$args,arg=$a"; done
     timeout "$QEMU_TIMEOUT" "$QEMU" -M mps2-an386 -nographic -monitor none \
-        -serial "file:$dir/uart.bin" -serial "file:$dir/can.slcan" -icount "shift=$shift_n,align=off,sleep=off" \
+        -serial "file:$dir/uart.bin" -serial "${UART1:-file:$dir/can.slcan}" -icount "shift=$shift_n,align=off,sleep=off" \
         -semihosting-config "enable=on,target=native$args" -kernel "$ELF" 2>"$dir/stats"
     rc=$?
     cat "$dir/stats"
@@ -136,6 +143,40 @@ serve)
         -semihosting-config "enable=on,target=native,arg=in=$dir/samples,arg=serve,arg=shift=4" \
         -kernel "$ELF"
     ;;
+flood)
+    case ${PORT:-} in
+    '' | *[!0-9]*) die "PORT=N: the TCP port for UART1 (127.0.0.1 only)" ;;
+    esac
+    [ -n "${FLOOD:-}" ] || die "FLOOD=COMMAND: the client that floods UART1"
+    # shellcheck disable=SC2086
+    "$H/replay" $P --in "$rec" --out /dev/null --can-log "$dir/host_can.log" || die "build/host/replay failed"
+    cal=$(${NM:-arm-none-eabi-nm} "$ELF" | awk '$3 == "xcp_cal_work" { print "0x" $1 }')
+    [ -n "$cal" ] || die "xcp_cal_work: not in $ELF"
+    # qemu waits for the client before it runs the image (wait=on): nothing sent is lost
+    UART1="tcp:127.0.0.1:$PORT,server=on,wait=on" qemu "${SHIFT:-4}" "in=$dir/samples" can >"$dir/qemu.out" &
+    qpid=$!
+    # shellcheck disable=SC2086
+    # the flood stops 200 ms before the last cycle (see tests/slcan_flood.py)
+    stop_ms=$(awk -F'[().]' 'END { print $2 * 1000 + int($3 / 1000) - 200 }' "$dir/host_can.log")
+    $FLOOD "$PORT" "$dir/can.slcan" "$cal" "$stop_ms" >"$dir/flood" || { kill "$qpid" 2>/dev/null; die "the client failed: $(cat "$dir/flood")"; }
+    wait "$qpid" || die "qemu failed: $(cat "$dir/qemu.out")"
+    cat "$dir/qemu.out" "$dir/flood"
+    # shellcheck disable=SC2086
+    "$H/decode" $P --in "$dir/can.slcan" --out "$dir/can.csv" --can-log "$dir/can.log" --strict ||
+        die "the CAN capture under the flood does not decode cleanly (a cycle lost or damaged)"
+    cmp "$dir/can.log" "$dir/host_can.log" || die "the image's CAN frames under the flood differ from build/host/replay --can-log's"
+    cycles=$(( (n + $(stat can_period) - 1) / $(stat can_period) ))
+    [ "$(wc -l <"$dir/can.log")" -eq $((cycles * 6)) ] || die "$(wc -l <"$dir/can.log") frames, want $cycles cycles of 6"
+    for s in can_overrun bg_overruns; do
+        [ "$(stat $s)" = 0 ] || die "$s=$(stat $s) under the flood"
+    done
+    # starved_run: PWM periods whose sample the background had not read in yet, while the
+    # file still had samples (after that, the periods past the last sample count, as many as the
+    # loop takes to stop the timer): STARVED_MAX, the same run's without the flood
+    [ "$(stat starved_run)" -le "${STARVED_MAX:-0}" ] || die "starved_run=$(stat starved_run) under the flood, ${STARVED_MAX:-0} without"
+    [ "$(stat bg_blocks)" -eq $((n / 20)) ] || die "bg_blocks=$(stat bg_blocks), want $((n / 20))"
+    echo "flood: $n samples, $cycles CAN cycles ($((cycles * 6)) frames) equal to build/host/replay --can-log's, bg_blocks=$(stat bg_blocks) bg_overruns=0 can_overrun=0 starved_run=$(stat starved_run) (without the flood ${STARVED_MAX:-0})"
+    ;;
 count)
     # The image in sync mode (no interrupt: the main loop calls the period's handler, then
     # bg_task_poll, so no call is ever preempted) under the plugin, once per function; every
@@ -170,6 +211,6 @@ count)
     rm -f "$dir/samples"
     ;;
 *)
-    die "usage: run.sh replay|bench|serve|count REC DIR"
+    die "usage: run.sh replay|bench|serve|flood|count REC DIR"
     ;;
 esac

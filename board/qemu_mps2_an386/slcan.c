@@ -21,6 +21,7 @@ static struct {
     bool overlong;       /* the current line went past LINE_MAX: refused at its CR */
     uint32_t n;
     uint32_t lost;
+    uint32_t lines;
     char line[LINE_MAX];
 } s;
 
@@ -32,6 +33,7 @@ void slcan_init(slcan_rx_fn rx)
     s.overlong = false;
     s.n = 0u;
     s.lost = 0u;
+    s.lines = 0u;
     UART1->CTRL = UART1->CTRL | UART_CTRL_RXEN;
 }
 
@@ -148,6 +150,7 @@ uint32_t slcan_poll(void)
         got = 1u;
         if (c == '\r') {
             command();
+            s.lines++;
             s.n = 0u;
             s.overlong = false;
         } else if (c == '\n') {
@@ -177,4 +180,9 @@ void slcan_send(const can_frame_t *f, uint32_t len, uint32_t ms)
 uint32_t slcan_rx_lost(void)
 {
     return s.lost;
+}
+
+uint32_t slcan_rx_lines(void)
+{
+    return s.lines;
 }

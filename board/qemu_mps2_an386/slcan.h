@@ -25,4 +25,7 @@ void slcan_send(const can_frame_t *f, uint32_t len, uint32_t ms);
 /* Bytes lost: the UART's overrun flag and lines longer than any command. */
 uint32_t slcan_rx_lost(void);
 
+/* Lines received (each answered: CR or BEL). */
+uint32_t slcan_rx_lines(void);
+
 #endif

@@ -26,6 +26,7 @@ static const can_calib_t *ccal;
 static xcp_port_send_fn send_frame;
 static xcp_port_clock_fn clock_fn;
 static uint32_t latch_seen, can_seen;   /* events taken: xcp_block_latch.n, can_tx latched */
+static uint32_t cmd_block, cmd_n;       /* the block commands were last taken in, how many */
 static xcp_port_stats_t stats;
 
 /* Half of the bus in bits per block, the credit's cap and the blocks it was last given for. */
@@ -123,6 +124,8 @@ void xcp_port_init(const can_calib_t *cc, const obs_calib_t *ref, xcp_port_locat
     held_len = 0u;
     latch_seen = xcp_block_latch.n;
     can_seen = 0u;
+    cmd_block = pwm_task_blocks();
+    cmd_n = 0u;
 }
 
 /* A packet as a frame on the response identifier. */
@@ -141,10 +144,21 @@ uint32_t xcp_port_rx(uint32_t id, const uint8_t *data, uint32_t len)
 {
     uint32_t r = 0u;
     if ((id == ccal->xcp_cmd_id) && (len != 0u)) {
-        uint8_t res[XCP_PACKET_MAX];
-        const uint32_t n = xcp_command(&xcp, data, len, res);
-        if (n != 0u) {
-            send_packet(res, n);
+        const uint32_t b = pwm_task_blocks();
+        if (b != cmd_block) {
+            cmd_block = b;
+            cmd_n = 0u;
+        }
+        if (cmd_n < XCP_PORT_CMDS_PER_BLOCK) {
+            uint8_t res[XCP_PACKET_MAX];
+            const uint32_t n = xcp_command(&xcp, data, len, res);
+            cmd_n++;
+            stats.cmds++;
+            if (n != 0u) {
+                send_packet(res, n);
+            }
+        } else {
+            stats.cmds_dropped++;
         }
         r = 1u;
     }

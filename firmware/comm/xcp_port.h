@@ -73,7 +73,13 @@ typedef uint8_t *(*xcp_port_locate_fn)(uint32_t region, const void *obj, uint32_
 void xcp_port_init(const can_calib_t *cc, const obs_calib_t *ref, xcp_port_locate_fn locate,
                    xcp_port_send_fn send, xcp_port_clock_fn now);
 
-/* A received frame: one on the command identifier is a command, answered at once; any other
+/* Commands the slave takes in one block (docs/xcp.md "Receive load"): a master waits for each
+ * answer, so it never has more than one in flight; a flood of them costs the background at
+ * most this many commands' work (and answers) a block, whatever the bus carries. */
+#define XCP_PORT_CMDS_PER_BLOCK 2u
+
+/* A received frame: one on the command identifier is a command, answered at once, unless the
+ * block's XCP_PORT_CMDS_PER_BLOCK are taken (then dropped, unanswered, and counted); any other
  * is not the slave's and is ignored (returns 0; 1 if it was a command). */
 uint32_t xcp_port_rx(uint32_t id, const uint8_t *data, uint32_t len);
 
@@ -84,11 +90,13 @@ uint32_t xcp_port_rx(uint32_t id, const uint8_t *data, uint32_t len);
 uint32_t xcp_port_poll(const can_tx_t *tx);
 
 /* For the board's statistics: event samples lost because the background was too late for a
- * latch (its copy overwritten), DTOs dropped by the slave, calibrations swapped in and since
- * when. */
+ * latch (its copy overwritten), DTOs dropped by the slave, commands taken and dropped (beyond
+ * the block's budget), calibrations swapped in and since when. */
 typedef struct {
     uint32_t events_lost;
     uint32_t dto_dropped;
+    uint32_t cmds;
+    uint32_t cmds_dropped;
     uint32_t swaps;
     uint32_t swap_block;   /* the first block the running calibration ran */
 } xcp_port_stats_t;

@@ -44,6 +44,9 @@ void can_reader_open(can_reader_t *r, FILE *f, const char *path, const can_calib
 int can_capture_kind(FILE *f)
 {
     int ch = getc(f);
+    while (ch == '\r' || ch == '\n') {
+        ch = getc(f);   /* an SLCAN adapter's acknowledgements of what it was sent */
+    }
     if (ch == EOF) {
         return 0;
     }
@@ -217,7 +220,9 @@ static int parse_slcan(can_reader_t *r, const char *s, can_frame_t *fr, int *dlc
     if (ms < 0 || ms >= 60000) {
         return report(why, whylen, r, "slcan: time stamp is not a ms count below 60000");
     }
-    if (r->have_ms && (uint32_t)ms < r->ms_last) {
+    /* a wrap, not a frame stamped a little earlier than the one before (a board stamps each
+     * frame with its data's sample: an XCP response's "now" may precede a cycle's frames) */
+    if (r->have_ms && (uint32_t)ms + 30000u < r->ms_last) {
         r->ms_base += 60000u;
     }
     r->have_ms = 1;

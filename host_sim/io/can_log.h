@@ -51,7 +51,8 @@ void can_reader_open(can_reader_t *r, FILE *f, const char *path, const can_calib
                      uint32_t pwm_hz);
 
 /* The first byte of the file says which format (peeked, not consumed): '(' candump, 't' or
- * 'T' SLCAN. */
+ * 'T' SLCAN; line ends before it (an SLCAN capture that begins with the adapter's CR
+ * acknowledgements) are skipped, and consumed. */
 int can_capture_kind(FILE *f);   /* 1 CAN capture, 0 something else */
 
 /* The next whole cycle: 1 with its estimates, time and CAN_N_MSGS frames, 0 at the end. A line that is neither

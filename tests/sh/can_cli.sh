@@ -114,6 +114,18 @@ slcan_roundtrip() {
 }
 ok "decode of SLCAN text: the same log and CSV as the candump log; a wrong rate is reported" slcan_roundtrip
 
+# A board's capture with a master on the bus: the adapter's CR acknowledgements (the first byte
+# among them) and XCP answers stamped "now", a ms or so after the cycle whose frames follow them:
+# the same cycles, no wrap of the ms stamp taken from a frame that is merely earlier.
+slcan_with_master() {
+    awk 'NR % 6 == 1 { ms = substr($1, 2, 10) * 1000 + int(substr($1, 13, 3)); printf "\r\rt7F11FF%04X\r", (ms + 2) % 60000 }
+         { split($3, a, "#"); ms = substr($1, 2, 10) * 1000 + int(substr($1, 13, 3)); printf "t%s8%s%04X\r", a[1], a[2], ms % 60000 }' \
+        "$T/can.log" >"$T/master.slcan"
+    "$H/decode" --in "$T/master.slcan" --out "$T/m.csv" --can-log "$T/m.log" --strict 2>"$T/err" || { cat "$T/err"; return 1; }
+    cmp "$T/m.log" "$T/can.log" && grep -q "frames of other identifiers" "$T/err"
+}
+ok "decode of SLCAN text with a master's traffic: acknowledgements first, earlier-stamped frames" slcan_with_master
+
 # can-utils reads the log as a candump log.
 if have "can-utils log2asc reads replay --can-log" log2asc can-utils; then
     asc() {

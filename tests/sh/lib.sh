@@ -31,6 +31,26 @@ missing() {
     return 1
 }
 finish() { echo "$_p passed, $_f failed, $_s skipped"; [ "$_f" -eq 0 ]; }
+# need CHECK...: a have or have_py without which nothing of the suite can run: on failure the
+# summary, and the suite exits.
+need() {
+    "$@" && return 0
+    finish
+    exit $?
+}
+# need_qemu NAME: qemu-system-arm ($QEMU) and the cross compiler, without which a suite on the
+# QEMU board cannot run (need); Q, that board's build folder.
+need_qemu() {
+    QEMU=${QEMU:-qemu-system-arm}
+    Q=$BUILD/qemu_mps2_an386
+    need have "$1" "$QEMU" qemu-system-arm
+    need have "$1" arm-none-eabi-gcc gcc-arm-none-eabi
+}
+# free_port: a free TCP port on 127.0.0.1, the kernel's choice for a socket bound to port 0
+# (needs PY, from have_py).
+free_port() {
+    "$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
+}
 # have_py NAME "MODULE..." PKGS: PY = a python3 that imports every MODULE (the PATH's, else the
 # distribution's, where Debian's python3-* packages install), else skip (fail under REQUIRE_ALL).
 have_py() {

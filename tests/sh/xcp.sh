@@ -8,15 +8,7 @@
 # python3-can or python3-scapy (a failure under REQUIRE_ALL=1).
 . tests/sh/lib.sh
 
-QEMU=${QEMU:-qemu-system-arm}
-Q=$BUILD/qemu_mps2_an386
-need() {
-    "$@" && return 0
-    finish
-    exit $?
-}
-need have "xcp end to end" "$QEMU" qemu-system-arm
-need have "xcp end to end" arm-none-eabi-gcc gcc-arm-none-eabi
+need_qemu "xcp end to end"
 need have_py "xcp end to end" "can scapy serial" "python3-can python3-scapy python3-serial"
 
 ok "the QEMU image, its A2L and the host tools build" \
@@ -42,8 +34,7 @@ sizes() {   # the image is obs_calib_t as the target compiler lays it out (make 
 }
 ok "calib --out-bin writes sizeof(obs_calib_t) of the target" sizes
 
-# A free port: the kernel's choice for a socket bound to port 0 on 127.0.0.1.
-port=$("$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+port=$(free_port)
 
 serve_and_check() {
     # its own process group, so that the end stops qemu and everything make started for it

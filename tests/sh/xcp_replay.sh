@@ -7,7 +7,7 @@
 # predicts), the plain replay (before it and after page 0), and replay --calib-swap at those
 # blocks (every column, every sample, and every estimate frame).
 . tests/sh/lib.sh
-have_py "xcp on the host" "" "python3" || { finish; exit $?; }
+need have_py "xcp on the host" "" "python3"
 
 ok "replay, calib, scenario and decode build" make -s BUILD="$BUILD" "$H/replay" "$H/calib" "$H/scenario" "$H/decode"
 
@@ -53,6 +53,18 @@ wrong() {
         grep -q ' 7F1#FE24' "$T/wrong.log" && ! grep -q 'calibration crc32=.* from block 1001' "$T/wrong.err"
 }
 ok "a script for other addresses: ERR_ACCESS_DENIED (FE 24), no swap" wrong
+# a flood at the bus's full rate (3.5 s of it, some 4 500 frames a second): the slave takes at
+# most XCP_PORT_CMDS_PER_BLOCK (2) commands a block, and the estimates are the plain replay's
+flood() {
+    n=$("$PY" tests/xcp_rx.py flood "$T/flood.rx" 3.5) || return 1
+    "$H/replay" --in "$T/rec.bin" --out "$T/flood.csv" --can-log "$T/flood.log" --can-rx "$T/flood.rx" || return 1
+    "$PY" tests/xcp_rx.py budget "$T/flood.log" 2 || return 1
+    cmp "$T/flood.csv" "$T/base.csv" || { echo "the estimates under the flood are not the plain replay's"; return 1; }
+    grep -v ' 7F1#' "$T/flood.log" | cmp - "$T/base.log" || { echo "the estimate frames under the flood are not the plain replay's"; return 1; }
+    echo "$n frames received"
+}
+ok "a flood at the bus's full rate: at most 2 commands a block answered, the estimates and their frames unchanged" flood
+sed -n 's/^\([0-9]* responses .*\)/  \1/p; s/^\([0-9]* frames received\)/  \1/p' "$T/out"
 bad_line() {
     printf '(0000000000.100000) can0 7F0#FF00\n(0000000000.200000) can0 7F0#FF0\n' >"$T/bad.rx"
     "$H/replay" --in "$T/rec.bin" --out "$T/bad.csv" --can-rx "$T/bad.rx" 2>"$T/bad.err"
