@@ -13,6 +13,11 @@
  *               the XCP slave (firmware/comm/xcp_port.h), which answers on the same UART
  *   serve       for `make qemu-serve`: can, and at the end of the samples the last one is
  *               held (the PWM task runs on it) until qemu is stopped
+ *   rx=FILE     frames received on the board's bus: replay_rx_t records (replay.h, made by
+ *               `build/host/target pack-rx` from a candump log), each handed to the XCP slave
+ *               in the background loop's turn after its sample's period, as replay --can-rx
+ *               does on the host (with sync, the same turn: the runs are bit for bit the
+ *               same); implies can
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
  *   sync        no interrupt: the main loop calls the PWM period's handler itself, then
  *               bg_task_poll(), sample by sample, so that nothing preempts anything (for
@@ -83,6 +88,29 @@ static void xcp_send_slcan(const can_frame_t *f, uint32_t len)
     slcan_send(f, len, sample_ms(samples_now()));
 }
 
+/* rx=FILE: the next received frame, read ahead. */
+static int32_t rx_fd = -1;
+static replay_rx_t rx_next;
+static bool rx_have;
+
+static void rx_read(void)
+{
+    rx_have = (rx_fd >= 0) &&
+              (sh_read(rx_fd, &rx_next, (uint32_t)sizeof rx_next) == (int32_t)sizeof rx_next);
+}
+
+/* The frames whose sample has run (the interrupt advanced in_tail past it), to the slave. */
+static uint32_t rx_deliver(void)
+{
+    uint32_t got = 0u;
+    while (rx_have && (rx_next.sample < replay.in_tail)) {
+        (void)xcp_port_rx(rx_next.id, rx_next.data, rx_next.len);
+        got = 1u;
+        rx_read();
+    }
+    return got;
+}
+
 /* Keep the ring full of copies of the last sample: the PWM task goes on running on it. */
 static void hold_last(void)
 {
@@ -98,7 +126,8 @@ static void hold_last(void)
     }
 }
 
-/* serve: say on the console when a downloaded (or selected) calibration took over. */
+/* serve and rx: say on the console when a downloaded (or selected) calibration took over. */
+__attribute__((noinline))   /* its statistics off main's stack */
 static void report_swap(void)
 {
     static uint32_t reported;
@@ -236,6 +265,17 @@ static void drain(int32_t fd)
     }
 }
 
+__attribute__((noinline))   /* its statistics off main's stack */
+static void put_xcp_stats(void)
+{
+    xcp_port_stats_t st;
+    xcp_port_stats(&st);
+    sh_write0(" xcp_cmds=");
+    sh_put_u32(st.cmds);
+    sh_write0(" xcp_dropped=");
+    sh_put_u32(st.cmds_dropped);
+}
+
 static void print_hist(const char *name, const hist_t *h)
 {
     sh_write0(name);
@@ -261,7 +301,6 @@ int main(void)
     uint32_t pair_insns;   /* instructions of an empty pair of timer reads */
     uint32_t nops_insns;   /* the same pair around 64 NOPs */
     telemetry_t t;
-    xcp_port_stats_t xst;
     uint32_t starved_run = 0u;   /* starved periods while samples were still to be read */
     char *p = cmd;
 
@@ -289,6 +328,12 @@ int main(void)
             can = true;
         } else if (word_is(w, "sync", NULL)) {
             sync = true;
+        } else if (word_is(w, "rx", &v)) {
+            rx_fd = sh_open(v, SH_MODE_RB);
+            if (rx_fd < 0) {
+                fail(2, "cannot open ", v);
+            }
+            can = true;
         } else if (word_is(w, "serve", NULL)) {
             serve = true;
             can = true;
@@ -298,7 +343,7 @@ int main(void)
                 fail(2, "shift=N: N must be 1..9", "");
             }
         } else if (*w != '\0') {
-            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [serve] [sync] [shift=N]): ", w);
+            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [rx=FILE] [serve] [sync] [shift=N]): ", w);
         } else {
             /* an empty word (two spaces in a row) says nothing */
         }
@@ -333,6 +378,7 @@ int main(void)
     if (can) {
         slcan_init(xcp_port_rx);
         xcp_port_init(&can_calib, &obs_calib, xcp_board_locate, xcp_send_slcan, samples_now);
+        rx_read();
     }
     hal_pwm_task_register(bench ? bench_task : pwm_task_run);
     if (sync) {
@@ -355,18 +401,20 @@ int main(void)
         }
         if (can) {
             /* the slave's events first: they read the CAN cycle can_tx_poll is about to send */
-            if ((slcan_poll() | xcp_port_poll(&can_tx)) != 0u) {
+            if ((slcan_poll() | rx_deliver() | xcp_port_poll(&can_tx)) != 0u) {
                 busy = true;
             }
             if (can_tx_poll(&can_tx, can_send_slcan, NULL) != 0) {
                 busy = true;
             }
         }
+        if (serve || (rx_fd >= 0)) {
+            report_swap();
+        }
         if (serve) {
             if (eof) {
                 hold_last();
             }
-            report_swap();
         } else if (eof && (replay.in_tail == replay.in_head)) {
             break;
         } else {
@@ -389,7 +437,6 @@ int main(void)
     if ((out_fd >= 0) && (sh_close(out_fd) != 0)) {
         fail(1, "close failed: ", out_path);
     }
-    xcp_port_stats(&xst);
 
     sh_write0("qemu_mps2_an386: samples=");
     sh_put_u32(task_insns.n);
@@ -413,10 +460,7 @@ int main(void)
     sh_put_u32(slcan_rx_lines());
     sh_write0(" rx_lost=");
     sh_put_u32(slcan_rx_lost());
-    sh_write0(" xcp_cmds=");
-    sh_put_u32(xst.cmds);
-    sh_write0(" xcp_dropped=");
-    sh_put_u32(xst.cmds_dropped);
+    put_xcp_stats();
     sh_write0(" icount_shift=");
     sh_put_u32(icount_shift);
     sh_write0(" calib_crc=");

@@ -24,6 +24,16 @@ typedef struct {
 } replay_sample_t;
 typedef char replay_sample_is_12_bytes[sizeof(replay_sample_t) == 12u ? 1 : -1];
 
+/* One record of the received-frames file (`target pack-rx`): a frame that reaches the board
+ * after the period of sample `sample` (host_sim/io/can_log.h can_rx_sample), 20 bytes. */
+typedef struct {
+    uint32_t sample;
+    uint32_t id;
+    uint32_t len;
+    uint8_t data[8];
+} replay_rx_t;
+typedef char replay_rx_is_20_bytes[sizeof(replay_rx_t) == 20u ? 1 : -1];
+
 typedef struct {
     replay_sample_t in[IN_RING];
     obs_output_t out[OUT_RING];

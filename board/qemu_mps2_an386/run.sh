@@ -19,6 +19,9 @@
 #                           stop at, 200 before the last cycle) floods the SLCAN adapter with
 #                           received frames and captures what the board sends;
 #                           STARVED_MAX: the starved_run periods allowed (the run's without one)
+#   run.sh rx REC DIR       the image given the received frames of the candump log $RX (rx=,
+#                           sync) against build/host/replay --can-rx with the image's symbols:
+#                           estimates, estimate frames, XCP answers and swap blocks, all equal
 #   run.sh count REC DIR    instructions per call of observer_step, pwm_task_run and
 #                           bg_task_run, and of the two other large parts of the task,
 #                           diag_step and the board's hook (on_published), counted by the
@@ -177,6 +180,38 @@ flood)
     [ "$(stat bg_blocks)" -eq $((n / 20)) ] || die "bg_blocks=$(stat bg_blocks), want $((n / 20))"
     echo "flood: $n samples, $cycles CAN cycles ($((cycles * 6)) frames) equal to build/host/replay --can-log's, bg_blocks=$(stat bg_blocks) bg_overruns=0 can_overrun=0 starved_run=$(stat starved_run) (without the flood ${STARVED_MAX:-0})"
     ;;
+rx)
+    # The image given the frames of the candump log $RX (a master's script for this image's
+    # addresses) in sync mode, against build/host/replay --can-rx of the same log with the
+    # image's symbols: estimates, estimate frames, the slave's answers and the swaps' blocks.
+    [ -n "${RX:-}" ] || die "RX=FILE: a candump log of received frames"
+    # shellcheck disable=SC2086
+    "$H/target" pack-rx $P --in "$RX" --out "$dir/rx.bin" || die "target pack-rx failed"
+    ${NM:-arm-none-eabi-nm} -S "$ELF" >"$dir/image.nm" || die "nm failed"
+    # shellcheck disable=SC2086
+    "$H/replay" $P --in "$rec" --out "$dir/replay.csv" --can-log "$dir/host_can.log" --can-rx "$RX" \
+        --xcp-syms "$dir/image.nm" 2>"$dir/host.err" || die "build/host/replay --can-rx failed: $(cat "$dir/host.err")"
+    qemu "${SHIFT:-4}" "in=$dir/samples" "out=$dir/target.out" "rx=$dir/rx.bin" sync
+    # shellcheck disable=SC2086
+    "$H/target" csv $P --in "$dir/target.out" --out "$dir/target.csv" || die "target csv failed"
+    cut -d, -f2- "$dir/replay.csv" >"$dir/replay.cols"
+    cut -d, -f2- "$dir/target.csv" | cmp -s - "$dir/replay.cols" ||
+        die "the image's estimates differ from build/host/replay --can-rx's"
+    # shellcheck disable=SC2086
+    "$H/decode" $P --in "$dir/can.slcan" --out "$dir/can.csv" --can-log "$dir/can.log" --strict ||
+        die "the CAN capture does not decode cleanly"
+    grep -v ' 7F1#' "$dir/host_can.log" | cmp -s - "$dir/can.log" || die "the image's estimate frames differ from the host's"
+    # the answers, as "ms DATA": SLCAN tIIILDD..MMMM against candump (S.UUUUUU) ... 7F1#DD..
+    tr '\r' '\n' <"$dir/can.slcan" | sed -n 's/^t7F1\([0-9]\)\(.*\)\(....\)$/\3 \2/p' |
+        while read -r ms d; do echo "$((0x$ms)) $d"; done >"$dir/answers.image"
+    sed -n 's/^(\([0-9]*\)\.\([0-9]\{3\}\).*) can0 7F1#\(.*\)$/\1 \2 \3/p' "$dir/host_can.log" |
+        awk '{ print ($1 * 1000 + $2) % 60000, $3 }' >"$dir/answers.host"
+    cmp -s "$dir/answers.image" "$dir/answers.host" || die "the image's XCP answers differ from the host's"
+    grep -o 'calibration crc32=[0-9]* from block [0-9]*' "$dir/stats" >"$dir/swaps.image"
+    grep -o 'calibration crc32=[0-9]* from block [0-9]*' "$dir/host.err" >"$dir/swaps.host"
+    cmp -s "$dir/swaps.image" "$dir/swaps.host" || die "the image swapped at other blocks than the host"
+    echo "rx: $n samples, $(wc -l <"$dir/answers.host") XCP answers, swaps $(sed 's/.* block //' "$dir/swaps.host" | tr '\n' ' ')the same on the QEMU image as on the host; estimates and frames equal"
+    ;;
 count)
     # The image in sync mode (no interrupt: the main loop calls the period's handler, then
     # bg_task_poll, so no call is ever preempted) under the plugin, once per function; every
@@ -211,6 +246,6 @@ count)
     rm -f "$dir/samples"
     ;;
 *)
-    die "usage: run.sh replay|bench|serve|flood|count REC DIR"
+    die "usage: run.sh replay|bench|serve|flood|rx|count REC DIR"
     ;;
 esac

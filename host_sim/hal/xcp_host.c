@@ -120,8 +120,7 @@ void xcp_host_turn(uint64_t k, const can_tx_t *tx)
         h.started = 1;
     }
     while (h.have && can_rx_sample(h.next_us, h.ref->pwm_hz) <= k) {
-        /* standard data frames only: what an SLCAN "t" line or the G474's filter passes */
-        if (h.next_dlc >= 0 && h.next.id <= 0x7FFu) {
+        if (can_rx_standard(&h.next, h.next_dlc)) {
             (void)xcp_port_rx(h.next.id, h.next.data, (uint32_t)h.next_dlc);
         }
         read_next();

@@ -19,6 +19,11 @@ unsigned long long can_rx_sample(unsigned long long t_us, uint32_t pwm_hz)
     return (t_us * pwm_hz + 999999ull) / 1000000ull;
 }
 
+int can_rx_standard(const can_frame_t *fr, int dlc)
+{
+    return dlc >= 0 && fr->id <= 0x7FFu;
+}
+
 void can_log_line(FILE *f, const can_frame_t *fr, uint32_t len, unsigned long long t_us)
 {
     unsigned i;

@@ -21,6 +21,10 @@ unsigned long long can_sample_us(unsigned long long sample, uint32_t pwm_hz);
  * the first whose time (can_sample_us) is t_us or later (docs/xcp.md, "On the host"). */
 unsigned long long can_rx_sample(unsigned long long t_us, uint32_t pwm_hz);
 
+/* A received frame a board's slave can be given: a standard data frame (what an SLCAN "t"
+ * line or the G474's filter passes), of can_reader_frame's dlc. */
+int can_rx_standard(const can_frame_t *fr, int dlc);
+
 /* One candump -l line of frame fr's first len data bytes (at most CAN_DLC) at time t_us.
  * Interface "can0". */
 void can_log_line(FILE *f, const can_frame_t *fr, uint32_t len, unsigned long long t_us);

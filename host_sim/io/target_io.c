@@ -34,6 +34,18 @@ int target_write_sample(FILE *f, const obs_sample_t *s, unsigned brake)
     return fwrite(s, 1, sizeof *s, f) == sizeof *s && fwrite(b, 1, 2, f) == 2 ? 0 : -1;
 }
 
+int target_write_rx(FILE *f, uint32_t sample, uint32_t id, uint32_t len, const uint8_t data[8])
+{
+    uint8_t b[TARGET_RX_BYTES];
+    const uint32_t w[3] = { sample, id, len };
+    unsigned i;
+    for (i = 0; i < 12u; i++) {
+        b[i] = (uint8_t)(w[i / 4u] >> (8u * (i % 4u)));
+    }
+    memcpy(b + 12, data, 8);
+    return fwrite(b, 1, sizeof b, f) == sizeof b ? 0 : -1;
+}
+
 void target_frames_open(target_frames_t *r, FILE *f)
 {
     memset(r, 0, sizeof *r);

@@ -25,6 +25,10 @@ int target_read_output(FILE *f, obs_output_t *o);
 int target_write_output(FILE *f, const obs_output_t *o);   /* 0 or -1 */
 /* One samples record: the converters' sample and the brake switch (HAL_BRAKE_*). 0 or -1. */
 int target_write_sample(FILE *f, const obs_sample_t *s, unsigned brake);
+/* One received-frames record (replay_rx_t of board/qemu_mps2_an386/replay.h): the sample after
+ * whose period it arrives, identifier, length, 8 data bytes; u32 little-endian. 0 or -1. */
+#define TARGET_RX_BYTES 20u
+int target_write_rx(FILE *f, uint32_t sample, uint32_t id, uint32_t len, const uint8_t data[8]);
 
 /* A telemetry capture, frame by frame (firmware/comm/frame.h): hunts for the sync, checks
  * version, length and CRC, resynchronises byte by byte after anything that fails, and counts

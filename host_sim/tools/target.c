@@ -7,6 +7,7 @@
  *   target csv     [--params FILE] --in OUTPUTS --out EST.csv
  *   target frames  --in OUTPUTS --out CAPTURE [--every N]  outputs -> telemetry frames
  *   target frames-check OUTPUTS CAPTURE                     each frame = its sample's output
+ *   target pack-rx [--params FILE] --in RX.log --out RX      received frames -> rx file
  *   target crc     [--params FILE]                          the calibration's CRC-32 (decimal)
  *
  * pack and host read the recording with the same reader (recording.h) and so the same
@@ -16,6 +17,9 @@
  * record index: a capture for testing the decoder without a board. frames-check reads a
  * capture strictly and checks every frame, field by field, against the output of the sample it
  * names (frames in increasing sample order, as a board sends them).
+ * pack-rx turns a candump log of received frames (replay --can-rx's) into the image's rx=
+ * records: each standard data frame with the sample after whose period it arrives
+ * (can_rx_sample), so that the image's slave gets it when the host's does.
  * compare prints the first differing record and field. Exit status: 0 done (compare: equal),
  * 1 outputs differ or cannot write, 2 bad input (FILE:LINE: field: why). */
 #include <stdio.h>
@@ -24,6 +28,7 @@
 
 #include "frame.h"
 #include "calibgen.h"
+#include "can_log.h"
 #include "cli.h"
 #include "estcsv.h"
 #include "params.h"
@@ -39,6 +44,7 @@ static const char usage[] =
     "       target csv     [--params FILE] --in OUTPUTS --out EST.csv\n"
     "       target frames  --in OUTPUTS --out CAPTURE [--every N]\n"
     "       target frames-check OUTPUTS CAPTURE\n"
+    "       target pack-rx [--params FILE] --in RX.log --out RX\n"
     "       target crc     [--params FILE]\n";
 
 typedef struct {
@@ -112,6 +118,41 @@ static int cmd_pack(cfg_t *c)
     }
     rec_close(rec);
     return finish_out(&o, rc, "pack failed");
+}
+
+static int cmd_pack_rx(cfg_t *c)
+{
+    outfile_t o;
+    can_reader_t r;
+    can_frame_t fr;
+    char why[256];
+    int dlc, got, rc = 0;
+    unsigned long long t_us;
+    FILE *f = fopen(c->in, "r");
+    if (f == NULL) {
+        perror(c->in);
+        return 2;
+    }
+    if (open_out(&o, c->out) != 0) {
+        fclose(f);
+        return 2;
+    }
+    can_reader_open(&r, f, c->in, NULL, c->calib.pwm_hz);
+    while ((got = can_reader_frame(&r, &fr, &dlc, &t_us, why, sizeof why)) == 1) {
+        if (can_rx_standard(&fr, dlc) &&
+            target_write_rx(o.f, (uint32_t)can_rx_sample(t_us, c->calib.pwm_hz), fr.id,
+                            (uint32_t)dlc, fr.data) != 0) {
+            fprintf(stderr, "%s: write error\n", c->out);
+            rc = 1;
+            break;
+        }
+    }
+    if (got < 0) {
+        fprintf(stderr, "%s:%s\n", c->in, why);
+        rc = 2;
+    }
+    fclose(f);
+    return finish_out(&o, rc, "pack-rx failed");
 }
 
 /* The host replay, as build/host/replay runs it; the hook writes each output as a record. */
@@ -379,6 +420,9 @@ int main(int argc, char **argv)
     }
     if (strcmp(cmd, "pack") == 0) {
         return cmd_pack(&c);
+    }
+    if (strcmp(cmd, "pack-rx") == 0) {
+        return cmd_pack_rx(&c);
     }
     if (strcmp(cmd, "host") == 0) {
         return cmd_host(&c);

@@ -19,12 +19,14 @@ printf '[motor]\nflux_wb = 0.07\n' >"$T/flux.params"
 "$H/replay" --in "$T/rec.bin" --out "$T/base.csv" --can-log "$T/base.log"
 "$H/replay" --params "$T/flux.params" --in "$T/rec.bin" --out "$T/new.csv"
 
-# the download's last DOWNLOAD at 1.0005 s (sample 20010, block 1000: first block 1001), page 0
-# at 2.49995 s (sample 49999, the last of block 2499, already closed: first block 2501)
+# the download's last DOWNLOAD at 1.00095 s (sample 20019, the last of block 1000, closed by
+# then: first block 1002), page 0 at 2.4999 s (sample 49998, block 2499: first block 2500); a
+# frame given to the slave one sample early moves the first, one sample late the second
+T_DL=1.00095 T_PAGE=2.4999
 one_run() {   # one_run NAME NM_FILE|- [replay options...]
     rn=$1 nm=$2
     shift 2
-    b=$("$PY" tests/xcp_rx.py script "$T/$rn.rx" "$nm" "$T/base.bin" "$T/new.bin" 1.0005 2.49995) || return 1
+    b=$("$PY" tests/xcp_rx.py script "$T/$rn.rx" "$nm" "$T/base.bin" "$T/new.bin" $T_DL $T_PAGE) || return 1
     set -- "$@" --in "$T/rec.bin" --out "$T/$rn.csv" --can-log "$T/$rn.log" --can-rx "$T/$rn.rx"
     "$H/replay" "$@" 2>"$T/$rn.err" || { cat "$T/$rn.err"; return 1; }
     # shellcheck disable=SC2086
@@ -47,7 +49,7 @@ printf '20004000 B xcp_view\n20004400 B xcp_cal_work\n08001000 R obs_calib\n0800
 ok "the same with the addresses of a board image's symbols (--xcp-syms)" one_run board "$T/board.nm" --xcp-syms "$T/board.nm"
 # the host map's script against the board map: the download misses the working page
 wrong() {
-    "$PY" tests/xcp_rx.py script "$T/wrong.rx" - "$T/base.bin" "$T/new.bin" 1.0005 2.49995 >/dev/null &&
+    "$PY" tests/xcp_rx.py script "$T/wrong.rx" - "$T/base.bin" "$T/new.bin" $T_DL $T_PAGE >/dev/null &&
         "$H/replay" --in "$T/rec.bin" --out "$T/wrong.csv" --can-log "$T/wrong.log" --can-rx "$T/wrong.rx" \
             --xcp-syms "$T/board.nm" 2>"$T/wrong.err" &&
         grep -q ' 7F1#FE24' "$T/wrong.log" && ! grep -q 'calibration crc32=.* from block 1001' "$T/wrong.err"
@@ -65,6 +67,19 @@ flood() {
 }
 ok "a flood at the bus's full rate: at most 2 commands a block answered, the estimates and their frames unchanged" flood
 sed -n 's/^\([0-9]* responses .*\)/  \1/p; s/^\([0-9]* frames received\)/  \1/p' "$T/out"
+# The same script for the QEMU image's addresses, on the image (run.sh rx: the frames by
+# semihosting, in sync mode, through the board's own loop): everything equal to the host's.
+if have "xcp on the host against the QEMU image" qemu-system-arm qemu-system-arm &&
+    have "xcp on the host against the QEMU image" arm-none-eabi-gcc gcc-arm-none-eabi; then
+    on_qemu() {
+        make -s BUILD="$BUILD" "$BUILD/qemu_mps2_an386/qemu_mps2_an386.elf" "$H/target" || return 1
+        arm-none-eabi-nm -S "$BUILD/qemu_mps2_an386/qemu_mps2_an386.elf" >"$T/image.nm"
+        "$PY" tests/xcp_rx.py script "$T/qemu.rx" "$T/image.nm" "$T/base.bin" "$T/new.bin" $T_DL $T_PAGE >/dev/null &&
+            env BUILD="$BUILD" RX="$T/qemu.rx" sh board/qemu_mps2_an386/run.sh rx "$T/rec.bin" "$T/qemu"
+    }
+    ok "the image's script on the QEMU image: estimates, frames, answers and swap blocks the host's" on_qemu
+    sed -n 's/^\(rx: .*\)/  \1/p' "$T/out"
+fi
 bad_line() {
     printf '(0000000000.100000) can0 7F0#FF00\n(0000000000.200000) can0 7F0#FF0\n' >"$T/bad.rx"
     "$H/replay" --in "$T/rec.bin" --out "$T/bad.csv" --can-rx "$T/bad.rx" 2>"$T/bad.err"
