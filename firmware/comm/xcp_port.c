@@ -1,4 +1,4 @@
-/* The XCP slave on a board (see xcp_port.h). */
+/* The XCP slave on a board and on the host (see xcp_port.h). */
 #include "xcp_port.h"
 
 #include <stddef.h>

@@ -1,7 +1,8 @@
 /* The XCP slave (firmware/comm/xcp.h) on a board: the memory it serves, the two calibration
- * pages and their swap, the events' latched views, and the pacing of its DTOs on the bus. The
- * same on every board; a board gives it the frames it receives on can_calib.xcp_cmd_id and a
- * function that sends a frame, and calls xcp_port_poll() from its background loop.
+ * pages and their swap, the events' latched views, the receive budget and the pacing of its
+ * DTOs on the bus. The same on every board and in the host's replay (replay --can-rx): the
+ * caller gives it the frames it receives, where each region is, a function that sends a frame
+ * and the DAQ clock, and calls xcp_port_poll() from its background loop.
  *
  * The objects an A2L addresses (calib --a2l reads their symbols): xcp_view, the outputs' view
  * (the last block's output, as latched for event 0); xcp_cal_work, the working page (the
