@@ -5,16 +5,7 @@
 # (a failure under REQUIRE_ALL=1).
 . tests/sh/lib.sh
 
-Q=$BUILD/qemu_mps2_an386
-QEMU=${QEMU:-qemu-system-arm}
-
-need() {   # need COMMAND PACKAGE: without it nothing here can run
-    have target_qemu "$1" "$2" && return 0
-    finish
-    exit $?
-}
-need "$QEMU" qemu-system-arm
-need arm-none-eabi-gcc gcc-arm-none-eabi
+need_qemu target_qemu
 
 IMAGES="$Q/hello.elf $Q/qemu_mps2_an386.elf $H/target $H/decode $H/replay $H/scenario"
 build() {   # build [make variables]: the images and the host tools the checks use
