@@ -19,8 +19,8 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 8u   /* 8: obs_est_calib_t fd_regen, dm_mot, dm_regen (gear losses both
-                                 * ways), trend_k (the grade's change in the mass update) */
+#define OBS_CALIB_VERSION 9u   /* 9: obs_est_calib_t sw_* (the brake switch's faults), watch_*
+                                 * (the RLS's self-watch) */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -129,6 +129,17 @@ typedef struct {
     est_k_t aw_th;           /* A per turn32: the wheel's acceleration from the rotor's travel over
                                 EST_AW_WIN blocks less that over the EST_AW_WIN before, 2 pi Rw / G
                                 / (EST_AW_WIN Tb)^2 2^-8 */
+    /* The brake-light switch's plausibility (est_switch.c) and the RLS's self-watch
+     * (est_watch.c). */
+    uint32_t sw_pressed_blocks;   /* blocks pressed while accelerating on the drive: stuck pressed */
+    uint32_t sw_stops;       /* friction stops read with the switch released: stuck released */
+    uint32_t sw_sig_blocks;  /* blocks of friction signature that make a stop of it */
+    uint32_t sw_edge_w;      /* blocks one edge of the switch adds to the chatter bucket */
+    uint32_t sw_edge_max;    /* the bucket beyond this (the blocks of one second): chatter */
+    int32_t watch_e;         /* A: an RLS error beyond this is implausible */
+    uint32_t watch_n;        /* RLS updates a condition stands before the reset; the grade
+                                updates a reset grade waits before it is valid again */
+    int32_t watch_lp;        /* P: the residual's low-pass factor, 1 - exp(-1 / watch_n) */
 } obs_est_calib_t;
 
 typedef struct {

@@ -1,6 +1,6 @@
 /* The friction brake (estimator.h est_brake_t, docs/estimator.md): its force from the vx
  * filter's disturbance, told by the brake switch, by the deceleration without one, and by the
- * regeneration's limits with series blending (regen_at_limit); the brakes' hold at rest; and
+ * regeneration's limits with series blending (est_regen_at_limit); the brakes' hold at rest; and
  * the grade carried on along its slope while the brake freezes the RLS (grade_carry). */
 #include "est_internal.h"
 
@@ -11,8 +11,7 @@
  * regeneration brakes at a limit, the force m regen_decel (at the estimated mass) or the power
  * regen_power, each less the margin. fd is the block's drive force (F), v the fused speed (V);
  * the power compares as -fd v (F V = Q24 W), without a division. */
-static uint32_t regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_t fd,
-                               int32_t v)
+uint32_t est_regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_t fd, int32_t v)
 {
     int32_t f_lim = est_mulk(s->mass.m, c->regen_m);
     int32_t fb = q31_sat(-(int64_t)fd);
@@ -93,7 +92,7 @@ void est_brake_step(est_state_t *s, const obs_est_calib_t *c, est_blk_t *b)
 {
     est_brake_t *bk = &s->brake;
     uint32_t sw = b->brake, was_braking = bk->braking;
-    if ((c->blend != 0u) && (regen_at_limit(s, c, b->fd, b->v) == 0u)) {
+    if ((c->blend != 0u) && (est_regen_at_limit(s, c, b->fd, b->v) == 0u)) {
         sw = EST_BRAKE_RELEASED;
     }
     if (sw != EST_BRAKE_UNKNOWN) {

@@ -69,9 +69,20 @@ uint32_t est_spin_on(est_slip_t *t, int32_t innov, int32_t v_pred);
 int32_t est_slip_fx(est_state_t *s, const obs_est_calib_t *c, const est_blk_t *b);
 void est_slip_load(est_slip_t *t, const obs_est_calib_t *c, int32_t m, int32_t fx, int32_t s_q30);
 
-/* est_brake.c: the friction brake's force and status (b->fb, b->fb_out, b->st), the grade
- * carried on under it. */
+/* est_switch.c: the brake switch's faults; from a fault on, b->brake is unknown and b->st has
+ * OBS_ST_FAULT_BRAKE_SWITCH. Before any seam reads the switch, with b->fd, b->v, b->d set. */
+void est_switch_step(est_state_t *s, const obs_est_calib_t *c, est_blk_t *b);
+
+/* est_brake.c: whether the regeneration brakes at a limit (series blending) at the drive force
+ * fd (F) and speed v (V); the friction brake's force and status (b->fb, b->fb_out, b->st), the
+ * grade carried on under it. */
+uint32_t est_regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_t fd, int32_t v);
 void est_brake_step(est_state_t *s, const obs_est_calib_t *c, est_blk_t *b);
+
+/* est_watch.c: the RLS's self-watch after each update, on its error e (A) and, when the mass
+ * updated, the mass's error *e1 (else NULL): the resets and their flag; the status bit. */
+void est_watch_rls(est_state_t *s, const obs_est_calib_t *c, int32_t e, const int32_t *e1);
+uint32_t est_watch_status(const est_watch_t *w);
 
 /* est_mass.c: the mass's consequences, the grade's; the sub-rate (mass and grade). */
 void est_set_mass(est_mass_t *x, const obs_est_calib_t *c);

@@ -3,6 +3,7 @@
  * unknowns (rls_update), on the sub-periods' sums of the drive force and the wheel's travel
  * (rls_block, which also hands each sub-period to the first launch's batch start, est_batch.c),
  * and the mass, its inverse and the grade from the unknowns (est_set_mass, est_set_grade). */
+#include <stddef.h>
 #include "est_internal.h"
 
 /* From the RLS unknowns x1 = m0 / M (M = m + dm) and x2 = (m / M) g (mu + sin(grade)): M and
@@ -47,7 +48,8 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     const int32_t a_lim = 0x0B000000;   /* |phi|, |z|, |e| <= 11 m/s^2 keep products in range */
     int32_t z = fx_clamp32(est_mulk(dv, c->z_dv), -a_lim, a_lim);
     int32_t phi = fx_clamp32(est_mulk(est_mulk(u_sum, c->u_win), c->phi_u), -a_lim, a_lim);
-    int32_t e, q, dphi, dz;
+    int32_t e, q, dphi, dz, e1 = 0;
+    const int32_t *e1_p = NULL;
 
     /* One error for both unknowns, before either moves (Vahidi's multiple forgetting). */
     e = fx_clamp32(z - fx_mul_asr_sat(x->x1, phi, EST_Q28_SH) + x->x2, -a_lim, a_lim);
@@ -73,8 +75,8 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
          * grade_carry_m of road, est_brake.c) at this speed, times the lag rls_mean_s */
         int32_t trend = est_mulk(fx_mul_asr_sat(x->x2 - fx_hi32(s->brake.x2_lp), v, EST_V_SH),
                                  c->trend_k);
-        int32_t e1 = fx_clamp32(dz + trend - fx_mul_asr_sat(x->x1, dphi, EST_Q28_SH), -a_lim,
-                                a_lim);
+        e1 = fx_clamp32(dz + trend - fx_mul_asr_sat(x->x1, dphi, EST_Q28_SH), -a_lim, a_lim);
+        e1_p = &e1;
         q = rls_q(&x->p1, phi2_p, c->lam1, c->p1_min, c->p1_max);
         /* dx1 (Q28) = q (P) dphi e1 (A * A / 2^24 = A) / 2^26 */
         x->x1 = fx_clamp32(x->x1 + fx_mul_asr_sat(q, fx_mul_asr_sat(dphi, e1, EST_A_SH),
@@ -90,6 +92,7 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     q = rls_q(&x->p2, (int64_t)x->p2, c->lam2, c->p2_min, c->p2_max);
     x->x2 = fx_clamp32(x->x2 - fx_mul_asr_sat(q, e, EST_Q30_SH), -c->x2_max, c->x2_max);
     est_set_grade(x, c);
+    est_watch_rls(s, c, e, e1_p);
 }
 
 /* A sub-period's end: its means into the rings, the batch start's step, and the update when the

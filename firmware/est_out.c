@@ -71,5 +71,5 @@ void est_out_step(est_state_t *s, const obs_est_calib_t *c, est_blk_t *b, est_re
     if (ms->updates >= c->conv_updates) {
         b->st |= OBS_ST_EST_CONVERGED;
     }
-    r->status = b->st;
+    r->status = b->st | est_watch_status(&s->watch);
 }

@@ -86,6 +86,8 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     }
     x->vx_at = 0u;
     x->vx_sum = 0;
+    s->sw = (est_switch_t){ 0u, 0u, 0u, 0u, 0u, 0, 0u, 0u, 0u };
+    s->watch = (est_watch_t){ 0u, 0u, 0u, 0u, 0u, 0, 0, 0u, 0u };
     if (s->ok != 0u) {
         const obs_est_calib_t *c = &cal->est;
         ms->x1 = c->x1_init;   /* m0 / (m0 + dm): m = m0 */
@@ -163,6 +165,7 @@ static void block_run(est_state_t *s, const obs_est_calib_t *c, int32_t tm_sum, 
     b.v = fx_hi32(s->vx.v);
     b.fair = est_mulk(fx_mul_asr_sat(b.v, q31_abs_sat(b.v), EST_V_SH), c->air);
     b.d = fx_hi32(s->vx.d);
+    est_switch_step(s, c, &b);
     if (c->slip_k.k != 0) {
         est_slip_block(s, c, &b);
     }

@@ -64,7 +64,8 @@ typedef struct {
 
 /* The status bits the estimator owns in an output when it is enabled. */
 #define EST_ST_MASK (OBS_ST_STANDSTILL | OBS_ST_VX_LIMIT | OBS_ST_EST_CONVERGED | \
-                     OBS_ST_BRAKING | OBS_ST_WHEEL_SLIP)
+                     OBS_ST_BRAKING | OBS_ST_WHEEL_SLIP | OBS_ST_EST_RESET | \
+                     OBS_ST_FAULT_BRAKE_SWITCH)
 
 /* The caller-owned state, one part per seam of the estimator (fields private to firmware/est*.c;
  * est_internal.h). */
@@ -151,12 +152,36 @@ typedef struct {
     uint32_t aw_at;
 } est_slip_t;
 
+/* The brake-light switch's plausibility (est_switch.c): its faults, latched until a reset. */
+typedef struct {
+    uint32_t fault;              /* OBS_ST_FAULT_BRAKE_SWITCH: the estimators take it as unknown */
+    uint32_t last, seen;         /* the last block's switch; whether there is one */
+    uint32_t pressed_n;          /* blocks pressed while accelerating on the drive, no brake seen */
+    uint32_t in_stop;            /* the regeneration at its limit since u0, released */
+    int32_t u0;                  /* A: the disturbance less x2 when it reached the limit */
+    uint32_t sig_n, stops;       /* blocks of this stop's friction signature released; stops so */
+    uint32_t chatter;            /* blocks: the edges' leaky bucket */
+} est_switch_t;
+
+/* The RLS watching itself (est_watch.c): updates in a row each condition has stood, the
+ * residual's mean, and the grade updates until a reset grade is valid again. */
+typedef struct {
+    uint32_t e_n, m_n, g_n, p1_n, p2_n;   /* error implausible, x1 or x2 at a bound, p1 or p2
+                                             at its floor with the residual high */
+    int32_t r, r1;               /* A: |e| low-passed over watch_n updates; the mass's |e1| over
+                                    watch_n mass updates */
+    uint32_t grade_wait;         /* OBS_ST_EST_RESET stands while > 0 */
+    uint32_t resets;             /* resets since init (for a master to read) */
+} est_watch_t;
+
 typedef struct {
     est_vx_t vx;
     est_mass_t mass;
     est_batch_t batch;
     est_brake_t brake;
     est_slip_t slip;
+    est_switch_t sw;
+    est_watch_t watch;
     uint32_t ok;                 /* an accepted and enabled calibration (estimator_init) */
 } est_state_t;
 

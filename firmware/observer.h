@@ -33,6 +33,12 @@ typedef struct {
 #define OBS_ST_BRAKING        0x00004000u /* friction braking (switch, or inferred without it) */
 #define OBS_ST_WHEEL_SLIP     0x00008000u /* implausible wheel acceleration (spin or lock): vx
                                             coasts on the model */
+/* Bit 12 and bit 29: the estimators' watch on themselves and on the brake-light switch
+ * (firmware/est_watch.c, firmware/est_switch.c; docs/estimator.md "Self-watch"). */
+#define OBS_ST_EST_RESET      0x00001000u /* the self-watch reset mass or grade: the grade (and,
+                                            until EST_CONVERGED again, the mass) not valid */
+#define OBS_ST_FAULT_BRAKE_SWITCH 0x20000000u /* the brake-light switch stuck or chattering:
+                                            the estimators run as if it were unknown */
 #define OBS_ST_VX_LIMIT       (1u << 6)  /* vx held at the edge of its full scale (the integral of
                                             ax left the envelope); ax is still reported */
 

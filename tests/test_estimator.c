@@ -9,6 +9,8 @@
 
 #include "check.h"
 #include "calibgen.h"
+#include "can_dbc.h"
+#include "can_msg.h"
 #include "estimator.h"
 #include "params.h"
 
@@ -214,7 +216,8 @@ static void mass_grade_case(void (*tweak)(params_t *))
 TEST(estimator_mass_from_minus_30_percent) { mass_grade_case(m0_1015); }
 TEST(estimator_mass_from_plus_50_percent) { mass_grade_case(m0_2175); }
 
-/* The bounds: a truth far outside [mass_min_ratio, mass_max_ratio] m0 ends at the bound. */
+/* The bounds: a truth far outside [mass_min_ratio, mass_max_ratio] m0 runs to the bound, and
+ * the self-watch (est_watch.c) resets it there to m0 every watch_s (2 s) of updates at it. */
 static void tight_bounds(params_t *p)
 {
     p->estimator_mass_min_ratio = 1300.0 / 1450.0;
@@ -224,15 +227,221 @@ static void tight_bounds(params_t *p)
 TEST(estimator_mass_bounds)
 {
     static bench_t b;
-    bench_init(&b, 2500.0, tight_bounds);
-    start_rolling(&b, 12.0);
-    run_drive(&b, 100.0, 0.0, NULL, NULL, NULL);
-    CHECK_NEAR(b.out.mass, 1600.0, 0.01);
-    bench_init(&b, 900.0, tight_bounds);
-    start_rolling(&b, 12.0);
-    run_drive(&b, 100.0, 0.0, NULL, NULL, NULL);
-    CHECK_NEAR(b.out.mass, 1300.0, 0.01);
+    double lo[2] = { 1450.0, 1300.0 }, hi[2] = { 1600.0, 1450.0 }, truth[2] = { 2500.0, 900.0 };
+    unsigned k;
+    for (k = 0; k < 2u; k++) {
+        double m_min = 1e9, m_max = 0.0;
+        unsigned i;
+        bench_init(&b, truth[k], tight_bounds);
+        start_rolling(&b, 12.0);
+        for (i = 0; i < 100000u; i++) {
+            bench_block(&b, drive_torque(&b));
+            m_min = fmin(m_min, b.out.mass);
+            m_max = fmax(m_max, b.out.mass);
+        }
+        /* between m0 (the reset) and the bound (within the output's rounding), at both */
+        CHECK(m_min > lo[k] - 0.5 && m_max < hi[k] + 0.5);
+        CHECK_NEAR(k == 0u ? m_max : m_min, k == 0u ? hi[k] : lo[k], 2.0);
+        CHECK(b.s.watch.resets >= 20u);
+    }
 }
+
+/* The pack of the estimates with the status st: the mass's and the grade's raw values. */
+static void can_na(const bench_t *b, uint32_t st, int32_t *mass_raw, int32_t *grade_raw)
+{
+    can_calib_t cc;
+    can_frame_t f;
+    obs_output_t o;
+    char err[256];
+    memset(&o, 0, sizeof o);
+    o.mass_q31 = b->r.mass_q31;
+    o.grade_q31 = b->r.grade_q31;
+    o.status = st;
+    CHECK(can_calib_build(&b->p, &b->fs, &cc, err, sizeof err) == 0);
+    can_pack(&f, CAN_MSG_mass, 0u, &o, &cc);
+    *mass_raw = (int32_t)(f.data[CAN_BYTE_mass] | (f.data[CAN_BYTE_mass + 1] << 8));
+    *grade_raw = can_raw16(&f, CAN_BYTE_grade);
+}
+
+/* The self-watch on a wrong params mass far outside the bounds (the truth 1.3 times their top,
+ * 2.6 times m0): the RLS runs the mass to the bound and holds it there, so the first reset
+ * comes watch_s (2 s, 100 RLS updates of 20 ms) after the first update that finds it within
+ * 1/64 of the bound; the mass climbs back and is reset again and again, never converges (not
+ * available on CAN from the first reset on), and the grade is flagged most of the time (each
+ * reset resets it too, and it is valid again watch_s after). */
+TEST(estimator_watch_mass_at_bound)
+{
+    static bench_t b;
+    double t_bound = -1.0, t_reset = -1.0;
+    unsigned i, flagged = 0u, conv = 0u, n = 0u;
+    int32_t mr, gr;
+    bench_init(&b, 3770.0, NULL);   /* m0 1450, bounds 725 .. 2900 */
+    for (i = 0; i < 60000u; i++) {
+        bench_block(&b, i < 15000u ? 150.0 * (12.0 - b.v) + 60.0 : drive_torque(&b));
+        if (t_bound < 0.0 && b.s.watch.m_n == 1u) {   /* the first update held at it */
+            t_bound = b.t;
+        }
+        if (t_reset < 0.0 && (b.out.flags & OBS_ST_EST_RESET) != 0u) {
+            t_reset = b.t;
+        }
+        if (t_reset >= 0.0) {
+            flagged += (b.out.flags & OBS_ST_EST_RESET) != 0u;
+            conv += (b.out.flags & OBS_ST_EST_CONVERGED) != 0u;
+            n++;
+        }
+    }
+    printf("note: mass at its bound from %.2f s, first reset %.2f s, %u resets, flagged %u of "
+           "%u blocks since\n", t_bound, t_reset, b.s.watch.resets, flagged, n);
+    /* 99 more updates 20 ms apart, then the result two blocks late */
+    CHECK(t_bound > 0.0 && t_reset > t_bound + 1.97 && t_reset < t_bound + 2.01);
+    CHECK(b.s.watch.resets >= 10u && flagged > n / 2u);
+    CHECK_EQ_INT(conv, 0u);
+    can_na(&b, b.out.flags, &mr, &gr);
+    CHECK_EQ_INT(mr, (int32_t)CAN_URAW_NA);
+    CHECK_EQ_INT(gr, CAN_RAW_NA);
+    can_na(&b, OBS_ST_EST_CONVERGED, &mr, &gr);   /* the same values valid: not NA */
+    CHECK(mr != (int32_t)CAN_URAW_NA && gr != CAN_RAW_NA);
+}
+
+/* A light car (500 kg, so that the bench's 300 N m climbs it) driving onto a grade beyond the
+ * bound (0.6 rad against 0.5: x2 stops at g (mu + sin 0.5)) from 30 s to 60 s, then 0.02 rad.
+ * The error left, (m / M) g (sin 0.6 - sin 0.5) = 0.8 m/s^2, is below watch_innovation_mps2:
+ * only the grade's bound resets it, watch_s after x2 reaches it; the mass stays. The flag
+ * stands while the grade is beyond, and clears watch_s of updates after it is back within (one
+ * sub-period window and the grade's settling, well under 1 s, plus watch_s). */
+static void light(params_t *p) { p->vehicle_mass_kg = 500.0; }
+
+static void grade_step_run(bench_t *b, double beyond, double *t_on, double *t_off, double *m_min,
+                           unsigned *before)
+{
+    unsigned i;
+    *t_on = *t_off = -1.0;
+    *m_min = 1e9;
+    *before = 0u;
+    bench_init(b, 500.0, light);
+    for (i = 0; i < 90000u; i++) {
+        double ff, tm;
+        b->grade = (b->t >= 30.0 && b->t < 60.0) ? beyond : 0.02;
+        ff = (b->m * 9.81 * (sin(b->grade) + 0.013)) * 0.43 / 8.75;
+        tm = ff + 150.0 * (12.0 - b->v) + 20.0 * sin(2.0 * 3.14159265 * 0.5 * b->t);
+        bench_block(b, tm > 300.0 ? 300.0 : (tm < -300.0 ? -300.0 : tm));
+        if ((b->out.flags & OBS_ST_EST_RESET) != 0u) {
+            *before += b->t < 30.0;
+            *t_on = *t_on < 0.0 ? b->t : *t_on;
+            *t_off = -1.0;
+        } else if (*t_on > 0.0 && *t_off < 0.0) {
+            *t_off = b->t;
+        }
+        if (b->t > 30.0) {
+            *m_min = fmin(*m_min, b->out.mass);
+        }
+    }
+}
+
+TEST(estimator_watch_grade_at_bound)
+{
+    static bench_t b;
+    double t_on, t_off, m_min;
+    unsigned before;
+    int32_t mr, gr;
+    grade_step_run(&b, 0.6, &t_on, &t_off, &m_min, &before);
+    printf("note: grade 0.6 rad from 30 s to 60 s: EST_RESET %.2f .. %.2f s, %u resets, mass "
+           "%.1f kg at least\n", t_on, t_off, b.s.watch.resets, m_min);
+    CHECK_EQ_INT(before, 0u);
+    CHECK(t_on > 32.0 && t_on < 33.0);
+    CHECK(t_off > 62.0 && t_off < 63.0);
+    CHECK(m_min > 500.0 * 0.97);                    /* the mass was not reset */
+    CHECK((b.out.flags & OBS_ST_EST_CONVERGED) != 0u);
+    can_na(&b, OBS_ST_EST_RESET | OBS_ST_EST_CONVERGED, &mr, &gr);
+    CHECK(mr != (int32_t)CAN_URAW_NA);
+    CHECK_EQ_INT(gr, CAN_RAW_NA);
+}
+
+/* The same at 0.9 rad: the error left, (m / M) g (sin 0.9 - sin 0.5) = 2.8 m/s^2, is beyond
+ * watch_innovation_mps2 (2), so the implausible innovation resets mass and grade both: the
+ * mass drops back to m0 (here the truth) and converges again (converged_s, 10 s of updates). */
+TEST(estimator_watch_innovation)
+{
+    static bench_t b;
+    double t_on, t_off, m_min;
+    unsigned before;
+    grade_step_run(&b, 0.9, &t_on, &t_off, &m_min, &before);
+    printf("note: grade 0.9 rad from 30 s to 60 s: EST_RESET %.2f .. %.2f s, %u resets\n", t_on,
+           t_off, b.s.watch.resets);
+    CHECK_EQ_INT(before, 0u);
+    CHECK(t_on > 32.0 && t_on < 33.0);
+    CHECK(t_off > 62.0 && t_off < 63.0);
+    CHECK(b.s.watch.resets >= 1u);
+    CHECK((b.out.flags & OBS_ST_EST_CONVERGED) != 0u);
+    CHECK_NEAR(b.out.mass, 500.0, 15.0);
+}
+
+/* A covariance collapsed at its floor (mass_cov_init = mass_cov_min = 1e-6: the mass cannot
+ * move) with the car 40 % heavier than m0: the mass's residual (its update's error) stands at
+ * 0.11 m/s^2 on average from about 10 s on (measured here: the misfit x1 0.59 against 0.41 on
+ * the deviations of the regressor from its mean), above a quarter of watch_innovation_mps2
+ * (0.3 here: 0.075), so watch_s after it has risen the covariance reopens (to mass_cov_max) and
+ * the mass is learned. No batch start (it would find the mass without the covariance). */
+static void collapsed(params_t *p)
+{
+    p->estimator_mass_cov_init = 1e-6;
+    p->estimator_mass_cov_min = 1e-6;
+    p->estimator_batch_s = 0.0;
+    p->estimator_watch_innovation_mps2 = 0.3;
+}
+
+TEST(estimator_watch_covariance_floor)
+{
+    static bench_t b;
+    double t_on = -1.0, m_at_on = 0.0;
+    unsigned i;
+    bench_init(&b, 1450.0 * 1.4, collapsed);
+    for (i = 0; i < 120000u; i++) {
+        bench_block(&b, drive_torque(&b));
+        if (t_on < 0.0 && (b.out.flags & OBS_ST_EST_RESET) != 0u) {
+            t_on = b.t;
+            m_at_on = b.out.mass;
+        }
+    }
+    printf("note: collapsed covariance: EST_RESET from %.2f s (mass %.1f kg then), %u resets, "
+           "mass at the end %.1f kg (truth %.1f)\n", t_on, m_at_on, b.s.watch.resets, b.out.mass,
+           1450.0 * 1.4);
+    CHECK(t_on > 8.0 && t_on < 16.0);
+    CHECK_NEAR(m_at_on, 1450.0, 30.0);   /* it had not moved */
+    CHECK_NEAR(b.out.mass / (1450.0 * 1.4), 1.0, 0.015);
+    CHECK((b.out.flags & (OBS_ST_EST_RESET | OBS_ST_EST_CONVERGED)) == OBS_ST_EST_CONVERGED);
+}
+
+/* Chatter (est_switch.c): an edge adds 1 / (Tb switch_chatter_hz) = 200 blocks to a bucket
+ * that leaks one a block and trips beyond 1000. The switch toggling every 50 blocks: 150 more
+ * per edge after the first's 200, beyond 1000 at the 7th edge, 300 blocks after the first.
+ * Toggling every 300 blocks (3.3 edges/s) it leaks faster than it fills: never. */
+static unsigned chatter_run(unsigned every, unsigned blocks)
+{
+    static bench_t b;
+    unsigned i, first = 0u;
+    bench_init(&b, 1450.0, NULL);
+    start_rolling(&b, 12.0);
+    for (i = 0; i < blocks; i++) {
+        b.brake = ((i / every) & 1u) ? EST_BRAKE_PRESSED : EST_BRAKE_RELEASED;
+        bench_block(&b, drive_torque(&b));
+        if (first == 0u && (b.out.flags & OBS_ST_FAULT_BRAKE_SWITCH) != 0u) {
+            first = i + 1u;
+        }
+    }
+    return first;
+}
+
+TEST(estimator_switch_chatter)
+{
+    unsigned fast = chatter_run(50u, 5000u), slow = chatter_run(300u, 60000u);
+    printf("note: chatter every 50 blocks: FAULT_BRAKE_SWITCH at block %u; every 300: %u\n", fast,
+           slow);
+    /* the 7th edge is at block 350 (the first at 50); the bit is out two blocks later */
+    CHECK(fast >= 350u && fast <= 353u);
+    CHECK_EQ_INT(slow, 0u);
+}
+
 
 /* The gating: below rls_min_speed_mps, and while braking plus brake_hold_s after it, mass and
  * grade do not move (bit for bit), however wrong they are (the grade not carried under the

@@ -64,6 +64,10 @@ void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *
     if ((m == (uint32_t)CAN_MSG_mass) && ((o->status & OBS_ST_EST_CONVERGED) == 0u)) {
         le_put16(&f->data[CAN_BYTE_mass], CAN_URAW_NA);
     }
+    /* The grade the self-watch reset is the params' until it has been learned again. */
+    if ((m == (uint32_t)CAN_MSG_grade) && ((o->status & OBS_ST_EST_RESET) != 0u)) {
+        le_put16(&f->data[CAN_BYTE_grade], (uint32_t)CAN_RAW_NA & 0xFFFFu);
+    }
     if (m == CAN_STATUS_MSG) {
         le_put32(&f->data[CAN_STATUS_BYTE], o->status);
     }

@@ -78,6 +78,9 @@ static const field_t cal_fields[] = {
     CAL_K(est.fz_a2) CAL_K(est.fz_h) CAL_K(est.o_vx) CAL_K(est.o_ax) CAL_K(est.o_f)
     CAL_K(est.o_fz) CAL_K(est.o_m) CAL_K(est.o_fb) CAL_K(est.o_grade) CAL_K(est.slip_k)
     CAL_K(est.slip_pk) CAL_K(est.slip_tbc) CAL(est.slip_rear, T_U32) CAL_K(est.aw_th)
+    CAL(est.sw_pressed_blocks, T_U32) CAL(est.sw_stops, T_U32) CAL(est.sw_sig_blocks, T_U32)
+    CAL(est.sw_edge_w, T_U32) CAL(est.sw_edge_max, T_U32) CAL(est.watch_e, T_S32)
+    CAL(est.watch_n, T_U32) CAL(est.watch_lp, T_S32)
     CAL(crc32, T_U32)
 };
 #define N_CAL (sizeof cal_fields / sizeof cal_fields[0])
@@ -131,6 +134,9 @@ static const inner_t inner[] = {
     EST_ROW(slip.wheel, T_S32, C_Q30, "the wheel's speed over the car's")
     EST_ROW(slip.r_slip, T_U32, C_Q15, "Ft / (peak Fz)")
     EST_ROW(slip.spin, T_U32, C_CNT, "the launch's wheel beyond its tyre's curve")
+    EST_ROW(sw.fault, T_U32, C_CNT, "the brake switch's fault (FAULT_BRAKE_SWITCH): taken as unknown")
+    EST_ROW(sw.stops, T_U32, C_CNT, "friction stops read with the brake switch released")
+    EST_ROW(watch.resets, T_U32, C_CNT, "the RLS self-watch's resets")
 };
 #define N_INNER (sizeof inner / sizeof inner[0])
 

@@ -50,6 +50,7 @@ static const struct {
     { OBS_ST_STANDSTILL, "STANDSTILL" },     { OBS_ST_ANGLE_JUMP, "ANGLE_JUMP" },
     { OBS_ST_SPEED_LIMIT, "SPEED_LIMIT" },
     { OBS_ST_VX_LIMIT, "VX_LIMIT" },         { OBS_ST_EST_CONVERGED, "EST_CONVERGED" },
+    { OBS_ST_EST_RESET, "EST_RESET" },
     { OBS_ST_BRAKING, "BRAKING" },           { OBS_ST_WHEEL_SLIP, "WHEEL_SLIP" },
     { OBS_ST_CALIB_VERSION, "CALIB_VERSION" },
     { OBS_ST_CALIB_CRC, "CALIB_CRC" },       { OBS_ST_CALIB_RANGE, "CALIB_RANGE" },
@@ -59,7 +60,8 @@ static const struct {
     { OBS_ST_FAULT_OVERCURRENT, "FAULT_OVERCURRENT" },
     { OBS_ST_FAULT_ANGLE_JUMP, "FAULT_ANGLE_JUMP" },
     { OBS_ST_FAULT_ANGLE_STUCK, "FAULT_ANGLE_STUCK" },
-    { OBS_ST_FAULT_INDEX, "FAULT_INDEX" },   { OBS_ST_INVALID, "INVALID" },
+    { OBS_ST_FAULT_INDEX, "FAULT_INDEX" },
+    { OBS_ST_FAULT_BRAKE_SWITCH, "FAULT_BRAKE_SWITCH" }, { OBS_ST_INVALID, "INVALID" },
 };
 
 /* The estimates-CSV column and unit of a CAN signal (its SIGNALS name). */
@@ -218,7 +220,8 @@ int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
           "sample; a capture's time stamp is that sample's time. Not available: the raw value "
           "-32768 of a signed signal, 65535 of an unsigned one (each signal's value table; "
           "GenSigStartValue, what a receiver assumes before the first frame). The controller "
-          "sends it for the mass until the estimator has converged (flags EST_CONVERGED); the "
+          "sends it for the mass until the estimator has converged (flags EST_CONVERGED), and for "
+          "the grade while the estimator's self-watch has reset it (flags EST_RESET); the "
           "other estimates are always sent. The rotor flux is not estimated yet: no signal "
           "carries it.", f);
     fprintf(f, " XCP on CAN (ASAM MCD-1 XCP 1.x, described by the A2L of make a2l, not here): the "
@@ -238,7 +241,9 @@ int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
         fprintf(f, "CM_ SG_ %lu %s \"%s%s\";\n", (unsigned long)(base_id + sig_msg[i]),
                 sig_col[sig_index(i)], sig_comment[i],
                 i == CAN_SIG_mass ? "; not available until the estimator has converged (flags "
-                                    "EST_CONVERGED)" : "");
+                                    "EST_CONVERGED)"
+                : (i == CAN_SIG_grade ? "; not available while the self-watch's reset stands "
+                                        "(flags EST_RESET)" : ""));
     }
     fprintf(f, "CM_ SG_ %lu flags \"Status word: OBS_ST_* bits (docs/signals.md); bits 0..15 "
             "the observer's, 16..31 the fault diagnosis'. The value table names each bit.\";\n",

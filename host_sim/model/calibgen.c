@@ -123,6 +123,11 @@ static void kalman_gain(double tb, double sv, double sa, double sd, double *k1, 
     }
 }
 
+/* A stop counts as friction read with the brake switch released once its signature (the
+ * regeneration at its limit and an unexplained deceleration, est_switch.c) has stood this long:
+ * a block or two of it may be the filter's noise at the limit. */
+#define SWITCH_SIGNATURE_S 0.25
+
 /* The estimators' constants (calib.h obs_est_calib_t) and the full scales of mass, grade and
  * brake force. */
 static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_t *fs, char *err,
@@ -255,6 +260,14 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     c->s_x2 = est_k(64.0 / g);
     c->fz_a2 = est_k(p->vehicle_cg_to_rear_axle_m / l);
     c->fz_h = est_k(p->vehicle_cg_height_m / l);
+    c->sw_pressed_blocks = (uint32_t)llround(p->estimator_switch_pressed_s / tb);
+    c->sw_stops = (uint32_t)p->estimator_switch_stops;
+    c->sw_sig_blocks = (uint32_t)llround(SWITCH_SIGNATURE_S / tb);
+    c->sw_edge_max = (uint32_t)llround(1.0 / tb);
+    c->sw_edge_w = (uint32_t)llround(1.0 / (tb * p->estimator_switch_chatter_hz));
+    c->watch_e = (int32_t)llround(p->estimator_watch_innovation_mps2 * 16777216.0);
+    c->watch_n = (uint32_t)fmax(1.0, floor(p->estimator_watch_s / (decim * tb) + 0.5));
+    c->watch_lp = (int32_t)llround((1.0 - exp(-1.0 / (double)c->watch_n)) * 1073741824.0);
     fs->mass = readable_above(m_hi);
     fs->grade = readable_above(0.5);
     fs->fbrake = readable_above(2.0 * g * m_hi);

@@ -19,7 +19,8 @@
     S(p1_min) S(p1_max) S(p1_init) S(p2_min) S(p2_max) S(p2_init) S(exc_lp) S(exc_min) K(trend_k)       \
     U(batch_n) S(batch_lam) K(psi_a) K(u_mom) U(th_k) K(th_wm) K(v_th)                                \
     U(conv_updates) S(brake_det) S(carry_inv) S(carry_max) U(rest_blocks) U(blend) K(regen_m) S(regen_w) K(z_dv) K(u_mean) K(u_win) K(phi_u) K(mg) K(s_x2)   \
-    K(fz_a2) K(fz_h) K(o_vx) K(o_ax) K(o_f) K(o_fz) K(o_m) K(o_fb) K(o_grade) K(slip_k) K(slip_pk) K(slip_tbc) U(slip_rear) K(aw_th)
+    K(fz_a2) K(fz_h) K(o_vx) K(o_ax) K(o_f) K(o_fz) K(o_m) K(o_fb) K(o_grade) K(slip_k) K(slip_pk) K(slip_tbc) U(slip_rear) K(aw_th) \
+    U(sw_pressed_blocks) U(sw_stops) U(sw_sig_blocks) U(sw_edge_w) U(sw_edge_max) S(watch_e) U(watch_n) S(watch_lp)
 
 /* Fill `c` (version and CRC set) and `fs` from validated params. Returns 0, or -1 with
  * "key: why" in err (e.g. a coefficient that cannot be represented in its format). */
