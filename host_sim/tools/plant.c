@@ -23,7 +23,7 @@
 static void usage(FILE *f)
 {
     fputs("usage: plant [--params FILE] (--cycle FILE | --builtin) (--out REC | --bench)\n"
-          "             [--duration S] [--grade FILE]\n"
+          "             [--duration S] [--grade FILE] [--brake-stuck V@T]\n"
           "  --cycle FILE   drive cycle: time_s,speed_mps CSV or EPA *col.txt\n"
           "  --builtin      the built-in drive profile instead\n"
           "  --out REC      recording: *.bin binary, else CSV (- = CSV, -.bin = binary on stdout)\n"
@@ -31,6 +31,8 @@ static void usage(FILE *f)
           "  --duration S   stop after S seconds of the cycle\n"
           "  --grade FILE   road grade profile: distance_m,grade_pct CSV (replaces the\n"
           "                 built-in hills of [road] grade_amplitude_pct, which must be 0)\n"
+          "  --brake-stuck V@T  the recording's brake switch reads V (0 or 1) from T s on\n"
+          "                 (a stuck switch; the plant's truth is unchanged)\n"
           "The summary (tracking error, SOC, energy balance, speed) goes to stderr.\n", f);
 }
 
@@ -38,6 +40,8 @@ typedef struct {
     const char *params_path, *cycle_path, *out_path, *grade_path;
     int builtin, bench;
     double duration_s;
+    int stuck;           /* --brake-stuck: the switch's value from stuck_s on, or -1 */
+    double stuck_s;
 } cfg_t;
 
 static int parse_args(int argc, char **argv, cfg_t *c)
@@ -45,6 +49,7 @@ static int parse_args(int argc, char **argv, cfg_t *c)
     int i;
     memset(c, 0, sizeof *c);
     c->duration_s = -1.0;
+    c->stuck = -1;
     for (i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has_val = i + 1 < argc;
@@ -62,6 +67,15 @@ static int parse_args(int argc, char **argv, cfg_t *c)
             c->out_path = argv[++i];
         } else if (has_val && strcmp(a, "--grade") == 0) {
             c->grade_path = argv[++i];
+        } else if (has_val && strcmp(a, "--brake-stuck") == 0) {
+            const char *v = argv[++i];
+            char *end;
+            c->stuck_s = (v[0] == '0' || v[0] == '1') && v[1] == '@' ? strtod(v + 2, &end) : -1.0;
+            if (c->stuck_s < 0.0 || v[2] == '\0' || *end != '\0') {
+                fprintf(stderr, "plant: --brake-stuck: want 0@T or 1@T (T >= 0 s): %s\n", v);
+                return -1;
+            }
+            c->stuck = v[0] - '0';
         } else if (has_val && strcmp(a, "--duration") == 0) {
             char *end;
             c->duration_s = strtod(argv[++i], &end);
@@ -345,6 +359,9 @@ int main(int argc, char **argv)
             cycle_eval(&cyc, t, &v, &a);   /* the driver reads the cycle at its own rate */
         }
         plant_step(pl, v, a, &s, &tr);
+        if (cfg.stuck >= 0 && t >= t0 + cfg.stuck_s) {
+            tr.brake = (double)cfg.stuck;
+        }
         summary_add(&sum, &tr, t);
         if (w != NULL) {
             truth_values(&tr, vals);

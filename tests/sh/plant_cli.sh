@@ -139,4 +139,16 @@ printf '[road]\ngrade_amplitude_pct = 5\n' >"$T/hills.ini"
 ok "plant: a grade file and the built-in hills -> FILE:LINE: key" \
     expect2 "hills.ini:2: road.grade_amplitude_pct" "$T/o9.bin" "$P" --params "$T/hills.ini" --cycle "$FTP" --grade "$T/g.csv" --out "$T/o9.bin"
 
+# A stuck brake switch: FTP-75 starts at rest, held by the brake (the switch 1); stuck at 0 from
+# 1 s, the recording's switch is 1 before and 0 from then on.
+stuck_run() {
+    "$P" --cycle "$FTP" --duration 2 --brake-stuck 0@1 --out "$T/stuck.csv" 2>"$T/stuck.err" || { cat "$T/stuck.err"; return 1; }
+    awk -F, '/^#/ { next } $1 == "t_s" { for (i = 1; i <= NF; i++) if ($i == "brake") c = i; next }
+        { if (($1 < 1.0) != ($c == 1)) bad++; n++ }
+        END { if (c == "" || n < 40000 || bad) { print "brake column " c ", " n " rows, " bad + 0 " wrong"; exit 1 } }' "$T/stuck.csv"
+}
+ok "plant --brake-stuck 0@1: the recording's switch 1 before 1 s (the hold), 0 from then" stuck_run
+ok "plant: a bad --brake-stuck -> exit 2" \
+    expect2 "--brake-stuck" "$T/o10.bin" "$P" --cycle "$FTP" --brake-stuck 2@1 --out "$T/o10.bin"
+
 finish

@@ -16,7 +16,7 @@ need() {   # need COMMAND PACKAGE: without it nothing here can run
 need "$QEMU" qemu-system-arm
 need arm-none-eabi-gcc gcc-arm-none-eabi
 
-IMAGES="$Q/hello.elf $Q/qemu_mps2_an386.elf $H/target $H/decode $H/replay $H/scenario"
+IMAGES="$Q/hello.elf $Q/qemu_mps2_an386.elf $H/target $H/decode $H/replay $H/scenario $H/plant"
 build() {   # build [make variables]: the images and the host tools the checks use
     # shellcheck disable=SC2086
     make -s BUILD="$BUILD" "$@" $IMAGES
@@ -98,6 +98,26 @@ brake_replay() {
     grep -q ' brake_pressed=1600 ' "$T/rb/stats" || { cat "$T/rb/stats"; echo "want brake_pressed=1600"; return 1; }
 }
 ok "brake switch: packed as the 6th word, read by the image's HAL (1600 of 4000 pressed)" brake_replay
+
+# The switch stuck pressed from 2 s of a launch at 1.27 m/s^2 (build/host/plant --brake-stuck):
+# the image bit for bit as the host, and OBS_ST_FAULT_BRAKE_SWITCH (bit 29, the top hex digit's
+# 2) first after switch_pressed_s (2 s) of the acceleration pressed: at 4.0 s plus the two blocks
+# of the results' latency, never before 2 s, and standing from then on.
+printf 'time_s,speed_mps\n0,0\n0.5,0\n6,7\n' >"$T/launch.csv"
+stuck_replay() {
+    "$H/plant" --cycle "$T/launch.csv" --duration 5 --brake-stuck 1@2 --out "$T/stuck.bin" 2>"$T/stuck.log" ||
+        { tail -n 3 "$T/stuck.log"; return 1; }
+    QEMU_TIMEOUT=300 sh board/qemu_mps2_an386/run.sh replay "$T/stuck.bin" "$T/rs" >"$T/rs.log" 2>&1 ||
+        { tail -n 5 "$T/rs.log"; return 1; }
+    awk -F, 'function hx(d) { return index("0123456789abcdef", tolower(d)) - 1 }
+        NR == 1 { for (i = 1; i <= NF; i++) if ($i == "flags") c = i; next }
+        { on = int(hx(substr($c, 3, 1)) / 2) % 2 }
+        on && first == "" { first = $1 }
+        !on && first != "" { back++ }
+        END { if (first == "" || first < 4.0 || first > 4.1 || back > 0) { print "bit 29 first at " first ", cleared on " back + 0 " rows after"; exit 1 }
+              print "  stuck pressed: FAULT_BRAKE_SWITCH from " first " s (QEMU image)" }' "$T/rs/target.csv"
+}
+ok "brake switch stuck pressed at 2 s: QEMU bit-identical, FAULT_BRAKE_SWITCH from 4.0-4.1 s on" stuck_replay
 
 # The comparators must see a change: one byte of record 101's vx, one byte inside a frame.
 flip() {   # flip FILE OFFSET: change one byte
