@@ -48,7 +48,7 @@ static void rls_update(est_state_t *s, const obs_est_calib_t *c, int32_t dv, int
     const int32_t a_lim = 0x0B000000;   /* |phi|, |z|, |e| <= 11 m/s^2 keep products in range */
     int32_t z = fx_clamp32(est_mulk(dv, c->z_dv), -a_lim, a_lim);
     int32_t phi = fx_clamp32(est_mulk(est_mulk(u_sum, c->u_win), c->phi_u), -a_lim, a_lim);
-    int32_t e, q, dphi, dz, e1 = 0;
+    int32_t e, q, dphi, dz, e1;
     const int32_t *e1_p = NULL;
 
     /* One error for both unknowns, before either moves (Vahidi's multiple forgetting). */

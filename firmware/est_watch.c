@@ -9,7 +9,17 @@
 /* n + 1 while cond holds, else 0. */
 static uint32_t run_of(uint32_t n, uint32_t cond)
 {
-    return (cond != 0u) ? (n + 1u) : 0u;
+    uint32_t r = 0u;
+    if (cond != 0u) {
+        r = n + 1u;
+    }
+    return r;
+}
+
+/* 1 if a condition has stood n updates in a row, the watch's span. */
+static uint32_t stood(const obs_est_calib_t *c, uint32_t n)
+{
+    return (n >= c->watch_n) ? 1u : 0u;
 }
 
 /* The mass: back to the params' (val) or only its covariance reopened, the count from 0. */
@@ -41,7 +51,7 @@ void est_watch_rls(est_state_t *s, const obs_est_calib_t *c, int32_t e, const in
     est_watch_t *w = &s->watch;
     est_mass_t *x = &s->mass;
     const int32_t ae = q31_abs_sat(e), high = c->watch_e / 4;
-    uint32_t m_val, m_cov, g_val, g_cov, hit;
+    uint32_t m_val, m_cov, g_val, g_cov;
     w->r += fx_mul_asr_sat(ae - w->r, c->watch_lp, EST_Q30_SH);
     if (e1 != NULL) {
         w->r1 += fx_mul_asr_sat(q31_abs_sat(*e1) - w->r1, c->watch_lp, EST_Q30_SH);
@@ -63,12 +73,11 @@ void est_watch_rls(est_state_t *s, const obs_est_calib_t *c, int32_t e, const in
     } else {
         /* no reset stands */
     }
-    hit = (w->e_n >= c->watch_n) ? 1u : 0u;
     /* x2 takes up what a wrong mass leaves (one equation): a mass reset resets the grade */
-    m_val = hit | ((w->m_n >= c->watch_n) ? 1u : 0u);
-    m_cov = m_val | ((w->p1_n >= c->watch_n) ? 1u : 0u);
-    g_val = m_val | ((w->g_n >= c->watch_n) ? 1u : 0u);
-    g_cov = g_val | m_cov | ((w->p2_n >= c->watch_n) ? 1u : 0u);
+    m_val = stood(c, w->e_n) | stood(c, w->m_n);
+    m_cov = m_val | stood(c, w->p1_n);
+    g_val = m_val | stood(c, w->g_n);
+    g_cov = g_val | m_cov | stood(c, w->p2_n);
     if (m_cov != 0u) {
         mass_reset(x, c, m_val);
     }
