@@ -412,6 +412,42 @@ TEST(estimator_watch_covariance_floor)
     CHECK((b.out.flags & (OBS_ST_EST_RESET | OBS_ST_EST_CONVERGED)) == OBS_ST_EST_CONVERGED);
 }
 
+/* The grade's covariance collapsed at its floor (grade_cov_init = grade_cov_min = 1e-5, no
+ * forgetting, so that it stays there) and a grade step of 0.1 rad at 30 s: x2 cannot follow,
+ * the error stays at about (m / M) g sin 0.1, 0.93 m/s^2 (below watch_innovation_mps2), once
+ * the window (10 sub-periods, 0.2 s) has the step in full, and its mean over watch_n = 100
+ * updates, e (1 - exp(-n / 100)), passes a quarter of the threshold (0.5) after n = 77 updates
+ * (e = 0.93) to 100 (e = 0.79, the share of the step the speed loop's torque shows at once);
+ * 100 updates later (watch_s) the covariance reopens: the flag at 30 + (10 + 177 .. 200) x
+ * 0.02 = 33.7 .. 34.2 s (measured 34.04). The grade is then learned, once. */
+static void grade_collapsed(params_t *p)
+{
+    p->estimator_grade_cov_init = 1e-5;
+    p->estimator_grade_cov_min = 1e-5;
+    p->estimator_rls_grade_forgetting = 1.0;
+}
+
+TEST(estimator_watch_grade_covariance_floor)
+{
+    static bench_t b;
+    double t_on = -1.0;
+    unsigned i;
+    bench_init(&b, 1450.0, grade_collapsed);
+    for (i = 0; i < 60000u; i++) {
+        b.grade = b.t >= 30.0 ? 0.1 : 0.0;
+        bench_block(&b, drive_torque(&b));
+        if (t_on < 0.0 && (b.out.flags & OBS_ST_EST_RESET) != 0u) {
+            t_on = b.t;
+        }
+    }
+    printf("note: collapsed grade covariance, a step of 0.1 rad at 30 s: EST_RESET from %.2f s, "
+           "%u resets, grade at the end %.4f rad\n", t_on, b.s.watch.resets, b.out.grade);
+    CHECK(t_on > 33.7 && t_on < 34.2);
+    CHECK_EQ_INT(b.s.watch.resets, 1u);
+    CHECK_NEAR(b.out.grade, 0.1, 0.005);
+    CHECK((b.out.flags & OBS_ST_EST_RESET) == 0u);
+}
+
 /* Chatter (est_switch.c): an edge adds 1 / (Tb switch_chatter_hz) = 200 blocks to a bucket
  * that leaks one a block and trips beyond 1000. The switch toggling every 50 blocks: 150 more
  * per edge after the first's 200, beyond 1000 at the 7th edge, 300 blocks after the first.
