@@ -161,19 +161,32 @@ void diag_init(diag_state_t *s, const obs_calib_t *c, uint32_t st, const diag_po
     derive(s, c);
     s->calib_st = st;
     s->pos = pos;
+    s->latched = 0u;
     diag_reset(s);
 }
 
 void diag_set_calib(diag_state_t *s, const obs_calib_t *c)
 {
+    s->calib_st = 0u;   /* accepted: nothing to report of it (diag_refuse's bits go) */
     derive(s, c);
+}
+
+void diag_refuse(diag_state_t *s, uint32_t st)
+{
+    s->calib_ok = s;    /* no calibration lies here: every step refuses, the background rests */
+    s->calib_st = st;
+}
+
+void diag_note(diag_state_t *s, uint32_t bits)
+{
+    s->latched = (s->latched & ~OBS_ST_CALIB_FALLBACK) | (bits & OBS_ST_CALIB_FALLBACK);
 }
 
 void diag_reset(diag_state_t *s)
 {
     uint32_t k;
     uint32_t x;
-    s->latched = 0u;
+    s->latched &= OBS_ST_CALIB_FALLBACK;   /* the note outlasts a restart of the detectors */
     s->clip_run = 0u;
     s->oc_run = 0u;
     s->isum_score = 0u;
@@ -229,7 +242,7 @@ void diag_blk_reset(diag_blk_t *b)
 
 void diag_clear(diag_state_t *s)
 {
-    s->latched = 0u;
+    s->latched &= OBS_ST_CALIB_FALLBACK;   /* a note, not a fault to acknowledge */
 }
 
 uint32_t diag_status(const diag_state_t *s)
@@ -1071,7 +1084,8 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
             blk->isum = s->latched & OBS_ST_FAULT_ISUM;
         }
         if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
-            out->status |= s->latched | OBS_ST_INVALID;
+            const uint32_t lat = s->latched;
+            out->status |= lat | (((lat & OBS_ST_FAULT_ALL) != 0u) ? OBS_ST_INVALID : 0u);
         }
     }
 }

@@ -12,7 +12,8 @@
  * detectors (with observer_reset()).
  *
  * diag_step ORs into out->status: the latched fault bits below (bits 16..31; 0..15 are the
- * observer core's) and OBS_ST_INVALID while any of them stands. A fault bit stays set until
+ * observer core's) and OBS_ST_INVALID while any of them stands (the notes, diag_note, go
+ * without it). A fault bit stays set until
  * diag_clear() even when its cause goes away; a cause that persists latches it again. The
  * calibration bits are never cleared: a calibration does not heal while running. The
  * estimates themselves are left as computed: OBS_ST_INVALID says not to trust them. */
@@ -34,6 +35,9 @@
 #define OBS_ST_FAULT_ANGLE_JUMP  0x04000000u  /* angle step beyond the speed/acceleration envelope */
 #define OBS_ST_FAULT_ANGLE_STUCK 0x08000000u  /* angle frozen while the current vector turns */
 #define OBS_ST_FAULT_INDEX    0x10000000u  /* angle count past one turn: encoder index lost */
+/* Not a fault: the running calibration is the flash page again, the working page having failed
+ * its run-time check (firmware/task/calib_scan.h); the estimates are valid. */
+#define OBS_ST_CALIB_FALLBACK 0x40000000u
 #define OBS_ST_INVALID        0x80000000u  /* estimates invalid: any bit of OBS_ST_DIAG_ALL stands */
 
 #define OBS_ST_FAULT_OPEN (OBS_ST_FAULT_OPEN_A | OBS_ST_FAULT_OPEN_B | OBS_ST_FAULT_OPEN_C)
@@ -191,6 +195,13 @@ void diag_reset(diag_state_t *s);
  * latched or under way stays (the PWM task swaps calibrations between two blocks). */
 void diag_set_calib(diag_state_t *s, const obs_calib_t *c);
 void diag_clear(diag_state_t *s);
+/* The running calibration failed its run-time check: from now on every step reports st and
+ * OBS_ST_INVALID, as for a calibration refused at init, and the background half rests, until
+ * diag_set_calib() gives it another. */
+void diag_refuse(diag_state_t *s, uint32_t st);
+/* The notes every step reports beside the faults, without OBS_ST_INVALID: bits, of
+ * OBS_ST_CALIB_FALLBACK (0: none). They outlast diag_clear and diag_reset. */
+void diag_note(diag_state_t *s, uint32_t bits);
 
 /* A slot's part as the task resets it (at init, with the block counter). */
 void diag_blk_reset(diag_blk_t *b);

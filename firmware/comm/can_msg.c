@@ -43,9 +43,17 @@ static int32_t to_raw(q31_t v, int32_t k, uint32_t shift, uint32_t u)
     return (r > hi) ? hi : ((r < lo) ? lo : r);
 }
 
+/* A signal's "not available" raw value (can_msg.h), as its 16 bits. */
+static uint32_t raw_na(uint32_t u)
+{
+    return (u != 0u) ? CAN_URAW_NA : 0x8000u;   /* CAN_RAW_NA's two's complement */
+}
+
 void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *o,
               const can_calib_t *c)
 {
+    /* No calibration runs (refused at init, or by the run-time check): nothing is estimated. */
+    const uint32_t na = o->status & OBS_ST_CALIB_INVALID;
     uint32_t i;
     f->id = c->base_id + m;
     for (i = 0; i < CAN_DLC; i++) {
@@ -55,7 +63,7 @@ void can_pack(can_frame_t *f, uint32_t m, uint32_t counter, const obs_output_t *
     /* Q15 fields times 2^16 are Q31 (|q15| <= 2^15: the product fits). */
 #define CAN_PACK_SIGNAL(name, field, q, msg, byte, u, factor, comment)                        \
     if (m == (uint32_t)(msg)) {                                                               \
-        le_put16(&f->data[byte],                                                             \
+        le_put16(&f->data[byte], (na != 0u) ? raw_na(u) :                                     \
                   (uint32_t)to_raw((q31_t)o->field * q_scale((uint32_t)(q)),                  \
                                    c->k[CAN_SIG_##name], c->shift[CAN_SIG_##name], (u)));     \
     }

@@ -10,7 +10,9 @@
  *   bytes 2..7  signals, 16-bit raw values (or the 32-bit status word), fixed SI scaling:
  *               value = raw * factor, independent of the params (the full scales, which
  *               depend on them, enter only through can_calib_t); signed -32767..32767 or
- *               unsigned 0..65534, the value beyond (-32768, 65535) "not available"
+ *               unsigned 0..65534, the value beyond (-32768, 65535) "not available": every
+ *               signal's while no calibration runs (OBS_ST_CALIB_INVALID), the mass's until
+ *               the estimator has converged
  * The identifier of message m is can.base_id + m (params). All messages of one cycle hold the
  * same sample and carry the same counter value. */
 #ifndef CAN_MSG_H

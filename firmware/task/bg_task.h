@@ -54,6 +54,10 @@ uint32_t bg_task_poll(void);
 /* The background work of block k, in order; bg_task_poll() calls it once per closed block. */
 void bg_task_run(uint32_t k);
 
+/* Whole passes of the run-time calibration check that matched, since it last started on the
+ * running calibration (firmware/task/calib_scan.h). */
+uint32_t bg_task_calib_passes(void);
+
 /* Blocks run so far, and runs that started too late (see above). */
 uint32_t bg_task_done(void);
 uint32_t bg_task_overruns(void);

@@ -39,6 +39,12 @@ static volatile uint32_t blocks;   /* blocks closed (bg_task.h) */
 static const obs_calib_t *volatile calib_next;
 static volatile uint32_t calib_from;   /* the first block run with isr.calib */
 static volatile uint32_t swaps;
+/* The run-time check's requests (pwm_task_calib_fail): OBS_ST_CALIB_* bits to refuse the
+ * running calibration with at the next close (0: none), and the refusals so far. */
+static volatile uint32_t refuse_st;
+static volatile uint32_t refusals;
+static const obs_calib_t *home;   /* the calibration init accepted (a board's flash page) */
+static uint32_t est_on;           /* est_task_init's answer for it */
 
 /* Block b's slot becomes the current one. */
 static void slot_start(uint32_t b)
@@ -56,6 +62,8 @@ void pwm_task_init(const obs_calib_t *c)
     diag_init(&pwm_task_diag, ok, st, &isr.pos);
     isr.calib = ok;
     isr.est_enabled = est_task_init(ok);
+    home = ok;
+    est_on = isr.est_enabled;
     for (i = 0u; i < 2u; i++) {
         est_task_slot_reset(ok, &pwm_task_slot[i].est);
         diag_blk_reset(&pwm_task_slot[i].diag);
@@ -65,20 +73,40 @@ void pwm_task_init(const obs_calib_t *c)
     calib_next = NULL;
     calib_from = 0u;
     swaps = 0u;
+    refuse_st = 0u;
+    refusals = 0u;
     blocks = 0u;
 }
 
 /* Every module follows the calibration the background asked for, keeping its state (the
  * estimators' state needs no change: the switch that turns them on is the same). Between
  * two blocks: the background has finished the run of the block before (else it overran) and
- * has not begun this one's, which will see the new calibration, as the next sample will. */
+ * has not begun this one's, which will see the new calibration, as the next sample will.
+ * A refusal (pwm_task_calib_fail) stops using the running one: the observer is stepped with
+ * NULL, another pointer than its own, and outputs zeros (observer.h), the diagnosis reports
+ * why; its state stays, for the flash page to go on from (pwm_task_calib_fallback), which the
+ * status then tells (OBS_ST_CALIB_FALLBACK) until another calibration is chosen. */
+#if defined(__GNUC__)
+__attribute__((noinline))   /* out of line: the rare path's registers stay out of pwm_task_run's */
+#endif
 static void calib_swap(const obs_calib_t *c, uint32_t b)
 {
-    observer_set_calib(&state, c);
-    diag_set_calib(&pwm_task_diag, c);
-    isr.calib = c;
+    const uint32_t st = refuse_st;
+    if (st != 0u) {
+        diag_refuse(&pwm_task_diag, st);
+        isr.calib = NULL;
+        isr.est_enabled = 0u;
+        refuse_st = 0u;
+        refusals = refusals + 1u;
+    } else {
+        diag_note(&pwm_task_diag, (isr.calib == NULL) ? OBS_ST_CALIB_FALLBACK : 0u);
+        observer_set_calib(&state, c);
+        diag_set_calib(&pwm_task_diag, c);
+        isr.calib = c;
+        isr.est_enabled = est_on;
+        swaps = swaps + 1u;
+    }
     calib_from = b;
-    swaps = swaps + 1u;
     calib_next = NULL;
 }
 
@@ -129,6 +157,38 @@ int pwm_task_calib_next(const obs_calib_t *c)
         r = 0;
     }
     return r;
+}
+
+int pwm_task_calib_fail(uint32_t st)
+{
+    const obs_calib_t *const now = isr.calib;
+    int r = -1;
+    if ((now != NULL) && (st != 0u)) {
+        refuse_st = st;
+        calib_next = now;   /* the close acts on it (calib_swap), like on a swap */
+        r = 0;
+    }
+    return r;
+}
+
+int pwm_task_calib_fallback(void)
+{
+    int r = -1;
+    if ((isr.calib == NULL) && (home != NULL) && (calib_next == NULL)) {
+        calib_next = home;
+        r = 0;
+    }
+    return r;
+}
+
+const obs_calib_t *pwm_task_calib_home(void)
+{
+    return home;
+}
+
+uint32_t pwm_task_calib_refusals(void)
+{
+    return refusals;
 }
 
 uint32_t pwm_task_calib_pending(void)

@@ -38,6 +38,19 @@ extern task_slot_t pwm_task_slot[2];
  * start or stop) or if another one is still pending; else 0.
  * Background context. */
 int pwm_task_calib_next(const obs_calib_t *c);
+/* The run-time check's (firmware/task/calib_scan.h, from bg_task.c), background context:
+ * fail: stop using the running calibration from the next block on, as if init had refused it
+ * with the OBS_ST_CALIB_* bits st (outputs zeros, OBS_ST_CALIB_INVALID, st, OBS_ST_INVALID);
+ * -1 if none runs or st is 0. A pending pwm_task_calib_next() is dropped.
+ * fallback: after a refusal, go back to the calibration init accepted (pwm_task_calib_home(),
+ * a board's flash page), not checked again (the caller has just checked its CRC, and init its
+ * ranges), with OBS_ST_CALIB_FALLBACK in the status from then on until another calibration
+ * is swapped in; -1 if a calibration runs, init refused its own or one is pending.
+ * refusals: how many fails took effect. */
+int pwm_task_calib_fail(uint32_t st);
+int pwm_task_calib_fallback(void);
+const obs_calib_t *pwm_task_calib_home(void);
+uint32_t pwm_task_calib_refusals(void);
 /* 1 while a pwm_task_calib_next() calibration waits for its block, else 0. */
 uint32_t pwm_task_calib_pending(void);
 /* The first block run with pwm_task_calib() (0 until a swap), and the swaps so far. */

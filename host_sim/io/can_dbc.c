@@ -6,6 +6,7 @@
 
 #include "diag.h"
 #include "estcsv.h"
+#include "fault_rec.h"
 
 const double can_factor[CAN_N_SIGNALS] = {
 #define X(name, field, q, msg, byte, u, factor, comment) factor,
@@ -59,7 +60,8 @@ static const struct {
     { OBS_ST_FAULT_OVERCURRENT, "FAULT_OVERCURRENT" },
     { OBS_ST_FAULT_ANGLE_JUMP, "FAULT_ANGLE_JUMP" },
     { OBS_ST_FAULT_ANGLE_STUCK, "FAULT_ANGLE_STUCK" },
-    { OBS_ST_FAULT_INDEX, "FAULT_INDEX" },   { OBS_ST_INVALID, "INVALID" },
+    { OBS_ST_FAULT_INDEX, "FAULT_INDEX" },   { OBS_ST_CALIB_FALLBACK, "CALIB_FALLBACK" },
+    { OBS_ST_INVALID, "INVALID" },
 };
 
 /* The estimates-CSV column and unit of a CAN signal (its SIGNALS name). */
@@ -96,10 +98,10 @@ int can_calib_build(const params_t *p, const obs_scales_t *fs, can_calib_t *cc, 
         (void)snprintf(err, errlen, "can.xcp_res_id: the same identifier as can.xcp_cmd_id");
         return -1;
     }
-    if (cc->xcp_cmd_id - cc->base_id < CAN_N_MSGS || cc->xcp_res_id - cc->base_id < CAN_N_MSGS) {
+    if (cc->xcp_cmd_id - cc->base_id <= FAULT_REC_MSG || cc->xcp_res_id - cc->base_id <= FAULT_REC_MSG) {
         (void)snprintf(err, errlen, "%s: within the messages' identifiers %lu..%lu (can.base_id)",
-                       cc->xcp_cmd_id - cc->base_id < CAN_N_MSGS ? "can.xcp_cmd_id" : "can.xcp_res_id",
-                       (unsigned long)cc->base_id, (unsigned long)(cc->base_id + CAN_N_MSGS - 1u));
+                       cc->xcp_cmd_id - cc->base_id <= FAULT_REC_MSG ? "can.xcp_cmd_id" : "can.xcp_res_id",
+                       (unsigned long)cc->base_id, (unsigned long)(cc->base_id + FAULT_REC_MSG));
         return -1;
     }
     cc->period_samples = (uint32_t)floor(per + 0.5);
@@ -209,6 +211,13 @@ int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
         }
         fputs("\n", f);
     }
+    fprintf(f, "BO_ %lu EVO_FaultRecord: %u EVO\n"
+            " SG_ EVO_FaultRecord_CRC : 0|8@1+ (1,0) [0|255] \"\" VCU\n"
+            " SG_ fault_cause : 8|4@1+ (1,0) [0|15] \"\" VCU\n"
+            " SG_ fault_count : 12|4@1+ (1,0) [0|15] \"\" VCU\n"
+            " SG_ fault_pc : 16|32@1+ (1,0) [0|4294967295] \"\" VCU\n"
+            " SG_ fault_fsr : 48|16@1+ (1,0) [0|65535] \"\" VCU\n\n",
+            (unsigned long)(base_id + FAULT_REC_MSG), CAN_DLC);
     fputs("\nCM_ \"EV powertrain observer estimates (build/host/calib --dbc; board/README.md, CAN). "
           "Classic CAN 2.0A, 500 kbit/s, Intel byte order. Signs: ISO 8855 vehicle axes, x "
           "forward, y left, z up; forces and torques positive when propulsive (Fx > 0 drives the "
@@ -218,8 +227,9 @@ int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
           "sample; a capture's time stamp is that sample's time. Not available: the raw value "
           "-32768 of a signed signal, 65535 of an unsigned one (each signal's value table; "
           "GenSigStartValue, what a receiver assumes before the first frame). The controller "
-          "sends it for the mass until the estimator has converged (flags EST_CONVERGED); the "
-          "other estimates are always sent. The rotor flux is not estimated yet: no signal "
+          "sends it for the mass until the estimator has converged (flags EST_CONVERGED), and for "
+          "every signal while no calibration runs (flags CALIB_INVALID: refused at init, or by "
+          "the run-time check, CALIB_CRC); the other estimates are always sent. The rotor flux is not estimated yet: no signal "
           "carries it.", f);
     fprintf(f, " XCP on CAN (ASAM MCD-1 XCP 1.x, described by the A2L of make a2l, not here): the "
             "master's commands on 0x%03lX, the controller's responses and DAQ on 0x%03lX, "
@@ -240,6 +250,21 @@ int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
                 i == CAN_SIG_mass ? "; not available until the estimator has converged (flags "
                                     "EST_CONVERGED)" : "");
     }
+    fprintf(f, "CM_ BO_ %lu \"The fault record (docs/faults.md): sent once after a reset that a "
+            "fault or the watchdog caused, not cyclic; the whole record is the boot's UART line\";\n"
+            "CM_ SG_ %lu EVO_FaultRecord_CRC \"E2E profile 1 CRC-8 over the data ID (low, high "
+            "byte) and bytes 1..7\";\n"
+            "CM_ SG_ %lu fault_cause \"What ended the run: the ARMv7-M exception number of the "
+            "handler (3 HardFault, 4 MemManage, 5 BusFault, 6 UsageFault), 1 the watchdog\";\n"
+            "CM_ SG_ %lu fault_count \"Faults and watchdog resets since power-on, 15 = 15 or "
+            "more\";\n"
+            "CM_ SG_ %lu fault_pc \"The stacked PC: the faulting (watchdog: the stalled) "
+            "instruction; 0 when the frame could not be stacked (a stack overflow)\";\n"
+            "CM_ SG_ %lu fault_fsr \"SCB CFSR in 16 bits: bits 0..15 of it (MemManage, BusFault "
+            "status) when not 0, else its bits 16..25 (UsageFault status) with bit 14 set\";\n",
+            (unsigned long)(base_id + FAULT_REC_MSG), (unsigned long)(base_id + FAULT_REC_MSG),
+            (unsigned long)(base_id + FAULT_REC_MSG), (unsigned long)(base_id + FAULT_REC_MSG),
+            (unsigned long)(base_id + FAULT_REC_MSG), (unsigned long)(base_id + FAULT_REC_MSG));
     fprintf(f, "CM_ SG_ %lu flags \"Status word: OBS_ST_* bits (docs/signals.md); bits 0..15 "
             "the observer's, 16..31 the fault diagnosis'. The value table names each bit.\";\n",
             (unsigned long)(base_id + CAN_STATUS_MSG));
@@ -255,6 +280,8 @@ int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
         fprintf(f, "BA_ \"GenMsgCycleTime\" BO_ %lu %.0f;\n", (unsigned long)(base_id + m),
                 1000.0 / rate_hz);
     }
+    fprintf(f, "BA_ \"GenMsgSendType\" BO_ %lu \"Event\";\n",
+            (unsigned long)(base_id + FAULT_REC_MSG));
     for (i = 0; i < CAN_N_SIGNALS; i++) {
         fprintf(f, "BA_ \"GenSigStartValue\" SG_ %lu %s %ld;\n",
                 (unsigned long)(base_id + sig_msg[i]), sig_col[sig_index(i)], can_raw_na(i));
