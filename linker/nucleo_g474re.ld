@@ -87,8 +87,11 @@ SECTIONS
         . = ALIGN(4);
     } > CCM_DATA
 
-    .stack (NOLOAD) : ALIGN(8)
+    /* Its lowest 32 bytes are the MPU's guard region (board/common/fault.h): an overflow faults
+     * there instead of writing into the observer's state below. 32-byte aligned. */
+    .stack (NOLOAD) : ALIGN(32)
     {
+        __stack_guard = .;
         . += STACK_SIZE;
         __stack_top = .;
     } > CCM_DATA
@@ -103,6 +106,13 @@ SECTIONS
     {
         *(.bss .bss.* COMMON)
         . = ALIGN(4);
+    } > SRAM
+
+    /* The fault record (board/common/fault.c): in no copy or zero table, so that a reset other
+     * than power-on finds it as the fault handler left it. */
+    .noinit (NOLOAD) : ALIGN(4)
+    {
+        *(.noinit .noinit.*)
     } > SRAM
 
     /DISCARD/ : { *(.heap .heap.*) }

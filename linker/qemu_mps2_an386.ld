@@ -55,10 +55,20 @@ SECTIONS
         . = ALIGN(4);
     } > RAM
 
-    .stack (NOLOAD) : ALIGN(8)
+    /* Its lowest 32 bytes are the MPU's guard region (board/common/fault.h): 32-byte aligned. */
+    .stack (NOLOAD) : ALIGN(32)
     {
+        __stack_guard = .;
         . += STACK_SIZE;
         __stack_top = .;
+    } > RAM
+
+    /* The fault record (board/common/fault.c): in no copy or zero table, and above the stack,
+     * where an overflow does not reach. NOLOAD, so no loadable segment holds it: qemu's
+     * system reset reloads those (and zeroes their .bss part), not this. */
+    .noinit (NOLOAD) : ALIGN(4)
+    {
+        *(.noinit .noinit.*)
     } > RAM
 
     /DISCARD/ : { *(.heap .heap.*) }

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 #include "fault_rec.h"
+#include "wdog_gate.h"
 
 static fault_rec_t usage_fault(void)
 {
@@ -62,6 +63,7 @@ TEST(fault_rec_reports)
     CHECK_EQ_INT(fault_rec_fsr(0x00000082u), 0x0082);   /* DACCVIOL | MMARVALID */
     CHECK_EQ_INT(fault_rec_fsr(0x00008200u), 0x8200);   /* PRECISERR | BFARVALID */
     CHECK_EQ_INT(fault_rec_fsr(0x02000000u), 0x4200);   /* DIVBYZERO */
+    CHECK_EQ_INT(fault_rec_fsr(0u), 0);                  /* a watchdog's: no fault status */
     fault_rec_frame(&f, &r, &cc);
     CHECK_EQ_INT(f.id, 935);
     CHECK_EQ_INT(f.data[1], 6u | (1u << 4));
@@ -89,4 +91,24 @@ TEST(fault_rec_reports)
     CHECK_EQ_INT(cfsr, 0x00020000);
     CHECK_EQ_INT(hfsr, 0x40000000);
     CHECK_EQ_INT(reset, FAULT_RESET_SOFTWARE);
+}
+
+/* The watchdog is fed only when both the PWM task and the background moved since the last feed;
+ * either one stalled, it is not (firmware/task/wdog_gate.h). */
+TEST(wdog_gate_both_must_move)
+{
+    wdog_gate_t g;
+    uint32_t blocks = 7u, done = 6u, k;
+    wdog_gate_init(&g, blocks, done);
+    CHECK_EQ_INT(wdog_gate_due(&g, blocks, done), 0);
+    CHECK_EQ_INT(wdog_gate_due(&g, blocks + 1u, done), 0);   /* the background stalled */
+    CHECK_EQ_INT(wdog_gate_due(&g, blocks, done + 1u), 0);   /* the interrupt stalled */
+    CHECK_EQ_INT(wdog_gate_due(&g, blocks + 1u, done + 1u), 1);
+    CHECK_EQ_INT(wdog_gate_due(&g, blocks + 1u, done + 1u), 0);   /* once per progress */
+    /* the background stops: no feed however far the interrupt goes (the counters wrap) */
+    for (k = 0u; k < 100u; k++) {
+        CHECK_EQ_INT(wdog_gate_due(&g, 0xFFFFFFF0u + k, done + 1u), 0);
+    }
+    CHECK_EQ_INT(wdog_gate_due(&g, 5u, done + 2u), 1);
+    CHECK_EQ_INT(g.feeds, 2);
 }

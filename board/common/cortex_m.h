@@ -13,9 +13,29 @@
 #define SCB_CPACR   REG32(0xE000ED88u)
 #define CPACR_CP10_CP11_FULL 0x00F00000u   /* CP10 and CP11 (the FPU), bits 20..23: full access */
 
-/* B3.2.2: Configurable Fault Status, HardFault Status (for the fault report). */
+/* B3.2.2: Configurable Fault Status, HardFault Status, the fault addresses (for the fault
+ * record), System Handler Control and State (enables MemManage, BusFault, UsageFault, so that
+ * they are not escalated to HardFault), Application Interrupt and Reset Control (SYSRESETREQ). */
+#define SCB_AIRCR   REG32(0xE000ED0Cu)
+#define SCB_SHCSR   REG32(0xE000ED24u)
 #define SCB_CFSR    REG32(0xE000ED28u)
 #define SCB_HFSR    REG32(0xE000ED2Cu)
+#define SCB_MMFAR   REG32(0xE000ED34u)
+#define SCB_BFAR    REG32(0xE000ED38u)
+#define AIRCR_SYSRESETREQ  0x05FA0004u   /* VECTKEY 0x05FA, bit 2 */
+#define SHCSR_FAULTS_ENA   (7u << 16)    /* MEMFAULTENA, BUSFAULTENA, USGFAULTENA */
+#define CFSR_MSTKERR       (1u << 4)     /* MemManage on the exception entry's stacking */
+#define CFSR_STKERR        (1u << 12)    /* BusFault on it */
+
+/* B3.5 (PMSAv7): the MPU. RASR: ENABLE bit 0, SIZE bits 1..5 (2^(SIZE + 1) bytes), AP bits
+ * 24..26 (0: no access), XN bit 28. CTRL: ENABLE bit 0, PRIVDEFENA bit 2 (the default map
+ * elsewhere). */
+#define MPU_CTRL    REG32(0xE000ED94u)
+#define MPU_RNR     REG32(0xE000ED98u)
+#define MPU_RBAR    REG32(0xE000ED9Cu)
+#define MPU_RASR    REG32(0xE000EDA0u)
+#define MPU_CTRL_ENABLE_PRIVDEF 5u
+#define MPU_RASR_NOACCESS_XN_32B ((1u << 28) | (4u << 1) | 1u)
 
 /* B3.3.2: SysTick (24-bit down counter). */
 #define SYST_CSR    REG32(0xE000E010u)

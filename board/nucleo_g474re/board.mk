@@ -11,7 +11,7 @@ ANGLE ?= encoder
 G474_ISR := board/nucleo_g474re/hal_g474.c board/nucleo_g474re/main.c \
             board/nucleo_g474re/angle_$(ANGLE).c
 G474_SRCS := board/common/startup.c board/common/libc_min.c board/nucleo_g474re/fdcan.c \
-             board/common/xcp_port.c \
+             board/common/xcp_port.c board/common/fault.c \
              board/nucleo_g474re/vectors.c board/nucleo_g474re/clock.c \
              $(G474_ISR) $(FW_SRCS) $(FW_TASK_SRCS) $(FW_COMM_SRCS)
 nucleo_g474re_CFLAGS :=

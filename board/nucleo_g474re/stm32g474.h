@@ -34,8 +34,41 @@ typedef struct {
     reg32_t APB2ENR;     /* 0x60 RCC_APB2ENR */
     reg32_t rsvd5[9];    /* 0x64 .. 0x84: sleep-mode enables */
     reg32_t CCIPR;       /* 0x88 RCC_CCIPR */
+    reg32_t rsvd6;
+    reg32_t BDCR;        /* 0x90 */
+    reg32_t CSR;         /* 0x94 RCC_CSR: the reset flags */
 } rcc_t;
 #define RCC ((rcc_t *)0x40021000u)
+/* RCC_CSR: what caused the last reset (set by hardware, cleared by RMVF). */
+#define RCC_CSR_RMVF     (1u << 23)
+#define RCC_CSR_OBLRSTF  (1u << 25)
+#define RCC_CSR_PINRSTF  (1u << 26)
+#define RCC_CSR_BORRSTF  (1u << 27)
+#define RCC_CSR_SFTRSTF  (1u << 28)
+#define RCC_CSR_IWDGRSTF (1u << 29)
+#define RCC_CSR_WWDGRSTF (1u << 30)
+#define RCC_CSR_LPWRRSTF (1u << 31)
+
+/* --- IWDG, RM0440 "Independent watchdog (IWDG)" (base 0x4000 3000), clocked by LSI (32 kHz):
+ * KR 0xCCCC starts it (and the LSI), 0x5555 unlocks PR and RLR, 0xAAAA reloads the counter
+ * from RLR (the feed); the timeout is 4 x 2^PR x (RLR + 1) / 32 kHz. SR's PVU, RVU, WVU: an
+ * update of PR, RLR, WINR still under way. */
+typedef struct {
+    reg32_t KR;          /* 0x00 */
+    reg32_t PR;          /* 0x04 */
+    reg32_t RLR;         /* 0x08 */
+    reg32_t SR;          /* 0x0C */
+    reg32_t WINR;        /* 0x10 */
+} iwdg_t;
+#define IWDG ((iwdg_t *)0x40003000u)
+#define IWDG_KEY_START  0xCCCCu
+#define IWDG_KEY_UNLOCK 0x5555u
+#define IWDG_KEY_RELOAD 0xAAAAu
+
+/* --- DBGMCU, RM0440 "Debug support (DBG)": DBGMCU_APB1FZR1 (0xE004 2008) DBG_IWDG_STOP (bit
+ * 12): the IWDG stops while the core is halted by a debugger. */
+#define DBGMCU_APB1FZR1 (*(volatile uint32_t *)0xE0042008u)
+#define DBGMCU_APB1FZR1_DBG_IWDG_STOP (1u << 12)
 
 #define RCC_CR_HSION     (1u << 8)
 #define RCC_CR_HSIRDY    (1u << 10)
@@ -299,6 +332,7 @@ void ADC1_2_IRQHandler(void);
 
 /* The layouts above, checked against the register offsets RM0440 gives. */
 typedef char rm0440_offsets_match[(offsetof(rcc_t, CCIPR) == 0x88u && offsetof(rcc_t, APB2ENR) == 0x60u &&
+                                   offsetof(rcc_t, CSR) == 0x94u && offsetof(iwdg_t, WINR) == 0x10u &&
                                    offsetof(tim_t, BDTR) == 0x44u && offsetof(tim_t, ECR) == 0x58u &&
                                    offsetof(adc_t, JSQR) == 0x4Cu && offsetof(adc_t, JDR) == 0x80u &&
                                    offsetof(usart_t, TDR) == 0x28u && offsetof(gpio_t, AFR) == 0x20u &&

@@ -1,10 +1,21 @@
 /* Vector table of the STM32G474 (ARMv7-M ARM B1.5.3; positions from RM0440, NVIC chapter,
  * vector table): core exceptions, then 102 interrupt positions, of which only ADC1_2
- * (position 18, the end of the injected conversions) is used. Anything else lands in
- * Default_Handler, which spins: the watchdog or the debugger sees it. */
+ * (position 18, the end of the injected conversions) is used. The faults and the NMI go to the
+ * fault record (board/common/fault.h), then a reset; anything else lands in Default_Handler,
+ * which spins until the watchdog resets. */
 #include <stdint.h>
 #include "cortex_m.h"
+#include "fault.h"
 #include "stm32g474.h"
+
+void fault_board_end(uint32_t cause)
+{
+    (void)cause;   /* every one resets: the IWDG has no warning interrupt to wait after */
+    SCB_AIRCR = AIRCR_SYSRESETREQ;
+    cpu_dsb();
+    for (;;) {
+    }
+}
 
 /* NOLINTNEXTLINE(bugprone-reserved-identifier,cert-dcl37-c,cert-dcl51-cpp): linker names */
 extern uint32_t __stack_top[];
@@ -18,9 +29,9 @@ __attribute__((section(".isr_vector"), used))
 const vector_fn vector_table[16u + G474_IRQ_COUNT] = {
     (vector_fn)(uintptr_t)__stack_top,
     Reset_Handler,
-    NMI_Handler,
-    HardFault_Handler,
-    D, D, D,          /* MemManage, BusFault, UsageFault */
+    Fault_Handler,    /* NMI (the clock security system's: HSE failure) */
+    Fault_Handler,    /* HardFault */
+    Fault_Handler, Fault_Handler, Fault_Handler,   /* MemManage, BusFault, UsageFault */
     0, 0, 0, 0,       /* reserved */
     D, D,             /* SVCall, DebugMonitor */
     0,                /* reserved */

@@ -14,6 +14,7 @@
  *   serve       for `make qemu-serve`: can, and at the end of the samples the last one is
  *               held (the PWM task runs on it) until qemu is stopped
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
+ *   fault=, stall=, flip=, nowdog   the watchdog and fault-record self-tests (selftest.h)
  *   sync        no interrupt: the main loop calls the PWM period's handler itself, then
  *               bg_task_poll(), sample by sample, so that nothing preempts anything (for
  *               counting instructions per call with a plugin, `make bench-target`); the
@@ -32,6 +33,7 @@
 #include "mps2.h"
 #include "pwm_task.h"
 #include "replay.h"
+#include "selftest.h"
 #include "semihost.h"
 #include "slcan.h"
 #include "snapshot.h"
@@ -262,6 +264,7 @@ int main(void)
     telemetry_t t;
     char *p = cmd;
 
+    selftest_boot();
     if (sh_cmdline(cmd, sizeof cmd) != 0) {
         fail(2, "command line too long", "");
     }
@@ -294,8 +297,10 @@ int main(void)
             if ((icount_shift < 1u) || (icount_shift > 9u) || (v[1] != '\0')) {
                 fail(2, "shift=N: N must be 1..9", "");
             }
+        } else if (selftest_arg(w)) {
+            /* taken */
         } else if (*w != '\0') {
-            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [serve] [sync] [shift=N]): ", w);
+            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [serve] [sync] [shift=N] [fault=stack|jump] [stall=N] [flip=N] [nowdog]): ", w);
         } else {
             /* an empty word (two spaces in a row) says nothing */
         }
@@ -335,13 +340,14 @@ int main(void)
     if (sync) {
         TIMER0->CTRL = 0;   /* the loop below is the "interrupt" */
     }
+    selftest_start(!bench);
 
     for (;;) {
         bool busy;
         if (sync && (replay.in_tail != replay.in_head)) {
             TIMER0_IRQHandler();
         }
-        busy = bg_task_poll() != 0u;
+        busy = selftest_poll() && (bg_task_poll() != 0u);
         if (!eof) {
             eof = refill(in_fd);
         }
@@ -410,6 +416,7 @@ int main(void)
     sh_put_u32(nops_insns);
     sh_write0(" brake_pressed=");
     sh_put_u32(brake_pressed);
+    selftest_stats();
     sh_write0(" | ");
     print_hist("task_insns", &task_insns);
     if (bench) {

@@ -32,6 +32,25 @@ typedef struct {
 #define TIMER_CTRL_EN    (1u << 0)
 #define TIMER_CTRL_IRQEN (1u << 3)
 
+/* The CMSDK APB watchdog (DDI 0479C section 4.5; qemu's hw/watchdog/cmsdk-apb-watchdog.c, mapped
+ * at 0x40008000 by hw/arm/mps2.c, its interrupt wired to the NMI, WDOGCLK the 25 MHz clock):
+ * VALUE counts down from LOAD; at 0 the interrupt is raised (INTEN) and VALUE reloads; at 0
+ * again with the interrupt still raised, the reset (RESEN). INTCLR clears the interrupt and
+ * reloads: the feed. LOCK: any value but the key locks the other registers. */
+typedef struct {
+    volatile uint32_t LOAD;       /* 0x00 */
+    volatile uint32_t VALUE;      /* 0x04 */
+    volatile uint32_t CTRL;       /* 0x08 */
+    volatile uint32_t INTCLR;     /* 0x0C */
+    volatile uint32_t RIS;        /* 0x10 */
+    volatile uint32_t MIS;        /* 0x14 */
+} cmsdk_wdog_t;
+#define WDOG_CTRL_INTEN (1u << 0)
+#define WDOG_CTRL_RESEN (1u << 1)
+#define WDOG_LOCK  (*(volatile uint32_t *)0x40008C00u)
+#define WDOG_UNLOCK_KEY 0x1ACCE551u
+
+#define WDOG   ((cmsdk_wdog_t *)0x40008000u)
 #define UART0  ((cmsdk_uart_t *)0x40004000u)
 #define UART1  ((cmsdk_uart_t *)0x40005000u)   /* qemu's second -serial */
 #define TIMER0 ((cmsdk_timer_t *)0x40000000u)

@@ -96,8 +96,11 @@ replay)
 bench)
     # Two runs over the same samples: the measuring task (the step alone), then the real PWM
     # task (pwm_task_run: converter reads, step, diagnosis, publish, hook).
+    # nowdog: at shift 7 the emulated core runs 7.8 M instructions per second of its time, the
+    # 20 kHz task takes most of them and the background starves, which the watchdog would
+    # rightly end in a reset (selftest.h)
     STATS_AS=stats.step qemu 7 "in=$dir/samples" bench
-    STATS_AS=stats.task qemu 7 "in=$dir/samples"
+    STATS_AS=stats.task qemu 7 "in=$dir/samples" nowdog
     pair=$(stat pair)
     lo=$(sed -n 's/.*step_insns min=\([0-9]*\).*/\1/p' "$dir/stats.step")
     med=$(sed -n 's/.*step_insns min=[0-9]* median=\([0-9]*\).*/\1/p' "$dir/stats.step")

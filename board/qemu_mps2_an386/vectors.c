@@ -1,22 +1,24 @@
 /* The vector table of the QEMU board (ARMv7-M ARM B1.5.3): core exceptions, then the 32
- * CMSDK interrupts, of which only TIMER0 is used. A HardFault ends the run with status 3
- * (the semihosting host is always there on this board), so a test never hangs on a fault. */
+ * CMSDK interrupts, of which only TIMER0 is used. The faults and the NMI (the watchdog's
+ * warning) go to the record (board/common/fault.h); the boot after reports it and ends the run
+ * with status 3 (selftest.c), so that a test never hangs on a fault. */
 #include <stdint.h>
 #include "cortex_m.h"
+#include "fault.h"
 #include "mps2.h"
-#include "semihost.h"
 
 /* NOLINTNEXTLINE(bugprone-reserved-identifier,cert-dcl37-c,cert-dcl51-cpp): linker names */
 extern uint32_t __stack_top[];
 
-void HardFault_Handler(void)
+void fault_board_end(uint32_t cause)
 {
-    sh_write0("qemu_mps2_an386: HardFault, CFSR=");
-    sh_put_u32(SCB_CFSR);
-    sh_write0(" HFSR=");
-    sh_put_u32(SCB_HFSR);
-    sh_write0("\n");
-    sh_exit(3);
+    if (cause != FAULT_CAUSE_WATCHDOG) {
+        SCB_AIRCR = AIRCR_SYSRESETREQ;   /* qemu: a system reset, which keeps .noinit */
+        cpu_dsb();
+    }
+    for (;;) {
+        /* the watchdog's warning: its second expiry resets */
+    }
 }
 
 /* The replay image defines the real one; the bring-up image has no interrupt. */
@@ -32,9 +34,9 @@ __attribute__((section(".isr_vector"), used))
 const vector_fn vector_table[16u + MPS2_IRQ_COUNT] = {
     (vector_fn)(uintptr_t)__stack_top,
     Reset_Handler,
-    NMI_Handler,
-    HardFault_Handler,
-    D, D, D,          /* MemManage, BusFault, UsageFault: escalate to HardFault when disabled */
+    Fault_Handler,    /* NMI: the watchdog's interrupt on this board */
+    Fault_Handler,    /* HardFault */
+    Fault_Handler, Fault_Handler, Fault_Handler,   /* MemManage, BusFault, UsageFault */
     0, 0, 0, 0,       /* reserved */
     D, D,             /* SVCall, DebugMonitor */
     0,                /* reserved */

@@ -12,14 +12,14 @@ static uint32_t rec_crc(const fault_rec_t *r)
     return crc32_ieee(r, REC_CRC_BYTES);
 }
 
-static uint32_t rec_valid(const fault_rec_t *r)
+uint32_t fault_rec_valid(const fault_rec_t *r)
 {
     return ((r->magic == FAULT_REC_MAGIC) && (r->crc == rec_crc(r))) ? 1u : 0u;
 }
 
 void fault_rec_store(fault_rec_t *r, const fault_rec_t *what)
 {
-    const uint32_t count = (rec_valid(r) != 0u) ? r->count : 0u;
+    const uint32_t count = (fault_rec_valid(r) != 0u) ? r->count : 0u;
     *r = *what;   /* cause .. flags as the handler found them */
     r->magic = FAULT_REC_MAGIC;
     r->count = count + 1u;
@@ -30,7 +30,7 @@ void fault_rec_store(fault_rec_t *r, const fault_rec_t *what)
 
 uint32_t fault_rec_boot(fault_rec_t *r, uint32_t reset)
 {
-    if (rec_valid(r) == 0u) {
+    if (fault_rec_valid(r) == 0u) {
         fault_rec_t empty = { 0 };
         *r = empty;
         r->magic = FAULT_REC_MAGIC;
@@ -56,7 +56,8 @@ void fault_rec_reported(fault_rec_t *r)
 uint32_t fault_rec_fsr(uint32_t cfsr)
 {
     const uint32_t lo = cfsr & 0xFFFFu;
-    return (lo != 0u) ? (lo & ~0x4000u) : (((cfsr >> 16) & 0x3FFu) | 0x4000u);
+    const uint32_t hi = (cfsr >> 16) & 0x3FFu;
+    return (lo != 0u) ? (lo & ~0x4000u) : ((hi != 0u) ? (hi | 0x4000u) : 0u);
 }
 
 void fault_rec_frame(can_frame_t *f, const fault_rec_t *r, const can_calib_t *c)

@@ -50,6 +50,9 @@ typedef struct {
     uint32_t crc;       /* crc32_ieee of every word before */
 } fault_rec_t;
 
+/* 1 if *r was written by this firmware and is whole (magic and CRC), else 0. */
+uint32_t fault_rec_valid(const fault_rec_t *r);
+
 /* A fault handler's: *r becomes what (cause .. flags), counted on from a valid record (else
  * count 1), pending, its CRC made. No stack beyond a few words, no call but crc32_ieee. */
 void fault_rec_store(fault_rec_t *r, const fault_rec_t *what);
@@ -69,7 +72,7 @@ void fault_rec_reported(fault_rec_t *r);
 void fault_rec_frame(can_frame_t *f, const fault_rec_t *r, const can_calib_t *c);
 
 /* CFSR in 16 bits: its low half (MemManage and BusFault status, bit 14 reserved) when not 0,
- * else the UsageFault status (CFSR bits 16..25) with bit 14 set. */
+ * else the UsageFault status (CFSR bits 16..25) with bit 14 set, 0 if CFSR is 0. */
 uint32_t fault_rec_fsr(uint32_t cfsr);
 
 /* The record as one line, "fault_record: cause=4 count=1 pc=0x... lr=0x... xpsr=0x...

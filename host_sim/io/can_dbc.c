@@ -261,7 +261,8 @@ int can_dbc_write(FILE *f, const can_calib_t *cc, double rate_hz)
             "CM_ SG_ %lu fault_pc \"The stacked PC: the faulting (watchdog: the stalled) "
             "instruction; 0 when the frame could not be stacked (a stack overflow)\";\n"
             "CM_ SG_ %lu fault_fsr \"SCB CFSR in 16 bits: bits 0..15 of it (MemManage, BusFault "
-            "status) when not 0, else its bits 16..25 (UsageFault status) with bit 14 set\";\n",
+            "status) when not 0, else its bits 16..25 (UsageFault status) with bit 14 set, 0 if it is "
+            "0\";\n",
             (unsigned long)(base_id + FAULT_REC_MSG), (unsigned long)(base_id + FAULT_REC_MSG),
             (unsigned long)(base_id + FAULT_REC_MSG), (unsigned long)(base_id + FAULT_REC_MSG),
             (unsigned long)(base_id + FAULT_REC_MSG), (unsigned long)(base_id + FAULT_REC_MSG));
