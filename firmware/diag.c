@@ -1084,8 +1084,11 @@ void diag_step(diag_state_t *s, const obs_calib_t *c, const obs_sample_t *in, ob
             blk->isum = s->latched & OBS_ST_FAULT_ISUM;
         }
         if (RARE(s->latched != 0u)) {   /* nothing to add to the status without a fault */
-            const uint32_t lat = s->latched;
-            out->status |= lat | (((lat & ~OBS_ST_CALIB_FALLBACK) != 0u) ? OBS_ST_INVALID : 0u);
+            uint32_t lat = s->latched;
+            if ((lat & ~OBS_ST_CALIB_FALLBACK) != 0u) {   /* a fault, not the note alone */
+                lat |= OBS_ST_INVALID;
+            }
+            out->status |= lat;
         }
     }
 }

@@ -15,7 +15,8 @@
  * observer core's) and OBS_ST_INVALID while any of them stands (the notes, diag_note, go
  * without it). A fault bit stays set until
  * diag_clear() even when its cause goes away; a cause that persists latches it again. The
- * calibration bits are never cleared: a calibration does not heal while running. The
+ * calibration bits are never cleared: a calibration does not heal while running (another one,
+ * diag_set_calib, starts without them). The
  * estimates themselves are left as computed: OBS_ST_INVALID says not to trust them. */
 #ifndef DIAG_H
 #define DIAG_H

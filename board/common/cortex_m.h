@@ -23,9 +23,9 @@
 #define SCB_MMFAR   REG32(0xE000ED34u)
 #define SCB_BFAR    REG32(0xE000ED38u)
 #define AIRCR_SYSRESETREQ  0x05FA0004u   /* VECTKEY 0x05FA, bit 2 */
-#define SHCSR_FAULTS_ENA   (7u << 16)    /* MEMFAULTENA, BUSFAULTENA, USGFAULTENA */
+#define SHCSR_FAULTS_ENA   0x00070000u   /* MEMFAULTENA, BUSFAULTENA, USGFAULTENA: bits 16..18 */
 #define CFSR_MSTKERR       (1u << 4)     /* MemManage on the exception entry's stacking */
-#define CFSR_STKERR        (1u << 12)    /* BusFault on it */
+#define CFSR_STKERR        0x00001000u   /* bit 12: BusFault on it */
 
 /* B3.5 (PMSAv7): the MPU. RASR: ENABLE bit 0, SIZE bits 1..5 (2^(SIZE + 1) bytes), AP bits
  * 24..26 (0: no access), XN bit 28. CTRL: ENABLE bit 0, PRIVDEFENA bit 2 (the default map
@@ -35,7 +35,7 @@
 #define MPU_RBAR    REG32(0xE000ED9Cu)
 #define MPU_RASR    REG32(0xE000EDA0u)
 #define MPU_CTRL_ENABLE_PRIVDEF 5u
-#define MPU_RASR_NOACCESS_XN_32B ((1u << 28) | (4u << 1) | 1u)
+#define MPU_RASR_NOACCESS_XN_32B 0x10000009u   /* XN, AP 0, SIZE 4 (32 B), ENABLE */
 
 /* B3.3.2: SysTick (24-bit down counter). */
 #define SYST_CSR    REG32(0xE000E010u)

@@ -8,6 +8,10 @@
  * every loadable segment, so that QEMU's reset does not reload it either). */
 __attribute__((section(".noinit"))) fault_rec_t fault_record;
 
+/* The linker script's: the lowest 32 bytes of the main stack (32-byte aligned). */
+/* NOLINTNEXTLINE(bugprone-reserved-identifier,cert-dcl37-c,cert-dcl51-cpp): linker names */
+extern uint32_t __stack_guard[];
+
 void fault_mpu_guard(void)
 {
     SCB_SHCSR |= SHCSR_FAULTS_ENA;

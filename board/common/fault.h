@@ -11,10 +11,6 @@
 
 extern fault_rec_t fault_record;
 
-/* The linker script's: the lowest 32 bytes of the main stack (32-byte aligned). */
-/* NOLINTNEXTLINE(bugprone-reserved-identifier,cert-dcl37-c,cert-dcl51-cpp): linker names */
-extern uint32_t __stack_guard[];
-
 /* MemManage, BusFault and UsageFault enabled (else they escalate to HardFault and the record
  * says less), and MPU region 0 over the stack guard: no access, never executed, the default
  * memory map everywhere else. An overflow then faults (MemManage, DACCVIOL) at the guard

@@ -297,12 +297,10 @@ int main(void)
             if ((icount_shift < 1u) || (icount_shift > 9u) || (v[1] != '\0')) {
                 fail(2, "shift=N: N must be 1..9", "");
             }
-        } else if (selftest_arg(w)) {
-            /* taken */
-        } else if (*w != '\0') {
+        } else if ((*w != '\0') && !selftest_arg(w)) {
             fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [serve] [sync] [shift=N] [fault=stack|jump] [stall=N] [flip=N] [nowdog]): ", w);
         } else {
-            /* an empty word (two spaces in a row) says nothing */
+            /* a self-test's (taken), or an empty word (two spaces in a row): nothing */
         }
     }
     if (in_path == NULL) {

@@ -13,11 +13,15 @@
 #include "wdog_gate.h"
 
 #define FAULT_AT_BLOCK 10u
-#define JUMP_TARGET 0xE00FF001u   /* the System region: execute-never in the default map */
+/* The call's target, 0xE00FF001 (Thumb), in the System region: execute-never in the default
+ * map. In jump_invalid's assembly; here for the console line. */
+#define JUMP_TARGET 0xE00FF000u
 /* 100 ms to the warning at 25 MHz, as many again to the reset. */
 #define WDOG_LOAD (MPS2_CLK_HZ / 10u)
 
-enum { FAULT_NONE, FAULT_STACK, FAULT_JUMP };
+#define FAULT_NONE  0u
+#define FAULT_STACK 1u
+#define FAULT_JUMP  2u
 
 static uint32_t fault_kind;
 static uint32_t stall_at;      /* 0: never */
@@ -41,7 +45,7 @@ static bool arg_u32(const char *w, const char *key, uint32_t *v)
         i++;
         while (ok && (w[i] != '\0')) {
             ok = (w[i] >= '0') && (w[i] <= '9');
-            n = (10u * n) + (uint32_t)(w[i] - '0');
+            n = (10u * n) + ((uint32_t)w[i] - (uint32_t)'0');
             i++;
         }
     }
@@ -144,12 +148,11 @@ __attribute__((naked, noinline, used)) static void stack_overflow(void)
 
 __attribute__((noinline, used)) static void jump_invalid(void)
 {
-    void (*const bad)(void) = (void (*)(void))JUMP_TARGET;
     sh_write0("qemu_mps2_an386: fault=jump to ");
-    sh_put_u32(JUMP_TARGET & ~1u);
+    sh_put_u32(JUMP_TARGET);
     sh_write0("\n");
-    bad();
-    sh_write0("qemu_mps2_an386: fault=jump returned\n");   /* not a tail call: LR is in here */
+    __asm__ volatile("ldr r0, =0xE00FF001\n\tblx r0" ::: "r0", "r1", "r2", "r3", "r12", "lr", "memory");
+    sh_write0("qemu_mps2_an386: fault=jump returned\n");   /* after the call: LR is in here */
 }
 
 static void flip_calib_bit(void)
@@ -158,7 +161,7 @@ static void flip_calib_bit(void)
      * "flash" is writable RAM on this board */
     volatile uint8_t *const b = (volatile uint8_t *)(uintptr_t)pwm_task_calib();
     if (b != NULL) {
-        b[offsetof(obs_calib_t, lin) + 2u] ^= 0x10u;
+        b[(uint32_t)offsetof(obs_calib_t, lin) + 2u] ^= 0x10u;
         flip_block = pwm_task_blocks();
     }
 }

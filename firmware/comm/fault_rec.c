@@ -94,7 +94,7 @@ static uint32_t put_field(char *buf, uint32_t at, const char *name, uint32_t v, 
         uint32_t k = 0u;
         uint32_t x = v;
         do {
-            d[k] = (char)('0' + (char)(x % 10u));
+            d[k] = "0123456789"[x % 10u];
             x /= 10u;
             k++;
         } while (x != 0u);

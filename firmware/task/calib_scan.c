@@ -27,8 +27,12 @@ uint32_t calib_scan_step(calib_scan_t *s, uint32_t slice)
         s->at += n;
         if (s->at == CALIB_CRC_BYTES) {
             const uint32_t crc = s->reg ^ CRC32_INIT;
-            r = (crc == c->crc32) ? CALIB_SCAN_OK : CALIB_SCAN_BAD;
-            s->passes += (r == CALIB_SCAN_OK) ? 1u : 0u;
+            if (crc == c->crc32) {
+                r = CALIB_SCAN_OK;
+                s->passes++;
+            } else {
+                r = CALIB_SCAN_BAD;
+            }
             s->at = 0u;
             s->reg = CRC32_INIT;
         }
