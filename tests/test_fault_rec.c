@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 #include "fault_rec.h"
+#include "le.h"
 #include "wdog_gate.h"
 
 static fault_rec_t usage_fault(void)
@@ -67,9 +68,8 @@ TEST(fault_rec_reports)
     fault_rec_frame(&f, &r, &cc);
     CHECK_EQ_INT(f.id, 935);
     CHECK_EQ_INT(f.data[1], 6u | (1u << 4));
-    CHECK_EQ_INT(f.data[2] | (f.data[3] << 8) | (f.data[4] << 16) | ((uint32_t)f.data[5] << 24),
-                 0x1234);
-    CHECK_EQ_INT(f.data[6] | (f.data[7] << 8), 0x4002);
+    CHECK_EQ_INT(le_get32(&f.data[2]), 0x1234);
+    CHECK_EQ_INT(le_get16(&f.data[6]), 0x4002);
     /* E2E profile 1: CRC-8 0x1D from 0 over the identifier's low, high byte, then bytes 1..7 */
     {
         uint8_t in[9] = { 935u & 0xFFu, 935u >> 8 };

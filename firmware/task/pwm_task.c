@@ -164,8 +164,11 @@ int pwm_task_calib_fail(uint32_t st)
     const obs_calib_t *const now = isr.calib;
     int r = -1;
     if ((now != NULL) && (st != 0u)) {
+        /* the request first: a close between the two stores then swaps to `now` itself (no
+         * change), and the check's next pass asks again; the other order could refuse at one
+         * close and swap the bad calibration back in at the next */
+        calib_next = now;
         refuse_st = st;
-        calib_next = now;   /* the close acts on it (calib_swap), like on a swap */
         r = 0;
     }
     return r;
