@@ -19,6 +19,7 @@
  *               does on the host (with sync, the same turn: the runs are bit for bit the
  *               same); implies can
  *   shift=N     the -icount shift qemu runs with (default 7), to turn ticks into instructions
+ *   fault=, stall=, flip=, nowdog   the watchdog and fault-record self-tests (selftest.h)
  *   sync        no interrupt: the main loop calls the PWM period's handler itself, then
  *               bg_task_poll(), sample by sample, so that nothing preempts anything (for
  *               counting instructions per call with a plugin, `make bench-target`); the
@@ -37,6 +38,7 @@
 #include "mps2.h"
 #include "pwm_task.h"
 #include "replay.h"
+#include "selftest.h"
 #include "semihost.h"
 #include "slcan.h"
 #include "snapshot.h"
@@ -304,6 +306,7 @@ int main(void)
     uint32_t starved_run = 0u;   /* starved periods while samples were still to be read */
     char *p = cmd;
 
+    selftest_boot();
     if (sh_cmdline(cmd, sizeof cmd) != 0) {
         fail(2, "command line too long", "");
     }
@@ -342,10 +345,10 @@ int main(void)
             if ((icount_shift < 1u) || (icount_shift > 9u) || (v[1] != '\0')) {
                 fail(2, "shift=N: N must be 1..9", "");
             }
-        } else if (*w != '\0') {
-            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [rx=FILE] [serve] [sync] [shift=N]): ", w);
+        } else if ((*w != '\0') && !selftest_arg(w)) {
+            fail(2, "unknown argument (in=FILE [out=FILE] [bench] [tel] [can] [rx=FILE] [serve] [sync] [shift=N] [fault=stack|jump] [stall=N] [flip=N] [nowdog]): ", w);
         } else {
-            /* an empty word (two spaces in a row) says nothing */
+            /* a self-test's (taken), or an empty word (two spaces in a row): nothing */
         }
     }
     if (in_path == NULL) {
@@ -384,13 +387,14 @@ int main(void)
     if (sync) {
         TIMER0->CTRL = 0;   /* the loop below is the "interrupt" */
     }
+    selftest_start(!bench);
 
     for (;;) {
         bool busy;
         if (sync && (replay.in_tail != replay.in_head)) {
             TIMER0_IRQHandler();
         }
-        busy = bg_task_poll() != 0u;
+        busy = selftest_poll() && (bg_task_poll() != 0u);
         if (!eof) {
             eof = refill(in_fd);
             starved_run = replay.starved;   /* from here on the ring holds the rest */
@@ -471,6 +475,7 @@ int main(void)
     sh_put_u32(nops_insns);
     sh_write0(" brake_pressed=");
     sh_put_u32(brake_pressed);
+    selftest_stats();
     sh_write0(" | ");
     print_hist("task_insns", &task_insns);
     if (bench) {
