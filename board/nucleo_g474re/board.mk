@@ -33,8 +33,11 @@ nucleo_g474re_DEBUG = $(OPENOCD) -f $(OPENOCD_CFG) >$(BUILD)/$(G474_B)/openocd.l
 # indirect calls (the registered task, the task's hook).
 nucleo_g474re_FLASH_ORIGIN := 0x08000000
 nucleo_g474re_FLASH_BYTES := 524288
-# 32 KB: 24 KB (issue 4) until the XCP slave (issue 21) came in: xcp.o 4 064 B of code and
-# constants, xcp_port.o 1 156 B, FDCAN receive about 300 B (29 524 B in all).
-nucleo_g474re_IMAGE_BUDGET := 32768
+# 48 KB of the part's 512 KB: 24 KB (issue 4) until the XCP slave (issue 21: xcp.o 4 064 B,
+# xcp_port.o 1 156 B, FDCAN receive about 300 B), 32 KB until issue 20 (the estimators' watches
+# 1 028 B, the fault record 962 B, the run-time calibration check) and issue 22 (the flux
+# estimator and a flux map's table in the calibration) came in. The budget is there to make
+# growth a decision, not because the part is short of flash.
+nucleo_g474re_IMAGE_BUDGET := 49152
 nucleo_g474re_ISR := ADC1_2_IRQHandler
 nucleo_g474re_ISR_EDGES := ADC1_2_IRQHandler>pwm_task_run,pwm_task_run>publish,can_tx_poll>fdcan_send,send_packet>fdcan_send_len,xcp_port_init>xcp_board_locate,clock_now>samples_now,$(XCP_EDGES)
