@@ -18,6 +18,11 @@ typedef struct {
     uint16_t ia_cnt, ib_cnt, ic_cnt;   /* ADC counts, 0 .. 2^adc_bits - 1 (ic_cnt: three_phase only) */
     uint16_t theta_cnt;                /* rotor mechanical angle, counts 0 .. 2^angle_bits - 1 */
     uint16_t three_phase;              /* 1: ic_cnt is valid (zero-sequence check runs), else 0 */
+    uint16_t va_cnt, vb_cnt, vc_cnt;   /* pole-voltage references, PWM compare counts 0 .. pwm_period_cnt
+                                        * (duty = cnt / pwm_period_cnt) of the period ending at this sample */
+    uint16_t vdc_cnt;                  /* DC-link voltage, ADC counts 0 .. 2^vdc_adc_bits - 1 */
+    uint16_t has_v;                    /* 1: va/vb/vc/vdc_cnt are valid; 0: no voltages (as today) */
+    int16_t winding_c16;               /* stator winding temperature, 1/16 degC per LSB; INT16_MIN: none */
 } obs_sample_t;
 
 /* Status word bits (obs_output_t.status). */

@@ -22,6 +22,13 @@ void hal_currents_read(obs_sample_t *s);
  * (encoder, resolver-to-digital converter, or recording). */
 uint16_t hal_angle_read(void);
 
+/* The inverter's voltages of this PWM period (va_cnt, vb_cnt, vc_cnt, vdc_cnt, has_v and
+ * winding_c16 of `s`): the compare values the modulator was asked for in the period ending at
+ * this sample, the DC link and the stator winding temperature; has_v = 0 and winding_c16 =
+ * INT16_MIN when the board or the recording has none. Called from the PWM task right after
+ * hal_currents_read. */
+void hal_voltages_read(obs_sample_t *s);
+
 /* The brake-light switch (the pedal), sampled with this PWM period's converters: read it from
  * the PWM task (on the QEMU board and the host it belongs to the period's sample, so a read
  * from the background loop would depend on timing). A board without the switch wired, or a

@@ -151,7 +151,7 @@ TEST(calibgen_integrity_fields)
     obs_scales_t fs;
     obs_state_t s;
     obs_output_t o;
-    obs_sample_t in = { 2048, 2048, 2048, 0, 0 };
+    obs_sample_t in = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 2048, .theta_cnt = 0, .three_phase = 0 };
     char err[256];
     params_defaults(&p);
     CHECK_EQ_INT(calibgen_build(&p, &c, &fs, err, sizeof err), 0);

@@ -194,7 +194,7 @@ TEST(observer_refuses_bad_calibration)
 {
     rig_t r;
     obs_calib_t bad;
-    obs_sample_t in = { 3000, 1000, 2048, 77, 0 };
+    obs_sample_t in = { .ia_cnt = 3000, .ib_cnt = 1000, .ic_cnt = 2048, .theta_cnt = 77, .three_phase = 0 };
     obs_output_t o;
     rig_init(&r);
     observer_step(&r.s, &r.c, &in, &o);

@@ -116,23 +116,116 @@ TEST(rec_physical_csv_converts_like_the_adc)
     (void)remove(path);
 }
 
+TEST(rec_voltage_converters_hand_numbers)
+{
+    params_t p;
+    uint16_t c = 0u;
+    int16_t w = 0;
+    params_defaults(&p);   /* 4250 compare counts; 4096 DC-link counts per 1000 V */
+    CHECK_EQ_INT(rec_vdc_to_cnt(&p, 600.0), 2458);             /* 2457.6 */
+    CHECK_EQ_INT(rec_vdc_to_cnt(&p, 0.1220703125), 1);         /* half an LSB rounds up */
+    CHECK_EQ_INT(rec_vdc_to_cnt(&p, 0.12207), 0);
+    CHECK_EQ_INT(rec_vdc_to_cnt(&p, 1000.0), 4095);            /* clamped at the rail */
+    CHECK_EQ_INT(rec_vdc_to_cnt(&p, -5.0), 0);
+    CHECK_EQ_INT(rec_pole_to_cnt(&p, 0.0, 600.0, &c), 0);
+    CHECK_EQ_INT(c, 2125);                                     /* duty 1/2 */
+    CHECK_EQ_INT(rec_pole_to_cnt(&p, 100.0, 600.0, &c), 0);
+    CHECK_EQ_INT(c, 2833);                                     /* 4250 * 2/3 = 2833.3 */
+    CHECK_EQ_INT(rec_pole_to_cnt(&p, 300.0, 600.0, &c), 0);
+    CHECK_EQ_INT(c, 4250);
+    CHECK_EQ_INT(rec_pole_to_cnt(&p, -300.0, 600.0, &c), 0);
+    CHECK_EQ_INT(c, 0);
+    CHECK_EQ_INT(rec_pole_to_cnt(&p, 300.07, 600.0, &c), 0);  /* 4250.49: within half a count */
+    CHECK_EQ_INT(c, 4250);
+    CHECK_EQ_INT(rec_pole_to_cnt(&p, 300.1, 600.0, &c), -1);  /* 4250.71 */
+    CHECK_EQ_INT(rec_pole_to_cnt(&p, -300.1, 600.0, &c), -1);
+    CHECK_EQ_INT(rec_pole_to_cnt(&p, 0.0, 0.0, &c), -1);
+    CHECK_EQ_INT(rec_winding_to_c16(25.03125, &w), 0);
+    CHECK_EQ_INT(w, 401);                                      /* 400.5 rounds up */
+    CHECK_EQ_INT(rec_winding_to_c16(-40.0, &w), 0);
+    CHECK_EQ_INT(w, -640);
+    CHECK_EQ_INT(rec_winding_to_c16(-273.15, &w), 0);
+    CHECK_EQ_INT(w, -4370);                                    /* -4370.4 */
+    CHECK_EQ_INT(rec_winding_to_c16(2047.9375, &w), 0);
+    CHECK_EQ_INT(w, 32767);
+    CHECK_EQ_INT(rec_winding_to_c16(2048.0, &w), -1);
+    CHECK_EQ_INT(rec_winding_to_c16(-274.0, &w), -1);
+}
+
+/* Volts to counts at the rows' own DC link; a recording without them has has_v = 0. */
+TEST(rec_physical_csv_voltages)
+{
+    params_t p;
+    char err[REC_ERR_MAX];
+    rec_reader_t *r;
+    obs_sample_t s;
+    const char *path = test_tmp_path("physv.csv");
+    params_defaults(&p);
+    test_write_text(path, "t_s,ia_A,ib_A,theta_m_rad,vdc_V,va_V,vb_V,vc_V,winding_C,vx_mps\n"
+                          "0,0,0,0,600,100,-300,0,25.03125,1\n"
+                          "0.00005,0,0,0,400,-50,200,0.01,-40,2\n");
+    r = rec_open(path, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r == NULL) {
+        fprintf(stderr, "  %s\n", err);
+        return;
+    }
+    CHECK_EQ_INT(rec_extra_count(r), 1);   /* vx_mps: the voltages are inputs */
+    CHECK_EQ_INT(rec_read(r, NULL, &s), 1);
+    CHECK_EQ_INT(s.has_v, 1);
+    CHECK_EQ_INT(s.vdc_cnt, 2458);
+    CHECK_EQ_INT(s.va_cnt, 2833);
+    CHECK_EQ_INT(s.vb_cnt, 0);
+    CHECK_EQ_INT(s.vc_cnt, 2125);
+    CHECK_EQ_INT(s.winding_c16, 401);
+    CHECK_EQ_INT(rec_read(r, NULL, &s), 1);
+    CHECK_EQ_INT(s.vdc_cnt, 1638);         /* 1638.4 */
+    CHECK_EQ_INT(s.va_cnt, 1594);          /* (-1/8 + 1/2) 4250 = 1593.75 */
+    CHECK_EQ_INT(s.vb_cnt, 4250);
+    CHECK_EQ_INT(s.vc_cnt, 2125);          /* 2125.1 */
+    CHECK_EQ_INT(s.winding_c16, -640);
+    rec_close(r);
+    test_write_text(path, "t_s,ia_A,ib_A,theta_m_rad\n0,0,0,0\n");
+    r = rec_open(path, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r != NULL) {
+        CHECK_EQ_INT(rec_read(r, NULL, &s), 1);
+        CHECK_EQ_INT(s.has_v, 0);
+        CHECK_EQ_INT(s.va_cnt | s.vb_cnt | s.vc_cnt | s.vdc_cnt, 0);
+        CHECK_EQ_INT(s.winding_c16, INT16_MIN);
+        rec_close(r);
+    }
+    (void)remove(path);
+}
+
 /* --- round trips ----------------------------------------------------------------------------- */
 
-/* A deterministic sample sequence that visits every count range, the rails included. */
-static void make_sample(uint64_t k, int three, obs_sample_t *s, double extra[2])
+/* A deterministic sample sequence that visits every count range, the rails included; `inputs`
+ * as rec_writer_open's (REC_W_*): without voltages or winding, their fields as a reader gives
+ * them (0, has_v 0, INT16_MIN). */
+static void make_sample(uint64_t k, int inputs, obs_sample_t *s, double extra[2])
 {
     uint32_t x = (uint32_t)(k * 2654435761u);
+    const int three = (inputs & REC_W_THREE_PHASE) != 0, volts = (inputs & REC_W_VOLTAGES) != 0;
     s->ia_cnt = (uint16_t)(x % 4096u);
     s->ib_cnt = (uint16_t)((x >> 12) % 4096u);
     s->ic_cnt = three ? (uint16_t)((k * 7u) % 4096u) : 0u;
     s->theta_cnt = (uint16_t)((k * 13u) % 4096u);
     s->three_phase = (uint16_t)three;
+    s->va_cnt = volts ? (uint16_t)(x % 4251u) : 0u;             /* 0 .. pwm_period_cnt */
+    s->vb_cnt = volts ? (uint16_t)((k * 11u) % 4251u) : 0u;
+    s->vc_cnt = volts ? (uint16_t)((x >> 9) % 4251u) : 0u;
+    s->vdc_cnt = volts ? (uint16_t)((k * 3u) % 4096u) : 0u;
+    s->has_v = (uint16_t)volts;
+    s->winding_c16 = (inputs & REC_W_WINDING) != 0 ? (int16_t)((int32_t)(x % 37138u) - 4370)
+                                                    : INT16_MIN;   /* -273.125 .. 2047.9375 degC */
     extra[0] = 1e-3 * (double)(k % 20000u) - 10.0;   /* -10 .. 10, e.g. m/s */
     extra[1] = -1234.5 + 0.25 * (double)(k % 7u);
 }
 
-static void round_trip(const char *name, int three, uint64_t n)
+static void round_trip(const char *name, int inputs, uint64_t n)
 {
+    const int three = (inputs & REC_W_THREE_PHASE) != 0;
     const rec_channel_t ch[2] = { { "vx_mps", 1e-3 }, { "Fx_N", 0.25 } };
     char err[REC_ERR_MAX];
     const char *path = test_tmp_path(name);
@@ -145,14 +238,14 @@ static void round_trip(const char *name, int three, uint64_t n)
     int bin = strstr(name, ".bin") != NULL;
     params_defaults(&p);
     (void)remove(path);
-    w = rec_writer_open(path, &p, three, 2.0, ch, 2, err, sizeof err);
+    w = rec_writer_open(path, &p, inputs, 2.0, ch, 2, err, sizeof err);
     CHECK(w != NULL);
     if (w == NULL) {
         fprintf(stderr, "  %s\n", err);
         return;
     }
     for (k = 0; k < n; k++) {
-        make_sample(k, three, &s, ex);
+        make_sample(k, inputs, &s, ex);
         CHECK_EQ_INT(rec_write(w, &s, ex, err, sizeof err), 0);
     }
     CHECK(!file_exists(path));   /* not under its name until complete */
@@ -174,11 +267,10 @@ static void round_trip(const char *name, int three, uint64_t n)
             check_fail(__FILE__, __LINE__, "sample %llu: %s", (unsigned long long)k, rec_error(r));
             break;
         }
-        make_sample(k, three, &s, ex);
-        /* Counts exact; time to the 1 ns the CSV prints; extras to the binary's half LSB or
-         * the CSV's 9 significant digits. */
-        bad += got.ia_cnt != s.ia_cnt || got.ib_cnt != s.ib_cnt || got.ic_cnt != s.ic_cnt
-               || got.theta_cnt != s.theta_cnt || got.three_phase != s.three_phase
+        make_sample(k, inputs, &s, ex);
+        /* Counts exact (the whole sample); time to the 1 ns the CSV prints; extras to the
+         * binary's half LSB or the CSV's 9 significant digits. */
+        bad += memcmp(&got, &s, sizeof s) != 0
                || fabs(t - (2.0 + (double)k / 20000.0)) > 1e-9
                || fabs(rec_extra_value(r, 0) - ex[0]) > (bin ? 0.5e-3 : 1e-8)
                || fabs(rec_extra_value(r, 1) - ex[1]) > (bin ? 0.125 : 1e-5);
@@ -195,13 +287,88 @@ TEST(rec_round_trip_csv_two_currents) { round_trip("rt2.csv", 0, 150000); }
 TEST(rec_round_trip_csv_three_currents) { round_trip("rt3.csv", 1, 1000); }
 TEST(rec_round_trip_bin_two_currents) { round_trip("rt2.bin", 0, 150000); }
 TEST(rec_round_trip_bin_three_currents) { round_trip("rt3.bin", 1, 1000); }
+TEST(rec_round_trip_csv_voltages) { round_trip("rtv.csv", REC_W_VOLTAGES | REC_W_WINDING, 20000); }
+TEST(rec_round_trip_bin_voltages)
+{
+    round_trip("rtv.bin", REC_W_VOLTAGES | REC_W_WINDING, 150000);
+    round_trip("rtv3.bin", REC_W_THREE_PHASE | REC_W_VOLTAGES, 1000);
+    round_trip("rtw.bin", REC_W_WINDING, 1000);
+}
+
+/* Volts and amps -> counts -> counts CSV and binary -> counts: the physical values a
+ * recording's counts stand for read back as those counts, and every format keeps them. */
+TEST(rec_round_trip_physical_counts_binary)
+{
+    const int inputs = REC_W_VOLTAGES | REC_W_WINDING;
+    const char *names[2] = { "rtp_cnt.csv", "rtp.bin" };
+    char err[REC_ERR_MAX], phys[1024];
+    params_t p;
+    FILE *f;
+    uint64_t k, n = 3000, bad = 0;
+    int i;
+    params_defaults(&p);
+    snprintf(phys, sizeof phys, "%s", test_tmp_path("rtp.csv"));
+    f = fopen(phys, "w");
+    CHECK(f != NULL);
+    if (f == NULL) {
+        return;
+    }
+    fprintf(f, "t_s,ia_A,ib_A,theta_m_rad,va_V,vb_V,vc_V,vdc_V,winding_C\n");
+    for (k = 0; k < n; k++) {
+        obs_sample_t s;
+        double ex[2], vdc;
+        make_sample(k, inputs, &s, ex);
+        s.vdc_cnt = (uint16_t)(s.vdc_cnt | 1u);   /* a DC link above 0 */
+        vdc = (double)s.vdc_cnt * 1000.0 / 4096.0;
+        fprintf(f, "%.9f,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", (double)k / 20000.0,
+                ((double)s.ia_cnt - 2048.0) * 1000.0 / 2048.0,
+                ((double)s.ib_cnt - 2048.0) * 1000.0 / 2048.0,
+                ((double)s.theta_cnt + 0.5) * 2.0 * PI / 4096.0,
+                ((double)s.va_cnt / 4250.0 - 0.5) * vdc, ((double)s.vb_cnt / 4250.0 - 0.5) * vdc,
+                ((double)s.vc_cnt / 4250.0 - 0.5) * vdc, vdc, (double)s.winding_c16 / 16.0);
+    }
+    fclose(f);
+    for (i = 0; i < 2; i++) {
+        const char *path = test_tmp_path(names[i]);
+        rec_reader_t *r = rec_open(phys, &p, err, sizeof err);
+        rec_writer_t *w = rec_writer_open(path, &p, inputs, 0.0, NULL, 0, err, sizeof err);
+        obs_sample_t s, got;
+        CHECK(r != NULL && w != NULL);
+        if (r == NULL || w == NULL) {
+            fprintf(stderr, "  %s\n", err);
+            return;
+        }
+        while (rec_read(r, NULL, &s) == 1) {
+            CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
+        }
+        CHECK_EQ_INT(rec_count(r), n);
+        rec_close(r);
+        CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
+        r = rec_open(path, &p, err, sizeof err);
+        CHECK(r != NULL);
+        if (r == NULL) {
+            return;
+        }
+        for (k = 0; k < n && rec_read(r, NULL, &got) == 1; k++) {
+            double ex[2];
+            make_sample(k, inputs, &s, ex);
+            s.vdc_cnt = (uint16_t)(s.vdc_cnt | 1u);
+            bad += memcmp(&got, &s, sizeof s) != 0;
+        }
+        CHECK_EQ_INT(k, n);
+        rec_close(r);
+        (void)remove(path);
+    }
+    CHECK_EQ_INT(bad, 0);
+    (void)remove(phys);
+}
 
 TEST(rec_writer_abort_leaves_nothing)
 {
     char err[REC_ERR_MAX];
     const char *path = test_tmp_path("aborted.bin");
     params_t p;
-    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    obs_sample_t s = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 };
     rec_writer_t *w;
     params_defaults(&p);
     (void)remove(path);
@@ -224,7 +391,7 @@ TEST(rec_writer_expect_frame_count)
     char err[REC_ERR_MAX];
     const char *path = test_tmp_path("expect.bin");
     params_t p;
-    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    obs_sample_t s = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 };
     rec_writer_t *w;
     rec_reader_t *r;
     int k;
@@ -275,7 +442,7 @@ TEST(rec_writer_extra_out_of_range)
     const rec_channel_t ch = { "Tm_Nm", 0.01 };
     char err[REC_ERR_MAX];
     params_t p;
-    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    obs_sample_t s = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 };
     double v = 100.0;
     rec_writer_t *w;
     params_defaults(&p);
@@ -288,6 +455,26 @@ TEST(rec_writer_extra_out_of_range)
     v = 400.0;
     CHECK_EQ_INT(rec_write(w, &s, &v, err, sizeof err), -1);
     CHECK(strstr(err, "record 2: Tm_Nm:") != NULL);
+    rec_writer_abort(w, "test");
+}
+
+/* A recording with the winding column needs a temperature in every sample. */
+TEST(rec_writer_winding_needs_a_temperature)
+{
+    char err[REC_ERR_MAX];
+    params_t p;
+    obs_sample_t s = { .ia_cnt = 2048, .ib_cnt = 2048, .winding_c16 = 400 };
+    rec_writer_t *w;
+    params_defaults(&p);
+    w = rec_writer_open(test_tmp_path("wind.csv"), &p, REC_W_WINDING, 0.0, NULL, 0, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        return;
+    }
+    CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
+    s.winding_c16 = INT16_MIN;
+    CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), -1);
+    CHECK(strstr(err, "record 2: winding_C: -2048 degC is outside -273.15..2047.9375 degC") != NULL);
     rec_writer_abort(w, "test");
 }
 
@@ -350,12 +537,37 @@ TEST(rec_csv_errors_name_line_and_field)
     (void)remove(test_tmp_path("bad.csv"));
 }
 
+#define HDR_V "t_s,ia_A,ib_A,theta_m_rad,va_V,vb_V,vc_V,vdc_V,winding_C\n"
+#define HDR_VC "t_s,ia_cnt,ib_cnt,theta_cnt,va_cnt,vb_cnt,vc_cnt,vdc_cnt\n"
+TEST(rec_csv_voltage_errors_name_line_and_field)
+{
+    expect_csv_error("t_s,ia_A,ib_A,theta_m_rad,va_V,vb_V,vdc_V\n0,1,2,3,0,0,600\n",
+                     "1: vc_V: column missing (the voltages are va_V, vb_V, vc_V, vdc_V: all or none)");
+    expect_csv_error("t_s,ia_cnt,ib_cnt,theta_cnt,va_cnt,vb_cnt,vc_cnt,vdc_V\n0,1,2,3,0,0,0,600\n",
+                     "1: vdc_cnt: column missing");
+    expect_csv_error(HDR_VC "0,1,2,3,0,0,0,2458\n0.00005,1,2,3,4251,0,0,2458\n",
+                     "3: va_cnt: 4251 is outside 0..4250");
+    expect_csv_error(HDR_VC "0,1,2,3,0,0,0,4096\n", "2: vdc_cnt: 4096 is outside 0..4095");
+    expect_csv_error(HDR_VC "0,1,2,3,0,2.5,0,2458\n", "2: vb_cnt: 2.5 is not a whole count");
+    expect_csv_error(HDR_V "0,1,2,3,0,0,0,0,20\n", "2: vdc_V: 0 is not positive");
+    expect_csv_error(HDR_V "0,1,2,3,0,0,0,-600,20\n", "2: vdc_V: -600 is not positive");
+    expect_csv_error(HDR_V "0,1,2,3,0,0,301,600,20\n",
+                     "2: vc_V: 301 V is beyond the DC link's rails, +-vdc_V/2 = +-300 V");
+    expect_csv_error(HDR_V "0,1,2,3,-300.5,0,0,600,20\n", "2: va_V: -300.5 V is beyond");
+    expect_csv_error(HDR_V "0,1,2,3,0,0,0,600,20\n0.00005,1,2,3,0,0,0,600,3000\n",
+                     "3: winding_C: 3000 is outside -273.15..2047.9375 degC");
+    expect_csv_error(HDR_V "0,1,2,3,0,0,0,600,-300\n", "2: winding_C: -300 is outside");
+    expect_csv_error(HDR_V "0,1,2,3,0,0,0,600,nan\n", "2: winding_C: 'nan' is not a finite number");
+    expect_csv_error(HDR_V "0,1,2,3,0,x,0,600,20\n", "2: vb_V: 'x' is not a number");
+    (void)remove(test_tmp_path("bad.csv"));
+}
+
 /* Write a valid binary recording of n frames, then let the test damage it. */
 static void write_bin(const char *path, uint64_t n)
 {
     char err[REC_ERR_MAX];
     params_t p;
-    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    obs_sample_t s = { .ia_cnt = 100, .ib_cnt = 200, .ic_cnt = 0, .theta_cnt = 300, .three_phase = 0 };
     rec_writer_t *w;
     uint64_t k;
     params_defaults(&p);
@@ -495,7 +707,7 @@ static void brake_round_trip(const char *name)
     params_t p;
     rec_writer_t *w;
     rec_reader_t *r;
-    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    obs_sample_t s = { .ia_cnt = 100, .ib_cnt = 200, .ic_cnt = 0, .theta_cnt = 300, .three_phase = 0 };
     double ex[2], t;
     uint64_t k, bad = 0;
     params_defaults(&p);
@@ -576,7 +788,7 @@ TEST(rec_brake_bin_errors)
     const char *path = test_tmp_path("badbrake.bin");
     char err[REC_ERR_MAX], want[1400];
     params_t p;
-    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    obs_sample_t s = { .ia_cnt = 100, .ib_cnt = 200, .ic_cnt = 0, .theta_cnt = 300, .three_phase = 0 };
     double b = 1.0;
     rec_writer_t *w;
     int k;
@@ -609,7 +821,7 @@ TEST(rec_brake_bin_errors)
  * order: channel c of frame k holds layout_raw(k, name); `bad_at` (a record number from 1, or
  * 0) gets `bad_name` = `bad_raw` instead; the header announces `announce` frames. */
 typedef struct {
-    const char *name[8];
+    const char *name[12];
     size_t nch;
 } layout_t;
 
@@ -631,7 +843,38 @@ static unsigned layout_raw(uint64_t k, const char *name)
     if (strcmp(name, "brake") == 0) {
         return (unsigned)brake_of(k);
     }
+    if (strncmp(name, "v", 1) == 0 && strstr(name, "_cnt") != NULL) {   /* va .. vc, vdc */
+        return strcmp(name, "vdc_cnt") == 0 ? (x >> 3) % 4096u
+                                            : (x >> (name[1] - 'a' + 2)) % 4251u;
+    }
+    if (strcmp(name, "winding_C") == 0) {   /* -4370 .. 32767: -273.125 .. 2047.9375 degC */
+        return (unsigned)(uint16_t)((int32_t)((x >> 5) % 37138u) - 4370);
+    }
     return (x >> 7) & 0xffffu;   /* an extra: any int16 */
+}
+
+/* A channel's table entry as the writer makes it for the default params. */
+static void layout_chan(const char *nm, int *is_signed, double *scale, double *offset)
+{
+    int cnt = strstr(nm, "_cnt") != NULL;
+    *is_signed = !cnt && strcmp(nm, "brake") != 0;
+    *offset = 0.0;
+    *scale = 0.01;   /* an extra */
+    if (strcmp(nm, "theta_cnt") == 0) {
+        *scale = 2.0 * PI / 4096.0;
+    } else if (strcmp(nm, "vdc_cnt") == 0) {
+        *scale = 1000.0 / 4096.0;
+    } else if (cnt && nm[0] == 'v') {
+        *scale = 1.0 / 4250.0;
+        *offset = 2125.0;
+    } else if (cnt) {
+        *scale = 1000.0 / 2048.0;
+        *offset = 2048.0;
+    } else if (strcmp(nm, "brake") == 0) {
+        *scale = 1.0;
+    } else if (strcmp(nm, "winding_C") == 0) {
+        *scale = 1.0 / 16.0;
+    }
 }
 
 static void put_le(unsigned char *p, uint64_t v, int bytes)
@@ -652,7 +895,7 @@ static void put_le_f64(unsigned char *p, double d)
 static void write_layout(const char *path, const layout_t *l, uint64_t n, uint64_t announce,
                          uint64_t bad_at, const char *bad_name, unsigned bad_raw)
 {
-    unsigned char h[40 + 56 * 8], fr[16];
+    unsigned char h[40 + 56 * 12], fr[24];
     FILE *f = fopen(path, "wb");
     uint64_t k;
     size_t c;
@@ -671,12 +914,13 @@ static void write_layout(const char *path, const layout_t *l, uint64_t n, uint64
     for (c = 0; c < l->nch; c++) {
         unsigned char *e = h + 40 + 56 * c;
         const char *nm = l->name[c];
-        int in = strstr(nm, "_cnt") != NULL, angle = strcmp(nm, "theta_cnt") == 0;
-        int brake = strcmp(nm, "brake") == 0;
+        int is_signed;
+        double scale, offset;
+        layout_chan(nm, &is_signed, &scale, &offset);
         memcpy(e, nm, strlen(nm));
-        e[32] = (unsigned char)(!in && !brake);
-        put_le_f64(e + 40, angle ? 2.0 * PI / 4096.0 : in ? 1000.0 / 2048.0 : brake ? 1.0 : 0.01);
-        put_le_f64(e + 48, in && !angle ? 2048.0 : 0.0);
+        e[32] = (unsigned char)is_signed;
+        put_le_f64(e + 40, scale);
+        put_le_f64(e + 48, offset);
     }
     CHECK_EQ_INT(fwrite(h, 1, 40 + 56 * l->nch, f), 40 + 56 * l->nch);
     for (k = 0; k < n; k++) {
@@ -698,12 +942,14 @@ static void fast_vs_generic(const char *path, const layout_t *l, const char *wan
     char err[REC_ERR_MAX], err_fast[REC_ERR_MAX];
     params_t p;
     rec_reader_t *r[2];
-    int rc[2], i, three = 0;
+    int rc[2], i, three = 0, volts = 0, winding = 0;
     size_t c;
     uint64_t k = 0, bad = 0;
     params_defaults(&p);
     for (c = 0; c < l->nch; c++) {
         three |= strcmp(l->name[c], "ic_cnt") == 0;
+        volts |= strcmp(l->name[c], "va_cnt") == 0;
+        winding |= strcmp(l->name[c], "winding_C") == 0;
     }
     for (i = 0; i < 2; i++) {
         r[i] = rec_open(path, &p, err, sizeof err);
@@ -733,7 +979,12 @@ static void fast_vs_generic(const char *path, const layout_t *l, const char *wan
                || fabs(t[0] - (1.5 + (double)k / 20000.0)) > 1e-9
                || s[0].ia_cnt != layout_raw(k, "ia_cnt") || s[0].ib_cnt != layout_raw(k, "ib_cnt")
                || s[0].ic_cnt != (three ? layout_raw(k, "ic_cnt") : 0u)
-               || s[0].theta_cnt != layout_raw(k, "theta_cnt") || s[0].three_phase != three;
+               || s[0].theta_cnt != layout_raw(k, "theta_cnt") || s[0].three_phase != three
+               || s[0].has_v != volts || s[0].va_cnt != (volts ? layout_raw(k, "va_cnt") : 0u)
+               || s[0].vb_cnt != (volts ? layout_raw(k, "vb_cnt") : 0u)
+               || s[0].vc_cnt != (volts ? layout_raw(k, "vc_cnt") : 0u)
+               || s[0].vdc_cnt != (volts ? layout_raw(k, "vdc_cnt") : 0u)
+               || s[0].winding_c16 != (winding ? (int16_t)layout_raw(k, "winding_C") : INT16_MIN);
         for (x = 0; x < rec_extra_count(r[0]); x++) {
             double v = rec_extra_value(r[0], x);
             bad += v != rec_extra_value(r[1], x)
@@ -765,6 +1016,12 @@ TEST(rec_bin_fast_path_matches_generic)
                                     6 };
     static const layout_t odd = { { "theta_cnt", "vx_mps", "ib_cnt", "ia_cnt" }, 4 };
     static const layout_t odd2 = { { "ia_cnt", "ib_cnt", "vx_mps", "theta_cnt", "brake" }, 5 };
+    static const layout_t volts = { { "ia_cnt", "ib_cnt", "theta_cnt", "va_cnt", "vb_cnt", "vc_cnt",
+                                      "vdc_cnt", "winding_C", "brake", "vx_mps" }, 10 };
+    static const layout_t volts3 = { { "ia_cnt", "ib_cnt", "ic_cnt", "theta_cnt", "vx_mps", "va_cnt",
+                                       "vb_cnt", "vc_cnt", "vdc_cnt" }, 9 };
+    static const layout_t volts_odd = { { "ia_cnt", "ib_cnt", "theta_cnt", "vdc_cnt", "va_cnt",
+                                          "winding_C", "vb_cnt", "vc_cnt" }, 8 };
     /* Each case: the layout, frames written, the header's count, a bad raw value of one field
      * at a record (0: none), and the message that must follow "PATH: " (NULL: a clean end). */
     static const struct {
@@ -794,6 +1051,18 @@ TEST(rec_bin_fast_path_matches_generic)
           "record 150001: truncated: the header says 150001 frames" },
         { &two, 150000, 149999, 0, "", 0,
           "record 150000: data beyond the header's frame count 149999" },
+        { &volts, 150000, 150000, 0, "", 0, NULL },
+        { &volts3, 100000, 100000, 0, "", 0, NULL },
+        { &volts_odd, 150000, 150000, 0, "", 0, NULL },
+        { &volts, 150000, 150000, 120000, "va_cnt", 4251,
+          "record 120000: va_cnt: 4251 is outside 0..4250" },
+        { &volts, 1000, 1000, 3, "vb_cnt", 0xffff, "record 3: vb_cnt: 65535 is outside 0..4250" },
+        { &volts3, 1000, 1000, 1000, "vc_cnt", 4251, "record 1000: vc_cnt: 4251 is outside" },
+        { &volts, 1000, 1000, 9, "vdc_cnt", 4096, "record 9: vdc_cnt: 4096 is outside 0..4095" },
+        { &volts_odd, 1000, 1000, 9, "vdc_cnt", 0x8000, "record 9: vdc_cnt: 32768 is outside" },
+        { &volts, 1000, 1000, 10, "winding_C", 0x8000,
+          "record 10: winding_C: -2048 degC is outside -273.15..2047.9375 degC" },
+        { &volts_odd, 1000, 1000, 11, "winding_C", 0xeeed, "record 11: winding_C: -273.1875 degC" },
     };
     const char *path = test_tmp_path("fast.bin");
     char want[1400];
@@ -810,5 +1079,41 @@ TEST(rec_bin_fast_path_matches_generic)
     CHECK_EQ_INT(truncate(path, 40 + 56 * 6 + 12 * 999 + 5), 0);
     snprintf(want, sizeof want, "%s: record 1000: truncated frame (5 of 12 bytes)", path);
     fast_vs_generic(path, &three, want);
+    (void)remove(path);
+}
+
+/* The voltage channels' header: all four or none, each as the params say. */
+TEST(rec_bin_voltage_header_errors)
+{
+    static const layout_t no_vdc = { { "ia_cnt", "ib_cnt", "theta_cnt", "va_cnt", "vb_cnt",
+                                       "vc_cnt" }, 6 };
+    static const layout_t volts = { { "ia_cnt", "ib_cnt", "theta_cnt", "va_cnt", "vb_cnt", "vc_cnt",
+                                      "vdc_cnt", "winding_C" }, 8 };
+    const char *path = test_tmp_path("badv.bin");
+    char want[1400];
+    params_t p;
+    params_defaults(&p);
+    write_layout(path, &no_vdc, 10, 10, 0, "", 0);
+    snprintf(want, sizeof want, "%s: header: vdc_cnt: channel missing (the voltages are va_cnt, "
+             "vb_cnt, vc_cnt, vdc_cnt: all or none)", path);
+    expect_error(path, &p, want);
+    write_layout(path, &volts, 10, 10, 0, "", 0);
+    p.sensing_pwm_period_cnt = 4000.0;
+    snprintf(want, sizeof want, "%s: header: va_cnt: scale 0.000235294118 of vdc/count, offset "
+             "2125 do not match the params (1 / pwm_period_cnt, offset pwm_period_cnt / 2: 0.00025, "
+             "offset 2000)", path);
+    expect_error(path, &p, want);
+    params_defaults(&p);
+    p.sensing_vdc_full_scale_v = 800.0;
+    snprintf(want, sizeof want, "%s: header: vdc_cnt: scale 0.244140625 V/count", path);
+    expect_error(path, &p, want);
+    params_defaults(&p);
+    patch(path, 40 + 56 * 7 + 32, "\x00", 1);   /* winding_C unsigned */
+    snprintf(want, sizeof want, "%s: header: winding_C: must be signed", path);
+    expect_error(path, &p, want);
+    write_layout(path, &volts, 10, 10, 0, "", 0);
+    patch(path, 40 + 56 * 4 + 32, "\x01", 1);   /* vb_cnt signed */
+    snprintf(want, sizeof want, "%s: header: vb_cnt: must be unsigned counts", path);
+    expect_error(path, &p, want);
     (void)remove(path);
 }

@@ -11,8 +11,15 @@
  * OC4REF is TRGO2 (TIMx_CR2.MMS2 = 0111) and starts ADC1's injected sequence (JEXTSEL =
  * tim1_trgo2, rising edge), so the sampling window is centred on the counter's top, the
  * middle of the low-side conduction and of the PWM period.
- * ADC1 converts ia (PA0, IN1), ib (PA1, IN2), ic (PB0, IN15) as one injected sequence; the
- * end-of-injected-sequence interrupt (JEOS, ADC1_2 position 18) runs the registered task.
+ * ADC1 converts ia (PA0, IN1), ib (PA1, IN2), ic (PB0, IN15) and the DC link (PC0, IN6,
+ * Arduino A5, through the power stage's divider: vdc_full_scale_v at VREF+) as one injected
+ * sequence; the end-of-injected-sequence interrupt (JEOS, ADC1_2 position 18) runs the
+ * registered task.
+ * Voltage references: TIM1's repetition counter is 1, so the update event that loads the
+ * preloaded CCR1..3 comes only at the top of the count, the sampling instant: the compare
+ * values of the period that ends at a sample are the preload values at the sample before.
+ * The motor control writes CCR1..3 after this firmware's task in the same interrupt (or in a
+ * later one within the period), so hal_voltages_read returns what it read one period ago.
  * The handler does nothing else: no waiting, no telemetry.
  * The handler, the converter reads and the task's code are in CCM SRAM (linker script).
  * Brake-light switch: PB5 (Arduino connector D4), a digital input with the
@@ -30,6 +37,8 @@
 #include "stm32g474.h"
 
 #define DEAD_TIME_NS 500u      /* power-stage dependent: set for the gate driver in use */
+#define VDC_CHANNEL 6u         /* ADC1_IN6 = PC0 */
+#define ADC_SMP_24_5 3u        /* SMPx[2:0] = 011: 24.5 ADC cycles (576 ns) for the divider */
 #define TELEMETRY_BAUD 921600u /* the ST-LINK V3E virtual COM port carries it */
 
 /* ADC: HCLK / 4 = 42.5 MHz, 6.5 cycles of sampling per channel (153 ns; enough for a shunt
@@ -97,6 +106,7 @@ static void pwm_init(uint32_t pwm_hz)
     pin_mode(GPIOB, 15u, MODE_AF, 4u);
 
     TIM1->CR1 = (1u << TIM_CR1_CMS_Pos) | TIM_CR1_ARPE;
+    TIM1->RCR = 1u;   /* written before the counter starts: the update at the top only */
     TIM1->PSC = psc;
     TIM1->ARR = arr;
     TIM1->CCMR1 = (TIM_OCM_PWM1 << TIM_CCMR_OC_M_Pos) | TIM_CCMR_OC_PE |
@@ -120,11 +130,13 @@ static void pwm_init(uint32_t pwm_hz)
 static void adc_init(uint32_t res)
 {
     uint32_t i;
-    RCC->AHB2ENR |= RCC_AHB2ENR_GPIOAEN | RCC_AHB2ENR_GPIOBEN | RCC_AHB2ENR_ADC12EN;
+    RCC->AHB2ENR |= RCC_AHB2ENR_GPIOAEN | RCC_AHB2ENR_GPIOBEN | RCC_AHB2ENR_GPIOCEN |
+                    RCC_AHB2ENR_ADC12EN;
     (void)RCC->AHB2ENR;
     pin_mode(GPIOA, 0u, MODE_ANALOG, 0u);
     pin_mode(GPIOA, 1u, MODE_ANALOG, 0u);
     pin_mode(GPIOB, 0u, MODE_ANALOG, 0u);
+    pin_mode(GPIOC, 0u, MODE_ANALOG, 0u);
     ADC12_CCR = (ADC12_CCR & ~(3u << ADC_CCR_CKMODE_Pos)) | (3u << ADC_CCR_CKMODE_Pos);
 
     /* RM0440 ADC chapter, "ADC deep-power-down mode and ADC voltage regulator": leave deep
@@ -148,11 +160,13 @@ static void adc_init(uint32_t res)
     while ((ADC1->ISR & ADC_ISR_ADRDY) == 0u) {
     }
     ADC1->CFGR = (ADC1->CFGR & ~ADC_CFGR_RES_Msk) | (res << ADC_CFGR_RES_Pos);   /* ADSTART = 0 */
-    ADC1->SMPR1 = (ADC_SMP_6_5 << (3u * 1u)) | (ADC_SMP_6_5 << (3u * 2u));
+    ADC1->SMPR1 = (ADC_SMP_6_5 << (3u * 1u)) | (ADC_SMP_6_5 << (3u * 2u)) |
+                  (ADC_SMP_24_5 << (3u * VDC_CHANNEL));
     ADC1->SMPR2 = ADC_SMP_6_5 << (3u * (15u - 10u));
-    ADC1->JSQR = (2u << ADC_JSQR_JL_Pos) | (ADC_JSQR_JEXTSEL_TIM1_TRGO2 << ADC_JSQR_JEXTSEL_Pos) |
+    ADC1->JSQR = (3u << ADC_JSQR_JL_Pos) | (ADC_JSQR_JEXTSEL_TIM1_TRGO2 << ADC_JSQR_JEXTSEL_Pos) |
                  (1u << ADC_JSQR_JEXTEN_Pos) | (1u << ADC_JSQR_JSQ_Pos(1u)) |
-                 (2u << ADC_JSQR_JSQ_Pos(2u)) | (15u << ADC_JSQR_JSQ_Pos(3u));
+                 (2u << ADC_JSQR_JSQ_Pos(2u)) | (15u << ADC_JSQR_JSQ_Pos(3u)) |
+                 (VDC_CHANNEL << ADC_JSQR_JSQ_Pos(4u));
     ADC1->ISR = ADC_ISR_JEOS;
     ADC1->IER = ADC_IER_JEOSIE;
     ADC1->CR = ADC_CR_ADVREGEN | ADC_CR_ADEN | ADC_CR_JADSTART;   /* now waits for triggers */
@@ -216,6 +230,22 @@ __attribute__((section(".ccm_text"))) void hal_currents_read(obs_sample_t *s)
     s->ib_cnt = (uint16_t)ADC1->JDR[1];
     s->ic_cnt = (uint16_t)ADC1->JDR[2];
     s->three_phase = 1u;
+}
+
+/* The compare values read one period ago were the period's (the file's header comment). */
+__attribute__((section(".ccm_bss"))) static uint16_t ccr_prev[3];
+
+__attribute__((section(".ccm_text"))) void hal_voltages_read(obs_sample_t *s)
+{
+    s->va_cnt = ccr_prev[0];
+    s->vb_cnt = ccr_prev[1];
+    s->vc_cnt = ccr_prev[2];
+    ccr_prev[0] = (uint16_t)TIM1->CCR1;
+    ccr_prev[1] = (uint16_t)TIM1->CCR2;
+    ccr_prev[2] = (uint16_t)TIM1->CCR3;
+    s->vdc_cnt = (uint16_t)ADC1->JDR[3];
+    s->has_v = 1u;
+    s->winding_c16 = INT16_MIN;   /* no winding sensor on this board */
 }
 
 __attribute__((section(".ccm_text"))) uint16_t hal_brake_read(void)

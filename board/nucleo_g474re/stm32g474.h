@@ -59,6 +59,7 @@ typedef struct {
 #define RCC_PLLCFGR_PLLR_Pos 25u     /* PLLR[1:0]: 00 = /2 */
 #define RCC_AHB2ENR_GPIOAEN (1u << 0)
 #define RCC_AHB2ENR_GPIOBEN (1u << 1)
+#define RCC_AHB2ENR_GPIOCEN (1u << 2)
 #define RCC_AHB2ENR_ADC12EN (1u << 13)
 #define RCC_APB1ENR1_TIM4EN (1u << 2)
 #define RCC_APB1ENR1_USART2EN (1u << 17)
@@ -92,6 +93,7 @@ typedef struct {
 } gpio_t;
 #define GPIOA ((gpio_t *)0x48000000u)
 #define GPIOB ((gpio_t *)0x48000400u)
+#define GPIOC ((gpio_t *)0x48000800u)
 
 /* --- Timers: RM0440 "Advanced-control timers (TIM1/TIM8/TIM20)" and "General-purpose
  * timers (TIM2/TIM3/TIM4/TIM5)", which share this layout (TIM1 0x4001 2C00, TIM4 0x4000 0800). */
@@ -300,6 +302,7 @@ void ADC1_2_IRQHandler(void);
 /* The layouts above, checked against the register offsets RM0440 gives. */
 typedef char rm0440_offsets_match[(offsetof(rcc_t, CCIPR) == 0x88u && offsetof(rcc_t, APB2ENR) == 0x60u &&
                                    offsetof(tim_t, BDTR) == 0x44u && offsetof(tim_t, ECR) == 0x58u &&
+                                   offsetof(tim_t, RCR) == 0x30u &&
                                    offsetof(adc_t, JSQR) == 0x4Cu && offsetof(adc_t, JDR) == 0x80u &&
                                    offsetof(usart_t, TDR) == 0x28u && offsetof(gpio_t, AFR) == 0x20u &&
                                    offsetof(fdcan_t, CCCR) == 0x18u && offsetof(fdcan_t, PSR) == 0x44u &&

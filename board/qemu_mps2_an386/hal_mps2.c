@@ -11,6 +11,7 @@
 replay_t replay;
 hist_t task_insns;
 uint32_t brake_pressed;
+uint32_t volts_sum;
 uint32_t icount_shift = 7u;
 
 static hal_task_fn task;
@@ -44,6 +45,15 @@ void hal_currents_read(obs_sample_t *s)
     s->ib_cnt = current.s.ib_cnt;
     s->ic_cnt = current.s.ic_cnt;
     s->three_phase = current.s.three_phase;
+}
+
+/* va_cnt .. winding_c16 are the sample's last 12 bytes: one copy, three (unaligned) words. */
+typedef char voltages_are_the_last_12_bytes[((offsetof(obs_sample_t, winding_c16) -
+                                              offsetof(obs_sample_t, va_cnt)) == 10u) &&
+                                            (sizeof(obs_sample_t) == 22u) ? 1 : -1];
+void hal_voltages_read(obs_sample_t *s)
+{
+    __builtin_memcpy(&s->va_cnt, &current.s.va_cnt, 12u);
 }
 
 uint16_t hal_angle_read(void)
@@ -80,6 +90,20 @@ void replay_sink(const obs_output_t *out)
     }
 }
 
+/* The voltages and winding temperature hal_voltages_read gave this period, summed (outside the
+ * timing): for the statistics line. */
+static void volts_add(void)
+{
+    obs_sample_t v;
+    hal_voltages_read(&v);
+    if (v.has_v != 0u) {
+        volts_sum += (uint32_t)v.va_cnt + v.vb_cnt + v.vc_cnt + v.vdc_cnt;
+    }
+    if (v.winding_c16 != INT16_MIN) {
+        volts_sum += (uint32_t)(int32_t)v.winding_c16;
+    }
+}
+
 void TIMER0_IRQHandler(void)
 {
     uint32_t tail = replay.in_tail;
@@ -97,6 +121,7 @@ void TIMER0_IRQHandler(void)
         hist_add(&task_insns, ticks_to_insns(t1 - t0));
         replay.in_tail = tail + 1u;
         brake_pressed += (hal_brake_read() == HAL_BRAKE_PRESSED) ? 1u : 0u;   /* outside the timing */
+        volts_add();
     }
 }
 

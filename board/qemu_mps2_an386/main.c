@@ -3,7 +3,7 @@
  * UART carries the telemetry frames. Arguments (qemu -semihosting-config ...,arg=...):
  *
  *   in=FILE     samples: replay_sample_t records (replay.h: obs_sample_t and the brake
- *               switch, 12 bytes each, little-endian), made by `build/host/target pack`
+ *               switch, 24 bytes each, little-endian), made by `build/host/target pack`
  *   out=FILE    optional: every output, obs_output_t records (64 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
@@ -121,6 +121,7 @@ static void bench_task(void)
     static obs_output_t out;
     uint32_t t0, t1;
     hal_currents_read(&in);
+    hal_voltages_read(&in);
     in.theta_cnt = hal_angle_read();
     t0 = replay_ticks();
     observer_step(&bench_state, &obs_calib, &in, &out);
@@ -410,6 +411,8 @@ int main(void)
     sh_put_u32(nops_insns);
     sh_write0(" brake_pressed=");
     sh_put_u32(brake_pressed);
+    sh_write0(" volts_sum=");
+    sh_put_u32(volts_sum);
     sh_write0(" | ");
     print_hist("task_insns", &task_insns);
     if (bench) {

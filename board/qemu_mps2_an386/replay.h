@@ -16,13 +16,14 @@
 #define IN_RING 4096u    /* samples, power of two */
 #define OUT_RING 2048u   /* outputs, power of two */
 
-/* One record of the samples file (`target pack`): the converters' sample and the brake-light
- * switch of the same period (HAL_BRAKE_*), 12 bytes. */
+/* One record of the samples file (`target pack`): the converters' sample (currents, angle,
+ * voltages, winding temperature) and the brake-light switch of the same period (HAL_BRAKE_*),
+ * 24 bytes. */
 typedef struct {
     obs_sample_t s;
     uint16_t brake;
 } replay_sample_t;
-typedef char replay_sample_is_12_bytes[sizeof(replay_sample_t) == 12u ? 1 : -1];
+typedef char replay_sample_is_24_bytes[sizeof(replay_sample_t) == 24u ? 1 : -1];
 
 typedef struct {
     replay_sample_t in[IN_RING];
@@ -76,6 +77,9 @@ extern hist_t task_insns;
 /* Periods whose hal_brake_read() said pressed: the statistics line shows that the switch got
  * through the samples file to the HAL. */
 extern uint32_t brake_pressed;
+/* The sum (mod 2^32) of every period's va_cnt + vb_cnt + vc_cnt + vdc_cnt (has_v = 1) and
+ * winding_c16 (not INT16_MIN) from hal_voltages_read(): they got through too. */
+extern uint32_t volts_sum;
 
 /* Called from the interrupt with each period's output (the PWM task's hook). */
 void replay_sink(const obs_output_t *out);

@@ -122,7 +122,7 @@ bench)
         printf "  share of a 20 kHz period at 170 MHz (%d cycles): median %.1f %%, max %.1f %% (step only)\n", period, 100 * med * cpi / period, 100 * hi * cpi / period
         printf "  PWM task with entry/exit: median ~%d cycles (%.1f %% of the period), max ~%d (%.1f %%)\n", tmed * cpi + 22, 100 * (tmed * cpi + 22) / period, thi * cpi + 22, 100 * (thi * cpi + 22) / period
     }'
-    rm -f "$dir/samples"   # 12 bytes a sample: 100 MB for the FTP-75 cold start
+    rm -f "$dir/samples"   # 24 bytes a sample: 240 MB for the FTP-75 cold start
     ;;
 serve)
     case ${PORT:-} in

@@ -87,6 +87,7 @@ void pwm_task_run(void)
     static obs_sample_t in;
     pwm_task_isr_t t = isr;   /* (not const: cppcheck reads its pointers' use as a cast) */
     hal_currents_read(&in);
+    hal_voltages_read(&in);
     in.theta_cnt = hal_angle_read();
     observer_step(&state, t.calib, &in, &pwm_task_out);
     diag_step(&pwm_task_diag, t.calib, &in, &pwm_task_out);

@@ -28,6 +28,16 @@ void hal_currents_read(obs_sample_t *s)
     s->three_phase = current.three_phase;
 }
 
+void hal_voltages_read(obs_sample_t *s)
+{
+    s->va_cnt = current.va_cnt;
+    s->vb_cnt = current.vb_cnt;
+    s->vc_cnt = current.vc_cnt;
+    s->vdc_cnt = current.vdc_cnt;
+    s->has_v = current.has_v;
+    s->winding_c16 = current.winding_c16;
+}
+
 uint16_t hal_angle_read(void)
 {
     return current.theta_cnt;

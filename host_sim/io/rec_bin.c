@@ -10,19 +10,52 @@
 
 #define SCALE_TOL    1e-9         /* binary channel scale vs the params, relative */
 
-/* The channel a count input needs: unsigned, with the params' scale and offset. */
-static int bin_check_input(rec_reader_t *r, int k, double scale, double offset, const char *unit,
-                           const char *why)
+/* The channel an input needs: unsigned counts (signed: the winding), with the params' scale
+ * and offset. */
+static int bin_check_input(rec_reader_t *r, int col, int is_signed, double scale, double offset,
+                           const char *unit, const char *why)
 {
-    const bin_chan_t *c = &r->chan[r->in_col[k]];
-    if (c->is_signed) {
-        return rec_fail(r, "%s: header: %s: must be unsigned counts", r->name, RAW_NAME[k]);
+    const bin_chan_t *c = &r->chan[col];
+    if (c->is_signed != is_signed) {
+        return rec_fail(r, "%s: header: %s: must be %s", r->name, r->col[col],
+                        is_signed ? "signed" : "unsigned counts");
     }
     if (fabs(c->scale - scale) > SCALE_TOL * scale || c->offset != offset) {
         return rec_fail(r, "%s: header: %s: scale %.9g %s/count, offset %.9g do not match the "
-                        "params (%s: %.9g, offset %.9g)", r->name, RAW_NAME[k], c->scale, unit,
+                        "params (%s: %.9g, offset %.9g)", r->name, r->col[col], c->scale, unit,
                         c->offset, why, scale, offset);
     }
+    return 0;
+}
+
+/* The voltage channels (all four or none) and the winding's, checked against the params. */
+static int bin_voltage_channels(rec_reader_t *r)
+{
+    const double period = r->p.sensing_pwm_period_cnt;
+    const double vdc_lsb = r->p.sensing_vdc_full_scale_v / ldexp(1.0, (int)r->p.sensing_vdc_adc_bits);
+    int k;
+    rec_find_voltages(r, RAW_V_NAME);
+    for (k = 0; k < VIN_N && r->has_v; k++) {
+        int rc;
+        if (r->v_col[k] < 0) {
+            return rec_fail(r, "%s: header: %s: channel missing (the voltages are va_cnt, vb_cnt, "
+                            "vc_cnt, vdc_cnt: all or none)", r->name, RAW_V_NAME[k]);
+        }
+        rc = (k == VIN_VDC)
+             ? bin_check_input(r, r->v_col[k], 0, vdc_lsb, 0.0, "V",
+                               "vdc_full_scale_v / 2^vdc_adc_bits")
+             : bin_check_input(r, r->v_col[k], 0, 1.0 / period, 0.5 * period, "of vdc",
+                               "1 / pwm_period_cnt, offset pwm_period_cnt / 2");
+        if (rc != 0) {
+            return -1;
+        }
+    }
+    if (r->winding_col >= 0
+        && bin_check_input(r, r->winding_col, 1, WINDING_LSB_C, 0.0, "degC", "1/16 degC") != 0) {
+        return -1;
+    }
+    r->v_off = r->has_v ? 2u * (size_t)r->v_col[VIN_VA] : 0u;
+    r->winding_off = r->winding_col >= 0 ? 2u * (size_t)r->winding_col : 0u;
     return 0;
 }
 
@@ -35,6 +68,12 @@ typedef char sample_laid_out_as_a_word[(offsetof(obs_sample_t, ia_cnt) == 0u &&
                                         offsetof(obs_sample_t, ib_cnt) == 2u &&
                                         offsetof(obs_sample_t, ic_cnt) == 4u &&
                                         offsetof(obs_sample_t, theta_cnt) == 6u) ? 1 : -1];
+/* The voltages likewise: va_cnt, vb_cnt, vc_cnt, vdc_cnt in a row in the sample and, for the
+ * fast path, in a frame (anywhere in it), read and stored as one word. */
+#define V_AT(f) (offsetof(obs_sample_t, f) - offsetof(obs_sample_t, va_cnt))
+typedef char voltages_laid_out_as_a_word[(V_AT(vb_cnt) == 2u && V_AT(vc_cnt) == 4u &&
+                                          V_AT(vdc_cnt) == 6u) ? 1 : -1];
+#undef V_AT
 static void bin_fast_setup(rec_reader_t *r)
 {
     static const uint16_t one = 1u;
@@ -47,7 +86,13 @@ static void bin_fast_setup(rec_reader_t *r)
             in_order = 0;
         }
     }
+    for (k = 0; k < VIN_N && r->has_v; k++) {
+        if (r->v_col[k] != r->v_col[VIN_VA] + k) {
+            in_order = 0;
+        }
+    }
     r->fast_layout = in_order && *(const unsigned char *)&one == 1u;
+    r->fast_vdc_bad = (uint64_t)(0xffffu & ~r->vdc_max) << 48;
     if (r->three_phase) {   /* ia ib ic theta: the word is the sample */
         r->fast_bad = adc_bad | (adc_bad << 16) | (adc_bad << 32) | (angle_bad << 48);
         r->fast_keep = UINT64_MAX;
@@ -142,13 +187,16 @@ int rec_bin_header(rec_reader_t *r)
         }
         if (k == IN_TH) {
             ts = TWO_PI / ldexp(1.0, (int)r->angle_bits);
-            if (bin_check_input(r, k, ts, 0.0, "rad", "2 pi / 2^angle_bits") != 0) {
+            if (bin_check_input(r, r->in_col[k], 0, ts, 0.0, "rad", "2 pi / 2^angle_bits") != 0) {
                 return -1;
             }
-        } else if (bin_check_input(r, k, r->i_fs / half, half, "A",
+        } else if (bin_check_input(r, r->in_col[k], 0, r->i_fs / half, half, "A",
                                    "current_full_scale_a / 2^(adc_bits-1)") != 0) {
             return -1;
         }
+    }
+    if (bin_voltage_channels(r) != 0) {
+        return -1;
     }
     for (k = 0; k < IN_N; k++) {
         r->in_off[k] = r->in_col[k] >= 0 ? 2u * (size_t)r->in_col[k] : 0u;
@@ -216,6 +264,38 @@ static int bin_range_error(rec_reader_t *r, const obs_sample_t *s)
     return -1;
 }
 
+/* The voltages and the winding temperature of frame p (obs_sample_t's defaults without them):
+ * 0, or -1 for a count out of range. */
+static int bin_voltages(rec_reader_t *r, const unsigned char *p, obs_sample_t *s)
+{
+    uint16_t v[VIN_N] = { 0u, 0u, 0u, 0u };
+    int k;
+    for (k = 0; k < VIN_N && r->has_v; k++) {
+        const uint32_t max = k == VIN_VDC ? r->vdc_max : r->period_max;
+        v[k] = get_u16(p + 2u * (size_t)r->v_col[k]);
+        if (v[k] > max) {
+            return rec_fail(r, "%s: record %llu: %s: %u is outside 0..%lu", r->name,
+                            (unsigned long long)r->count + 1u, RAW_V_NAME[k], v[k],
+                            (unsigned long)max);
+        }
+    }
+    s->va_cnt = v[VIN_VA];
+    s->vb_cnt = v[VIN_VB];
+    s->vc_cnt = v[VIN_VC];
+    s->vdc_cnt = v[VIN_VDC];
+    s->has_v = (uint16_t)r->has_v;
+    s->winding_c16 = INT16_MIN;
+    if (r->winding_col >= 0) {
+        s->winding_c16 = (int16_t)get_u16(p + r->winding_off);
+        if (s->winding_c16 < WINDING_MIN_C16) {
+            return rec_fail(r, "%s: record %llu: " WINDING_NAME ": %.9g degC is outside %.9g..%.9g "
+                            "degC", r->name, (unsigned long long)r->count + 1u,
+                            (double)s->winding_c16 * WINDING_LSB_C, WINDING_MIN_C, WINDING_MAX_C);
+        }
+    }
+    return 0;
+}
+
 /* The generic path of a frame: any layout, and the fast path's fallback. */
 int rec_bin_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
 {
@@ -236,6 +316,9 @@ int rec_bin_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
     s->three_phase = (uint16_t)r->three_phase;
     if ((uint32_t)(s->ia_cnt | s->ib_cnt | s->ic_cnt) > r->adc_max || s->theta_cnt > r->angle_max) {
         return bin_range_error(r, s);
+    }
+    if (bin_voltages(r, p, s) != 0) {
+        return -1;
     }
     if (r->brake_col >= 0) {
         uint16_t b = get_u16(p + r->brake_off);

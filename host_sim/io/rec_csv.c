@@ -66,6 +66,25 @@ static int skip_line(rec_reader_t *r, char *s, int *skip)
     return 0;
 }
 
+/* The voltages: counts if any *_cnt of them is there, else volts; all four or none. */
+static int csv_voltage_columns(rec_reader_t *r)
+{
+    int k;
+    rec_find_voltages(r, RAW_V_NAME);
+    r->v_raw = r->has_v;
+    if (!r->has_v) {
+        rec_find_voltages(r, PHYS_V_NAME);
+    }
+    for (k = 0; k < VIN_N && r->has_v; k++) {
+        if (r->v_col[k] < 0) {
+            const char *const *n = r->v_raw ? RAW_V_NAME : PHYS_V_NAME;
+            return rec_fail(r, "%s:%lu: %s: column missing (the voltages are %s, %s, %s, %s: all "
+                            "or none)", r->name, r->line, n[k], n[0], n[1], n[2], n[3]);
+        }
+    }
+    return 0;
+}
+
 int rec_csv_header(rec_reader_t *r)
 {
     char *line, *s, *comma;
@@ -124,24 +143,71 @@ int rec_csv_header(rec_reader_t *r)
     }
     r->three_phase = r->in_col[IN_IC] >= 0;
     r->brake_col = rec_find_col(r, BRAKE_NAME);
+    if (csv_voltage_columns(r) != 0) {
+        return -1;
+    }
     rec_list_extras(r);
     return 0;
 }
 
 /* A count column: a whole number in 0 .. max. */
-static int csv_count(rec_reader_t *r, int k, uint32_t max, uint16_t *cnt)
+static int csv_count(rec_reader_t *r, int col, uint32_t max, uint16_t *cnt)
 {
-    double v = r->val[r->in_col[k]];
+    double v = r->val[col];
     if (v != floor(v)) {
         return rec_fail(r, "%s:%lu: %s: %.9g is not a whole count", r->name, r->line,
-                        RAW_NAME[k], v);
+                        r->col[col], v);
     }
     if (v < 0.0 || v > (double)max) {
-        return rec_fail(r, "%s:%lu: %s: %.9g is outside 0..%lu", r->name, r->line, RAW_NAME[k], v,
+        return rec_fail(r, "%s:%lu: %s: %.9g is outside 0..%lu", r->name, r->line, r->col[col], v,
                         (unsigned long)max);
     }
     *cnt = (uint16_t)v;
     return 0;
+}
+
+/* The pole voltages in volts: each a fraction of the row's DC link (sensing.h). */
+static int csv_volts(rec_reader_t *r, obs_sample_t *s)
+{
+    uint16_t *const cnt[3] = { &s->va_cnt, &s->vb_cnt, &s->vc_cnt };
+    const double vdc = r->val[r->v_col[VIN_VDC]];
+    int k;
+    if (!(vdc > 0.0)) {
+        return rec_fail(r, "%s:%lu: vdc_V: %.9g is not positive (the pole voltages are fractions "
+                        "of it)", r->name, r->line, vdc);
+    }
+    s->vdc_cnt = rec_vdc_to_cnt(&r->p, vdc);
+    for (k = VIN_VA; k <= VIN_VC; k++) {
+        const double v = r->val[r->v_col[k]];
+        if (rec_pole_to_cnt(&r->p, v, vdc, cnt[k]) != 0) {
+            return rec_fail(r, "%s:%lu: %s: %.9g V is beyond the DC link's rails, +-vdc_V/2 = "
+                            "+-%.9g V", r->name, r->line, PHYS_V_NAME[k], v, 0.5 * vdc);
+        }
+    }
+    return 0;
+}
+
+/* The voltages and the winding temperature of a row (obs_sample_t's defaults without them). */
+static int csv_voltages(rec_reader_t *r, obs_sample_t *s)
+{
+    int rc = 0;
+    s->has_v = (uint16_t)r->has_v;
+    s->va_cnt = s->vb_cnt = s->vc_cnt = s->vdc_cnt = 0u;
+    s->winding_c16 = INT16_MIN;
+    if (r->has_v && r->v_raw) {
+        rc = (csv_count(r, r->v_col[VIN_VA], r->period_max, &s->va_cnt) != 0
+              || csv_count(r, r->v_col[VIN_VB], r->period_max, &s->vb_cnt) != 0
+              || csv_count(r, r->v_col[VIN_VC], r->period_max, &s->vc_cnt) != 0
+              || csv_count(r, r->v_col[VIN_VDC], r->vdc_max, &s->vdc_cnt) != 0) ? -1 : 0;
+    } else if (r->has_v) {
+        rc = csv_volts(r, s);
+    }
+    if (rc == 0 && r->winding_col >= 0
+        && rec_winding_to_c16(r->val[r->winding_col], &s->winding_c16) != 0) {
+        rc = rec_fail(r, "%s:%lu: " WINDING_NAME ": %.9g is outside %.9g..%.9g degC", r->name,
+                      r->line, r->val[r->winding_col], WINDING_MIN_C, WINDING_MAX_C);
+    }
+    return rc;
 }
 
 int rec_csv_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
@@ -212,10 +278,10 @@ int rec_csv_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
     s->three_phase = (uint16_t)r->three_phase;
     s->ic_cnt = 0;
     if (r->raw) {
-        if (csv_count(r, IN_IA, r->adc_max, &s->ia_cnt) != 0
-            || csv_count(r, IN_IB, r->adc_max, &s->ib_cnt) != 0
-            || (r->three_phase && csv_count(r, IN_IC, r->adc_max, &s->ic_cnt) != 0)
-            || csv_count(r, IN_TH, r->angle_max, &s->theta_cnt) != 0) {
+        if (csv_count(r, r->in_col[IN_IA], r->adc_max, &s->ia_cnt) != 0
+            || csv_count(r, r->in_col[IN_IB], r->adc_max, &s->ib_cnt) != 0
+            || (r->three_phase && csv_count(r, r->in_col[IN_IC], r->adc_max, &s->ic_cnt) != 0)
+            || csv_count(r, r->in_col[IN_TH], r->angle_max, &s->theta_cnt) != 0) {
             return -1;
         }
     } else {
@@ -225,6 +291,9 @@ int rec_csv_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
             s->ic_cnt = rec_current_to_cnt(&r->p, r->val[r->in_col[IN_IC]]);
         }
         s->theta_cnt = rec_angle_to_cnt(&r->p, r->val[r->in_col[IN_TH]]);
+    }
+    if (csv_voltages(r, s) != 0) {
+        return -1;
     }
     if (t_s != NULL) {
         *t_s = t;

@@ -23,6 +23,16 @@ extern const unsigned char BIN_MAGIC[8];
 enum { IN_IA, IN_IB, IN_IC, IN_TH, IN_N };   /* the observer inputs, in a fixed order */
 extern const char *const RAW_NAME[IN_N];
 extern const char *const PHYS_NAME[IN_N];
+/* The inverter's voltages (optional, all four or none), in the order of obs_sample_t and of
+ * the writers' columns, and the winding temperature (optional). */
+enum { VIN_VA, VIN_VB, VIN_VC, VIN_VDC, VIN_N };
+extern const char *const RAW_V_NAME[VIN_N];
+extern const char *const PHYS_V_NAME[VIN_N];
+#define WINDING_NAME "winding_C"
+#define WINDING_LSB_C 0.0625      /* obs_sample_t.winding_c16: 1/16 degC */
+#define WINDING_MIN_C (-273.15)   /* absolute zero */
+#define WINDING_MAX_C 2047.9375   /* the largest int16 at 1/16 degC */
+#define WINDING_MIN_C16 (-4370)   /* the lowest 1/16 degC at or above WINDING_MIN_C */
 
 int rec_ends_with(const char *s, const char *suffix);
 

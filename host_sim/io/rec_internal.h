@@ -43,6 +43,11 @@ struct rec_reader {
     size_t extra_col[REC_MAX_COLS];
     int brake_col;               /* column/channel of the brake switch, -1 if absent */
     unsigned brake;              /* its value in the last sample: HAL_BRAKE_* */
+    /* the inverter's voltages: all four columns/channels or none (has_v), counts or volts
+     * (v_raw, CSV), and the winding temperature (-1: absent) */
+    int has_v, v_raw, v_col[VIN_N], winding_col;
+    size_t v_off, winding_off;   /* binary: byte offsets of va_cnt (the four in a row) and winding_C */
+    uint32_t period_max, vdc_max;
     /* CSV */
     unsigned long line;
     int raw, t_col;
@@ -63,6 +68,7 @@ struct rec_reader {
     const unsigned char *fast_next, *fast_end;
     int fast_layout;
     uint64_t fast_bad, fast_keep, fast_move;
+    uint64_t fast_vdc_bad;        /* the mask of vdc_cnt in the voltages' word */
 };
 
 /* recording.c: what both formats' readers use. */
@@ -72,6 +78,8 @@ int rec_io_failed(rec_reader_t *r);
 int rec_find_col(const rec_reader_t *r, const char *name);
 void rec_list_extras(rec_reader_t *r);
 int rec_set_brake(rec_reader_t *r, double v, const char *where);
+/* The voltages' and the winding's columns/channels by name (at the header). */
+void rec_find_voltages(rec_reader_t *r, const char *const names[VIN_N]);
 
 /* rec_csv.c and rec_bin.c: the header at open (0, or -1 with the message), and the next
  * sample (as rec_read; the binary one is the fast path's generic fallback). */

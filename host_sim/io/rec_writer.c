@@ -15,7 +15,7 @@
 
 struct rec_writer {
     outfile_t out;
-    int bin, three_phase;
+    int bin, three_phase, volts, winding;
     double rate_hz, t0_s;
     uint64_t count, expect;   /* frames written; announced by rec_writer_expect (0: none) */
     size_t nextra;
@@ -51,6 +51,17 @@ static void bin_write_header(rec_writer_t *w, const params_t *p)
         bin_chan(t + BIN_CHAN_SIZE * nch++, "ic_cnt", 0, i_lsb, half);
     }
     bin_chan(t + BIN_CHAN_SIZE * nch++, "theta_cnt", 0, th_lsb, 0.0);
+    if (w->volts) {
+        const double period = p->sensing_pwm_period_cnt;
+        for (i = VIN_VA; i <= VIN_VC; i++) {
+            bin_chan(t + BIN_CHAN_SIZE * nch++, RAW_V_NAME[i], 0, 1.0 / period, 0.5 * period);
+        }
+        bin_chan(t + BIN_CHAN_SIZE * nch++, RAW_V_NAME[VIN_VDC], 0,
+                 p->sensing_vdc_full_scale_v / ldexp(1.0, (int)p->sensing_vdc_adc_bits), 0.0);
+    }
+    if (w->winding) {
+        bin_chan(t + BIN_CHAN_SIZE * nch++, WINDING_NAME, 1, WINDING_LSB_C, 0.0);
+    }
     for (i = 0; i < w->nextra; i++) {
         bin_chan(t + BIN_CHAN_SIZE * nch++, w->name[i], (int)i != w->brake_i, w->scale[i], 0.0);
     }
@@ -71,16 +82,22 @@ static void csv_write_header(rec_writer_t *w, const params_t *p)
     size_t i;
     FILE *f = w->out.f;
     fprintf(f, "# EV recording (counts): pwm_hz=%.9g current_full_scale_a=%.9g adc_bits=%d "
-            "angle_bits=%d\n", p->sensing_pwm_hz, p->sensing_current_full_scale_a,
+            "angle_bits=%d", p->sensing_pwm_hz, p->sensing_current_full_scale_a,
             (int)p->sensing_adc_bits, (int)p->sensing_angle_bits);
-    fprintf(f, "t_s,ia_cnt,ib_cnt%s,theta_cnt", w->three_phase ? ",ic_cnt" : "");
+    if (w->volts) {
+        fprintf(f, " pwm_period_cnt=%d vdc_adc_bits=%d vdc_full_scale_v=%.9g",
+                (int)p->sensing_pwm_period_cnt, (int)p->sensing_vdc_adc_bits,
+                p->sensing_vdc_full_scale_v);
+    }
+    fprintf(f, "\nt_s,ia_cnt,ib_cnt%s,theta_cnt%s%s", w->three_phase ? ",ic_cnt" : "",
+            w->volts ? ",va_cnt,vb_cnt,vc_cnt,vdc_cnt" : "", w->winding ? "," WINDING_NAME : "");
     for (i = 0; i < w->nextra; i++) {
         fprintf(f, ",%s", w->name[i]);
     }
     fputc('\n', f);
 }
 
-rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_phase, double t0_s,
+rec_writer_t *rec_writer_open(const char *path, const params_t *p, int inputs, double t0_s,
                               const rec_channel_t *extras, size_t n_extras,
                               char *err, size_t errlen)
 {
@@ -92,8 +109,8 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
             path);
         return NULL;
     }
-    if (n_extras > REC_MAX_COLS - 4u) {
-        err_say(err, errlen, "%s: %zu extra channels, at most %d", path, n_extras, REC_MAX_COLS - 4);
+    if (n_extras > REC_MAX_COLS - 9u) {
+        err_say(err, errlen, "%s: %zu extra channels, at most %d", path, n_extras, REC_MAX_COLS - 9);
         return NULL;
     }
     for (i = 0; i < n_extras; i++) {
@@ -103,6 +120,10 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
         for (j = 0; j < IN_N && !clash; j++) {
             clash = strcmp(n, RAW_NAME[j]) == 0 || strcmp(n, PHYS_NAME[j]) == 0;
         }
+        for (j = 0; j < VIN_N && !clash; j++) {
+            clash = strcmp(n, RAW_V_NAME[j]) == 0 || strcmp(n, PHYS_V_NAME[j]) == 0;
+        }
+        clash = clash || strcmp(n, WINDING_NAME) == 0;
         for (j = 0; j < i && !clash; j++) {
             clash = strcmp(n, extras[j].name) == 0;
         }
@@ -122,7 +143,9 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
         return NULL;
     }
     w->bin = bin;
-    w->three_phase = three_phase != 0;
+    w->three_phase = (inputs & REC_W_THREE_PHASE) != 0;
+    w->volts = (inputs & REC_W_VOLTAGES) != 0;
+    w->winding = (inputs & REC_W_WINDING) != 0;
     w->rate_hz = p->sensing_pwm_hz;
     w->t0_s = t0_s;
     w->nextra = n_extras;
@@ -172,6 +195,12 @@ static int flush_wbuf(rec_writer_t *w, char *err, size_t errlen)
 int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char *err, size_t errlen)
 {
     size_t i;
+    if (w->winding && s->winding_c16 < WINDING_MIN_C16) {   /* INT16_MIN (none) among them */
+        err_say(err, errlen, "%s: record %llu: " WINDING_NAME ": %.9g degC is outside %.9g..%.9g "
+            "degC", w->out.path, (unsigned long long)w->count + 1u,
+            (double)s->winding_c16 * WINDING_LSB_C, WINDING_MIN_C, WINDING_MAX_C);
+        return -1;
+    }
     if (w->brake_i >= 0 && extra[w->brake_i] != 0.0 && extra[w->brake_i] != 1.0) {
         err_say(err, errlen, "%s: record %llu: " BRAKE_NAME ": %.9g is not 0 or 1", w->out.path,
             (unsigned long long)w->count + 1u, extra[w->brake_i]);
@@ -184,6 +213,12 @@ int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char 
             fprintf(f, ",%u", s->ic_cnt);
         }
         fprintf(f, ",%u", s->theta_cnt);
+        if (w->volts) {
+            fprintf(f, ",%u,%u,%u,%u", s->va_cnt, s->vb_cnt, s->vc_cnt, s->vdc_cnt);
+        }
+        if (w->winding) {
+            fprintf(f, ",%.9g", (double)s->winding_c16 * WINDING_LSB_C);
+        }
         for (i = 0; i < w->nextra; i++) {
             fprintf(f, ",%.9g", extra[i]);
         }
@@ -193,7 +228,7 @@ int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char 
         }
     } else {
         unsigned char *p;
-        if (w->wlen + 2u * (w->nextra + 4u) > WBUF && flush_wbuf(w, err, errlen) != 0) {
+        if (w->wlen + 2u * (w->nextra + 9u) > WBUF && flush_wbuf(w, err, errlen) != 0) {
             return -1;
         }
         p = w->wbuf + w->wlen;
@@ -206,6 +241,17 @@ int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char 
         }
         put_u16(p, s->theta_cnt);
         p += 2;
+        if (w->volts) {
+            put_u16(p, s->va_cnt);
+            put_u16(p + 2, s->vb_cnt);
+            put_u16(p + 4, s->vc_cnt);
+            put_u16(p + 6, s->vdc_cnt);
+            p += 8;
+        }
+        if (w->winding) {
+            put_u16(p, (uint16_t)s->winding_c16);
+            p += 2;
+        }
         for (i = 0; i < w->nextra; i++) {
             double raw = floor(extra[i] / w->scale[i] + 0.5);
             if (!(raw >= -32768.0 && raw <= 32767.0)) {

@@ -63,6 +63,17 @@ int rec_find_col(const rec_reader_t *r, const char *name)
     return -1;
 }
 
+void rec_find_voltages(rec_reader_t *r, const char *const names[VIN_N])
+{
+    int k;
+    r->has_v = 0;
+    for (k = 0; k < VIN_N; k++) {
+        r->v_col[k] = rec_find_col(r, names[k]);
+        r->has_v |= r->v_col[k] >= 0;
+    }
+    r->winding_col = rec_find_col(r, WINDING_NAME);
+}
+
 /* Every column that is not an input (nor the CSV time) is an extra. */
 void rec_list_extras(rec_reader_t *r)
 {
@@ -70,9 +81,13 @@ void rec_list_extras(rec_reader_t *r)
     int k, used;
     r->nextra = 0;
     for (i = 0; i < r->ncols; i++) {
-        used = (r->fmt == FMT_CSV && (int)i == r->t_col) || (int)i == r->brake_col;
+        used = (r->fmt == FMT_CSV && (int)i == r->t_col) || (int)i == r->brake_col
+               || (int)i == r->winding_col;
         for (k = 0; k < IN_N; k++) {
             used |= (r->in_col[k] == (int)i);
+        }
+        for (k = 0; k < VIN_N && r->has_v; k++) {
+            used |= (r->v_col[k] == (int)i);
         }
         if (!used) {
             r->extra_col[r->nextra++] = i;
@@ -121,6 +136,9 @@ rec_reader_t *rec_open(const char *path, const params_t *p, char *err, size_t er
     snprintf(r->name, sizeof r->name, "%s", strcmp(path, "-") == 0 ? "<stdin>" : path);
     r->brake_col = -1;
     r->brake = HAL_BRAKE_UNKNOWN;
+    r->winding_col = -1;
+    r->period_max = (uint32_t)p->sensing_pwm_period_cnt;
+    r->vdc_max = (1u << (unsigned)p->sensing_vdc_adc_bits) - 1u;
     r->p = *p;
     r->pwm_hz = p->sensing_pwm_hz;
     r->i_fs = p->sensing_current_full_scale_a;
@@ -173,6 +191,14 @@ __attribute__((noinline)) static int read_slow(rec_reader_t *r, double *t_s, obs
  * frame the generic one would accept with the same result (the inputs in range, the brake 0 or
  * 1); any other frame, and every frame beyond fast_end, goes the generic way, which reports
  * the error. `inline`: LTO then inlines it into the HAL stub's loop. */
+/* A frame's voltages word (va_cnt .. vdc_cnt) the generic path would refuse. */
+static inline int fast_v_bad(const rec_reader_t *r, uint64_t v)
+{
+    const uint32_t top = r->period_max;
+    return ((v & r->fast_vdc_bad) != 0u) || ((uint32_t)(v & 0xffffu) > top)
+           || ((uint32_t)((v >> 16) & 0xffffu) > top) || ((uint32_t)((v >> 32) & 0xffffu) > top);
+}
+
 inline int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
 {
     const unsigned char *p = r->fast_next;
@@ -180,6 +206,20 @@ inline int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
         uint64_t w;
         memcpy(&w, p, sizeof w);
         if ((w & r->fast_bad) == 0u) {
+            uint64_t v = 0u;
+            int16_t wc = INT16_MIN;
+            if (r->has_v) {
+                memcpy(&v, p + r->v_off, sizeof v);
+                if (fast_v_bad(r, v)) {
+                    return read_slow(r, t_s, s);
+                }
+            }
+            if (r->winding_col >= 0) {
+                wc = (int16_t)get_u16(p + r->winding_off);
+                if (wc < WINDING_MIN_C16) {
+                    return read_slow(r, t_s, s);
+                }
+            }
             if (r->brake_col >= 0) {
                 const unsigned brake = get_u16(p + r->brake_off);
                 if (brake > HAL_BRAKE_PRESSED) {
@@ -190,6 +230,9 @@ inline int rec_read(rec_reader_t *r, double *t_s, obs_sample_t *s)
             w = (w & r->fast_keep) | ((w & r->fast_move) << 16);
             memcpy(s, &w, sizeof w);
             s->three_phase = (uint16_t)r->three_phase;
+            memcpy(&s->va_cnt, &v, sizeof v);
+            s->has_v = (uint16_t)r->has_v;
+            s->winding_c16 = wc;
             r->frame = p;
             r->fast_next = p + r->frame_bytes;
             if (t_s != NULL) {

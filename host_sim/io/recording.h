@@ -90,8 +90,16 @@ typedef struct {
 
 typedef struct rec_writer rec_writer_t;
 
-/* Sample k is at t0_s + k / pwm_hz. `extras` (n_extras of them, may be NULL/0) are copied. */
-rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_phase, double t0_s,
+/* The inputs a recording carries beyond ia, ib and the angle (rec_writer_open's `inputs`; 1
+ * and 0 are a three-phase and a two-phase recording, as ever). */
+#define REC_W_THREE_PHASE 1   /* ic_cnt */
+#define REC_W_VOLTAGES    2   /* va_cnt, vb_cnt, vc_cnt, vdc_cnt (from s, has_v ignored) */
+#define REC_W_WINDING     4   /* winding_C (s->winding_c16 at or above -273.15 degC: not
+                                 INT16_MIN, which means no sensor) */
+
+/* Sample k is at t0_s + k / pwm_hz. `inputs`: REC_W_* or'ed. `extras` (n_extras of them, may
+ * be NULL/0) are copied. */
+rec_writer_t *rec_writer_open(const char *path, const params_t *p, int inputs, double t0_s,
                               const rec_channel_t *extras, size_t n_extras,
                               char *err, size_t errlen);
 /* Announce the number of frames (> 0) before the first rec_write: the binary header carries it
@@ -99,8 +107,9 @@ rec_writer_t *rec_writer_open(const char *path, const params_t *p, int three_pha
  * short; rec_writer_close fails unless exactly that many were written. 0, or -1 if called
  * late, twice or with 0. */
 int rec_writer_expect(rec_writer_t *w, uint64_t frames);
-/* One sample: counts from `s` (ic_cnt only if three_phase), `extra` the n_extras values in
- * physical units (may be NULL if n_extras is 0). 0, or -1 with `err` filled. */
+/* One sample: counts from `s` (ic_cnt, the voltages, the winding as `inputs` said), `extra` the
+ * n_extras values in physical units (may be NULL if n_extras is 0). 0, or -1 with `err`
+ * filled. */
 int rec_write(rec_writer_t *w, const obs_sample_t *s, const double *extra, char *err, size_t errlen);
 /* Flush, fill in the frame count, rename into place; frees `w`. 0, or -1 with `err` filled
  * (the temp file is removed). */

@@ -29,3 +29,35 @@ uint16_t rec_angle_to_cnt(const params_t *p, double theta_m_rad)
     }
     return (uint16_t)n;
 }
+
+uint16_t rec_vdc_to_cnt(const params_t *p, double vdc_v)
+{
+    double full = ldexp(1.0, (int)p->sensing_vdc_adc_bits);
+    double x = floor(vdc_v * full / p->sensing_vdc_full_scale_v + 0.5);
+    if (!(x >= 0.0)) {
+        x = 0.0;
+    }
+    if (x > full - 1.0) {
+        x = full - 1.0;
+    }
+    return (uint16_t)x;
+}
+
+int rec_pole_to_cnt(const params_t *p, double v_pole, double vdc_v, uint16_t *cnt)
+{
+    double x = floor((v_pole / vdc_v + 0.5) * p->sensing_pwm_period_cnt + 0.5);
+    if (!(vdc_v > 0.0) || !(x >= 0.0 && x <= p->sensing_pwm_period_cnt)) {
+        return -1;
+    }
+    *cnt = (uint16_t)x;
+    return 0;
+}
+
+int rec_winding_to_c16(double t_c, int16_t *c16)
+{
+    if (!(t_c >= WINDING_MIN_C && t_c <= WINDING_MAX_C)) {
+        return -1;
+    }
+    *c16 = (int16_t)floor(t_c / WINDING_LSB_C + 0.5);
+    return 0;
+}

@@ -914,6 +914,37 @@ static void current_control(plant_t *pl, double id_ref, double iq_ref, double id
     pl->vq_next_v = vq_l;
 }
 
+/* The pole-voltage references of the period that ends at this sample (electrical angle th_e,
+ * cos c, sin s), as the modulator was asked: the dq reference at the period's middle angle in
+ * abc (the averaged model holds dq constant over the period: the rotating vector's mean
+ * differs by 1 - sinc(we Ts / 2), 6e-4 at 30 m/s in the paper's car), the min-max zero
+ * sequence of space-vector PWM added so that the poles stay within the rails up to
+ * Vdc / sqrt(3), as compare counts of the measured DC link. */
+static void pole_refs(const plant_t *pl, double c, double s, double th_e, obs_sample_t *smp)
+{
+    const params_t *p = &pl->prm;
+    uint16_t *const cnt[3] = { &smp->va_cnt, &smp->vb_cnt, &smp->vc_cnt };
+    double d = th_e - pl->th_ref_rad, cm, sm, al, be, v[3], v0, vdc;
+    int k;
+    d -= 2.0 * PI_D * floor(d / (2.0 * PI_D) + 0.5);   /* the turn since, past a wrap */
+    rotate_small(c, s, -0.5 * d, &cm, &sm);
+    al = pl->vd_ref_v * cm - pl->vq_ref_v * sm;
+    be = pl->vd_ref_v * sm + pl->vq_ref_v * cm;
+    v[0] = al;
+    v[1] = -0.5 * al + 0.5 * SQRT3 * be;
+    v[2] = -0.5 * al - 0.5 * SQRT3 * be;
+    v0 = -0.5 * (hi(v[0], hi(v[1], v[2])) + lo(v[0], lo(v[1], v[2])));
+    smp->vdc_cnt = rec_vdc_to_cnt(p, p->plant_dc_link_v);
+    vdc = (double)smp->vdc_cnt * p->sensing_vdc_full_scale_v / ldexp(1.0, (int)p->sensing_vdc_adc_bits);
+    for (k = 0; k < 3; k++) {
+        if (rec_pole_to_cnt(p, v[k] + v0, vdc, cnt[k]) != 0) {   /* only beyond the rails */
+            *cnt[k] = (v[k] + v0 > 0.0) ? (uint16_t)p->sensing_pwm_period_cnt : 0u;
+        }
+    }
+    smp->has_v = 1u;
+    smp->winding_c16 = INT16_MIN;
+}
+
 /* The dead-time voltage error in dq for the phase currents' signs. */
 static void dead_time_dq(const plant_t *pl, double ia, double ib, double ic, double c, double s,
                          double *dvd, double *dvq)
@@ -947,6 +978,7 @@ void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *
     smp->ic_cnt = pl->three_phase ? rec_current_to_cnt(p, sensed(pl, ic)) : 0;
     smp->three_phase = (uint16_t)pl->three_phase;
     smp->theta_cnt = rec_angle_to_cnt(p, pl->theta_m_rad - pl->wm_radps * pl->angle_delay_s);
+    pole_refs(pl, c, s, th_e, smp);
 
     /* The controller sees what the converters delivered (half an angle LSB re-centres the
      * sensor's floor); speed for the decoupling and the driver is the true one. */
@@ -988,8 +1020,9 @@ void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *
     }
 
     /* the period that starts now applies what was computed one period ago */
-    pl->vd_v = pl->vd_next_v;
-    pl->vq_v = pl->vq_next_v;
+    pl->vd_v = pl->vd_ref_v = pl->vd_next_v;
+    pl->vq_v = pl->vq_ref_v = pl->vq_next_v;
+    pl->th_ref_rad = th_e;
     current_control(pl, id_ref, iq_ref, id_m, iq_m, &flags);
     if (pl->dead_v > 0.0) {
         double dvd, dvq;

@@ -126,6 +126,9 @@ typedef struct {
     int stuck, hold;
     double vd_v, vq_v;             /* applied over the current period */
     double vd_next_v, vq_next_v;   /* computed this period, applied the next */
+    double vd_ref_v, vq_ref_v;     /* the current period's reference: vd_v, vq_v without the
+                                      dead-time error (what the modulator was asked) */
+    double th_ref_rad;             /* the electrical angle at the current period's start */
     double xd, xq, xv;             /* PI integrators */
     double iq_mtpa_a;              /* warm start of the MTPA solver */
     double tm_cmd_hold_nm, id_ref_hold_a, iq_ref_hold_a;   /* outer loop's outputs, held */
@@ -164,8 +167,10 @@ double plant_grade_rad(const plant_t *pl, double x_m);
 /* The tyre's friction coefficient at slip ratio `slip`: peak_mu tanh(C slip / peak_mu). */
 double plant_tyre_mu(const plant_t *pl, double slip);
 
-/* One PWM period: sample the sensors (`s`) and the truth (`tr`, may be NULL) at t = k Ts,
- * run the driver and current control on the samples, integrate the plant to (k+1) Ts. */
+/* One PWM period: sample the sensors (`s`: the currents, the angle, and the voltages: the
+ * pole-voltage references of the period that ends now and the DC link, has_v = 1; no winding
+ * sensor, winding_c16 = INT16_MIN) and the truth (`tr`, may be NULL) at t = k Ts, run the
+ * driver and current control on the samples, integrate the plant to (k+1) Ts. */
 void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *s, plant_truth_t *tr);
 
 /* 1 if the next plant_step() runs the outer loop (driver and current references, at

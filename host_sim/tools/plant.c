@@ -320,7 +320,8 @@ int main(int argc, char **argv)
     n = (uint64_t)floor((t_end - t0) * p.sensing_pwm_hz + 1e-9) + 1;
     if (!cfg.bench) {
         truth_channels(&p, ch);
-        w = rec_writer_open(cfg.out_path, &p, pl->three_phase, t0, ch, N_CH, err, sizeof err);
+        w = rec_writer_open(cfg.out_path, &p, pl->three_phase | REC_W_VOLTAGES, t0, ch, N_CH, err,
+                            sizeof err);
         if (w == NULL) {
             fprintf(stderr, "%s\n", err);
             free(pl);

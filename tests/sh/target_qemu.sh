@@ -93,11 +93,31 @@ awk 'BEGIN {
 brake_replay() {
     QEMU_TIMEOUT=120 sh board/qemu_mps2_an386/run.sh replay "$T/brake.csv" "$T/rb" >"$T/rb.log" 2>&1 ||
         { tail -n 5 "$T/rb.log"; return 1; }
-    [ "$(od -An -tu2 -j $((12 * 3 + 10)) -N2 "$T/rb/samples" | tr -d ' ')" = 1 ] ||
+    [ "$(od -An -tu2 -j $((24 * 3 + 22)) -N2 "$T/rb/samples" | tr -d ' ')" = 1 ] ||
         { echo "record 4's brake word is not 1"; return 1; }
     grep -q ' brake_pressed=1600 ' "$T/rb/stats" || { cat "$T/rb/stats"; echo "want brake_pressed=1600"; return 1; }
 }
-ok "brake switch: packed as the 6th word, read by the image's HAL (1600 of 4000 pressed)" brake_replay
+ok "brake switch: packed as the 12th word, read by the image's HAL (1600 of 4000 pressed)" brake_replay
+
+# The voltages and the winding temperature through the samples file to the image's
+# hal_voltages_read(): what it gave, summed, against the sum of the recording's counts (awk's).
+awk 'BEGIN {
+    print "t_s,ia_A,ib_A,theta_m_rad,va_cnt,vb_cnt,vc_cnt,vdc_cnt,winding_C"
+    for (k = 0; k < 4000; k++) {
+        t = k / 20000; e = 40 * t; va = (k * 7) % 4251; vb = (k * 11) % 4251; vc = (k * 13) % 4251
+        vdc = 2000 + k % 100; w = -40 + (k % 200) / 16
+        printf "%.9f,%.6f,%.6f,%.9f,%d,%d,%d,%d,%.4f\n", t, -50 * sin(e), -50 * sin(e - 2.0943951), 10 * t, va, vb, vc, vdc, w
+        sum += va + vb + vc + vdc + w * 16
+    }
+    printf "%.0f\n", sum % 4294967296 >"/dev/stderr"
+}' >"$T/volts.csv" 2>"$T/volts.sum"
+volts_replay() {
+    QEMU_TIMEOUT=120 sh board/qemu_mps2_an386/run.sh replay "$T/volts.csv" "$T/rv" >"$T/rv.log" 2>&1 ||
+        { tail -n 5 "$T/rv.log"; return 1; }
+    grep -q " volts_sum=$(cat "$T/volts.sum") " "$T/rv/stats" ||
+        { cat "$T/rv/stats"; echo "want volts_sum=$(cat "$T/volts.sum")"; return 1; }
+}
+ok "voltages: packed in the samples file, read by the image's hal_voltages_read (their sum)" volts_replay
 
 # The comparators must see a change: one byte of record 101's vx, one byte inside a frame.
 flip() {   # flip FILE OFFSET: change one byte
