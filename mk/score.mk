@@ -6,6 +6,9 @@
 #   - the cars the params describe imperfectly (issue 19), host_sim/sim/*.params on the
 #     stop-and-go cycles stop_go_heavy.csv and stop_go_city.csv (written by `drivegen --seed 19
 #     --class suv` and `--class city`): heavy_suv, van, city_car, paper_light;
+#   - issue 22's motors on the built-in profile under the real drive's conditions: warm_drive
+#     (the magnet 25 -> 140 degC), magnet_plus4 and magnet_minus4 (+-4 % at delivery),
+#     saturating (the q axis; its map host_sim/sim/saturating_map.csv);
 #   - SEED=n: the random drive drivegen makes of seed n (its class drawn, or CLASS=); SEEDS=k:
 #     k of them, seeds n .. n + k - 1 (SEED 1 by default). STANDARD=0 leaves the standard drives out.
 # Replay's estimates go every SCORE_EVERY samples (20: one row per background block) into
@@ -25,7 +28,11 @@ SCORE_STD    = builtin $(DRIVE_FILE) --builtin \
 SCORE_NEW    = heavy_suv $(SIM)/heavy_suv.params --cycle=$(SIM)/stop_go_heavy.csv \
                van $(SIM)/van.params --cycle=$(SIM)/stop_go_heavy.csv \
                city_car $(SIM)/city_car.params --cycle=$(SIM)/stop_go_city.csv \
-               paper_light $(SIM)/paper_light.params --cycle=$(SIM)/stop_go_city.csv
+               paper_light $(SIM)/paper_light.params --cycle=$(SIM)/stop_go_city.csv \
+               warm_drive $(SIM)/warm_drive.params --builtin \
+               magnet_plus4 $(SIM)/magnet_plus4.params --builtin \
+               magnet_minus4 $(SIM)/magnet_minus4.params --builtin \
+               saturating $(SIM)/saturating.params --builtin
 SEED_LIST    = $(if $(or $(SEED),$(SEEDS)),$(shell seq $(or $(SEED),1) $$(( $(or $(SEED),1) + $(or $(SEEDS),1) - 1 ))))
 SCORE_SEEDS  = $(foreach s,$(SEED_LIST),seed$(s) $(SCORE_DIR)/seed$(s).params --cycle=$(SCORE_DIR)/seed$(s).csv)
 

@@ -848,3 +848,224 @@ TEST(plant_energy_balance_real_drive)
     CHECK(pl.hold && pl.brake_sw == 1);   /* held at the stop, pedal pressed */
     cycle_free(&c);
 }
+
+/* --- issue 22: the voltages, temperatures, dead time and saturation ----------------------------- */
+
+/* On a dynamometer (speed locked at wm, current references id, iq), after 0.2 s to settle: the
+ * means over 0.3 s of the recorded pole-voltage references in dq (each period's at its middle
+ * angle), of the currents and of the true torque. */
+typedef struct {
+    double vd, vq, id, iq, tm;
+} dyno_t;
+
+static void dyno(const params_t *p, double wm, double id, double iq, dyno_t *out)
+{
+    const double vdc_lsb = p->sensing_vdc_full_scale_v / ldexp(1.0, (int)p->sensing_vdc_adc_bits);
+    obs_sample_t s;
+    plant_truth_t tr;
+    uint64_t k, n_settle = (uint64_t)(0.2 * p->sensing_pwm_hz), n = (uint64_t)(0.3 * p->sensing_pwm_hz);
+    memset(out, 0, sizeof *out);
+    if (init(p) != 0) {
+        return;
+    }
+    pl.mode = PLANT_CURRENT;
+    pl.lock_speed = 1;
+    pl.wm_radps = wm;
+    pl.stuck = 0;
+    pl.id_ref_a = id;
+    pl.iq_ref_a = iq;
+    for (k = 0; k < n_settle + n; k++) {
+        /* the period that ends at this sample turned from th - we Ts to th */
+        double th = pl.pp * pl.theta_m_rad - 0.5 * pl.pp * wm * pl.ts_s, vdc, v[3], al, be;
+        int j;
+        plant_step(&pl, 0.0, 0.0, &s, &tr);
+        if (k < n_settle) {
+            continue;
+        }
+        CHECK_EQ_INT(s.has_v, 1);
+        vdc = (double)s.vdc_cnt * vdc_lsb;
+        for (j = 0; j < 3; j++) {
+            const uint16_t c = j == 0 ? s.va_cnt : j == 1 ? s.vb_cnt : s.vc_cnt;
+            v[j] = ((double)c / p->sensing_pwm_period_cnt - 0.5) * vdc;
+        }
+        al = (2.0 * v[0] - v[1] - v[2]) / 3.0;   /* Clarke: the zero sequence drops out */
+        be = (v[1] - v[2]) / sqrt(3.0);
+        out->vd += (al * cos(th) + be * sin(th)) / (double)n;
+        out->vq += (-al * sin(th) + be * cos(th)) / (double)n;
+        out->id += tr.sig.id / (double)n;
+        out->iq += tr.sig.iq / (double)n;
+        out->tm += tr.sig.tm / (double)n;
+    }
+}
+
+/* Steady state: vd = Rs id - we psi_q, vq = Rs iq + we (Ld id + lambda_f), written out here,
+ * against the recorded references: they are what the modulator was asked for. */
+static void check_voltage_equations(const dyno_t *d, double rs, double lambda, double psiq, double we,
+                                    double dvd, double dvq, double tol_v)
+{
+    params_t p;
+    params_defaults(&p);
+    CHECK_NEAR(d->vd, rs * d->id - we * psiq + dvd, tol_v);
+    CHECK_NEAR(d->vq, rs * d->iq + we * (p.motor_ld_h * d->id + lambda) + dvq, tol_v);
+}
+
+TEST(plant_recorded_voltages_meet_the_voltage_equations)
+{
+    params_t p;
+    dyno_t d;
+    double we = 4.0 * 300.0, dead_v, ii;
+    params_defaults(&p);   /* 20 kHz: (we Ts / 2)^2 / 6 = 1.5e-4 of the voltage from the mean */
+    dyno(&p, 300.0, -100.0, 200.0, &d);
+    CHECK_NEAR(d.id, -100.0, 0.05);
+    CHECK_NEAR(d.iq, 200.0, 0.05);
+    /* -0.83 - 69.6 = -70.43 V and 1.66 + 64.8 = 66.46 V */
+    check_voltage_equations(&d, 0.0083, 0.071, 0.29e-3 * d.iq, we, 0.0, 0.0, 0.05);
+
+    /* 1.5 us of dead time at 20 kHz: each pole loses Vdc td fsw = 18 V against its current's
+     * sign, a square wave whose fundamental, (4 / pi) 18 V = 22.9 V against the current vector,
+     * the references carry on top of the equations (the harmonics average out over whole
+     * turns). Its direction within 3 deg of the current's: the 6th-harmonic current ripple the
+     * error itself drives (above the 1 kHz loop) moves the zero crossings (2.0 deg here). */
+    p.plant_dead_time_s = 1.5e-6;
+    p.plant_switching_hz = 20000.0;
+    dead_v = 600.0 * 1.5e-6 * 20000.0;
+    dyno(&p, 300.0, -100.0, 200.0, &d);
+    {
+        double ed = d.vd - (0.0083 * d.id - we * 0.29e-3 * d.iq);
+        double eq = d.vq - (0.0083 * d.iq + we * (0.17e-3 * d.id + 0.071));
+        double dir = atan2(ed, eq) - atan2(d.id, d.iq);   /* both from the q axis */
+        ii = sqrt(ed * ed + eq * eq);
+        CHECK_NEAR(ii, 4.0 / PI_D * dead_v, 0.01 * 4.0 / PI_D * dead_v);
+        CHECK_NEAR(dir, 0.0, 3.0 * PI_D / 180.0);
+    }
+}
+
+/* The magnet 80 degC and 3 % weak at delivery, the winding 100 degC, held (no losses' rise,
+ * time constants of days): lambda_f = 0.071 * 0.97 * (1 - 0.0012 * 60), Rs = 0.0083 *
+ * (1 + 0.0039 * 80); the winding sensor reads 100 degC in 1/16 degC. */
+TEST(plant_flux_and_resistance_follow_the_temperatures)
+{
+    params_t p;
+    dyno_t d;
+    obs_sample_t s;
+    plant_truth_t tr;
+    double lambda = 0.071 * 0.97 * (1.0 - 0.0012 * 60.0), rs = 0.0083 * (1.0 + 0.0039 * 80.0);
+    params_defaults(&p);
+    p.thermal_model = 1.0;
+    p.thermal_magnet_init_c = 80.0;
+    p.thermal_winding_init_c = 100.0;
+    p.thermal_magnet_r_k_per_w = p.thermal_winding_r_k_per_w = 0.0;
+    p.thermal_iron_loss_w_per_radps2 = 0.0;
+    p.thermal_magnet_tau_s = p.thermal_winding_tau_s = 1e6;
+    p.thermal_sensor_noise_c = 0.0;
+    p.plant_magnet_delivery = -0.03;
+    dyno(&p, 300.0, -100.0, 200.0, &d);
+    check_voltage_equations(&d, rs, lambda, 0.29e-3 * d.iq, 1200.0, 0.0, 0.0, 0.05);
+    CHECK_NEAR(d.tm, 6.0 * d.iq * (lambda + (0.17e-3 - 0.29e-3) * d.id), 1e-3);
+    plant_step(&pl, 0.0, 0.0, &s, &tr);
+    CHECK_NEAR(tr.flux_wb, lambda, 1e-7);   /* the drift over 0.5 s: 3e-8 Wb */
+    CHECK_NEAR(tr.magnet_c, 80.0, 1e-3);
+    CHECK_NEAR(s.winding_c16, 1600, 1);
+}
+
+/* q saturation, psi_q = Lq iq / (1 + |iq| / 400): at iq = 300 A, 0.29e-3 * 300 / 1.75 Wb. */
+TEST(plant_saturating_q_axis)
+{
+    params_t p;
+    dyno_t d;
+    double psiq;
+    params_defaults(&p);
+    p.plant_lq_sat_a = 400.0;
+    dyno(&p, 300.0, -100.0, 300.0, &d);
+    psiq = 0.29e-3 * d.iq / (1.0 + fabs(d.iq) / 400.0);
+    CHECK_NEAR(d.iq, 300.0, 0.05);
+    check_voltage_equations(&d, 0.0083, 0.071, psiq, 1200.0, 0.0, 0.0, 0.05);
+    /* (3P/4)(psi_d iq - psi_q id) = 6 (0.054 * 300 + 0.0497 * 100) = 127.03 N m */
+    CHECK_NEAR(d.tm, 6.0 * ((0.071 + 0.17e-3 * d.id) * d.iq - psiq * d.id), 1e-3);
+    CHECK_NEAR(d.tm, 127.03, 0.05);
+}
+
+/* Its energy accounts close with the saturating q axis's co-energy too. */
+TEST(plant_energy_balance_saturating)
+{
+    params_t p;
+    cycle_t c;
+    double vmin;
+    test_params(&p);
+    p.plant_lq_sat_a = 300.0;
+    if (init(&p) != 0 || short_cycle(&c) != 0) {
+        return;
+    }
+    (void)drive(&c, &vmin);
+    check_energy("saturating q axis");
+    cycle_free(&c);
+}
+
+/* The lumped node against its step response: 1000 W into 0.1 K/W from 25 degC settles at
+ * 125 degC with tau = 300 s, 25 + 100 (1 - e^-1) = 88.21 degC after tau; the rotor takes
+ * 1e-3 wm^2 + 0.2 P_cu = 90 + 200 W at 300 rad/s into 0.1 K/W: 25 + 29 (1 - e^-1) after its 900 s. */
+TEST(thermal_step_response)
+{
+    params_t p;
+    thermal_t th;
+    uint64_t k;
+    params_defaults(&p);
+    p.sensing_pwm_hz = 1000.0;
+    p.thermal_model = 1.0;
+    p.thermal_winding_r_k_per_w = 0.1;
+    p.thermal_winding_tau_s = 300.0;
+    p.thermal_sensor_lag_s = 0.0;
+    p.thermal_sensor_noise_c = 0.0;
+    thermal_init(&th, &p);
+    for (k = 0; k < 300000u; k++) {
+        thermal_step(&th, 1000.0, 300.0);
+    }
+    CHECK_NEAR(th.winding_c, 25.0 + 100.0 * (1.0 - exp(-1.0)), 1e-6);
+    CHECK_NEAR(thermal_sensor_c(&th), th.winding_c, 0.0);   /* no lag, no noise */
+    CHECK_NEAR(thermal_rotor_loss_w(&th, 1000.0, 300.0), 290.0, 1e-9);
+    for (; k < 900000u; k++) {
+        thermal_step(&th, 1000.0, 300.0);
+    }
+    CHECK_NEAR(th.magnet_c, 25.0 + 29.0 * (1.0 - exp(-1.0)), 1e-6);
+    p.thermal_model = 0.0;   /* off: held at the reference temperatures */
+    thermal_init(&th, &p);
+    thermal_step(&th, 1000.0, 300.0);
+    CHECK_NEAR(th.magnet_c, 20.0, 0.0);
+    CHECK_NEAR(th.winding_c, 20.0, 0.0);
+}
+
+/* The map plant --write-flux-map writes: psi_d = lambda_f (1 + delivery) + Ld id, psi_q the
+ * saturating q axis, on the grid -600 .. 0 by 50 A (outer) x -600 .. 600 by 50 A. */
+TEST(plant_flux_map_rows)
+{
+    params_t p;
+    char line[128];
+    FILE *f = tmpfile();
+    int rows = 0, hand = 0;
+    params_defaults(&p);
+    p.plant_lq_sat_a = 400.0;
+    p.plant_magnet_delivery = 0.04;
+    CHECK(f != NULL);
+    if (f == NULL || init(&p) != 0) {
+        return;
+    }
+    CHECK_EQ_INT(plant_write_flux_map(&pl, f), 0);
+    rewind(f);
+    CHECK(fgets(line, sizeof line, f) != NULL && strcmp(line, "id_A,iq_A,psid_Wb,psiq_Wb\n") == 0);
+    while (fgets(line, sizeof line, f) != NULL) {
+        double id, iq, pd, pq;
+        CHECK_EQ_INT(sscanf(line, "%lf,%lf,%lf,%lf", &id, &iq, &pd, &pq), 4);
+        if (rows == 0) {
+            CHECK(id == -600.0 && iq == -600.0);
+        }
+        if (id == -300.0 && iq == 400.0) {   /* 0.07384 - 0.051, 0.29e-3 * 400 / 2 */
+            CHECK_NEAR(pd, 0.07384 - 0.051, 1e-9);
+            CHECK_NEAR(pq, 0.058, 1e-9);
+            hand++;
+        }
+        rows++;
+    }
+    CHECK_EQ_INT(rows, 13 * 25);
+    CHECK_EQ_INT(hand, 1);
+    fclose(f);
+}

@@ -1,5 +1,7 @@
 /* Issue 9's target metrics (score.h). */
 #include <math.h>
+#include <stdlib.h>
+#include <string.h>
 
 #include "score.h"
 
@@ -7,10 +9,45 @@
 #define SPIN_SLIP 0.05
 #define SETTLE_S 120.0
 #define DEG_PER_RAD 57.295779513082320876798
+#define TM_SHARE 0.3      /* Tm's median: rows above this share of the maximum torque */
+#define MAGNET_SETTLE_S 60.0
+#define MAGNET_SPEED 0.3  /* the magnet: rows above this share of the top speed */
 
-const char *const score_col[SC_N_COL] = {
-    "vx_mps", "Fx_N", "Fzf_N", "Fzr_N", "ax_mps2", "mass_kg", "grade_rad", "Fbrake_N"
+const char *const score_col[SC_N_ALL] = {
+    "vx_mps", "Fx_N", "Fzf_N", "Fzr_N", "ax_mps2", "mass_kg", "grade_rad", "Fbrake_N",
+    "Tm_Nm", "magnet_C"
 };
+
+/* Append v (the buffer doubles; out of memory: the value is dropped, and counted nowhere). */
+static void buf_add(score_buf_t *b, double v)
+{
+    if (b->n == b->cap) {
+        size_t cap = b->cap > 0 ? 2u * b->cap : 1024u;
+        double *nv = realloc(b->v, cap * sizeof *nv);
+        if (nv == NULL) {
+            return;
+        }
+        b->v = nv;
+        b->cap = cap;
+    }
+    b->v[b->n++] = v;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* The median of the buffer's values (sorts them); 0 if empty. */
+static double buf_median(score_buf_t *b)
+{
+    if (b->n == 0) {
+        return 0.0;
+    }
+    qsort(b->v, b->n, sizeof b->v[0], cmp_double);
+    return b->n % 2 ? b->v[b->n / 2] : 0.5 * (b->v[b->n / 2 - 1] + b->v[b->n / 2]);
+}
 
 static void stat_add(score_stat_t *st, double e, double t_s)
 {
@@ -27,14 +64,56 @@ static double stat_rms(const score_stat_t *st)
     return st->n > 0 ? sqrt(st->sum_sq / (double)st->n) : 0.0;
 }
 
-void score_init(score_t *s, double g)
+void score_init(score_t *s, double g, double tmax_nm)
 {
     static const score_t zero;
     *s = zero;
     s->g = g;
+    s->tmax_nm = tmax_nm;
 }
 
-void score_row(score_t *s, double t_s, const double truth[SC_N_COL], const double est[SC_N_COL],
+void score_free(score_t *s)
+{
+    free(s->tm_rel.v);
+    free(s->magnet.v);
+    memset(&s->tm_rel, 0, sizeof s->tm_rel);
+    memset(&s->magnet, 0, sizeof s->magnet);
+}
+
+/* Tm and the magnet's temperature, where both files have them. */
+static void score_motor(score_t *s, double t, const double truth[SC_N_ALL],
+                        const double est[SC_N_ALL])
+{
+    if (s->tmax_nm > 0.0 && !isnan(truth[SC_TM]) && !isnan(est[SC_TM])) {
+        if (fabs(truth[SC_TM]) > TM_SHARE * s->tmax_nm) {
+            buf_add(&s->tm_rel, 100.0 * (est[SC_TM] - truth[SC_TM]) / truth[SC_TM]);
+        }
+        if (truth[SC_VX] > MOVING_MPS) {
+            stat_add(&s->tm, 100.0 * (est[SC_TM] - truth[SC_TM]) / s->tmax_nm, t);
+        }
+    }
+    if (t >= MAGNET_SETTLE_S && !isnan(truth[SC_MAGNET]) && !isnan(est[SC_MAGNET])) {
+        buf_add(&s->magnet, truth[SC_VX]);
+        buf_add(&s->magnet, est[SC_MAGNET] - truth[SC_MAGNET]);
+    }
+}
+
+/* The magnet's RMS error over its rows above MAGNET_SPEED of the top speed; n: their number. */
+static double magnet_rms(const score_t *s, unsigned long *n)
+{
+    double sum = 0.0;
+    size_t i;
+    *n = 0;
+    for (i = 0; i + 1 < s->magnet.n; i += 2) {
+        if (s->magnet.v[i] > MAGNET_SPEED * s->vx_top) {
+            sum += s->magnet.v[i + 1] * s->magnet.v[i + 1];
+            (*n)++;
+        }
+    }
+    return *n > 0 ? sqrt(sum / (double)*n) : 0.0;
+}
+
+void score_row(score_t *s, double t_s, const double truth[SC_N_ALL], const double est[SC_N_ALL],
                double slip)
 {
     double t, mg = truth[SC_MASS] * s->g;
@@ -47,6 +126,8 @@ void score_row(score_t *s, double t_s, const double truth[SC_N_COL], const doubl
     s->dist_true_m += truth[SC_VX] * (t_s - s->t_last_s);
     s->dist_est_m += est[SC_VX] * (t_s - s->t_last_s);
     s->t_last_s = t_s;
+    s->vx_top = fmax(s->vx_top, truth[SC_VX]);
+    score_motor(s, t, truth, est);
     s->mass_end_pct = 100.0 * (est[SC_MASS] - truth[SC_MASS]) / truth[SC_MASS];
     if (!(fabs(slip) > SPIN_SLIP)) {
         stat_add(&s->vx, est[SC_VX] - truth[SC_VX], t);
@@ -93,10 +174,12 @@ static void verdict(tally_t *o, const char *name, double v, const char *unit, do
             unit, target, res, at);
 }
 
-int score_print(FILE *f, const score_t *s, const char *indent)
+int score_print(FILE *f, score_t *s, const char *indent)
 {
     tally_t o = { NULL, NULL, 0, 0 };
     double dt = s->dist_true_m;
+    unsigned long n_mag;
+    double mag = magnet_rms(s, &n_mag);
     if (s->rows == 0) {
         return 0;
     }
@@ -119,6 +202,9 @@ int score_print(FILE *f, const score_t *s, const char *indent)
     verdict(&o, "fzr_rms_err", stat_rms(&s->fzr), "% mg", 0.5, s->fzr.n, -1.0);
     verdict(&o, "fx_rms_err", stat_rms(&s->fx), "% mg", 1.0, s->fx.n, -1.0);
     verdict(&o, "ax_rms_err", stat_rms(&s->ax), "m/s^2", 0.05, s->ax.n, -1.0);
+    verdict(&o, "tm_median_err_above_30pct", buf_median(&s->tm_rel), "%", 1.0, s->tm_rel.n, -1.0);
+    verdict(&o, "tm_rms_err_of_max", stat_rms(&s->tm), "%", 1.0, s->tm.n, -1.0);
+    verdict(&o, "magnet_rms_after_60s", mag, "K", 8.0, n_mag, -1.0);
     fprintf(f, "%sestscore: %d pass, %d fail\n", indent, o.pass, o.fail);
     return o.fail;
 }

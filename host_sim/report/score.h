@@ -9,33 +9,50 @@
 
 #include <stdio.h>
 
-/* The columns both files must have, by name (score_col): recording truth = estimates column. */
-enum { SC_VX, SC_FX, SC_FZF, SC_FZR, SC_AX, SC_MASS, SC_GRADE, SC_FB, SC_N_COL };
-extern const char *const score_col[SC_N_COL];
+/* The columns by name (score_col): recording truth = estimates column. Both files must have the
+ * first SC_N_COL; the others are optional (a value NAN where either file has none: their
+ * metrics are n/a): the motor torque, and the magnet's temperature (issue 22). */
+enum { SC_VX, SC_FX, SC_FZF, SC_FZR, SC_AX, SC_MASS, SC_GRADE, SC_FB, SC_N_COL,
+       SC_TM = SC_N_COL, SC_MAGNET, SC_N_ALL };
+extern const char *const score_col[SC_N_ALL];
 
 typedef struct {
     double max, at_s, sum_sq;   /* at_s: the time of the max, from the first row */
     unsigned long n;
 } score_stat_t;
 
+/* Values kept for a median, or for a threshold known only at the end (the top speed). */
+typedef struct {
+    double *v;
+    size_t n, cap;
+} score_buf_t;
+
 typedef struct {
     double g, t0_s, t_last_s, dist_true_m, dist_est_m, mass_end_pct, fb_peak_n;
-    score_stat_t vx, mass, grade, fb, fzf, fzr, fx, ax;
+    double tmax_nm, vx_top;     /* the motor's maximum torque; the top truth vx so far */
+    score_stat_t vx, mass, grade, fb, fzf, fzr, fx, ax, tm;
+    score_buf_t tm_rel;         /* Tm's relative errors above 30 % of tmax, % */
+    score_buf_t magnet;         /* after the first minute: truth vx and error (K) pairs */
     unsigned long rows;
 } score_t;
 
-/* An empty score; g: the params' gravity (forces are scored in % of the true m g). */
-void score_init(score_t *s, double g);
+/* An empty score; g: the params' gravity (forces are scored in % of the true m g); tmax_nm the
+ * motor's maximum torque (Tm is scored in % of it; not > 0: Tm n/a). score_free releases
+ * what the rows kept. */
+void score_init(score_t *s, double g, double tmax_nm);
+void score_free(score_t *s);
 
 /* One estimates row at t_s (rows in time order) with its sample's truth; slip: the truth's
- * slip, NAN if the recording has none. */
-void score_row(score_t *s, double t_s, const double truth[SC_N_COL], const double est[SC_N_COL],
+ * slip, NAN if the recording has none; the optional columns NAN where absent. */
+void score_row(score_t *s, double t_s, const double truth[SC_N_ALL], const double est[SC_N_ALL],
                double slip);
 
-/* The metrics, one line each with `indent` before it:
+/* The metrics, one line each with `indent` before it (Tm: the median relative error where
+ * |truth Tm| > 30 % of tmax, and the RMS error in % of tmax while moving; the magnet: the RMS
+ * error after the first minute where truth vx > 30 % of the drive's top speed):
  *     NAME  VALUE UNIT  (target TARGET)  PASS|FAIL|n/a  [at T s: a maximum's time]
  * between a line "estscore: N rows, T s, D m driven" and a last "estscore: N pass, N fail".
  * No rows: nothing printed. Returns the number of FAILs. */
-int score_print(FILE *f, const score_t *s, const char *indent);
+int score_print(FILE *f, score_t *s, const char *indent);
 
 #endif

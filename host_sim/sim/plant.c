@@ -4,8 +4,10 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
+#include "noise.h"
 #include "sensing.h"
 
 #define PI_D 3.14159265358979323846
@@ -33,6 +35,8 @@ static double lo(double a, double b) { return a < b ? a : b; }
 static double hi(double a, double b) { return a > b ? a : b; }
 static double clamp(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
 
+static void motor_at_temperature(plant_t *pl);
+
 static int fail(char *err, size_t errlen, const char *key, const char *why, double v)
 {
     snprintf(err, errlen, "%s: %s (%.6g)", key, why, v);
@@ -51,6 +55,9 @@ int plant_init(plant_t *pl, const params_t *p, char *err, size_t errlen)
     pl->inv_lq = 1.0 / pl->lq;
     pl->rs = p->motor_rs_ohm;
     pl->flux = p->motor_flux_wb;
+    pl->lq_sat_a = p->plant_lq_sat_a;
+    thermal_init(&pl->th, p);
+    motor_at_temperature(pl);
     pl->pp = p->motor_poles / 2.0;
     pl->kt = 3.0 * p->motor_poles / 4.0;
     pl->bm = p->motor_viscous_friction_nms;
@@ -160,7 +167,7 @@ int plant_init(plant_t *pl, const params_t *p, char *err, size_t errlen)
     pl->soc = p->battery_soc_init;
     pl->stuck = 1;
     pl->vbat_v = plant_ocv(pl, pl->soc);
-    pl->rng = (uint64_t)p->plant_noise_seed * 0x9E3779B97F4A7C15ull + 0x2545F4914F6CDD1Dull;
+    noise_seed(&pl->noise, (uint64_t)p->plant_noise_seed);
 
     /* A real drive (docs/paper.md "A real drive"): every part is off with the defaults. */
     pl->phi0 = p->vehicle_road_angle_rad;
@@ -270,9 +277,25 @@ static int slipping(const plant_t *pl)
     return pl->slip_c > 0.0;
 }
 
+/* The q axis' magnetic energy per unit of 3/2: the integral of iq dpsi_q, Lq iq^2 / 2, or with
+ * saturation Lq isat^2 (ln(1 + x) + 1 / (1 + x) - 1), x = |iq| / isat. */
+static double q_energy(const plant_t *pl, double iq)
+{
+    double a = pl->lq_sat_a, x;
+    if (a <= 0.0) {
+        return 0.5 * pl->lq * sq(iq);
+    }
+    x = fabs(iq) / a;
+    return pl->lq * a * a * (log1p(x) - x / (1.0 + x));
+}
+
 double plant_stored_energy(const plant_t *pl)
 {
     double v = slipping(pl) ? pl->vx_mps : pl->wm_radps * pl->v_per_wm;
+    if (pl->lq_sat_a > 0.0) {
+        return 0.5 * pl->m * v * v + 0.5 * pl->j_rot * sq(pl->wm_radps)
+             + 1.5 * (0.5 * pl->ld * sq(pl->id_a) + q_energy(pl, pl->iq_a));
+    }
     return 0.5 * pl->m * v * v + 0.5 * pl->j_rot * sq(pl->wm_radps)
          + 0.75 * (pl->ld * sq(pl->id_a) + pl->lq * sq(pl->iq_a));
 }
@@ -362,9 +385,38 @@ static double car_accel(const plant_t *pl, double ft, double vx, double s_v)
     return (ft - resistance_n(pl, vx, s_v) - pl->fb_n * s_v) / pl->m;
 }
 
-static double motor_torque(const plant_t *pl, double id, double iq)
+/* The controller's model of the torque: the params' constants, (6). */
+static double model_torque(const plant_t *pl, double id, double iq)
 {
     return pl->kt * iq * (pl->flux + (pl->ld - pl->lq) * id);   /* (6) */
+}
+
+/* The motor's q flux linkage: Lq iq, or saturating with plant.lq_sat_a. */
+static double psi_q(const plant_t *pl, double iq)
+{
+    return pl->lq_sat_a > 0.0 ? pl->lq * iq / (1.0 + fabs(iq) / pl->lq_sat_a) : pl->lq * iq;
+}
+
+/* The motor's torque, (3P/4)(psi_d iq - psi_q id) with its true flux (the magnet's now, its
+ * saturation): (6) with constant inductances. */
+static double motor_torque(const plant_t *pl, double id, double iq)
+{
+    if (pl->lq_sat_a > 0.0) {
+        return pl->kt * ((pl->flux_m + pl->ld * id) * iq - psi_q(pl, iq) * id);
+    }
+    return pl->kt * iq * (pl->flux_m + (pl->ld - pl->lq) * id);   /* (6) */
+}
+
+/* The magnet's flux and the winding's resistance at the temperatures now (thermal.h). */
+static void motor_at_temperature(plant_t *pl)
+{
+    const params_t *p = &pl->prm;
+    pl->flux_m = pl->flux * (1.0 + p->plant_magnet_delivery);
+    pl->rs_m = pl->rs;
+    if (pl->th.on) {
+        pl->flux_m *= 1.0 + p->thermal_flux_temp_coeff_per_k * (pl->th.magnet_c - p->thermal_flux_ref_temp_c);
+        pl->rs_m *= 1.0 + p->thermal_rs_temp_coeff_per_k * (pl->th.winding_c - p->thermal_rs_ref_temp_c);
+    }
 }
 
 void plant_mechanics(const plant_t *pl, double id_a, double iq_a, double wm_radps, int stuck, est_t *o)
@@ -407,6 +459,32 @@ void plant_mechanics(const plant_t *pl, double id_a, double iq_a, double wm_radp
 
 /* --- current references ----------------------------------------------------------------- */
 
+int plant_write_flux_map(const plant_t *pl, FILE *f)
+{
+    const int steps = 12;
+    const double di = pl->imax_a / steps, lambda = pl->flux * (1.0 + pl->prm.plant_magnet_delivery);
+    int j, k, rc = fprintf(f, "id_A,iq_A,psid_Wb,psiq_Wb\n") < 0 ? -1 : 0;
+    for (j = -steps; j <= 0 && rc == 0; j++) {
+        for (k = -steps; k <= steps && rc == 0; k++) {
+            double id = j * di, iq = k * di;
+            rc = fprintf(f, "%.9g,%.9g,%.9g,%.9g\n", id, iq, lambda + pl->ld * id, psi_q(pl, iq)) < 0 ? -1 : 0;
+        }
+    }
+    return rc;
+}
+
+double plant_max_torque_nm(const params_t *p)
+{
+    char err[256];
+    plant_t *pl = malloc(sizeof *pl);
+    double t = (double)NAN;
+    if (pl != NULL && plant_init(pl, p, err, sizeof err) == 0) {
+        t = pl->tmax_nm;
+    }
+    free(pl);
+    return t;
+}
+
 double plant_mtpa_torque(const plant_t *pl, double is_a)
 {
     double dl = pl->lq - pl->ld, id = 0.0, iq;
@@ -414,7 +492,7 @@ double plant_mtpa_torque(const plant_t *pl, double is_a)
         id = (pl->flux - sqrt(sq(pl->flux) + 8.0 * sq(dl) * sq(is_a))) / (4.0 * dl);
     }
     iq = sqrt(hi(0.0, sq(is_a) - sq(id)));
-    return motor_torque(pl, id, iq);
+    return model_torque(pl, id, iq);
 }
 
 /* The MTPA trajectory of an IPM (Ld < Lq) as a function of iq >= 0, with c = flux / (2 dL):
@@ -516,37 +594,11 @@ unsigned plant_current_ref(plant_t *pl, double tm_nm, double wm_radps, double *i
 
 /* --- sensing ------------------------------------------------------------------------------- */
 
-static double uniform01(plant_t *pl)
-{
-    /* xorshift64*: plenty for sensor noise, and the same sequence on every machine */
-    uint64_t x = pl->rng;
-    x ^= x >> 12;
-    x ^= x << 25;
-    x ^= x >> 27;
-    pl->rng = x;
-    return (double)((x * 0x2545F4914F6CDD1Dull) >> 11) * (1.0 / 9007199254740992.0);
-}
-
-static double gauss(plant_t *pl)
-{
-    double u, v, r;
-    if (pl->have_gauss) {
-        pl->have_gauss = 0;
-        return pl->gauss_next;
-    }
-    u = 1.0 - uniform01(pl);   /* (0, 1] */
-    v = uniform01(pl);
-    r = sqrt(-2.0 * log(u));
-    pl->gauss_next = r * sin(2.0 * PI_D * v);
-    pl->have_gauss = 1;
-    return r * cos(2.0 * PI_D * v);
-}
-
 static double sensed(plant_t *pl, double i)
 {
     i += pl->offset_a;
     if (pl->noise_a > 0.0) {
-        i += pl->noise_a * gauss(pl);
+        i += pl->noise_a * noise_gauss(&pl->noise);
     }
     return i;
 }
@@ -591,8 +643,14 @@ typedef struct {
 static void deriv(const plant_t *pl, const xstate_t *x, const xinput_t *u, xstate_t *dx)
 {
     double we = pl->pp * x->wm;
-    dx->id = (u->vd - pl->rs * x->id + we * pl->lq * x->iq) * pl->inv_ld;              /* (3), (5) */
-    dx->iq = (u->vq - pl->rs * x->iq - we * (pl->ld * x->id + pl->flux)) * pl->inv_lq; /* (4), (5) */
+    if (pl->lq_sat_a > 0.0) {   /* dpsi_q/dt = Lq,inc diq/dt, Lq,inc = Lq / (1 + |iq| / isat)^2 */
+        double r = 1.0 + fabs(x->iq) / pl->lq_sat_a;
+        dx->id = (u->vd - pl->rs_m * x->id + we * psi_q(pl, x->iq)) * pl->inv_ld;
+        dx->iq = (u->vq - pl->rs_m * x->iq - we * (pl->ld * x->id + pl->flux_m)) * pl->inv_lq * r * r;
+    } else {
+        dx->id = (u->vd - pl->rs_m * x->id + we * pl->lq * x->iq) * pl->inv_ld;               /* (3), (5) */
+        dx->iq = (u->vq - pl->rs_m * x->iq - we * (pl->ld * x->id + pl->flux_m)) * pl->inv_lq; /* (4), (5) */
+    }
     dx->th = x->wm;
     dx->vx = 0.0;
     if (u->frozen) {
@@ -777,7 +835,7 @@ static unsigned integrate(plant_t *pl, int rest)
 
     /* Energy accounts: trapezoids over the period (the voltages are constant in it). */
     p_dc = 1.5 * (u.vd * 0.5 * (id0 + x.id) + u.vq * 0.5 * (iq0 + x.iq));
-    pl->e.copper += 1.5 * pl->rs * 0.5 * (sq(id0) + sq(iq0) + sq(x.id) + sq(x.iq)) * ts;
+    pl->e.copper += 1.5 * pl->rs_m * 0.5 * (sq(id0) + sq(iq0) + sq(x.id) + sq(x.iq)) * ts;
     pl->e.friction += pl->bm * 0.5 * (sq(w0) + sq(x.wm)) * ts;
     v1 = slip ? x.vx : x.wm * ratio;
     resistance_powers(pl, v0, r0);
@@ -898,6 +956,13 @@ static void current_control(plant_t *pl, double id_ref, double iq_ref, double id
     double ed = id_ref - id_m, eq = iq_ref - iq_m;
     double vd = pl->kp_d * ed + pl->xd - we * pl->lq * iq_m;
     double vq = pl->kp_q * eq + pl->xq + we * (pl->ld * id_m + pl->flux);
+    if (pl->lq_sat_a > 0.0) {
+        /* A saturating motor's drive knows its map: the decoupling takes psi_q, the q gain the
+         * incremental inductance (the loop's crossover stays the designed one). */
+        double r = 1.0 + fabs(iq_m) / pl->lq_sat_a;
+        vd = pl->kp_d * ed + pl->xd - we * psi_q(pl, iq_m);
+        vq = pl->kp_q / (r * r) * eq + pl->xq + we * (pl->ld * id_m + pl->flux);
+    }
     double vd_l = clamp(vd, vmax);
     double vq_max = sqrt(hi(0.0, vmax * vmax - vd_l * vd_l));
     double vq_l = clamp(vq, vq_max);
@@ -942,7 +1007,19 @@ static void pole_refs(const plant_t *pl, double c, double s, double th_e, obs_sa
         }
     }
     smp->has_v = 1u;
-    smp->winding_c16 = INT16_MIN;
+}
+
+/* The winding sensor's sample (thermal.model = 1), clamped to what a recording can hold. */
+static int16_t winding_sensed(plant_t *pl)
+{
+    int16_t c16 = INT16_MIN;
+    if (pl->th.on) {
+        double t = thermal_sensor_c(&pl->th);
+        if (rec_winding_to_c16(t, &c16) != 0) {
+            c16 = (int16_t)(t > 0.0 ? INT16_MAX : -4370);
+        }
+    }
+    return c16;
 }
 
 /* The dead-time voltage error in dq for the phase currents' signs. */
@@ -979,6 +1056,7 @@ void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *
     smp->three_phase = (uint16_t)pl->three_phase;
     smp->theta_cnt = rec_angle_to_cnt(p, pl->theta_m_rad - pl->wm_radps * pl->angle_delay_s);
     pole_refs(pl, c, s, th_e, smp);
+    smp->winding_c16 = winding_sensed(pl);
 
     /* The controller sees what the converters delivered (half an angle LSB re-centres the
      * sensor's floor); speed for the decoupling and the driver is the true one. */
@@ -1017,6 +1095,9 @@ void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *
         tr->slip = slipping(pl) ? slip_ratio(pl, pl->wm_radps, pl->vx_mps) : 0.0;
         tr->distance_m = pl->x_m;
         tr->brake = (double)pl->brake_sw;
+        tr->flux_wb = pl->flux_m;
+        tr->magnet_c = pl->th.magnet_c;
+        tr->stator_c = pl->th.winding_c;
     }
 
     /* the period that starts now applies what was computed one period ago */
@@ -1032,6 +1113,10 @@ void plant_step(plant_t *pl, double v_cmd_mps, double a_cmd_mps2, obs_sample_t *
     }
     flags |= integrate(pl, rest);
     pl->k++;
+    if (pl->th.on) {   /* the period's losses heat the motor; the next one sees it */
+        thermal_step(&pl->th, 1.5 * pl->rs_m * (sq(pl->id_a) + sq(pl->iq_a)), pl->wm_radps);
+        motor_at_temperature(pl);
+    }
 
     if (tr != NULL) {
         tr->sig.flags |= flags;

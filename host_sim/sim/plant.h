@@ -12,9 +12,12 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include "params.h"
 #include "estimates.h"
+#include "noise.h"
 #include "observer.h"
+#include "thermal.h"
 
 /* The plant's truth at one sampling instant: every observer signal (SI, est_t fields; flags
  * holds PLANT_F_*) and the rest of the powertrain. */
@@ -35,6 +38,8 @@ typedef struct {
     double slip;          /* driven wheels' slip ratio (ww Rw - vx) / max(|vx|, |ww Rw|, v_min) */
     double distance_m;    /* distance travelled */
     double brake;         /* the brake-light switch: 1 while the driver presses the pedal */
+    /* the motor's temperatures (thermal.h) and its magnet's flux linkage at the magnet's */
+    double flux_wb, magnet_c, stator_c;
 } plant_truth_t;
 
 /* The recording's plant columns beside the SIGNALS ones: X(plant_truth_t field, column, unit).
@@ -48,7 +53,10 @@ typedef struct {
     X(grade_rad, "grade_rad", "rad")            \
     X(fbrake_n,  "Fbrake_N",  "N")              \
     X(slip,      "slip",      "-")              \
-    X(brake,     "brake",     "-")
+    X(brake,     "brake",     "-")              \
+    X(flux_wb,   "flux_Wb",   "Wb")             \
+    X(magnet_c,  "magnet_C",  "degC")           \
+    X(stator_c,  "stator_C",  "degC")
 
 #define PLANT_F_STUCK      (1u << 0)  /* vehicle held at rest (static rolling friction, brake) */
 #define PLANT_F_TORQUE_LIM (1u << 1)  /* torque command clipped by the torque/power envelope */
@@ -85,7 +93,8 @@ typedef struct {
     /* --- constants derived once from the params (plant_init) --- */
     params_t prm;        /* a copy: the converters (sensing.h) take the params */
     double ts_s;
-    double ld, lq, inv_ld, inv_lq, rs, flux, pp, kt, bm, jm;
+    double ld, lq, inv_ld, inv_lq, rs, flux, pp, kt, bm, jm;   /* the params' (the controller's) */
+    double lq_sat_a;     /* plant.lq_sat_a: the q axis saturates (0: linear) */
     double g, eta, rw, m, grav, sin_phi, cos_phi, kair, mu;
     double a1, a2, h;
     double j_rot;        /* all rotating inertia referred to the motor shaft */
@@ -122,6 +131,8 @@ typedef struct {
 
     /* --- state --- */
     uint64_t k;            /* samples so far */
+    thermal_t th;          /* the temperatures */
+    double flux_m, rs_m;   /* the motor's magnet flux and winding resistance at them */
     double id_a, iq_a, wm_radps, theta_m_rad, soc;
     int stuck, hold;
     double vd_v, vq_v;             /* applied over the current period */
@@ -139,9 +150,7 @@ typedef struct {
     double fb_n;           /* friction-brake force (>= 0) the driver asks, held like the torque */
     double fb_hold_n;
     int brake_sw;          /* the pedal: 1 pressed */
-    uint64_t rng;
-    int have_gauss;
-    double gauss_next;
+    noise_t noise;         /* the current sensors' */
     plant_energy_t e;
     double stored0_j;              /* plant_stored_energy() when the accounts were zeroed */
 
@@ -188,6 +197,16 @@ unsigned plant_current_ref(plant_t *pl, double tm_nm, double wm_radps, double *i
 
 /* Torque the MTPA trajectory gives at current amplitude is_a (>= 0). */
 double plant_mtpa_torque(const plant_t *pl, double is_a);
+
+/* The motor's flux map at thermal.flux_ref_temp_c (its saturation, the magnet at delivery), as
+ * a CSV: header id_A,iq_A,psid_Wb,psiq_Wb, then id from -current_max_a to 0 (outer loop) and
+ * iq from -current_max_a to +current_max_a (inner), in steps of current_max_a / 12. 0, or -1 on
+ * a write error. */
+int plant_write_flux_map(const plant_t *pl, FILE *f);
+
+/* The motor's maximum torque for params p: the MTPA torque at plant.current_max_a (what the
+ * drive's torque envelope allows); NAN if the params are not a plant's (plant_init fails). */
+double plant_max_torque_nm(const params_t *p);
 
 /* Battery open-circuit voltage at a state of charge. */
 double plant_ocv(const plant_t *pl, double soc);

@@ -12,6 +12,7 @@
 #include "cli.h"
 #include "estread.h"
 #include "params.h"
+#include "plant.h"
 #include "recording.h"
 #include "score.h"
 
@@ -32,7 +33,7 @@ int main(int argc, char **argv)
     rec_reader_t *rec;
     estread_t est;
     char err[ERR_MAX];
-    int truth[SC_N_COL], ecol[SC_N_COL], slip_col, i, rc = 0;
+    int truth[SC_N_ALL], ecol[SC_N_ALL], slip_col, i, rc = 0;
     double ts_s;
     score_t sc;
 
@@ -55,7 +56,7 @@ int main(int argc, char **argv)
     if (cli_load_params(params_path, &p, &src) != 0) {
         return 2;
     }
-    score_init(&sc, p.vehicle_gravity_m_s2);
+    score_init(&sc, p.vehicle_gravity_m_s2, plant_max_torque_nm(&p));
     rec = rec_open(rec_path, &p, err, sizeof err);
     if (rec == NULL) {
         fprintf(stderr, "%s\n", err);
@@ -66,10 +67,10 @@ int main(int argc, char **argv)
         rec_close(rec);
         return 2;
     }
-    for (i = 0; i < SC_N_COL; i++) {
+    for (i = 0; i < SC_N_ALL; i++) {
         truth[i] = rec_extra_find(rec, score_col[i]);
         ecol[i] = estread_col(&est, score_col[i]);
-        if (truth[i] < 0 || ecol[i] < 0) {
+        if ((truth[i] < 0 || ecol[i] < 0) && i < SC_N_COL) {
             fprintf(stderr, "%s: no column %s: not a plant recording and its estimates\n",
                     truth[i] < 0 ? rec_path : est_path, score_col[i]);
             rc = 2;
@@ -83,7 +84,7 @@ int main(int argc, char **argv)
     ts_s = 1.0 / rec_rate_hz(rec);
 
     while (rc == 0) {
-        double t_rec, t_est, tv[SC_N_COL], ev[SC_N_COL];
+        double t_rec, t_est, tv[SC_N_ALL], ev[SC_N_ALL];
         obs_sample_t s;
         int r = estread_next(&est, err, sizeof err);
         if (r <= 0) {
@@ -105,23 +106,25 @@ int main(int argc, char **argv)
             rc = 2;
             break;
         }
-        for (i = 0; i < SC_N_COL; i++) {
-            tv[i] = rec_extra_value(rec, (size_t)truth[i]);
-            ev[i] = est.val[ecol[i]];
+        for (i = 0; i < SC_N_ALL; i++) {
+            int both = truth[i] >= 0 && ecol[i] >= 0;
+            tv[i] = both ? rec_extra_value(rec, (size_t)truth[i]) : (double)NAN;
+            ev[i] = both ? est.val[ecol[i]] : (double)NAN;
         }
         score_row(&sc, t_rec, tv, ev,
                   slip_col >= 0 ? rec_extra_value(rec, (size_t)slip_col) : (double)NAN);
     }
     estread_close(&est);
     rec_close(rec);
-    if (rc != 0) {
+    if (rc == 0 && sc.rows == 0) {
+        snprintf(err, sizeof err, "%s: no rows", est_path);
+        rc = 2;
+    }
+    if (rc == 0) {
+        (void)score_print(stdout, &sc, "");
+    } else {
         fprintf(stderr, "%s\n", err);
-        return rc;
     }
-    if (sc.rows == 0) {
-        fprintf(stderr, "%s: no rows\n", est_path);
-        return 2;
-    }
-    (void)score_print(stdout, &sc, "");
-    return 0;
+    score_free(&sc);
+    return rc;
 }

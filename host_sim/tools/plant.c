@@ -13,6 +13,7 @@
 #include "cycle.h"
 #include "estimates.h"
 #include "grade.h"
+#include "outfile.h"
 #include "params.h"
 #include "plant.h"
 #include "recording.h"
@@ -24,6 +25,7 @@ static void usage(FILE *f)
 {
     fputs("usage: plant [--params FILE] (--cycle FILE | --builtin) (--out REC | --bench)\n"
           "             [--duration S] [--grade FILE]\n"
+          "       plant [--params FILE] --write-flux-map FILE\n"
           "  --cycle FILE   drive cycle: time_s,speed_mps CSV or EPA *col.txt\n"
           "  --builtin      the built-in drive profile instead\n"
           "  --out REC      recording: *.bin binary, else CSV (- = CSV, -.bin = binary on stdout)\n"
@@ -31,11 +33,13 @@ static void usage(FILE *f)
           "  --duration S   stop after S seconds of the cycle\n"
           "  --grade FILE   road grade profile: distance_m,grade_pct CSV (replaces the\n"
           "                 built-in hills of [road] grade_amplitude_pct, which must be 0)\n"
+          "  --write-flux-map FILE  the motor's flux map as a CSV id_A,iq_A,psid_Wb,psiq_Wb at\n"
+          "                 thermal.flux_ref_temp_c (its saturation, its magnet at delivery), and exit\n"
           "The summary (tracking error, SOC, energy balance, speed) goes to stderr.\n", f);
 }
 
 typedef struct {
-    const char *params_path, *cycle_path, *out_path, *grade_path;
+    const char *params_path, *cycle_path, *out_path, *grade_path, *map_path;
     int builtin, bench;
     double duration_s;
 } cfg_t;
@@ -62,6 +66,8 @@ static int parse_args(int argc, char **argv, cfg_t *c)
             c->out_path = argv[++i];
         } else if (has_val && strcmp(a, "--grade") == 0) {
             c->grade_path = argv[++i];
+        } else if (has_val && strcmp(a, "--write-flux-map") == 0) {
+            c->map_path = argv[++i];
         } else if (has_val && strcmp(a, "--duration") == 0) {
             char *end;
             c->duration_s = strtod(argv[++i], &end);
@@ -74,6 +80,9 @@ static int parse_args(int argc, char **argv, cfg_t *c)
             usage(stderr);
             return -1;
         }
+    }
+    if (c->map_path != NULL) {
+        return 0;   /* nothing is simulated */
     }
     if ((c->cycle_path != NULL) == (c->builtin != 0)) {
         fprintf(stderr, "plant: give one of --cycle FILE and --builtin\n");
@@ -149,6 +158,8 @@ static void truth_channels(const params_t *p, rec_channel_t ch[N_CH])
     full[CH_fbrake_n] = m_true * p->vehicle_gravity_m_s2 * 2.0;   /* up to 4 g of braking */
     full[CH_slip] = 1.0;
     full[CH_brake] = 1.0;                      /* the switch: rec_writer makes it unsigned, scale 1 */
+    full[CH_flux_wb] = 2.0 * p->motor_flux_wb;
+    full[CH_magnet_c] = full[CH_stator_c] = 300.0;   /* -60 .. 250 degC and more */
     for (k = 0; k < N_CH; k++) {
         ch[k].name = ch_name[k];
         ch[k].scale = full[k] / 16384.0;
@@ -248,6 +259,33 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* --write-flux-map: the map of the plant's motor, written whole or not at all. */
+static int write_flux_map(const char *path, const params_t *p, const params_src_t *src)
+{
+    char err[ERR_MAX];
+    outfile_t o;
+    plant_t *pl = malloc(sizeof *pl);
+    int rc = 2;
+    if (pl == NULL) {
+        fprintf(stderr, "plant: out of memory\n");
+    } else if (plant_init(pl, p, err, sizeof err) != 0) {
+        (void)cli_params_error(src, err);
+    } else if (outfile_open(&o, path, "w", err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+    } else if (plant_write_flux_map(pl, o.f) != 0 || ferror(o.f)) {
+        outfile_abort(&o, "plant: write failed");
+        fprintf(stderr, "plant: %s: write failed\n", path);
+        rc = 1;
+    } else {
+        rc = outfile_commit(&o, err, sizeof err) != 0 ? 1 : 0;
+        if (rc != 0) {
+            fprintf(stderr, "%s\n", err);
+        }
+    }
+    free(pl);
+    return rc;
+}
+
 /* --- main --------------------------------------------------------------------------------- */
 
 static grade_t grade;   /* the --grade profile; the plant points into it until exit */
@@ -279,6 +317,9 @@ int main(int argc, char **argv)
             return 0;
         }
         return 2;
+    }
+    if (cfg.map_path != NULL) {
+        return cli_load_params(cfg.params_path, &p, &src) != 0 ? 2 : write_flux_map(cfg.map_path, &p, &src);
     }
     /* parse_args made sure that exactly one of --cycle and --builtin was given */
     if (cli_load_params(cfg.params_path, &p, &src) != 0
@@ -320,8 +361,8 @@ int main(int argc, char **argv)
     n = (uint64_t)floor((t_end - t0) * p.sensing_pwm_hz + 1e-9) + 1;
     if (!cfg.bench) {
         truth_channels(&p, ch);
-        w = rec_writer_open(cfg.out_path, &p, pl->three_phase | REC_W_VOLTAGES, t0, ch, N_CH, err,
-                            sizeof err);
+        w = rec_writer_open(cfg.out_path, &p, pl->three_phase | REC_W_VOLTAGES |
+                            (pl->th.on ? REC_W_WINDING : 0), t0, ch, N_CH, err, sizeof err);
         if (w == NULL) {
             fprintf(stderr, "%s\n", err);
             free(pl);

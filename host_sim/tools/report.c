@@ -113,12 +113,18 @@ static struct {
     errstat_t drv_all[N_DRV], drv_settled[N_DRV], drv_braking[N_DRV];
     double drv_last_err[N_DRV], drv_last_truth[N_DRV], drv_peak[N_DRV];
     /* estscore's metrics on the same rows, when both files have its columns */
-    int scored, sc_est[SC_N_COL], sc_truth[SC_N_COL], col_slip;
+    int scored, sc_est[SC_N_ALL], sc_truth[SC_N_ALL], col_slip;
     score_t score;
     size_t n_buckets, cap_buckets;
     double *lo, *hi;     /* [bucket * N_TR + trace] */
     int oom, progress;
 } run;
+
+/* What the score kept, at exit. */
+static void score_release(void)
+{
+    score_free(&run.score);
+}
 
 static double extra(int col)
 {
@@ -187,10 +193,11 @@ static void drv_sample(double t, int at_rest, size_t b)
     }
     braking = (col_fb >= 0 && extra(col_fb) > 0.0) || (est_fb >= 0 && run.est.val[est_fb] > 0.0);
     if (run.scored) {
-        double tv[SC_N_COL], ev[SC_N_COL];
-        for (i = 0; i < SC_N_COL; i++) {
-            tv[i] = extra(run.sc_truth[i]);
-            ev[i] = run.est.val[run.sc_est[i]];
+        double tv[SC_N_ALL], ev[SC_N_ALL];
+        for (i = 0; i < SC_N_ALL; i++) {
+            int both = run.sc_truth[i] >= 0 && run.sc_est[i] >= 0;
+            tv[i] = both ? extra(run.sc_truth[i]) : (double)NAN;
+            ev[i] = both ? run.est.val[run.sc_est[i]] : (double)NAN;
         }
         score_row(&run.score, t, tv, ev, extra(run.col_slip));
     }
@@ -703,13 +710,14 @@ int main(int argc, char **argv)
             run.drv_truth[i] = rec_extra_find(run.rec, drv[i].col);
         }
         run.scored = 1;
-        for (i = 0; i < SC_N_COL; i++) {
+        for (i = 0; i < SC_N_ALL; i++) {
             run.sc_est[i] = estread_col(&run.est, score_col[i]);
             run.sc_truth[i] = rec_extra_find(run.rec, score_col[i]);
-            run.scored &= run.sc_est[i] >= 0 && run.sc_truth[i] >= 0;
+            run.scored &= (run.sc_est[i] >= 0 && run.sc_truth[i] >= 0) || i >= SC_N_COL;
         }
         run.col_slip = rec_extra_find(run.rec, "slip");
-        score_init(&run.score, p.vehicle_gravity_m_s2);
+        score_init(&run.score, p.vehicle_gravity_m_s2, plant_max_torque_nm(&p));
+        (void)atexit(score_release);
         est_advance();
     }
     run.ts_s = 1.0 / rec_rate_hz(run.rec);

@@ -42,6 +42,30 @@ hand_run() {
 }
 ok "estscore: every metric of a hand-worked pair" hand_run
 
+# Tm and the magnet (issue 22) on the same drive, with those columns: Tm 200 N m for the first
+# 65 rows (est +1.5 %: the median above 30 % of the maximum torque), 50 N m after (below it,
+# exact); the magnet 100 degC, est +5 K (RMS 5 K after 60 s, above 30 % of the top speed). The
+# maximum torque is the MTPA torque at 600 A of the default motor, worked out here.
+printf '[sensing]\npwm_hz = 1000\n[plant]\ncurrent_bw_hz = 100\n[driver]\nrate_hz = 1000\n' >"$T/pm.params"
+awk -F, 'NR == 1 { print $0 ",Tm_Nm,magnet_C"; next } { printf "%s,%d,100\n", $0, $1 < 65 ? 200 : 50 }' \
+    "$T/rec.csv" >"$T/recm.csv"
+awk -F, 'NR == 1 { print $0 ",Tm_Nm,magnet_C"; next } { printf "%s,%g,105\n", $0, $1 < 65 ? 203 : 50 }' \
+    "$T/est.csv" >"$T/estm.csv"
+tm_run() {
+    "$S" --params "$T/pm.params" --rec "$T/recm.csv" --est "$T/estm.csv" >"$T/out.txt" || return 1
+    rms=$(awk 'BEGIN { l = 0.071; dl = 0.29e-3 - 0.17e-3; i = 600
+        id = (l - sqrt(l * l + 8 * dl * dl * i * i)) / (4 * dl); iq = sqrt(i * i - id * id)
+        t = 6 * iq * (l - dl * id); printf "%.4f", 100 * 3 / t * sqrt(65 / 131) }')
+    metric tm_median_err_above_30pct 1.5000 FAIL && metric tm_rms_err_of_max "$rms" PASS &&
+    metric magnet_rms_after_60s 5.0000 PASS && metric vx_max_err 0.1000 PASS
+}
+ok "estscore: Tm and the magnet's temperature of a hand-worked pair" tm_run
+nomotor_run() {   # without the columns (above): n/a, neither pass nor fail
+    "$S" --params "$T/p.params" --rec "$T/rec.csv" --est "$T/est.csv" >"$T/out.txt" &&
+        metric tm_median_err_above_30pct 0 n/a && metric magnet_rms_after_60s 0 n/a
+}
+ok "estscore: Tm and the magnet n/a without their columns" nomotor_run
+
 bad_run() {
     { cat "$T/est.csv"; echo "4,10.1,0,5003.1,4865.76,0.02,0x00000000,1020,0.01,0"; } >"$T/bad.csv"
     "$S" --params "$T/p.params" --rec "$T/rec.csv" --est "$T/bad.csv" >"$T/o" 2>"$T/e"

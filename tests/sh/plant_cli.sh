@@ -139,4 +139,28 @@ printf '[road]\ngrade_amplitude_pct = 5\n' >"$T/hills.ini"
 ok "plant: a grade file and the built-in hills -> FILE:LINE: key" \
     expect2 "hills.ini:2: road.grade_amplitude_pct" "$T/o9.bin" "$P" --params "$T/hills.ini" --cycle "$FTP" --grade "$T/g.csv" --out "$T/o9.bin"
 
+# The saturating drive's flux map beside its params is what plant --write-flux-map writes
+# (tests/test_plant.c checks its rows by hand); a file it cannot write: exit 1, nothing left.
+map_current() {
+    "$P" --params host_sim/sim/saturating.params --write-flux-map "$T/map.csv" &&
+        cmp "$T/map.csv" host_sim/sim/saturating_map.csv
+}
+ok "plant --write-flux-map: host_sim/sim/saturating_map.csv is current" map_current
+map_unwritable() {
+    "$P" --write-flux-map "$T/no/such/dir/map.csv" 2>"$T/m.err"
+    [ $? -ne 0 ] && [ -s "$T/m.err" ] && [ ! -e "$T/no/such/dir/map.csv" ]
+}
+ok "plant --write-flux-map: an unwritable file -> a message, exit status not 0" map_unwritable
+
+# The voltages in every recording; the winding sensor with [thermal] model = 1.
+volts_recorded() {
+    printf '[thermal]\nmodel = 1\n' >"$T/th.ini"
+    "$P" --cycle "$FTP" --duration 1 --out "$T/v.csv" 2>/dev/null &&
+        "$P" --params "$T/th.ini" --cycle "$FTP" --duration 1 --out "$T/vt.csv" 2>/dev/null || return 1
+    grep -q '^t_s,ia_cnt,ib_cnt,theta_cnt,va_cnt,vb_cnt,vc_cnt,vdc_cnt,id_A' "$T/v.csv" &&
+        grep -q '^t_s,ia_cnt,ib_cnt,theta_cnt,va_cnt,vb_cnt,vc_cnt,vdc_cnt,winding_C,id_A' "$T/vt.csv" &&
+        grep -q ',flux_Wb,magnet_C,stator_C,plant_flags$' "$T/v.csv"
+}
+ok "plant: the voltages in every recording, winding_C with [thermal] model = 1" volts_recorded
+
 finish

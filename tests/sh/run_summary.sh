@@ -46,7 +46,9 @@ block() {
 same_score() {
     "$P" --params "$DRV" --cycle "$FTP" --duration $DUR --out -.bin 2>/dev/null |
         "$H/estscore" --params "$DRV" --rec - --est "$D/estimates.csv" | sed 's/^/  /' >"$T/want"
-    [ "$(wc -l <"$T/want")" -eq 14 ] && ! grep -q 'n/a' "$T/want" || { cat "$T/want"; return 1; }
+    # every metric has its rows but the magnet's (no magnet_C estimate yet)
+    [ "$(wc -l <"$T/want")" -eq 17 ] && ! grep -v '^  magnet_rms' "$T/want" | grep -q 'n/a' ||
+        { cat "$T/want"; return 1; }
     block "$T/screen" | cmp - "$T/want" || return 1
     block "$D/report.txt" | cmp - "$T/want"
 }
