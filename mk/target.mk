@@ -47,11 +47,13 @@ qemu-serve: $(QEMU_DIR)/qemu_mps2_an386.elf $(BUILD)/host/target
 # hold the worst paths, each with 0.5 A RMS of current-sensor noise: a stress cycle (the PLL's
 # start, standstill, launches and stops hard enough to reach the ADC rails, a run past the
 # speed envelope and back) with two and with three currents, and the first 60 s of US06 (hard
-# real driving) with three. Beside the counts, make wcet's static bound of observer_step.
-# BENCH_RECS=files for others.
+# real driving) with three; and the same 60 s from the plant as a real drive with three currents,
+# the inverter's voltages and the winding sensor (issue 22: the paths that read them). Beside
+# the counts, make wcet's static bound of observer_step. BENCH_RECS=files for others.
 TGT_BENCH_DIR := $(QEMU_DIR)/bench
 BENCH_NOISE := --noise-a 0.5 --seed 3
-BENCH_RECS ?= $(TGT_BENCH_DIR)/stress_2cur.bin $(TGT_BENCH_DIR)/stress_3cur.bin $(TGT_BENCH_DIR)/us06_60s_3cur.bin
+BENCH_RECS ?= $(TGT_BENCH_DIR)/stress_2cur.bin $(TGT_BENCH_DIR)/stress_3cur.bin $(TGT_BENCH_DIR)/us06_60s_3cur.bin \
+              $(TGT_BENCH_DIR)/us06_60s_volts.bin
 $(TGT_BENCH_DIR)/stress_cycle.csv:
 	@mkdir -p $(@D)
 	$(Q)printf 'time_s,speed_mps\n0,0\n1,0\n3,14\n4,14\n6,0\n7,0\n17,50\n19,55\n20,55\n28,0\n29,0\n' >$@
@@ -64,6 +66,10 @@ $(TGT_BENCH_DIR)/stress_3cur.bin: $(TGT_BENCH_DIR)/stress_cycle.csv $(BUILD)/hos
 	$(Q)$(BUILD)/host/scenario $(if $(PARAMS),--params $(PARAMS)) --cycle $< $(BENCH_NOISE) --three-phase --out $@ 2>/dev/null
 $(TGT_BENCH_DIR)/us06_60s_3cur.bin: $(TGT_BENCH_DIR)/us06_60s.csv $(BUILD)/host/scenario
 	$(Q)$(BUILD)/host/scenario $(if $(PARAMS),--params $(PARAMS)) --cycle $< $(BENCH_NOISE) --three-phase --out $@ 2>/dev/null
+$(TGT_BENCH_DIR)/volts.params: host_sim/sim/real_drive.params
+	$(Q){ cat $<; printf '\n[plant]\nthree_phase = 1\n\n[thermal]\nmodel = 1\n'; } >$@
+$(TGT_BENCH_DIR)/us06_60s_volts.bin: $(TGT_BENCH_DIR)/us06_60s.csv $(TGT_BENCH_DIR)/volts.params $(BUILD)/host/plant
+	$(Q)$(BUILD)/host/plant --params $(TGT_BENCH_DIR)/volts.params --cycle $< --out $@ 2>/dev/null
 bench-target: $(QEMU_TOOLS) $(BENCH_RECS)
 	$(Q)for r in $(BENCH_RECS); do \
 	    d=$(TGT_BENCH_DIR)/$$(basename $$r .bin); \

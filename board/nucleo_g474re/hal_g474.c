@@ -232,11 +232,10 @@ __attribute__((section(".ccm_text"))) void hal_currents_read(obs_sample_t *s)
     s->three_phase = 1u;
 }
 
-/* The compare values read one period ago were the period's (the file's header comment). */
-__attribute__((section(".ccm_bss"))) static uint16_t ccr_prev[3];
-
 __attribute__((section(".ccm_text"))) void hal_voltages_read(obs_sample_t *s)
 {
+    /* the compare values read one period ago were the period's (the file's header comment) */
+    __attribute__((section(".ccm_bss"))) static uint16_t ccr_prev[3];
     s->va_cnt = ccr_prev[0];
     s->vb_cnt = ccr_prev[1];
     s->vc_cnt = ccr_prev[2];
