@@ -290,6 +290,56 @@ static void print_hist(const char *name, const hist_t *h)
     sh_put_u32(h->max);
 }
 
+/* The run's one summary line (board/README.md); out of main() to keep its frame small. */
+static __attribute__((noinline)) void report_run(uint32_t starved_run, const telemetry_t *t,
+                                                 uint32_t pair_insns, uint32_t nops_insns,
+                                                 bool bench)
+{
+    sh_write0("qemu_mps2_an386: samples=");
+    sh_put_u32(task_insns.n);
+    sh_write0(" starved=");
+    sh_put_u32(replay.starved);
+    sh_write0(" starved_run=");
+    sh_put_u32(starved_run);
+    sh_write0(" frames=");
+    sh_put_u32(t->frames);
+    sh_write0(" bg_blocks=");
+    sh_put_u32(bg_task_done());
+    sh_write0(" bg_overruns=");
+    sh_put_u32(bg_task_overruns());
+    sh_write0(" can_cycles=");
+    sh_put_u32(can_tx.sent);
+    sh_write0(" can_overrun=");
+    sh_put_u32(can_tx.overrun);
+    sh_write0(" can_period=");
+    sh_put_u32(can_calib.period_samples);
+    sh_write0(" rx_lines=");
+    sh_put_u32(slcan_rx_lines());
+    sh_write0(" rx_lost=");
+    sh_put_u32(slcan_rx_lost());
+    put_xcp_stats();
+    sh_write0(" icount_shift=");
+    sh_put_u32(icount_shift);
+    sh_write0(" calib_crc=");
+    sh_put_u32(obs_calib.crc32);
+    sh_write0(" pair=");
+    sh_put_u32(pair_insns);
+    sh_write0(" nops64=");
+    sh_put_u32(nops_insns);
+    sh_write0(" brake_pressed=");
+    sh_put_u32(brake_pressed);
+    sh_write0(" volts_sum=");
+    sh_put_u32(volts_sum);
+    selftest_stats();
+    sh_write0(" | ");
+    print_hist("task_insns", &task_insns);
+    if (bench) {
+        sh_write0(" | ");
+        print_hist("step_insns", &step_insns);
+    }
+    sh_write0("\n");
+}
+
 int main(void)
 {
     static char cmd[512];
@@ -303,7 +353,7 @@ int main(void)
     int32_t in_fd, out_fd = -1;
     uint32_t pair_insns;   /* instructions of an empty pair of timer reads */
     uint32_t nops_insns;   /* the same pair around 64 NOPs */
-    telemetry_t t;
+    static telemetry_t t;   /* static: main's frame stays under the stack budget */
     uint32_t starved_run = 0u;   /* starved periods while samples were still to be read */
     char *p = cmd;
 
@@ -443,48 +493,6 @@ int main(void)
         fail(1, "close failed: ", out_path);
     }
 
-    sh_write0("qemu_mps2_an386: samples=");
-    sh_put_u32(task_insns.n);
-    sh_write0(" starved=");
-    sh_put_u32(replay.starved);
-    sh_write0(" starved_run=");
-    sh_put_u32(starved_run);
-    sh_write0(" frames=");
-    sh_put_u32(t.frames);
-    sh_write0(" bg_blocks=");
-    sh_put_u32(bg_task_done());
-    sh_write0(" bg_overruns=");
-    sh_put_u32(bg_task_overruns());
-    sh_write0(" can_cycles=");
-    sh_put_u32(can_tx.sent);
-    sh_write0(" can_overrun=");
-    sh_put_u32(can_tx.overrun);
-    sh_write0(" can_period=");
-    sh_put_u32(can_calib.period_samples);
-    sh_write0(" rx_lines=");
-    sh_put_u32(slcan_rx_lines());
-    sh_write0(" rx_lost=");
-    sh_put_u32(slcan_rx_lost());
-    put_xcp_stats();
-    sh_write0(" icount_shift=");
-    sh_put_u32(icount_shift);
-    sh_write0(" calib_crc=");
-    sh_put_u32(obs_calib.crc32);
-    sh_write0(" pair=");
-    sh_put_u32(pair_insns);
-    sh_write0(" nops64=");
-    sh_put_u32(nops_insns);
-    sh_write0(" brake_pressed=");
-    sh_put_u32(brake_pressed);
-    sh_write0(" volts_sum=");
-    sh_put_u32(volts_sum);
-    selftest_stats();
-    sh_write0(" | ");
-    print_hist("task_insns", &task_insns);
-    if (bench) {
-        sh_write0(" | ");
-        print_hist("step_insns", &step_insns);
-    }
-    sh_write0("\n");
+    report_run(starved_run, &t, pair_insns, nops_insns, bench);
     sh_exit(0);
 }
