@@ -9,9 +9,10 @@
  * the member sizes is the offset of crc32 (a negative array size stops the build otherwise). */
 typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
                                    2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 28u * 4u +
-                                   sizeof(obs_est_calib_t) &&
+                                   sizeof(obs_est_calib_t) + sizeof(obs_flux_calib_t) &&
                                    sizeof(obs_lin_t) == 8u &&
-                                   (sizeof(obs_est_calib_t) % 4u) == 0u) ? 1 : -1];
+                                   (sizeof(obs_est_calib_t) % 4u) == 0u &&
+                                   (sizeof(obs_flux_calib_t) % 4u) == 0u) ? 1 : -1];
 
 /* The fields the diagnosis and the observer's input stage rely on: the params' ranges
  * (params_keys.def) and the derived fields' definitions (calib.h). */
@@ -39,6 +40,10 @@ static uint32_t check_ranges(const obs_calib_t *c)
     if ((c->tm_k_iq == Q31_MIN) || (c->tm_k_idiq == Q31_MIN)) { bad = true; }
     for (k = 0u; k < (size_t)OBS_LIN_N; k++) {
         if ((c->lin[k].k1 == Q31_MIN) || (c->lin[k].k2 == Q31_MIN)) { bad = true; }
+    }
+    /* the flux estimator divides by the flux (its bounds) and counts up to n_est */
+    if ((c->flux.flux_min <= 0) || (c->flux.flux_max < c->flux.flux_min) || (c->flux.n_est == 0u)) {
+        bad = true;
     }
     return bad ? OBS_ST_CALIB_RANGE : 0u;
 }

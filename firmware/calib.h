@@ -19,8 +19,7 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 8u   /* 8: obs_est_calib_t fd_regen, dm_mot, dm_regen (gear losses both
-                                 * ways), trend_k (the grade's change in the mass update) */
+#define OBS_CALIB_VERSION 9u   /* 9: obs_flux_calib_t (the flux estimator, issue 22) */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -131,6 +130,35 @@ typedef struct {
                                 / (EST_AW_WIN Tb)^2 2^-8 */
 } obs_est_calib_t;
 
+/* The flux estimator's constants (firmware/est_flux.c, docs/estimator.md "The magnet's flux";
+ * formats: V = Q16 volt, I = Q16 ampere, L = Q24 Wb, K = Q16 degC, wm = wm_q31). All 32-bit. */
+typedef struct {
+    uint32_t period;         /* pwm_period_cnt: the compare count of duty 1 */
+    est_k_t v_dc;            /* V per DC-link count: vdc_full_scale_v / 2^vdc_adc_bits 2^16 */
+    est_k_t v_pole;          /* V per (2 cnt - period) V: 1 / (2 period), the pole voltage */
+    est_k_t v_dt;            /* V per V of the DC link: dead_time_s switching_hz, the dead time's loss */
+    int32_t v_drop;          /* V: device_drop_v */
+    est_k_t i_q15;           /* I per id_q15 / iq_q15: FS(i) 2^16 / 2^15 */
+    est_k_t rs;              /* V per I: rs_ohm at rs_ref_temp_c */
+    int32_t rs_t;            /* K: rs_ref_temp_c */
+    int32_t rs_a16;          /* Q30 per 1/16 K: rs_temp_coeff_per_k / 16 2^30 */
+    est_k_t we;              /* electrical speed Q16 rad/s per wm_q31: FS(wm) P/2 2^-15 */
+    est_k_t half_ts;         /* turn32 of electrical angle per wm_q31 in half a PWM period */
+    est_k_t ld;              /* L per I: Ld 2^8 */
+    int32_t w_gate;          /* wm_q31: the estimate updates at |wm| >= this (back-EMF dominates) */
+    int32_t flux0;           /* L: flux_wb, the params' flux at flux_ref_temp_c */
+    int32_t flux_min, flux_max;  /* L: the estimate's bounds (the torque's factor stays in Q31) */
+    uint32_t g_min;          /* Q32: the filter's gain once settled, 1 / (flux_filter_s blocks/s) */
+    uint32_t n_est;          /* updates until OBS_ST_FLUX_EST (flux_settle_s of them) */
+    est_k_t tm_k;            /* tm_k_iq per L: tm_k_iq / flux0 */
+    est_k_t t_per_l;         /* K per L: 1 / (flux_temp_coeff_per_k flux0) */
+    int32_t t_ref;           /* K: flux_ref_temp_c */
+    int32_t beta16;          /* Q30 per 1/16 K: flux_temp_coeff_per_k / 16 2^30 */
+    uint32_t learn;          /* flux_learn_delivery: the first estimate against the winding sensor */
+    est_k_t o_flux;          /* Q31 of FS(flux) per L */
+    est_k_t o_magnet;        /* Q31 of FS(magnet) per K */
+} obs_flux_calib_t;
+
 typedef struct {
     uint32_t version;        /* OBS_CALIB_VERSION */
     uint32_t size;           /* sizeof(obs_calib_t) */
@@ -192,6 +220,7 @@ typedef struct {
     uint32_t angle_bits;     /* angle-sensor resolution, counts per mechanical turn = 2^bits */
 
     obs_est_calib_t est;     /* the estimators (background task), after all the step reads */
+    obs_flux_calib_t flux;   /* the flux estimator (background task) */
 
     uint32_t crc32;          /* crc32_ieee() of every byte before this field */
 } obs_calib_t;

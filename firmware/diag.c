@@ -1009,7 +1009,9 @@ void diag_bg_run(diag_state_t *s, uint32_t k, diag_blk_t *blk, const diag_blk_t 
 typedef char diag_log_counts_first[((offsetof(obs_sample_t, ia_cnt) == 0u) &&
                                     (offsetof(obs_sample_t, theta_cnt) == 6u) &&
                                     (offsetof(obs_sample_t, three_phase) == 8u) &&
-                                    (sizeof(obs_sample_t) == 10u) &&
+                                    (offsetof(diag_counts_t, theta_cnt) == 6u) &&
+                                    (offsetof(diag_counts_t, three_phase) == 8u) &&
+                                    (sizeof(diag_counts_t) == 10u) &&
                                     (sizeof(diag_log_t) == 16u)) ? 1 : -1];
 typedef char diag_log_dq_first[((offsetof(obs_output_t, id_q15) == 0u) &&
                                 (offsetof(obs_output_t, iq_q15) == 2u)) ? 1 : -1];

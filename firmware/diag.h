@@ -88,8 +88,14 @@ typedef struct {
  * latched bits at the first sample of block b + 2 (the same slot). */
 #define DIAG_BLOCK 20u                     /* = BG_TASK_DECIM (checked in firmware/task/bg_task.c) */
 
+/* The currents and the angle of a sample as they came: obs_sample_t's first five halfwords
+ * (diag.c checks the layout), the part of it the diagnosis reads. */
+typedef struct {
+    uint16_t ia_cnt, ib_cnt, ic_cnt, theta_cnt, three_phase;
+} diag_counts_t;
+
 typedef struct {       /* 16 bytes */
-    obs_sample_t in;   /* the sample as it came (10 bytes: diag.c checks the layout) */
+    diag_counts_t in;  /* the sample as it came (10 bytes) */
     uint16_t unused;
     int16_t dq[2];     /* the observer's id, iq of the sample (q15_t) */
 } diag_log_t;

@@ -96,6 +96,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         ms->gs = c->gs_init;   /* as the reset results say, not x2 M / m - g mu rounded */
         t->m_slip = ms->m;
         bk->x2_lp = (int64_t)ms->x2 * EST_WIDE;
+        est_flux_reset(&s->flux, &cal->flux);
     } else {   /* a refused or disabled calibration (or NULL) is not read */
         ms->x1 = 0;
         ms->x2 = 0;
@@ -108,6 +109,11 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         t->m_slip = 0;
         ms->inv_mm.k = 0;
         ms->inv_mm.sh = 0u;
+        s->flux.x = 0;
+        s->flux.n = 0u;
+        s->flux.inv_del = EST_ONE_Q30;
+        s->flux.last = 0;
+        s->flux.k = 0;
     }
     est_batch_begin(&s->batch, ms, 0, 0);
 }
@@ -182,5 +188,6 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
     acc->tm = 0;
     if (s->ok != 0u) {
         block_run(s, &cal->est, tm_sum, acc->wm, acc->brake, acc->theta, r);
+        est_flux_step(&s->flux, cal, acc, r);
     }
 }

@@ -47,11 +47,20 @@
 /* The ISR's hand-off for one block: written by the PWM task during the block, read and cleared
  * by the background task after it (one per block parity: the background task's block convention,
  * bg_task.h). */
+/* The voltages of the block's last sample as obs_sample_t has them (va_cnt .. winding_c16), and
+ * its id_q15, iq_q15: what the flux estimator solves the voltage equations on (est_close). */
+typedef struct {
+    uint16_t va, vb, vc, vdc, has_v;
+    int16_t winding_c16;
+    q15_t id, iq;
+} est_volt_t;
+
 typedef struct {
     int32_t tm;       /* sum of tm_q31 / 2^5 over the block's samples */
     int32_t wm;       /* wm_q31 of the block's last sample (the PLL has smoothed it already) */
     uint32_t brake;   /* EST_BRAKE_* of the block's last sample (est_close) */
     uint32_t theta;   /* theta_cnt of the block's last sample: the wheel's travel (est_close) */
+    est_volt_t v;     /* the last sample's voltages and currents (est_close) */
 } est_acc_t;
 
 /* One block's results, in the output formats (Q31 of the full scales, calib --signals): the
@@ -60,11 +69,12 @@ typedef struct {
     q31_t fx_q31, fzf_q31, fzr_q31, ax_q31, vx_q31;
     uint32_t status;   /* OBS_ST_STANDSTILL and the estimator bits (OBS_ST_EST_*) */
     q31_t mass_q31, grade_q31, fbrake_q31;
+    q31_t flux_q31, magnet_q31;   /* the flux estimator's (est_flux.c) */
 } est_result_t;
 
 /* The status bits the estimator owns in an output when it is enabled. */
 #define EST_ST_MASK (OBS_ST_STANDSTILL | OBS_ST_VX_LIMIT | OBS_ST_EST_CONVERGED | \
-                     OBS_ST_BRAKING | OBS_ST_WHEEL_SLIP)
+                     OBS_ST_BRAKING | OBS_ST_WHEEL_SLIP | OBS_ST_FLUX_EST)
 
 /* The caller-owned state, one part per seam of the estimator (fields private to firmware/est*.c;
  * est_internal.h). */
@@ -151,12 +161,22 @@ typedef struct {
     uint32_t aw_at;
 } est_slip_t;
 
+/* The flux estimator (est_flux.c): the filtered flux, its updates, the delivery's factor. */
+typedef struct {
+    int64_t x;                   /* L 2^32: the filtered flux */
+    uint32_t n;                  /* updates so far (up to n_est: then estimated) */
+    int32_t inv_del;             /* Q30: 1 / (the delivery's factor), learned or 1 */
+    int32_t last;                /* L: the last update's flux of one sample */
+    int32_t k;                   /* the torque's factor (calib.h tm_k_iq) from it; 0: the params' */
+} est_flux_t;
+
 typedef struct {
     est_vx_t vx;
     est_mass_t mass;
     est_batch_t batch;
     est_brake_t brake;
     est_slip_t slip;
+    est_flux_t flux;
     uint32_t ok;                 /* an accepted and enabled calibration (estimator_init) */
 } est_state_t;
 
@@ -189,6 +209,19 @@ static inline void est_close(est_acc_t *a, const obs_output_t *o, uint32_t brake
     a->theta = theta_cnt;
 }
 
+/* PWM task, at the block's last sample: its voltages and currents for the flux estimator. */
+static inline void est_close_volt(est_acc_t *a, const obs_output_t *o, const obs_sample_t *in)
+{
+    a->v.va = in->va_cnt;
+    a->v.vb = in->vb_cnt;
+    a->v.vc = in->vc_cnt;
+    a->v.vdc = in->vdc_cnt;
+    a->v.has_v = in->has_v;
+    a->v.winding_c16 = in->winding_c16;
+    a->v.id = o->id_q15;
+    a->v.iq = o->iq_q15;
+}
+
 /* PWM task, every sample: the published results into the output. Enabled, they replace Fx,
  * Fzf, Fzr, ax, vx and the estimator's status bits; either way they give mass, grade, brake. */
 static inline void est_publish(const est_result_t *r, uint32_t enable, obs_output_t *o)
@@ -204,6 +237,8 @@ static inline void est_publish(const est_result_t *r, uint32_t enable, obs_outpu
     o->mass_q31 = r->mass_q31;
     o->grade_q31 = r->grade_q31;
     o->fbrake_q31 = r->fbrake_q31;
+    o->flux_q31 = r->flux_q31;
+    o->magnet_q31 = r->magnet_q31;
 }
 
 #endif

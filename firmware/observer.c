@@ -24,7 +24,8 @@ typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
                                  WORD_AFTER(obs_output_t, tw_q31, tas_q31) &&
                                  WORD_AFTER(obs_output_t, vx_q31, status) &&
                                  WORD_AFTER(obs_state_t, theta_hat, jumps) &&
-                                 WORD_AFTER(obs_state_t, e_lim, seed)) ? 1 : -1];
+                                 WORD_AFTER(obs_state_t, e_lim, seed) &&
+                                 WORD_AFTER(obs_state_t, tm_k[0], tm_k[1])) ? 1 : -1];
 
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
@@ -204,13 +205,22 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
     /* The calibration a refused init points at: no caller can pass it, so step refuses. Never
      * read; not const, so that its zero bytes are RAM (.bss), not flash. */
     static obs_calib_t refused;
-    s->calib = (c != NULL) ? c : &refused;
+    observer_set_calib(s, (c != NULL) ? c : &refused);
     observer_reset(s);
 }
 
+/* The torque's factors go back to the calibration's: the flux estimator writes its own again
+ * at its next block. */
 void observer_set_calib(obs_state_t *s, const obs_calib_t *c)
 {
     s->calib = c;
+    s->tm_k[1] = c->tm_k_idiq;
+    s->tm_k[0] = c->tm_k_iq;
+}
+
+void observer_set_torque_k(obs_state_t *s, q31_t k_iq)
+{
+    s->tm_k[0] = k_iq;
 }
 
 /* observer_step with a calibration init accepted. One body of about 130 lines, longer than the
@@ -269,10 +279,11 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     out->id_q15 = (q15_t)id;
     out->iq_q15 = (q15_t)iq;
 
-    /* Tm (6) from the exact Q30 products iq 2^15 and id iq, Q31 factors. */
+    /* Tm (6) from the exact Q30 products iq 2^15 and id iq, Q31 factors: the state's copy,
+     * whose flux factor the flux estimator keeps (observer_set_torque_k). */
     iq_q30 = iq * 32768;
     idiq_q30 = id * iq;
-    fx_load2(&c->tm_k_iq, &c->tm_k_idiq, &k1, &k2);
+    fx_load2(&s->tm_k[0], &s->tm_k[1], &k1, &k2);
     tm = q31_from_acc61(((int64_t)k1 * iq_q30) + ((int64_t)k2 * idiq_q30));
 
     /* 2. Speed: the type-2 PLL on theta_m, in turn32 (angle) and turn32 per sample (speed). */
@@ -372,5 +383,7 @@ void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in,
         out->mass_q31 = 0;      /* the estimators' fields too: nothing of a refused */
         out->grade_q31 = 0;     /* calibration is published */
         out->fbrake_q31 = 0;
+        out->flux_q31 = 0;
+        out->magnet_q31 = 0;
     }
 }

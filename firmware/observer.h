@@ -18,6 +18,11 @@ typedef struct {
     uint16_t ia_cnt, ib_cnt, ic_cnt;   /* ADC counts, 0 .. 2^adc_bits - 1 (ic_cnt: three_phase only) */
     uint16_t theta_cnt;                /* rotor mechanical angle, counts 0 .. 2^angle_bits - 1 */
     uint16_t three_phase;              /* 1: ic_cnt is valid (zero-sequence check runs), else 0 */
+    uint16_t va_cnt, vb_cnt, vc_cnt;   /* pole-voltage references, PWM compare counts 0 .. pwm_period_cnt
+                                        * (duty = cnt / pwm_period_cnt) of the period ending at this sample */
+    uint16_t vdc_cnt;                  /* DC-link voltage, ADC counts 0 .. 2^vdc_adc_bits - 1 */
+    uint16_t has_v;                    /* 1: va/vb/vc/vdc_cnt are valid; 0: no voltages (as today) */
+    int16_t winding_c16;               /* stator winding temperature, 1/16 degC per LSB; INT16_MIN: none */
 } obs_sample_t;
 
 /* Status word bits (obs_output_t.status). */
@@ -28,6 +33,9 @@ typedef struct {
 /* Bit 4 is free: it was I0_NONZERO, |i0| beyond its threshold, which the diagnosis' current sum
  * (OBS_ST_FAULT_ISUM) tests on the same sum (docs/signals.md). */
 #define OBS_ST_SPEED_LIMIT    (1u << 5)  /* speed estimate clamped to +-max_speed */
+/* Bit 11: the flux estimator's (firmware/est_flux.c): the magnet's flux is estimated from the
+ * voltages and the torque uses it; clear, the flux is the params' flux_wb. */
+#define OBS_ST_FLUX_EST       0x00000800u
 /* Bits 13-15: the estimators' (firmware/estimator.h, [estimator] enable = 1). */
 #define OBS_ST_EST_CONVERGED  0x00002000u /* the mass has had enough informative updates */
 #define OBS_ST_BRAKING        0x00004000u /* friction braking (switch, or inferred without it) */
@@ -58,6 +66,8 @@ typedef struct {
     q31_t mass_q31;    /* vehicle mass estimate */
     q31_t grade_q31;   /* road grade estimate (rad, uphill > 0) */
     q31_t fbrake_q31;  /* friction-brake force estimate (>= 0) */
+    q31_t flux_q31;    /* magnet flux linkage the torque uses (the params' until OBS_ST_FLUX_EST) */
+    q31_t magnet_q31;  /* magnet temperature from it (flux_ref_temp_c until OBS_ST_FLUX_EST) */
 } obs_output_t;
 
 /* The caller-owned state (its fields are private to observer.c). */
@@ -69,6 +79,10 @@ typedef struct {
                                    aligned: the common path stores both in one STRD) */
     uint32_t e_lim;             /* jump threshold in use: e_jump when locked, 0 while seeding */
     uint32_t seed;              /* OBS_SEED_*: where the two-sample start of the PLL is */
+    /* Tm's two factors, read as one LDRD: calib tm_k_iq and tm_k_idiq at init; the flux
+     * estimator rewrites tm_k[0] (observer_set_torque_k), one aligned word, so that a read
+     * sees the old factor or the new, never a mix */
+    q31_t tm_k[2];
     const obs_calib_t *calib;   /* the calibration observer_init accepted (else a dummy) */
 } obs_state_t;
 
@@ -84,6 +98,9 @@ void observer_init(obs_state_t *s, const obs_calib_t *c);
 void observer_reset(obs_state_t *s);
 /* Go on with another accepted calibration c (calib_accept), keeping every estimate. */
 void observer_set_calib(obs_state_t *s, const obs_calib_t *c);
+/* The torque's flux factor (calib.h tm_k_iq's format) from now on; called from the background:
+ * one aligned 32-bit store, which the interrupt reads whole. */
+void observer_set_torque_k(obs_state_t *s, q31_t k_iq);
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
 
 #endif

@@ -151,7 +151,7 @@ TEST(calibgen_integrity_fields)
     obs_scales_t fs;
     obs_state_t s;
     obs_output_t o;
-    obs_sample_t in = { 2048, 2048, 2048, 0, 0 };
+    obs_sample_t in = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 2048, .theta_cnt = 0, .three_phase = 0 };
     char err[256];
     params_defaults(&p);
     CHECK_EQ_INT(calibgen_build(&p, &c, &fs, err, sizeof err), 0);
@@ -267,7 +267,7 @@ TEST(calibgen_write_c_reads_back)
     obs_scales_t fs;
     char err[256], line[512];
     FILE *f = tmpfile();
-    int seen_fs = 0, seen_def = 0, in_est = 0;
+    int seen_fs = 0, seen_def = 0, in_est = 0, in_flux = 0;
     unsigned lin = 0;
     params_defaults(&p);
     p.vehicle_road_angle_rad = -0.2;   /* some negative constants */
@@ -308,6 +308,12 @@ TEST(calibgen_write_c_reads_back)
 #define EK(field) (void)0;
             EST_CALIB_FIELDS(EV, EV, EK)
 #undef F
+#define F(field)                                                                             \
+            if (in_flux && strcmp(name, #field) == 0) {                                      \
+                back.flux.field = (__typeof__(back.flux.field))v;                            \
+            }
+            FLUX_CALIB_FIELDS(EV, EV, EK)
+#undef F
 #undef EK
 #undef EV
         }
@@ -320,9 +326,18 @@ TEST(calibgen_write_c_reads_back)
             }
             EST_CALIB_FIELDS(EV, EV, EK)
 #undef EK
+#define EK(field)                                                                            \
+            if (in_flux && strcmp(name, #field) == 0) {                                      \
+                back.flux.field.k = (int32_t)k1;                                             \
+                back.flux.field.sh = (uint32_t)k2;                                           \
+            }
+            FLUX_CALIB_FIELDS(EV, EV, EK)
+#undef EK
 #undef EV
         }
         in_est |= strstr(line, ".est = {") != NULL;
+        in_flux |= strstr(line, ".flux = {") != NULL;
+        in_est &= !in_flux;
     }
     fclose(f);
     CHECK(seen_fs == 1 && seen_def == 1);

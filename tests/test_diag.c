@@ -172,7 +172,7 @@ TEST(diag_calib_checks)
 {
     obs_calib_t c;
     diagrun_t d;
-    obs_sample_t in = { 2048, 2048, 2048, 0, 0 };
+    obs_sample_t in = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 2048, .theta_cnt = 0, .three_phase = 0 };
     obs_output_t out;
     setup();
     CHECK_EQ_INT(calib_check(&C), 0);
@@ -385,7 +385,7 @@ TEST(diag_clip_two_samples_at_a_rail)
 {
     diagrun_t d;
     obs_output_t out;
-    obs_sample_t mid = { 2048, 2048, 0, 0, 0 }, rail = { 4095, 2048, 0, 0, 0 };
+    obs_sample_t mid = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 }, rail = { .ia_cnt = 4095, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 };
     setup();
     diagrun_init(&d, &C);
     memset(&out, 0, sizeof out);
@@ -540,7 +540,7 @@ TEST(diag_latch_clear_relatch)
 {
     diagrun_t d;
     obs_output_t out;
-    obs_sample_t rail = { 4095, 2048, 0, 0, 0 }, mid = { 2048, 2048, 0, 0, 0 };
+    obs_sample_t rail = { .ia_cnt = 4095, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 }, mid = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 };
     int k;
     setup();
     diagrun_init(&d, &C);

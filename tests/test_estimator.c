@@ -67,7 +67,7 @@ static void bench_block(bench_t *b, double tm)
                   p->vehicle_frontal_area_m2;
     double dm = p->vehicle_inertia_total_kgm2 * gr / (rw * rw);
     double ts = 1.0 / p->sensing_pwm_hz;
-    est_acc_t acc = { 0, 0, EST_BRAKE_UNKNOWN, 0u };
+    est_acc_t acc = { .tm = 0, .wm = 0, .brake = EST_BRAKE_UNKNOWN, .theta = 0u };
     unsigned i;
     for (i = 0; i < 20u; i++) {
         obs_output_t o;
@@ -975,7 +975,7 @@ TEST(estimator_refused_calibration)
     static bench_t b;
     est_state_t s;
     est_result_t r;
-    est_acc_t acc = { 12345, 678, EST_BRAKE_PRESSED, 910u };
+    est_acc_t acc = { .tm = 12345, .wm = 678, .brake = EST_BRAKE_PRESSED, .theta = 910u };
     obs_output_t o, want;
     bench_init(&b, 1450.0, NULL);
     b.c.crc32 ^= 1u;

@@ -86,6 +86,7 @@ static int drive(const params_t *p, int pedal, drive_stats_t *r)
         if (plant_outer_due(&pl)) {
             cycle_eval(&cyc, t0 + t, &v, &a);
         }
+        memset(&s, 0, sizeof s);   /* no voltages unless the plant records them */
         plant_step(&pl, v, a, &s, &tr);
         observer_step(&os, &c, &s, &o);
         est_task_sample(&slot[block & 1u], enabled, &o);
@@ -93,7 +94,7 @@ static int drive(const params_t *p, int pedal, drive_stats_t *r)
             est_task_close(&slot[block & 1u],
                            (pedal ? tr.brake : tr.fbrake_n) > 0.5 ? EST_BRAKE_PRESSED
                                                                   : EST_BRAKE_RELEASED,
-                           s.theta_cnt, &o);
+                           &s, &o);
             phase = 0u;
             est_task_run(&c, &slot[block & 1u]);
             block++;

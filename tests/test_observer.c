@@ -194,7 +194,7 @@ TEST(observer_refuses_bad_calibration)
 {
     rig_t r;
     obs_calib_t bad;
-    obs_sample_t in = { 3000, 1000, 2048, 77, 0 };
+    obs_sample_t in = { .ia_cnt = 3000, .ib_cnt = 1000, .ic_cnt = 2048, .theta_cnt = 77, .three_phase = 0 };
     obs_output_t o;
     rig_init(&r);
     observer_step(&r.s, &r.c, &in, &o);
@@ -794,7 +794,7 @@ TEST(observer_matches_reference)
     rig_t r;
     ref_t ref;
     unsigned k, n, skipped = 0;
-    double worst[16] = { 0 };
+    double worst[N_ALL_SIG] = { 0 };
     int j;
     rig_init(&r);
     CHECK_EQ_INT(ref_init(&ref, &r.p), 0);

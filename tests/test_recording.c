@@ -201,7 +201,7 @@ TEST(rec_writer_abort_leaves_nothing)
     char err[REC_ERR_MAX];
     const char *path = test_tmp_path("aborted.bin");
     params_t p;
-    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    obs_sample_t s = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 };
     rec_writer_t *w;
     params_defaults(&p);
     (void)remove(path);
@@ -224,7 +224,7 @@ TEST(rec_writer_expect_frame_count)
     char err[REC_ERR_MAX];
     const char *path = test_tmp_path("expect.bin");
     params_t p;
-    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    obs_sample_t s = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 };
     rec_writer_t *w;
     rec_reader_t *r;
     int k;
@@ -275,7 +275,7 @@ TEST(rec_writer_extra_out_of_range)
     const rec_channel_t ch = { "Tm_Nm", 0.01 };
     char err[REC_ERR_MAX];
     params_t p;
-    obs_sample_t s = { 2048, 2048, 0, 0, 0 };
+    obs_sample_t s = { .ia_cnt = 2048, .ib_cnt = 2048, .ic_cnt = 0, .theta_cnt = 0, .three_phase = 0 };
     double v = 100.0;
     rec_writer_t *w;
     params_defaults(&p);
@@ -355,7 +355,7 @@ static void write_bin(const char *path, uint64_t n)
 {
     char err[REC_ERR_MAX];
     params_t p;
-    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    obs_sample_t s = { .ia_cnt = 100, .ib_cnt = 200, .ic_cnt = 0, .theta_cnt = 300, .three_phase = 0 };
     rec_writer_t *w;
     uint64_t k;
     params_defaults(&p);
@@ -495,7 +495,7 @@ static void brake_round_trip(const char *name)
     params_t p;
     rec_writer_t *w;
     rec_reader_t *r;
-    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    obs_sample_t s = { .ia_cnt = 100, .ib_cnt = 200, .ic_cnt = 0, .theta_cnt = 300, .three_phase = 0 };
     double ex[2], t;
     uint64_t k, bad = 0;
     params_defaults(&p);
@@ -576,7 +576,7 @@ TEST(rec_brake_bin_errors)
     const char *path = test_tmp_path("badbrake.bin");
     char err[REC_ERR_MAX], want[1400];
     params_t p;
-    obs_sample_t s = { 100, 200, 0, 300, 0 };
+    obs_sample_t s = { .ia_cnt = 100, .ib_cnt = 200, .ic_cnt = 0, .theta_cnt = 300, .three_phase = 0 };
     double b = 1.0;
     rec_writer_t *w;
     int k;

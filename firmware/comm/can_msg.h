@@ -30,8 +30,9 @@
     X(2, "EVO_Driveline", "wheel and axle-shaft torque, tractive force")                     \
     X(3, "EVO_Chassis", "axle loads and longitudinal acceleration")                          \
     X(4, "EVO_Vehicle", "vehicle speed (bytes 4..7 free for further estimates)")             \
-    X(5, "EVO_Status",  "status word (bytes 6..7 free)")
-#define CAN_N_MSGS 6u
+    X(5, "EVO_Status",  "status word (bytes 6..7 free)")                                     \
+    X(6, "EVO_Magnet",  "the magnet's flux linkage and temperature (bytes 6..7 free)")
+#define CAN_N_MSGS 7u
 
 /* The scaled signals: X(name, field, q, msg, byte, u, factor, comment). `name` is the
  * estimates CSV column's SIGNALS name (host_sim/estimates.h), `field` the obs_output_t member,
@@ -58,7 +59,9 @@
     X(vx,  vx_q31,  31, 4, 2, 0, 0.01,  "longitudinal vehicle speed, ISO 8855 x forward")     \
     X(mass,   mass_q31,   31, 4, 4, 1, 4.0,    "vehicle mass estimate")                       \
     X(grade,  grade_q31,  31, 4, 6, 0, 0.0001, "road grade estimate, positive uphill")        \
-    X(fbrake, fbrake_q31, 31, 5, 6, 1, 25.0,   "friction-brake force estimate, positive braking")
+    X(fbrake, fbrake_q31, 31, 5, 6, 1, 25.0,   "friction-brake force estimate, positive braking") \
+    X(flux,   flux_q31,   31, 6, 2, 1, 1e-5,   "magnet flux linkage the torque uses (flux_wb until estimated, status bit 11)") \
+    X(magnet, magnet_q31, 31, 6, 4, 0, 0.02,   "magnet temperature from the flux (flux_ref_temp_c until estimated)")
 
 enum {
 #define CAN_SIG_ENUM(name, field, q, msg, byte, u, factor, comment) CAN_SIG_##name,

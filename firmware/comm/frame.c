@@ -47,7 +47,7 @@ static int16_t as_i16(uint32_t v)
 /* The q31 fields of obs_output_t after id/iq, in order. */
 #define FRAME_Q31_FIELDS(X) X(tm) X(wm) X(ww) X(dwm) X(tw) X(tas) X(fx) X(fzf) X(fzr) X(ax) X(vx)
 /* The estimators' fields, after status. */
-#define FRAME_EST_FIELDS(X) X(mass) X(grade) X(fbrake)
+#define FRAME_EST_FIELDS(X) X(mass) X(grade) X(fbrake) X(flux) X(magnet)
 #define FRAME_PUT_Q31(f) p = frame_put32(p, (uint32_t)o->f##_q31);
 #define FRAME_TAKE_Q31(f) o->f##_q31 = as_i32(take32(&p));
 

@@ -5,8 +5,8 @@
  * index says which one it carries).
  *
  * The PWM task's hook publishes one sample in TELEMETRY_DECIM, sample TELEMETRY_PHASE of each
- * group (telemetry_due): a frame takes longer than that on any link the boards have (78 bytes,
- * 0.85 ms at 921 600 baud, against 1 ms per 20 samples at 20 kHz), so nothing is lost, and the
+ * group (telemetry_due): a frame takes longer than that on any link the boards have (86 bytes,
+ * 0.93 ms at 921 600 baud, against 1 ms per 20 samples at 20 kHz), so nothing is lost, and the
  * copy of the outputs (about 25 instructions) leaves the other samples. The phase keeps it off
  * the samples that have other work: a block's last (19, its close) and a CAN cycle's (0 modulo
  * its period, a multiple of 20 at the default rates). */

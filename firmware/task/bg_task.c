@@ -26,6 +26,7 @@ void bg_task_run(uint32_t k)
     task_slot_t *const slot = &pwm_task_slot[k & 1u];
     diag_bg_run(&pwm_task_diag, k, &slot->diag, &pwm_task_slot[(k - 1u) & 1u].diag);
     est_task_run(pwm_task_calib(), &slot->est);
+    pwm_task_set_torque_k(est_task_state()->flux.k);
 }
 
 uint32_t bg_task_poll(void)

@@ -10,7 +10,8 @@
 typedef char res_laid_out_as_output[(SAME_AT(fx_q31) && SAME_AT(fzf_q31) && SAME_AT(fzr_q31) &&
                                      SAME_AT(ax_q31) && SAME_AT(vx_q31) && SAME_AT(status) &&
                                      SAME_AT(mass_q31) && SAME_AT(grade_q31) &&
-                                     SAME_AT(fbrake_q31) &&
+                                     SAME_AT(fbrake_q31) && SAME_AT(flux_q31) &&
+                                     SAME_AT(magnet_q31) &&
                                      (sizeof(est_result_t) ==
                                       (sizeof(obs_output_t) - offsetof(obs_output_t, fx_q31))))
                                     ? 1 : -1];
@@ -29,6 +30,7 @@ void est_task_slot_reset(const obs_calib_t *calib, est_task_slot_t *slot)
     slot->acc.wm = 0;
     slot->acc.theta = 0u;
     slot->acc.brake = EST_BRAKE_UNKNOWN;
+    slot->acc.v.has_v = 0u;
     estimator_result_reset(calib, &slot->res);
 }
 

@@ -44,7 +44,8 @@ static inline void est_task_publish(const est_result_t *r, uint32_t enable, obs_
         o->status = (st & ~EST_ST_MASK) | r->status;
     } else {
         __builtin_memcpy(&o->mass_q31, &r->mass_q31,
-                         sizeof r->mass_q31 + sizeof r->grade_q31 + sizeof r->fbrake_q31);
+                         sizeof r->mass_q31 + sizeof r->grade_q31 + sizeof r->fbrake_q31 +
+                         sizeof r->flux_q31 + sizeof r->magnet_q31);
     }
 }
 
@@ -58,11 +59,13 @@ static inline void est_task_sample(est_task_slot_t *cur, uint32_t enabled, obs_o
 }
 
 /* The interrupt's part at the last sample of a block (after est_task_sample): the rotor
- * speed, the brake-light switch (HAL_BRAKE_*) and the rotor angle (counts) it closes with. */
-static inline void est_task_close(est_task_slot_t *cur, uint32_t brake, uint32_t theta_cnt,
+ * speed, the brake-light switch (HAL_BRAKE_*), and the sample's rotor angle (counts), voltages
+ * and currents it closes with. */
+static inline void est_task_close(est_task_slot_t *cur, uint32_t brake, const obs_sample_t *in,
                                   const obs_output_t *o)
 {
-    est_close(&cur->acc, o, brake, theta_cnt);
+    est_close(&cur->acc, o, brake, in->theta_cnt);
+    est_close_volt(&cur->acc, o, in);
 }
 
 #endif

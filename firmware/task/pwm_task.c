@@ -97,7 +97,7 @@ void pwm_task_run(void)
     if (t.pos.phase == (BG_TASK_DECIM - 1u)) {   /* the block's last sample: close it */
         const uint32_t b = blocks + 1u;
         const obs_calib_t *const c = calib_next;
-        est_task_close(t.est, hal_brake_read(), in.theta_cnt, &pwm_task_out);
+        est_task_close(t.est, hal_brake_read(), &in, &pwm_task_out);
         if (c != NULL) {
             calib_swap(c, b);
         }
@@ -106,6 +106,13 @@ void pwm_task_run(void)
         blocks = b;
     } else {
         isr.pos.phase = t.pos.phase + 1u;
+    }
+}
+
+void pwm_task_set_torque_k(q31_t k_iq)
+{
+    if (k_iq != 0) {
+        observer_set_torque_k(&state, k_iq);
     }
 }
 

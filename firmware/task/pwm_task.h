@@ -38,6 +38,9 @@ extern task_slot_t pwm_task_slot[2];
  * start or stop) or if another one is still pending; else 0.
  * Background context. */
 int pwm_task_calib_next(const obs_calib_t *c);
+/* The torque's flux factor (calib.h tm_k_iq's format) the flux estimator gives (0: none yet,
+ * nothing changes); background context: one aligned word the interrupt reads whole. */
+void pwm_task_set_torque_k(q31_t k_iq);
 /* 1 while a pwm_task_calib_next() calibration waits for its block, else 0. */
 uint32_t pwm_task_calib_pending(void);
 /* The first block run with pwm_task_calib() (0 until a swap), and the swaps so far. */

@@ -10,6 +10,7 @@
 #include "estcsv.h"
 #include "estimator.h"
 #include "observer.h"
+#include "calibgen.h"
 #include "xcp.h"
 
 const char *const a2l_sym_name[A2L_N_SYMS] = { "xcp_view", "xcp_cal_work", "obs_calib",
@@ -78,6 +79,13 @@ static const field_t cal_fields[] = {
     CAL_K(est.fz_a2) CAL_K(est.fz_h) CAL_K(est.o_vx) CAL_K(est.o_ax) CAL_K(est.o_f)
     CAL_K(est.o_fz) CAL_K(est.o_m) CAL_K(est.o_fb) CAL_K(est.o_grade) CAL_K(est.slip_k)
     CAL_K(est.slip_pk) CAL_K(est.slip_tbc) CAL(est.slip_rear, T_U32) CAL_K(est.aw_th)
+#define FLUX_U(f) CAL(flux.f, T_U32)
+#define FLUX_S(f) CAL(flux.f, T_S32)
+#define FLUX_K(f) CAL_K(flux.f)
+    FLUX_CALIB_FIELDS(FLUX_U, FLUX_S, FLUX_K)
+#undef FLUX_U
+#undef FLUX_S
+#undef FLUX_K
     CAL(crc32, T_U32)
 };
 #define N_CAL (sizeof cal_fields / sizeof cal_fields[0])

@@ -30,7 +30,9 @@
 #define EST_SIGNALS(X)                 \
     X(mass,   "mass_kg",  "kg")        \
     X(grade,  "grade_rad", "rad")      \
-    X(fbrake, "Fbrake_N", "N")
+    X(fbrake, "Fbrake_N", "N")        \
+    X(flux,   "flux_Wb",  "Wb")       \
+    X(magnet, "magnet_C", "degC")
 
 typedef struct {
 #define X(name, col, unit) double name;

@@ -98,7 +98,7 @@ int target_frames_next(target_frames_t *r, int strict, uint16_t *seq, uint32_t *
 static const char *const field_name[TARGET_OUTPUT_FIELDS] = {
     "id_q15", "iq_q15", "tm_q31", "wm_q31", "ww_q31", "dwm_q31", "tw_q31",
     "tas_q31", "fx_q31", "fzf_q31", "fzr_q31", "ax_q31", "vx_q31", "status",
-    "mass_q31", "grade_q31", "fbrake_q31"};
+    "mass_q31", "grade_q31", "fbrake_q31", "flux_q31", "magnet_q31"};
 
 const char *target_output_field(unsigned i)
 {
@@ -125,6 +125,8 @@ long long target_output_value(const obs_output_t *o, unsigned i)
     case 14: return o->mass_q31;
     case 15: return o->grade_q31;
     case 16: return o->fbrake_q31;
+    case 17: return o->flux_q31;
+    case 18: return o->magnet_q31;
     default: return 0;
     }
 }

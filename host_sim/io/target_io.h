@@ -1,9 +1,11 @@
 /* Files exchanged with the firmware images (board/README.md, "Replay on QEMU"):
- *   samples  12-byte records: ia_cnt, ib_cnt, ic_cnt, theta_cnt, three_phase (obs_sample_t
- *            as the target lays it out), then the brake-light switch (HAL_BRAKE_*), each u16
- *            little-endian (replay_sample_t of board/qemu_mps2_an386/replay.h)
- *   outputs  obs_output_t records, 64 bytes each: id_q15, iq_q15 (i16), tm .. vx (i32),
- *            status (u32), mass, grade, fbrake (i32), little-endian (the struct as the target lays it out)
+ *   samples  24-byte records: ia_cnt, ib_cnt, ic_cnt, theta_cnt, three_phase, va_cnt, vb_cnt,
+ *            vc_cnt, vdc_cnt, has_v, winding_c16 (obs_sample_t as the target lays it out), then
+ *            the brake-light switch (HAL_BRAKE_*), each 16-bit little-endian (replay_sample_t of
+ *            board/qemu_mps2_an386/replay.h)
+ *   outputs  obs_output_t records, 72 bytes each: id_q15, iq_q15 (i16), tm .. vx (i32),
+ *            status (u32), mass, grade, fbrake, flux, magnet (i32), little-endian (the struct
+ *            as the target lays it out)
  * Target outputs and telemetry become rows of the estimates CSV with host_sim/io/estcsv.h, the
  * writer the host replay uses, so that the files compare byte for byte. */
 #ifndef TARGET_IO_H
@@ -14,8 +16,8 @@
 #include "frame.h"
 #include "observer.h"
 
-#define TARGET_SAMPLE_BYTES 12u
-#define TARGET_OUTPUT_BYTES 64u
+#define TARGET_SAMPLE_BYTES 24u
+#define TARGET_OUTPUT_BYTES 72u
 
 /* 0, or -1 if this host cannot read the images' files byte for byte (not little-endian). */
 int target_io_check(void);
@@ -47,7 +49,7 @@ int target_frames_next(target_frames_t *r, int strict, uint16_t *seq, uint32_t *
                        obs_output_t *o, char *why, size_t whylen);
 
 /* The fields of obs_output_t, for reports ("tm_q31"), in declaration order. */
-#define TARGET_OUTPUT_FIELDS 17u
+#define TARGET_OUTPUT_FIELDS 19u
 const char *target_output_field(unsigned i);
 /* Field i of o as a signed 64-bit value (status unsigned). */
 long long target_output_value(const obs_output_t *o, unsigned i);

@@ -275,6 +275,54 @@ static int est_build(const params_t *p, double dm, obs_calib_t *cal, obs_scales_
     return 0;
 }
 
+/* The flux estimator's constants (calib.h obs_flux_calib_t; formats V = Q16 V, I = Q16 A, L =
+ * Q24 Wb, K = Q16 degC) and the full scales of flux_Wb and magnet_C. The estimate's upper
+ * bound keeps the torque's factor within Q31 inside the envelope that FS(Tm) was chosen for
+ * (|tm_k_iq| + |tm_k_idiq| + 4 < 2^31), and at most 1.3 flux_wb; its lower 0.5 flux_wb. */
+static int flux_build(const params_t *p, obs_calib_t *cal, obs_scales_t *fs, char *err,
+                      size_t errlen)
+{
+    obs_flux_calib_t *c = &cal->flux;
+    const double lam = p->motor_flux_wb, pp = p->motor_poles / 2.0, beta = p->motor_flux_temp_coeff_per_k;
+    const double tb = (double)BG_TASK_DECIM / p->sensing_pwm_hz;
+    const double k_room = (TWO_31 - 64.0 - fabs((double)cal->tm_k_idiq)) / (double)cal->tm_k_iq;
+    const double hi = fmin(1.3, k_room), l24 = 16777216.0;
+    if (hi <= 1.0) {
+        return fail(err, errlen, "motor.flux_wb: internal: no room for the flux estimate in FS(Tm)");
+    }
+    c->period = (uint32_t)p->sensing_pwm_period_cnt;
+    c->v_dc = est_k(p->sensing_vdc_full_scale_v / ldexp(1.0, (int)p->sensing_vdc_adc_bits) * 65536.0);
+    c->v_pole = est_k(0.5 / p->sensing_pwm_period_cnt);
+    c->v_dt = est_k(p->inverter_dead_time_s * p->inverter_switching_hz);
+    c->v_drop = (int32_t)llround(p->inverter_device_drop_v * 65536.0);
+    c->i_q15 = est_k(fs->id * 65536.0 / Q15_FS);
+    c->rs = est_k(p->motor_rs_ohm);
+    c->rs_t = (int32_t)llround(p->motor_rs_ref_temp_c * 65536.0);
+    c->rs_a16 = (int32_t)llround(p->motor_rs_temp_coeff_per_k / 16.0 * 1073741824.0);
+    c->we = est_k(fs->wm * pp / TWO_31 * 65536.0);
+    c->half_ts = est_k(fs->wm * pp * 0.5 / p->sensing_pwm_hz / TWO_PI * TWO_32 / TWO_31);
+    c->ld = est_k(p->motor_ld_h * 256.0);
+    c->w_gate = (int32_t)llround(fmin(p->estimator_flux_min_speed_radps / fs->wm, 1.0) * TWO_31 - 1.0);
+    c->flux0 = (int32_t)llround(lam * l24);
+    c->flux_min = (int32_t)llround(0.5 * lam * l24);
+    c->flux_max = (int32_t)floor(hi * lam * l24);
+    c->g_min = (uint32_t)llround(fmin(tb / p->estimator_flux_filter_s, 0.5) * TWO_32);
+    c->n_est = (uint32_t)fmax(round(p->estimator_flux_settle_s / tb), 1.0);
+    c->tm_k = est_k((double)cal->tm_k_iq / (lam * l24));
+    c->t_per_l = est_k(65536.0 / (beta * lam * l24));
+    c->t_ref = (int32_t)llround(p->motor_flux_ref_temp_c * 65536.0);
+    c->beta16 = (int32_t)llround(beta / 16.0 * 1073741824.0);
+    c->learn = (uint32_t)p->estimator_flux_learn_delivery;
+    fs->flux = readable_above(hi * lam);
+    fs->magnet = 500.0;
+    c->o_flux = est_k(TWO_31 / l24 / fs->flux);
+    c->o_magnet = est_k(TWO_31 / 65536.0 / fs->magnet);
+    if (fabs(c->rs_a16 * 4800.0) >= TWO_31 || fabs(c->beta16 * 4800.0) >= TWO_31) {
+        return fail(err, errlen, "motor.rs_temp_coeff_per_k: internal: out of range");
+    }
+    return 0;
+}
+
 /* The axle loads the estimators can give (0 when they are off): at the heaviest mass they may
  * estimate (mass_max_ratio), its static share on the heavier axle and the load transfer of a
  * full-scale Fx. A car heavier than its params (a payload) has axle loads beyond the closed
@@ -524,7 +572,7 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     c->angle_shift = 32u - angle_bits;
     c->angle_k = 1u << c->angle_shift;
     c->angle_half = c->angle_k / 2u;
-    if (est_build(p, dm, c, fs, err, errlen) != 0) {
+    if (est_build(p, dm, c, fs, err, errlen) != 0 || flux_build(p, c, fs, err, errlen) != 0) {
         return -1;
     }
     c->version = OBS_CALIB_VERSION;
@@ -553,18 +601,24 @@ static void put_i32(FILE *f, int32_t v)
     }
 }
 
-/* The estimators' fields as designated initialisers (inside `.est = { ... }`). */
-static void est_write_c(FILE *f, const obs_est_calib_t *c)
-{
+/* The estimators' and the flux estimator's fields as designated initialisers (inside `.est = {
+ * ... }` and `.flux = { ... }`), by kind: the struct `c` of the function they are used in. */
 #define EU(field) fprintf(f, "        ." #field " = %luu,\n", (unsigned long)c->field);
 #define ES(field) fputs("        ." #field " = ", f); put_i32(f, c->field); fputs(",\n", f);
 #define EK(field) fputs("        ." #field " = { ", f); put_i32(f, c->field.k); \
                   fprintf(f, ", %luu },\n", (unsigned long)c->field.sh);
+static void est_write_c(FILE *f, const obs_est_calib_t *c)
+{
     EST_CALIB_FIELDS(EU, ES, EK)
+}
+
+static void flux_write_c(FILE *f, const obs_flux_calib_t *c)
+{
+    FLUX_CALIB_FIELDS(EU, ES, EK)
+}
 #undef EU
 #undef ES
 #undef EK
-}
 
 int calibgen_write_c(FILE *f, const obs_calib_t *c, const obs_scales_t *fs)
 {
@@ -600,6 +654,8 @@ int calibgen_write_c(FILE *f, const obs_calib_t *c, const obs_scales_t *fs)
     U(adc_shift); U(angle_shift); U(pwm_hz); U(adc_bits); U(angle_bits);
     fputs("    .est = {\n", f);
     est_write_c(f, &c->est);
+    fputs("    },\n    .flux = {\n", f);
+    flux_write_c(f, &c->flux);
     fputs("    },\n", f);
     U(crc32);
 #undef U
@@ -615,7 +671,7 @@ void calibgen_to_si(const obs_output_t *o, const obs_scales_t *fs, est_t *e)
 #define Q31_SI(name) e->name = o->name##_q31 / TWO_31 * fs->name
     Q31_SI(tm); Q31_SI(wm); Q31_SI(ww); Q31_SI(dwm); Q31_SI(tw); Q31_SI(tas);
     Q31_SI(fx); Q31_SI(fzf); Q31_SI(fzr); Q31_SI(ax); Q31_SI(vx);
-    Q31_SI(mass); Q31_SI(grade); Q31_SI(fbrake);
+    Q31_SI(mass); Q31_SI(grade); Q31_SI(fbrake); Q31_SI(flux); Q31_SI(magnet);
 #undef Q31_SI
     e->flags = o->status;
 }

@@ -21,6 +21,12 @@
     U(conv_updates) S(brake_det) S(carry_inv) S(carry_max) U(rest_blocks) U(blend) K(regen_m) S(regen_w) K(z_dv) K(u_mean) K(u_win) K(phi_u) K(mg) K(s_x2)   \
     K(fz_a2) K(fz_h) K(o_vx) K(o_ax) K(o_f) K(o_fz) K(o_m) K(o_fb) K(o_grade) K(slip_k) K(slip_pk) K(slip_tbc) U(slip_rear) K(aw_th)
 
+/* Every field of obs_flux_calib_t likewise. */
+#define FLUX_CALIB_FIELDS(U, S, K)                                                          \
+    U(period) K(v_dc) K(v_pole) K(v_dt) S(v_drop) K(i_q15) K(rs) S(rs_t) S(rs_a16) K(we)    \
+    K(half_ts) K(ld) S(w_gate) S(flux0) S(flux_min) S(flux_max) U(g_min) U(n_est) K(tm_k)    \
+    K(t_per_l) S(t_ref) S(beta16) U(learn) K(o_flux) K(o_magnet)
+
 /* Fill `c` (version and CRC set) and `fs` from validated params. Returns 0, or -1 with
  * "key: why" in err (e.g. a coefficient that cannot be represented in its format). */
 int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *err, size_t errlen);

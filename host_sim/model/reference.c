@@ -89,6 +89,8 @@ static void closed_forms(const params_t *p, const ref_derived_t *d, double id, d
     o->mass = m;
     o->grade = phi;
     o->fbrake = 0.0;
+    o->flux = p->motor_flux_wb;   /* the flux estimator's outputs before an estimate */
+    o->magnet = p->motor_flux_ref_temp_c;
 }
 
 void ref_closed_forms(const params_t *p, double id_A, double iq_A, double wm_radps, est_t *out)
