@@ -25,7 +25,8 @@ typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
                                  WORD_AFTER(obs_output_t, vx_q31, status) &&
                                  WORD_AFTER(obs_state_t, theta_hat, jumps) &&
                                  WORD_AFTER(obs_state_t, e_lim, seed) &&
-                                 WORD_AFTER(obs_state_t, tm_k[0], tm_k[1])) ? 1 : -1];
+                                 WORD_AFTER(obs_state_t, tm_k[0], tm_k[1]) &&
+                                 (offsetof(obs_output_t, fzf_q31) == OBS_OUTPUT_SPLIT)) ? 1 : -1];
 
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */

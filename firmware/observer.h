@@ -70,6 +70,16 @@ typedef struct {
     q31_t magnet_q31;  /* magnet temperature from it (flux_ref_temp_c until OBS_ST_FLUX_EST) */
 } obs_output_t;
 
+/* *d = *s as two runs of words: gcc copies a struct of at most 64 bytes inline (LDM/STM), a
+ * larger one by a memcpy call, which is a byte loop on the boards (board/common/libc_min.c);
+ * the interrupt copies outputs on its publishing samples (snapshot, CAN, XCP, the QEMU ring). */
+#define OBS_OUTPUT_SPLIT 32u   /* bytes before fzf_q31 (firmware/observer.c checks it) */
+static inline void obs_output_copy(obs_output_t *d, const obs_output_t *s)
+{
+    __builtin_memcpy(d, s, OBS_OUTPUT_SPLIT);
+    __builtin_memcpy(&d->fzf_q31, &s->fzf_q31, sizeof *s - OBS_OUTPUT_SPLIT);
+}
+
 /* The caller-owned state (its fields are private to observer.c). */
 typedef struct {
     int64_t xi;                 /* PLL speed integrator, turn32 per sample * 2^32 */

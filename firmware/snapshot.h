@@ -78,7 +78,8 @@ static inline void snapshot_publish(snapshot_t *s, const obs_output_t *out)
     const uint32_t seq = s->seq;
     s->seq = seq + 1u;
     snapshot_barrier();
-    __builtin_memcpy(s->word, out, sizeof *out);
+    __builtin_memcpy(s->word, out, OBS_OUTPUT_SPLIT);   /* two runs: obs_output_copy */
+    __builtin_memcpy(&s->word[OBS_OUTPUT_SPLIT / 4u], &out->fzf_q31, sizeof *out - OBS_OUTPUT_SPLIT);
     snapshot_barrier();
     s->seq = seq + 2u;   /* wraps after 2^31 publications; only equality is ever tested */
 }

@@ -40,7 +40,7 @@ static inline void xcp_port_latch(uint32_t sample, const obs_output_t *o)
         l->countdown--;
     } else {
         l->countdown = BG_TASK_DECIM - 1u;
-        xcp_view = *o;
+        obs_output_copy(&xcp_view, o);
         l->sample = sample;
         can_barrier();
         l->n = l->n + 1u;

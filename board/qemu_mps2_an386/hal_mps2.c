@@ -74,7 +74,7 @@ void hal_telemetry_write(const uint8_t *buf, uint32_t len)
 void replay_sink(const obs_output_t *out)
 {
     if (replay.keep_outputs != 0u) {
-        replay.out[replay.out_head & (OUT_RING - 1u)] = *out;
+        obs_output_copy(&replay.out[replay.out_head & (OUT_RING - 1u)], out);
         replay_barrier();
         replay.out_head = replay.out_head + 1u;
     }

@@ -157,7 +157,7 @@ static inline void can_tx_latch(can_tx_t *t, uint32_t sample, const obs_output_t
         return;
     }
     t->countdown = t->calib->period_samples - 1u;
-    t->slot = *o;
+    obs_output_copy(&t->slot, o);
     t->slot_sample = sample;
     can_barrier();
     t->latched = t->latched + 1u;
