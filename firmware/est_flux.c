@@ -1,6 +1,6 @@
 /* The magnet's flux from the inverter's own voltages (docs/estimator.md "The magnet's flux"):
- * once per block, on the block's last sample (its pole-voltage references, DC link, currents,
- * angle and speed: est_close_volt), the q-axis voltage equation
+ * once per block, on one sample of it (its pole-voltage references, DC link, currents, angle
+ * and speed: est_task_volt), the q-axis voltage equation
  *     vq = Rs iq + we (Ld id + lambda_f)
  * solved for lambda_f, with the inverter's dead time and device drop taken off each pole
  * voltage by its phase current's sign and Rs at the winding's temperature; gated to speeds
@@ -50,22 +50,24 @@ static int32_t rs_drop(const obs_flux_calib_t *c, int32_t i, int32_t w16)
 
 /* One sample's flux (L): its voltages in dq at the period's middle angle (the reference is of
  * the period that ends at the sample: half a period of rotation back). */
-static int32_t flux_sample(const obs_calib_t *cal, const est_volt_t *s, int32_t wm, uint32_t th_cnt)
+static int32_t flux_sample(const obs_calib_t *cal, const est_acc_t *a)
 {
     const obs_flux_calib_t *c = &cal->flux;
-    uint32_t th = ((th_cnt * cal->angle_k) + cal->angle_half) * cal->pole_pairs;
+    const obs_sample_t *s = &a->vs;
+    const int32_t wm = a->v_wm;
+    uint32_t th = (((uint32_t)s->theta_cnt * cal->angle_k) + cal->angle_half) * cal->pole_pairs;
     int32_t sn, cs, id, iq, ial, ibe, vdc, dv, va, vb, vc, val, vbe, vq, we;
     int64_t e;
     trig_sincos_q30(th, &sn, &cs);
-    id = est_mulk(s->id, c->i_q15);
-    iq = est_mulk(s->iq, c->i_q15);
+    id = est_mulk(a->v_id, c->i_q15);
+    iq = est_mulk(a->v_iq, c->i_q15);
     ial = mul_q30(id, cs) - mul_q30(iq, sn);   /* the sample's current in alpha, beta */
     ibe = mul_q30(id, sn) + mul_q30(iq, cs);
-    vdc = est_mulk((int32_t)s->vdc, c->v_dc);
+    vdc = est_mulk((int32_t)s->vdc_cnt, c->v_dc);
     dv = est_mulk(vdc, c->v_dt) + c->v_drop;
-    va = pole_v(c, s->va, vdc, dv, ial);
-    vb = pole_v(c, s->vb, vdc, dv, mul_q30(ibe, SQRT3_Q30) - ial);     /* 2 ib */
-    vc = pole_v(c, s->vc, vdc, dv, -mul_q30(ibe, SQRT3_Q30) - ial);    /* 2 ic */
+    va = pole_v(c, s->va_cnt, vdc, dv, ial);
+    vb = pole_v(c, s->vb_cnt, vdc, dv, mul_q30(ibe, SQRT3_Q30) - ial);     /* 2 ib */
+    vc = pole_v(c, s->vc_cnt, vdc, dv, -mul_q30(ibe, SQRT3_Q30) - ial);    /* 2 ic */
     val = fx_hi32((int64_t)((2 * va) - vb - vc) * INV_3_Q32);
     vbe = fx_hi32(((int64_t)(vb - vc) * INV_SQRT3_Q31) * 2);
     trig_sincos_q30(th - (uint32_t)est_mulk(wm, c->half_ts), &sn, &cs);
@@ -98,9 +100,10 @@ void est_flux_step(est_flux_t *f, const obs_calib_t *cal, const est_acc_t *a, es
 {
     const obs_flux_calib_t *c = &cal->flux;
     int32_t flux;
-    if ((a->v.has_v != 0u) && (a->v.vdc != 0u) && fx_outside(a->wm, (uint32_t)c->w_gate)) {
+    const obs_sample_t *s = &a->vs;
+    if ((s->has_v != 0u) && (s->vdc_cnt != 0u) && fx_outside(a->v_wm, (uint32_t)c->w_gate)) {
         uint32_t g = c->g_min;
-        int32_t x = fx_clamp32(flux_sample(cal, &a->v, a->wm, a->theta), c->flux_min, c->flux_max);
+        int32_t x = fx_clamp32(flux_sample(cal, a), c->flux_min, c->flux_max);
         f->last = x;
         if (f->n < c->n_est) {
             f->n++;
@@ -111,8 +114,8 @@ void est_flux_step(est_flux_t *f, const obs_calib_t *cal, const est_acc_t *a, es
         }
         f->x += (int64_t)(x - fx_hi32(f->x)) * g;
         if ((f->n == c->n_est) && (g != c->g_min) && (c->learn != 0u) &&
-            (a->v.winding_c16 != INT16_MIN)) {   /* the first estimate, once */
-            f->inv_del = delivery_inv(c, fx_hi32(f->x), a->v.winding_c16);
+            (s->winding_c16 != INT16_MIN)) {   /* the first estimate, once */
+            f->inv_del = delivery_inv(c, fx_hi32(f->x), s->winding_c16);
         }
     }
     flux = c->flux0;

@@ -81,6 +81,7 @@ void est_brake_step(est_state_t *s, const obs_est_calib_t *c, est_blk_t *b);
 /* est_mass.c: the mass's consequences, the grade's; the sub-rate (mass and grade). */
 void est_set_mass(est_mass_t *x, const obs_est_calib_t *c);
 void est_set_grade(est_mass_t *x, const obs_est_calib_t *c);
+void est_mass_rescale(est_state_t *s, const obs_est_calib_t *c, int32_t k_was, int32_t k_now);
 void est_mass_step(est_state_t *s, const obs_est_calib_t *c, const est_blk_t *b);
 
 /* est_batch.c: a batch from the sub-period of first moment m on, with the mass now as its

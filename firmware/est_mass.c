@@ -18,6 +18,21 @@ void est_set_mass(est_mass_t *x, const obs_est_calib_t *c)
     x->ratio = q31_sat(((int64_t)x->mm * EST_ONE_Q28) / x->m);
 }
 
+/* The torque's scale goes from k_was to k_now (the flux estimate's first value): the mass so far
+ * was read at the old scale, which goes 1:1 into it, so x1 = m0 / (m + dm) follows as k_was /
+ * k_now; the recent means restart and the updates wait as after a brake, while the window
+ * still holds forces of the old scale. */
+void est_mass_rescale(est_state_t *s, const obs_est_calib_t *c, int32_t k_was, int32_t k_now)
+{
+    est_mass_t *x = &s->mass;
+    x->x1 = fx_clamp32(q31_sat(((int64_t)x->x1 * k_was) / k_now), c->x1_min, c->x1_max);
+    est_set_mass(x, c);
+    est_set_grade(x, c);
+    x->fresh = 1u;
+    x->p1 = c->p1_init;
+    s->brake.hold = c->hold_blocks;
+}
+
 void est_set_grade(est_mass_t *x, const obs_est_calib_t *c)
 {
     x->gs = fx_clamp32(fx_mul_asr_sat(x->x2, x->ratio, EST_Q28_SH) - c->gmu, -c->gs_max, c->gs_max);

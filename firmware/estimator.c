@@ -187,7 +187,11 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
     int32_t tm_sum = acc->tm;
     acc->tm = 0;
     if (s->ok != 0u) {
+        const int32_t k_was = s->flux.k;
         block_run(s, &cal->est, tm_sum, acc->wm, acc->brake, acc->theta, r);
         est_flux_step(&s->flux, cal, acc, r);
+        if ((k_was == 0) && (s->flux.k != 0)) {   /* the torque leaves the params' flux */
+            est_mass_rescale(s, &cal->est, cal->tm_k_iq, s->flux.k);
+        }
     }
 }

@@ -47,20 +47,16 @@
 /* The ISR's hand-off for one block: written by the PWM task during the block, read and cleared
  * by the background task after it (one per block parity: the background task's block convention,
  * bg_task.h). */
-/* The voltages of the block's last sample as obs_sample_t has them (va_cnt .. winding_c16), and
- * its id_q15, iq_q15: what the flux estimator solves the voltage equations on (est_close). */
-typedef struct {
-    uint16_t va, vb, vc, vdc, has_v;
-    int16_t winding_c16;
-    q15_t id, iq;
-} est_volt_t;
-
 typedef struct {
     int32_t tm;       /* sum of tm_q31 / 2^5 over the block's samples */
     int32_t wm;       /* wm_q31 of the block's last sample (the PLL has smoothed it already) */
     uint32_t brake;   /* EST_BRAKE_* of the block's last sample (est_close) */
     uint32_t theta;   /* theta_cnt of the block's last sample: the wheel's travel (est_close) */
-    est_volt_t v;     /* the last sample's voltages and currents (est_close) */
+    /* The flux estimator's sample of the block (est_volt): hal_voltages_read's fields and the
+     * angle of vs, the speed and the currents */
+    obs_sample_t vs;
+    q15_t v_id, v_iq;
+    int32_t v_wm;
 } est_acc_t;
 
 /* One block's results, in the output formats (Q31 of the full scales, calib --signals): the
@@ -209,17 +205,14 @@ static inline void est_close(est_acc_t *a, const obs_output_t *o, uint32_t brake
     a->theta = theta_cnt;
 }
 
-/* PWM task, at the block's last sample: its voltages and currents for the flux estimator. */
-static inline void est_close_volt(est_acc_t *a, const obs_output_t *o, const obs_sample_t *in)
+/* PWM task, at the flux estimator's sample of the block, whose voltages hal_voltages_read has
+ * written into a->vs: its angle (counts), speed and currents beside them. */
+static inline void est_volt(est_acc_t *a, const obs_output_t *o, uint32_t theta_cnt)
 {
-    a->v.va = in->va_cnt;
-    a->v.vb = in->vb_cnt;
-    a->v.vc = in->vc_cnt;
-    a->v.vdc = in->vdc_cnt;
-    a->v.has_v = in->has_v;
-    a->v.winding_c16 = in->winding_c16;
-    a->v.id = o->id_q15;
-    a->v.iq = o->iq_q15;
+    a->vs.theta_cnt = (uint16_t)theta_cnt;
+    a->v_wm = o->wm_q31;
+    a->v_id = o->id_q15;
+    a->v_iq = o->iq_q15;
 }
 
 /* PWM task, every sample: the published results into the output. Enabled, they replace Fx,

@@ -25,8 +25,10 @@ uint16_t hal_angle_read(void);
 /* The inverter's voltages of this PWM period (va_cnt, vb_cnt, vc_cnt, vdc_cnt, has_v and
  * winding_c16 of `s`): the compare values the modulator was asked for in the period ending at
  * this sample, the DC link and the stator winding temperature; has_v = 0 and winding_c16 =
- * INT16_MIN when the board or the recording has none. Called from the PWM task right after
- * hal_currents_read. */
+ * INT16_MIN when the board or the recording has none. Called from the PWM task once per block,
+ * after hal_currents_read at the flux estimator's sample (firmware/task/est_task.h
+ * EST_TASK_VOLT_PHASE): a board that must latch something every period to know "the period
+ * ending at this sample" does it in hal_currents_read (the G474: the compare preloads). */
 void hal_voltages_read(obs_sample_t *s);
 
 /* The brake-light switch (the pedal), sampled with this PWM period's converters: read it from

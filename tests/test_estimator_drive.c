@@ -94,7 +94,7 @@ static int drive(const params_t *p, int pedal, drive_stats_t *r)
             est_task_close(&slot[block & 1u],
                            (pedal ? tr.brake : tr.fbrake_n) > 0.5 ? EST_BRAKE_PRESSED
                                                                   : EST_BRAKE_RELEASED,
-                           &s, &o);
+                           s.theta_cnt, &o);
             phase = 0u;
             est_task_run(&c, &slot[block & 1u]);
             block++;

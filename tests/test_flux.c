@@ -82,19 +82,19 @@ static void block(rig_t *g, double wm, double th, double id, double iq)
     i[1] = -0.5 * ial + 0.5 * SQRT3_D * ibe;
     i[2] = -0.5 * ial - 0.5 * SQRT3_D * ibe;
     memset(&a, 0, sizeof a);
-    a.v.vdc = count(g->vdc / vfs * vbits, vbits - 1.0);
-    vdc_m = a.v.vdc * vfs / vbits;
+    a.vs.vdc_cnt = count(g->vdc / vfs * vbits, vbits - 1.0);
+    vdc_m = a.vs.vdc_cnt * vfs / vbits;
     for (k = 0; k < 3; k++) {   /* the reference the modulator is asked for: the loss added */
         double ref = v[k] + sgn(i[k]) * (g->vdc * g->td * g->fsw + g->drop);
         uint16_t c = count((ref / vdc_m + 0.5) * period, period);
-        if (k == 0) { a.v.va = c; } else if (k == 1) { a.v.vb = c; } else { a.v.vc = c; }
+        if (k == 0) { a.vs.va_cnt = c; } else if (k == 1) { a.vs.vb_cnt = c; } else { a.vs.vc_cnt = c; }
     }
-    a.v.has_v = 1u;
-    a.v.winding_c16 = isnan(g->winding_c) ? INT16_MIN : (int16_t)lround(g->winding_c * 16.0);
-    a.v.id = (q15_t)lround(id / g->fs.id * 32768.0);
-    a.v.iq = (q15_t)lround(iq / g->fs.iq * 32768.0);
-    a.wm = (int32_t)floor(wm / g->fs.wm * 2147483648.0);
-    a.theta = (uint32_t)cnt_th;
+    a.vs.has_v = 1u;
+    a.vs.winding_c16 = isnan(g->winding_c) ? INT16_MIN : (int16_t)lround(g->winding_c * 16.0);
+    a.v_id = (q15_t)lround(id / g->fs.id * 32768.0);
+    a.v_iq = (q15_t)lround(iq / g->fs.iq * 32768.0);
+    a.v_wm = (int32_t)floor(wm / g->fs.wm * 2147483648.0);
+    a.vs.theta_cnt = (uint16_t)cnt_th;
     g->r.status = 0u;
     est_flux_step(&g->f, &g->c, &a, &g->r);
 }
@@ -215,8 +215,8 @@ TEST(flux_gated_and_without_voltages)
     for (k = 0; k < 5000u; k++) {
         est_acc_t a;
         memset(&a, 0, sizeof a);
-        a.wm = 1 << 30;
-        a.theta = k;
+        a.v_wm = 1 << 30;
+        a.vs.theta_cnt = (uint16_t)k;
         est_flux_step(&g.f, &g.c, &a, &g.r);
     }
     CHECK_EQ_INT(g.f.n, 0u);

@@ -19,7 +19,8 @@
  * preloaded CCR1..3 comes only at the top of the count, the sampling instant: the compare
  * values of the period that ends at a sample are the preload values at the sample before.
  * The motor control writes CCR1..3 after this firmware's task in the same interrupt (or in a
- * later one within the period), so hal_voltages_read returns what it read one period ago.
+ * later one within the period), so hal_voltages_read returns what hal_currents_read read one
+ * period ago (it latches them every period; the voltages are read once per block).
  * The handler does nothing else: no waiting, no telemetry.
  * The handler, the converter reads and the task's code are in CCM SRAM (linker script).
  * Brake-light switch: PB5 (Arduino connector D4), a digital input with the
@@ -224,25 +225,30 @@ void hal_pwm_task_register(hal_task_fn t)
     }
 }
 
+/* The compare values of the period ending at this sample (ccr_period) are the preloads read one
+ * period ago (ccr_prev; the file's header comment): latched every period here, in the read
+ * the PWM task makes every period, since it reads the voltages only once per block. */
+__attribute__((section(".ccm_bss"))) static uint16_t ccr_prev[3], ccr_period[3];
+
 __attribute__((section(".ccm_text"))) void hal_currents_read(obs_sample_t *s)
 {
     s->ia_cnt = (uint16_t)ADC1->JDR[0];
     s->ib_cnt = (uint16_t)ADC1->JDR[1];
     s->ic_cnt = (uint16_t)ADC1->JDR[2];
     s->three_phase = 1u;
-}
-
-/* The compare values read one period ago were the period's (the file's header comment). */
-__attribute__((section(".ccm_bss"))) static uint16_t ccr_prev[3];
-
-__attribute__((section(".ccm_text"))) void hal_voltages_read(obs_sample_t *s)
-{
-    s->va_cnt = ccr_prev[0];
-    s->vb_cnt = ccr_prev[1];
-    s->vc_cnt = ccr_prev[2];
+    ccr_period[0] = ccr_prev[0];
+    ccr_period[1] = ccr_prev[1];
+    ccr_period[2] = ccr_prev[2];
     ccr_prev[0] = (uint16_t)TIM1->CCR1;
     ccr_prev[1] = (uint16_t)TIM1->CCR2;
     ccr_prev[2] = (uint16_t)TIM1->CCR3;
+}
+
+__attribute__((section(".ccm_text"))) void hal_voltages_read(obs_sample_t *s)
+{
+    s->va_cnt = ccr_period[0];
+    s->vb_cnt = ccr_period[1];
+    s->vc_cnt = ccr_period[2];
     s->vdc_cnt = (uint16_t)ADC1->JDR[3];
     s->has_v = 1u;
     s->winding_c16 = INT16_MIN;   /* no winding sensor on this board */

@@ -30,7 +30,7 @@ void est_task_slot_reset(const obs_calib_t *calib, est_task_slot_t *slot)
     slot->acc.wm = 0;
     slot->acc.theta = 0u;
     slot->acc.brake = EST_BRAKE_UNKNOWN;
-    slot->acc.v.has_v = 0u;
+    slot->acc.vs.has_v = 0u;
     estimator_result_reset(calib, &slot->res);
 }
 

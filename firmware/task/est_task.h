@@ -59,13 +59,27 @@ static inline void est_task_sample(est_task_slot_t *cur, uint32_t enabled, obs_o
 }
 
 /* The interrupt's part at the last sample of a block (after est_task_sample): the rotor
- * speed, the brake-light switch (HAL_BRAKE_*), and the sample's rotor angle (counts), voltages
- * and currents it closes with. */
-static inline void est_task_close(est_task_slot_t *cur, uint32_t brake, const obs_sample_t *in,
+ * speed, the brake-light switch (HAL_BRAKE_*) and the rotor angle (counts) it closes with. */
+static inline void est_task_close(est_task_slot_t *cur, uint32_t brake, uint32_t theta_cnt,
                                   const obs_output_t *o)
 {
-    est_close(&cur->acc, o, brake, in->theta_cnt);
-    est_close_volt(&cur->acc, o, in);
+    est_close(&cur->acc, o, brake, theta_cnt);
+}
+
+/* The flux estimator's sample of a block: its phase (0 .. BG_TASK_DECIM - 2, not the close), and
+ * where hal_voltages_read writes it. Not the block's last sample: that one is the interrupt's
+ * longest (the close, the XCP slave's latch: 405 instructions with the voltages there against
+ * 400, make bench-target); phase 5 is one of the plain ones (342 at most before). */
+#define EST_TASK_VOLT_PHASE 5u
+static inline obs_sample_t *est_task_volt_sample(est_task_slot_t *cur)
+{
+    return &cur->acc.vs;
+}
+
+/* The interrupt's part at that sample, after hal_voltages_read: its angle, speed, currents. */
+static inline void est_task_volt(est_task_slot_t *cur, uint32_t theta_cnt, const obs_output_t *o)
+{
+    est_volt(&cur->acc, o, theta_cnt);
 }
 
 #endif

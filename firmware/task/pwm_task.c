@@ -87,7 +87,6 @@ void pwm_task_run(void)
     static obs_sample_t in;
     pwm_task_isr_t t = isr;   /* (not const: cppcheck reads its pointers' use as a cast) */
     hal_currents_read(&in);
-    hal_voltages_read(&in);
     in.theta_cnt = hal_angle_read();
     observer_step(&state, t.calib, &in, &pwm_task_out);
     diag_step(&pwm_task_diag, t.calib, &in, &pwm_task_out);
@@ -98,7 +97,7 @@ void pwm_task_run(void)
     if (t.pos.phase == (BG_TASK_DECIM - 1u)) {   /* the block's last sample: close it */
         const uint32_t b = blocks + 1u;
         const obs_calib_t *const c = calib_next;
-        est_task_close(t.est, hal_brake_read(), &in, &pwm_task_out);
+        est_task_close(t.est, hal_brake_read(), in.theta_cnt, &pwm_task_out);
         if (c != NULL) {
             calib_swap(c, b);
         }
@@ -106,6 +105,10 @@ void pwm_task_run(void)
         isr.pos.phase = 0u;
         blocks = b;
     } else {
+        if (t.pos.phase == EST_TASK_VOLT_PHASE) {   /* (not on the close's path: est_task.h) */
+            hal_voltages_read(est_task_volt_sample(t.est));
+            est_task_volt(t.est, in.theta_cnt, &pwm_task_out);
+        }
         isr.pos.phase = t.pos.phase + 1u;
     }
 }

@@ -102,6 +102,11 @@ static void compare_sample(uint64_t k, double t_s)
 {
     double vf[N_SIG], vr[N_SIG];
     size_t i;
+    if ((run.fix.flags & OBS_ST_FLUX_EST) != 0u) {
+        /* the reference's torque at the flux the firmware estimates: the estimator's error is
+         * estscore's to judge, not the fixed point's */
+        run.ref.p.motor_flux_wb = run.fix.flux;
+    }
     ref_step(&run.ref, hal_host_sample(), &run.ref_out);
     est_values(&run.fix, vf);
     est_values(&run.ref_out, vr);
