@@ -92,6 +92,7 @@ void est_flux_reset(est_flux_t *f, const obs_flux_calib_t *c)
     f->inv_del = EST_ONE_Q30;
     f->last = c->flux0;
     f->k = 0;
+    f->k_next = 0;
 }
 
 /* The block's update (a sample in the gate), then the outputs and the torque's factor (f->k, 0
@@ -119,10 +120,11 @@ void est_flux_step(est_flux_t *f, const obs_calib_t *cal, const est_acc_t *a, es
         }
     }
     flux = c->flux0;
-    f->k = 0;
+    f->k = f->k_next;
+    f->k_next = 0;
     if (f->n >= c->n_est) {
         flux = fx_hi32(f->x);
-        f->k = est_mulk(flux, c->tm_k);
+        f->k_next = est_mulk(flux, c->tm_k);
         r->status |= OBS_ST_FLUX_EST;
     }
     r->flux_q31 = est_mulk(flux, c->o_flux);

@@ -114,6 +114,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
         s->flux.inv_del = EST_ONE_Q30;
         s->flux.last = 0;
         s->flux.k = 0;
+        s->flux.k_next = 0;
     }
     est_batch_begin(&s->batch, ms, 0, 0);
 }

@@ -163,7 +163,9 @@ typedef struct {
     uint32_t n;                  /* updates so far (up to n_est: then estimated) */
     int32_t inv_del;             /* Q30: 1 / (the delivery's factor), learned or 1 */
     int32_t last;                /* L: the last update's flux of one sample */
-    int32_t k;                   /* the torque's factor (calib.h tm_k_iq) from it; 0: the params' */
+    /* the torque's factor (calib.h tm_k_iq) from it, 0: the params'; k is the previous block's
+     * k_next, so that the interrupt takes it with the block whose results publish its flux */
+    int32_t k, k_next;
 } est_flux_t;
 
 typedef struct {
