@@ -28,7 +28,7 @@ with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.St
     import can                # python3-can
     import canmatrix.formats  # python3-canmatrix (prints the formats it lacks on import)
 
-N_MSGS = 6
+N_MSGS = 7
 EST_CONVERGED = 0x2000   # firmware/observer.h OBS_ST_EST_CONVERGED
 NOT_AVAILABLE = "not available"
 

@@ -195,6 +195,7 @@ TEST(flux_learns_the_delivery)
     CHECK_NEAR(magnet_out(&h), 25.0 + (1.0 - del) / -beta, 2.0);
     g.flux = h.flux = g.p.motor_flux_wb * del * (1.0 + beta * (100.0 - 20.0));
     g.winding_c = h.winding_c = 110.0;
+    g.rs = h.rs = g.p.motor_rs_ohm * (1.0 + 0.0039 * (110.0 - 20.0));
     drive(&g, 40000u, 400.0, 200.0);
     drive(&h, 40000u, 400.0, 200.0);
     CHECK_NEAR(magnet_out(&g), 100.0, 1.5);

@@ -106,11 +106,11 @@ ok "calib --a2l-check: the target compiler accepts the A2L's offsets, refuses a 
 
 # A symbols file by hand. obs_output_t: id_q15, iq_q15 at 0 and 2, then 4-byte fields from 4:
 # tm 4, wm 8, ww 12, dwm 16, tw 20, tas 24, fx 28, fzf 32, fzr 36, ax 40, vx 44, status 48.
-# obs_calib_t: version 0, size 4, acf_k0 8, fzf_k0 16, lin[0].k1 24. Sizes: obs_output_t 16 x 4 =
-# 64 (0x40), obs_calib_t and est_state_t as the target's size probe (the check file) has them.
+# obs_calib_t: version 0, size 4, acf_k0 8, fzf_k0 16, lin[0].k1 24. Sizes: obs_output_t 18 x 4 =
+# 72 (0x48), obs_calib_t and est_state_t as the target's size probe (the check file) has them.
 calib_size=$(sed -n 's/.*sizeof(obs_calib_t) == \([0-9]*\)u.*/\1/p' "$T/chk.c")
 est_size=$(sed -n 's/.*sizeof(est_state_t) == \([0-9]*\)u.*/\1/p' "$T/chk.c")
-printf '00001000 %08x R obs_calib\n20000100 00000040 B xcp_view\n20000400 %08x B xcp_cal_work\n' \
+printf '00001000 %08x R obs_calib\n20000100 00000048 B xcp_view\n20000400 %08x B xcp_cal_work\n' \
     "$calib_size" "$calib_size" >"$T/hand.nm"
 printf '00002000 00000004 R xcp_epk\n20001000 %08x b est\n         U hal_init\n' "$est_size" >>"$T/hand.nm"
 by_hand() {
@@ -140,8 +140,8 @@ refuses() {   # refuses WHAT_STDERR_SAYS: calib --a2l on $T/bad.nm exits 2 sayin
 bad_symbols() {
     grep -v ' xcp_cal_work$' "$T/hand.nm" >"$T/bad.nm"
     refuses "bad.nm: symbol xcp_cal_work (the working page, an obs_calib_t) missing" || return 1
-    sed 's/^20000100 00000040 B xcp_view/20000100 00000044 B xcp_view/' "$T/hand.nm" >"$T/bad.nm"
-    refuses "bad.nm:2: xcp_view: 68 bytes, the outputs' view, an obs_output_t has 64" || return 1
+    sed 's/^20000100 00000048 B xcp_view/20000100 00000044 B xcp_view/' "$T/hand.nm" >"$T/bad.nm"
+    refuses "bad.nm:2: xcp_view: 68 bytes, the outputs' view, an obs_output_t has 72" || return 1
     { cat "$T/hand.nm"; echo "20002000 00000358 b est"; } >"$T/bad.nm"
     refuses "bad.nm:7: est: defined twice" || return 1
 }

@@ -44,12 +44,12 @@ printf 'time_s,speed_mps\n0,0\n2,5\n' >"$T/cycle.csv"
 "$H/replay" --in "$T/rec.bin" --out "$T/replay.csv" --can-log "$T/can.log" >/dev/null 2>&1
 
 replay_log() {
-    [ "$(wc -l <"$T/can.log")" -eq $((201 * 6)) ] || { echo "$(wc -l <"$T/can.log") frames, want 201 cycles x 6"; return 1; }
+    [ "$(wc -l <"$T/can.log")" -eq $((201 * 7)) ] || { echo "$(wc -l <"$T/can.log") frames, want 201 cycles x 7"; return 1; }
     # Cycle n is sample 200 n: 10 ms apart, from 0.
-    sed -n '7p;1206p' "$T/can.log" | cut -d'#' -f1 >"$T/times"
-    printf '(0000000000.010000) can0 3A0\n(0000000002.000000) can0 3A5\n' | cmp - "$T/times"
+    sed -n '8p;1407p' "$T/can.log" | cut -d'#' -f1 >"$T/times"
+    printf '(0000000000.010000) can0 3A0\n(0000000002.000000) can0 3A6\n' | cmp - "$T/times"
 }
-ok "replay --can-log: 201 cycles of 6 frames in 2 s at 100 Hz, time stamp = the sample's time" replay_log
+ok "replay --can-log: 201 cycles of 7 frames in 2 s at 100 Hz, time stamp = the sample's time" replay_log
 
 # decode's CSV against the replay's rows of the same samples: within one DBC step (half a step
 # plus nothing, with rounding), the status word equal.
@@ -84,15 +84,15 @@ flip_data() {   # change data byte 3 of line $1 (after "IDD#": 2 hex digits a by
     awk -v l="$1" 'NR == l { d = substr($3, 11, 2); x = (d == "00") ? "01" : "00"; $3 = substr($3, 1, 10) x substr($3, 13) } { print }' "$T/can.log"
 }
 decode_reports() {
-    flip_data 20 >"$T/bad.log"
+    flip_data 23 >"$T/bad.log"
     "$H/decode" --in "$T/bad.log" --out "$T/x.csv" --strict 2>"$T/err" && { echo "--strict passed a bad CRC"; return 1; }
-    grep -q "bad.log:20: crc: EVO_Speed (0x3A1)" "$T/err" || { cat "$T/err"; return 1; }
+    grep -q "bad.log:23: crc: EVO_Speed (0x3A1)" "$T/err" || { cat "$T/err"; return 1; }
     "$H/decode" --in "$T/bad.log" --out "$T/x.csv" 2>"$T/err" || { cat "$T/err"; return 1; }
     # The damaged frame's cycle is incomplete, so the next whole one shows a cycle lost.
-    grep -q "200 cycles (candump), 1206 frames, 1 cycles lost, 1 bad CRC or counter, 1 incomplete" "$T/err" || { cat "$T/err"; return 1; }
-    sed '31,36d' "$T/can.log" >"$T/gap.log"   # cycle 5 gone
+    grep -q "200 cycles (candump), 1407 frames, 1 cycles lost, 1 bad CRC or counter, 1 incomplete" "$T/err" || { cat "$T/err"; return 1; }
+    sed '36,42d' "$T/can.log" >"$T/gap.log"   # cycle 5 gone
     "$H/decode" --in "$T/gap.log" --out "$T/x.csv" 2>"$T/err" || { cat "$T/err"; return 1; }
-    grep -q "gap.log:36: counter: 6 after 4: 1 cycles lost" "$T/err" || { cat "$T/err"; return 1; }
+    grep -q "gap.log:42: counter: 6 after 4: 1 cycles lost" "$T/err" || { cat "$T/err"; return 1; }
     sed '40d' "$T/can.log" >"$T/cut.log"
     "$H/decode" --in "$T/cut.log" --out "$T/x.csv" --strict 2>"$T/err" && return 1
     grep -q "cut.log:42: cycle: a new cycle starts before the last one was whole" "$T/err" || { cat "$T/err"; return 1; }
@@ -110,7 +110,7 @@ slcan_roundtrip() {
     cmp "$T/s.log" "$T/can.log" && cmp "$T/s.csv" "$T/can.csv" || return 1
     printf '[can]\nrate_hz = 40\n' >"$T/r40.ini"
     "$H/decode" --params "$T/r40.ini" --in "$T/can.slcan" --out "$T/s.csv" --strict 2>"$T/err" && return 1
-    grep -q "can.slcan:12: time: cycle at 0.000000 s, not after the one before" "$T/err" || { cat "$T/err"; return 1; }
+    grep -q "can.slcan:14: time: cycle at 0.000000 s, not after the one before" "$T/err" || { cat "$T/err"; return 1; }
 }
 ok "decode of SLCAN text: the same log and CSV as the candump log; a wrong rate is reported" slcan_roundtrip
 
@@ -119,11 +119,11 @@ if have "can-utils log2asc reads replay --can-log" log2asc can-utils; then
     asc() {
         log2asc -I "$T/can.log" can0 >"$T/can.asc" || return 1
         n=$(grep -c ' Rx ' "$T/can.asc")
-        [ "$n" -eq 1206 ] || { echo "log2asc: $n frames"; return 1; }
+        [ "$n" -eq 1407 ] || { echo "log2asc: $n frames"; return 1; }
         # (log2asc takes the first time stamp with a non-zero second as its start.)
         grep -q "^ *[0-9.]* 1  3A0 *Rx   d 8 $(head -1 "$T/can.log" | sed 's/.*#//; s/../& /g; s/ $//')\$" "$T/can.asc"
     }
-    ok "can-utils log2asc reads replay --can-log: 1206 frames, the first one's bytes" asc
+    ok "can-utils log2asc reads replay --can-log: 1407 frames, the first one's bytes" asc
 fi
 
 if have_py "python-can + canmatrix on the DBC and the log" "can canmatrix" "python3-can python3-canmatrix"; then

@@ -29,7 +29,7 @@ keys_table() {
 signals_table() {
     "$C" --signals >"$T/sig.md" || return 1
     grep -q '^| Tm | Tm_Nm | N m | Q31 |' "$T/sig.md" && grep -q '^| id | id_A | A | Q15 |' "$T/sig.md" || return 1
-    [ "$(grep -c '^| ' "$T/sig.md")" -eq 17 ]   # header + 13 signals + mass, grade, brake
+    [ "$(grep -c '^| ' "$T/sig.md")" -eq 19 ]   # header + 13 signals + mass, grade, brake, flux, magnet
 }
 
 stdin_error() {

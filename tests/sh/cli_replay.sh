@@ -3,7 +3,7 @@
 . tests/sh/lib.sh
 
 R=$H/replay
-HDR='t_s,id_A,iq_A,Tm_Nm,wm_radps,ww_radps,dwm_radps2,Tw_Nm,Tas_Nm,Fx_N,Fzf_N,Fzr_N,ax_mps2,vx_mps,flags,mass_kg,grade_rad,Fbrake_N'
+HDR='t_s,id_A,iq_A,Tm_Nm,wm_radps,ww_radps,dwm_radps2,Tw_Nm,Tas_Nm,Fx_N,Fzf_N,Fzr_N,ax_mps2,vx_mps,flags,mass_kg,grade_rad,Fbrake_N,flux_Wb,magnet_C'
 
 # A physical recording of n samples at 20 kHz: 100 A of iq-like current on a slowly turning rotor.
 make_rec() {
@@ -30,7 +30,7 @@ good_run() {
     [ "$(head -n 1 "$T/est.csv")" = "$HDR" ] || { echo "header: $(head -n 1 "$T/est.csv")"; return 1; }
     [ "$(wc -l <"$T/est.csv")" -eq 201 ] || { echo "rows: $(wc -l <"$T/est.csv")"; return 1; }
     # 18 fields per row, flags as 0x%08x (15th), then mass, grade, brake force
-    awk -F, 'NR > 1 && (NF != 18 || length($15) != 10 || $15 !~ /^0x[0-9a-f]+$/) { print "row " NR ": " $0; bad = 1 }
+    awk -F, 'NR > 1 && (NF != 20 || length($15) != 10 || $15 !~ /^0x[0-9a-f]+$/) { print "row " NR ": " $0; bad = 1 }
              END { exit bad }' "$T/est.csv"
 }
 ok "replay writes the estimates CSV: exact header, one row per sample" good_run
