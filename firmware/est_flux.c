@@ -13,7 +13,6 @@
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) 2^31 */
 #define INV_3_Q32 1431655765         /* 1/3 2^32 */
 #define SQRT3_Q30 1859775393         /* sqrt(3) 2^30 */
-#define FLUX_SH 32u                  /* est_flux_t.x: L 2^32 */
 
 #define W16_MIN (-50 * 16)          /* winding_c16 taken within [-50, 250] degC */
 #define W16_MAX (250 * 16)
@@ -33,9 +32,16 @@ static int32_t w16_from(int32_t w16, int32_t ref_k)
 /* A pole voltage (V) less the inverter's loss dv (V) by the sign of its phase current. */
 static int32_t pole_v(const obs_flux_calib_t *c, uint32_t cnt, int32_t vdc, int32_t dv, int32_t i)
 {
-    int64_t x = ((2 * (int64_t)cnt) - (int64_t)c->period) * vdc;
+    int64_t x = ((2 * (int64_t)cnt) - (int64_t)c->period) * (int64_t)vdc;
     int32_t v = est_mulk64(x, c->v_pole);
-    return (i > 0) ? (v - dv) : ((i < 0) ? (v + dv) : v);
+    if (i > 0) {
+        v -= dv;
+    } else if (i < 0) {
+        v += dv;
+    } else {
+        /* no current: no loss */
+    }
+    return v;
 }
 
 /* The winding resistance's drop (V) of current i (I) at the winding's temperature, if known. */
@@ -68,12 +74,12 @@ static int32_t flux_sample(const obs_calib_t *cal, const est_acc_t *a)
     va = pole_v(c, s->va_cnt, vdc, dv, ial);
     vb = pole_v(c, s->vb_cnt, vdc, dv, mul_q30(ibe, SQRT3_Q30) - ial);     /* 2 ib */
     vc = pole_v(c, s->vc_cnt, vdc, dv, -mul_q30(ibe, SQRT3_Q30) - ial);    /* 2 ic */
-    val = fx_hi32((int64_t)((2 * va) - vb - vc) * INV_3_Q32);
-    vbe = fx_hi32(((int64_t)(vb - vc) * INV_SQRT3_Q31) * 2);
+    val = fx_hi32((((int64_t)va * 2) - vb - vc) * (int64_t)INV_3_Q32);
+    vbe = fx_hi32((((int64_t)vb - vc) * (int64_t)INV_SQRT3_Q31) * 2);
     trig_sincos_q30(th - (uint32_t)est_mulk(wm, c->half_ts), &sn, &cs);
     vq = mul_q30(vbe, cs) - mul_q30(val, sn);
     we = est_mulk(wm, c->we);
-    e = (int64_t)(vq - rs_drop(c, iq, s->winding_c16)) * EST_ONE_Q24;
+    e = ((int64_t)vq - rs_drop(c, iq, s->winding_c16)) * EST_ONE_Q24;
     return (we != 0) ? ((int32_t)(e / we) - est_mulk(id, c->ld)) : c->flux0;
 }
 
@@ -113,7 +119,7 @@ void est_flux_step(est_flux_t *f, const obs_calib_t *cal, const est_acc_t *a, es
                 f->x = (int64_t)x * EST_WIDE;
             }
         }
-        f->x += (int64_t)(x - fx_hi32(f->x)) * g;
+        f->x += ((int64_t)x - fx_hi32(f->x)) * (int64_t)g;
         if ((f->n == c->n_est) && (g != c->g_min) && (c->learn != 0u) &&
             (s->winding_c16 != INT16_MIN)) {   /* the first estimate, once */
             f->inv_del = delivery_inv(c, fx_hi32(f->x), s->winding_c16);

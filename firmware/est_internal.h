@@ -31,11 +31,6 @@
 int32_t est_mulk(int32_t x, est_k_t f);
 #else
 static inline int32_t est_mulk(int32_t x, est_k_t f) { return fx_mul_asr_sat(x, f.k, f.sh); }
-/* est_flux.c: the flux estimator's reset, and its block (after est_out_step: it adds its
- * status bit to the results'). */
-void est_flux_reset(est_flux_t *f, const obs_flux_calib_t *c);
-void est_flux_step(est_flux_t *f, const obs_calib_t *cal, const est_acc_t *a, est_result_t *r);
-
 #endif
 
 /* est_mulk for a 64-bit x (a sub-period's sum: up to rls_decim blocks of an int32; a window's

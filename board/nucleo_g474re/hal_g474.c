@@ -228,10 +228,11 @@ void hal_pwm_task_register(hal_task_fn t)
 /* The compare values of the period ending at this sample (ccr_period) are the preloads read one
  * period ago (ccr_prev; the file's header comment): latched every period here, in the read
  * the PWM task makes every period, since it reads the voltages only once per block. */
-__attribute__((section(".ccm_bss"))) static uint16_t ccr_prev[3], ccr_period[3];
+__attribute__((section(".ccm_bss"))) static uint16_t ccr_period[3];
 
 __attribute__((section(".ccm_text"))) void hal_currents_read(obs_sample_t *s)
 {
+    __attribute__((section(".ccm_bss"))) static uint16_t ccr_prev[3];
     s->ia_cnt = (uint16_t)ADC1->JDR[0];
     s->ib_cnt = (uint16_t)ADC1->JDR[1];
     s->ic_cnt = (uint16_t)ADC1->JDR[2];

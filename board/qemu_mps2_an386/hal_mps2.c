@@ -92,7 +92,7 @@ void replay_sink(const obs_output_t *out)
 
 /* The voltages and winding temperature hal_voltages_read gave this period, summed (outside the
  * timing): for the statistics line. */
-static void volts_add(void)
+__attribute__((noinline)) static void volts_add(void)
 {
     obs_sample_t v;
     hal_voltages_read(&v);

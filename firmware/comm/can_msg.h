@@ -74,7 +74,7 @@ enum {
 #define CAN_SIG_PLACE(name, field, q, msg, byte, u, factor, comment) CAN_MSG_##name = (msg), \
                                                                      CAN_BYTE_##name = (byte),
     CAN_SIGNALS(CAN_SIG_PLACE)
-    CAN_SIG_PLACES_END
+    CAN_SIG_PLACES_END = -1   /* explicit: an implicit value could repeat a place (MISRA 8.12) */
 };
 
 /* The status word (obs_output_t.status, OBS_ST_* bits) as one 32-bit signal. */

@@ -51,8 +51,9 @@ ok "report: error table for the six signals and an HTML page with 17 plots" repo
 # --est: the estimators' columns (here made up: constant 1500 kg, 0.01 rad, 0 N) against the
 # truth, by name; an estimates CSV without them skips their plots.
 est_run() {
-    # the replay's last three columns are mass_kg, grade_rad, Fbrake_N: made up here
-    awk -F, -v OFS=, '/^#/ || !h { print; h = 1; next } { $(NF - 2) = 1500; $(NF - 1) = 0.01; $NF = 0; print }' \
+    # the replay's last five columns are mass_kg, grade_rad, Fbrake_N, flux_Wb, magnet_C: the
+    # first three made up here
+    awk -F, -v OFS=, '/^#/ || !h { print; h = 1; next } { $(NF - 4) = 1500; $(NF - 3) = 0.01; $(NF - 2) = 0; print }' \
         "$T/est.csv" >"$T/est3.csv"
     "$H/report" --rec "$T/short.bin" --est "$T/est3.csv" --out "$T/r3.html" >"$T/t3" || return 1
     # the paper's car is 1450 kg and the road flat: errors +50 kg and 0.573 deg at every row
@@ -122,7 +123,7 @@ ok "report: a missing recording -> exit 2" \
     expect2 "short.bin" "$T/o6.html" "$H/report" --rec "$T/short.bin.missing" --out "$T/o6.html"
 sed '5s/,[^,]*$/,x/' "$T/est3.csv" >"$T/est_bad.csv"
 ok "report: a bad estimates CSV -> FILE:LINE: column" \
-    expect2 "est_bad.csv:5: Fbrake_N: 'x' is not a finite number" "$T/o7.html" \
+    expect2 "est_bad.csv:5: magnet_C: 'x' is not a finite number" "$T/o7.html" \
     "$H/report" --rec "$T/short.bin" --est "$T/est_bad.csv" --out "$T/o7.html"
 
 # The grade file: a good one drives, a bad one is FILE:LINE: field: why

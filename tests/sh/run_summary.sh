@@ -1,5 +1,5 @@
 # make run's screen (mk/drive.sh, build/run/summary.txt) on a real drive (real_drive.params) of
-# the first DUR s of the FTP-75: at most 30 lines, and every figure in it is what the full
+# the first DUR s of the FTP-75: at most 32 lines, and every figure in it is what the full
 # tables (report.txt) and the tools say on the same files: estscore's lines from
 # build/host/estscore run on the same plant stream and estimates, the fixed point vs double line
 # the worst number of replay's compare table, the car's mass the params file's.
@@ -30,14 +30,14 @@ st=$?
 shown() {
     [ "$st" = 0 ] || { cat "$T/err"; return 1; }
     n=$(wc -l <"$T/screen")
-    [ "$n" -le 30 ] || { echo "$n lines"; return 1; }
+    [ "$n" -le 32 ] || { echo "$n lines"; return 1; }
     cmp "$T/screen" "$D/summary.txt" && [ ! -s "$T/err" ] || return 1
     head -n 1 "$T/screen" | grep -qx 'a title' || return 1
     for f in estimates.csv report.html report.txt; do
         [ -s "$D/$f" ] && grep -q "$D/$f" "$T/screen" || { echo "$f"; return 1; }
     done
 }
-ok "the screen: at most 30 lines, the title, where the files are, nothing on stderr" shown
+ok "the screen: at most 32 lines, the title, where the files are, nothing on stderr" shown
 
 # block FILE: its estscore lines, from "  estscore: N rows" to "  estscore: N pass, N fail"
 block() {

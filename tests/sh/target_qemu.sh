@@ -74,10 +74,10 @@ fi
 
 slcan_damage() {
     [ -f "$T/r/can.slcan" ] || return 1
-    # The 8th frame (EVO_Speed of cycle 1), byte 5 of its text: one data nibble.
-    tr '\r' '\n' <"$T/r/can.slcan" | awk 'NR == 8 { $0 = substr($0, 1, 8) (substr($0, 9, 1) == "0" ? "1" : "0") substr($0, 10) } { printf "%s\r", $0 }' >"$T/bad.slcan"
+    # The 9th frame (EVO_Speed of cycle 1), byte 5 of its text: one data nibble.
+    tr '\r' '\n' <"$T/r/can.slcan" | awk 'NR == 9 { $0 = substr($0, 1, 8) (substr($0, 9, 1) == "0" ? "1" : "0") substr($0, 10) } { printf "%s\r", $0 }' >"$T/bad.slcan"
     "$H/decode" --in "$T/bad.slcan" --out "$T/bad.csv" --strict 2>"$T/dec" && { echo "--strict passed a damaged frame"; return 1; }
-    grep -q "bad.slcan:8: crc: EVO_Speed (0x3A1)" "$T/dec" || { cat "$T/dec"; return 1; }
+    grep -q "bad.slcan:9: crc: EVO_Speed (0x3A1)" "$T/dec" || { cat "$T/dec"; return 1; }
 }
 ok "decode: a damaged SLCAN frame is named by line and fails --strict" slcan_damage
 
@@ -127,7 +127,7 @@ flip() {   # flip FILE OFFSET: change one byte
 compare_sees_change() {
     [ -f "$T/r/target.out" ] || return 1
     cp "$T/r/target.out" "$T/bad.out"
-    flip "$T/bad.out" $((100 * 64 + 44))
+    flip "$T/bad.out" $((100 * 72 + 44))
     "$H/target" compare "$T/r/host.out" "$T/bad.out" >"$T/cmp" && { echo "compare passed a changed file"; return 1; }
     grep -q "record 101 (sample 100), field vx_q31" "$T/cmp" || { cat "$T/cmp"; return 1; }
 }
@@ -136,7 +136,7 @@ ok "target compare names the first differing record and field" compare_sees_chan
 decode_sees_damage() {
     [ -f "$T/r/uart.bin" ] && [ -f "$T/r/telemetry.csv" ] || return 1
     cp "$T/r/uart.bin" "$T/bad.uart"
-    flip "$T/bad.uart" $((2 * 78 + 20))
+    flip "$T/bad.uart" $((2 * 86 + 20))
     "$H/decode" --in "$T/bad.uart" --out "$T/bad.csv" --strict 2>"$T/dec" && { echo "--strict passed a damaged frame"; return 1; }
     grep -q "bad CRC" "$T/dec" || { cat "$T/dec"; return 1; }
     # Without --strict it resynchronises: every frame but the damaged one, and says so.

@@ -30,9 +30,9 @@ ok "every 3rd output as frames decodes to exactly those rows of the estimates CS
 
 # Noise before the first frame (with a false sync, A5 5A), one frame dropped, one byte damaged,
 # the end cut off.
-{ printf 'noise\245\132xx'; head -c $((78 * 10)) "$T/cap.bin"; tail -c +$((78 * 11 + 1)) "$T/cap.bin" | head -c $((78 * 600 + 30)); } >"$T/bad.bin"
-b=$(od -An -tu1 -j $((9 + 78 * 20 + 30)) -N1 "$T/bad.bin" | tr -d ' ')
-printf "\\$(printf %03o $(((b + 1) % 256)))" | dd of="$T/bad.bin" bs=1 seek=$((9 + 78 * 20 + 30)) conv=notrunc 2>/dev/null
+{ printf 'noise\245\132xx'; head -c $((86 * 10)) "$T/cap.bin"; tail -c +$((86 * 11 + 1)) "$T/cap.bin" | head -c $((86 * 600 + 30)); } >"$T/bad.bin"
+b=$(od -An -tu1 -j $((9 + 86 * 20 + 30)) -N1 "$T/bad.bin" | tr -d ' ')
+printf "\\$(printf %03o $(((b + 1) % 256)))" | dd of="$T/bad.bin" bs=1 seek=$((9 + 86 * 20 + 30)) conv=notrunc 2>/dev/null
 
 survives() {
     "$H/decode" --in "$T/bad.bin" --out "$T/bad.csv" 2>"$T/err" || { cat "$T/err"; return 1; }
@@ -62,14 +62,14 @@ ok "a capture without a frame: exit 2, no output" no_frames
 compare() {
     "$H/target" compare "$T/all.out" "$T/all.out" >"$T/cmp" || { cat "$T/cmp"; return 1; }
     grep -qx "identical: 2000 records" "$T/cmp" || { cat "$T/cmp"; return 1; }
-    # one byte of record 1235's status (offset 48 of 64), then a file one record short
+    # one byte of record 1235's status (offset 48 of 72), then a file one record short
     cp "$T/all.out" "$T/x.out"
-    off=$((1234 * 64 + 48))
+    off=$((1234 * 72 + 48))
     b=$(od -An -tu1 -j $off -N1 "$T/x.out" | tr -d ' ')
     printf "\\$(printf %03o $(((b + 1) % 256)))" | dd of="$T/x.out" bs=1 seek=$off conv=notrunc 2>/dev/null
     "$H/target" compare "$T/all.out" "$T/x.out" >"$T/cmp" && return 1
     grep -q "^differ: record 1235 (sample 1234), field status: " "$T/cmp" || { cat "$T/cmp"; return 1; }
-    head -c $((1999 * 64)) "$T/all.out" >"$T/short.out"
+    head -c $((1999 * 72)) "$T/all.out" >"$T/short.out"
     "$H/target" compare "$T/all.out" "$T/short.out" >"$T/cmp" && return 1
     grep -q "ends after 1999 records" "$T/cmp" || { cat "$T/cmp"; return 1; }
 }
