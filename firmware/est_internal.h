@@ -87,6 +87,7 @@ uint32_t est_watch_status(const est_watch_t *w);
 /* est_mass.c: the mass's consequences, the grade's; the sub-rate (mass and grade). */
 void est_set_mass(est_mass_t *x, const obs_est_calib_t *c);
 void est_set_grade(est_mass_t *x, const obs_est_calib_t *c);
+void est_mass_rescale(est_state_t *s, const obs_est_calib_t *c, int32_t k_was, int32_t k_now);
 void est_mass_step(est_state_t *s, const obs_est_calib_t *c, const est_blk_t *b);
 
 /* est_batch.c: a batch from the sub-period of first moment m on, with the mass now as its
@@ -98,5 +99,10 @@ void est_batch_step(est_state_t *s, const obs_est_calib_t *c, int32_t v_mean, ui
 /* est_out.c: m g cos(grade) (F) for mass m (M) and sin(grade) s_q30 (Q30); the results. */
 int32_t est_static_load(const obs_est_calib_t *c, int32_t m, int32_t s_q30);
 void est_out_step(est_state_t *s, const obs_est_calib_t *c, est_blk_t *b, est_result_t *r);
+
+/* est_flux.c: the flux estimator's reset, and its block (after est_out_step: it adds its
+ * status bit to the results'). */
+void est_flux_reset(est_flux_t *f, const obs_flux_calib_t *c);
+void est_flux_step(est_flux_t *f, const obs_calib_t *cal, const est_acc_t *a, est_result_t *r);
 
 #endif

@@ -52,6 +52,11 @@ typedef struct {
     int32_t wm;       /* wm_q31 of the block's last sample (the PLL has smoothed it already) */
     uint32_t brake;   /* EST_BRAKE_* of the block's last sample (est_close) */
     uint32_t theta;   /* theta_cnt of the block's last sample: the wheel's travel (est_close) */
+    /* The flux estimator's sample of the block (est_volt): hal_voltages_read's fields and the
+     * angle of vs, the speed and the currents */
+    obs_sample_t vs;
+    q15_t v_id, v_iq;
+    int32_t v_wm;
 } est_acc_t;
 
 /* One block's results, in the output formats (Q31 of the full scales, calib --signals): the
@@ -60,12 +65,13 @@ typedef struct {
     q31_t fx_q31, fzf_q31, fzr_q31, ax_q31, vx_q31;
     uint32_t status;   /* OBS_ST_STANDSTILL and the estimator bits (OBS_ST_EST_*) */
     q31_t mass_q31, grade_q31, fbrake_q31;
+    q31_t flux_q31, magnet_q31;   /* the flux estimator's (est_flux.c) */
 } est_result_t;
 
 /* The status bits the estimator owns in an output when it is enabled. */
 #define EST_ST_MASK (OBS_ST_STANDSTILL | OBS_ST_VX_LIMIT | OBS_ST_EST_CONVERGED | \
                      OBS_ST_BRAKING | OBS_ST_WHEEL_SLIP | OBS_ST_EST_RESET | \
-                     OBS_ST_FAULT_BRAKE_SWITCH)
+                     OBS_ST_FAULT_BRAKE_SWITCH | OBS_ST_FLUX_EST)
 
 /* The caller-owned state, one part per seam of the estimator (fields private to firmware/est*.c;
  * est_internal.h). */
@@ -174,6 +180,17 @@ typedef struct {
     uint32_t resets;             /* resets since init (for a master to read) */
 } est_watch_t;
 
+/* The flux estimator (est_flux.c): the filtered flux, its updates, the delivery's factor. */
+typedef struct {
+    int64_t x;                   /* L 2^32: the filtered flux */
+    uint32_t n;                  /* updates so far (up to n_est: then estimated) */
+    int32_t inv_del;             /* Q30: 1 / (the delivery's factor), learned or 1 */
+    int32_t last;                /* L: the last update's flux of one sample */
+    /* the torque's factor (calib.h tm_k_iq) from it, 0: the params'; k is the previous block's
+     * k_next, so that the interrupt takes it with the block whose results publish its flux */
+    int32_t k, k_next;
+} est_flux_t;
+
 typedef struct {
     est_vx_t vx;
     est_mass_t mass;
@@ -182,6 +199,7 @@ typedef struct {
     est_slip_t slip;
     est_switch_t sw;
     est_watch_t watch;
+    est_flux_t flux;
     uint32_t ok;                 /* an accepted and enabled calibration (estimator_init) */
 } est_state_t;
 
@@ -214,6 +232,16 @@ static inline void est_close(est_acc_t *a, const obs_output_t *o, uint32_t brake
     a->theta = theta_cnt;
 }
 
+/* PWM task, at the flux estimator's sample of the block, whose voltages hal_voltages_read has
+ * written into a->vs: its angle (counts), speed and currents beside them. */
+static inline void est_volt(est_acc_t *a, const obs_output_t *o, uint32_t theta_cnt)
+{
+    a->vs.theta_cnt = (uint16_t)theta_cnt;
+    a->v_wm = o->wm_q31;
+    a->v_id = o->id_q15;
+    a->v_iq = o->iq_q15;
+}
+
 /* PWM task, every sample: the published results into the output. Enabled, they replace Fx,
  * Fzf, Fzr, ax, vx and the estimator's status bits; either way they give mass, grade, brake. */
 static inline void est_publish(const est_result_t *r, uint32_t enable, obs_output_t *o)
@@ -229,6 +257,8 @@ static inline void est_publish(const est_result_t *r, uint32_t enable, obs_outpu
     o->mass_q31 = r->mass_q31;
     o->grade_q31 = r->grade_q31;
     o->fbrake_q31 = r->fbrake_q31;
+    o->flux_q31 = r->flux_q31;
+    o->magnet_q31 = r->magnet_q31;
 }
 
 #endif

@@ -33,6 +33,9 @@ typedef struct {
 /* Bit 4 is free: it was I0_NONZERO, |i0| beyond its threshold, which the diagnosis' current sum
  * (OBS_ST_FAULT_ISUM) tests on the same sum (docs/signals.md). */
 #define OBS_ST_SPEED_LIMIT    (1u << 5)  /* speed estimate clamped to +-max_speed */
+/* Bit 11: the flux estimator's (firmware/est_flux.c): the magnet's flux is estimated from the
+ * voltages and the torque uses it; clear, the flux is the params' flux_wb. */
+#define OBS_ST_FLUX_EST       0x00000800u
 /* Bits 13-15: the estimators' (firmware/estimator.h, [estimator] enable = 1). */
 #define OBS_ST_EST_CONVERGED  0x00002000u /* the mass has had enough informative updates */
 #define OBS_ST_BRAKING        0x00004000u /* friction braking (switch, or inferred without it) */
@@ -69,7 +72,19 @@ typedef struct {
     q31_t mass_q31;    /* vehicle mass estimate */
     q31_t grade_q31;   /* road grade estimate (rad, uphill > 0) */
     q31_t fbrake_q31;  /* friction-brake force estimate (>= 0) */
+    q31_t flux_q31;    /* magnet flux linkage the torque uses (the params' until OBS_ST_FLUX_EST) */
+    q31_t magnet_q31;  /* magnet temperature from it (flux_ref_temp_c until OBS_ST_FLUX_EST) */
 } obs_output_t;
+
+/* *d = *s as two runs of words: gcc copies a struct of at most 64 bytes inline (LDM/STM), a
+ * larger one by a memcpy call, which is a byte loop on the boards (board/common/libc_min.c);
+ * the interrupt copies outputs on its publishing samples (snapshot, CAN, XCP, the QEMU ring). */
+#define OBS_OUTPUT_SPLIT 32u   /* bytes before fzf_q31 (firmware/observer.c checks it) */
+static inline void obs_output_copy(obs_output_t *d, const obs_output_t *s)
+{
+    __builtin_memcpy(d, s, OBS_OUTPUT_SPLIT);
+    __builtin_memcpy(&d->fzf_q31, &s->fzf_q31, sizeof *s - OBS_OUTPUT_SPLIT);
+}
 
 /* The caller-owned state (its fields are private to observer.c). */
 typedef struct {
@@ -80,6 +95,10 @@ typedef struct {
                                    aligned: the common path stores both in one STRD) */
     uint32_t e_lim;             /* jump threshold in use: e_jump when locked, 0 while seeding */
     uint32_t seed;              /* OBS_SEED_*: where the two-sample start of the PLL is */
+    /* Tm's two factors, read as one LDRD: calib tm_k_iq and tm_k_idiq at init; the flux
+     * estimator rewrites tm_k[0] (observer_set_torque_k), one aligned word, so that a read
+     * sees the old factor or the new, never a mix */
+    q31_t tm_k[2];
     const obs_calib_t *calib;   /* the calibration observer_init accepted (else a dummy) */
 } obs_state_t;
 
@@ -95,6 +114,9 @@ void observer_init(obs_state_t *s, const obs_calib_t *c);
 void observer_reset(obs_state_t *s);
 /* Go on with another accepted calibration c (calib_accept), keeping every estimate. */
 void observer_set_calib(obs_state_t *s, const obs_calib_t *c);
+/* The torque's flux factor (calib.h tm_k_iq's format) from now on; called from the background:
+ * one aligned 32-bit store, which the interrupt reads whole. */
+void observer_set_torque_k(obs_state_t *s, q31_t k_iq);
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
 
 #endif

@@ -150,6 +150,7 @@ static int drive_sw(const params_t *p, const sw_mode_t *sw, drive_stats_t *r)
         if (plant_outer_due(&pl)) {
             cycle_eval(&cyc, t0 + t, &v, &a);
         }
+        memset(&s, 0, sizeof s);   /* no voltages unless the plant records them */
         plant_step(&pl, v, a, &s, &tr);
         observer_step(&os, &c, &s, &o);
         est_task_sample(&slot[block & 1u], enabled, &o);

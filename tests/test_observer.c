@@ -794,7 +794,7 @@ TEST(observer_matches_reference)
     rig_t r;
     ref_t ref;
     unsigned k, n, skipped = 0;
-    double worst[16] = { 0 };
+    double worst[N_ALL_SIG] = { 0 };
     int j;
     rig_init(&r);
     CHECK_EQ_INT(ref_init(&ref, &r.p), 0);

@@ -4,7 +4,7 @@
  *
  *   in=FILE     samples: replay_sample_t records (replay.h: obs_sample_t and the brake
  *               switch, 24 bytes each, little-endian), made by `build/host/target pack`
- *   out=FILE    optional: every output, obs_output_t records (64 bytes, little-endian)
+ *   out=FILE    optional: every output, obs_output_t records (72 bytes, little-endian)
  *   bench       time observer_step itself (a measuring task in place of pwm_task_run)
  *   tel         send telemetry frames on UART0 from the background loop
  *   can         UART1 is an SLCAN adapter on the board's CAN bus (slcan.h): the CAN frames

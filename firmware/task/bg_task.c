@@ -66,6 +66,7 @@ void bg_task_run(uint32_t k)
     diag_bg_run(&pwm_task_diag, k, &slot->diag, &pwm_task_slot[(k - 1u) & 1u].diag);
     if (c != NULL) {   /* refused at run time the estimators rest with the rest */
         est_task_run(c, &slot->est);
+        pwm_task_set_torque_k(est_task_state()->flux.k);
     }
     calib_watch();
 }

@@ -44,7 +44,8 @@ static inline void est_task_publish(const est_result_t *r, uint32_t enable, obs_
         o->status = (st & ~EST_ST_MASK) | r->status;
     } else {
         __builtin_memcpy(&o->mass_q31, &r->mass_q31,
-                         sizeof r->mass_q31 + sizeof r->grade_q31 + sizeof r->fbrake_q31);
+                         sizeof r->mass_q31 + sizeof r->grade_q31 + sizeof r->fbrake_q31 +
+                         sizeof r->flux_q31 + sizeof r->magnet_q31);
     }
 }
 
@@ -63,6 +64,22 @@ static inline void est_task_close(est_task_slot_t *cur, uint32_t brake, uint32_t
                                   const obs_output_t *o)
 {
     est_close(&cur->acc, o, brake, theta_cnt);
+}
+
+/* The flux estimator's sample of a block: its phase (0 .. BG_TASK_DECIM - 2, not the close), and
+ * where hal_voltages_read writes it. Not the block's last sample: that one is the interrupt's
+ * longest (the close, the XCP slave's latch: 405 instructions with the voltages there against
+ * 400, make bench-target); phase 5 is one of the plain ones (342 at most before). */
+#define EST_TASK_VOLT_PHASE 5u
+static inline obs_sample_t *est_task_volt_sample(est_task_slot_t *cur)
+{
+    return &cur->acc.vs;
+}
+
+/* The interrupt's part at that sample, after hal_voltages_read: its angle, speed, currents. */
+static inline void est_task_volt(est_task_slot_t *cur, uint32_t theta_cnt, const obs_output_t *o)
+{
+    est_volt(&cur->acc, o, theta_cnt);
 }
 
 #endif

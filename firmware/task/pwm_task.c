@@ -115,7 +115,6 @@ void pwm_task_run(void)
     static obs_sample_t in;
     pwm_task_isr_t t = isr;   /* (not const: cppcheck reads its pointers' use as a cast) */
     hal_currents_read(&in);
-    hal_voltages_read(&in);
     in.theta_cnt = hal_angle_read();
     observer_step(&state, t.calib, &in, &pwm_task_out);
     diag_step(&pwm_task_diag, t.calib, &in, &pwm_task_out);
@@ -134,7 +133,18 @@ void pwm_task_run(void)
         isr.pos.phase = 0u;
         blocks = b;
     } else {
+        if (t.pos.phase == EST_TASK_VOLT_PHASE) {   /* (not on the close's path: est_task.h) */
+            hal_voltages_read(est_task_volt_sample(t.est));
+            est_task_volt(t.est, in.theta_cnt, &pwm_task_out);
+        }
         isr.pos.phase = t.pos.phase + 1u;
+    }
+}
+
+void pwm_task_set_torque_k(q31_t k_iq)
+{
+    if (k_iq != 0) {
+        observer_set_torque_k(&state, k_iq);
     }
 }
 

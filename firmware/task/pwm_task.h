@@ -51,6 +51,9 @@ int pwm_task_calib_fail(uint32_t st);
 int pwm_task_calib_fallback(void);
 const obs_calib_t *pwm_task_calib_home(void);
 uint32_t pwm_task_calib_refusals(void);
+/* The torque's flux factor (calib.h tm_k_iq's format) the flux estimator gives (0: none yet,
+ * nothing changes); background context: one aligned word the interrupt reads whole. */
+void pwm_task_set_torque_k(q31_t k_iq);
 /* 1 while a pwm_task_calib_next() calibration waits for its block, else 0. */
 uint32_t pwm_task_calib_pending(void);
 /* The first block run with pwm_task_calib() (0 until a swap), and the swaps so far. */

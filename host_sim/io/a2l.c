@@ -10,6 +10,7 @@
 #include "estcsv.h"
 #include "estimator.h"
 #include "observer.h"
+#include "calibgen.h"
 #include "xcp.h"
 
 const char *const a2l_sym_name[A2L_N_SYMS] = { "xcp_view", "xcp_cal_work", "obs_calib",
@@ -81,6 +82,13 @@ static const field_t cal_fields[] = {
     CAL(est.sw_pressed_blocks, T_U32) CAL(est.sw_stops, T_U32) CAL(est.sw_sig_blocks, T_U32)
     CAL(est.sw_edge_w, T_U32) CAL(est.sw_edge_max, T_U32) CAL(est.watch_e, T_S32)
     CAL(est.watch_n, T_U32) CAL(est.watch_lp, T_S32)
+#define FLUX_U(f) CAL(flux.f, T_U32)
+#define FLUX_S(f) CAL(flux.f, T_S32)
+#define FLUX_K(f) CAL_K(flux.f)
+    FLUX_CALIB_FIELDS(FLUX_U, FLUX_S, FLUX_K)
+#undef FLUX_U
+#undef FLUX_S
+#undef FLUX_K
     CAL(crc32, T_U32)
 };
 #define N_CAL (sizeof cal_fields / sizeof cal_fields[0])

@@ -49,7 +49,7 @@ static const struct {
 } status_bits[] = {
     { OBS_ST_INPUT_SAT, "INPUT_SAT" },       { OBS_ST_CALIB_INVALID, "CALIB_INVALID" },
     { OBS_ST_STANDSTILL, "STANDSTILL" },     { OBS_ST_ANGLE_JUMP, "ANGLE_JUMP" },
-    { OBS_ST_SPEED_LIMIT, "SPEED_LIMIT" },
+    { OBS_ST_SPEED_LIMIT, "SPEED_LIMIT" },   { OBS_ST_FLUX_EST, "FLUX_EST" },
     { OBS_ST_VX_LIMIT, "VX_LIMIT" },         { OBS_ST_EST_CONVERGED, "EST_CONVERGED" },
     { OBS_ST_EST_RESET, "EST_RESET" },
     { OBS_ST_BRAKING, "BRAKING" },           { OBS_ST_WHEEL_SLIP, "WHEEL_SLIP" },
