@@ -9,9 +9,29 @@
  * the member sizes is the offset of crc32 (a negative array size stops the build otherwise). */
 typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
                                    2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 28u * 4u +
-                                   sizeof(obs_est_calib_t) &&
+                                   sizeof(obs_est_calib_t) + sizeof(obs_fmap_t) &&
+                                   sizeof(obs_fmap_t) == (3u * 4u) + (OBS_FMAP_MAX * 2u * 2u) +
+                                   (OBS_FMAP_MAX * OBS_FMAP_MAX * 2u) &&
                                    sizeof(obs_lin_t) == 8u &&
                                    (sizeof(obs_est_calib_t) % 4u) == 0u) ? 1 : -1];
+
+/* A flux map's axis: n points, strictly ascending (the background divides by their steps). */
+static bool axis_ok(const int16_t *ax, uint32_t n)
+{
+    bool ok = (n >= 2u) && (n <= OBS_FMAP_MAX);
+    uint32_t i;
+    for (i = 1u; ok && (i < n); i++) {
+        ok = ax[i] > ax[i - 1u];
+    }
+    return ok;
+}
+
+/* The flux map: none (both counts 0), or two ascending axes and a shift within range. */
+static bool fmap_ok(const obs_fmap_t *m)
+{
+    return ((m->n_id == 0u) && (m->n_iq == 0u)) ||
+           (axis_ok(m->id_ax, m->n_id) && axis_ok(m->iq_ax, m->n_iq) && (m->sh <= 16u));
+}
 
 /* The fields the diagnosis and the observer's input stage rely on: the params' ranges
  * (params_keys.def) and the derived fields' definitions (calib.h). */
@@ -40,6 +60,7 @@ static uint32_t check_ranges(const obs_calib_t *c)
     for (k = 0u; k < (size_t)OBS_LIN_N; k++) {
         if ((c->lin[k].k1 == Q31_MIN) || (c->lin[k].k2 == Q31_MIN)) { bad = true; }
     }
+    if (!fmap_ok(&c->fmap)) { bad = true; }
     return bad ? OBS_ST_CALIB_RANGE : 0u;
 }
 

@@ -19,8 +19,8 @@
 #include <stdint.h>
 #include "fixed.h"
 
-#define OBS_CALIB_VERSION 8u   /* 8: obs_est_calib_t fd_regen, dm_mot, dm_regen (gear losses both
-                                 * ways), trend_k (the grade's change in the mass update) */
+#define OBS_CALIB_VERSION 9u   /* 9: obs_fmap_t fmap, the flux map (8: obs_est_calib_t fd_regen,
+                                 * dm_mot, dm_regen, trend_k) */
 
 /* Every Q31 output below is y_q31 = 4 hi32(acc) = acc / 2^30 (truncated to a multiple of 4 LSB:
  * an error < 2^-29 of its full scale) of a 64-bit accumulator of Q30 factors times Q31 signals
@@ -131,6 +131,23 @@ typedef struct {
                                 / (EST_AW_WIN Tb)^2 2^-8 */
 } obs_est_calib_t;
 
+/* The flux map ([motor] flux_map, docs/signals.md "The flux map"), as the part of Tm beyond
+ * the constant model: with Delta-psid = psid - lambda_f - Ld id and Delta-psiq = psiq - Lq iq
+ * (motor.flux_wb, ld_h, lq_h), Tm = kT (psid iq - psiq id)
+ *    = kT ((lambda_f + Phi) iq + (Ld - Lq) id iq),   Phi = Delta-psid - id Delta-psiq / iq,
+ * exactly. The table holds Phi on the map's own grid, in tm_k_iq's unit (kT FS(i) / FS(Tm)
+ * 2^31 per Wb) over 2^sh; the background evaluates it once per block (firmware/fluxmap.h), and
+ * the observer's factor of iq becomes tm_k_iq + Phi for the block after next. n_id = 0: no
+ * map, the factor stays tm_k_iq. */
+#define OBS_FMAP_MAX 24u     /* grid points per axis at most */
+typedef struct {
+    uint32_t n_id, n_iq;     /* grid points on the id and iq axes: 0 and 0 (no map), or 2 .. 24 */
+    uint32_t sh;             /* the entries' shift: Phi in tm_k_iq's unit = phi 2^sh, 0 .. 16 */
+    int16_t id_ax[OBS_FMAP_MAX];   /* id of the grid's rows, Q15 of FS(i), strictly ascending */
+    int16_t iq_ax[OBS_FMAP_MAX];   /* iq of its columns, likewise */
+    int16_t phi[OBS_FMAP_MAX][OBS_FMAP_MAX];   /* [id row][iq column]; unused entries 0 */
+} obs_fmap_t;
+
 typedef struct {
     uint32_t version;        /* OBS_CALIB_VERSION */
     uint32_t size;           /* sizeof(obs_calib_t) */
@@ -192,6 +209,7 @@ typedef struct {
     uint32_t angle_bits;     /* angle-sensor resolution, counts per mechanical turn = 2^bits */
 
     obs_est_calib_t est;     /* the estimators (background task), after all the step reads */
+    obs_fmap_t fmap;         /* the flux map (background task) */
 
     uint32_t crc32;          /* crc32_ieee() of every byte before this field */
 } obs_calib_t;

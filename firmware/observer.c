@@ -17,6 +17,7 @@
 #define WORD_AFTER(t, a, b) (offsetof(t, b) == (offsetof(t, a) + 4u))
 typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
                                  WORD_AFTER(obs_calib_t, tm_k_iq, tm_k_idiq) &&
+                                 WORD_AFTER(obs_state_t, tm_k_iq, tm_k_idiq) &&
                                  WORD_AFTER(obs_calib_t, w_free, w_still) &&
                                  WORD_AFTER(obs_calib_t, wm_shift, wm_gain) &&
                                  WORD_AFTER(obs_calib_t, fzf_k, fz_sum) &&
@@ -189,6 +190,12 @@ static inline int64_t vx_forward(const obs_calib_t *c, int64_t vx, q31_t acf, ui
     return vx_next;
 }
 
+/* Tm's factors as the calibration gives them (a refused one's are never read). */
+static void tm_k_from(obs_state_t *s, const obs_calib_t *c)
+{
+    fx_store2(&s->tm_k_iq, &s->tm_k_idiq, c->tm_k_iq, c->tm_k_idiq);
+}
+
 void observer_reset(obs_state_t *s)
 {
     s->xi = 0;
@@ -205,12 +212,14 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
      * read; not const, so that its zero bytes are RAM (.bss), not flash. */
     static obs_calib_t refused;
     s->calib = (c != NULL) ? c : &refused;
+    tm_k_from(s, s->calib);
     observer_reset(s);
 }
 
 void observer_set_calib(obs_state_t *s, const obs_calib_t *c)
 {
     s->calib = c;
+    tm_k_from(s, c);
 }
 
 /* observer_step with a calibration init accepted. One body of about 130 lines, longer than the
@@ -269,10 +278,11 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     out->id_q15 = (q15_t)id;
     out->iq_q15 = (q15_t)iq;
 
-    /* Tm (6) from the exact Q30 products iq 2^15 and id iq, Q31 factors. */
+    /* Tm (6) from the exact Q30 products iq 2^15 and id iq, Q31 factors (the state's: the
+     * calibration's, or the flux map's factor of iq for this block). */
     iq_q30 = iq * 32768;
     idiq_q30 = id * iq;
-    fx_load2(&c->tm_k_iq, &c->tm_k_idiq, &k1, &k2);
+    fx_load2(&s->tm_k_iq, &s->tm_k_idiq, &k1, &k2);
     tm = q31_from_acc61(((int64_t)k1 * iq_q30) + ((int64_t)k2 * idiq_q30));
 
     /* 2. Speed: the type-2 PLL on theta_m, in turn32 (angle) and turn32 per sample (speed). */

@@ -303,6 +303,15 @@ def main():
         except KeyError:
             bad('%s %s: long identifier names %r, not a member in the DWARF' % (kind, name, long_id))
             continue
+        paths = [path]
+        if kind == 'CHARACTERISTIC' and w[2] == 'VAL_BLK':
+            # an array of scalars: its elements, row by row, MATRIX_DIM of them
+            n = int(after(b, 'MATRIX_DIM') or 0)
+            if base['tag'] != 'DW_TAG_array_type' or n * size_of(dies, ref(dies, base)) != size_of(dies, base):
+                bad('%s %s: VAL_BLK of %d, the member is not an array of that many' % (kind, name, n))
+                continue
+            base = strip(dies, ref(dies, base))
+            paths = ['%s[%d]' % (path, i) for i in range(n)]
         if kind == 'MEASUREMENT':
             dtype, conv, addr = w[2], w[3], num(after(b, 'ECU_ADDRESS'))
             meas[name] = b
@@ -325,7 +334,7 @@ def main():
         if conv not in cms:
             bad('%s %s: COMPU_METHOD %s not defined' % (kind, name, conv))
         if ctype in covered:
-            covered[ctype].add(re.sub(r'\s', '', path))
+            covered[ctype].update(re.sub(r'\s', '', p) for p in paths)
     for ctype in covered:
         missing = [p for p in leaves(dies, typedef(dies, ctype)) if p not in covered[ctype]]
         if missing:

@@ -357,7 +357,7 @@ TEST(params_markdown_table_has_every_key)
             saw_poles_even = 1;
         }
     }
-    CHECK_EQ_INT(rows, param_key_count + 2);
+    CHECK_EQ_INT(rows, param_key_count + 3);   /* the header, its rule and [motor] flux_map */
     CHECK(saw_poles_even);
     for (i = 0; i < param_key_count; i++) {
         char cellname[100];

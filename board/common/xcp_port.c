@@ -8,8 +8,8 @@
 
 /* The EPK names the calibration's layout (its version), which a master's A2L must match: a
  * new version must change it (the check below stops the build until it does). */
-const char xcp_epk[XCP_EPK_SIZE] = "ev_observer calib 8";
-typedef char epk_names_the_calib_version[(OBS_CALIB_VERSION == 8u) ? 1 : -1];
+const char xcp_epk[XCP_EPK_SIZE] = "ev_observer calib 9";
+typedef char epk_names_the_calib_version[(OBS_CALIB_VERSION == 9u) ? 1 : -1];
 
 obs_output_t xcp_view;
 obs_calib_t xcp_cal_work;

@@ -33,8 +33,10 @@ nucleo_g474re_DEBUG = $(OPENOCD) -f $(OPENOCD_CFG) >$(BUILD)/$(G474_B)/openocd.l
 # indirect calls (the registered task, the task's hook).
 nucleo_g474re_FLASH_ORIGIN := 0x08000000
 nucleo_g474re_FLASH_BYTES := 524288
-# 32 KB: 24 KB (issue 4) until the XCP slave (issue 21) came in: xcp.o 4 064 B of code and
-# constants, board/common/xcp_port.o 1 156 B, FDCAN receive about 300 B (29 524 B in all).
-nucleo_g474re_IMAGE_BUDGET := 32768
+# 40 KB since the flux map (issue 22: the calibration's table, obs_fmap_t, 1 260 B, and its
+# evaluation, 31 768 B in all); 32 KB before it, 24 KB (issue 4) until the XCP slave (issue
+# 21: xcp.o 4 064 B of code and constants, board/common/xcp_port.o 1 156 B, FDCAN receive
+# about 300 B, 29 524 B in all). The part has 512 KB.
+nucleo_g474re_IMAGE_BUDGET := 40960
 nucleo_g474re_ISR := ADC1_2_IRQHandler
 nucleo_g474re_ISR_EDGES := ADC1_2_IRQHandler>pwm_task_run,pwm_task_run>publish,can_tx_poll>fdcan_send,send_packet>fdcan_send_len,clock_now>samples_now,$(XCP_EDGES)

@@ -1,6 +1,8 @@
 /* The background task (see bg_task.h). */
 #include "bg_task.h"
 
+#include <stddef.h>
+#include "fluxmap.h"
 #include "pwm_task.h"
 
 /* The diagnosis' part of a slot holds one block of samples (diag.h). */
@@ -24,8 +26,13 @@ __attribute__((noinline))
 void bg_task_run(uint32_t k)
 {
     task_slot_t *const slot = &pwm_task_slot[k & 1u];
+    const obs_calib_t *const c = pwm_task_calib();
+    const int16_t *const dq = slot->diag.log[DIAG_BLOCK - 1u].dq;   /* the block's last id, iq */
     diag_bg_run(&pwm_task_diag, k, &slot->diag, &pwm_task_slot[(k - 1u) & 1u].diag);
-    est_task_run(pwm_task_calib(), &slot->est);
+    est_task_run(c, &slot->est);
+    if (c != NULL) {
+        slot->tm_k_iq = fluxmap_tm_k_iq(c, dq[0], dq[1], FLUXMAP_FLUX_NOMINAL);
+    }
 }
 
 uint32_t bg_task_poll(void)

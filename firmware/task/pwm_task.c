@@ -40,11 +40,14 @@ static const obs_calib_t *volatile calib_next;
 static volatile uint32_t calib_from;   /* the first block run with isr.calib */
 static volatile uint32_t swaps;
 
-/* Block b's slot becomes the current one. */
+/* Block b's slot becomes the current one, and the torque's factor of iq the background
+ * left in it (the flux map at block b - 2's last current) the observer's. */
 static void slot_start(uint32_t b)
 {
-    isr.pos.blk = &pwm_task_slot[b & 1u].diag;
-    isr.est = &pwm_task_slot[b & 1u].est;
+    task_slot_t *const slot = &pwm_task_slot[b & 1u];
+    isr.pos.blk = &slot->diag;
+    isr.est = &slot->est;
+    observer_set_tm_k_iq(&state, slot->tm_k_iq);
 }
 
 void pwm_task_init(const obs_calib_t *c)
@@ -59,6 +62,7 @@ void pwm_task_init(const obs_calib_t *c)
     for (i = 0u; i < 2u; i++) {
         est_task_slot_reset(ok, &pwm_task_slot[i].est);
         diag_blk_reset(&pwm_task_slot[i].diag);
+        pwm_task_slot[i].tm_k_iq = (ok != NULL) ? ok->tm_k_iq : 0;
     }
     slot_start(0u);
     isr.pos.phase = 0u;
@@ -75,6 +79,7 @@ void pwm_task_init(const obs_calib_t *c)
 static void calib_swap(const obs_calib_t *c, uint32_t b)
 {
     observer_set_calib(&state, c);
+    pwm_task_slot[b & 1u].tm_k_iq = c->tm_k_iq;   /* not the old calibration's map, from run b - 2 */
     diag_set_calib(&pwm_task_diag, c);
     isr.calib = c;
     calib_from = b;

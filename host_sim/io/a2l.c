@@ -38,7 +38,9 @@ typedef struct {
 } field_t;
 
 /* obs_calib_t, member by member (firmware/calib.h): each is one CHARACTERISTIC. lin's rows are
- * named by their OBS_LIN_* index; est_k_t factors are two values, .k and .sh. */
+ * named by their OBS_LIN_* index; est_k_t factors are two values, .k and .sh. An array of
+ * scalars (the flux map's axes and table) is one VAL_BLK of its elements, row by row; not a
+ * MAP: its point counts (fmap.n_id, n_iq) are fields of their own, not the axes' heads. */
 #define CAL_ROW(nm, path, t) { nm, #path, offsetof(obs_calib_t, path), \
                                sizeof(((obs_calib_t *)0)->path), t },
 #define CAL(path, t) CAL_ROW(#path, path, t)
@@ -78,6 +80,8 @@ static const field_t cal_fields[] = {
     CAL_K(est.fz_a2) CAL_K(est.fz_h) CAL_K(est.o_vx) CAL_K(est.o_ax) CAL_K(est.o_f)
     CAL_K(est.o_fz) CAL_K(est.o_m) CAL_K(est.o_fb) CAL_K(est.o_grade) CAL_K(est.slip_k)
     CAL_K(est.slip_pk) CAL_K(est.slip_tbc) CAL(est.slip_rear, T_U32) CAL_K(est.aw_th)
+    CAL(fmap.n_id, T_U32) CAL(fmap.n_iq, T_U32) CAL(fmap.sh, T_U32)
+    CAL(fmap.id_ax, T_S16) CAL(fmap.iq_ax, T_S16) CAL(fmap.phi, T_S16)
     CAL(crc32, T_U32)
 };
 #define N_CAL (sizeof cal_fields / sizeof cal_fields[0])
@@ -167,9 +171,10 @@ int a2l_tables_check(char *err, size_t errlen)
                            "(a field of obs_calib_t missing from the list, or out of order)",
                            f->name, f->off, end);
         }
-        if (f->size != type_size[f->t]) {
-            return err_say(err, errlen, "a2l: calibration field %s: %zu bytes, its type %s has "
-                           "%zu", f->name, f->size, type_a2l[f->t], type_size[f->t]);
+        if (f->size == 0u || f->size % type_size[f->t] != 0u) {
+            return err_say(err, errlen, "a2l: calibration field %s: %zu bytes, not a whole "
+                           "number of its type %s (%zu bytes)", f->name, f->size, type_a2l[f->t],
+                           type_size[f->t]);
         }
         end = f->off + f->size;
     }
@@ -508,12 +513,17 @@ int a2l_write(FILE *f, const a2l_in_t *in)
     }
     for (i = 0; i < N_CAL; i++) {
         const field_t *c = &cal_fields[i];
-        double lo = c->t == T_U32 ? 0.0 : -ldexp(1.0, 8 * (int)c->size - 1);
-        double hi = c->t == T_U32 ? 4294967295.0 : ldexp(1.0, 8 * (int)c->size - 1) - 1.0;
+        double lo = c->t == T_U32 ? 0.0 : -ldexp(1.0, 8 * (int)type_size[c->t] - 1);
+        double hi = c->t == T_U32 ? 4294967295.0 : ldexp(1.0, 8 * (int)type_size[c->t] - 1) - 1.0;
+        const size_t n = c->size / type_size[c->t];
         fprintf(f, "    /begin CHARACTERISTIC %s \"obs_calib_t.%s: firmware/calib.h\"\n"
-                "      VALUE 0x%08lX RL_%s 0 CM_RAW %.17g %.17g\n      SYMBOL_LINK \"%s\" %zu\n"
-                "    /end CHARACTERISTIC\n", c->name, c->path, (unsigned long)(work + c->off),
+                "      %s 0x%08lX RL_%s 0 CM_RAW %.17g %.17g\n      SYMBOL_LINK \"%s\" %zu\n",
+                c->name, c->path, n > 1u ? "VAL_BLK" : "VALUE", (unsigned long)(work + c->off),
                 type_a2l[c->t], lo, hi, a2l_sym_name[A2L_SYM_CAL_WORK], c->off);
+        if (n > 1u) {
+            fprintf(f, "      MATRIX_DIM %zu\n", n);
+        }
+        fputs("    /end CHARACTERISTIC\n", f);
     }
     fputs("  /end MODULE\n/end PROJECT\n", f);
     return ferror(f) ? -1 : 0;

@@ -18,6 +18,7 @@
 #include "bg_task.h"
 #include "crc32.h"
 #include "estimator.h"
+#include "fmapgen.h"
 
 #define TWO_PI 6.283185307179586
 #define TWO_32 4294967296.0
@@ -310,6 +311,8 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     range_t acf_r, fx_r = { 0.0, 0.0 };
     unsigned wm_shift, i;
     can_calib_t cc;
+    static fmap_t fm;   /* 9 KB: not on the stack */
+    double phi_max = 0.0;   /* the flux map's largest |Phi| (calib.h obs_fmap_t), Wb */
 
     memset(c, 0, sizeof *c);
     memset(fs, 0, sizeof *fs);
@@ -346,8 +349,17 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
     fs_y[OBS_LIN_TAS] = &fs->tas;
     fs_y[OBS_LIN_FX] = &fs->fx;
 
-    /* Envelope |id|, |iq| <= I_fs, |wm| <= max_speed, and the full scales of the inputs. */
-    psi_max = p->motor_flux_wb * i_fs + fabs(p->motor_ld_h - p->motor_lq_h) * i_fs * i_fs;
+    /* Envelope |id|, |iq| <= I_fs, |wm| <= max_speed, and the full scales of the inputs; a flux
+     * map's Phi adds to the flux of iq (its edge holds beyond its grid). */
+    if (p->motor_flux_map[0] != '\0') {
+        char why[400];
+        if (fmap_read(p->motor_flux_map, &fm, why, sizeof why) != 0) {
+            return fail(err, errlen, "flux_map: %s", why);
+        }
+        phi_max = fmap_phi_max(&fm, p);
+    }
+    psi_max = (p->motor_flux_wb + phi_max) * i_fs +
+              fabs(p->motor_ld_h - p->motor_lq_h) * i_fs * i_fs;
     tm_max = kt * psi_max;
     w2_max = w_max * w_max;
     fs->id = fs->iq = i_fs;
@@ -417,7 +429,12 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
         to_fixed(kt * (p->motor_ld_h - p->motor_lq_h) * i_fs * i_fs / fs->tm, 31, &c->tm_k_idiq) != 0) {
         return fail(err, errlen, "motor.flux_wb: internal: Tm factors out of range");
     }
-    tm_q = fabs((double)c->tm_k_iq) + fabs((double)c->tm_k_idiq) + 4.0;
+    tm_q = fabs((double)c->tm_k_iq) + fabs((double)c->tm_k_idiq) + 4.0 +
+           ceil(kt * phi_max * i_fs / fs->tm * TWO_31);
+    if (p->motor_flux_map[0] != '\0' &&
+        fmap_compile(&fm, p, i_fs, kt * i_fs / fs->tm * TWO_31, &c->fmap, err, errlen) != 0) {
+        return -1;
+    }
 
     /* a_cf, and the full scale of ax: it covers every acceleration the standstill rule makes
      * (a_cf + 2 r1 moving backwards, a_cf + r1 -+ r0 at rest). */
@@ -566,6 +583,38 @@ static void est_write_c(FILE *f, const obs_est_calib_t *c)
 #undef EK
 }
 
+/* n int16 values as a brace list. */
+static void put_i16s(FILE *f, const int16_t *v, unsigned n)
+{
+    unsigned k;
+    fputs("{", f);
+    for (k = 0; k < n; k++) {
+        fprintf(f, "%s%d", k == 0u ? " " : ", ", (int)v[k]);
+    }
+    fputs(" }", f);
+}
+
+/* The flux map (none: left out, all zeros). */
+static void fmap_write_c(FILE *f, const obs_fmap_t *m)
+{
+    unsigned i;
+    if (m->n_id == 0u) {
+        return;
+    }
+    fprintf(f, "    .fmap = {\n        .n_id = %uu,\n        .n_iq = %uu,\n        .sh = %uu,\n"
+            "        .id_ax = ", (unsigned)m->n_id, (unsigned)m->n_iq, (unsigned)m->sh);
+    put_i16s(f, m->id_ax, m->n_id);
+    fputs(",\n        .iq_ax = ", f);
+    put_i16s(f, m->iq_ax, m->n_iq);
+    fputs(",\n        .phi = {\n", f);
+    for (i = 0; i < m->n_id; i++) {
+        fputs("            ", f);
+        put_i16s(f, m->phi[i], m->n_iq);
+        fputs(",\n", f);
+    }
+    fputs("        },\n    },\n", f);
+}
+
 int calibgen_write_c(FILE *f, const obs_calib_t *c, const obs_scales_t *fs)
 {
     static const char *const lin_names[OBS_LIN_N] = { "a_cf", "Tw", "Tas", "Fx" };
@@ -601,6 +650,7 @@ int calibgen_write_c(FILE *f, const obs_calib_t *c, const obs_scales_t *fs)
     fputs("    .est = {\n", f);
     est_write_c(f, &c->est);
     fputs("    },\n", f);
+    fmap_write_c(f, &c->fmap);
     U(crc32);
 #undef U
 #undef S

@@ -199,7 +199,7 @@ int params_validate(const params_t *p, char *err, size_t errlen)
 
 /* ---- the file ----------------------------------------------------------------------------- */
 
-static char *trim(char *s)
+char *params_trim(char *s)
 {
     char *end;
     while (isspace((unsigned char)*s)) {
@@ -293,21 +293,50 @@ static int key_index(const char *section, const char *key)
     return -1;
 }
 
+/* [motor] flux_map = FILE: FILE from the params file's folder (as given when absolute, or
+ * when the params come from stdin). 0, or -1 with the message in err. */
+static int set_flux_map(const char *val, const char *file, unsigned lineno, params_t *p,
+                        params_src_t *src, char *err, size_t errlen)
+{
+    const char *slash = strrchr(file, '/');
+    int dir = (val[0] != '/' && slash != NULL && strcmp(file, "<stdin>") != 0)
+              ? (int)(slash - file + 1) : 0;
+    int n;
+    if (src->flux_map_line != 0) {
+        err_say(err, errlen, "%s:%u: flux_map: duplicate key (first set on line %u)", file, lineno,
+                src->flux_map_line);
+        return -1;
+    }
+    if (val[0] == '\0') {
+        err_say(err, errlen, "%s:%u: flux_map: missing file name", file, lineno);
+        return -1;
+    }
+    n = snprintf(p->motor_flux_map, sizeof p->motor_flux_map, "%.*s%s", dir, file, val);
+    if (n < 0 || (size_t)n >= sizeof p->motor_flux_map) {
+        err_say(err, errlen, "%s:%u: flux_map: path longer than %d characters", file, lineno,
+                PARAMS_PATH_MAX - 1);
+        return -1;
+    }
+    src->flux_map_line = lineno;
+    return 0;
+}
+
 /* One non-blank line (comment already cut). 0, or -1 with the message in err. */
 static int parse_line(char *s, const char *file, unsigned lineno, char *section, size_t seclen,
-                      params_t *p, unsigned *line, char *err, size_t errlen)
+                      params_t *p, params_src_t *src, char *err, size_t errlen)
 {
+    unsigned *line = src->line;
     char *eq, *key, *val, *end, why[160];
     double v;
     int i;
     if (s[0] == '[') {
         char *close = strchr(s, ']');
-        if (close == NULL || *trim(close + 1) != '\0') {
+        if (close == NULL || *params_trim(close + 1) != '\0') {
             err_say(err, errlen, "%s:%u: %s: a section line is [name] alone", file, lineno, s);
             return -1;
         }
         *close = '\0';
-        key = trim(s + 1);
+        key = params_trim(s + 1);
         if (!section_exists(key)) {
             err_say(err, errlen, "%s:%u: [%s]: unknown section", file, lineno, key);
             return -1;
@@ -321,8 +350,8 @@ static int parse_line(char *s, const char *file, unsigned lineno, char *section,
         return -1;
     }
     *eq = '\0';
-    key = trim(s);
-    val = trim(eq + 1);
+    key = params_trim(s);
+    val = params_trim(eq + 1);
     if (key[0] == '\0') {
         err_say(err, errlen, "%s:%u: =: missing key before '='", file, lineno);
         return -1;
@@ -331,6 +360,9 @@ static int parse_line(char *s, const char *file, unsigned lineno, char *section,
         err_say(err, errlen, "%s:%u: %s: key outside any section (put it under [section])", file,
             lineno, key);
         return -1;
+    }
+    if (strcmp(section, "motor") == 0 && strcmp(key, "flux_map") == 0) {
+        return set_flux_map(val, file, lineno, p, src, err, errlen);
     }
     i = key_index(section, key);
     if (i < 0) {
@@ -397,9 +429,9 @@ int params_load_src(const char *path, params_t *p, params_src_t *src, char *err,
         if (hash != NULL) {
             *hash = '\0';
         }
-        s = trim(buf);
+        s = params_trim(buf);
         if (s[0] != '\0') {
-            rc = parse_line(s, file, lineno, section, sizeof section, p, src->line, err, errlen);
+            rc = parse_line(s, file, lineno, section, sizeof section, p, src, err, errlen);
         }
     }
     if (rc == 0 && ferror(f)) {
@@ -439,7 +471,10 @@ void params_locate(const params_src_t *src, const char *key_why, char *out, size
     const char *colon = strstr(key_why, ": ");
     unsigned line = 0;
     size_t i;
-    if (colon != NULL) {
+    if (colon != NULL && (strncmp(key_why, "flux_map: ", 10) == 0 ||
+                          strncmp(key_why, "motor.flux_map: ", 16) == 0)) {
+        line = src->flux_map_line;
+    } else if (colon != NULL) {
         for (i = 0; i < param_key_count; i++) {
             if (names_key(key_why, (size_t)(colon - key_why), i)) {
                 line = src->line[i];
@@ -480,5 +515,9 @@ void params_print_markdown(FILE *f)
         cell(f, range);
         cell(f, k->doc);
         fputs("|\n", f);
+        if (strcmp(k->section, "motor") == 0 &&
+            (i + 1 == param_key_count || strcmp(param_keys[i + 1].section, "motor") != 0)) {
+            fputs(PARAMS_FLUX_MAP_ROW, f);
+        }
     }
 }

@@ -8,11 +8,22 @@
 
 enum { PK_INT = 1, PK_EVEN = 2, PK_MIN_OPEN = 4, PK_MAX_OPEN = 8 };
 
+#define PARAMS_PATH_MAX 512
+
 typedef struct {
 #define P(sec, key, def, lo, hi, flags, unit, doc) double sec##_##key;
 #include "params_keys.def"
 #undef P
+    /* The one key whose value is a file name, not a number: [motor] flux_map, as a path from
+     * the working directory (the file's value is relative to the params file's folder); ""
+     * for none, the default. */
+    char motor_flux_map[PARAMS_PATH_MAX];
 } params_t;
+
+/* The file-name key's row of the README's key table (params_print_markdown). */
+#define PARAMS_FLUX_MAP_ROW "| motor | flux_map | - | (none) | a file name | the flux map: a CSV " \
+    "id_A,iq_A,psid_Wb,psiq_Wb on a rectangular grid at flux_ref_temp_c, relative to the params " \
+    "file (docs/params.md \"Flux maps\"); none: the constant Ld, Lq |\n"
 
 typedef struct {
     const char *section, *key, *unit, *doc;
@@ -37,7 +48,12 @@ enum {
 typedef struct {
     const char *file;                 /* the path given to params_load_src (not copied) */
     unsigned line[PARAM_KEY_COUNT];
+    unsigned flux_map_line;           /* the line of [motor] flux_map (0: not set) */
 } params_src_t;
+
+/* s without its leading and trailing white space (cut in place): the params file's lines and
+ * the flux map's fields. */
+char *params_trim(char *s);
 
 /* All keys at their defaults. */
 void params_defaults(params_t *p);
