@@ -28,10 +28,10 @@ static int32_t row_at(const int16_t *row, int32_t fj)
     return ((int32_t)row[0] * (ONE_Q15 - fj)) + ((int32_t)row[1] * fj);
 }
 
-q31_t fluxmap_tm_k_iq(const obs_calib_t *c, q15_t id, q15_t iq, int32_t flux_q30)
+q31_t fluxmap_tm_k_iq(const obs_calib_t *c, q15_t id, q15_t iq, q31_t k_magnet)
 {
     const obs_fmap_t *m = &c->fmap;
-    int64_t k = fx_rshr64((int64_t)c->tm_k_iq * flux_q30, 30u);   /* the magnet's part */
+    int64_t k = k_magnet;
     if (m->n_id != 0u) {
         int32_t fi, fj;
         const uint32_t i = axis_cell(m->id_ax, m->n_id, id, &fi);

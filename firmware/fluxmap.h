@@ -8,14 +8,10 @@
 #include "fixed.h"
 #include "calib.h"
 
-/* The magnet's flux as the params give it, in the format of fluxmap_tm_k_iq's flux_q30. */
-#define FLUXMAP_FLUX_NOMINAL ((int32_t)0x40000000)
-
-/* tm_k_iq's factor (calib.h) at the current id, iq (Q15 of FS(i)): the magnet's part
- * tm_k_iq times flux_q30 (the magnet's flux over motor.flux_wb, Q30: FLUXMAP_FLUX_NOMINAL is
- * the params' flux), plus the map's Phi at (id, iq), bilinear in its grid and its edge value
- * beyond it; saturated to Q31. Without a map, tm_k_iq times flux_q30 alone: tm_k_iq itself
- * for FLUXMAP_FLUX_NOMINAL. */
-q31_t fluxmap_tm_k_iq(const obs_calib_t *c, q15_t id, q15_t iq, int32_t flux_q30);
+/* tm_k_iq's factor (calib.h) at the current id, iq (Q15 of FS(i)): the magnet's part k_magnet
+ * (calib tm_k_iq for the params' flux_wb; the flux estimate's factor, tm_k_iq times the flux
+ * over flux_wb, once there is one) plus the map's Phi at (id, iq), bilinear in its grid and
+ * its edge value beyond it; saturated to Q31 (above Q31_MIN). Without a map, k_magnet. */
+q31_t fluxmap_tm_k_iq(const obs_calib_t *c, q15_t id, q15_t iq, q31_t k_magnet);
 
 #endif

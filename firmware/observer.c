@@ -17,7 +17,6 @@
 #define WORD_AFTER(t, a, b) (offsetof(t, b) == (offsetof(t, a) + 4u))
 typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
                                  WORD_AFTER(obs_calib_t, tm_k_iq, tm_k_idiq) &&
-                                 WORD_AFTER(obs_state_t, tm_k_iq, tm_k_idiq) &&
                                  WORD_AFTER(obs_calib_t, w_free, w_still) &&
                                  WORD_AFTER(obs_calib_t, wm_shift, wm_gain) &&
                                  WORD_AFTER(obs_calib_t, fzf_k, fz_sum) &&
@@ -25,7 +24,8 @@ typedef char word_pairs_adjacent[(WORD_AFTER(obs_lin_t, k1, k2) &&
                                  WORD_AFTER(obs_output_t, tw_q31, tas_q31) &&
                                  WORD_AFTER(obs_output_t, vx_q31, status) &&
                                  WORD_AFTER(obs_state_t, theta_hat, jumps) &&
-                                 WORD_AFTER(obs_state_t, e_lim, seed)) ? 1 : -1];
+                                 WORD_AFTER(obs_state_t, e_lim, seed) &&
+                                 WORD_AFTER(obs_state_t, tm_k[0], tm_k[1])) ? 1 : -1];
 
 #define PLL_RELOCK_JUMPS 8u          /* consecutive jumps that mean a re-referenced sensor */
 #define INV_SQRT3_Q31 1239850262     /* 1/sqrt(3) * 2^31 */
@@ -190,12 +190,6 @@ static inline int64_t vx_forward(const obs_calib_t *c, int64_t vx, q31_t acf, ui
     return vx_next;
 }
 
-/* Tm's factors as the calibration gives them (a refused one's are never read). */
-static void tm_k_from(obs_state_t *s, const obs_calib_t *c)
-{
-    fx_store2(&s->tm_k_iq, &s->tm_k_idiq, c->tm_k_iq, c->tm_k_idiq);
-}
-
 void observer_reset(obs_state_t *s)
 {
     s->xi = 0;
@@ -211,15 +205,17 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
     /* The calibration a refused init points at: no caller can pass it, so step refuses. Never
      * read; not const, so that its zero bytes are RAM (.bss), not flash. */
     static obs_calib_t refused;
-    s->calib = (c != NULL) ? c : &refused;
-    tm_k_from(s, s->calib);
+    observer_set_calib(s, (c != NULL) ? c : &refused);
     observer_reset(s);
 }
 
+/* The torque's factors go back to the calibration's: the flux map's comes again at the next
+ * block's start. */
 void observer_set_calib(obs_state_t *s, const obs_calib_t *c)
 {
     s->calib = c;
-    tm_k_from(s, c);
+    s->tm_k[1] = c->tm_k_idiq;
+    s->tm_k[0] = c->tm_k_iq;
 }
 
 /* observer_step with a calibration init accepted. One body of about 130 lines, longer than the
@@ -282,7 +278,7 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
      * calibration's, or the flux map's factor of iq for this block). */
     iq_q30 = iq * 32768;
     idiq_q30 = id * iq;
-    fx_load2(&s->tm_k_iq, &s->tm_k_idiq, &k1, &k2);
+    fx_load2(&s->tm_k[0], &s->tm_k[1], &k1, &k2);
     tm = q31_from_acc61(((int64_t)k1 * iq_q30) + ((int64_t)k2 * idiq_q30));
 
     /* 2. Speed: the type-2 PLL on theta_m, in turn32 (angle) and turn32 per sample (speed). */

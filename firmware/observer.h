@@ -69,9 +69,10 @@ typedef struct {
                                    aligned: the common path stores both in one STRD) */
     uint32_t e_lim;             /* jump threshold in use: e_jump when locked, 0 while seeding */
     uint32_t seed;              /* OBS_SEED_*: where the two-sample start of the PLL is */
-    q31_t tm_k_iq, tm_k_idiq;   /* Tm's factors (calib.h) in use: the calibration's, but for
-                                   the factor of iq the background may set per block
-                                   (observer_set_tm_k_iq: the flux map, firmware/fluxmap.h) */
+    /* Tm's two factors, read as one LDRD: calib tm_k_iq and tm_k_idiq at init; the PWM task
+     * rewrites tm_k[0] at a block's start (observer_set_torque_k: the flux map's factor of iq,
+     * firmware/fluxmap.h) */
+    q31_t tm_k[2];
     const obs_calib_t *calib;   /* the calibration observer_init accepted (else a dummy) */
 } obs_state_t;
 
@@ -89,11 +90,13 @@ void observer_reset(obs_state_t *s);
 void observer_set_calib(obs_state_t *s, const obs_calib_t *c);
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
 
-/* From the next step on, Tm's factor of iq is k (calib.h tm_k_iq's format, > Q31_MIN; e.g.
- * fluxmap_tm_k_iq's); init and set_calib make it the calibration's tm_k_iq again (reset keeps it). */
-static inline void observer_set_tm_k_iq(obs_state_t *s, q31_t k)
+/* The torque's factor of iq (calib.h tm_k_iq's format, > Q31_MIN; fluxmap_tm_k_iq's) from the
+ * next step on; init and set_calib make it the calibration's tm_k_iq again (reset keeps it).
+ * Inline: the PWM task calls it at every block's start, on its longest path (a call there
+ * costs 2 instructions more, make bench-target). */
+static inline void observer_set_torque_k(obs_state_t *s, q31_t k_iq)
 {
-    s->tm_k_iq = k;
+    s->tm_k[0] = k_iq;
 }
 
 #endif

@@ -10,6 +10,7 @@
 #include "hal.h"
 #include "hal_host.h"
 #include "params.h"
+#include "plant.h"
 #include "pwm_task.h"
 #include "recording.h"
 #include "testutil.h"
@@ -70,7 +71,7 @@ static int build(const params_t *p, obs_calib_t *c, obs_scales_t *fs)
 /* Tm of the observer's two products (calib.h) with the map's factor of iq, N m. */
 static double tm_fixed(const obs_calib_t *c, const obs_scales_t *fs, q15_t id, q15_t iq)
 {
-    const q31_t k = fluxmap_tm_k_iq(c, id, iq, FLUXMAP_FLUX_NOMINAL);
+    const q31_t k = fluxmap_tm_k_iq(c, id, iq, c->tm_k_iq);
     const int64_t acc = ((int64_t)k * (iq * 32768)) + ((int64_t)c->tm_k_idiq * (id * iq));
     return (double)q31_from_acc61(acc) / 2147483648.0 * fs->tm;
 }
@@ -208,7 +209,7 @@ TEST(fluxmap_of_the_constant_model_is_todays_torque)
             const q15_t id = (q15_t)a, iq = (q15_t)b;
             const int64_t t0 = ((int64_t)c0.tm_k_iq * (iq * 32768)) +
                                ((int64_t)c0.tm_k_idiq * (id * iq));
-            const int64_t t1 = ((int64_t)fluxmap_tm_k_iq(&c1, id, iq, FLUXMAP_FLUX_NOMINAL) *
+            const int64_t t1 = ((int64_t)fluxmap_tm_k_iq(&c1, id, iq, c1.tm_k_iq) *
                                 (iq * 32768)) + ((int64_t)c1.tm_k_idiq * (id * iq));
             const int32_t d = q31_from_acc61(t1) - q31_from_acc61(t0);
             worst = d < 0 ? (d < -worst ? -d : worst) : (d > worst ? d : worst);
@@ -282,13 +283,13 @@ TEST(fluxmap_takes_effect_two_blocks_later)
         const q31_t k = blk < 2u ? c.tm_k_iq
                         : fluxmap_tm_k_iq(&c, seen[(blk - 1u) * BG_TASK_DECIM - 1u].id_q15,
                                           seen[(blk - 1u) * BG_TASK_DECIM - 1u].iq_q15,
-                                          FLUXMAP_FLUX_NOMINAL);
+                                          c.tm_k_iq);
         const int64_t acc = ((int64_t)k * (o->iq_q15 * 32768)) +
                             ((int64_t)c.tm_k_idiq * (o->id_q15 * o->iq_q15));
         CHECK_EQ_INT(o->tm_q31, q31_from_acc61(acc));
     }
     /* and the map's factor differs from the calibration's at these currents */
-    CHECK(fluxmap_tm_k_iq(&c, seen[0].id_q15, seen[0].iq_q15, FLUXMAP_FLUX_NOMINAL) != c.tm_k_iq);
+    CHECK(fluxmap_tm_k_iq(&c, seen[0].id_q15, seen[0].iq_q15, c.tm_k_iq) != c.tm_k_iq);
     (void)remove(map);
     (void)remove(rec);
 }
@@ -403,4 +404,119 @@ TEST(fluxmap_params_key)
     CHECK_EQ_INT(params_load_src(path, &p, &src, err, sizeof err), -1);
     CHECK(strstr(err, ":2: flux_map: unknown key in [sensing]") != NULL);
     (void)remove(path);
+}
+
+/* What the block rate costs on a drive: the plant (its current loop, 1 kHz, the driver's
+ * torque steps) on the built-in profile's first 100 s at 20 kHz with 0.5 A of current noise,
+ * replayed through the PWM task with the saturating map, against the map's torque at every
+ * sample's own current (fluxmap_tm_k_iq then and there: a per-sample lookup). */
+static float drv_t[2000000], drv_e[2000000];
+static unsigned drv_n;
+static const obs_calib_t *drv_c;
+static double drv_fs;
+static void drive_sample(void)
+{
+    const obs_output_t *o = &pwm_task_out;
+    const q31_t k = fluxmap_tm_k_iq(drv_c, o->id_q15, o->iq_q15, drv_c->tm_k_iq);
+    const int64_t acc = ((int64_t)k * (o->iq_q15 * 32768)) +
+                        ((int64_t)drv_c->tm_k_idiq * (o->id_q15 * o->iq_q15));
+    const double t_now = (double)q31_from_acc61(acc) / 2147483648.0 * drv_fs;
+    if (drv_n < 2000000u) {
+        drv_t[drv_n] = (float)t_now;
+        drv_e[drv_n] = (float)((double)o->tm_q31 / 2147483648.0 * drv_fs - t_now);
+        drv_n++;
+    }
+}
+
+static int cmp_float(const void *a, const void *b)
+{
+    const float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+TEST(fluxmap_block_rate_on_a_drive)
+{
+    static obs_calib_t c;
+    static plant_t pl;
+    static float rel[2000000];
+    obs_scales_t fs;
+    params_t p;
+    cycle_t cyc;
+    const motor_t m = { LQ0, 0 };
+    const char *map = test_tmp_path("drv_map.csv"), *rec = test_tmp_path("drv_rec.bin");
+    char err[600];
+    rec_writer_t *w;
+    rec_reader_t *r;
+    double v = 0.0, a = 0.0, t_max = 0.0, sq = 0.0, e_max = 0.0;
+    unsigned k, n = 2000000u, n_rel = 0;
+    params_defaults(&p);
+    p.plant_current_noise_a = 0.5;
+    write_map(map, &p, &m);
+    (void)snprintf(p.motor_flux_map, sizeof p.motor_flux_map, "%s", map);
+    if (build(&p, &c, &fs) != 0 || plant_init(&pl, &p, err, sizeof err) != 0 ||
+        cycle_builtin(&cyc) != 0) {
+        check_fail(__FILE__, __LINE__, "setup: %s", err);
+        return;
+    }
+    w = rec_writer_open(rec, &p, 0, 0.0, NULL, 0, err, sizeof err);
+    CHECK(w != NULL);
+    if (w == NULL) {
+        return;
+    }
+    CHECK_EQ_INT(rec_writer_expect(w, n), 0);
+    for (k = 0; k < n; k++) {
+        obs_sample_t s;
+        plant_truth_t tr;
+        if (plant_outer_due(&pl)) {
+            cycle_eval(&cyc, cycle_start_s(&cyc) + k / p.sensing_pwm_hz, &v, &a);
+        }
+        plant_step(&pl, v, a, &s, &tr);
+        if (rec_write(w, &s, NULL, err, sizeof err) != 0) {
+            check_fail(__FILE__, __LINE__, "%s", err);
+            break;
+        }
+    }
+    cycle_free(&cyc);
+    CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
+    r = rec_open(rec, &p, err, sizeof err);
+    CHECK(r != NULL);
+    if (r == NULL) {
+        return;
+    }
+    drv_n = 0;
+    drv_c = &c;
+    drv_fs = fs.tm;
+    hal_init(&c);
+    pwm_task_init(&c);
+    bg_task_init();
+    pwm_task_set_hook(drive_sample);
+    hal_pwm_task_register(pwm_task_run);
+    hal_host_attach(r);
+    CHECK_EQ_INT(hal_host_run(0, err, sizeof err), 0);
+    pwm_task_set_hook(NULL);
+    rec_close(r);
+    for (k = 0; k < drv_n; k++) {
+        t_max = fmax(t_max, fabs(drv_t[k]));
+        e_max = fmax(e_max, fabs(drv_e[k]));
+        sq += (double)drv_e[k] * (double)drv_e[k];
+    }
+    for (k = 0; k < drv_n; k++) {
+        if (fabs(drv_t[k]) > 0.3 * t_max) {
+            rel[n_rel++] = (float)fabs(drv_e[k] / drv_t[k]);
+        }
+    }
+    qsort(rel, n_rel, sizeof rel[0], cmp_float);
+    CHECK(drv_n == n && n_rel > 1000u);
+    if (n_rel > 0u) {
+        const double med = rel[n_rel / 2u], p99 = rel[(size_t)(0.99 * n_rel)];
+        /* far inside the issue's +-1 % for Tm above 30 % of its maximum */
+        CHECK(med <= 0.001);
+        CHECK(p99 <= 0.005);
+        printf("note: flux map at block rate on a drive (100 s, 20 kHz, max |Tm| %.0f N m): "
+               "|error| RMS %.4f %%, max %.3f %% of max Tm; above 30 %%: median %.4f %%, 99th "
+               "percentile %.3f %%, max %.3f %% of Tm\n", t_max, 100.0 * sqrt(sq / drv_n) / t_max,
+               100.0 * e_max / t_max, 100.0 * med, 100.0 * p99, 100.0 * (double)rel[n_rel - 1u]);
+    }
+    (void)remove(map);
+    (void)remove(rec);
 }

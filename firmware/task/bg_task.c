@@ -31,7 +31,7 @@ void bg_task_run(uint32_t k)
     diag_bg_run(&pwm_task_diag, k, &slot->diag, &pwm_task_slot[(k - 1u) & 1u].diag);
     est_task_run(c, &slot->est);
     if (c != NULL) {
-        slot->tm_k_iq = fluxmap_tm_k_iq(c, dq[0], dq[1], FLUXMAP_FLUX_NOMINAL);
+        slot->tm_k_iq = fluxmap_tm_k_iq(c, dq[0], dq[1], c->tm_k_iq);
     }
 }
 

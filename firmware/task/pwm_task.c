@@ -47,7 +47,7 @@ static void slot_start(uint32_t b)
     task_slot_t *const slot = &pwm_task_slot[b & 1u];
     isr.pos.blk = &slot->diag;
     isr.est = &slot->est;
-    observer_set_tm_k_iq(&state, slot->tm_k_iq);
+    observer_set_torque_k(&state, slot->tm_k_iq);
 }
 
 void pwm_task_init(const obs_calib_t *c)
