@@ -5,10 +5,9 @@
 #include "check.h"
 #include "bg_task.h"
 #include "calibgen.h"
+#include "cli.h"
 #include "fluxmap.h"
 #include "fmapgen.h"
-#include "hal.h"
-#include "hal_host.h"
 #include "params.h"
 #include "plant.h"
 #include "pwm_task.h"
@@ -66,6 +65,31 @@ static int build(const params_t *p, obs_calib_t *c, obs_scales_t *fs)
         check_fail(__FILE__, __LINE__, "calibgen_build: %s", err);
     }
     return rc;
+}
+
+/* The saturating map written to `map` and compiled with p (p's flux_map set to it). */
+static int map_calib(params_t *p, const char *map, obs_calib_t *c, obs_scales_t *fs)
+{
+    const motor_t m = { LQ0, 0 };
+    write_map(map, p, &m);
+    (void)snprintf(p->motor_flux_map, sizeof p->motor_flux_map, "%s", map);
+    return build(p, c, fs);
+}
+
+/* The recording `rec` through the PWM and background tasks as a board runs them
+ * (cli_replay), `hook` after every sample. */
+static void replay_tasks(const char *rec, const params_t *p, const obs_calib_t *c,
+                         pwm_task_hook_fn hook)
+{
+    char err[600];
+    rec_reader_t *r = rec_open(rec, p, err, sizeof err);
+    if (r == NULL) {
+        check_fail(__FILE__, __LINE__, "%s", err);
+        return;
+    }
+    CHECK_EQ_INT(cli_replay(r, c, hook, err, sizeof err), 0);
+    pwm_task_set_hook(NULL);
+    rec_close(r);
 }
 
 /* Tm of the observer's two products (calib.h) with the map's factor of iq, N m. */
@@ -235,16 +259,12 @@ TEST(fluxmap_takes_effect_two_blocks_later)
     static obs_calib_t c;
     obs_scales_t fs;
     params_t p;
-    const motor_t m = { LQ0, 0 };
     const char *map = test_tmp_path("task_map.csv"), *rec = test_tmp_path("task_rec.csv");
     char err[600];
     rec_writer_t *w;
-    rec_reader_t *r;
     unsigned n;
     params_defaults(&p);
-    write_map(map, &p, &m);
-    (void)snprintf(p.motor_flux_map, sizeof p.motor_flux_map, "%s", map);
-    if (build(&p, &c, &fs) != 0) {
+    if (map_calib(&p, map, &c, &fs) != 0) {
         return;
     }
     w = rec_writer_open(rec, &p, 0, 0.0, NULL, 0, err, sizeof err);
@@ -259,21 +279,8 @@ TEST(fluxmap_takes_effect_two_blocks_later)
         CHECK_EQ_INT(rec_write(w, &s, NULL, err, sizeof err), 0);
     }
     CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
-    r = rec_open(rec, &p, err, sizeof err);
-    CHECK(r != NULL);
-    if (r == NULL) {
-        return;
-    }
     n_seen = 0;
-    hal_init(&c);
-    pwm_task_init(&c);
-    bg_task_init();
-    pwm_task_set_hook(keep);
-    hal_pwm_task_register(pwm_task_run);
-    hal_host_attach(r);
-    CHECK_EQ_INT(hal_host_run(0, err, sizeof err), 0);
-    pwm_task_set_hook(NULL);
-    rec_close(r);
+    replay_tasks(rec, &p, &c, keep);
     CHECK_EQ_INT(n_seen, 200);
     for (n = 0; n < n_seen; n++) {
         const unsigned blk = n / BG_TASK_DECIM;
@@ -442,18 +449,14 @@ TEST(fluxmap_block_rate_on_a_drive)
     obs_scales_t fs;
     params_t p;
     cycle_t cyc;
-    const motor_t m = { LQ0, 0 };
     const char *map = test_tmp_path("drv_map.csv"), *rec = test_tmp_path("drv_rec.bin");
-    char err[600];
+    char err[600] = "";
     rec_writer_t *w;
-    rec_reader_t *r;
     double v = 0.0, a = 0.0, t_max = 0.0, sq = 0.0, e_max = 0.0;
     unsigned k, n = 2000000u, n_rel = 0;
     params_defaults(&p);
     p.plant_current_noise_a = 0.5;
-    write_map(map, &p, &m);
-    (void)snprintf(p.motor_flux_map, sizeof p.motor_flux_map, "%s", map);
-    if (build(&p, &c, &fs) != 0 || plant_init(&pl, &p, err, sizeof err) != 0 ||
+    if (map_calib(&p, map, &c, &fs) != 0 || plant_init(&pl, &p, err, sizeof err) != 0 ||
         cycle_builtin(&cyc) != 0) {
         check_fail(__FILE__, __LINE__, "setup: %s", err);
         return;
@@ -478,23 +481,10 @@ TEST(fluxmap_block_rate_on_a_drive)
     }
     cycle_free(&cyc);
     CHECK_EQ_INT(rec_writer_close(w, err, sizeof err), 0);
-    r = rec_open(rec, &p, err, sizeof err);
-    CHECK(r != NULL);
-    if (r == NULL) {
-        return;
-    }
     drv_n = 0;
     drv_c = &c;
     drv_fs = fs.tm;
-    hal_init(&c);
-    pwm_task_init(&c);
-    bg_task_init();
-    pwm_task_set_hook(drive_sample);
-    hal_pwm_task_register(pwm_task_run);
-    hal_host_attach(r);
-    CHECK_EQ_INT(hal_host_run(0, err, sizeof err), 0);
-    pwm_task_set_hook(NULL);
-    rec_close(r);
+    replay_tasks(rec, &p, &c, drive_sample);
     for (k = 0; k < drv_n; k++) {
         t_max = fmax(t_max, fabs(drv_t[k]));
         e_max = fmax(e_max, fabs(drv_e[k]));
