@@ -139,9 +139,9 @@ typedef struct {
  * 2^31 per Wb) over 2^sh; the background evaluates it once per block (firmware/fluxmap.h), and
  * the observer's factor of iq becomes tm_k_iq + Phi for the block after next. n_id = 0: no
  * map, the factor stays tm_k_iq. */
-#define OBS_FMAP_MAX 24u     /* grid points per axis at most */
+#define OBS_FMAP_MAX 32u     /* grid points per axis at most (a 31-point axis: -15 .. 15 steps) */
 typedef struct {
-    uint32_t n_id, n_iq;     /* grid points on the id and iq axes: 0 and 0 (no map), or 2 .. 24 */
+    uint32_t n_id, n_iq;     /* grid points on the id and iq axes: 0 and 0 (no map), or 2 .. 32 */
     uint32_t sh;             /* the entries' shift: Phi in tm_k_iq's unit = phi 2^sh, 0 .. 16 */
     int16_t id_ax[OBS_FMAP_MAX];   /* id of the grid's rows, Q15 of FS(i), strictly ascending */
     int16_t iq_ax[OBS_FMAP_MAX];   /* iq of its columns, likewise */

@@ -348,14 +348,14 @@ TEST(fluxmap_file_errors)
               "4: psid_Wb: 0.071 at id = 0 A is not above 0.08 at id = -100 A (iq = -100 A)");
     map_error(H "-100,-100,0.05,0.03\n-100,100,0.05,0.03\n0,-100,0.071,-0.03\n0,100,0.071,0.03\n",
               "3: psiq_Wb: 0.03 at iq = 100 A is not above 0.03 at iq = -100 A (id = -100 A)");
-    {   /* a 25th value on an axis */
+    {   /* a 33rd value on an axis */
         char text[4096];
         size_t len = (size_t)snprintf(text, sizeof text, "%s", H);
         int k;
-        for (k = 0; k < 25; k++) {
-            len += (size_t)snprintf(text + len, sizeof text - len, "%d,0,0.07,0\n", k * 10 - 240);
+        for (k = 0; k < 33; k++) {
+            len += (size_t)snprintf(text + len, sizeof text - len, "%d,0,0.07,0\n", k * 10 - 320);
         }
-        map_error(text, "26: id_A: a 25th value (0 A): at most 24 per axis");
+        map_error(text, "34: id_A: 0 A is one value more than the 32 an axis may have");
     }
 }
 

@@ -77,8 +77,8 @@ static int note_axis(rows_t *r, unsigned a, char *err, size_t errlen)
         }
     }
     if (n == OBS_FMAP_MAX) {
-        return err_say(err, errlen, "%s:%u: %s: a %uth value (%g A): at most %u per axis",
-                       r->file, lineno, col_name[a], n + 1u, x, OBS_FMAP_MAX);
+        return err_say(err, errlen, "%s:%u: %s: %g A is one value more than the %u an axis "
+                       "may have", r->file, lineno, col_name[a], x, OBS_FMAP_MAX);
     }
     if (n >= 2u && ((x > r->ax[a][n - 1u]) != (r->ax[a][1] > r->ax[a][0]))) {
         return err_say(err, errlen, "%s:%u: %s: %g A after %g A and %g A: the axis is not "
