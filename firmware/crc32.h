@@ -1,6 +1,6 @@
 /* CRC-32 (IEEE 802.3, as zlib): reflected polynomial 0xEDB88320, initial value and final XOR
- * 0xFFFFFFFF. crc32_ieee("123456789", 9) == 0xCBF43926. Bitwise (no table: it runs once, in
- * calib_check, at init). */
+ * 0xFFFFFFFF. crc32_ieee("123456789", 9) == 0xCBF43926. A nibble at a time (a 16-entry
+ * table): calib_check runs it at init and on every calibration the background accepts. */
 #ifndef CRC32_H
 #define CRC32_H
 

@@ -11,14 +11,17 @@ static uint32_t axis_cell(const int16_t *ax, uint32_t n, int32_t x, int32_t *f_q
 {
     uint32_t i = 0u;
     int32_t lo, hi, xc;
+    uint32_t into, span, f;
     while (((i + 2u) < n) && (x >= ax[i + 1u])) {
         i++;
     }
     lo = ax[i];
     hi = ax[i + 1u];
     xc = fx_clamp32(x, lo, hi);
-    /* xc - lo < 2^16, so the dividend is below 2^31 */
-    *f_q15 = (int32_t)(((uint32_t)(xc - lo) << 15u) / (uint32_t)(hi - lo));
+    into = (uint32_t)xc - (uint32_t)lo;   /* < 2^16: the dividend is below 2^31 */
+    span = (uint32_t)hi - (uint32_t)lo;   /* > 0: the axis ascends */
+    f = (into << 15u) / span;
+    *f_q15 = (int32_t)f;
     return i;
 }
 
@@ -36,7 +39,8 @@ q31_t fluxmap_tm_k_iq(const obs_calib_t *c, q15_t id, q15_t iq, q31_t k_magnet)
         int32_t fi, fj;
         const uint32_t i = axis_cell(m->id_ax, m->n_id, id, &fi);
         const uint32_t j = axis_cell(m->iq_ax, m->n_iq, iq, &fj);
-        const int64_t v = ((int64_t)row_at(&m->phi[i][j], fj) * (ONE_Q15 - fi)) +
+        const int64_t wi = (int64_t)ONE_Q15 - fi;
+        const int64_t v = ((int64_t)row_at(&m->phi[i][j], fj) * wi) +
                           ((int64_t)row_at(&m->phi[i + 1u][j], fj) * fi);   /* Q30 of an entry */
         k += fx_rshr64(v, 30u - m->sh);
     }

@@ -34,7 +34,7 @@ nucleo_g474re_DEBUG = $(OPENOCD) -f $(OPENOCD_CFG) >$(BUILD)/$(G474_B)/openocd.l
 nucleo_g474re_FLASH_ORIGIN := 0x08000000
 nucleo_g474re_FLASH_BYTES := 524288
 # 40 KB since the flux map (issue 22: the calibration's table, obs_fmap_t, 2 188 B, and its
-# evaluation, 32 648 B in all); 32 KB before it, 24 KB (issue 4) until the XCP slave (issue
+# evaluation, 32 736 B in all); 32 KB before it, 24 KB (issue 4) until the XCP slave (issue
 # 21: xcp.o 4 064 B of code and constants, board/common/xcp_port.o 1 156 B, FDCAN receive
 # about 300 B, 29 524 B in all). The part has 512 KB.
 nucleo_g474re_IMAGE_BUDGET := 40960
