@@ -9,10 +9,31 @@
  * the member sizes is the offset of crc32 (a negative array size stops the build otherwise). */
 typedef char calib_has_no_padding[(offsetof(obs_calib_t, crc32) ==
                                    2u * 4u + 2u * 8u + OBS_LIN_N * 8u + 28u * 4u +
-                                   sizeof(obs_est_calib_t) + sizeof(obs_flux_calib_t) &&
+                                   sizeof(obs_est_calib_t) + sizeof(obs_flux_calib_t) +
+                                   sizeof(obs_fmap_t) &&
+                                   sizeof(obs_fmap_t) == (3u * 4u) + (OBS_FMAP_MAX * 2u * 2u) +
+                                   (OBS_FMAP_MAX * OBS_FMAP_MAX * 2u) &&
                                    sizeof(obs_lin_t) == 8u &&
                                    (sizeof(obs_est_calib_t) % 4u) == 0u &&
                                    (sizeof(obs_flux_calib_t) % 4u) == 0u) ? 1 : -1];
+
+/* A flux map's axis: n points, strictly ascending (the background divides by their steps). */
+static bool axis_ok(const int16_t *ax, uint32_t n)
+{
+    bool ok = (n >= 2u) && (n <= OBS_FMAP_MAX);
+    uint32_t i;
+    for (i = 1u; ok && (i < n); i++) {
+        ok = ax[i] > ax[i - 1u];
+    }
+    return ok;
+}
+
+/* The flux map: none (both counts 0), or two ascending axes and a shift within range. */
+static bool fmap_ok(const obs_fmap_t *m)
+{
+    return ((m->n_id == 0u) && (m->n_iq == 0u)) ||
+           (axis_ok(m->id_ax, m->n_id) && axis_ok(m->iq_ax, m->n_iq) && (m->sh <= 16u));
+}
 
 /* The fields the diagnosis and the observer's input stage rely on: the params' ranges
  * (params_keys.def) and the derived fields' definitions (calib.h). */
@@ -45,6 +66,7 @@ static uint32_t check_ranges(const obs_calib_t *c)
     if ((c->flux.flux_min <= 0) || (c->flux.flux_max < c->flux.flux_min) || (c->flux.n_est == 0u)) {
         bad = true;
     }
+    if (!fmap_ok(&c->fmap)) { bad = true; }
     return bad ? OBS_ST_CALIB_RANGE : 0u;
 }
 

@@ -1,7 +1,7 @@
 /* CRC-32 (IEEE 802.3, as zlib): reflected polynomial 0xEDB88320, initial value and final XOR
- * 0xFFFFFFFF. crc32_ieee("123456789", 9) == 0xCBF43926. Bitwise (no table: it runs once, in
- * calib_check, at init, and a few bytes per background block in the run-time check,
- * firmware/task/calib_scan.h). */
+ * 0xFFFFFFFF. crc32_ieee("123456789", 9) == 0xCBF43926. A nibble at a time (a 16-entry
+ * table): calib_check runs it at init and on every calibration the background accepts, and
+ * the run-time check (firmware/task/calib_scan.h) a slice per background block. */
 #ifndef CRC32_H
 #define CRC32_H
 

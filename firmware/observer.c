@@ -210,18 +210,13 @@ void observer_init(obs_state_t *s, const obs_calib_t *c)
     observer_reset(s);
 }
 
-/* The torque's factors go back to the calibration's: the flux estimator writes its own again
- * at its next block. */
+/* The torque's factors go back to the calibration's: the block's start hands the flux
+ * estimator's and the flux map's factor of iq in again (pwm_task.c slot_start). */
 void observer_set_calib(obs_state_t *s, const obs_calib_t *c)
 {
     s->calib = c;
     s->tm_k[1] = c->tm_k_idiq;
     s->tm_k[0] = c->tm_k_iq;
-}
-
-void observer_set_torque_k(obs_state_t *s, q31_t k_iq)
-{
-    s->tm_k[0] = k_iq;
 }
 
 /* observer_step with a calibration init accepted. One body of about 130 lines, longer than the
@@ -280,8 +275,8 @@ static inline void step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t
     out->id_q15 = (q15_t)id;
     out->iq_q15 = (q15_t)iq;
 
-    /* Tm (6) from the exact Q30 products iq 2^15 and id iq, Q31 factors: the state's copy,
-     * whose flux factor the flux estimator keeps (observer_set_torque_k). */
+    /* Tm (6) from the exact Q30 products iq 2^15 and id iq, Q31 factors (the state's: the
+     * calibration's, or the block's factor of iq from the flux estimate and the flux map). */
     iq_q30 = iq * 32768;
     idiq_q30 = id * iq;
     fx_load2(&s->tm_k[0], &s->tm_k[1], &k1, &k2);

@@ -95,9 +95,9 @@ typedef struct {
                                    aligned: the common path stores both in one STRD) */
     uint32_t e_lim;             /* jump threshold in use: e_jump when locked, 0 while seeding */
     uint32_t seed;              /* OBS_SEED_*: where the two-sample start of the PLL is */
-    /* Tm's two factors, read as one LDRD: calib tm_k_iq and tm_k_idiq at init; the flux
-     * estimator rewrites tm_k[0] (observer_set_torque_k), one aligned word, so that a read
-     * sees the old factor or the new, never a mix */
+    /* Tm's two factors, read as one LDRD: calib tm_k_iq and tm_k_idiq at init; the PWM task
+     * rewrites tm_k[0] at a block's start (observer_set_torque_k: the flux estimate's and the
+     * flux map's factor of iq, firmware/fluxmap.h) */
     q31_t tm_k[2];
     const obs_calib_t *calib;   /* the calibration observer_init accepted (else a dummy) */
 } obs_state_t;
@@ -114,9 +114,15 @@ void observer_init(obs_state_t *s, const obs_calib_t *c);
 void observer_reset(obs_state_t *s);
 /* Go on with another accepted calibration c (calib_accept), keeping every estimate. */
 void observer_set_calib(obs_state_t *s, const obs_calib_t *c);
-/* The torque's flux factor (calib.h tm_k_iq's format) from now on; called from the background:
- * one aligned 32-bit store, which the interrupt reads whole. */
-void observer_set_torque_k(obs_state_t *s, q31_t k_iq);
 void observer_step(obs_state_t *s, const obs_calib_t *c, const obs_sample_t *in, obs_output_t *out);
+
+/* The torque's factor of iq (calib.h tm_k_iq's format, > Q31_MIN; fluxmap_tm_k_iq's) from the
+ * next step on; init and set_calib make it the calibration's tm_k_iq again (reset keeps it).
+ * Inline: the PWM task calls it at every block's start, on its longest path (a call there
+ * costs 2 instructions more, make bench-target). */
+static inline void observer_set_torque_k(obs_state_t *s, q31_t k_iq)
+{
+    s->tm_k[0] = k_iq;
+}
 
 #endif

@@ -3,6 +3,7 @@
 
 #include <stddef.h>
 #include "calib_scan.h"
+#include "fluxmap.h"
 #include "pwm_task.h"
 
 /* The diagnosis' part of a slot holds one block of samples (diag.h). */
@@ -63,10 +64,12 @@ void bg_task_run(uint32_t k)
 {
     task_slot_t *const slot = &pwm_task_slot[k & 1u];
     const obs_calib_t *const c = pwm_task_calib();
+    const int16_t *const dq = slot->diag.log[DIAG_BLOCK - 1u].dq;   /* the block's last id, iq */
     diag_bg_run(&pwm_task_diag, k, &slot->diag, &pwm_task_slot[(k - 1u) & 1u].diag);
     if (c != NULL) {   /* refused at run time the estimators rest with the rest */
+        const q31_t k_flux = est_task_state()->flux.k;   /* 0: the params' flux */
         est_task_run(c, &slot->est);
-        pwm_task_set_torque_k(est_task_state()->flux.k);
+        slot->tm_k_iq = fluxmap_tm_k_iq(c, dq[0], dq[1], (k_flux != 0) ? k_flux : c->tm_k_iq);
     }
     calib_watch();
 }

@@ -46,11 +46,14 @@ static volatile uint32_t refusals;
 static const obs_calib_t *home;   /* the calibration init accepted (a board's flash page) */
 static uint32_t est_on;           /* est_task_init's answer for it */
 
-/* Block b's slot becomes the current one. */
+/* Block b's slot becomes the current one, and the torque's factor of iq the background
+ * left in it (the flux map at block b - 2's last current) the observer's. */
 static void slot_start(uint32_t b)
 {
-    isr.pos.blk = &pwm_task_slot[b & 1u].diag;
-    isr.est = &pwm_task_slot[b & 1u].est;
+    task_slot_t *const slot = &pwm_task_slot[b & 1u];
+    isr.pos.blk = &slot->diag;
+    isr.est = &slot->est;
+    observer_set_torque_k(&state, slot->tm_k_iq);
 }
 
 void pwm_task_init(const obs_calib_t *c)
@@ -67,6 +70,7 @@ void pwm_task_init(const obs_calib_t *c)
     for (i = 0u; i < 2u; i++) {
         est_task_slot_reset(ok, &pwm_task_slot[i].est);
         diag_blk_reset(&pwm_task_slot[i].diag);
+        pwm_task_slot[i].tm_k_iq = (ok != NULL) ? ok->tm_k_iq : 0;
     }
     slot_start(0u);
     isr.pos.phase = 0u;
@@ -101,6 +105,7 @@ static void calib_swap(const obs_calib_t *c, uint32_t b)
     } else {
         diag_note(&pwm_task_diag, (isr.calib == NULL) ? OBS_ST_CALIB_FALLBACK : 0u);
         observer_set_calib(&state, c);
+        pwm_task_slot[b & 1u].tm_k_iq = c->tm_k_iq;   /* not the old calibration's map, from run b - 2 */
         diag_set_calib(&pwm_task_diag, c);
         isr.calib = c;
         isr.est_enabled = est_on;
@@ -138,13 +143,6 @@ void pwm_task_run(void)
             est_task_volt(t.est, in.theta_cnt, &pwm_task_out);
         }
         isr.pos.phase = t.pos.phase + 1u;
-    }
-}
-
-void pwm_task_set_torque_k(q31_t k_iq)
-{
-    if (k_iq != 0) {
-        observer_set_torque_k(&state, k_iq);
     }
 }
 
