@@ -10,11 +10,14 @@
 /* Series brake blending (brake_blending = 1): the friction brakes act only while the
  * regeneration brakes at a limit, the force m regen_decel (at the estimated mass) or the power
  * regen_power, each less the margin. fd is the block's drive force (F), v the fused speed (V);
- * the power compares as -fd v (F V = Q24 W), without a division. */
+ * the power compares as -fd v (F V = Q24 W), without a division. The limits are the torque
+ * request's, which the inverter's controller turns into current with the params' motor: a hot
+ * magnet or a saturated q axis reaches them with less regeneration than they say, by the
+ * params' torque per the estimated one (to_cmd). */
 uint32_t est_regen_at_limit(const est_state_t *s, const obs_est_calib_t *c, int32_t fd, int32_t v)
 {
     int32_t f_lim = est_mulk(s->mass.m, c->regen_m);
-    int32_t fb = q31_sat(-(int64_t)fd);
+    int32_t fb = q31_sat(fx_asr64(-(int64_t)fd * s->brake.to_cmd, 29u));
     uint32_t at = 0u;
     if ((f_lim > 0) && (fb >= f_lim)) {
         at = 1u;

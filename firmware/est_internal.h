@@ -16,6 +16,7 @@
 #define EST_ONE_Q24 0x1000000      /* 1 in Q24 (1 m/s^2 in A) */
 #define EST_ONE_Q28 0x10000000     /* 1 in Q28 */
 #define EST_ONE_Q30 0x40000000     /* 1 in Q30 */
+#define EST_ONE_Q29 0x20000000     /* 1 in Q29 */
 /* 2^32: the fused speed (Q48) and the disturbance (Q56) over V and A; fx_hi32 goes back */
 #define EST_WIDE 0x100000000LL
 #define EST_WIDE_SH 32u

@@ -58,6 +58,7 @@ void estimator_reset(est_state_t *s, const obs_calib_t *cal)
     bk->x2_0 = 0;
     bk->x2_k = 0;
     bk->bx = 0;
+    bk->to_cmd = EST_ONE_Q29;
     bk->braking = 0u;
     x->slip = 0u;
     t->spin = 0u;
@@ -190,6 +191,8 @@ void estimator_block(est_state_t *s, const obs_calib_t *cal, est_acc_t *acc, est
 {
     int32_t tm_sum = acc->tm;
     acc->tm = 0;
+    s->brake.to_cmd = (acc->tm_k > 0) ? q31_sat(((int64_t)cal->tm_k_iq * EST_ONE_Q29) / acc->tm_k)
+                                      : EST_ONE_Q29;
     if (s->ok != 0u) {
         const int32_t k_was = s->flux.k;
         block_run(s, &cal->est, tm_sum, acc->wm, acc->brake, acc->theta, r);

@@ -57,6 +57,10 @@ typedef struct {
     obs_sample_t vs;
     q15_t v_id, v_iq;
     int32_t v_wm;
+    /* Tm's factor of iq in this slot's block (observer tm_k[0], set at the block's start): the
+     * background, done with block k, leaves block k + 2's there (bg_task.c: the flux estimate's
+     * and the flux map's at block k's last current); 0: none (the params') */
+    q31_t tm_k;
 } est_acc_t;
 
 /* One block's results, in the output formats (Q31 of the full scales, calib --signals): the
@@ -137,6 +141,8 @@ typedef struct {
     uint32_t braking, hold;      /* braking; blocks mass and grade still wait after it */
     int64_t x2_lp;               /* x2 low-passed over distance, Q56 */
     int32_t x2_0, x2_k, bx;      /* A: x2 and its slope per X0 at the brake; Q16 m since */
+    int32_t to_cmd;              /* Q29: the params' torque per the block's, tm_k_iq / acc tm_k
+                                    (est_regen_at_limit) */
 } est_brake_t;
 
 /* The tyre's slip (est_slip.c) and a launch's spin. */

@@ -98,7 +98,8 @@ static rec_reader_t *hold_zero_current(void)
     params_t p;
     rec_writer_t *w;
     rec_reader_t *r;
-    obs_sample_t s = { 2048u, 2048u, 2048u, 100u, 0u };
+    obs_sample_t s = { .ia_cnt = 2048u, .ib_cnt = 2048u, .ic_cnt = 2048u, .theta_cnt = 100u,
+                       .three_phase = 0u, .winding_c16 = INT16_MIN };
     params_defaults(&p);
     w = rec_writer_open(path, &p, 0, 0.0, NULL, 0, err, sizeof err);
     CHECK(w != NULL);

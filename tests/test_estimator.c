@@ -27,6 +27,7 @@ typedef struct {
     double m, grade, fbrake, v, a, t;
     double x_wheel;     /* m the wheel has rolled (its angle, as the rotor's sensor counts it) */
     double tm_bias;     /* N m added to the torque the estimator sees (a model error) */
+    double tm_k;        /* the block's factor of iq per the params' (est_acc_t tm_k; 0: none) */
     double wheel_extra; /* m/s added to the wheel speed it sees (spin) */
     double (*wm_err)(double t); /* rad/s the rotor speed it sees is off at time t (the PLL's
                                    error; the angle stays exact); NULL: none */
@@ -70,6 +71,7 @@ static void bench_block(bench_t *b, double tm)
     double dm = p->vehicle_inertia_total_kgm2 * gr / (rw * rw);
     double ts = 1.0 / p->sensing_pwm_hz;
     est_acc_t acc = { .tm = 0, .wm = 0, .brake = EST_BRAKE_UNKNOWN, .theta = 0u };
+    acc.tm_k = (q31_t)floor(b->tm_k * b->c.tm_k_iq);
     unsigned i;
     for (i = 0; i < 20u; i++) {
         obs_output_t o;
@@ -835,27 +837,21 @@ static void blending_case(void (*tweak)(params_t *), double *grade_err, double *
     CHECK(b.v > 5.0);
 }
 
-TEST(estimator_brake_blending)
+/* Braking with 2 kN of friction on top of regeneration at frac of the force limit (series
+ * blending), from 25 m/s down to 8 m/s; tm_k: the blocks' factor of iq per the params' (0:
+ * none). The brake force's RMS error per 2 kN from 0.3 s after the press; flags: the last
+ * block's status. */
+static double limit_case(double frac, double tm_k, uint32_t *flags)
 {
     static bench_t b;
-    double grade_err, fb_max, sq = 0.0, fb_lim, t0;
+    double sq = 0.0, t0, fb_lim;
     unsigned n = 0;
-    blending_case(NULL, &grade_err, &fb_max);   /* no blending: frozen, read as a brake */
-    printf("note: regeneration alone, no blending: grade %.2f deg off, brake up to %.0f N\n",
-           grade_err / DEG, fb_max);
-    CHECK(grade_err > 0.025);
-    CHECK(fb_max > 300.0);
-    blending_case(blend, &grade_err, &fb_max);
-    printf("note: the same with blending: grade %.3f deg off, brake up to %.0f N\n",
-           grade_err / DEG, fb_max);
-    CHECK(grade_err < 0.3 * DEG);
-    CHECK(fb_max == 0.0);
-    /* at the regeneration's force limit, the friction brakes on top */
     bench_init(&b, 1450.0, blend);
     drive_to(&b, 25.0, 90.0);
+    b.tm_k = tm_k;
     b.brake = EST_BRAKE_PRESSED;
     b.fbrake = 2000.0;
-    fb_lim = 1.5 * b.m;
+    fb_lim = frac * 1.5 * b.m;
     t0 = b.t;
     while (b.v > 8.0) {
         double tm = -fb_lim * b.p.vehicle_wheel_radius_m / b.p.vehicle_gear_ratio +
@@ -867,10 +863,46 @@ TEST(estimator_brake_blending)
             n++;
         }
     }
-    printf("note: at the limit: brake %.1f %% RMS of %.0f N\n", 100.0 * sqrt(sq / n) / b.fbrake,
-           b.fbrake);
-    CHECK((b.out.flags & OBS_ST_BRAKING) != 0u);
-    CHECK(n > 1000u && sqrt(sq / n) < 0.08 * b.fbrake);
+    CHECK(n > 1000u);
+    *flags = b.out.flags;
+    return sqrt(sq / n) / b.fbrake;
+}
+
+TEST(estimator_brake_blending)
+{
+    double grade_err, fb_max, fb_rms;
+    uint32_t flags;
+    blending_case(NULL, &grade_err, &fb_max);   /* no blending: frozen, read as a brake */
+    printf("note: regeneration alone, no blending: grade %.2f deg off, brake up to %.0f N\n",
+           grade_err / DEG, fb_max);
+    CHECK(grade_err > 0.025);
+    CHECK(fb_max > 300.0);
+    blending_case(blend, &grade_err, &fb_max);
+    printf("note: the same with blending: grade %.3f deg off, brake up to %.0f N\n",
+           grade_err / DEG, fb_max);
+    CHECK(grade_err < 0.3 * DEG);
+    CHECK(fb_max == 0.0);
+    /* at the regeneration's force limit, the friction brakes on top */
+    fb_rms = limit_case(1.0, 0.0, &flags);
+    printf("note: at the limit: brake %.1f %% RMS of 2000 N\n", 100.0 * fb_rms);
+    CHECK((flags & OBS_ST_BRAKING) != 0u);
+    CHECK(fb_rms < 0.08);
+}
+
+/* Series blending with a hot magnet (flux 12 % low, the torque's factor of iq 0.88 of the
+ * params'): the controller turns the limit's torque request into current at the params' flux,
+ * so the friction brakes on top once the regeneration is 0.88 of the limit. The estimator,
+ * told the block's factor (est_acc_t tm_k), sees the limit there and the friction behind it;
+ * without it (factor 0: the params') the regeneration seems below its limit and the friction
+ * is not admitted. */
+TEST(estimator_brake_blending_hot_magnet)
+{
+    uint32_t flags;
+    double told = limit_case(0.88, 0.88, &flags), untold = limit_case(0.88, 0.0, &flags);
+    printf("note: hot magnet at the limit: brake %.1f %% RMS told the factor, %.1f %% not\n",
+           100.0 * told, 100.0 * untold);
+    CHECK(told < 0.08);
+    CHECK(untold > 0.5);
 }
 
 /* The grade under the brake, carried on along its slope: a ramp from 0 to 6 % over 400 m (the

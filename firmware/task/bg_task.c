@@ -67,9 +67,10 @@ void bg_task_run(uint32_t k)
     const int16_t *const dq = slot->diag.log[DIAG_BLOCK - 1u].dq;   /* the block's last id, iq */
     diag_bg_run(&pwm_task_diag, k, &slot->diag, &pwm_task_slot[(k - 1u) & 1u].diag);
     if (c != NULL) {   /* refused at run time the estimators rest with the rest */
-        const q31_t k_flux = est_task_state()->flux.k;   /* 0: the params' flux */
+        q31_t k_flux;
         est_task_run(c, &slot->est);
-        slot->tm_k_iq = fluxmap_tm_k_iq(c, dq[0], dq[1], (k_flux != 0) ? k_flux : c->tm_k_iq);
+        k_flux = est_task_state()->flux.k;   /* 0: the params' flux */
+        slot->est.acc.tm_k = fluxmap_tm_k_iq(c, dq[0], dq[1], (k_flux != 0) ? k_flux : c->tm_k_iq);
     }
     calib_watch();
 }

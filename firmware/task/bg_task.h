@@ -40,8 +40,6 @@
 typedef struct {
     est_task_slot_t est;
     diag_blk_t diag;
-    q31_t tm_k_iq;   /* Tm's factor of iq for block k + 2 (the PWM task sets it at that block's
-                        start, observer_set_torque_k): fluxmap_tm_k_iq at block k's last current */
 } task_slot_t;
 #define TASK_SLOT_ALIGN EST_TASK_SLOT_ALIGN
 

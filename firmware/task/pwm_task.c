@@ -53,7 +53,7 @@ static void slot_start(uint32_t b)
     task_slot_t *const slot = &pwm_task_slot[b & 1u];
     isr.pos.blk = &slot->diag;
     isr.est = &slot->est;
-    observer_set_torque_k(&state, slot->tm_k_iq);
+    observer_set_torque_k(&state, slot->est.acc.tm_k);
 }
 
 void pwm_task_init(const obs_calib_t *c)
@@ -70,7 +70,7 @@ void pwm_task_init(const obs_calib_t *c)
     for (i = 0u; i < 2u; i++) {
         est_task_slot_reset(ok, &pwm_task_slot[i].est);
         diag_blk_reset(&pwm_task_slot[i].diag);
-        pwm_task_slot[i].tm_k_iq = (ok != NULL) ? ok->tm_k_iq : 0;
+        pwm_task_slot[i].est.acc.tm_k = (ok != NULL) ? ok->tm_k_iq : 0;
     }
     slot_start(0u);
     isr.pos.phase = 0u;
@@ -105,7 +105,7 @@ static void calib_swap(const obs_calib_t *c, uint32_t b)
     } else {
         diag_note(&pwm_task_diag, (isr.calib == NULL) ? OBS_ST_CALIB_FALLBACK : 0u);
         observer_set_calib(&state, c);
-        pwm_task_slot[b & 1u].tm_k_iq = c->tm_k_iq;   /* not the old calibration's map, from run b - 2 */
+        pwm_task_slot[b & 1u].est.acc.tm_k = c->tm_k_iq;   /* not the old calibration's map, from run b - 2 */
         diag_set_calib(&pwm_task_diag, c);
         isr.calib = c;
         isr.est_enabled = est_on;
