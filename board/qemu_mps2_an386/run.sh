@@ -64,7 +64,10 @@ stat() { sed -n "s/.* $1=\([0-9]*\).*/\1/p" "$dir/stats" | head -n 1; }
 
 # shellcheck disable=SC2086
 "$H/target" pack $P --in "$rec" --out "$dir/samples" || die "target pack failed"
-n=$(($(wc -c <"$dir/samples") / 12))
+# the sizes as the C has them: a packed sample (host_sim/io/target_io.h), messages a CAN cycle
+sample_bytes=$(sed -n 's/^#define TARGET_SAMPLE_BYTES \([0-9]*\)u.*/\1/p' host_sim/io/target_io.h)
+can_msgs=$(sed -n 's/^#define CAN_N_MSGS \([0-9]*\)u.*/\1/p' firmware/comm/can_msg.h)
+n=$(($(wc -c <"$dir/samples") / sample_bytes))
 
 case $mode in
 replay)
@@ -172,7 +175,7 @@ flood)
         die "the CAN capture under the flood does not decode cleanly (a cycle lost or damaged)"
     cmp "$dir/can.log" "$dir/host_can.log" || die "the image's CAN frames under the flood differ from build/host/replay --can-log's"
     cycles=$(( (n + $(stat can_period) - 1) / $(stat can_period) ))
-    [ "$(wc -l <"$dir/can.log")" -eq $((cycles * 6)) ] || die "$(wc -l <"$dir/can.log") frames, want $cycles cycles of 6"
+    [ "$(wc -l <"$dir/can.log")" -eq $((cycles * can_msgs)) ] || die "$(wc -l <"$dir/can.log") frames, want $cycles cycles of $can_msgs"
     for s in can_overrun bg_overruns; do
         [ "$(stat $s)" = 0 ] || die "$s=$(stat $s) under the flood"
     done
@@ -181,7 +184,7 @@ flood)
     # loop takes to stop the timer): STARVED_MAX, the same run's without the flood
     [ "$(stat starved_run)" -le "${STARVED_MAX:-0}" ] || die "starved_run=$(stat starved_run) under the flood, ${STARVED_MAX:-0} without"
     [ "$(stat bg_blocks)" -eq $((n / 20)) ] || die "bg_blocks=$(stat bg_blocks), want $((n / 20))"
-    echo "flood: $n samples, $cycles CAN cycles ($((cycles * 6)) frames) equal to build/host/replay --can-log's, bg_blocks=$(stat bg_blocks) bg_overruns=0 can_overrun=0 starved_run=$(stat starved_run) (without the flood ${STARVED_MAX:-0})"
+    echo "flood: $n samples, $cycles CAN cycles ($((cycles * can_msgs)) frames) equal to build/host/replay --can-log's, bg_blocks=$(stat bg_blocks) bg_overruns=0 can_overrun=0 starved_run=$(stat starved_run) (without the flood ${STARVED_MAX:-0})"
     ;;
 rx)
     # The image given the frames of the candump log $RX (a master's script for this image's
