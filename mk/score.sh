@@ -22,7 +22,10 @@ one() {
     mkdir -p "$d" || return 1
     echo "  SCORE   $n -> $d"
     grep -q '^brake_blending *= *1' "$p" || { echo "score: $p: brake_blending = 1 missing" >&2; return 1; }
-    sed 's/^brake_blending *= *1/brake_blending = 0/' "$p" >"$d/unknown.params" || return 1
+    # the copy lives in $d: a file it names (flux_map) by its path from the original's folder
+    pd=$(cd "$(dirname "$p")" && pwd) || return 1
+    sed -e 's/^brake_blending *= *1/brake_blending = 0/' \
+        -e "s|^flux_map *= *\([^/ ][^ ]*\)|flux_map = $pd/\1|" "$p" >"$d/unknown.params" || return 1
     "$host/plant" --params "$p" $(echo "$a" | sed 's/=/ /') --out "$d/plant.bin" 2>"$d/plant.txt" ||
         { echo "score: $n: plant failed (see $d/plant.txt)"; return 1; }
     for b in known unknown; do
