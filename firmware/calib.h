@@ -160,7 +160,8 @@ typedef struct {
     est_k_t ld;              /* L per I: Ld 2^8 */
     int32_t w_gate;          /* wm_q31: the estimate updates at |wm| >= this (back-EMF dominates) */
     int32_t flux0;           /* L: flux_wb, the params' flux at flux_ref_temp_c */
-    int32_t flux_min, flux_max;  /* L: the estimate's bounds (the torque's factor stays in Q31) */
+    int32_t flux_min;        /* L: a sample's lower bound (its upper: 2 flux0 - flux_min) */
+    int32_t flux_max;        /* L: the torque's flux at most (its factor stays in Q31) */
     uint32_t g_min;          /* Q32: the filter's gain once settled, 1 / (flux_filter_s blocks/s) */
     uint32_t n_est;          /* updates until OBS_ST_FLUX_EST (flux_settle_s of them) */
     est_k_t tm_k;            /* tm_k_iq per L: tm_k_iq / flux0 */

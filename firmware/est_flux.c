@@ -110,7 +110,9 @@ void est_flux_step(est_flux_t *f, const obs_calib_t *cal, const est_acc_t *a, es
     const obs_sample_t *s = &a->vs;
     if ((s->has_v != 0u) && (s->vdc_cnt != 0u) && fx_outside(a->v_wm, (uint32_t)c->w_gate)) {
         uint32_t g = c->g_min;
-        int32_t x = fx_clamp32(flux_sample(cal, a), c->flux_min, c->flux_max);
+        /* a sample's sanity bounds, 0.5 .. 1.5 flux0, not the torque's room: clipping noisy
+         * samples there biased the mean (a 6-pole motor's room is 0.16 %: 2 % low) */
+        int32_t x = fx_clamp32(flux_sample(cal, a), c->flux_min, (2 * c->flux0) - c->flux_min);
         f->last = x;
         if (f->n < c->n_est) {
             f->n++;
@@ -130,7 +132,7 @@ void est_flux_step(est_flux_t *f, const obs_calib_t *cal, const est_acc_t *a, es
     f->k_next = 0;
     if (f->n >= c->n_est) {
         flux = fx_hi32(f->x);
-        f->k_next = est_mulk(flux, c->tm_k);
+        f->k_next = est_mulk((flux < c->flux_max) ? flux : c->flux_max, c->tm_k);
         r->status |= OBS_ST_FLUX_EST;
     }
     r->flux_q31 = est_mulk(flux, c->o_flux);
