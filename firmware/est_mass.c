@@ -19,18 +19,34 @@ void est_set_mass(est_mass_t *x, const obs_est_calib_t *c)
     x->ratio = q31_sat(((int64_t)x->mm * EST_ONE_Q28) / x->m);
 }
 
+/* A change of the torque's scale by this share of itself or more (1 / EST_RESCALE_FULL, 5 %)
+ * reopens the mass covariance to its start; a smaller one in proportion to its square. */
+#define EST_RESCALE_FULL 20
+
 /* The torque's scale goes from k_was to k_now (the flux estimate's first value): the mass so far
  * was read at the old scale, which goes 1:1 into it, so x1 = m0 / (m + dm) follows as k_was /
  * k_now; the recent means restart and the updates wait as after a brake, while the window
- * still holds forces of the old scale. */
+ * still holds forces of the old scale. What the division does not carry (the grade learned at
+ * the old scale, the reluctance torque that the flux does not scale) is a share of the change:
+ * the covariance reopens by the change's square (a hot magnet's 10 % fully, a nominal one's
+ * 0.4 % by 0.6 % of its start, which kept the mass learned at the launch). */
 void est_mass_rescale(est_state_t *s, const obs_est_calib_t *c, int32_t k_was, int32_t k_now)
 {
     est_mass_t *x = &s->mass;
+    int64_t d = (int64_t)k_now - k_was;
+    int32_t share = EST_ONE_Q30, p;
+    d = (d < 0) ? -d : d;
+    if ((d * EST_RESCALE_FULL) < k_was) {   /* below k_was < 2^31: the quotient is Q30 */
+        share = (int32_t)(((d * EST_RESCALE_FULL) * EST_ONE_Q30) / k_was);
+    }
+    p = fx_mul_asr_sat(c->p1_init, fx_mul_asr_sat(share, share, EST_Q30_SH), EST_Q30_SH);
     x->x1 = fx_clamp32(q31_sat(((int64_t)x->x1 * k_was) / k_now), c->x1_min, c->x1_max);
     est_set_mass(x, c);
     est_set_grade(x, c);
     x->fresh = 1u;
-    x->p1 = c->p1_init;
+    if (p > x->p1) {
+        x->p1 = p;
+    }
     s->brake.hold = c->hold_blocks;
 }
 

@@ -224,3 +224,29 @@ TEST(flux_gated_and_without_voltages)
     CHECK_EQ_INT(g.f.k, 0);
     CHECK_NEAR(flux_out(&g), g.p.motor_flux_wb, 1e-6);
 }
+
+/* The first estimate's rescale (est_mass.c est_mass_rescale) on the estimator as reset: M =
+ * m + dm goes with the torque's scale, k_now / k_was, and the mass covariance reopens by the
+ * change's square over 5 % squared of its start, fully from 5 % on, never below what it was:
+ * hand-derived, 1 % -> (0.01 / 0.05)^2 = 0.04 of mass_cov_init, 10 % -> all of it. */
+TEST(flux_first_estimate_rescales_the_mass)
+{
+    static est_state_t s;
+    rig_t g;
+    const double cases[3][2] = { { 1.01, 0.04 }, { 0.90, 1.0 }, { 1.004, 0.0064 } };
+    unsigned i;
+    rig_init(&g, NULL);
+    for (i = 0; i < 3u; i++) {
+        const obs_est_calib_t *c = &g.c.est;
+        const int32_t k_was = 1 << 29;
+        const int32_t k_now = (int32_t)lround(cases[i][0] * (double)k_was);
+        double mm_before, p_small = (double)c->p1_init / 1000.0;
+        estimator_init(&s, &g.c);
+        s.mass.p1 = (int32_t)p_small;
+        mm_before = (double)s.mass.mm;
+        est_mass_rescale(&s, c, k_was, k_now);
+        CHECK_NEAR((double)s.mass.mm / mm_before, cases[i][0], 2e-6);
+        CHECK_NEAR((double)s.mass.p1 / (double)c->p1_init, fmax(cases[i][1], 0.001), 1e-6);
+        CHECK_EQ_INT(s.brake.hold, c->hold_blocks);
+    }
+}
