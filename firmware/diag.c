@@ -20,6 +20,7 @@
  * fields"): each is derived here from fields that exist. */
 #define OC_FRAC_Q15   29491   /* overcurrent limit: 0.9 of the current full scale */
 #define IMIN_Q15      983     /* open-phase and stuck tests need >= 3 % of full scale */
+#define STUCK_SAMPLES 8u      /* the stuck test's turn must hold this many samples */
 #define ADC_FLOOR_LSB 3u      /* current thresholds never below 3 ADC LSB (quantisation) */
 #define JUMP_COUNTS   8u      /* angle second difference: 8 sensor counts ... */
 #define JUMP_MIN      0x400000u   /* ... but never below 1/1024 turn (4 counts of 12 bits) */
@@ -197,6 +198,9 @@ void diag_reset(diag_state_t *s)
     s->stuck_ref = false;
     s->stuck_d = 0;
     s->stuck_q = 0;
+    s->stuck_pd = 0;
+    s->stuck_pq = 0;
+    s->stuck_n = 0u;
     s->run_block = 0u;
     s->isum_prior = 0u;
     s->bg_cnt = UINT32_MAX;   /* no previous sample: no count is still */
@@ -771,9 +775,12 @@ static bool check_stuck(diag_state_t *s, bool ref, int32_t id, int32_t iq, uint3
 {
     if (s->stuck_mode > 1u) {
         /* too coarse a sensor for this test */
-    } else if (!ref) {
+    } else if (!ref || ((((int64_t)s->stuck_pd * id) + ((int64_t)s->stuck_pq * iq)) < 0)) {
+        /* a start, or the vector reversed from one sample to the next: a torque reversed
+         * through zero, not a turn (90 electrical degrees a sample: 31 400 rad/s at 20 kHz) */
         s->stuck_d = id;
         s->stuck_q = iq;
+        s->stuck_n = 0u;
     } else {
         /* id, iq and the held vector are the observer's Q15 values, |x| <= 2^15: each product
          * is at most 2^30, the cross product fits signed 32 bits; the dot product may reach
@@ -782,9 +789,18 @@ static bool check_stuck(diag_state_t *s, bool ref, int32_t id, int32_t iq, uint3
         const int64_t dot = ((int64_t)s->stuck_d * id) + ((int64_t)s->stuck_q * iq);
         const int64_t across = (cross < 0) ? -(int64_t)cross : (int64_t)cross;
         if (((s->stuck_mode == 0u) && (across > dot)) || (dot < 0)) {
-            *lat |= OBS_ST_FAULT_ANGLE_STUCK;
+            /* a turning rotor keeps it turned; a torque step's spiral through zero falls
+             * below imin (the reference dropped) within a few samples */
+            s->stuck_n++;
+            if (s->stuck_n >= STUCK_SAMPLES) {
+                *lat |= OBS_ST_FAULT_ANGLE_STUCK;
+            }
+        } else {
+            s->stuck_n = 0u;
         }
     }
+    s->stuck_pd = id;
+    s->stuck_pq = iq;
     return s->stuck_mode <= 1u;
 }
 

@@ -178,6 +178,9 @@ typedef struct {
     bool stuck_ref;                  /* stuck_d, stuck_q hold the current vector when the count froze */
     int32_t stuck_d;
     int32_t stuck_q;
+    int32_t stuck_pd;                /* the previous sample's vector (a reversal restarts it) */
+    int32_t stuck_pq;
+    uint32_t stuck_n;                /* samples turned beyond the test's angle in a row */
     diag_rec_t visit;                /* the current sector visit so far */
     uint32_t valid;                  /* bit s: sector s holds a visit within rev_max */
     uint32_t oldest;                 /* no valid sector's stamp is older (diag_eval) */

@@ -496,6 +496,26 @@ TEST(diag_angle_jump_index_stuck)
     seen = 0;
     bench_run(&b, 0.5, 0u, &seen);
     CHECK_EQ_INT(seen, 0);
+    /* ... and so is its torque reversed from one sample to the next while the brakes hold it
+     * (the plant's van at a stop: 121 A to -59 A): 180 degrees, not a turn */
+    b.phase_rad = -two_pi / 4.0;
+    b.amp_a = 60.0;
+    bench_run(&b, 0.5, 0u, &seen);
+    CHECK_EQ_INT(seen, 0);
+    /* ... or a step through zero turned 60 degrees for 4 samples (a spiral, fewer than the
+     * test's STUCK_SAMPLES = 8), then below imin */
+    b.phase_rad = -two_pi / 4.0 + two_pi / 6.0;
+    bench_run(&b, 4.0 / P.sensing_pwm_hz, 0u, &seen);
+    b.amp_a = 0.0;
+    bench_run(&b, 0.01, 0u, &seen);
+    CHECK_EQ_INT(seen, 0);
+    /* the test restarts there: a turn after them is still seen, within the latency above */
+    b.amp_a = 100.0;
+    bench_run(&b, 0.01, 0u, &seen);
+    b.stuck = 1;
+    b.wm = 50.0;
+    lat = bench_run(&b, 0.05, OBS_ST_FAULT_ANGLE_STUCK, &seen);
+    CHECK(lat >= 0.0 && lat <= (two_pi / 8.0) / 200.0 + (2.0 + 3.0 * DIAG_BLOCK) / P.sensing_pwm_hz);
 }
 
 /* A count past one turn is the same angle: the background (the sector visits, the offsets,
