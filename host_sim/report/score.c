@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "diag.h"
 #include "score.h"
 
 #define MOVING_MPS 0.5
@@ -114,7 +115,7 @@ static double magnet_rms(const score_t *s, unsigned long *n)
 }
 
 void score_row(score_t *s, double t_s, const double truth[SC_N_ALL], const double est[SC_N_ALL],
-               double slip)
+               double slip, double flags)
 {
     double t, mg = truth[SC_MASS] * s->g;
     if (s->rows == 0) {
@@ -126,6 +127,12 @@ void score_row(score_t *s, double t_s, const double truth[SC_N_ALL], const doubl
     s->dist_true_m += truth[SC_VX] * (t_s - s->t_last_s);
     s->dist_est_m += est[SC_VX] * (t_s - s->t_last_s);
     s->t_last_s = t_s;
+    if (flags >= 0.0 && flags < 4294967296.0 && (((uint32_t)flags) & OBS_ST_INVALID) != 0u) {
+        if (s->invalid == 0) {
+            s->invalid_at_s = t;
+        }
+        s->invalid++;
+    }
     s->vx_top = fmax(s->vx_top, truth[SC_VX]);
     score_motor(s, t, truth, est);
     s->mass_end_pct = 100.0 * (est[SC_MASS] - truth[SC_MASS]) / truth[SC_MASS];
@@ -205,6 +212,8 @@ int score_print(FILE *f, score_t *s, const char *indent)
     verdict(&o, "tm_median_err_above_30pct", buf_median(&s->tm_rel), "%", 1.0, s->tm_rel.n, -1.0);
     verdict(&o, "tm_rms_err_of_max", stat_rms(&s->tm), "%", 1.0, s->tm.n, -1.0);
     verdict(&o, "magnet_rms_after_60s", mag, "K", 8.0, n_mag, -1.0);
+    verdict(&o, "invalid_rows", 100.0 * (double)s->invalid / (double)s->rows, "%", 0.0,
+            s->rows, s->invalid > 0 ? s->invalid_at_s : -1.0);
     fprintf(f, "%sestscore: %d pass, %d fail\n", indent, o.pass, o.fail);
     return o.fail;
 }

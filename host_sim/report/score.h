@@ -33,7 +33,8 @@ typedef struct {
     score_stat_t vx, mass, grade, fb, fzf, fzr, fx, ax, tm;
     score_buf_t tm_rel;         /* Tm's relative errors above 30 % of tmax, % */
     score_buf_t magnet;         /* after the first minute: truth vx and error (K) pairs */
-    unsigned long rows;
+    unsigned long rows, invalid;   /* rows; those whose estimates say they are invalid */
+    double invalid_at_s;        /* the first of those, from the first row */
 } score_t;
 
 /* An empty score; g: the params' gravity (forces are scored in % of the true m g); tmax_nm the
@@ -43,13 +44,16 @@ void score_init(score_t *s, double g, double tmax_nm);
 void score_free(score_t *s);
 
 /* One estimates row at t_s (rows in time order) with its sample's truth; slip: the truth's
- * slip, NAN if the recording has none; the optional columns NAN where absent. */
+ * slip, NAN if the recording has none; flags: the row's status word, NAN if the estimates have
+ * none; the optional columns NAN where absent. */
 void score_row(score_t *s, double t_s, const double truth[SC_N_ALL], const double est[SC_N_ALL],
-               double slip);
+               double slip, double flags);
 
 /* The metrics, one line each with `indent` before it (Tm: the median relative error where
  * |truth Tm| > 30 % of tmax, and the RMS error in % of tmax while moving; the magnet: the RMS
- * error after the first minute where truth vx > 30 % of the drive's top speed):
+ * error after the first minute where truth vx > 30 % of the drive's top speed; the share of
+ * rows whose status word has OBS_ST_INVALID, target 0: the plant injects no fault, so each is
+ * a false alarm, and the estimates of such rows are not to be used):
  *     NAME  VALUE UNIT  (target TARGET)  PASS|FAIL|n/a  [at T s: a maximum's time]
  * between a line "estscore: N rows, T s, D m driven" and a last "estscore: N pass, N fail".
  * No rows: nothing printed. Returns the number of FAILs. */

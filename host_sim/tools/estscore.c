@@ -33,7 +33,7 @@ int main(int argc, char **argv)
     rec_reader_t *rec;
     estread_t est;
     char err[ERR_MAX];
-    int truth[SC_N_ALL], ecol[SC_N_ALL], slip_col, i, rc = 0;
+    int truth[SC_N_ALL], ecol[SC_N_ALL], slip_col, flags_col, i, rc = 0;
     double ts_s;
     score_t sc;
 
@@ -81,6 +81,7 @@ int main(int argc, char **argv)
         rc = 2;
     }
     slip_col = rec_extra_find(rec, "slip");
+    flags_col = estread_col(&est, "flags");
     ts_s = 1.0 / rec_rate_hz(rec);
 
     while (rc == 0) {
@@ -112,7 +113,8 @@ int main(int argc, char **argv)
             ev[i] = both ? est.val[ecol[i]] : (double)NAN;
         }
         score_row(&sc, t_rec, tv, ev,
-                  slip_col >= 0 ? rec_extra_value(rec, (size_t)slip_col) : (double)NAN);
+                  slip_col >= 0 ? rec_extra_value(rec, (size_t)slip_col) : (double)NAN,
+                  flags_col >= 0 ? est.val[flags_col] : (double)NAN);
     }
     estread_close(&est);
     rec_close(rec);

@@ -113,7 +113,7 @@ static struct {
     errstat_t drv_all[N_DRV], drv_settled[N_DRV], drv_braking[N_DRV];
     double drv_last_err[N_DRV], drv_last_truth[N_DRV], drv_peak[N_DRV];
     /* estscore's metrics on the same rows, when both files have its columns */
-    int scored, sc_est[SC_N_ALL], sc_truth[SC_N_ALL], col_slip;
+    int scored, sc_est[SC_N_ALL], sc_truth[SC_N_ALL], col_slip, sc_flags;
     score_t score;
     size_t n_buckets, cap_buckets;
     double *lo, *hi;     /* [bucket * N_TR + trace] */
@@ -199,7 +199,8 @@ static void drv_sample(double t, int at_rest, size_t b)
             tv[i] = both ? extra(run.sc_truth[i]) : (double)NAN;
             ev[i] = both ? run.est.val[run.sc_est[i]] : (double)NAN;
         }
-        score_row(&run.score, t, tv, ev, extra(run.col_slip));
+        score_row(&run.score, t, tv, ev, extra(run.col_slip),
+                  run.sc_flags >= 0 ? run.est.val[run.sc_flags] : (double)NAN);
     }
     for (i = 0; i < N_DRV; i++) {
         double e, tv;
@@ -716,6 +717,7 @@ int main(int argc, char **argv)
             run.scored &= (run.sc_est[i] >= 0 && run.sc_truth[i] >= 0) || i >= SC_N_COL;
         }
         run.col_slip = rec_extra_find(run.rec, "slip");
+        run.sc_flags = estread_col(&run.est, "flags");
         score_init(&run.score, p.vehicle_gravity_m_s2, plant_max_torque_nm(&p));
         (void)atexit(score_release);
         est_advance();

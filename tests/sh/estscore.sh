@@ -38,9 +38,18 @@ hand_run() {
     metric fzf_max_err 1.0000 PASS && metric fzf_rms_err 1.0000 FAIL &&
     metric fzr_max_err 0.4000 PASS && metric fzr_rms_err 0.4000 PASS &&
     metric fx_rms_err 0.0000 PASS && metric ax_rms_err 0.0200 PASS &&
-    grep -q '^estscore: 7 pass, 5 fail$' "$T/out.txt"
+    metric invalid_rows 0.0000 PASS && grep -q '^estscore: 8 pass, 5 fail$' "$T/out.txt"
 }
 ok "estscore: every metric of a hand-worked pair" hand_run
+
+# The estimates say they are invalid (OBS_ST_INVALID, a fault latched) from 100 s on: 31 of the
+# 131 rows, 23.6641 %, a FAIL at the first of them (the plant injects no fault).
+invalid_run() {
+    awk -F, 'NR > 1 && $1 >= 100 { $7 = "0x80000800" } { print }' OFS=, "$T/est.csv" >"$T/inv.csv"
+    "$S" --params "$T/p.params" --rec "$T/rec.csv" --est "$T/inv.csv" >"$T/out.txt" || return 1
+    metric invalid_rows 23.6641 FAIL && grep -q '^invalid_rows .*FAIL  at 100.00 s$' "$T/out.txt"
+}
+ok "estscore: the rows flagged invalid, and the first of them" invalid_run
 
 # Tm and the magnet (issue 22) on the same drive, with those columns: Tm 200 N m for the first
 # 65 rows (est +1.5 %: the median above 30 % of the maximum torque), 50 N m after (below it,

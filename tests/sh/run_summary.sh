@@ -47,7 +47,7 @@ same_score() {
     "$P" --params "$DRV" --cycle "$FTP" --duration $DUR --out -.bin 2>/dev/null |
         "$H/estscore" --params "$DRV" --rec - --est "$D/estimates.csv" | sed 's/^/  /' >"$T/want"
     # every metric has its rows but the magnet's (no magnet_C estimate yet)
-    [ "$(wc -l <"$T/want")" -eq 17 ] && ! grep -v '^  magnet_rms' "$T/want" | grep -q 'n/a' ||
+    [ "$(wc -l <"$T/want")" -eq 18 ] && ! grep -v '^  magnet_rms' "$T/want" | grep -q 'n/a' ||
         { cat "$T/want"; return 1; }
     block "$T/screen" | cmp - "$T/want" || return 1
     block "$D/report.txt" | cmp - "$T/want"
