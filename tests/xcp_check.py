@@ -201,11 +201,20 @@ def compare(what, samples, rows, factors, first=None, last=None):
     return n
 
 
-def none_lost(what, samples, first=None, last=None):
+def none_lost(what, samples, first=None, last=None, late=0):
+    """Every DTO PRESCALER blocks after the one before; up to `late` of them one block later
+    (under QEMU's real-time clock a background block that runs long, around a calibration's
+    download or swap, can overrun, and its event then comes a block late: 3 of 9 runs on 2
+    cores, once at a swap's block and once 31 blocks after one), each named in the line."""
     ts = [t for t, _ in samples if (first is None or t >= first) and (last is None or t <= last)]
-    gaps = [(a, b) for a, b in zip(ts, ts[1:]) if b - a != PRESCALER * DECIM]
-    check('%s: none lost (timestamps %d samples apart)' % (what, PRESCALER * DECIM),
-          len(ts) > 1 and not gaps, 'gaps %s' % gaps[:3])
+    step = PRESCALER * DECIM
+    slips = [(a, b) for a, b in zip(ts, ts[1:]) if b - a == step + DECIM]
+    gaps = [(a, b) for a, b in zip(ts, ts[1:]) if b - a != step and b - a != step + DECIM]
+    note = ''
+    if slips:
+        note = '; one block late at %s' % ', '.join('block %d' % (b // DECIM) for _, b in slips)
+    check('%s: none lost (timestamps %d samples apart%s)' % (what, step, note),
+          len(ts) > 1 and not gaps and len(slips) <= late, 'gaps %s, late %s' % (gaps[:3], slips[:3]))
 
 
 def swap_block(log, after, wait=10.0):
@@ -256,7 +265,8 @@ def back_to_flash(x, log, ref, images, daq):
     differs = any(abs(back[t][i] - swapped[t][i]) > factors[i] for t, _ in samples
                   if t >= k2 and t in back for i in range(len(SIGNALS)))
     check('page 0 shows: the values leave the download\'s replay after the switch', n > 0 and differs)
-    none_lost('DAQ over the whole run', samples)
+    none_lost('DAQ over the whole run (swaps at blocks %d, %d)' % (block, block2), samples,
+              late=3)   # two downloads and a swap to page 0
 
 
 def main():
