@@ -35,7 +35,8 @@ static void eq_bounds(const params_t *p, bounds_t *b)
     const double kair = 0.5 * p->vehicle_drag_coefficient * p->vehicle_air_density_kg_m3 *
                         p->vehicle_frontal_area_m2;
     const double jstar = jt - jw / gr, M = m + jt * gr * m / (m * rw * rw - jw);
-    const double psi = p->motor_flux_wb * i + fabs(p->motor_ld_h - p->motor_lq_h) * i * i, W = w * w;
+    /* the torque of a magnet up to 1.1 flux_wb (calibgen.c FLUX_ROOM: the flux estimate's) */
+    const double psi = 1.1 * p->motor_flux_wb * i + fabs(p->motor_ld_h - p->motor_lq_h) * i * i, W = w * w;
     const double s = sin(phi) + mu, r1 = mu * m * g / M;
     /* (24) */
     const double a_k1 = 3.0 * P * gr * eta / (4.0 * rw * M), a_k2 = kair * rw * rw / (gr * gr * M);
@@ -129,7 +130,9 @@ TEST(calibgen_full_scales_are_readable_bounds)
 }
 
 /* The defaults' full scales, the values docs/signals.md lists (the two-digit rounding of the
- * bounds above, worked by hand: Tm 6 (71 + 0.12e-3 * 1e3) A... = 1146 -> 1200). */
+ * bounds above, worked by hand: Tm 6 (1.1 * 71 + 0.12e-3 * 1e6) = 1188.6 -> 1200); and a 6-pole
+ * motor's, whose rounding alone left the flux estimate's torque 0.16 % of room (FS 860): 4.5
+ * (1.1 * 71 + 120) = 891.45 -> 900, the factor's room (900 - 4.5 * 120) / (4.5 * 71) = 1.12676. */
 TEST(calibgen_default_full_scales)
 {
     params_t p;
@@ -138,10 +141,14 @@ TEST(calibgen_default_full_scales)
     char err[256];
     params_defaults(&p);
     CHECK_EQ_INT(calibgen_build(&p, &c, &fs, err, sizeof err), 0);
-    CHECK_NEAR(fs.tm, 1200.0, 0.0);   /* 3*8/4 * (0.071*1000 + 0.12e-3*1000^2) = 1146 */
+    CHECK_NEAR(fs.tm, 1200.0, 0.0);   /* 3*8/4 * (1.1*0.071*1000 + 0.12e-3*1000^2) = 1188.6 */
     CHECK_NEAR(fs.wm, 1100.0, 0.0);   /* 1000, strictly above */
     CHECK_NEAR(fs.vx, 50.0, 0.0);     /* 1000 * 0.43 / 8.75 = 49.1 */
     CHECK_NEAR(fs.ww, 1100.0 / 8.75, 1e-12);   /* FS(wm) / G exactly: ww_q31 = wm_q31 */
+    p.motor_poles = 6.0;
+    CHECK_EQ_INT(calibgen_build(&p, &c, &fs, err, sizeof err), 0);
+    CHECK_NEAR(fs.tm, 900.0, 0.0);
+    CHECK_NEAR((double)c.flux.flux_max / (double)c.flux.flux0, (900.0 - 540.0) / 319.5, 1e-6);
 }
 
 TEST(calibgen_integrity_fields)

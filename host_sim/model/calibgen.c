@@ -45,6 +45,12 @@ static int fail(char *err, size_t errlen, const char *fmt, ...)
 
 /* The smallest two-significant-digit value strictly above x (x > 0): 1146 -> 1200,
  * 1000 -> 1100, 49.1 -> 50. */
+/* FS(Tm), and every full scale bounded through it, cover a magnet of up to FLUX_ROOM times
+ * flux_wb: the torque follows the flux estimate (a magnet 83 K colder than flux_ref_temp_c at
+ * -0.12 %/K, or strong at delivery). Without it the rounding alone was the room: 12.7 % on the
+ * paper's 8-pole motor, 0.16 % on a 6-pole one. */
+#define FLUX_ROOM 1.1
+
 static double readable_above(double x)
 {
     double unit = pow(10.0, floor(log10(x)) - 1.0);
@@ -419,7 +425,7 @@ int calibgen_build(const params_t *p, obs_calib_t *c, obs_scales_t *fs, char *er
         }
         phi_max = fmap_phi_max(&fm, p);
     }
-    psi_max = (p->motor_flux_wb + phi_max) * i_fs +
+    psi_max = (FLUX_ROOM * p->motor_flux_wb + phi_max) * i_fs +
               fabs(p->motor_ld_h - p->motor_lq_h) * i_fs * i_fs;
     tm_max = kt * psi_max;
     w2_max = w_max * w_max;

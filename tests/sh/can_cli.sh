@@ -29,12 +29,13 @@ refuses_rate() {
 ok "calib refuses a CAN rate above its range (FILE:LINE: key: why, exit 2)" refuses_rate
 
 # The bus's scaling is fixed: params whose full scales go beyond it are warned of, by signal
-# (24 poles and a 16-bit ADC: kT 3x the default's, Tm's full scale 3500 N m against 32767 x 0.1).
+# (24 poles and a 16-bit ADC: kT 18, 3x the default's, Tm's full scale 18 (1.1 x 71 + 120) = 3565.8
+# -> 3600 N m against 32767 x 0.1).
 warns_saturation() {
     "$H/calib" 2>"$T/err" >/dev/null && [ ! -s "$T/err" ] || { echo "defaults:"; cat "$T/err"; return 1; }
     printf '[sensing]\nadc_bits = 16\n[motor]\npoles = 24\n' >"$T/p24.ini"
     "$H/calib" --params "$T/p24.ini" 2>"$T/err" >/dev/null || return 1
-    grep -q "p24.ini: warning: CAN: Tm_Nm (full scale 3500 N m) saturates at 3276.7 N m;" "$T/err" || { cat "$T/err"; return 1; }
+    grep -q "p24.ini: warning: CAN: Tm_Nm (full scale 3600 N m) saturates at 3276.7 N m;" "$T/err" || { cat "$T/err"; return 1; }
 }
 ok "calib warns of full scales beyond the CAN ranges (none at the defaults)" warns_saturation
 
