@@ -14,9 +14,10 @@ need have_py "xcp end to end" "can scapy serial" "python3-can python3-scapy pyth
 ok "the QEMU image, its A2L and the host tools build" \
     make -s BUILD="$BUILD" "$Q/qemu_mps2_an386.elf" "$H/replay" "$H/scenario" "$H/calib" "$H/target" a2l
 
-# 60 s of driving: speeding up, slowing down, again (the master's session takes 6 to 10 s of it,
-# more on a loaded machine: its two downloads of the 2 784-byte calibration took it past 30 s).
-printf 'time_s,speed_mps\n0,0\n4,8\n8,4\n12,10\n16,6\n22,12\n30,5\n40,10\n50,6\n60,5\n' >"$T/cycle.csv"
+# 120 s of driving: speeding up, slowing down, again (the master's session takes 6 to 10 s of it,
+# more on a loaded machine: its two downloads of the 2 968-byte calibration took it past 30 s,
+# and with make score beside it on 2 cores past the 60 s this drive had before).
+printf 'time_s,speed_mps\n0,0\n4,8\n8,4\n12,10\n16,6\n22,12\n30,5\n40,10\n50,6\n60,5\n70,9\n80,4\n90,11\n100,6\n110,8\n120,5\n' >"$T/cycle.csv"
 "$H/scenario" --cycle "$T/cycle.csv" --out "$T/rec.bin" --three-phase --noise-a 2 >/dev/null 2>&1
 
 # One changed gain: the angle-tracking PLL's bandwidth (defaults: 50 Hz), and a corrupted image
